@@ -1,0 +1,133 @@
+//! What a model variant supplies to the generic FMI layer.
+//!
+//! A variant is plain safe Rust: its variables (one table, the single source of truth for
+//! value references, names, types, causality, variability, ranges, units, descriptions and
+//! output dependencies), how it initializes and how it advances by one communication step.
+//! It never sees a raw pointer, a C string or the FMI state machine; the layer in
+//! [`crate::instance`] does all of that for every variant alike.
+
+use serde::{de::DeserializeOwned, Serialize};
+
+/// FMI 2.0 causality of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    Input,
+    Output,
+    Local,
+}
+
+/// FMI 2.0 variability of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variability {
+    /// Fixed after initialization (settable only before `fmi2ExitInitializationMode`).
+    Fixed,
+    /// May change between steps (settable in every state but Terminated/Error).
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+/// FMI 2.0 `initial` attribute.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+}
+
+/// Typed access to one variable of a variant `V`.
+///
+/// `set` is `None` for variables the importer may not set (outputs, locals).
+/// The layer checks finiteness, `min`/`max` and the state machine before it calls `set`.
+pub enum Accessor<V> {
+    Real { get: fn(&V) -> f64, set: Option<fn(&mut V, f64)> },
+    Integer { get: fn(&V) -> i32, set: Option<fn(&mut V, i32)> },
+    Boolean { get: fn(&V) -> bool, set: Option<fn(&mut V, bool)> },
+}
+
+/// One row of a variant's variable table.
+pub struct Variable<V> {
+    pub name: &'static str,
+    pub value_reference: u32,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// `None` where FMI forbids the attribute (inputs) or the default applies.
+    pub initial: Option<Initial>,
+    /// Unit name as declared in `UnitDefinitions` (see [`crate::units`]), e.g. `"rad/s"`.
+    pub unit: Option<&'static str>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    pub description: &'static str,
+    /// For outputs: the names of the inputs this output depends on directly at a
+    /// communication point (direct feedthrough). `Some(&[])` means "depends on no input",
+    /// `None` means "unknown: omit the attribute" (FMI then assumes all).
+    pub depends_on: Option<&'static [&'static str]>,
+    pub access: Accessor<V>,
+}
+
+/// How a step went, as the variant sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepError {
+    /// The step could not be completed (e.g. the integrator gave up); the state is left at the
+    /// last successful time, reported through `fmi2LastSuccessfulTime`.
+    Discard { message: String, last_successful_time: f64 },
+    /// Unrecoverable: the instance goes to the Error state.
+    Error(String),
+}
+
+/// The default experiment written into modelDescription.xml.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DefaultExperiment {
+    pub start_time: f64,
+    pub stop_time: f64,
+    pub tolerance: f64,
+    pub step_size: f64,
+}
+
+/// A model variant: plant, controller or closed loop.
+///
+/// The start value of every parameter and input is what its getter returns on
+/// `V::default()`: the defaults live in one place, the model's parameter structs.
+pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'static {
+    /// FMI modelIdentifier and modelName, e.g. `"GimbalPlant"`.
+    const MODEL_IDENTIFIER: &'static str;
+    /// One-line description for modelDescription.xml.
+    const DESCRIPTION: &'static str;
+
+    /// The variable table, ordered as it appears in ModelVariables.
+    fn variables() -> &'static [Variable<Self>];
+
+    fn default_experiment() -> DefaultExperiment;
+
+    /// An HTML fragment (paragraphs, no `<html>`/`<body>`) describing what the variant models
+    /// and how to use it; the layer wraps it with the generated variables table into
+    /// `documentation/index.html`.
+    fn documentation_html() -> &'static str;
+
+    /// `fmi2SetupExperiment`: the start time and, when the importer gives one, the relative
+    /// tolerance. Called in Instantiated; nothing may be latched here that a later setter
+    /// should change.
+    fn setup_experiment(&mut self, start_time: f64, tolerance: Option<f64>);
+
+    /// `fmi2ExitInitializationMode`: check cross-parameter constraints (a message naming the
+    /// variables and the allowed range on failure), build the initial state from the
+    /// parameters and compute the outputs at the start time.
+    fn exit_initialization(&mut self) -> Result<(), String>;
+
+    /// Called by the layer after a successful set of a tunable variable in StepComplete, so
+    /// the variant can re-check cross-parameter constraints. Returning `Err` makes the layer
+    /// restore the previous value and report fmi2Error.
+    fn check_tunable(&self) -> Result<(), String> {
+        Ok(())
+    }
+
+    /// Bring outputs up to date with the current inputs (called by the layer before any get
+    /// after a set). Must be cheap and must not advance time.
+    fn refresh_outputs(&mut self);
+
+    /// `fmi2DoStep(t, h)`: advance from `t` to `t + h` with the inputs as set. On `Err` the
+    /// layer restores nothing itself: a Discard must leave the variant at its last successful
+    /// time, an Error may leave it anywhere (the instance is then unusable).
+    fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError>;
+}

@@ -1,0 +1,1 @@
+//! The three FMU variants (owned by the lead; filled in once the model crate is ready).

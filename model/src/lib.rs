@@ -1,0 +1,1 @@
+//! Physics, control and identification of the double gimbal (work in progress).
