@@ -1,1 +1,14 @@
-//! Physics, control and identification of the double gimbal (work in progress).
+//! Physics, sampled control and unbalance identification of an inertially stabilized Az-El
+//! double gimbal with LuGre friction and accelerometer feedforward, after the paper
+//! "Vibration rejection for inertially stabilized double gimbal platform using acceleration
+//! feedforward". Pure Rust: no FFI, no I/O.
+
+pub mod carrier;
+pub mod controller;
+pub mod design;
+pub mod friction;
+pub mod identification;
+pub mod integrator;
+pub mod kinematics;
+pub mod params;
+pub mod plant;

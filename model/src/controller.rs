@@ -1,0 +1,353 @@
+//! The sampled stabilization controller: a PI rate loop per axis with saturation and
+//! conditional-integration anti-windup, plus accelerometer feedforward on the elevation axis.
+//!
+//! At each sample t_k (interface contract):
+//! e_k = omega_ref - omega, u_fb,k = K_p e_k + I_k, u_k = sat(u_fb,k + u_ff,k, +-u_max),
+//! I_k+1 = I_k + K_i T e_k unless u is saturated and e_k pushes further into saturation.
+//! u_k is held until the next sample (zero-order hold), or from t_k+1 on with
+//! `computation_delay`.
+//!
+//! Feedforward modes ([`FeedforwardMode`]); the azimuth axis has none (the paper's
+//! identification does not apply to it, Sec. VI), so `u_ff_az` is always 0.
+
+use crate::design::design_pi;
+use crate::kinematics::rot_base_to_elevation;
+use crate::params::PlantParams;
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// PI gains of one rate loop.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PiGains {
+    /// Proportional gain K_p [V.s/rad].
+    pub k_p: f64,
+    /// Integral gain K_i [V/rad].
+    pub k_i: f64,
+}
+
+/// Which feedforward the elevation axis gets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FeedforwardMode {
+    /// 0: no feedforward.
+    Off,
+    /// 1: the paper's reduced feedforward, eq 21, from the sampled accelerometer and encoders:
+    /// u_ff = (B a_Ez - A a_Ex) / g with a_E = R_B^E(psi, theta) a_B.
+    Reduced,
+    /// 2: the proper feedforward of eq 20, (L/R s + 1) applied to eq 21, made causal: the
+    /// derivative is a backward difference through a first-order low-pass with cutoff
+    /// `ff_cutoff`. At 200 Hz its gain over mode 1 is small, as the paper argues: the sample
+    /// hold delays the feedforward far more than the electrical lag L/R does.
+    Proper,
+    /// 3: delay compensation: the encoders and the accelerometer are extrapolated
+    /// (quadratically, from the last three samples) to the time the held voltage acts on
+    /// average, t_k + T/2 + L/R (+ T with `computation_delay`), and eq 21 is evaluated there.
+    /// This cancels the phase lag of the zero-order hold and of the armature.
+    Predictive,
+}
+
+impl FeedforwardMode {
+    /// The FMI integer code (0 to 3).
+    pub fn code(self) -> i32 {
+        match self {
+            Self::Off => 0,
+            Self::Reduced => 1,
+            Self::Proper => 2,
+            Self::Predictive => 3,
+        }
+    }
+
+    /// The mode of an FMI integer code, `None` outside 0 to 3.
+    pub fn from_code(code: i32) -> Option<Self> {
+        [Self::Off, Self::Reduced, Self::Proper, Self::Predictive].get(usize::try_from(code).ok()?).copied()
+    }
+}
+
+/// Controller parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerParams {
+    /// Sample period T [s].
+    pub t_sample: f64,
+    /// Voltage limit u_max [V].
+    pub u_max: f64,
+    pub az: PiGains,
+    pub el: PiGains,
+    pub ff_mode: FeedforwardMode,
+    /// Eq 17 coefficients A, B of the elevation axis [V].
+    pub ff_el_a: f64,
+    pub ff_el_b: f64,
+    /// Apply u_k from t_k+1 instead of t_k.
+    pub computation_delay: bool,
+    /// Gravity the accelerometer is related to [m/s2].
+    pub g: f64,
+    /// Electrical time constant L/R of the elevation drive assumed by modes 2 and 3 [s].
+    pub ff_tau_e: f64,
+    /// Cutoff of the derivative low-pass of mode 2 [Hz].
+    pub ff_cutoff: f64,
+}
+
+/// Crossover frequency of the default rate-loop design [Hz].
+pub const DEFAULT_CROSSOVER_HZ: f64 = 10.0;
+
+impl Default for ControllerParams {
+    /// PI gains from [`design_pi`] for the default plant (10 Hz crossover at 200 Hz
+    /// sampling), feedforward coefficients matching the default plant's unbalance.
+    fn default() -> Self {
+        let plant = PlantParams::default();
+        let t_sample = 0.005;
+        let (a, b) = plant.elevation_unbalance_coefficients();
+        Self {
+            t_sample,
+            u_max: 26.0,
+            az: design_pi(&plant.az, DEFAULT_CROSSOVER_HZ, t_sample).gains,
+            el: design_pi(&plant.el, DEFAULT_CROSSOVER_HZ, t_sample).gains,
+            ff_mode: FeedforwardMode::Off,
+            ff_el_a: a,
+            ff_el_b: b,
+            computation_delay: false,
+            g: plant.g,
+            ff_tau_e: plant.el.electrical_time_constant(),
+            ff_cutoff: 50.0,
+        }
+    }
+}
+
+/// Eq 21 with the contract's sign: the voltage that cancels the elevation unbalance torque,
+/// u_ff = (B a_Ez - A a_Ex) / g with a_E = R_B^E(psi, theta) a_B. At rest it equals
+/// A sin(theta) + B cos(theta).
+pub fn reduced_feedforward(a: f64, b: f64, g: f64, psi: f64, theta: f64, a_b: &Vector3<f64>) -> f64 {
+    let a_e = rot_base_to_elevation(psi, theta) * a_b;
+    (b * a_e.z - a * a_e.x) / g
+}
+
+/// What the controller reads at a sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Measurements {
+    /// Gyro (inertial) rates [rad/s].
+    pub omega_az: f64,
+    pub omega_el: f64,
+    /// Encoder angles [rad].
+    pub psi: f64,
+    pub theta: f64,
+    /// Accelerometer on the base [m/s2], gravity included.
+    pub a_b: Vector3<f64>,
+    /// Rate references [rad/s].
+    pub omega_az_ref: f64,
+    pub omega_el_ref: f64,
+}
+
+/// The controller's outputs after a sample [V].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Command {
+    /// Voltages the motors receive from this sample on.
+    pub u_az: f64,
+    pub u_el: f64,
+    /// Feedforward and feedback parts of the voltage computed at this sample.
+    pub u_ff_az: f64,
+    pub u_ff_el: f64,
+    pub u_fb_az: f64,
+    pub u_fb_el: f64,
+}
+
+/// Encoder and accelerometer samples, newest first, for the predictive mode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct Sampled {
+    psi: f64,
+    theta: f64,
+    a_b: Vector3<f64>,
+}
+
+/// The controller's memory between samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct Memory {
+    /// Integrator states I_k [V] (az, el).
+    integral: [f64; 2],
+    /// Last three samples, newest first; filled with the first sample at start.
+    history: [Sampled; 3],
+    /// Mode 1 feedforward at the previous sample and the filtered derivative of mode 2 [V/s].
+    previous_reduced: f64,
+    derivative: f64,
+    /// Voltage computed at the previous sample (applied now with `computation_delay`).
+    pending: [f64; 2],
+    samples: u64,
+}
+
+/// The sampled controller.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Controller {
+    pub params: ControllerParams,
+    memory: Memory,
+}
+
+/// One PI loop with saturation and conditional integration: (u, u_fb, new integral).
+fn pi_step(g: &PiGains, t: f64, u_max: f64, e: f64, integral: f64, u_ff: f64) -> (f64, f64, f64) {
+    let u_fb = g.k_p * e + integral;
+    let raw = u_fb + u_ff;
+    let u = raw.clamp(-u_max, u_max);
+    let winding_up = raw.abs() > u_max && e * raw.signum() * g.k_i.signum() > 0.0;
+    let next = if winding_up { integral } else { integral + g.k_i * t * e };
+    (u, u_fb, next)
+}
+
+impl Controller {
+    pub fn new(params: ControllerParams) -> Self {
+        Self { params, memory: Memory::default() }
+    }
+
+    /// Number of samples executed so far.
+    pub fn samples(&self) -> u64 {
+        self.memory.samples
+    }
+
+    /// Executes one sample.
+    pub fn sample(&mut self, m: &Measurements) -> Command {
+        let p = self.params;
+        let mem = &mut self.memory;
+        let now = Sampled { psi: m.psi, theta: m.theta, a_b: m.a_b };
+        mem.history = if mem.samples == 0 { [now; 3] } else { [now, mem.history[0], mem.history[1]] };
+
+        let reduced = reduced_feedforward(p.ff_el_a, p.ff_el_b, p.g, m.psi, m.theta, &m.a_b);
+        let beta = (-2.0 * std::f64::consts::PI * p.ff_cutoff * p.t_sample).exp();
+        let slope = if mem.samples == 0 { 0.0 } else { (reduced - mem.previous_reduced) / p.t_sample };
+        mem.derivative = beta * mem.derivative + (1.0 - beta) * slope;
+        mem.previous_reduced = reduced;
+
+        let u_ff_el = match p.ff_mode {
+            FeedforwardMode::Off => 0.0,
+            FeedforwardMode::Reduced => reduced,
+            FeedforwardMode::Proper => reduced + p.ff_tau_e * mem.derivative,
+            FeedforwardMode::Predictive => {
+                let delay = if p.computation_delay { p.t_sample } else { 0.0 };
+                let s = (0.5 * p.t_sample + p.ff_tau_e + delay) / p.t_sample;
+                let [x0, x1, x2] = mem.history;
+                // Quadratic (Newton backward) extrapolation s samples ahead.
+                let c1 = s;
+                let c2 = 0.5 * s * (s + 1.0);
+                let ex = |f: fn(&Sampled) -> f64| {
+                    let (a, b, c) = (f(&x0), f(&x1), f(&x2));
+                    a + c1 * (a - b) + c2 * (a - 2.0 * b + c)
+                };
+                let a_b = x0.a_b + (x0.a_b - x1.a_b) * c1 + (x0.a_b - x1.a_b * 2.0 + x2.a_b) * c2;
+                reduced_feedforward(p.ff_el_a, p.ff_el_b, p.g, ex(|x| x.psi), ex(|x| x.theta), &a_b)
+            }
+        };
+
+        let (u_az, u_fb_az, i_az) =
+            pi_step(&p.az, p.t_sample, p.u_max, m.omega_az_ref - m.omega_az, mem.integral[0], 0.0);
+        let (u_el, u_fb_el, i_el) =
+            pi_step(&p.el, p.t_sample, p.u_max, m.omega_el_ref - m.omega_el, mem.integral[1], u_ff_el);
+        mem.integral = [i_az, i_el];
+
+        let applied = if p.computation_delay { mem.pending } else { [u_az, u_el] };
+        mem.pending = [u_az, u_el];
+        mem.samples += 1;
+        Command { u_az: applied[0], u_el: applied[1], u_ff_az: 0.0, u_ff_el, u_fb_az, u_fb_el }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at_rest(theta: f64) -> Measurements {
+        Measurements { theta, a_b: Vector3::new(0.0, 0.0, 9.81), ..Default::default() }
+    }
+
+    #[test]
+    fn reduced_feedforward_at_rest_is_the_fitted_sine() {
+        let (a, b) = (3.42, 1.71);
+        for theta in [-2.0, -0.5, 0.0, 0.3, 1.2, 3.0] {
+            for psi in [0.0, 1.0, -2.5] {
+                let u = reduced_feedforward(a, b, 9.81, psi, theta, &Vector3::new(0.0, 0.0, 9.81));
+                assert!((u - (a * theta.sin() + b * theta.cos())).abs() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn reduced_feedforward_cancels_the_unbalance_torque_under_any_acceleration() {
+        // u_ff k_t / R must equal -T_Ey for A, B of the erratum, whatever a_B and the angles.
+        let plant = PlantParams::default();
+        let (a, b) = plant.elevation_unbalance_coefficients();
+        for a_b in [Vector3::new(2.0, -1.0, 17.0), Vector3::new(-5.0, 3.0, 1.0)] {
+            for (psi, theta) in [(0.3, -0.7), (-1.1, 2.0)] {
+                let u = reduced_feedforward(a, b, plant.g, psi, theta, &a_b);
+                let t = plant.unbalance.torques(psi, theta, &a_b).el;
+                assert!((u * plant.el.k_t / plant.el.r + t).abs() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn pi_law_saturation_and_conditional_integration() {
+        let params = ControllerParams { ff_mode: FeedforwardMode::Off, ..Default::default() };
+        let mut c = Controller::new(params);
+        let g = params.el;
+        // Small error: linear PI, integral grows by K_i T e.
+        let m = Measurements { omega_el_ref: 0.01, ..at_rest(0.0) };
+        let c1 = c.sample(&m);
+        assert!((c1.u_el - g.k_p * 0.01).abs() < 1e-12);
+        let c2 = c.sample(&m);
+        assert!((c2.u_el - (g.k_p * 0.01 + g.k_i * params.t_sample * 0.01)).abs() < 1e-12);
+        // Large error: saturated, and the integral stops growing.
+        let big = Measurements { omega_el_ref: 10.0, ..at_rest(0.0) };
+        let s1 = c.sample(&big);
+        let s2 = c.sample(&big);
+        assert_eq!(s1.u_el, params.u_max);
+        assert_eq!(s1.u_fb_el, s2.u_fb_el, "integrator wound up while saturated");
+        // Saturated by the feedforward (30 V at theta = 0 > u_max): an error that pushes
+        // further in does not integrate, one that pulls back out does.
+        let ff = ControllerParams { ff_mode: FeedforwardMode::Reduced, ff_el_b: 30.0, ..params };
+        let mut c = Controller::new(ff);
+        let push = Measurements { omega_el_ref: 1e-3, ..at_rest(0.0) };
+        let p1 = c.sample(&push);
+        let p2 = c.sample(&push);
+        assert_eq!(p1.u_el, params.u_max);
+        assert_eq!(p1.u_fb_el, p2.u_fb_el, "integrated while pushing into saturation");
+        let pull = Measurements { omega_el_ref: -1e-3, ..at_rest(0.0) };
+        let q1 = c.sample(&pull);
+        let q2 = c.sample(&pull);
+        assert_eq!(q1.u_el, params.u_max);
+        assert!((q2.u_fb_el - q1.u_fb_el + g.k_i * params.t_sample * 1e-3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn computation_delay_applies_the_previous_sample() {
+        let params = ControllerParams { computation_delay: true, ..Default::default() };
+        let mut c = Controller::new(params);
+        let mut free = Controller::new(ControllerParams { computation_delay: false, ..params });
+        let mut previous = 0.0;
+        for k in 0..5 {
+            let m = Measurements { omega_el_ref: 0.01 * k as f64, ..at_rest(0.2) };
+            let delayed = c.sample(&m);
+            let direct = free.sample(&m);
+            assert_eq!(delayed.u_el, previous);
+            previous = direct.u_el;
+        }
+    }
+
+    #[test]
+    fn predictive_mode_extrapolates_a_quadratic_exactly() {
+        // Elevation moving with constant angular acceleration under a constant a_B: the
+        // quadratic extrapolation predicts theta at t_k + T/2 + tau_e exactly.
+        let params = ControllerParams { ff_mode: FeedforwardMode::Predictive, ..Default::default() };
+        let mut c = Controller::new(params);
+        let t = params.t_sample;
+        let theta = |time: f64| 0.1 + 0.5 * time + 2.0 * time * time;
+        let mut last = Command::default();
+        for k in 0..4 {
+            last = c.sample(&Measurements { theta: theta(k as f64 * t), ..at_rest(0.0) });
+        }
+        let ahead = 3.0 * t + 0.5 * t + params.ff_tau_e;
+        let expected = params.ff_el_a * theta(ahead).sin() + params.ff_el_b * theta(ahead).cos();
+        assert!((last.u_ff_el - expected).abs() < 1e-12, "{} vs {expected}", last.u_ff_el);
+    }
+
+    #[test]
+    fn mode_codes_round_trip() {
+        for code in 0..4 {
+            assert_eq!(FeedforwardMode::from_code(code).unwrap().code(), code);
+        }
+        assert_eq!(FeedforwardMode::from_code(4), None);
+        assert_eq!(FeedforwardMode::from_code(-1), None);
+    }
+}

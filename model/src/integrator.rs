@@ -1,0 +1,350 @@
+//! A stiff integrator for co-simulation steps: the Rosenbrock method RODAS (Hairer & Wanner,
+//! "Solving ODEs II", Sec. IV.7; coefficients of `ROCOE`, METH = 1): 6 stages, order 4 with an
+//! embedded order-3 error estimate, L-stable and stiffly accurate.
+//!
+//! Why this method for the gimbal: the plant has 8 states with two stiff modes, the electrical
+//! pole R/L (about 2600 1/s) and the LuGre bristle relaxation |v|/g(v) (about 1e4 1/s at
+//! 1 rad/s), so explicit methods need steps of a few tenths of a millisecond. A Rosenbrock
+//! method needs no Newton iteration: one Jacobian and one LU decomposition of an 8x8 matrix
+//! per step, six linear solves and six right-hand sides, all on the stack (`SMatrix`), so a
+//! step allocates nothing and is deterministic bit for bit. The co-simulation grid already
+//! forces a step boundary every controller sample (5 ms), and at that length a 4th-order
+//! L-stable method usually takes the interval in one or two steps at rtol 1e-6, where
+//! second-order implicit methods (TR-BDF2, Rosenbrock23) need about ten times more steps. The
+//! general-purpose crates were weighed: they work on heap vectors and dynamic matrices (an
+//! allocation per step at this size) and do not land exactly on a communication point without
+//! re-initialisation; for 8 states a 100-line method with an analytic Jacobian is smaller,
+//! faster and easier to audit. Its order and stability are tested below against analytic
+//! solutions.
+
+use nalgebra::{Const, DimMin, SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// A first-order ODE system dy/dt = f(t, y) with an analytic Jacobian.
+pub trait OdeSystem<const N: usize> {
+    /// f(t, y).
+    fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
+    /// (df/dy, df/dt) at (t, y).
+    fn jacobian(&self, t: f64, y: &SVector<f64, N>) -> (SMatrix<f64, N, N>, SVector<f64, N>);
+}
+
+/// Error control: a step is accepted when the embedded error e satisfies
+/// sqrt(mean((e_i / (atol_i + rtol max(|y_i|, |y_new_i|)))^2)) <= 1.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tolerance<const N: usize> {
+    pub rtol: f64,
+    pub atol: SVector<f64, N>,
+}
+
+/// Why an integration stopped short of its end time.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum SolverError {
+    /// The step size fell below the resolution of the time axis.
+    StepTooSmall { t: f64, h: f64 },
+    /// More steps than [`Rodas::max_steps`] within one call.
+    TooManySteps { t: f64, steps: u32 },
+    /// The Newton matrix was singular or the state became non-finite and could not be
+    /// recovered by smaller steps.
+    NonFinite { t: f64 },
+}
+
+impl std::fmt::Display for SolverError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::StepTooSmall { t, h } => write!(f, "integrator step size {h:e} s too small at t = {t} s"),
+            Self::TooManySteps { t, steps } => {
+                write!(f, "integrator needed more than {steps} steps in one call, stopped at t = {t} s")
+            }
+            Self::NonFinite { t } => write!(f, "state became non-finite at t = {t} s"),
+        }
+    }
+}
+
+/// Step counters, for benchmarks and diagnostics.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Stats {
+    pub accepted: u64,
+    pub rejected: u64,
+}
+
+/// RODAS with its step-size memory: the proposed next step carries over between calls, so a
+/// sequence of co-simulation steps costs the same as one long integration with landings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Rodas {
+    /// Proposed size of the next step [s]; 0 means "choose one".
+    pub h_next: f64,
+    /// Upper bound on the step size [s].
+    pub h_max: f64,
+    /// Bound on the work of one [`Rodas::integrate`] call (accepted plus rejected steps).
+    pub max_steps: u32,
+    pub stats: Stats,
+}
+
+impl Default for Rodas {
+    fn default() -> Self {
+        Self { h_next: 0.0, h_max: f64::INFINITY, max_steps: 100_000, stats: Stats::default() }
+    }
+}
+
+// Coefficients of RODAS (Hairer & Wanner, ROCOE METH = 1), in the transformed form where the
+// stage unknowns k_i are increments of y.
+const GAMMA: f64 = 0.25;
+const C2: f64 = 0.386;
+const C3: f64 = 0.21;
+const C4: f64 = 0.63;
+const D1: f64 = 0.25;
+const D2: f64 = -0.1043;
+const D3: f64 = 0.1035;
+const D4: f64 = -0.362_000_000_000_002_3e-1;
+const A21: f64 = 1.544;
+const A31: f64 = 0.946_678_528_081_582_6;
+const A32: f64 = 0.255_701_169_898_328_4;
+const A41: f64 = 3.314_825_187_068_521;
+const A42: f64 = 2.896_124_015_972_201;
+const A43: f64 = 0.998_641_913_997_781_7;
+const A51: f64 = 1.221_224_509_226_641;
+const A52: f64 = 6.019_134_481_288_629;
+const A53: f64 = 12.537_083_329_320_87;
+const A54: f64 = -0.687_886_036_105_895;
+const C21: f64 = -5.6688;
+const C31: f64 = -2.430_093_356_833_875;
+const C32: f64 = -0.206_359_915_709_191_5;
+const C41: f64 = -0.107_352_905_815_137_5;
+const C42: f64 = -9.594_562_251_023_355;
+const C43: f64 = -20.470_286_148_096_16;
+const C51: f64 = 7.496_443_313_967_647;
+const C52: f64 = -10.246_804_314_643_52;
+const C53: f64 = -33.999_903_528_199_05;
+const C54: f64 = 11.708_908_932_061_6;
+const C61: f64 = 8.083_246_795_921_522;
+const C62: f64 = -7.981_132_988_064_893;
+const C63: f64 = -31.521_594_328_743_71;
+const C64: f64 = 16.319_305_431_231_36;
+const C65: f64 = -6.058_818_238_834_054;
+
+/// Step-size controller: h_new = h * clamp(SAFETY * err^(-1/4), FAC_MIN, FAC_MAX).
+const SAFETY: f64 = 0.9;
+const FAC_MIN: f64 = 0.2;
+const FAC_MAX: f64 = 6.0;
+
+impl Rodas {
+    /// Integrates `y` from `t0` to exactly `t1` (the last step is shortened to land on it).
+    /// On error `y` holds the state at the returned time of the last accepted step.
+    pub fn integrate<const N: usize, S: OdeSystem<N>>(
+        &mut self,
+        sys: &S,
+        t0: f64,
+        t1: f64,
+        y: &mut SVector<f64, N>,
+        tol: &Tolerance<N>,
+    ) -> Result<(), (f64, SolverError)>
+    where
+        Const<N>: DimMin<Const<N>, Output = Const<N>>,
+    {
+        let mut t = t0;
+        if t1 <= t0 {
+            return Ok(());
+        }
+        if !(self.h_next > 0.0) {
+            self.h_next = (1e-4f64).min(t1 - t0);
+        }
+        let mut steps = 0u32;
+        let mut last_failed = false;
+        while t < t1 {
+            if steps >= self.max_steps {
+                return Err((t, SolverError::TooManySteps { t, steps }));
+            }
+            steps += 1;
+            let remaining = t1 - t;
+            let mut h = self.h_next.min(self.h_max);
+            // Land exactly on t1; avoid leaving a sliver shorter than 1 % of a step.
+            let landing = h >= remaining * 0.99;
+            if landing {
+                h = remaining;
+            }
+            if h <= 16.0 * f64::EPSILON * t.abs().max(1.0) {
+                return Err((t, SolverError::StepTooSmall { t, h }));
+            }
+            match self.step(sys, t, h, y, tol) {
+                Some((y_new, err)) if err <= 1.0 => {
+                    *y = y_new;
+                    t = if landing { t1 } else { t + h };
+                    self.stats.accepted += 1;
+                    let mut fac = (SAFETY * err.powf(-0.25)).clamp(FAC_MIN, FAC_MAX);
+                    if last_failed {
+                        fac = fac.min(1.0);
+                    }
+                    last_failed = false;
+                    // A landing step may be much shorter than the controller would choose; do
+                    // not let it shrink the step proposed for the next call.
+                    let h_ctrl = h * fac;
+                    self.h_next = if landing { h_ctrl.max(self.h_next) } else { h_ctrl };
+                }
+                Some((_, err)) => {
+                    self.stats.rejected += 1;
+                    last_failed = true;
+                    self.h_next = h * (SAFETY * err.powf(-0.25)).clamp(FAC_MIN, 1.0);
+                }
+                None => {
+                    self.stats.rejected += 1;
+                    last_failed = true;
+                    self.h_next = h * FAC_MIN;
+                    if self.h_next <= 16.0 * f64::EPSILON * t.abs().max(1.0) {
+                        return Err((t, SolverError::NonFinite { t }));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// One RODAS step of size `h`: the new state and the scaled error norm, or `None` when
+    /// the linear system is singular or the result is not finite.
+    fn step<const N: usize, S: OdeSystem<N>>(
+        &self,
+        sys: &S,
+        t: f64,
+        h: f64,
+        y: &SVector<f64, N>,
+        tol: &Tolerance<N>,
+    ) -> Option<(SVector<f64, N>, f64)>
+    where
+        Const<N>: DimMin<Const<N>, Output = Const<N>>,
+    {
+        let (jac, dfdt) = sys.jacobian(t, y);
+        let w = SMatrix::<f64, N, N>::identity() * (1.0 / (GAMMA * h)) - jac;
+        let lu = w.lu();
+        let solve = |b: SVector<f64, N>| lu.solve(&b);
+        let inv_h = 1.0 / h;
+
+        let f0 = sys.rhs(t, y);
+        let k1 = solve(f0 + dfdt * (h * D1))?;
+        let f2 = sys.rhs(t + C2 * h, &(y + k1 * A21));
+        let k2 = solve(f2 + dfdt * (h * D2) + k1 * (C21 * inv_h))?;
+        let f3 = sys.rhs(t + C3 * h, &(y + k1 * A31 + k2 * A32));
+        let k3 = solve(f3 + dfdt * (h * D3) + (k1 * C31 + k2 * C32) * inv_h)?;
+        let f4 = sys.rhs(t + C4 * h, &(y + k1 * A41 + k2 * A42 + k3 * A43));
+        let k4 = solve(f4 + dfdt * (h * D4) + (k1 * C41 + k2 * C42 + k3 * C43) * inv_h)?;
+        let y5 = y + k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54;
+        let f5 = sys.rhs(t + h, &y5);
+        let k5 = solve(f5 + (k1 * C51 + k2 * C52 + k3 * C53 + k4 * C54) * inv_h)?;
+        let y6 = y5 + k5; // embedded order-3 solution
+        let f6 = sys.rhs(t + h, &y6);
+        let k6 = solve(f6 + (k1 * C61 + k2 * C62 + k3 * C63 + k4 * C64 + k5 * C65) * inv_h)?;
+        let y_new = y6 + k6;
+
+        let mut sum = 0.0;
+        for i in 0..N {
+            let sc = tol.atol[i] + tol.rtol * y[i].abs().max(y_new[i].abs());
+            let e = k6[i] / sc;
+            sum += e * e;
+        }
+        let err = (sum / N as f64).sqrt();
+        if !err.is_finite() || !y_new.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        Some((y_new, err))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix2, Vector2};
+
+    /// Prothero-Robinson: y' = lambda (y - phi(t)) + phi'(t), non-autonomous, exact solution
+    /// y = phi(t) from y(0) = phi(0), stiff for lambda << 0.
+    struct ProtheroRobinson {
+        lambda: f64,
+    }
+    fn phi(t: f64) -> Vector2<f64> {
+        Vector2::new(t.sin(), (2.0 * t).cos())
+    }
+    fn dphi(t: f64) -> Vector2<f64> {
+        Vector2::new(t.cos(), -2.0 * (2.0 * t).sin())
+    }
+    fn ddphi(t: f64) -> Vector2<f64> {
+        Vector2::new(-t.sin(), -4.0 * (2.0 * t).cos())
+    }
+    impl OdeSystem<2> for ProtheroRobinson {
+        fn rhs(&self, t: f64, y: &Vector2<f64>) -> Vector2<f64> {
+            (y - phi(t)) * self.lambda + dphi(t)
+        }
+        fn jacobian(&self, t: f64, _y: &Vector2<f64>) -> (Matrix2<f64>, Vector2<f64>) {
+            (Matrix2::identity() * self.lambda, -dphi(t) * self.lambda + ddphi(t))
+        }
+    }
+
+    /// The Brusselator, a nonlinear oscillator; reference from a very fine run.
+    struct Brusselator;
+    impl OdeSystem<2> for Brusselator {
+        fn rhs(&self, _t: f64, y: &Vector2<f64>) -> Vector2<f64> {
+            Vector2::new(1.0 + y[0] * y[0] * y[1] - 4.0 * y[0], 3.0 * y[0] - y[0] * y[0] * y[1])
+        }
+        fn jacobian(&self, _t: f64, y: &Vector2<f64>) -> (Matrix2<f64>, Vector2<f64>) {
+            (
+                Matrix2::new(2.0 * y[0] * y[1] - 4.0, y[0] * y[0], 3.0 - 2.0 * y[0] * y[1], -y[0] * y[0]),
+                Vector2::zeros(),
+            )
+        }
+    }
+
+    fn fixed_steps<S: OdeSystem<2>>(sys: &S, n: usize, t1: f64, y0: Vector2<f64>) -> Vector2<f64> {
+        let mut y = y0;
+        let h = t1 / n as f64;
+        let tol = Tolerance { rtol: 1e300, atol: Vector2::repeat(1e300) }; // never reject
+        let mut r = Rodas::default();
+        for k in 0..n {
+            r.h_next = h;
+            r.integrate(sys, k as f64 * h, (k + 1) as f64 * h, &mut y, &tol).unwrap();
+        }
+        y
+    }
+
+    #[test]
+    fn order_four_on_a_nonlinear_problem() {
+        let y0 = Vector2::new(1.5, 3.0);
+        let reference = fixed_steps(&Brusselator, 40_000, 2.0, y0);
+        let errors: Vec<f64> =
+            [40, 80, 160].iter().map(|&n| (fixed_steps(&Brusselator, n, 2.0, y0) - reference).norm()).collect();
+        for w in errors.windows(2) {
+            let order = (w[0] / w[1]).log2();
+            assert!(order > 3.7 && order < 4.6, "observed order {order} (errors {errors:?})");
+        }
+    }
+
+    #[test]
+    fn stiff_prothero_robinson_stays_on_the_smooth_solution() {
+        // lambda h = -1e6: an L-stable, stiffly accurate method damps the transient completely
+        // and follows phi(t) with the non-stiff accuracy.
+        let sys = ProtheroRobinson { lambda: -1e7 };
+        let y = fixed_steps(&sys, 10, 1.0, phi(0.0) + Vector2::new(1.0, -1.0));
+        assert!((y - phi(1.0)).norm() < 1e-6, "error {}", (y - phi(1.0)).norm());
+    }
+
+    #[test]
+    fn adaptive_steps_meet_the_tolerance_and_land_exactly() {
+        let sys = ProtheroRobinson { lambda: -50.0 };
+        let mut y = phi(0.0);
+        let mut r = Rodas::default();
+        let tol = Tolerance { rtol: 1e-8, atol: Vector2::repeat(1e-10) };
+        let mut t = 0.0;
+        for k in 1..=7 {
+            let t1 = k as f64 * 0.3;
+            r.integrate(&sys, t, t1, &mut y, &tol).unwrap();
+            t = t1;
+        }
+        assert!((y - phi(2.1)).norm() < 1e-8, "error {}", (y - phi(2.1)).norm());
+        assert!(r.stats.accepted > 7);
+    }
+
+    #[test]
+    fn work_is_bounded() {
+        let sys = ProtheroRobinson { lambda: -50.0 };
+        let mut y = phi(0.0);
+        let mut r = Rodas { max_steps: 5, ..Default::default() };
+        let tol = Tolerance { rtol: 1e-12, atol: Vector2::repeat(1e-14) };
+        let err = r.integrate(&sys, 0.0, 100.0, &mut y, &tol).unwrap_err();
+        assert!(matches!(err.1, SolverError::TooManySteps { .. }));
+    }
+}

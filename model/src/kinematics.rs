@@ -1,0 +1,202 @@
+//! Frames, rotations and unbalance torques (eqs 1-7).
+//!
+//! Base B (x forward, y starboard, z down), azimuth gimbal A (rotated by psi about z_B),
+//! elevation gimbal E (rotated by theta about y_A). `R_X^Y` maps X coordinates into Y
+//! coordinates. The base acceleration `a_B` includes gravity (`[0, 0, g]` at rest).
+
+use crate::params::UnbalanceParams;
+use nalgebra::{Matrix3, RowVector3, Vector3};
+
+/// R_B^A(psi), eq 1.
+pub fn rot_base_to_azimuth(psi: f64) -> Matrix3<f64> {
+    let (s, c) = psi.sin_cos();
+    Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0)
+}
+
+/// R_A^E(theta), eq 2.
+pub fn rot_azimuth_to_elevation(theta: f64) -> Matrix3<f64> {
+    let (s, c) = theta.sin_cos();
+    Matrix3::new(c, 0.0, -s, 0.0, 1.0, 0.0, s, 0.0, c)
+}
+
+/// R_B^E(psi, theta) = R_A^E R_B^A, written out as eq 3.
+pub fn rot_base_to_elevation(psi: f64, theta: f64) -> Matrix3<f64> {
+    let (sp, cp) = psi.sin_cos();
+    let (st, ct) = theta.sin_cos();
+    Matrix3::new(cp * ct, ct * sp, -st, -sp, cp, 0.0, cp * st, sp * st, ct)
+}
+
+/// d R_B^A / d psi.
+fn d_rot_base_to_azimuth(psi: f64) -> Matrix3<f64> {
+    let (s, c) = psi.sin_cos();
+    Matrix3::new(-s, c, 0.0, -c, -s, 0.0, 0.0, 0.0, 0.0)
+}
+
+/// d R_A^E / d theta.
+fn d_rot_azimuth_to_elevation(theta: f64) -> Matrix3<f64> {
+    let (s, c) = theta.sin_cos();
+    Matrix3::new(-s, 0.0, -c, 0.0, 0.0, 0.0, c, 0.0, -s)
+}
+
+/// Unbalance torques about the two joint axes [N.m], and their partial derivatives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UnbalanceTorques {
+    /// T_Az of eq 7, about z_A.
+    pub az: f64,
+    /// T_Ey of eq 6, about y_E.
+    pub el: f64,
+    /// d(az, el)/d psi.
+    pub d_psi: [f64; 2],
+    /// d(az, el)/d theta.
+    pub d_theta: [f64; 2],
+    /// d az / d a_B and d el / d a_B (the torques are linear in a_B).
+    pub d_a_az: RowVector3<f64>,
+    pub d_a_el: RowVector3<f64>,
+}
+
+impl UnbalanceParams {
+    /// Row vector e with T_Ey = m_E e . a_E, from (r_E x a_E)_y = r_Ez a_Ex - r_Ex a_Ez (eq 6).
+    fn elevation_lever(&self) -> RowVector3<f64> {
+        RowVector3::new(self.r_e.z, 0.0, -self.r_e.x) * self.m_e
+    }
+
+    /// First moment p = m_A r_A + m_E r_EA(theta) in A coordinates, r_EA = (R_A^E)^T r_E,
+    /// and its derivative with respect to theta.
+    fn azimuth_moment(&self, theta: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let p = self.r_a * self.m_a + rot_azimuth_to_elevation(theta).transpose() * self.r_e * self.m_e;
+        let dp = d_rot_azimuth_to_elevation(theta).transpose() * self.r_e * self.m_e;
+        (p, dp)
+    }
+
+    /// Unbalance torques at joint angles (psi, theta) [rad] under base acceleration `a_b`
+    /// [m/s2, base frame, gravity included]: eqs 4-7.
+    pub fn torques(&self, psi: f64, theta: f64, a_b: &Vector3<f64>) -> UnbalanceTorques {
+        let r_ba = rot_base_to_azimuth(psi);
+        let dr_ba = d_rot_base_to_azimuth(psi);
+        let r_ae = rot_azimuth_to_elevation(theta);
+        let dr_ae = d_rot_azimuth_to_elevation(theta);
+        let a_a = r_ba * a_b; // eq 4
+        let da_a = dr_ba * a_b;
+
+        // Elevation, eq 6: T = m_E e . (R_A^E R_B^A a_B).
+        let e = self.elevation_lever();
+        let el = (e * r_ae * a_a)[0];
+        let d_a_el = e * r_ae * r_ba;
+
+        // Azimuth, eq 7: T = (p x a_A)_z = w . a_A with w = (-p_y, p_x, 0).
+        let (p, dp) = self.azimuth_moment(theta);
+        let w = RowVector3::new(-p.y, p.x, 0.0);
+        let dw = RowVector3::new(-dp.y, dp.x, 0.0);
+        let az = (w * a_a)[0];
+
+        UnbalanceTorques {
+            az,
+            el,
+            d_psi: [(w * da_a)[0], (e * r_ae * da_a)[0]],
+            d_theta: [(dw * a_a)[0], (e * dr_ae * a_a)[0]],
+            d_a_az: w * r_ba,
+            d_a_el,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    const ANGLES: [f64; 7] = [-3.0, -1.2, -0.3, 0.0, 0.4, 1.5, 2.9];
+
+    #[test]
+    fn eq3_is_the_product_of_eqs_1_and_2_and_rotations_are_orthonormal() {
+        for &psi in &ANGLES {
+            for &theta in &ANGLES {
+                let product = rot_azimuth_to_elevation(theta) * rot_base_to_azimuth(psi);
+                let r = rot_base_to_elevation(psi, theta);
+                assert!((product - r).norm() < 1e-15, "eq 3 differs from R_A^E R_B^A");
+                for m in [rot_base_to_azimuth(psi), rot_azimuth_to_elevation(theta), r] {
+                    assert!((m.transpose() * m - Matrix3::identity()).norm() < 1e-15);
+                    assert!((m.determinant() - 1.0).abs() < 1e-15);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn positive_angles_turn_right_and_up() {
+        // Azimuth right for positive psi: the forward axis x_A points to starboard (+y_B).
+        let x_a_in_b = rot_base_to_azimuth(PI / 2.0).transpose() * Vector3::x();
+        assert!((x_a_in_b - Vector3::y()).norm() < 1e-15);
+        // Elevation up for positive theta: x_E points up, i.e. to -z_B (z down).
+        let x_e_in_b = rot_base_to_elevation(0.0, PI / 2.0).transpose() * Vector3::x();
+        assert!((x_e_in_b + Vector3::z()).norm() < 1e-15);
+    }
+
+    #[test]
+    fn gravity_gives_eq_15() {
+        let g = 9.81;
+        let u = UnbalanceParams { m_e: 3.0, r_e: Vector3::new(1.3e-3, 0.7e-3, 2.1e-3), ..Default::default() };
+        for &psi in &ANGLES {
+            for &theta in &ANGLES {
+                let t = u.torques(psi, theta, &Vector3::new(0.0, 0.0, g));
+                let eq15 = -u.m_e * g * (u.r_e.z * theta.sin() + u.r_e.x * theta.cos());
+                assert!((t.el - eq15).abs() < 1e-15, "eq 15 at theta={theta}");
+                // Gravity is along the azimuth axis: it exerts no azimuth torque.
+                assert!(t.az.abs() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn azimuth_torque_is_the_cross_product_of_eq_7() {
+        let u = UnbalanceParams {
+            m_e: 3.0,
+            r_e: Vector3::new(1e-3, -2e-3, 3e-3),
+            m_a: 5.0,
+            r_a: Vector3::new(-4e-3, 5e-3, 1e-3),
+        };
+        let a_b = Vector3::new(1.5, -2.0, 9.81 + 3.0);
+        for &psi in &ANGLES {
+            for &theta in &ANGLES {
+                let a_a = rot_base_to_azimuth(psi) * a_b;
+                let r_ea = rot_azimuth_to_elevation(theta).transpose() * u.r_e;
+                let expected = (u.r_a.cross(&(a_a * u.m_a))).z + (r_ea.cross(&(a_a * u.m_e))).z;
+                let a_e = rot_base_to_elevation(psi, theta) * a_b;
+                let expected_el = u.r_e.cross(&(a_e * u.m_e)).y;
+                let t = u.torques(psi, theta, &a_b);
+                assert!((t.az - expected).abs() < 1e-15);
+                assert!((t.el - expected_el).abs() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn partial_derivatives_match_central_differences() {
+        let u = UnbalanceParams {
+            m_e: 3.0,
+            r_e: Vector3::new(1e-3, -2e-3, 3e-3),
+            m_a: 5.0,
+            r_a: Vector3::new(-4e-3, 5e-3, 1e-3),
+        };
+        let a = Vector3::new(1.5, -2.0, 12.0);
+        let (psi, theta) = (0.7, -0.4);
+        let h = 1e-6;
+        let t = u.torques(psi, theta, &a);
+        let dp = |f: &dyn Fn(&UnbalanceTorques) -> f64, p: f64, q: f64, aa: Vector3<f64>| f(&u.torques(p, q, &aa));
+        let az = |t: &UnbalanceTorques| t.az;
+        let el = |t: &UnbalanceTorques| t.el;
+        for (k, f) in [az, el].iter().enumerate() {
+            let d_psi = (dp(f, psi + h, theta, a) - dp(f, psi - h, theta, a)) / (2.0 * h);
+            let d_theta = (dp(f, psi, theta + h, a) - dp(f, psi, theta - h, a)) / (2.0 * h);
+            assert!((d_psi - t.d_psi[k]).abs() < 1e-9);
+            assert!((d_theta - t.d_theta[k]).abs() < 1e-9);
+            for i in 0..3 {
+                let mut ap = a;
+                ap[i] += 1.0;
+                let slope = dp(f, psi, theta, ap) - dp(f, psi, theta, a);
+                let analytic = if k == 0 { t.d_a_az[i] } else { t.d_a_el[i] };
+                assert!((slope - analytic).abs() < 1e-15);
+            }
+        }
+    }
+}

@@ -1,0 +1,145 @@
+//! Physical parameters of the double gimbal, with the paper's Table I as defaults.
+//!
+//! Units are SI and named in each field's doc. Both axes default to Table I (the paper's
+//! elevation gimbal); the azimuth inertia defaults to 0.08 kg.m2 as the interface contract says.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// LuGre friction parameters (eqs 10-12) of one joint.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LuGreParams {
+    /// `false` switches friction off entirely: no torque, the bristle state is frozen.
+    pub enabled: bool,
+    /// Coulomb friction torque T_c [N.m].
+    pub t_c: f64,
+    /// Stribeck (static) friction torque T_s [N.m].
+    pub t_s: f64,
+    /// Stribeck velocity omega_s [rad/s].
+    pub omega_s: f64,
+    /// Bristle stiffness sigma_0 [N.m/rad].
+    pub sigma_0: f64,
+    /// Bristle damping sigma_1 [N.m.s/rad].
+    pub sigma_1: f64,
+    /// Viscous friction sigma_2 [N.m.s/rad].
+    pub sigma_2: f64,
+    /// Use the velocity-dependent damping sigma_1(v) = sigma_1 exp(-(v/v_d)^2) instead of a
+    /// constant sigma_1. Off by default, so the default reproduces the paper.
+    pub velocity_dependent_damping: bool,
+    /// Decay velocity v_d [rad/s] of the velocity-dependent damping.
+    pub v_d: f64,
+}
+
+impl Default for LuGreParams {
+    /// Table I.
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            t_c: 0.03,
+            t_s: 0.0664,
+            omega_s: 0.05,
+            sigma_0: 328.0,
+            sigma_1: 2.97,
+            sigma_2: 0.0644,
+            velocity_dependent_damping: false,
+            v_d: 0.05,
+        }
+    }
+}
+
+/// One direct-drive axis: DC motor (eq 9) on a rigid load (eq 8) with LuGre friction.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AxisParams {
+    /// Moment of inertia about the joint axis J [kg.m2].
+    pub j: f64,
+    /// Motor torque constant k_t [N.m/A].
+    pub k_t: f64,
+    /// Back-EMF constant k_e [V.s/rad].
+    pub k_e: f64,
+    /// Armature resistance R [Ohm].
+    pub r: f64,
+    /// Armature inductance L [H].
+    pub l: f64,
+    pub friction: LuGreParams,
+}
+
+impl Default for AxisParams {
+    /// Table I.
+    fn default() -> Self {
+        Self { j: 0.0455, k_t: 0.284, k_e: 0.284, r: 16.5, l: 6.3e-3, friction: LuGreParams::default() }
+    }
+}
+
+impl AxisParams {
+    /// Electrical time constant L/R [s].
+    pub fn electrical_time_constant(&self) -> f64 {
+        self.l / self.r
+    }
+}
+
+/// Static mass unbalance (eqs 6-7).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UnbalanceParams {
+    /// Mass of the elevation gimbal with payload m_E [kg].
+    pub m_e: f64,
+    /// Centre-of-mass offset of the elevation gimbal r_E, in E coordinates [m].
+    pub r_e: Vector3<f64>,
+    /// Mass of the azimuth gimbal m_A [kg].
+    pub m_a: f64,
+    /// Centre-of-mass offset of the azimuth gimbal r_A, in A coordinates [m].
+    pub r_a: Vector3<f64>,
+}
+
+impl Default for UnbalanceParams {
+    fn default() -> Self {
+        Self { m_e: 3.0, r_e: Vector3::new(1e-3, 0.0, 2e-3), m_a: 5.0, r_a: Vector3::zeros() }
+    }
+}
+
+/// Initial joint angles and inertial rates of the plant.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct InitialState {
+    /// Azimuth angle psi_0 [rad].
+    pub psi: f64,
+    /// Elevation angle theta_0 [rad].
+    pub theta: f64,
+    /// Azimuth inertial rate [rad/s].
+    pub omega_az: f64,
+    /// Elevation inertial rate [rad/s].
+    pub omega_el: f64,
+}
+
+/// Standard gravity used by the paper [m/s2].
+pub const STANDARD_GRAVITY: f64 = 9.81;
+
+/// Everything that defines the plant.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlantParams {
+    pub az: AxisParams,
+    pub el: AxisParams,
+    pub unbalance: UnbalanceParams,
+    /// Gravity g [m/s2]; used to relate accelerations to the fit of eq 17.
+    pub g: f64,
+    pub initial: InitialState,
+}
+
+impl Default for PlantParams {
+    fn default() -> Self {
+        Self {
+            az: AxisParams { j: 0.08, ..AxisParams::default() },
+            el: AxisParams::default(),
+            unbalance: UnbalanceParams::default(),
+            g: STANDARD_GRAVITY,
+            initial: InitialState::default(),
+        }
+    }
+}
+
+impl PlantParams {
+    /// The eq 17 coefficients (A, B) [V] of the elevation axis that these parameters imply,
+    /// with the erratum of the interface contract: A = m_E g r_Ez R/k_t, B = m_E g r_Ex R/k_t.
+    pub fn elevation_unbalance_coefficients(&self) -> (f64, f64) {
+        let scale = self.unbalance.m_e * self.g * self.el.r / self.el.k_t;
+        (scale * self.unbalance.r_e.z, scale * self.unbalance.r_e.x)
+    }
+}

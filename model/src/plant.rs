@@ -1,0 +1,380 @@
+//! The double-gimbal plant: two direct-drive axes (eqs 8-9) with LuGre friction (eqs 10-12)
+//! and static unbalance (eqs 4-7), driven by voltages and the carrier's motion.
+//!
+//! Per axis, Omega is the inertial rate (what the gyro measures) and v the joint rate that
+//! friction and back-EMF see (interface contract):
+//! J dOmega/dt = k_t i + T_bal - T_f(v),  L di/dt = u - R i - k_e v,
+//! v_az = Omega_az - w_Bz,  v_el = Omega_el - (R_B^A w_B)_y,  dpsi/dt = v_az,  dtheta/dt = v_el.
+
+use crate::carrier::{CarrierMotion, CarrierState};
+use crate::friction::FrictionEval;
+use crate::integrator::{OdeSystem, Rodas, SolverError, Tolerance};
+use crate::params::{AxisParams, PlantParams};
+use nalgebra::{RowVector3, SMatrix, SVector, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Number of plant states.
+pub const N_STATES: usize = 8;
+/// The plant state vector, laid out as [`index`] says.
+pub type State = SVector<f64, N_STATES>;
+
+/// Positions in [`State`].
+pub mod index {
+    /// Azimuth angle psi [rad].
+    pub const PSI: usize = 0;
+    /// Azimuth inertial rate [rad/s].
+    pub const OMEGA_AZ: usize = 1;
+    /// Azimuth current [A].
+    pub const I_AZ: usize = 2;
+    /// Azimuth LuGre bristle state [rad].
+    pub const Z_AZ: usize = 3;
+    /// Elevation angle theta [rad].
+    pub const THETA: usize = 4;
+    /// Elevation inertial rate [rad/s].
+    pub const OMEGA_EL: usize = 5;
+    /// Elevation current [A].
+    pub const I_EL: usize = 6;
+    /// Elevation LuGre bristle state [rad].
+    pub const Z_EL: usize = 7;
+}
+use index::*;
+
+/// Motor voltages [V] applied to the azimuth and elevation drives.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Voltages {
+    pub az: f64,
+    pub el: f64,
+}
+
+/// Everything the contract's plant outputs show.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlantOutputs {
+    /// Joint angles [rad].
+    pub psi: f64,
+    pub theta: f64,
+    /// Joint rates [rad/s].
+    pub psi_dot: f64,
+    pub theta_dot: f64,
+    /// Inertial rates, the gyro signals [rad/s].
+    pub omega_az: f64,
+    pub omega_el: f64,
+    /// Motor currents [A].
+    pub i_az: f64,
+    pub i_el: f64,
+    /// Unbalance torques (eqs 6-7) [N.m].
+    pub t_bal_az: f64,
+    pub t_bal_el: f64,
+    /// Friction torques (eq 12) [N.m].
+    pub t_fric_az: f64,
+    pub t_fric_el: f64,
+}
+
+/// Joint rates and how v_el depends on psi and w_B.
+struct JointRates {
+    v_az: f64,
+    v_el: f64,
+    /// d v_el / d psi.
+    dv_el_dpsi: f64,
+    /// d v_el / d w_B (d v_az / d w_B is (0, 0, -1)).
+    dv_el_dw: RowVector3<f64>,
+}
+
+fn joint_rates(x: &State, w_b: &Vector3<f64>) -> JointRates {
+    let (s, c) = x[PSI].sin_cos();
+    // (R_B^A w_B)_y = -sin(psi) w_x + cos(psi) w_y.
+    JointRates {
+        v_az: x[OMEGA_AZ] - w_b.z,
+        v_el: x[OMEGA_EL] + s * w_b.x - c * w_b.y,
+        dv_el_dpsi: c * w_b.x + s * w_b.y,
+        dv_el_dw: RowVector3::new(s, -c, 0.0),
+    }
+}
+
+/// The plant's right-hand side for fixed voltages and a carrier motion.
+pub struct PlantOde<'a, M> {
+    pub params: &'a PlantParams,
+    pub u: Voltages,
+    pub motion: &'a M,
+}
+
+/// One axis' contribution to f: (d angle, d Omega, d i, d z).
+fn axis_rhs(p: &AxisParams, u: f64, v: f64, i: f64, t_bal: f64, f: &FrictionEval) -> [f64; 4] {
+    [v, (p.k_t * i + t_bal - f.torque) / p.j, (u - p.r * i - p.k_e * v) / p.l, f.z_dot]
+}
+
+impl<M: CarrierMotion> PlantOde<'_, M> {
+    /// f(t, x) with the carrier value already evaluated.
+    fn rhs_at(&self, x: &State, carrier: &CarrierState) -> State {
+        let p = self.params;
+        let jr = joint_rates(x, &carrier.w_b);
+        let tb = p.unbalance.torques(x[PSI], x[THETA], &carrier.a_b);
+        let f_az = p.az.friction.evaluate(jr.v_az, x[Z_AZ]);
+        let f_el = p.el.friction.evaluate(jr.v_el, x[Z_EL]);
+        let az = axis_rhs(&p.az, self.u.az, jr.v_az, x[I_AZ], tb.az, &f_az);
+        let el = axis_rhs(&p.el, self.u.el, jr.v_el, x[I_EL], tb.el, &f_el);
+        State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]])
+    }
+}
+
+impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
+    fn rhs(&self, t: f64, x: &State) -> State {
+        self.rhs_at(x, &self.motion.at(t).0)
+    }
+
+    fn jacobian(&self, t: f64, x: &State) -> (SMatrix<f64, N_STATES, N_STATES>, State) {
+        let p = self.params;
+        let (carrier, rate) = self.motion.at(t);
+        let jr = joint_rates(x, &carrier.w_b);
+        let tb = p.unbalance.torques(x[PSI], x[THETA], &carrier.a_b);
+        let f_az = p.az.friction.evaluate(jr.v_az, x[Z_AZ]);
+        let f_el = p.el.friction.evaluate(jr.v_el, x[Z_EL]);
+        let mut jac = SMatrix::<f64, N_STATES, N_STATES>::zeros();
+
+        // Azimuth: v_az = Omega_az - w_Bz.
+        let (a, fa) = (&p.az, &f_az);
+        jac[(PSI, OMEGA_AZ)] = 1.0;
+        jac[(OMEGA_AZ, PSI)] = tb.d_psi[0] / a.j;
+        jac[(OMEGA_AZ, THETA)] = tb.d_theta[0] / a.j;
+        jac[(OMEGA_AZ, OMEGA_AZ)] = -fa.dtorque_dv / a.j;
+        jac[(OMEGA_AZ, I_AZ)] = a.k_t / a.j;
+        jac[(OMEGA_AZ, Z_AZ)] = -fa.dtorque_dz / a.j;
+        jac[(I_AZ, OMEGA_AZ)] = -a.k_e / a.l;
+        jac[(I_AZ, I_AZ)] = -a.r / a.l;
+        jac[(Z_AZ, OMEGA_AZ)] = fa.dz_dot_dv;
+        jac[(Z_AZ, Z_AZ)] = fa.dz_dot_dz;
+
+        // Elevation: v_el = Omega_el - (R_B^A(psi) w_B)_y also depends on psi.
+        let (e, fe, dv) = (&p.el, &f_el, jr.dv_el_dpsi);
+        jac[(THETA, OMEGA_EL)] = 1.0;
+        jac[(THETA, PSI)] = dv;
+        jac[(OMEGA_EL, PSI)] = (tb.d_psi[1] - fe.dtorque_dv * dv) / e.j;
+        jac[(OMEGA_EL, THETA)] = tb.d_theta[1] / e.j;
+        jac[(OMEGA_EL, OMEGA_EL)] = -fe.dtorque_dv / e.j;
+        jac[(OMEGA_EL, I_EL)] = e.k_t / e.j;
+        jac[(OMEGA_EL, Z_EL)] = -fe.dtorque_dz / e.j;
+        jac[(I_EL, PSI)] = -e.k_e / e.l * dv;
+        jac[(I_EL, OMEGA_EL)] = -e.k_e / e.l;
+        jac[(I_EL, I_EL)] = -e.r / e.l;
+        jac[(Z_EL, PSI)] = fe.dz_dot_dv * dv;
+        jac[(Z_EL, OMEGA_EL)] = fe.dz_dot_dv;
+        jac[(Z_EL, Z_EL)] = fe.dz_dot_dz;
+
+        // df/dt through the carrier's rates.
+        let dv_az_dt = -rate.w_b.z;
+        let dv_el_dt = (jr.dv_el_dw * rate.w_b)[0];
+        let dtb_az = (tb.d_a_az * rate.a_b)[0];
+        let dtb_el = (tb.d_a_el * rate.a_b)[0];
+        let dfdt = State::from([
+            dv_az_dt,
+            (dtb_az - fa.dtorque_dv * dv_az_dt) / a.j,
+            -a.k_e / a.l * dv_az_dt,
+            fa.dz_dot_dv * dv_az_dt,
+            dv_el_dt,
+            (dtb_el - fe.dtorque_dv * dv_el_dt) / e.j,
+            -e.k_e / e.l * dv_el_dt,
+            fe.dz_dot_dv * dv_el_dt,
+        ]);
+        (jac, dfdt)
+    }
+}
+
+/// Default relative tolerance of the plant integrator.
+pub const DEFAULT_RTOL: f64 = 1e-6;
+
+/// Absolute tolerances are rtol times these magnitudes: 1 rad, 0.1 rad/s, 0.1 A and, for the
+/// bristle state, T_c / sigma_0 (the deflection that carries the Coulomb torque).
+fn tolerance(params: &PlantParams, rtol: f64) -> Tolerance<N_STATES> {
+    let z_scale = |a: &AxisParams| {
+        let s = a.friction.t_c / a.friction.sigma_0;
+        if a.friction.enabled && s > 0.0 && s.is_finite() {
+            s
+        } else {
+            1e-4
+        }
+    };
+    let atol = State::from([1.0, 0.1, 0.1, z_scale(&params.az), 1.0, 0.1, 0.1, z_scale(&params.el)]) * rtol;
+    Tolerance { rtol, atol }
+}
+
+/// The plant with its time, state and integrator memory: everything needed to continue a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plant {
+    params: PlantParams,
+    time: f64,
+    state: State,
+    solver: Rodas,
+    tolerance: Tolerance<N_STATES>,
+}
+
+impl Plant {
+    /// The plant at time `t0` [s] in its initial state: angles and inertial rates from
+    /// `params.initial`, zero currents, and each bristle state at its steady value for the
+    /// initial joint rate under the carrier's angular rate `carrier.w_b`.
+    pub fn new(params: PlantParams, t0: f64, carrier: &CarrierState) -> Self {
+        let i = params.initial;
+        let mut x = State::zeros();
+        x[PSI] = i.psi;
+        x[THETA] = i.theta;
+        x[OMEGA_AZ] = i.omega_az;
+        x[OMEGA_EL] = i.omega_el;
+        let jr = joint_rates(&x, &carrier.w_b);
+        x[Z_AZ] = params.az.friction.steady_state_z(jr.v_az);
+        x[Z_EL] = params.el.friction.steady_state_z(jr.v_el);
+        Self { params, time: t0, state: x, solver: Rodas::default(), tolerance: tolerance(&params, DEFAULT_RTOL) }
+    }
+
+    pub fn params(&self) -> &PlantParams {
+        &self.params
+    }
+
+    /// Current time [s].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// Integrator step counters.
+    pub fn solver_stats(&self) -> crate::integrator::Stats {
+        self.solver.stats
+    }
+
+    /// Sets the integrator's relative tolerance (default [`DEFAULT_RTOL`]).
+    pub fn set_rtol(&mut self, rtol: f64) {
+        self.tolerance = tolerance(&self.params, rtol);
+    }
+
+    /// Bounds the integrator's work per [`Plant::advance`] call (accepted plus rejected steps).
+    pub fn set_max_steps(&mut self, max_steps: u32) {
+        self.solver.max_steps = max_steps;
+    }
+
+    /// The outputs at the current state under the carrier state `carrier`.
+    pub fn outputs(&self, carrier: &CarrierState) -> PlantOutputs {
+        let x = &self.state;
+        let p = &self.params;
+        let jr = joint_rates(x, &carrier.w_b);
+        let tb = p.unbalance.torques(x[PSI], x[THETA], &carrier.a_b);
+        PlantOutputs {
+            psi: x[PSI],
+            theta: x[THETA],
+            psi_dot: jr.v_az,
+            theta_dot: jr.v_el,
+            omega_az: x[OMEGA_AZ],
+            omega_el: x[OMEGA_EL],
+            i_az: x[I_AZ],
+            i_el: x[I_EL],
+            t_bal_az: tb.az,
+            t_bal_el: tb.el,
+            t_fric_az: p.az.friction.evaluate(jr.v_az, x[Z_AZ]).torque,
+            t_fric_el: p.el.friction.evaluate(jr.v_el, x[Z_EL]).torque,
+        }
+    }
+
+    /// Advances to `t1` [s] with voltages `u` held and the carrier following `motion`.
+    /// On error the plant stays at the last time the integrator reached, which the error
+    /// carries.
+    pub fn advance<M: CarrierMotion>(&mut self, t1: f64, u: Voltages, motion: &M) -> Result<(), (f64, SolverError)> {
+        let ode = PlantOde { params: &self.params, u, motion };
+        let result = self.solver.integrate(&ode, self.time, t1, &mut self.state, &self.tolerance);
+        match result {
+            Ok(()) => {
+                self.time = t1.max(self.time);
+                Ok(())
+            }
+            Err((t, e)) => {
+                self.time = t;
+                Err((t, e))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::carrier::Held;
+    use crate::params::UnbalanceParams;
+
+    struct Linear {
+        value: CarrierState,
+        rate: CarrierState,
+    }
+    impl CarrierMotion for Linear {
+        fn at(&self, t: f64) -> (CarrierState, CarrierState) {
+            let v = CarrierState { a_b: self.value.a_b + self.rate.a_b * t, w_b: self.value.w_b + self.rate.w_b * t };
+            (v, self.rate)
+        }
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences() {
+        let params = PlantParams {
+            unbalance: UnbalanceParams {
+                m_e: 3.0,
+                r_e: Vector3::new(1e-3, 5e-4, 2e-3),
+                m_a: 5.0,
+                r_a: Vector3::new(2e-3, -1e-3, 0.0),
+            },
+            ..Default::default()
+        };
+        let motion = Linear {
+            value: CarrierState { a_b: Vector3::new(1.0, -2.0, 11.0), w_b: Vector3::new(0.05, -0.03, 0.02) },
+            rate: CarrierState { a_b: Vector3::new(3.0, 1.0, -40.0), w_b: Vector3::new(0.2, 0.1, -0.3) },
+        };
+        let ode = PlantOde { params: &params, u: Voltages { az: 1.0, el: -2.0 }, motion: &motion };
+        let x = State::from([0.3, 0.21, 0.05, 4e-5, -0.4, -0.15, -0.02, -6e-5]);
+        let t = 0.7;
+        let (jac, dfdt) = ode.jacobian(t, &x);
+        for k in 0..N_STATES {
+            let h = if k == Z_AZ || k == Z_EL { 1e-10 } else { 1e-7 };
+            let mut xp = x;
+            let mut xm = x;
+            xp[k] += h;
+            xm[k] -= h;
+            let col = (ode.rhs(t, &xp) - ode.rhs(t, &xm)) / (2.0 * h);
+            for r in 0..N_STATES {
+                let scale = col[r].abs().max(jac[(r, k)].abs()).max(1.0);
+                assert!((col[r] - jac[(r, k)]).abs() < 1e-5 * scale, "J[{r},{k}]: fd {} vs {}", col[r], jac[(r, k)]);
+            }
+        }
+        let h = 1e-6;
+        let fd_t = (ode.rhs(t + h, &x) - ode.rhs(t - h, &x)) / (2.0 * h);
+        for r in 0..N_STATES {
+            assert!((fd_t[r] - dfdt[r]).abs() < 1e-5 * fd_t[r].abs().max(1.0), "df/dt[{r}]");
+        }
+    }
+
+    #[test]
+    fn starts_in_steady_sliding_at_the_initial_joint_rate() {
+        let mut params = PlantParams::default();
+        params.initial.omega_el = 0.2;
+        let carrier = CarrierState { w_b: Vector3::new(0.0, 0.05, 0.0), ..CarrierState::at_rest(9.81) };
+        let plant = Plant::new(params, 0.0, &carrier);
+        let out = plant.outputs(&carrier);
+        // v_el = 0.2 - 0.05: the friction torque is the steady curve eq 13 at that joint rate.
+        assert!((out.theta_dot - 0.15).abs() < 1e-15);
+        assert!((out.t_fric_el - params.el.friction.steady_state_torque(0.15)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn stall_current_balances_the_unbalance_torque() {
+        // Friction off, a constant voltage A sin(theta) + B cos(theta) at rest holds the
+        // elevation still: the erratum-corrected eqs 18-19.
+        let mut params = PlantParams::default();
+        params.el.friction.enabled = false;
+        params.az.friction.enabled = false;
+        params.initial.theta = 0.6;
+        let (a, b) = params.elevation_unbalance_coefficients();
+        let u = Voltages { az: 0.0, el: a * 0.6f64.sin() + b * 0.6f64.cos() };
+        let rest = Held(CarrierState::at_rest(9.81));
+        let mut plant = Plant::new(params, 0.0, &rest.0);
+        // Start with the stall current so there is no electrical transient.
+        plant.state[I_EL] = u.el / params.el.r;
+        plant.advance(1.0, u, &rest).unwrap();
+        assert!(plant.state[OMEGA_EL].abs() < 1e-12, "drifted at {}", plant.state[OMEGA_EL]);
+        assert!((plant.state[THETA] - 0.6).abs() < 1e-12);
+    }
+}
