@@ -1,0 +1,535 @@
+//! The C ABI: the types of `fmi2TypesPlatform.h`/`fmi2FunctionTypes.h` and the 34 exported
+//! FMI 2.0 Co-Simulation functions.
+//!
+//! Every function is a thin boundary: check the instance pointer, turn raw pointers into
+//! slices (NULL with length 0 is fine), catch panics, and forward to a safe method of
+//! [`Component`]. This module holds all the `unsafe` of the crate.
+#![allow(non_snake_case)]
+
+use std::any::Any;
+use std::ffi::{c_char, c_int, c_uint, c_void, CStr};
+use std::panic::{self, AssertUnwindSafe};
+use std::ptr;
+
+use crate::instance::{Component, Func};
+use crate::logging::{Category, Logger};
+use crate::registry;
+
+/// `fmi2Component`: a `Box<Box<dyn Component>>` from [`fmi2Instantiate`].
+pub type Fmi2Component = *mut c_void;
+/// `fmi2ComponentEnvironment`: the importer's, never dereferenced.
+pub type Fmi2ComponentEnvironment = *mut c_void;
+/// `fmi2FMUstate`: a `Box<Box<dyn Any>>` holding an instance's dynamic state.
+pub type Fmi2FMUstate = *mut c_void;
+pub type Fmi2ValueReference = c_uint;
+pub type Fmi2Real = f64;
+pub type Fmi2Integer = c_int;
+pub type Fmi2Boolean = c_int;
+pub type Fmi2String = *const c_char;
+pub type Fmi2Byte = c_char;
+/// `fmi2Type` (received as an int: an out-of-range enum from C must not be UB).
+pub type Fmi2Type = c_int;
+/// `fmi2StatusKind` (received as an int).
+pub type Fmi2StatusKind = c_int;
+
+pub const FMI2_CO_SIMULATION: Fmi2Type = 1;
+pub const STATUS_KIND_DO_STEP: Fmi2StatusKind = 0;
+pub const STATUS_KIND_PENDING: Fmi2StatusKind = 1;
+pub const STATUS_KIND_LAST_SUCCESSFUL_TIME: Fmi2StatusKind = 2;
+pub const STATUS_KIND_TERMINATED: Fmi2StatusKind = 3;
+
+/// `fmi2Status` (all of it: `Pending` is never returned, fmi2DoStep is synchronous).
+#[allow(dead_code)]
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fmi2Status {
+    OK = 0,
+    Warning = 1,
+    Discard = 2,
+    Error = 3,
+    Fatal = 4,
+    Pending = 5,
+}
+
+/// `fmi2CallbackLogger`: printf-like, hence variadic.
+pub type LoggerFn =
+    unsafe extern "C" fn(Fmi2ComponentEnvironment, Fmi2String, Fmi2Status, Fmi2String, Fmi2String, ...);
+
+/// `fmi2CallbackFunctions`.
+#[repr(C)]
+pub struct Fmi2CallbackFunctions {
+    pub logger: Option<LoggerFn>,
+    pub allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
+    pub free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
+    pub step_finished: Option<unsafe extern "C" fn(Fmi2ComponentEnvironment, Fmi2Status)>,
+    pub component_environment: Fmi2ComponentEnvironment,
+}
+
+type StateBox = Box<dyn Any>;
+
+fn panic_message(payload: &(dyn Any + Send)) -> &str {
+    payload
+        .downcast_ref::<&str>()
+        .copied()
+        .or_else(|| payload.downcast_ref::<String>().map(String::as_str))
+        .unwrap_or("unknown payload")
+}
+
+/// The common boundary of every function that takes an instance.
+fn call(c: Fmi2Component, func: Func, args: impl FnOnce() -> String, body: impl FnOnce(&mut dyn Component) -> Fmi2Status) -> Fmi2Status {
+    if c.is_null() {
+        return Fmi2Status::Error;
+    }
+    // SAFETY: a non-NULL fmi2Component is what fmi2Instantiate returned and has not been freed
+    // (FMI 2.0: calls on one instance are not concurrent).
+    let comp: &mut Box<dyn Component> = unsafe { &mut *c.cast::<Box<dyn Component>>() };
+    let result = panic::catch_unwind(AssertUnwindSafe(|| {
+        comp.logger().log(Category::Calls, || format!("{}({})", func.name(), args()));
+        body(comp.as_mut())
+    }));
+    match result {
+        Ok(status) => status,
+        Err(payload) => panic::catch_unwind(AssertUnwindSafe(|| comp.panicked(func, panic_message(&*payload))))
+            .unwrap_or(Fmi2Status::Fatal),
+    }
+}
+
+/// `n` elements at `p`; `None` for NULL with `n > 0`.
+///
+/// # Safety
+/// A non-NULL `p` points to `n` initialized elements valid for `'a`.
+unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+    match n {
+        0 => Some(&[]),
+        // SAFETY: guaranteed by the caller.
+        _ => (!p.is_null()).then(|| unsafe { std::slice::from_raw_parts(p, n) }),
+    }
+}
+
+/// # Safety
+/// A non-NULL `p` points to `n` writable elements valid for `'a`, aliased by nothing else.
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+    match n {
+        0 => Some(&mut []),
+        // SAFETY: guaranteed by the caller.
+        _ => (!p.is_null()).then(|| unsafe { std::slice::from_raw_parts_mut(p, n) }),
+    }
+}
+
+/// # Safety
+/// A non-NULL `p` is a NUL-terminated string valid for `'a`.
+unsafe fn c_str<'a>(p: *const c_char) -> Option<&'a CStr> {
+    // SAFETY: guaranteed by the caller.
+    (!p.is_null()).then(|| unsafe { CStr::from_ptr(p) })
+}
+
+fn null_argument(comp: &dyn Component, func: Func, what: &str) -> Fmi2Status {
+    comp.fail(func, &format!("{what} is NULL"))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetVersion() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2Instantiate(
+    instance_name: Fmi2String,
+    fmu_type: Fmi2Type,
+    fmu_guid: Fmi2String,
+    fmu_resource_location: Fmi2String,
+    functions: *const Fmi2CallbackFunctions,
+    _visible: Fmi2Boolean,
+    logging_on: Fmi2Boolean,
+) -> Fmi2Component {
+    panic::catch_unwind(|| {
+        // SAFETY: FMI 2.0: `functions` is NULL or the importer's callbacks (copied here), the
+        // strings are NULL or NUL-terminated and valid during the call.
+        let (callbacks, name, guid, resources) =
+            unsafe { (functions.as_ref(), c_str(instance_name), c_str(fmu_guid), c_str(fmu_resource_location)) };
+        let (logger, env) = callbacks.map_or((None, ptr::null_mut()), |f| (f.logger, f.component_environment));
+        let name = name.map(|n| n.to_string_lossy().into_owned()).filter(|n| !n.is_empty());
+        let log = |name: &str| Logger::new(logger, env, name, logging_on != 0);
+        let refuse = |message: String| {
+            log(name.as_deref().unwrap_or("gimbal-fmu")).error(&format!("fmi2Instantiate: {message}"));
+            ptr::null_mut()
+        };
+        if fmu_type != FMI2_CO_SIMULATION {
+            return refuse(format!("fmuType {fmu_type} requested; this FMU supports only fmi2CoSimulation (1)"));
+        }
+        let guid = guid.map(|g| g.to_string_lossy().into_owned()).unwrap_or_default();
+        let Some(entry) = registry::find(&guid) else {
+            let known: Vec<String> = registry::all().map(|e| format!("{} {}", e.model_identifier, (e.guid)())).collect();
+            return refuse(format!(
+                "unknown GUID '{guid}'; this binary implements: {}. Use the modelDescription.xml shipped with this binary",
+                if known.is_empty() { "nothing".to_owned() } else { known.join(", ") }
+            ));
+        };
+        let name = name.as_deref().unwrap_or(entry.model_identifier);
+        let comp = (entry.instantiate)(log(name));
+        comp.logger().log(Category::Events, || {
+            format!("fmi2Instantiate: {} instance '{name}', resources {resources:?}", entry.model_identifier)
+        });
+        Box::into_raw(Box::new(comp)).cast::<c_void>()
+    })
+    .unwrap_or(ptr::null_mut())
+}
+
+/// Accepted in every state (and with NULL), so an importer can always clean up.
+#[no_mangle]
+pub extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
+    if c.is_null() {
+        return;
+    }
+    // SAFETY: `c` came from fmi2Instantiate and is freed exactly once, here.
+    let comp = unsafe { Box::from_raw(c.cast::<Box<dyn Component>>()) };
+    // A panic while logging or dropping must not unwind into the importer; the memory is then leaked.
+    let _ = panic::catch_unwind(AssertUnwindSafe(move || {
+        comp.free_instance();
+        drop(comp);
+    }));
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetDebugLogging(
+    c: Fmi2Component,
+    logging_on: Fmi2Boolean,
+    n_categories: usize,
+    categories: *const Fmi2String,
+) -> Fmi2Status {
+    let func = Func::SetDebugLogging;
+    call(c, func, || format!("loggingOn={logging_on}, nCategories={n_categories}"), |comp| {
+        // SAFETY: FMI: `categories` holds `n_categories` strings.
+        let Some(pointers) = (unsafe { slice(categories, n_categories) }) else {
+            return null_argument(comp, func, "categories");
+        };
+        // SAFETY: each entry is NULL or a NUL-terminated string.
+        let names: Option<Vec<&CStr>> = pointers.iter().map(|&p| unsafe { c_str(p) }).collect();
+        match names {
+            Some(names) => comp.set_debug_logging(logging_on != 0, &names),
+            None => null_argument(comp, func, "a category name"),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetupExperiment(
+    c: Fmi2Component,
+    tolerance_defined: Fmi2Boolean,
+    tolerance: Fmi2Real,
+    start_time: Fmi2Real,
+    stop_time_defined: Fmi2Boolean,
+    stop_time: Fmi2Real,
+) -> Fmi2Status {
+    let args = || format!("toleranceDefined={tolerance_defined}, tolerance={tolerance}, startTime={start_time}, stopTimeDefined={stop_time_defined}, stopTime={stop_time}");
+    call(c, Func::SetupExperiment, args, |comp| {
+        comp.setup_experiment(
+            (tolerance_defined != 0).then_some(tolerance),
+            start_time,
+            (stop_time_defined != 0).then_some(stop_time),
+        )
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
+    call(c, Func::EnterInitializationMode, String::new, |comp| comp.enter_initialization_mode())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
+    call(c, Func::ExitInitializationMode, String::new, |comp| comp.exit_initialization_mode())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
+    call(c, Func::Terminate, String::new, |comp| comp.terminate())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
+    call(c, Func::Reset, String::new, |comp| comp.reset())
+}
+
+/// The boundary of the six get/set functions: `vr` and `value` each hold `nvr` elements.
+fn access<T, P: Copy>(
+    c: Fmi2Component,
+    func: Func,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: P,
+    to_slice: unsafe fn(P, usize) -> Option<T>,
+    body: impl FnOnce(&mut dyn Component, &[u32], T) -> Fmi2Status,
+) -> Fmi2Status {
+    call(c, func, || format!("nvr={nvr}"), |comp| {
+        // SAFETY: FMI: `vr` and `value` point to `nvr` elements.
+        match unsafe { (slice(vr, nvr), to_slice(value, nvr)) } {
+            (Some(vr), Some(value)) => body(comp, vr, value),
+            _ => comp.fail(func, &format!("vr or value is NULL with nvr = {nvr}")),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2Real) -> Fmi2Status {
+    access(c, Func::GetReal, vr, nvr, value, slice_mut, |comp, vr, value| comp.get_real(vr, value))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2Integer) -> Fmi2Status {
+    access(c, Func::GetInteger, vr, nvr, value, slice_mut, |comp, vr, value| comp.get_integer(vr, value))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2Boolean) -> Fmi2Status {
+    access(c, Func::GetBoolean, vr, nvr, value, slice_mut, |comp, vr, value| comp.get_boolean(vr, value))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetString(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2String) -> Fmi2Status {
+    access(c, Func::GetString, vr, nvr, value, slice_mut, |comp, vr, _| comp.string_access(Func::GetString, vr))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2Real) -> Fmi2Status {
+    access(c, Func::SetReal, vr, nvr, value, slice, |comp, vr, value| comp.set_real(vr, value))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2Integer) -> Fmi2Status {
+    access(c, Func::SetInteger, vr, nvr, value, slice, |comp, vr, value| comp.set_integer(vr, value))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2Boolean) -> Fmi2Status {
+    access(c, Func::SetBoolean, vr, nvr, value, slice, |comp, vr, value| comp.set_boolean(vr, value))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetString(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2String) -> Fmi2Status {
+    access(c, Func::SetString, vr, nvr, value, slice, |comp, vr, _| comp.string_access(Func::SetString, vr))
+}
+
+/// Store `state` in the importer's `fmi2FMUstate` slot, reusing the box it already holds.
+///
+/// # Safety
+/// `*slot` is NULL or an fmi2FMUstate from this library that has not been freed.
+unsafe fn store_state(slot: &mut Fmi2FMUstate, state: StateBox) {
+    if slot.is_null() {
+        *slot = Box::into_raw(Box::new(state)).cast::<c_void>();
+    } else {
+        // SAFETY: guaranteed by the caller.
+        unsafe { *slot.cast::<StateBox>() = state };
+    }
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FMUstate) -> Fmi2Status {
+    let func = Func::GetFMUstate;
+    call(c, func, String::new, |comp| {
+        // SAFETY: FMI: `state` points to the importer's fmi2FMUstate variable.
+        let Some(slot) = (unsafe { state.as_mut() }) else { return null_argument(comp, func, "FMUstate") };
+        match comp.get_state() {
+            // SAFETY: FMI: `*slot` is NULL or a state previously returned for this instance.
+            Ok(value) => unsafe { store_state(slot, value) },
+            Err(status) => return status,
+        }
+        Fmi2Status::OK
+    })
+}
+
+/// # Safety
+/// A non-NULL `state` is an fmi2FMUstate from this library that has not been freed.
+unsafe fn state_ref<'a>(state: Fmi2FMUstate) -> Option<&'a dyn Any> {
+    // SAFETY: guaranteed by the caller.
+    unsafe { state.cast::<StateBox>().as_ref() }.map(|b| b.as_ref())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FMUstate) -> Fmi2Status {
+    let func = Func::SetFMUstate;
+    call(c, func, String::new, |comp| {
+        // SAFETY: FMI: `state` was returned by fmi2GetFMUstate/fmi2DeSerializeFMUstate.
+        match unsafe { state_ref(state) } {
+            Some(state) => comp.set_state(state),
+            None => null_argument(comp, func, "FMUstate"),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut Fmi2FMUstate) -> Fmi2Status {
+    call(c, Func::FreeFMUstate, String::new, |comp| {
+        let status = comp.free_state();
+        // SAFETY: FMI: `state` is NULL or points to the importer's fmi2FMUstate variable, which
+        // is NULL or a state from this library; it is freed once and set to NULL.
+        if let Some(slot) = unsafe { state.as_mut() } {
+            if !slot.is_null() {
+                drop(unsafe { Box::from_raw(slot.cast::<StateBox>()) });
+                *slot = ptr::null_mut();
+            }
+        }
+        status
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SerializedFMUstateSize(c: Fmi2Component, state: Fmi2FMUstate, size: *mut usize) -> Fmi2Status {
+    let func = Func::SerializedFMUstateSize;
+    call(c, func, String::new, |comp| {
+        // SAFETY: FMI: `state` comes from this library, `size` points to a size_t.
+        let (Some(state), Some(size)) = (unsafe { (state_ref(state), size.as_mut()) }) else {
+            return null_argument(comp, func, "FMUstate or size");
+        };
+        match comp.serialize_state(func, state) {
+            Ok(bytes) => {
+                *size = bytes.len();
+                Fmi2Status::OK
+            }
+            Err(status) => status,
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SerializeFMUstate(c: Fmi2Component, state: Fmi2FMUstate, bytes: *mut Fmi2Byte, size: usize) -> Fmi2Status {
+    let func = Func::SerializeFMUstate;
+    call(c, func, || format!("size={size}"), |comp| {
+        // SAFETY: FMI: `state` comes from this library, `bytes` holds `size` bytes.
+        let (Some(state), Some(out)) = (unsafe { (state_ref(state), slice_mut(bytes.cast::<u8>(), size)) }) else {
+            return null_argument(comp, func, "FMUstate or serializedState");
+        };
+        match comp.serialize_state(func, state) {
+            Ok(blob) if blob.len() <= out.len() => {
+                out[..blob.len()].copy_from_slice(&blob);
+                Fmi2Status::OK
+            }
+            Ok(blob) => comp.fail(func, &format!("size {size} is too small: the state needs {} bytes (fmi2SerializedFMUstateSize)", blob.len())),
+            Err(status) => status,
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2DeSerializeFMUstate(c: Fmi2Component, bytes: *const Fmi2Byte, size: usize, state: *mut Fmi2FMUstate) -> Fmi2Status {
+    let func = Func::DeSerializeFMUstate;
+    call(c, func, || format!("size={size}"), |comp| {
+        // SAFETY: FMI: `bytes` holds `size` bytes, `state` points to an fmi2FMUstate variable.
+        let (Some(blob), Some(slot)) = (unsafe { (slice(bytes.cast::<u8>(), size), state.as_mut()) }) else {
+            return null_argument(comp, func, "serializedState or FMUstate");
+        };
+        match comp.deserialize_state(blob) {
+            // SAFETY: FMI: `*slot` is NULL or a state previously returned for this instance.
+            Ok(value) => unsafe { store_state(slot, value) },
+            Err(status) => return status,
+        }
+        Fmi2Status::OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetDirectionalDerivative(
+    c: Fmi2Component,
+    _v_unknown_ref: *const Fmi2ValueReference,
+    _n_unknown: usize,
+    _v_known_ref: *const Fmi2ValueReference,
+    _n_known: usize,
+    _dv_known: *const Fmi2Real,
+    _dv_unknown: *mut Fmi2Real,
+) -> Fmi2Status {
+    let func = Func::GetDirectionalDerivative;
+    call(c, func, String::new, |comp| comp.unsupported(func, "providesDirectionalDerivative=\"false\""))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetRealInputDerivatives(
+    c: Fmi2Component,
+    _vr: *const Fmi2ValueReference,
+    _nvr: usize,
+    _order: *const Fmi2Integer,
+    _value: *const Fmi2Real,
+) -> Fmi2Status {
+    let func = Func::SetRealInputDerivatives;
+    call(c, func, String::new, |comp| comp.unsupported(func, "canInterpolateInputs=\"false\": inputs are held over a step"))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetRealOutputDerivatives(
+    c: Fmi2Component,
+    _vr: *const Fmi2ValueReference,
+    _nvr: usize,
+    _order: *const Fmi2Integer,
+    _value: *mut Fmi2Real,
+) -> Fmi2Status {
+    let func = Func::GetRealOutputDerivatives;
+    call(c, func, String::new, |comp| comp.unsupported(func, "maxOutputDerivativeOrder=\"0\""))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2DoStep(
+    c: Fmi2Component,
+    current_communication_point: Fmi2Real,
+    communication_step_size: Fmi2Real,
+    no_set_fmu_state_prior_to_current_point: Fmi2Boolean,
+) -> Fmi2Status {
+    let (t, h) = (current_communication_point, communication_step_size);
+    let args = || format!("t={t}, h={h}, noSetFMUStatePriorToCurrentPoint={no_set_fmu_state_prior_to_current_point}");
+    call(c, Func::DoStep, args, |comp| comp.do_step(t, h))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
+    let func = Func::CancelStep;
+    call(c, func, String::new, |comp| comp.unsupported(func, "fmi2DoStep completes before it returns: there is no step to cancel"))
+}
+
+/// The boundary of the five status getters: write the value on success.
+fn status_of<T>(
+    c: Fmi2Component,
+    func: Func,
+    kind: Fmi2StatusKind,
+    value: *mut T,
+    body: impl FnOnce(&mut dyn Component) -> Result<T, Fmi2Status>,
+) -> Fmi2Status {
+    call(c, func, || format!("kind={kind}"), |comp| {
+        // SAFETY: FMI: `value` points to one value of the status type.
+        let Some(slot) = (unsafe { value.as_mut() }) else { return null_argument(comp, func, "value") };
+        match body(comp) {
+            Ok(v) => {
+                *slot = v;
+                Fmi2Status::OK
+            }
+            Err(status) => status,
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetStatus(c: Fmi2Component, kind: Fmi2StatusKind, value: *mut Fmi2Status) -> Fmi2Status {
+    status_of(c, Func::GetStatus, kind, value, |comp| Err(comp.no_status(Func::GetStatus, kind)))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetRealStatus(c: Fmi2Component, kind: Fmi2StatusKind, value: *mut Fmi2Real) -> Fmi2Status {
+    status_of(c, Func::GetRealStatus, kind, value, |comp| comp.real_status(kind))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetIntegerStatus(c: Fmi2Component, kind: Fmi2StatusKind, value: *mut Fmi2Integer) -> Fmi2Status {
+    status_of(c, Func::GetIntegerStatus, kind, value, |comp| Err(comp.no_status(Func::GetIntegerStatus, kind)))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetBooleanStatus(c: Fmi2Component, kind: Fmi2StatusKind, value: *mut Fmi2Boolean) -> Fmi2Status {
+    status_of(c, Func::GetBooleanStatus, kind, value, |comp| comp.boolean_status(kind).map(i32::from))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetStringStatus(c: Fmi2Component, kind: Fmi2StatusKind, value: *mut Fmi2String) -> Fmi2Status {
+    status_of(c, Func::GetStringStatus, kind, value, |comp| Err(comp.no_status(Func::GetStringStatus, kind)))
+}

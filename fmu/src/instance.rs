@@ -1,0 +1,654 @@
+//! `Instance<V>`: the FMI 2.0 Co-Simulation state machine and the safe methods behind every
+//! exported `fmi2*` function, generic over the variant.
+
+use std::any::Any;
+use std::ffi::CStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::fmi2::{Fmi2Status, STATUS_KIND_DO_STEP, STATUS_KIND_LAST_SUCCESSFUL_TIME, STATUS_KIND_PENDING, STATUS_KIND_TERMINATED};
+use crate::logging::{Category, Logger};
+use crate::registry::{self, Info};
+use crate::variant::{Accessor, Causality, StepError, Variable, Variability, Variant};
+use crate::xml::fmt_real;
+
+/// The states of the FMI 2.0 Co-Simulation state machine (spec section 4.2.4) this layer can
+/// reach. `fmi2DoStep` completes before it returns, so stepInProgress and stepCanceled never
+/// occur; no instance can corrupt another, so a failure never warrants fmiFatal's "all
+/// instances are lost".
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum State {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    Terminated,
+    Error,
+}
+
+/// The FMI functions that act on an instance, for the state table and messages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Func {
+    SetDebugLogging,
+    SetupExperiment,
+    EnterInitializationMode,
+    ExitInitializationMode,
+    Terminate,
+    Reset,
+    GetReal,
+    GetInteger,
+    GetBoolean,
+    GetString,
+    SetReal,
+    SetInteger,
+    SetBoolean,
+    SetString,
+    GetFMUstate,
+    SetFMUstate,
+    FreeFMUstate,
+    SerializedFMUstateSize,
+    SerializeFMUstate,
+    DeSerializeFMUstate,
+    GetDirectionalDerivative,
+    SetRealInputDerivatives,
+    GetRealOutputDerivatives,
+    DoStep,
+    CancelStep,
+    GetStatus,
+    GetRealStatus,
+    GetIntegerStatus,
+    GetBooleanStatus,
+    GetStringStatus,
+}
+
+impl Func {
+    #[cfg(test)]
+    pub const ALL: [Func; 30] = {
+        use Func::*;
+        [
+            SetDebugLogging, SetupExperiment, EnterInitializationMode, ExitInitializationMode,
+            Terminate, Reset, GetReal, GetInteger, GetBoolean, GetString, SetReal, SetInteger, SetBoolean,
+            SetString, GetFMUstate, SetFMUstate, FreeFMUstate, SerializedFMUstateSize, SerializeFMUstate,
+            DeSerializeFMUstate, GetDirectionalDerivative, SetRealInputDerivatives, GetRealOutputDerivatives,
+            DoStep, CancelStep, GetStatus, GetRealStatus, GetIntegerStatus, GetBooleanStatus, GetStringStatus,
+        ]
+    };
+
+    /// The C name, e.g. `"fmi2DoStep"`.
+    pub fn name(self) -> String {
+        format!("fmi2{self:?}")
+    }
+
+    /// THE state table: the states in which the function may be called (FMI 2.0.4, 4.2.4).
+    pub fn allowed_in(self) -> &'static [State] {
+        use State::*;
+        use Func::*;
+        const EVERY: &[State] = &[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error];
+        const READ: &[State] = &[InitializationMode, StepComplete, StepFailed, Terminated, Error];
+        const WRITE: &[State] = &[Instantiated, InitializationMode, StepComplete];
+        match self {
+            SetDebugLogging | Reset | GetFMUstate | SetFMUstate | FreeFMUstate
+            | SerializedFMUstateSize | SerializeFMUstate | DeSerializeFMUstate => EVERY,
+            SetupExperiment | EnterInitializationMode => &[Instantiated],
+            ExitInitializationMode => &[InitializationMode],
+            Terminate => &[StepComplete, StepFailed],
+            GetReal | GetInteger | GetBoolean | GetString | GetDirectionalDerivative => READ,
+            SetReal | SetInteger | SetBoolean | SetString | SetRealInputDerivatives => WRITE,
+            GetRealOutputDerivatives => &[StepComplete, StepFailed, Terminated, Error],
+            DoStep => &[StepComplete],
+            CancelStep => &[],
+            GetStatus | GetRealStatus | GetIntegerStatus | GetBooleanStatus | GetStringStatus => {
+                &[StepComplete, StepFailed, Terminated]
+            }
+        }
+    }
+}
+
+/// Tolerance for comparing communication points: 1 ns, or 1e-10 relative beyond 10 s.
+/// Covers `t0 + n*h` versus `t += h` and nanosecond round trips; a real gap is far larger.
+pub fn time_tolerance(t: f64) -> f64 {
+    (1e-10 * t.abs()).max(1e-9)
+}
+
+/// Everything that changes during a simulation: what `fmi2GetFMUstate` captures.
+#[derive(Clone, Serialize, Deserialize)]
+pub struct Dynamic<V> {
+    model: V,
+    state: State,
+    time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+    /// A set happened since the outputs were last computed.
+    outputs_stale: bool,
+}
+
+impl<V: Variant> Dynamic<V> {
+    fn fresh() -> Self {
+        Dynamic { model: V::default(), state: State::Instantiated, time: 0.0, start_time: 0.0, stop_time: None, outputs_stale: true }
+    }
+}
+
+/// The FMI scalar types with a generic get/set path. `C` is the type in the C API.
+pub trait Scalar: Copy + std::fmt::Debug {
+    type C: Copy;
+    const TYPE: &'static str;
+    const GET: Func;
+    const SET: Func;
+    fn access<V>(a: &Accessor<V>) -> Option<(fn(&V) -> Self, Option<fn(&mut V, Self)>)>;
+    fn from_c(c: Self::C) -> Self;
+    fn to_c(self) -> Self::C;
+    /// The value for finiteness and range checks (`None`: not a number).
+    fn number(self) -> Option<f64>;
+}
+
+impl Scalar for f64 {
+    type C = f64;
+    const TYPE: &'static str = "Real";
+    const GET: Func = Func::GetReal;
+    const SET: Func = Func::SetReal;
+    fn access<V>(a: &Accessor<V>) -> Option<(fn(&V) -> f64, Option<fn(&mut V, f64)>)> {
+        match a {
+            Accessor::Real { get, set } => Some((*get, *set)),
+            _ => None,
+        }
+    }
+    fn from_c(c: f64) -> f64 {
+        c
+    }
+    fn to_c(self) -> f64 {
+        self
+    }
+    fn number(self) -> Option<f64> {
+        Some(self)
+    }
+}
+
+impl Scalar for i32 {
+    type C = i32;
+    const TYPE: &'static str = "Integer";
+    const GET: Func = Func::GetInteger;
+    const SET: Func = Func::SetInteger;
+    fn access<V>(a: &Accessor<V>) -> Option<(fn(&V) -> i32, Option<fn(&mut V, i32)>)> {
+        match a {
+            Accessor::Integer { get, set } => Some((*get, *set)),
+            _ => None,
+        }
+    }
+    fn from_c(c: i32) -> i32 {
+        c
+    }
+    fn to_c(self) -> i32 {
+        self
+    }
+    fn number(self) -> Option<f64> {
+        Some(f64::from(self))
+    }
+}
+
+impl Scalar for bool {
+    type C = i32;
+    const TYPE: &'static str = "Boolean";
+    const GET: Func = Func::GetBoolean;
+    const SET: Func = Func::SetBoolean;
+    fn access<V>(a: &Accessor<V>) -> Option<(fn(&V) -> bool, Option<fn(&mut V, bool)>)> {
+        match a {
+            Accessor::Boolean { get, set } => Some((*get, *set)),
+            _ => None,
+        }
+    }
+    fn from_c(c: i32) -> bool {
+        c != 0
+    }
+    fn to_c(self) -> i32 {
+        i32::from(self)
+    }
+    fn number(self) -> Option<f64> {
+        None
+    }
+}
+
+/// The type name of a variable's accessor.
+pub fn type_name<V>(a: &Accessor<V>) -> &'static str {
+    match a {
+        Accessor::Real { .. } => "Real",
+        Accessor::Integer { .. } => "Integer",
+        Accessor::Boolean { .. } => "Boolean",
+    }
+}
+
+/// `[min, max]` for messages, with open ends as `-inf`/`inf`.
+pub fn range_text(min: Option<f64>, max: Option<f64>) -> String {
+    let end = |x: Option<f64>, open: &str| x.map_or_else(|| open.to_owned(), fmt_real);
+    format!("[{}, {}]", end(min, "-inf"), end(max, "inf"))
+}
+
+/// The object-safe face of `Instance<V>` that the exported functions call.
+pub trait Component {
+    fn logger(&self) -> &Logger;
+    /// Log `message` as the error of `func` and return fmi2Error.
+    fn fail(&self, func: Func, message: &str) -> Fmi2Status;
+    /// A panic escaped the variant during `func`: log it, go to Error.
+    fn panicked(&mut self, func: Func, message: &str) -> Fmi2Status;
+    fn unsupported(&self, func: Func, why: &str) -> Fmi2Status;
+    fn set_debug_logging(&mut self, on: bool, categories: &[&CStr]) -> Fmi2Status;
+    fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Fmi2Status;
+    fn enter_initialization_mode(&mut self) -> Fmi2Status;
+    fn exit_initialization_mode(&mut self) -> Fmi2Status;
+    fn terminate(&mut self) -> Fmi2Status;
+    fn reset(&mut self) -> Fmi2Status;
+    fn free_instance(&self);
+    fn get_real(&mut self, vr: &[u32], value: &mut [f64]) -> Fmi2Status;
+    fn get_integer(&mut self, vr: &[u32], value: &mut [i32]) -> Fmi2Status;
+    fn get_boolean(&mut self, vr: &[u32], value: &mut [i32]) -> Fmi2Status;
+    fn set_real(&mut self, vr: &[u32], value: &[f64]) -> Fmi2Status;
+    fn set_integer(&mut self, vr: &[u32], value: &[i32]) -> Fmi2Status;
+    fn set_boolean(&mut self, vr: &[u32], value: &[i32]) -> Fmi2Status;
+    /// `fmi2GetString`/`fmi2SetString`: there are no String variables.
+    fn string_access(&mut self, func: Func, vr: &[u32]) -> Fmi2Status;
+    fn do_step(&mut self, t: f64, h: f64) -> Fmi2Status;
+    fn real_status(&mut self, kind: i32) -> Result<f64, Fmi2Status>;
+    fn boolean_status(&mut self, kind: i32) -> Result<bool, Fmi2Status>;
+    /// `fmi2GetStatus`, `fmi2GetIntegerStatus`, `fmi2GetStringStatus`: nothing to report.
+    fn no_status(&mut self, func: Func, kind: i32) -> Fmi2Status;
+    fn get_state(&mut self) -> Result<Box<dyn Any>, Fmi2Status>;
+    fn set_state(&mut self, state: &dyn Any) -> Fmi2Status;
+    fn free_state(&mut self) -> Fmi2Status;
+    fn serialize_state(&mut self, func: Func, state: &dyn Any) -> Result<Vec<u8>, Fmi2Status>;
+    fn deserialize_state(&mut self, bytes: &[u8]) -> Result<Box<dyn Any>, Fmi2Status>;
+}
+
+/// One FMU instance of variant `V`.
+pub struct Instance<V: Variant> {
+    info: &'static Info<V>,
+    log: Logger,
+    d: Dynamic<V>,
+}
+
+impl<V: Variant> Instance<V> {
+    pub fn new(log: Logger) -> Self {
+        Instance { info: registry::info::<V>(), log, d: Dynamic::fresh() }
+    }
+
+    #[cfg(test)]
+    pub fn model(&self) -> &V {
+        &self.d.model
+    }
+
+    #[cfg(test)]
+    pub fn state(&self) -> State {
+        self.d.state
+    }
+
+    fn check_state(&self, func: Func) -> Result<(), Fmi2Status> {
+        let allowed = func.allowed_in();
+        if allowed.contains(&self.d.state) {
+            return Ok(());
+        }
+        let names: Vec<String> = allowed.iter().map(|s| format!("{s:?}")).collect();
+        let allowed = if names.is_empty() { "no reachable state".to_owned() } else { names.join(", ") };
+        Err(self.fail(func, &format!("not allowed in state {:?} (allowed in: {allowed})", self.d.state)))
+    }
+
+    fn event(&self, message: impl FnOnce() -> String) {
+        self.log.log(Category::Events, message);
+    }
+
+    /// The variable with value reference `vr`, if it has type `want`.
+    fn lookup(&self, vr: u32, want: &str) -> Result<&'static Variable<V>, String> {
+        let var = self.info.find(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+        let have = type_name(&var.access);
+        if have != want {
+            return Err(format!("value reference {vr} is '{}', a {have} variable, not a {want}", var.name));
+        }
+        Ok(var)
+    }
+
+    fn refresh_if_stale(&mut self) {
+        if self.d.outputs_stale {
+            self.d.model.refresh_outputs();
+            self.d.outputs_stale = false;
+        }
+    }
+
+    fn get<T: Scalar>(&mut self, vrs: &[u32], out: &mut [T::C]) -> Fmi2Status {
+        if let Err(status) = self.check_state(T::GET) {
+            return status;
+        }
+        for &vr in vrs {
+            if let Err(message) = self.lookup(vr, T::TYPE) {
+                return self.fail(T::GET, &message);
+            }
+        }
+        self.refresh_if_stale();
+        for (slot, &vr) in out.iter_mut().zip(vrs) {
+            let var = self.lookup(vr, T::TYPE).expect("checked above");
+            let (get, _) = T::access(&var.access).expect("type checked by lookup");
+            *slot = get(&self.d.model).to_c();
+        }
+        Fmi2Status::OK
+    }
+
+    /// Why `value` may not be written to `vr` now, or its variable and setter.
+    fn settable<T: Scalar>(&self, vr: u32, value: T) -> Result<(&'static Variable<V>, fn(&mut V, T)), String> {
+        let var = self.lookup(vr, T::TYPE)?;
+        let name = var.name;
+        let kind = match var.causality {
+            Causality::Output => Some("an output"),
+            Causality::Local => Some("a local variable"),
+            Causality::Parameter | Causality::Input => None,
+        };
+        if let Some(kind) = kind {
+            return Err(format!("'{name}' is {kind} and cannot be set"));
+        }
+        if var.causality == Causality::Parameter
+            && var.variability == Variability::Fixed
+            && self.d.state == State::StepComplete
+        {
+            return Err(format!(
+                "'{name}' is a fixed parameter: it can be set only before fmi2ExitInitializationMode"
+            ));
+        }
+        let (_, set) = T::access(&var.access).expect("type checked by lookup");
+        let set = set.ok_or_else(|| format!("'{name}' has no setter"))?;
+        if let Some(x) = value.number() {
+            if !x.is_finite() {
+                return Err(format!("value {x} for '{name}' is not finite"));
+            }
+            if var.min.is_some_and(|min| x < min) || var.max.is_some_and(|max| x > max) {
+                return Err(format!("value {} for '{name}' is outside {}", fmt_real(x), range_text(var.min, var.max)));
+            }
+        }
+        Ok((var, set))
+    }
+
+    /// Validate every element, then apply all; tunable parameters set between steps are
+    /// checked by `V::check_tunable` and rolled back together on failure.
+    fn set<T: Scalar>(&mut self, vrs: &[u32], values: &[T::C]) -> Fmi2Status {
+        if let Err(status) = self.check_state(T::SET) {
+            return status;
+        }
+        let mut tunable_between_steps = false;
+        for (&vr, &value) in vrs.iter().zip(values) {
+            match self.settable(vr, T::from_c(value)) {
+                Ok((var, _)) => {
+                    tunable_between_steps |=
+                        var.causality == Causality::Parameter && self.d.state == State::StepComplete;
+                }
+                Err(message) => return self.fail(T::SET, &message),
+            }
+        }
+        let backup = tunable_between_steps.then(|| self.d.model.clone());
+        for (&vr, &value) in vrs.iter().zip(values) {
+            let value = T::from_c(value);
+            let (_, set) = self.settable(vr, value).expect("validated above");
+            set(&mut self.d.model, value);
+        }
+        self.d.outputs_stale = true;
+        if let Some(backup) = backup {
+            if let Err(message) = self.d.model.check_tunable() {
+                self.d.model = backup;
+                return self.fail(T::SET, &format!("{message} (nothing was changed)"));
+            }
+        }
+        Fmi2Status::OK
+    }
+}
+
+impl<V: Variant> Component for Instance<V> {
+    fn logger(&self) -> &Logger {
+        &self.log
+    }
+
+    fn fail(&self, func: Func, message: &str) -> Fmi2Status {
+        self.log.log(Category::StatusError, || format!("{}: {message}", func.name()));
+        Fmi2Status::Error
+    }
+
+    fn panicked(&mut self, func: Func, message: &str) -> Fmi2Status {
+        self.d.state = State::Error;
+        self.fail(
+            func,
+            &format!("internal error (panic: {message}); the instance is now in state Error, only fmi2Reset, fmi2SetFMUstate and fmi2FreeInstance help"),
+        )
+    }
+
+    fn unsupported(&self, func: Func, why: &str) -> Fmi2Status {
+        self.fail(func, &format!("not supported by this FMU ({why})"))
+    }
+
+    fn set_debug_logging(&mut self, on: bool, categories: &[&CStr]) -> Fmi2Status {
+        if let Err(status) = self.check_state(Func::SetDebugLogging) {
+            return status;
+        }
+        match self.log.set_debug_logging(on, categories) {
+            Ok(()) => Fmi2Status::OK,
+            Err(message) => self.fail(Func::SetDebugLogging, &message),
+        }
+    }
+
+    fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Fmi2Status {
+        let func = Func::SetupExperiment;
+        if let Err(status) = self.check_state(func) {
+            return status;
+        }
+        if !start.is_finite() {
+            return self.fail(func, &format!("startTime {start} is not finite"));
+        }
+        if let Some(stop) = stop.filter(|&stop| !(stop.is_finite() && stop >= start)) {
+            return self.fail(func, &format!("stopTime {stop} must be finite and >= startTime {start}"));
+        }
+        if let Some(tol) = tolerance.filter(|&tol| !(tol.is_finite() && tol > 0.0)) {
+            return self.fail(func, &format!("tolerance {tol} must be positive and finite"));
+        }
+        self.d.start_time = start;
+        self.d.time = start;
+        self.d.stop_time = stop;
+        self.d.model.setup_experiment(start, tolerance);
+        self.event(|| format!("experiment: start {start}, stop {stop:?}, tolerance {tolerance:?}"));
+        Fmi2Status::OK
+    }
+
+    fn enter_initialization_mode(&mut self) -> Fmi2Status {
+        if let Err(status) = self.check_state(Func::EnterInitializationMode) {
+            return status;
+        }
+        self.d.state = State::InitializationMode;
+        self.event(|| "entered initialization mode".into());
+        Fmi2Status::OK
+    }
+
+    fn exit_initialization_mode(&mut self) -> Fmi2Status {
+        let func = Func::ExitInitializationMode;
+        if let Err(status) = self.check_state(func) {
+            return status;
+        }
+        match self.d.model.exit_initialization() {
+            Ok(()) => {
+                self.d.state = State::StepComplete;
+                self.d.time = self.d.start_time;
+                self.d.outputs_stale = false;
+                self.event(|| format!("initialized at t = {}", self.d.time));
+                Fmi2Status::OK
+            }
+            Err(message) => {
+                self.d.state = State::Error;
+                self.fail(func, &format!("{message}; the instance is now in state Error (fmi2Reset to start over)"))
+            }
+        }
+    }
+
+    fn terminate(&mut self) -> Fmi2Status {
+        if let Err(status) = self.check_state(Func::Terminate) {
+            return status;
+        }
+        self.d.state = State::Terminated;
+        self.event(|| format!("terminated at t = {}", self.d.time));
+        Fmi2Status::OK
+    }
+
+    fn reset(&mut self) -> Fmi2Status {
+        if let Err(status) = self.check_state(Func::Reset) {
+            return status;
+        }
+        self.d = Dynamic::fresh();
+        self.event(|| "reset to the freshly instantiated state".into());
+        Fmi2Status::OK
+    }
+
+    fn free_instance(&self) {
+        self.event(|| "freed".into());
+    }
+
+    fn get_real(&mut self, vr: &[u32], value: &mut [f64]) -> Fmi2Status {
+        self.get::<f64>(vr, value)
+    }
+
+    fn get_integer(&mut self, vr: &[u32], value: &mut [i32]) -> Fmi2Status {
+        self.get::<i32>(vr, value)
+    }
+
+    fn get_boolean(&mut self, vr: &[u32], value: &mut [i32]) -> Fmi2Status {
+        self.get::<bool>(vr, value)
+    }
+
+    fn set_real(&mut self, vr: &[u32], value: &[f64]) -> Fmi2Status {
+        self.set::<f64>(vr, value)
+    }
+
+    fn set_integer(&mut self, vr: &[u32], value: &[i32]) -> Fmi2Status {
+        self.set::<i32>(vr, value)
+    }
+
+    fn set_boolean(&mut self, vr: &[u32], value: &[i32]) -> Fmi2Status {
+        self.set::<bool>(vr, value)
+    }
+
+    fn string_access(&mut self, func: Func, vrs: &[u32]) -> Fmi2Status {
+        if let Err(status) = self.check_state(func) {
+            return status;
+        }
+        match vrs.first() {
+            None => Fmi2Status::OK,
+            Some(&vr) => {
+                let message = self.lookup(vr, "String").err().expect("there are no String variables");
+                self.fail(func, &message)
+            }
+        }
+    }
+
+    fn do_step(&mut self, t: f64, h: f64) -> Fmi2Status {
+        let func = Func::DoStep;
+        if let Err(status) = self.check_state(func) {
+            return status;
+        }
+        let now = self.d.time;
+        if !(h.is_finite() && h > 0.0) {
+            return self.fail(func, &format!("communicationStepSize {h} must be positive and finite"));
+        }
+        let tol = time_tolerance(now);
+        if !((t - now).abs() <= tol) {
+            return self.fail(
+                func,
+                &format!("currentCommunicationPoint {t} is not the FMU's time {now} (difference {:e}, tolerance {tol:e}): a step was skipped or repeated", t - now),
+            );
+        }
+        // Start at the internal time, end where the importer expects: noise never accumulates.
+        let end = t + h;
+        if let Some(stop) = self.d.stop_time.filter(|&stop| end > stop + time_tolerance(stop)) {
+            return self.fail(func, &format!("the step to t = {end} passes the stop time {stop}"));
+        }
+        if end <= now {
+            return self.fail(func, &format!("the step from {t} by {h} does not advance the FMU's time {now}"));
+        }
+        match self.d.model.do_step(now, end - now) {
+            Ok(()) => {
+                self.d.time = end;
+                self.d.outputs_stale = false;
+                Fmi2Status::OK
+            }
+            Err(StepError::Discard { message, last_successful_time }) => {
+                self.d.state = State::StepFailed;
+                self.d.time = last_successful_time;
+                self.log.log(Category::StatusDiscard, || {
+                    format!("fmi2DoStep: step from {now} to {end} discarded at t = {last_successful_time}: {message}")
+                });
+                Fmi2Status::Discard
+            }
+            Err(StepError::Error(message)) => {
+                self.d.state = State::Error;
+                self.fail(func, &format!("step from {now} to {end} failed: {message}; the instance is now in state Error"))
+            }
+        }
+    }
+
+    fn real_status(&mut self, kind: i32) -> Result<f64, Fmi2Status> {
+        self.check_state(Func::GetRealStatus)?;
+        match kind {
+            STATUS_KIND_LAST_SUCCESSFUL_TIME => Ok(self.d.time),
+            _ => Err(self.no_status(Func::GetRealStatus, kind)),
+        }
+    }
+
+    fn boolean_status(&mut self, kind: i32) -> Result<bool, Fmi2Status> {
+        self.check_state(Func::GetBooleanStatus)?;
+        match kind {
+            STATUS_KIND_TERMINATED => Ok(matches!(self.d.state, State::StepFailed | State::Terminated)),
+            _ => Err(self.no_status(Func::GetBooleanStatus, kind)),
+        }
+    }
+
+    fn no_status(&mut self, func: Func, kind: i32) -> Fmi2Status {
+        if let Err(status) = self.check_state(func) {
+            return status;
+        }
+        match (func, kind) {
+            (Func::GetStatus, STATUS_KIND_DO_STEP) | (Func::GetStringStatus, STATUS_KIND_PENDING) => {
+                self.log.log(Category::StatusDiscard, || {
+                    format!("{}: no step is pending: fmi2DoStep completes before it returns", func.name())
+                });
+                Fmi2Status::Discard
+            }
+            _ => self.fail(func, &format!("status kind {kind} is not available through this function")),
+        }
+    }
+
+    fn get_state(&mut self) -> Result<Box<dyn Any>, Fmi2Status> {
+        self.check_state(Func::GetFMUstate)?;
+        self.event(|| format!("FMU state taken at t = {}", self.d.time));
+        Ok(Box::new(self.d.clone()))
+    }
+
+    fn set_state(&mut self, state: &dyn Any) -> Fmi2Status {
+        if let Err(status) = self.check_state(Func::SetFMUstate) {
+            return status;
+        }
+        let Some(state) = state.downcast_ref::<Dynamic<V>>() else {
+            return self.fail(Func::SetFMUstate, &format!("the FMU state was not taken from a {} instance", V::MODEL_IDENTIFIER));
+        };
+        self.d = state.clone();
+        self.event(|| format!("FMU state restored: t = {}, state {:?}", self.d.time, self.d.state));
+        Fmi2Status::OK
+    }
+
+    fn free_state(&mut self) -> Fmi2Status {
+        if let Err(status) = self.check_state(Func::FreeFMUstate) {
+            return status;
+        }
+        Fmi2Status::OK
+    }
+
+    fn serialize_state(&mut self, func: Func, state: &dyn Any) -> Result<Vec<u8>, Fmi2Status> {
+        self.check_state(func)?;
+        let state = state.downcast_ref::<Dynamic<V>>().ok_or_else(|| {
+            self.fail(func, &format!("the FMU state was not taken from a {} instance", V::MODEL_IDENTIFIER))
+        })?;
+        crate::state::encode(&self.info.guid, state).map_err(|message| self.fail(func, &message))
+    }
+
+    fn deserialize_state(&mut self, bytes: &[u8]) -> Result<Box<dyn Any>, Fmi2Status> {
+        let func = Func::DeSerializeFMUstate;
+        self.check_state(func)?;
+        let state: Dynamic<V> = crate::state::decode(&self.info.guid, bytes).map_err(|message| self.fail(func, &message))?;
+        Ok(Box::new(state))
+    }
+}

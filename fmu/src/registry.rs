@@ -1,0 +1,99 @@
+//! The variants this binary serves, and the immutable per-variant data computed once.
+
+use std::any::{Any, TypeId};
+use std::collections::HashMap;
+use std::sync::{LazyLock, Mutex, PoisonError};
+
+use crate::instance::{Component, Instance};
+use crate::logging::Logger;
+use crate::variant::{Variable, Variant};
+
+/// One variant as the exported functions and `build-fmu` see it. Build it with [`entry`].
+pub struct VariantEntry {
+    pub model_identifier: &'static str,
+    /// `{...}`, derived from the model description.
+    pub guid: fn() -> &'static str,
+    pub model_description: fn() -> String,
+    pub documentation_html: fn() -> String,
+    pub variable_count: fn() -> usize,
+    /// Every problem of the variable table (see [`crate::xml::validate`]).
+    pub validate: fn() -> Result<(), Vec<String>>,
+    pub(crate) instantiate: fn(Logger) -> Box<dyn Component>,
+}
+
+/// The registry entry of variant `V`.
+pub const fn entry<V: Variant>() -> VariantEntry {
+    VariantEntry {
+        model_identifier: V::MODEL_IDENTIFIER,
+        guid: guid::<V>,
+        model_description: model_description::<V>,
+        documentation_html: crate::xml::documentation_html::<V>,
+        variable_count: variable_count::<V>,
+        validate: crate::xml::validate::<V>,
+        instantiate: instantiate::<V>,
+    }
+}
+
+fn guid<V: Variant>() -> &'static str {
+    &info::<V>().guid
+}
+
+fn model_description<V: Variant>() -> String {
+    info::<V>().model_description.clone()
+}
+
+fn variable_count<V: Variant>() -> usize {
+    V::variables().len()
+}
+
+fn instantiate<V: Variant>(log: Logger) -> Box<dyn Component> {
+    Box::new(Instance::<V>::new(log))
+}
+
+/// Every variant `fmi2Instantiate` accepts (in unit tests, also the test variants).
+pub fn all() -> impl Iterator<Item = &'static VariantEntry> {
+    #[cfg(not(test))]
+    let extra: &'static [VariantEntry] = &[];
+    #[cfg(test)]
+    let extra = crate::testing::TEST_VARIANTS;
+    crate::variants::VARIANTS.iter().chain(extra)
+}
+
+/// The variant whose GUID is `guid`.
+pub fn find(guid: &str) -> Option<&'static VariantEntry> {
+    all().find(|e| (e.guid)() == guid)
+}
+
+/// Immutable data of variant `V`, computed on first use.
+pub struct Info<V: 'static> {
+    variables: &'static [Variable<V>],
+    /// `(value reference, index into variables)`, sorted.
+    by_vr: Vec<(u32, usize)>,
+    pub guid: String,
+    pub model_description: String,
+}
+
+impl<V: Variant> Info<V> {
+    fn build() -> Self {
+        let variables = V::variables();
+        let mut by_vr: Vec<(u32, usize)> = variables.iter().enumerate().map(|(i, v)| (v.value_reference, i)).collect();
+        by_vr.sort_unstable();
+        let (guid, model_description) = crate::xml::model_description_and_guid::<V>();
+        Info { variables, by_vr, guid, model_description }
+    }
+
+    pub fn find(&self, vr: u32) -> Option<&'static Variable<V>> {
+        let i = self.by_vr.binary_search_by_key(&vr, |&(vr, _)| vr).ok()?;
+        Some(&self.variables[self.by_vr[i].1])
+    }
+}
+
+/// The [`Info`] of `V`. Generic statics do not exist in Rust, so one map keyed by type holds
+/// every variant's (leaked, immutable) data; instances keep the reference, so the lock is
+/// taken only at instantiation and for the GUID.
+pub fn info<V: Variant>() -> &'static Info<V> {
+    static CACHE: LazyLock<Mutex<HashMap<TypeId, &'static (dyn Any + Send + Sync)>>> = LazyLock::new(Default::default);
+    let mut cache = CACHE.lock().unwrap_or_else(PoisonError::into_inner);
+    let info = *cache.entry(TypeId::of::<V>()).or_insert_with(|| Box::leak(Box::new(Info::<V>::build())));
+    info.downcast_ref().expect("the cache is keyed by TypeId")
+}
