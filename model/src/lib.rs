@@ -4,6 +4,8 @@
 //! feedforward". Pure Rust: no FFI, no I/O.
 
 pub mod carrier;
+pub mod clock;
+pub mod closed_loop;
 pub mod controller;
 pub mod design;
 pub mod friction;
@@ -12,3 +14,5 @@ pub mod integrator;
 pub mod kinematics;
 pub mod params;
 pub mod plant;
+pub mod scenario;
+pub mod signals;

@@ -276,12 +276,18 @@ impl Plant {
     /// Advances to `t1` [s] with voltages `u` held and the carrier following `motion`.
     /// On error the plant stays at the last time the integrator reached, which the error
     /// carries.
+    /// A `t1` within a few ulps of the current time only moves the clock: such a sliver is
+    /// floating-point noise of the caller's time axis, not a step.
     pub fn advance<M: CarrierMotion>(&mut self, t1: f64, u: Voltages, motion: &M) -> Result<(), (f64, SolverError)> {
+        if t1 - self.time <= 64.0 * f64::EPSILON * self.time.abs().max(1.0) {
+            self.time = self.time.max(t1);
+            return Ok(());
+        }
         let ode = PlantOde { params: &self.params, u, motion };
         let result = self.solver.integrate(&ode, self.time, t1, &mut self.state, &self.tolerance);
         match result {
             Ok(()) => {
-                self.time = t1.max(self.time);
+                self.time = t1;
                 Ok(())
             }
             Err((t, e)) => {
