@@ -85,3 +85,12 @@ def new_sim():
     yield make
     for s in reversed(made):
         s.free()
+
+
+def pytest_terminal_summary(terminalreporter):
+    from fmu_helpers import REPORT_LINES
+
+    if REPORT_LINES:
+        terminalreporter.section("gimbal FMU figures")
+        for line in REPORT_LINES:
+            terminalreporter.write_line(line)

@@ -12,14 +12,13 @@ same dispatcher, which files each record under the componentEnvironment it came 
 
 from __future__ import annotations
 
-import ctypes
 import math
 import os
 import shutil
 import subprocess
 import sys
-from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p, create_string_buffer
-from dataclasses import dataclass, field
+from ctypes import byref, c_double, c_int, c_size_t, c_uint, create_string_buffer
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
 
@@ -452,12 +451,21 @@ def assert_logged(sim: Sim, mark: int, what: str, must_contain: Iterable[str] = 
     return recs
 
 
-def run_isolated(code: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
-    """Run Python code in a child process (for calls that could crash the interpreter)."""
+def run_isolated(check: str, *args, timeout: float = 120.0) -> dict:
+    """Run isolated_checks.<check>(*args) in a child process; return its RESULT dict.
+
+    Fails the test with the child's exit code (signal name on a crash), stdout and stderr when
+    the child does not finish cleanly.
+    """
     env = dict(os.environ)
     env["PYTHONPATH"] = str(TESTS_DIR) + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=timeout, env=env, stdin=subprocess.DEVNULL)
+    proc = subprocess.run([sys.executable, "-c", "import isolated_checks as m; m.main()", check, *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, env=env, stdin=subprocess.DEVNULL)
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT: ")]
+    if proc.returncode != 0 or not lines:
+        raise AssertionError(f"child check {check!r} did not finish cleanly: {describe_child(proc)}")
+    import json
+    return json.loads(lines[-1][len("RESULT: "):])
 
 
 def describe_child(proc: subprocess.CompletedProcess) -> str:
@@ -500,3 +508,12 @@ def first_mismatch(a: np.ndarray, b: np.ndarray, names: Sequence[str], times: np
 
 def is_finite_all(values) -> bool:
     return all(math.isfinite(float(v)) for v in values)
+
+
+# Lines for the end-of-run summary (printed by conftest's pytest_terminal_summary, so they show
+# under `pytest -q` too).
+REPORT_LINES: list[str] = []
+
+
+def report(line: str):
+    REPORT_LINES.append(line)
