@@ -52,8 +52,14 @@ pub enum Fmi2Status {
 }
 
 /// `fmi2CallbackLogger`: printf-like, hence variadic.
-pub type LoggerFn =
-    unsafe extern "C" fn(Fmi2ComponentEnvironment, Fmi2String, Fmi2Status, Fmi2String, Fmi2String, ...);
+pub type LoggerFn = unsafe extern "C" fn(
+    Fmi2ComponentEnvironment,
+    Fmi2String,
+    Fmi2Status,
+    Fmi2String,
+    Fmi2String,
+    ...
+);
 
 /// `fmi2CallbackFunctions`.
 #[repr(C)]
@@ -76,7 +82,12 @@ fn panic_message(payload: &(dyn Any + Send)) -> &str {
 }
 
 /// The common boundary of every function that takes an instance.
-fn call(c: Fmi2Component, func: Func, args: impl FnOnce() -> String, body: impl FnOnce(&mut dyn Component) -> Fmi2Status) -> Fmi2Status {
+fn call(
+    c: Fmi2Component,
+    func: Func,
+    args: impl FnOnce() -> String,
+    body: impl FnOnce(&mut dyn Component) -> Fmi2Status,
+) -> Fmi2Status {
     if c.is_null() {
         return Fmi2Status::Error;
     }
@@ -84,13 +95,16 @@ fn call(c: Fmi2Component, func: Func, args: impl FnOnce() -> String, body: impl 
     // (FMI 2.0: calls on one instance are not concurrent).
     let comp: &mut Box<dyn Component> = unsafe { &mut *c.cast::<Box<dyn Component>>() };
     let result = panic::catch_unwind(AssertUnwindSafe(|| {
-        comp.logger().log(Category::Calls, || format!("{}({})", func.name(), args()));
+        comp.logger()
+            .log(Category::Calls, || format!("{}({})", func.name(), args()));
         body(comp.as_mut())
     }));
     match result {
         Ok(status) => status,
-        Err(payload) => panic::catch_unwind(AssertUnwindSafe(|| comp.panicked(func, panic_message(&*payload))))
-            .unwrap_or(Fmi2Status::Fatal),
+        Err(payload) => panic::catch_unwind(AssertUnwindSafe(|| {
+            comp.panicked(func, panic_message(&*payload))
+        }))
+        .unwrap_or(Fmi2Status::Fatal),
     }
 }
 
@@ -203,18 +217,23 @@ pub extern "C" fn fmi2SetDebugLogging(
     categories: *const Fmi2String,
 ) -> Fmi2Status {
     let func = Func::SetDebugLogging;
-    call(c, func, || format!("loggingOn={logging_on}, nCategories={n_categories}"), |comp| {
-        // SAFETY: FMI: `categories` holds `n_categories` strings.
-        let Some(pointers) = (unsafe { slice(categories, n_categories) }) else {
-            return null_argument(comp, func, "categories");
-        };
-        // SAFETY: each entry is NULL or a NUL-terminated string.
-        let names: Option<Vec<&CStr>> = pointers.iter().map(|&p| unsafe { c_str(p) }).collect();
-        match names {
-            Some(names) => comp.set_debug_logging(logging_on != 0, &names),
-            None => null_argument(comp, func, "a category name"),
-        }
-    })
+    call(
+        c,
+        func,
+        || format!("loggingOn={logging_on}, nCategories={n_categories}"),
+        |comp| {
+            // SAFETY: FMI: `categories` holds `n_categories` strings.
+            let Some(pointers) = (unsafe { slice(categories, n_categories) }) else {
+                return null_argument(comp, func, "categories");
+            };
+            // SAFETY: each entry is NULL or a NUL-terminated string.
+            let names: Option<Vec<&CStr>> = pointers.iter().map(|&p| unsafe { c_str(p) }).collect();
+            match names {
+                Some(names) => comp.set_debug_logging(logging_on != 0, &names),
+                None => null_argument(comp, func, "a category name"),
+            }
+        },
+    )
 }
 
 #[no_mangle]
@@ -226,7 +245,9 @@ pub extern "C" fn fmi2SetupExperiment(
     stop_time_defined: Fmi2Boolean,
     stop_time: Fmi2Real,
 ) -> Fmi2Status {
-    let args = || format!("toleranceDefined={tolerance_defined}, tolerance={tolerance}, startTime={start_time}, stopTimeDefined={stop_time_defined}, stopTime={stop_time}");
+    let args = || {
+        format!("toleranceDefined={tolerance_defined}, tolerance={tolerance}, startTime={start_time}, stopTimeDefined={stop_time_defined}, stopTime={stop_time}")
+    };
     call(c, Func::SetupExperiment, args, |comp| {
         comp.setup_experiment(
             (tolerance_defined != 0).then_some(tolerance),
@@ -238,12 +259,16 @@ pub extern "C" fn fmi2SetupExperiment(
 
 #[no_mangle]
 pub extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
-    call(c, Func::EnterInitializationMode, String::new, |comp| comp.enter_initialization_mode())
+    call(c, Func::EnterInitializationMode, String::new, |comp| {
+        comp.enter_initialization_mode()
+    })
 }
 
 #[no_mangle]
 pub extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
-    call(c, Func::ExitInitializationMode, String::new, |comp| comp.exit_initialization_mode())
+    call(c, Func::ExitInitializationMode, String::new, |comp| {
+        comp.exit_initialization_mode()
+    })
 }
 
 #[no_mangle]
@@ -266,53 +291,156 @@ fn access<T, P: Copy>(
     to_slice: unsafe fn(P, usize) -> Option<T>,
     body: impl FnOnce(&mut dyn Component, &[u32], T) -> Fmi2Status,
 ) -> Fmi2Status {
-    call(c, func, || format!("nvr={nvr}"), |comp| {
-        // SAFETY: FMI: `vr` and `value` point to `nvr` elements.
-        match unsafe { (slice(vr, nvr), to_slice(value, nvr)) } {
-            (Some(vr), Some(value)) => body(comp, vr, value),
-            _ => comp.fail(func, &format!("vr or value is NULL with nvr = {nvr}")),
-        }
+    call(
+        c,
+        func,
+        || format!("nvr={nvr}"),
+        |comp| {
+            // SAFETY: FMI: `vr` and `value` point to `nvr` elements.
+            match unsafe { (slice(vr, nvr), to_slice(value, nvr)) } {
+                (Some(vr), Some(value)) => body(comp, vr, value),
+                _ => comp.fail(func, &format!("vr or value is NULL with nvr = {nvr}")),
+            }
+        },
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetReal(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *mut Fmi2Real,
+) -> Fmi2Status {
+    access(
+        c,
+        Func::GetReal,
+        vr,
+        nvr,
+        value,
+        slice_mut,
+        |comp, vr, value| comp.get_real(vr, value),
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetInteger(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *mut Fmi2Integer,
+) -> Fmi2Status {
+    access(
+        c,
+        Func::GetInteger,
+        vr,
+        nvr,
+        value,
+        slice_mut,
+        |comp, vr, value| comp.get_integer(vr, value),
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetBoolean(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *mut Fmi2Boolean,
+) -> Fmi2Status {
+    access(
+        c,
+        Func::GetBoolean,
+        vr,
+        nvr,
+        value,
+        slice_mut,
+        |comp, vr, value| comp.get_boolean(vr, value),
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetString(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *mut Fmi2String,
+) -> Fmi2Status {
+    access(
+        c,
+        Func::GetString,
+        vr,
+        nvr,
+        value,
+        slice_mut,
+        |comp, vr, _| comp.string_access(Func::GetString, vr),
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetReal(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *const Fmi2Real,
+) -> Fmi2Status {
+    access(
+        c,
+        Func::SetReal,
+        vr,
+        nvr,
+        value,
+        slice,
+        |comp, vr, value| comp.set_real(vr, value),
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetInteger(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *const Fmi2Integer,
+) -> Fmi2Status {
+    access(
+        c,
+        Func::SetInteger,
+        vr,
+        nvr,
+        value,
+        slice,
+        |comp, vr, value| comp.set_integer(vr, value),
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetBoolean(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *const Fmi2Boolean,
+) -> Fmi2Status {
+    access(
+        c,
+        Func::SetBoolean,
+        vr,
+        nvr,
+        value,
+        slice,
+        |comp, vr, value| comp.set_boolean(vr, value),
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetString(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *const Fmi2String,
+) -> Fmi2Status {
+    access(c, Func::SetString, vr, nvr, value, slice, |comp, vr, _| {
+        comp.string_access(Func::SetString, vr)
     })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2Real) -> Fmi2Status {
-    access(c, Func::GetReal, vr, nvr, value, slice_mut, |comp, vr, value| comp.get_real(vr, value))
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2Integer) -> Fmi2Status {
-    access(c, Func::GetInteger, vr, nvr, value, slice_mut, |comp, vr, value| comp.get_integer(vr, value))
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2Boolean) -> Fmi2Status {
-    access(c, Func::GetBoolean, vr, nvr, value, slice_mut, |comp, vr, value| comp.get_boolean(vr, value))
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetString(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2String) -> Fmi2Status {
-    access(c, Func::GetString, vr, nvr, value, slice_mut, |comp, vr, _| comp.string_access(Func::GetString, vr))
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2SetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2Real) -> Fmi2Status {
-    access(c, Func::SetReal, vr, nvr, value, slice, |comp, vr, value| comp.set_real(vr, value))
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2SetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2Integer) -> Fmi2Status {
-    access(c, Func::SetInteger, vr, nvr, value, slice, |comp, vr, value| comp.set_integer(vr, value))
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2SetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2Boolean) -> Fmi2Status {
-    access(c, Func::SetBoolean, vr, nvr, value, slice, |comp, vr, value| comp.set_boolean(vr, value))
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2SetString(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2String) -> Fmi2Status {
-    access(c, Func::SetString, vr, nvr, value, slice, |comp, vr, _| comp.string_access(Func::SetString, vr))
 }
 
 /// Store `state` in the importer's `fmi2FMUstate` slot, reusing the box it already holds.
@@ -333,7 +461,9 @@ pub extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FMUstate) ->
     let func = Func::GetFMUstate;
     call(c, func, String::new, |comp| {
         // SAFETY: FMI: `state` points to the importer's fmi2FMUstate variable.
-        let Some(slot) = (unsafe { state.as_mut() }) else { return null_argument(comp, func, "FMUstate") };
+        let Some(slot) = (unsafe { state.as_mut() }) else {
+            return null_argument(comp, func, "FMUstate");
+        };
         match comp.get_state() {
             // SAFETY: FMI: `*slot` is NULL or a state previously returned for this instance.
             Ok(value) => unsafe { store_state(slot, value) },
@@ -379,7 +509,11 @@ pub extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut Fmi2FMUstate) -
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SerializedFMUstateSize(c: Fmi2Component, state: Fmi2FMUstate, size: *mut usize) -> Fmi2Status {
+pub extern "C" fn fmi2SerializedFMUstateSize(
+    c: Fmi2Component,
+    state: Fmi2FMUstate,
+    size: *mut usize,
+) -> Fmi2Status {
     let func = Func::SerializedFMUstateSize;
     call(c, func, String::new, |comp| {
         // SAFETY: FMI: `state` comes from this library, `size` points to a size_t.
@@ -397,14 +531,25 @@ pub extern "C" fn fmi2SerializedFMUstateSize(c: Fmi2Component, state: Fmi2FMUsta
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SerializeFMUstate(c: Fmi2Component, state: Fmi2FMUstate, bytes: *mut Fmi2Byte, size: usize) -> Fmi2Status {
+pub extern "C" fn fmi2SerializeFMUstate(
+    c: Fmi2Component,
+    state: Fmi2FMUstate,
+    bytes: *mut Fmi2Byte,
+    size: usize,
+) -> Fmi2Status {
     let func = Func::SerializeFMUstate;
-    call(c, func, || format!("size={size}"), |comp| {
-        // SAFETY: FMI: `state` comes from this library, `bytes` holds `size` bytes.
-        let (Some(state), Some(out)) = (unsafe { (state_ref(state), slice_mut(bytes.cast::<u8>(), size)) }) else {
-            return null_argument(comp, func, "FMUstate or serializedState");
-        };
-        match comp.serialize_state(func, state) {
+    call(
+        c,
+        func,
+        || format!("size={size}"),
+        |comp| {
+            // SAFETY: FMI: `state` comes from this library, `bytes` holds `size` bytes.
+            let (Some(state), Some(out)) =
+                (unsafe { (state_ref(state), slice_mut(bytes.cast::<u8>(), size)) })
+            else {
+                return null_argument(comp, func, "FMUstate or serializedState");
+            };
+            match comp.serialize_state(func, state) {
             Ok(blob) if blob.len() <= out.len() => {
                 out[..blob.len()].copy_from_slice(&blob);
                 Fmi2Status::OK
@@ -412,24 +557,37 @@ pub extern "C" fn fmi2SerializeFMUstate(c: Fmi2Component, state: Fmi2FMUstate, b
             Ok(blob) => comp.fail(func, &format!("size {size} is too small: the state needs {} bytes (fmi2SerializedFMUstateSize)", blob.len())),
             Err(status) => status,
         }
-    })
+        },
+    )
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2DeSerializeFMUstate(c: Fmi2Component, bytes: *const Fmi2Byte, size: usize, state: *mut Fmi2FMUstate) -> Fmi2Status {
+pub extern "C" fn fmi2DeSerializeFMUstate(
+    c: Fmi2Component,
+    bytes: *const Fmi2Byte,
+    size: usize,
+    state: *mut Fmi2FMUstate,
+) -> Fmi2Status {
     let func = Func::DeSerializeFMUstate;
-    call(c, func, || format!("size={size}"), |comp| {
-        // SAFETY: FMI: `bytes` holds `size` bytes, `state` points to an fmi2FMUstate variable.
-        let (Some(blob), Some(slot)) = (unsafe { (slice(bytes.cast::<u8>(), size), state.as_mut()) }) else {
-            return null_argument(comp, func, "serializedState or FMUstate");
-        };
-        match comp.deserialize_state(blob) {
-            // SAFETY: FMI: `*slot` is NULL or a state previously returned for this instance.
-            Ok(value) => unsafe { store_state(slot, value) },
-            Err(status) => return status,
-        }
-        Fmi2Status::OK
-    })
+    call(
+        c,
+        func,
+        || format!("size={size}"),
+        |comp| {
+            // SAFETY: FMI: `bytes` holds `size` bytes, `state` points to an fmi2FMUstate variable.
+            let (Some(blob), Some(slot)) =
+                (unsafe { (slice(bytes.cast::<u8>(), size), state.as_mut()) })
+            else {
+                return null_argument(comp, func, "serializedState or FMUstate");
+            };
+            match comp.deserialize_state(blob) {
+                // SAFETY: FMI: `*slot` is NULL or a state previously returned for this instance.
+                Ok(value) => unsafe { store_state(slot, value) },
+                Err(status) => return status,
+            }
+            Fmi2Status::OK
+        },
+    )
 }
 
 #[no_mangle]
@@ -443,7 +601,9 @@ pub extern "C" fn fmi2GetDirectionalDerivative(
     _dv_unknown: *mut Fmi2Real,
 ) -> Fmi2Status {
     let func = Func::GetDirectionalDerivative;
-    call(c, func, String::new, |comp| comp.unsupported(func, "providesDirectionalDerivative=\"false\""))
+    call(c, func, String::new, |comp| {
+        comp.unsupported(func, "providesDirectionalDerivative=\"false\"")
+    })
 }
 
 #[no_mangle]
@@ -455,7 +615,12 @@ pub extern "C" fn fmi2SetRealInputDerivatives(
     _value: *const Fmi2Real,
 ) -> Fmi2Status {
     let func = Func::SetRealInputDerivatives;
-    call(c, func, String::new, |comp| comp.unsupported(func, "canInterpolateInputs=\"false\": inputs are held over a step"))
+    call(c, func, String::new, |comp| {
+        comp.unsupported(
+            func,
+            "canInterpolateInputs=\"false\": inputs are held over a step",
+        )
+    })
 }
 
 #[no_mangle]
@@ -467,7 +632,9 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(
     _value: *mut Fmi2Real,
 ) -> Fmi2Status {
     let func = Func::GetRealOutputDerivatives;
-    call(c, func, String::new, |comp| comp.unsupported(func, "maxOutputDerivativeOrder=\"0\""))
+    call(c, func, String::new, |comp| {
+        comp.unsupported(func, "maxOutputDerivativeOrder=\"0\"")
+    })
 }
 
 #[no_mangle]
@@ -478,14 +645,21 @@ pub extern "C" fn fmi2DoStep(
     no_set_fmu_state_prior_to_current_point: Fmi2Boolean,
 ) -> Fmi2Status {
     let (t, h) = (current_communication_point, communication_step_size);
-    let args = || format!("t={t}, h={h}, noSetFMUStatePriorToCurrentPoint={no_set_fmu_state_prior_to_current_point}");
+    let args = || {
+        format!("t={t}, h={h}, noSetFMUStatePriorToCurrentPoint={no_set_fmu_state_prior_to_current_point}")
+    };
     call(c, Func::DoStep, args, |comp| comp.do_step(t, h))
 }
 
 #[no_mangle]
 pub extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
     let func = Func::CancelStep;
-    call(c, func, String::new, |comp| comp.unsupported(func, "fmi2DoStep completes before it returns: there is no step to cancel"))
+    call(c, func, String::new, |comp| {
+        comp.unsupported(
+            func,
+            "fmi2DoStep completes before it returns: there is no step to cancel",
+        )
+    })
 }
 
 /// The boundary of the five status getters: write the value on success.
@@ -496,40 +670,77 @@ fn status_of<T>(
     value: *mut T,
     body: impl FnOnce(&mut dyn Component) -> Result<T, Fmi2Status>,
 ) -> Fmi2Status {
-    call(c, func, || format!("kind={kind}"), |comp| {
-        // SAFETY: FMI: `value` points to one value of the status type.
-        let Some(slot) = (unsafe { value.as_mut() }) else { return null_argument(comp, func, "value") };
-        match body(comp) {
-            Ok(v) => {
-                *slot = v;
-                Fmi2Status::OK
+    call(
+        c,
+        func,
+        || format!("kind={kind}"),
+        |comp| {
+            // SAFETY: FMI: `value` points to one value of the status type.
+            let Some(slot) = (unsafe { value.as_mut() }) else {
+                return null_argument(comp, func, "value");
+            };
+            match body(comp) {
+                Ok(v) => {
+                    *slot = v;
+                    Fmi2Status::OK
+                }
+                Err(status) => status,
             }
-            Err(status) => status,
-        }
+        },
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetStatus(
+    c: Fmi2Component,
+    kind: Fmi2StatusKind,
+    value: *mut Fmi2Status,
+) -> Fmi2Status {
+    status_of(c, Func::GetStatus, kind, value, |comp| {
+        Err(comp.no_status(Func::GetStatus, kind))
     })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetStatus(c: Fmi2Component, kind: Fmi2StatusKind, value: *mut Fmi2Status) -> Fmi2Status {
-    status_of(c, Func::GetStatus, kind, value, |comp| Err(comp.no_status(Func::GetStatus, kind)))
+pub extern "C" fn fmi2GetRealStatus(
+    c: Fmi2Component,
+    kind: Fmi2StatusKind,
+    value: *mut Fmi2Real,
+) -> Fmi2Status {
+    status_of(c, Func::GetRealStatus, kind, value, |comp| {
+        comp.real_status(kind)
+    })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetRealStatus(c: Fmi2Component, kind: Fmi2StatusKind, value: *mut Fmi2Real) -> Fmi2Status {
-    status_of(c, Func::GetRealStatus, kind, value, |comp| comp.real_status(kind))
+pub extern "C" fn fmi2GetIntegerStatus(
+    c: Fmi2Component,
+    kind: Fmi2StatusKind,
+    value: *mut Fmi2Integer,
+) -> Fmi2Status {
+    status_of(c, Func::GetIntegerStatus, kind, value, |comp| {
+        Err(comp.no_status(Func::GetIntegerStatus, kind))
+    })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetIntegerStatus(c: Fmi2Component, kind: Fmi2StatusKind, value: *mut Fmi2Integer) -> Fmi2Status {
-    status_of(c, Func::GetIntegerStatus, kind, value, |comp| Err(comp.no_status(Func::GetIntegerStatus, kind)))
+pub extern "C" fn fmi2GetBooleanStatus(
+    c: Fmi2Component,
+    kind: Fmi2StatusKind,
+    value: *mut Fmi2Boolean,
+) -> Fmi2Status {
+    status_of(c, Func::GetBooleanStatus, kind, value, |comp| {
+        comp.boolean_status(kind).map(i32::from)
+    })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetBooleanStatus(c: Fmi2Component, kind: Fmi2StatusKind, value: *mut Fmi2Boolean) -> Fmi2Status {
-    status_of(c, Func::GetBooleanStatus, kind, value, |comp| comp.boolean_status(kind).map(i32::from))
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetStringStatus(c: Fmi2Component, kind: Fmi2StatusKind, value: *mut Fmi2String) -> Fmi2Status {
-    status_of(c, Func::GetStringStatus, kind, value, |comp| Err(comp.no_status(Func::GetStringStatus, kind)))
+pub extern "C" fn fmi2GetStringStatus(
+    c: Fmi2Component,
+    kind: Fmi2StatusKind,
+    value: *mut Fmi2String,
+) -> Fmi2Status {
+    status_of(c, Func::GetStringStatus, kind, value, |comp| {
+        Err(comp.no_status(Func::GetStringStatus, kind))
+    })
 }

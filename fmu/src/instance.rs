@@ -6,10 +6,13 @@ use std::ffi::CStr;
 
 use serde::{Deserialize, Serialize};
 
-use crate::fmi2::{Fmi2Status, STATUS_KIND_DO_STEP, STATUS_KIND_LAST_SUCCESSFUL_TIME, STATUS_KIND_PENDING, STATUS_KIND_TERMINATED};
+use crate::fmi2::{
+    Fmi2Status, STATUS_KIND_DO_STEP, STATUS_KIND_LAST_SUCCESSFUL_TIME, STATUS_KIND_PENDING,
+    STATUS_KIND_TERMINATED,
+};
 use crate::logging::{Category, Logger};
 use crate::registry::{self, Info};
-use crate::variant::{Accessor, Causality, StepError, Variable, Variability, Variant};
+use crate::variant::{Accessor, Causality, StepError, Variability, Variable, Variant};
 use crate::xml::fmt_real;
 
 /// The states of the FMI 2.0 Co-Simulation state machine (spec section 4.2.4) this layer can
@@ -66,11 +69,36 @@ impl Func {
     pub const ALL: [Func; 30] = {
         use Func::*;
         [
-            SetDebugLogging, SetupExperiment, EnterInitializationMode, ExitInitializationMode,
-            Terminate, Reset, GetReal, GetInteger, GetBoolean, GetString, SetReal, SetInteger, SetBoolean,
-            SetString, GetFMUstate, SetFMUstate, FreeFMUstate, SerializedFMUstateSize, SerializeFMUstate,
-            DeSerializeFMUstate, GetDirectionalDerivative, SetRealInputDerivatives, GetRealOutputDerivatives,
-            DoStep, CancelStep, GetStatus, GetRealStatus, GetIntegerStatus, GetBooleanStatus, GetStringStatus,
+            SetDebugLogging,
+            SetupExperiment,
+            EnterInitializationMode,
+            ExitInitializationMode,
+            Terminate,
+            Reset,
+            GetReal,
+            GetInteger,
+            GetBoolean,
+            GetString,
+            SetReal,
+            SetInteger,
+            SetBoolean,
+            SetString,
+            GetFMUstate,
+            SetFMUstate,
+            FreeFMUstate,
+            SerializedFMUstateSize,
+            SerializeFMUstate,
+            DeSerializeFMUstate,
+            GetDirectionalDerivative,
+            SetRealInputDerivatives,
+            GetRealOutputDerivatives,
+            DoStep,
+            CancelStep,
+            GetStatus,
+            GetRealStatus,
+            GetIntegerStatus,
+            GetBooleanStatus,
+            GetStringStatus,
         ]
     };
 
@@ -81,14 +109,33 @@ impl Func {
 
     /// THE state table: the states in which the function may be called (FMI 2.0.4, 4.2.4).
     pub fn allowed_in(self) -> &'static [State] {
-        use State::*;
         use Func::*;
-        const EVERY: &[State] = &[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error];
-        const READ: &[State] = &[InitializationMode, StepComplete, StepFailed, Terminated, Error];
+        use State::*;
+        const EVERY: &[State] = &[
+            Instantiated,
+            InitializationMode,
+            StepComplete,
+            StepFailed,
+            Terminated,
+            Error,
+        ];
+        const READ: &[State] = &[
+            InitializationMode,
+            StepComplete,
+            StepFailed,
+            Terminated,
+            Error,
+        ];
         const WRITE: &[State] = &[Instantiated, InitializationMode, StepComplete];
         match self {
-            SetDebugLogging | Reset | GetFMUstate | SetFMUstate | FreeFMUstate
-            | SerializedFMUstateSize | SerializeFMUstate | DeSerializeFMUstate => EVERY,
+            SetDebugLogging
+            | Reset
+            | GetFMUstate
+            | SetFMUstate
+            | FreeFMUstate
+            | SerializedFMUstateSize
+            | SerializeFMUstate
+            | DeSerializeFMUstate => EVERY,
             SetupExperiment | EnterInitializationMode => &[Instantiated],
             ExitInitializationMode => &[InitializationMode],
             Terminate => &[StepComplete, StepFailed],
@@ -124,9 +171,20 @@ pub struct Dynamic<V> {
 
 impl<V: Variant> Dynamic<V> {
     fn fresh() -> Self {
-        Dynamic { model: V::default(), state: State::Instantiated, time: 0.0, start_time: 0.0, stop_time: None, outputs_stale: true }
+        Dynamic {
+            model: V::default(),
+            state: State::Instantiated,
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            outputs_stale: true,
+        }
     }
 }
+
+type Getter<V, T> = fn(&V) -> T;
+type Setter<V, T> = fn(&mut V, T);
+type Access<V, T> = (Getter<V, T>, Option<Setter<V, T>>);
 
 /// The FMI scalar types with a generic get/set path. `C` is the type in the C API.
 pub trait Scalar: Copy + std::fmt::Debug {
@@ -134,7 +192,7 @@ pub trait Scalar: Copy + std::fmt::Debug {
     const TYPE: &'static str;
     const GET: Func;
     const SET: Func;
-    fn access<V>(a: &Accessor<V>) -> Option<(fn(&V) -> Self, Option<fn(&mut V, Self)>)>;
+    fn access<V>(a: &Accessor<V>) -> Option<Access<V, Self>>;
     fn from_c(c: Self::C) -> Self;
     fn to_c(self) -> Self::C;
     /// The value for finiteness and range checks (`None`: not a number).
@@ -146,7 +204,7 @@ impl Scalar for f64 {
     const TYPE: &'static str = "Real";
     const GET: Func = Func::GetReal;
     const SET: Func = Func::SetReal;
-    fn access<V>(a: &Accessor<V>) -> Option<(fn(&V) -> f64, Option<fn(&mut V, f64)>)> {
+    fn access<V>(a: &Accessor<V>) -> Option<Access<V, f64>> {
         match a {
             Accessor::Real { get, set } => Some((*get, *set)),
             _ => None,
@@ -168,7 +226,7 @@ impl Scalar for i32 {
     const TYPE: &'static str = "Integer";
     const GET: Func = Func::GetInteger;
     const SET: Func = Func::SetInteger;
-    fn access<V>(a: &Accessor<V>) -> Option<(fn(&V) -> i32, Option<fn(&mut V, i32)>)> {
+    fn access<V>(a: &Accessor<V>) -> Option<Access<V, i32>> {
         match a {
             Accessor::Integer { get, set } => Some((*get, *set)),
             _ => None,
@@ -190,7 +248,7 @@ impl Scalar for bool {
     const TYPE: &'static str = "Boolean";
     const GET: Func = Func::GetBoolean;
     const SET: Func = Func::SetBoolean;
-    fn access<V>(a: &Accessor<V>) -> Option<(fn(&V) -> bool, Option<fn(&mut V, bool)>)> {
+    fn access<V>(a: &Accessor<V>) -> Option<Access<V, bool>> {
         match a {
             Accessor::Boolean { get, set } => Some((*get, *set)),
             _ => None,
@@ -231,7 +289,12 @@ pub trait Component {
     fn panicked(&mut self, func: Func, message: &str) -> Fmi2Status;
     fn unsupported(&self, func: Func, why: &str) -> Fmi2Status;
     fn set_debug_logging(&mut self, on: bool, categories: &[&CStr]) -> Fmi2Status;
-    fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Fmi2Status;
+    fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Fmi2Status;
     fn enter_initialization_mode(&mut self) -> Fmi2Status;
     fn exit_initialization_mode(&mut self) -> Fmi2Status;
     fn terminate(&mut self) -> Fmi2Status;
@@ -266,7 +329,11 @@ pub struct Instance<V: Variant> {
 
 impl<V: Variant> Instance<V> {
     pub fn new(log: Logger) -> Self {
-        Instance { info: registry::info::<V>(), log, d: Dynamic::fresh() }
+        Instance {
+            info: registry::info::<V>(),
+            log,
+            d: Dynamic::fresh(),
+        }
     }
 
     #[cfg(test)]
@@ -285,8 +352,18 @@ impl<V: Variant> Instance<V> {
             return Ok(());
         }
         let names: Vec<String> = allowed.iter().map(|s| format!("{s:?}")).collect();
-        let allowed = if names.is_empty() { "no reachable state".to_owned() } else { names.join(", ") };
-        Err(self.fail(func, &format!("not allowed in state {:?} (allowed in: {allowed})", self.d.state)))
+        let allowed = if names.is_empty() {
+            "no reachable state".to_owned()
+        } else {
+            names.join(", ")
+        };
+        Err(self.fail(
+            func,
+            &format!(
+                "not allowed in state {:?} (allowed in: {allowed})",
+                self.d.state
+            ),
+        ))
     }
 
     fn event(&self, message: impl FnOnce() -> String) {
@@ -295,10 +372,16 @@ impl<V: Variant> Instance<V> {
 
     /// The variable with value reference `vr`, if it has type `want`.
     fn lookup(&self, vr: u32, want: &str) -> Result<&'static Variable<V>, String> {
-        let var = self.info.find(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+        let var = self
+            .info
+            .find(vr)
+            .ok_or_else(|| format!("unknown value reference {vr}"))?;
         let have = type_name(&var.access);
         if have != want {
-            return Err(format!("value reference {vr} is '{}', a {have} variable, not a {want}", var.name));
+            return Err(format!(
+                "value reference {vr} is '{}', a {have} variable, not a {want}",
+                var.name
+            ));
         }
         Ok(var)
     }
@@ -329,7 +412,11 @@ impl<V: Variant> Instance<V> {
     }
 
     /// Why `value` may not be written to `vr` now, or its variable and setter.
-    fn settable<T: Scalar>(&self, vr: u32, value: T) -> Result<(&'static Variable<V>, fn(&mut V, T)), String> {
+    fn settable<T: Scalar>(
+        &self,
+        vr: u32,
+        value: T,
+    ) -> Result<(&'static Variable<V>, Setter<V, T>), String> {
         let var = self.lookup(vr, T::TYPE)?;
         let name = var.name;
         let kind = match var.causality {
@@ -355,7 +442,11 @@ impl<V: Variant> Instance<V> {
                 return Err(format!("value {x} for '{name}' is not finite"));
             }
             if var.min.is_some_and(|min| x < min) || var.max.is_some_and(|max| x > max) {
-                return Err(format!("value {} for '{name}' is outside {}", fmt_real(x), range_text(var.min, var.max)));
+                return Err(format!(
+                    "value {} for '{name}' is outside {}",
+                    fmt_real(x),
+                    range_text(var.min, var.max)
+                ));
             }
         }
         Ok((var, set))
@@ -371,8 +462,8 @@ impl<V: Variant> Instance<V> {
         for (&vr, &value) in vrs.iter().zip(values) {
             match self.settable(vr, T::from_c(value)) {
                 Ok((var, _)) => {
-                    tunable_between_steps |=
-                        var.causality == Causality::Parameter && self.d.state == State::StepComplete;
+                    tunable_between_steps |= var.causality == Causality::Parameter
+                        && self.d.state == State::StepComplete;
                 }
                 Err(message) => return self.fail(T::SET, &message),
             }
@@ -400,7 +491,9 @@ impl<V: Variant> Component for Instance<V> {
     }
 
     fn fail(&self, func: Func, message: &str) -> Fmi2Status {
-        self.log.log(Category::StatusError, || format!("{}: {message}", func.name()));
+        self.log.log(Category::StatusError, || {
+            format!("{}: {message}", func.name())
+        });
         Fmi2Status::Error
     }
 
@@ -426,7 +519,12 @@ impl<V: Variant> Component for Instance<V> {
         }
     }
 
-    fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Fmi2Status {
+    fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Fmi2Status {
         let func = Func::SetupExperiment;
         if let Err(status) = self.check_state(func) {
             return status;
@@ -435,10 +533,16 @@ impl<V: Variant> Component for Instance<V> {
             return self.fail(func, &format!("startTime {start} is not finite"));
         }
         if let Some(stop) = stop.filter(|&stop| !(stop.is_finite() && stop >= start)) {
-            return self.fail(func, &format!("stopTime {stop} must be finite and >= startTime {start}"));
+            return self.fail(
+                func,
+                &format!("stopTime {stop} must be finite and >= startTime {start}"),
+            );
         }
         if let Some(tol) = tolerance.filter(|&tol| !(tol.is_finite() && tol > 0.0)) {
-            return self.fail(func, &format!("tolerance {tol} must be positive and finite"));
+            return self.fail(
+                func,
+                &format!("tolerance {tol} must be positive and finite"),
+            );
         }
         self.d.start_time = start;
         self.d.time = start;
@@ -472,7 +576,12 @@ impl<V: Variant> Component for Instance<V> {
             }
             Err(message) => {
                 self.d.state = State::Error;
-                self.fail(func, &format!("{message}; the instance is now in state Error (fmi2Reset to start over)"))
+                self.fail(
+                    func,
+                    &format!(
+                        "{message}; the instance is now in state Error (fmi2Reset to start over)"
+                    ),
+                )
             }
         }
     }
@@ -530,7 +639,10 @@ impl<V: Variant> Component for Instance<V> {
         match vrs.first() {
             None => Fmi2Status::OK,
             Some(&vr) => {
-                let message = self.lookup(vr, "String").err().expect("there are no String variables");
+                let message = self
+                    .lookup(vr, "String")
+                    .err()
+                    .expect("there are no String variables");
                 self.fail(func, &message)
             }
         }
@@ -543,10 +655,13 @@ impl<V: Variant> Component for Instance<V> {
         }
         let now = self.d.time;
         if !(h.is_finite() && h > 0.0) {
-            return self.fail(func, &format!("communicationStepSize {h} must be positive and finite"));
+            return self.fail(
+                func,
+                &format!("communicationStepSize {h} must be positive and finite"),
+            );
         }
         let tol = time_tolerance(now);
-        if !((t - now).abs() <= tol) {
+        if !t.is_finite() || (t - now).abs() > tol {
             return self.fail(
                 func,
                 &format!("currentCommunicationPoint {t} is not the FMU's time {now} (difference {:e}, tolerance {tol:e}): a step was skipped or repeated", t - now),
@@ -554,11 +669,21 @@ impl<V: Variant> Component for Instance<V> {
         }
         // Start at the internal time, end where the importer expects: noise never accumulates.
         let end = t + h;
-        if let Some(stop) = self.d.stop_time.filter(|&stop| end > stop + time_tolerance(stop)) {
-            return self.fail(func, &format!("the step to t = {end} passes the stop time {stop}"));
+        if let Some(stop) = self
+            .d
+            .stop_time
+            .filter(|&stop| end > stop + time_tolerance(stop))
+        {
+            return self.fail(
+                func,
+                &format!("the step to t = {end} passes the stop time {stop}"),
+            );
         }
         if end <= now {
-            return self.fail(func, &format!("the step from {t} by {h} does not advance the FMU's time {now}"));
+            return self.fail(
+                func,
+                &format!("the step from {t} by {h} does not advance the FMU's time {now}"),
+            );
         }
         match self.d.model.do_step(now, end - now) {
             Ok(()) => {
@@ -566,7 +691,10 @@ impl<V: Variant> Component for Instance<V> {
                 self.d.outputs_stale = false;
                 Fmi2Status::OK
             }
-            Err(StepError::Discard { message, last_successful_time }) => {
+            Err(StepError::Discard {
+                message,
+                last_successful_time,
+            }) => {
                 self.d.state = State::StepFailed;
                 self.d.time = last_successful_time;
                 self.log.log(Category::StatusDiscard, || {
@@ -592,7 +720,10 @@ impl<V: Variant> Component for Instance<V> {
     fn boolean_status(&mut self, kind: i32) -> Result<bool, Fmi2Status> {
         self.check_state(Func::GetBooleanStatus)?;
         match kind {
-            STATUS_KIND_TERMINATED => Ok(matches!(self.d.state, State::StepFailed | State::Terminated)),
+            STATUS_KIND_TERMINATED => Ok(matches!(
+                self.d.state,
+                State::StepFailed | State::Terminated
+            )),
             _ => Err(self.no_status(Func::GetBooleanStatus, kind)),
         }
     }
@@ -602,13 +733,20 @@ impl<V: Variant> Component for Instance<V> {
             return status;
         }
         match (func, kind) {
-            (Func::GetStatus, STATUS_KIND_DO_STEP) | (Func::GetStringStatus, STATUS_KIND_PENDING) => {
+            (Func::GetStatus, STATUS_KIND_DO_STEP)
+            | (Func::GetStringStatus, STATUS_KIND_PENDING) => {
                 self.log.log(Category::StatusDiscard, || {
-                    format!("{}: no step is pending: fmi2DoStep completes before it returns", func.name())
+                    format!(
+                        "{}: no step is pending: fmi2DoStep completes before it returns",
+                        func.name()
+                    )
                 });
                 Fmi2Status::Discard
             }
-            _ => self.fail(func, &format!("status kind {kind} is not available through this function")),
+            _ => self.fail(
+                func,
+                &format!("status kind {kind} is not available through this function"),
+            ),
         }
     }
 
@@ -623,10 +761,21 @@ impl<V: Variant> Component for Instance<V> {
             return status;
         }
         let Some(state) = state.downcast_ref::<Dynamic<V>>() else {
-            return self.fail(Func::SetFMUstate, &format!("the FMU state was not taken from a {} instance", V::MODEL_IDENTIFIER));
+            return self.fail(
+                Func::SetFMUstate,
+                &format!(
+                    "the FMU state was not taken from a {} instance",
+                    V::MODEL_IDENTIFIER
+                ),
+            );
         };
         self.d = state.clone();
-        self.event(|| format!("FMU state restored: t = {}, state {:?}", self.d.time, self.d.state));
+        self.event(|| {
+            format!(
+                "FMU state restored: t = {}, state {:?}",
+                self.d.time, self.d.state
+            )
+        });
         Fmi2Status::OK
     }
 
@@ -640,7 +789,13 @@ impl<V: Variant> Component for Instance<V> {
     fn serialize_state(&mut self, func: Func, state: &dyn Any) -> Result<Vec<u8>, Fmi2Status> {
         self.check_state(func)?;
         let state = state.downcast_ref::<Dynamic<V>>().ok_or_else(|| {
-            self.fail(func, &format!("the FMU state was not taken from a {} instance", V::MODEL_IDENTIFIER))
+            self.fail(
+                func,
+                &format!(
+                    "the FMU state was not taken from a {} instance",
+                    V::MODEL_IDENTIFIER
+                ),
+            )
         })?;
         crate::state::encode(&self.info.guid, state).map_err(|message| self.fail(func, &message))
     }
@@ -648,7 +803,8 @@ impl<V: Variant> Component for Instance<V> {
     fn deserialize_state(&mut self, bytes: &[u8]) -> Result<Box<dyn Any>, Fmi2Status> {
         let func = Func::DeSerializeFMUstate;
         self.check_state(func)?;
-        let state: Dynamic<V> = crate::state::decode(&self.info.guid, bytes).map_err(|message| self.fail(func, &message))?;
+        let state: Dynamic<V> = crate::state::decode(&self.info.guid, bytes)
+            .map_err(|message| self.fail(func, &message))?;
         Ok(Box::new(state))
     }
 }

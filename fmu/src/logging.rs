@@ -67,6 +67,10 @@ impl Category {
     }
 }
 
+/// What the test sink records: (status, category, message).
+#[cfg(test)]
+pub type Records = std::rc::Rc<std::cell::RefCell<Vec<(Fmi2Status, String, String)>>>;
+
 /// Where delivered messages go.
 enum Sink {
     /// No logger given: messages are dropped.
@@ -75,7 +79,7 @@ enum Sink {
     C { logger: LoggerFn, env: *mut c_void },
     /// Tests: a non-variadic seam that records (status, category, message).
     #[cfg(test)]
-    Capture(std::rc::Rc<std::cell::RefCell<Vec<(Fmi2Status, String, String)>>>),
+    Capture(Records),
 }
 
 /// One instance's logger: sink, instance name and the enabled categories.
@@ -92,19 +96,25 @@ fn c_string(text: &str) -> CString {
 
 impl Logger {
     /// A logger for the importer's callback (`None`: drop every message).
-    pub fn new(logger: Option<LoggerFn>, env: *mut c_void, instance_name: &str, logging_on: bool) -> Self {
+    pub fn new(
+        logger: Option<LoggerFn>,
+        env: *mut c_void,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Self {
         let sink = match logger {
             Some(logger) => Sink::C { logger, env },
             None => Sink::None,
         };
-        Logger { sink, instance_name: c_string(instance_name), enabled: [logging_on; Category::ALL.len()] }
+        Logger {
+            sink,
+            instance_name: c_string(instance_name),
+            enabled: [logging_on; Category::ALL.len()],
+        }
     }
 
     #[cfg(test)]
-    pub fn capture(
-        instance_name: &str,
-        logging_on: bool,
-    ) -> (Self, std::rc::Rc<std::cell::RefCell<Vec<(Fmi2Status, String, String)>>>) {
+    pub fn capture(instance_name: &str, logging_on: bool) -> (Self, Records) {
         let records = std::rc::Rc::default();
         let mut logger = Logger::new(None, std::ptr::null_mut(), instance_name, logging_on);
         logger.sink = Sink::Capture(std::rc::Rc::clone(&records));
@@ -112,7 +122,8 @@ impl Logger {
     }
 
     pub fn is_enabled(&self, category: Category) -> bool {
-        !matches!(self.sink, Sink::None) && (category.always_delivered() || self.enabled[category.index()])
+        !matches!(self.sink, Sink::None)
+            && (category.always_delivered() || self.enabled[category.index()])
     }
 
     /// `fmi2SetDebugLogging`: no names switches every category; otherwise each named one.
@@ -123,10 +134,20 @@ impl Logger {
             enabled = [on; Category::ALL.len()];
         }
         for name in names {
-            let category = Category::ALL.iter().find(|c| c.name() == *name).ok_or_else(|| {
-                let known: Vec<_> = Category::ALL.iter().map(|c| c.name().to_string_lossy()).collect();
-                format!("unknown log category '{}' (known: {})", name.to_string_lossy(), known.join(", "))
-            })?;
+            let category = Category::ALL
+                .iter()
+                .find(|c| c.name() == *name)
+                .ok_or_else(|| {
+                    let known: Vec<_> = Category::ALL
+                        .iter()
+                        .map(|c| c.name().to_string_lossy())
+                        .collect();
+                    format!(
+                        "unknown log category '{}' (known: {})",
+                        name.to_string_lossy(),
+                        known.join(", ")
+                    )
+                })?;
             enabled[category.index()] = on;
         }
         self.enabled = enabled;
@@ -153,7 +174,14 @@ impl Logger {
                 // string is a valid NUL-terminated C string that outlives the call, the message
                 // goes through "%s" so '%' in it is not interpreted, `env` is passed back as given.
                 unsafe {
-                    logger(*env, self.instance_name.as_ptr(), status, category.as_ptr(), c"%s".as_ptr(), message.as_ptr())
+                    logger(
+                        *env,
+                        self.instance_name.as_ptr(),
+                        status,
+                        category.as_ptr(),
+                        c"%s".as_ptr(),
+                        message.as_ptr(),
+                    )
                 };
             }
             #[cfg(test)]
@@ -177,7 +205,14 @@ mod tests {
         logger.error("value 100% for 'x%d%s' bad\0tail");
         let records = records.borrow();
         assert_eq!(records.len(), 1);
-        assert_eq!(records[0], (Fmi2Status::Error, "logStatusError".into(), "value 100% for 'x%d%s' bad\u{fffd}tail".into()));
+        assert_eq!(
+            records[0],
+            (
+                Fmi2Status::Error,
+                "logStatusError".into(),
+                "value 100% for 'x%d%s' bad\u{fffd}tail".into()
+            )
+        );
     }
 
     #[test]
@@ -188,9 +223,14 @@ mod tests {
         assert!(logger.is_enabled(Category::Calls) && logger.is_enabled(Category::Events));
         logger.set_debug_logging(false, &[c"logCalls"]).unwrap();
         assert!(!logger.is_enabled(Category::Calls) && logger.is_enabled(Category::Events));
-        let err = logger.set_debug_logging(false, &[c"logEvents", c"foo%d"]).unwrap_err();
+        let err = logger
+            .set_debug_logging(false, &[c"logEvents", c"foo%d"])
+            .unwrap_err();
         assert!(err.contains("unknown log category 'foo%d'"), "{err}");
-        assert!(logger.is_enabled(Category::Events), "nothing changes on an unknown name");
+        assert!(
+            logger.is_enabled(Category::Events),
+            "nothing changes on an unknown name"
+        );
     }
 
     #[test]

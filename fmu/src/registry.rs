@@ -76,10 +76,19 @@ pub struct Info<V: 'static> {
 impl<V: Variant> Info<V> {
     fn build() -> Self {
         let variables = V::variables();
-        let mut by_vr: Vec<(u32, usize)> = variables.iter().enumerate().map(|(i, v)| (v.value_reference, i)).collect();
+        let mut by_vr: Vec<(u32, usize)> = variables
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (v.value_reference, i))
+            .collect();
         by_vr.sort_unstable();
         let (guid, model_description) = crate::xml::model_description_and_guid::<V>();
-        Info { variables, by_vr, guid, model_description }
+        Info {
+            variables,
+            by_vr,
+            guid,
+            model_description,
+        }
     }
 
     pub fn find(&self, vr: u32) -> Option<&'static Variable<V>> {
@@ -92,8 +101,11 @@ impl<V: Variant> Info<V> {
 /// every variant's (leaked, immutable) data; instances keep the reference, so the lock is
 /// taken only at instantiation and for the GUID.
 pub fn info<V: Variant>() -> &'static Info<V> {
-    static CACHE: LazyLock<Mutex<HashMap<TypeId, &'static (dyn Any + Send + Sync)>>> = LazyLock::new(Default::default);
+    static CACHE: LazyLock<Mutex<HashMap<TypeId, &'static (dyn Any + Send + Sync)>>> =
+        LazyLock::new(Default::default);
     let mut cache = CACHE.lock().unwrap_or_else(PoisonError::into_inner);
-    let info = *cache.entry(TypeId::of::<V>()).or_insert_with(|| Box::leak(Box::new(Info::<V>::build())));
+    let info = *cache
+        .entry(TypeId::of::<V>())
+        .or_insert_with(|| Box::leak(Box::new(Info::<V>::build())));
     info.downcast_ref().expect("the cache is keyed by TypeId")
 }

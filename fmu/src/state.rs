@@ -17,13 +17,17 @@ const HEADER_LEN: usize = MAGIC.len() + 2 + 2;
 
 fn checksum(bytes: &[u8]) -> [u8; CHECKSUM_LEN] {
     let digest = Sha256::digest(bytes);
-    digest[..CHECKSUM_LEN].try_into().expect("SHA-256 is longer than the checksum")
+    digest[..CHECKSUM_LEN]
+        .try_into()
+        .expect("SHA-256 is longer than the checksum")
 }
 
 pub fn encode<T: Serialize>(guid: &str, value: &T) -> Result<Vec<u8>, String> {
-    let payload = postcard::to_allocvec(value).map_err(|e| format!("cannot serialize the FMU state: {e}"))?;
+    let payload =
+        postcard::to_allocvec(value).map_err(|e| format!("cannot serialize the FMU state: {e}"))?;
     let guid_len = u16::try_from(guid.len()).expect("a GUID is short");
-    let payload_len = u32::try_from(payload.len()).map_err(|_| "the FMU state exceeds 4 GiB".to_owned())?;
+    let payload_len =
+        u32::try_from(payload.len()).map_err(|_| "the FMU state exceeds 4 GiB".to_owned())?;
     let mut out = Vec::with_capacity(HEADER_LEN + guid.len() + 4 + payload.len() + CHECKSUM_LEN);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -38,9 +42,12 @@ pub fn encode<T: Serialize>(guid: &str, value: &T) -> Result<Vec<u8>, String> {
 
 /// Read `n` bytes at `*at`, or report the blob as truncated.
 fn take<'a>(bytes: &'a [u8], at: &mut usize, n: usize) -> Result<&'a [u8], String> {
-    let part = bytes
-        .get(*at..*at + n)
-        .ok_or_else(|| format!("the serialized FMU state is truncated ({} bytes)", bytes.len()))?;
+    let part = bytes.get(*at..*at + n).ok_or_else(|| {
+        format!(
+            "the serialized FMU state is truncated ({} bytes)",
+            bytes.len()
+        )
+    })?;
     *at += n;
     Ok(part)
 }
@@ -48,7 +55,9 @@ fn take<'a>(bytes: &'a [u8], at: &mut usize, n: usize) -> Result<&'a [u8], Strin
 pub fn decode<T: DeserializeOwned>(guid: &str, bytes: &[u8]) -> Result<T, String> {
     let mut at = 0;
     if take(bytes, &mut at, MAGIC.len())? != MAGIC {
-        return Err("these bytes are not a serialized gimbal-fmu FMU state (wrong magic number)".into());
+        return Err(
+            "these bytes are not a serialized gimbal-fmu FMU state (wrong magic number)".into(),
+        );
     }
     let version = u16::from_le_bytes(take(bytes, &mut at, 2)?.try_into().expect("2 bytes"));
     if version != FORMAT_VERSION {
@@ -61,20 +70,29 @@ pub fn decode<T: DeserializeOwned>(guid: &str, bytes: &[u8]) -> Result<T, String
     let body_len = at;
     let sum = take(bytes, &mut at, CHECKSUM_LEN)?;
     if at != bytes.len() {
-        return Err(format!("the serialized FMU state has {} unexpected trailing bytes", bytes.len() - at));
+        return Err(format!(
+            "the serialized FMU state has {} unexpected trailing bytes",
+            bytes.len() - at
+        ));
     }
     if sum != checksum(&bytes[..body_len]) {
         return Err("the serialized FMU state is corrupted (checksum mismatch)".into());
     }
     if blob_guid != guid.as_bytes() {
         let blob_guid = String::from_utf8_lossy(&blob_guid);
-        let owner = crate::registry::find(&blob_guid).map_or("an unknown FMU or another release", |e| e.model_identifier);
+        let owner = crate::registry::find(&blob_guid)
+            .map_or("an unknown FMU or another release", |e| e.model_identifier);
         return Err(format!("the serialized FMU state belongs to GUID {blob_guid} ({owner}), not to this FMU's GUID {guid}"));
     }
     match postcard::take_from_bytes(payload) {
         Ok((value, [])) => Ok(value),
-        Ok((_, rest)) => Err(format!("the serialized FMU state payload has {} unread bytes", rest.len())),
-        Err(e) => Err(format!("the serialized FMU state payload cannot be read: {e}")),
+        Ok((_, rest)) => Err(format!(
+            "the serialized FMU state payload has {} unread bytes",
+            rest.len()
+        )),
+        Err(e) => Err(format!(
+            "the serialized FMU state payload cannot be read: {e}"
+        )),
     }
 }
 
@@ -86,7 +104,12 @@ mod tests {
 
     #[test]
     fn round_trip_is_bit_exact() {
-        let value = (f64::from_bits(0x7ff8_dead_beef_0001), -0.0_f64, 1e-310_f64, vec![1_i32, -2]);
+        let value = (
+            f64::from_bits(0x7ff8_dead_beef_0001),
+            -0.0_f64,
+            1e-310_f64,
+            vec![1_i32, -2],
+        );
         let blob = encode(GUID, &value).unwrap();
         let back: (f64, f64, f64, Vec<i32>) = decode(GUID, &blob).unwrap();
         assert_eq!(back.0.to_bits(), value.0.to_bits());
@@ -100,12 +123,18 @@ mod tests {
         let blob = encode(GUID, &42.0_f64).unwrap();
         for n in 0..blob.len() {
             let err = decode::<f64>(GUID, &blob[..n]).unwrap_err();
-            assert!(err.contains("truncated") || err.contains("magic"), "{n}: {err}");
+            assert!(
+                err.contains("truncated") || err.contains("magic"),
+                "{n}: {err}"
+            );
         }
         for i in MAGIC.len() + 4..blob.len() {
             let mut bad = blob.clone();
             bad[i] ^= 0x10;
-            assert!(decode::<f64>(GUID, &bad).is_err(), "flipped byte {i} accepted");
+            assert!(
+                decode::<f64>(GUID, &bad).is_err(),
+                "flipped byte {i} accepted"
+            );
         }
         let mut long = blob.clone();
         long.push(0);
@@ -118,6 +147,9 @@ mod tests {
         assert!(decode::<f64>(GUID, &bad).unwrap_err().contains("version 9"));
         let other = "{11111111-0000-8000-8000-000000000000}";
         let err = decode::<f64>(other, &blob).unwrap_err();
-        assert!(err.contains("belongs to GUID") && err.contains(GUID), "{err}");
+        assert!(
+            err.contains("belongs to GUID") && err.contains(GUID),
+            "{err}"
+        );
     }
 }

@@ -20,7 +20,18 @@ pub struct Unit {
 }
 
 const fn si(name: &'static str, kg: i8, m: i8, s: i8, a: i8, rad: i8) -> Unit {
-    Unit { name, kg, m, s, a, k: 0, mol: 0, cd: 0, rad, factor: 1.0 }
+    Unit {
+        name,
+        kg,
+        m,
+        s,
+        a,
+        k: 0,
+        mol: 0,
+        cd: 0,
+        rad,
+        factor: 1.0,
+    }
 }
 
 /// Every unit known to the layer.
@@ -77,7 +88,11 @@ mod tests {
     #[test]
     fn names_are_unique_and_dimensions_consistent() {
         for (i, u) in UNITS.iter().enumerate() {
-            assert!(UNITS[i + 1..].iter().all(|v| v.name != u.name), "duplicate unit {}", u.name);
+            assert!(
+                UNITS[i + 1..].iter().all(|v| v.name != u.name),
+                "duplicate unit {}",
+                u.name
+            );
             assert!(u.factor > 0.0);
         }
         // V = W/A, Ohm = V/A, N.m/A = V.s/rad (motor constants): spot-check the table.

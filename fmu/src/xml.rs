@@ -13,7 +13,7 @@ use sha2::{Digest, Sha256};
 use crate::instance::{range_text, type_name};
 use crate::logging::Category;
 use crate::units;
-use crate::variant::{Accessor, Causality, Initial, Variable, Variability, Variant};
+use crate::variant::{Accessor, Causality, Initial, Variability, Variable, Variant};
 
 const VERSION: &str = env!("CARGO_PKG_VERSION");
 
@@ -38,7 +38,10 @@ pub fn effective_initial<V>(var: &Variable<V>) -> Option<Initial> {
 /// The start value attribute, for inputs and variables with initial exact or approx.
 fn start_text<V: Variant>(var: &Variable<V>, default: &V) -> Option<String> {
     let has_start = var.causality == Causality::Input
-        || matches!(effective_initial(var), Some(Initial::Exact | Initial::Approx));
+        || matches!(
+            effective_initial(var),
+            Some(Initial::Exact | Initial::Approx)
+        );
     has_start.then(|| match &var.access {
         Accessor::Real { get, .. } => fmt_real(get(default)),
         Accessor::Integer { get, .. } => get(default).to_string(),
@@ -56,7 +59,10 @@ fn bound_text<V>(var: &Variable<V>, bound: Option<f64>) -> Option<String> {
 fn lower<T: std::fmt::Debug>(x: T) -> String {
     let text = format!("{x:?}");
     let mut chars = text.chars();
-    chars.next().map(|c| c.to_ascii_lowercase().to_string() + chars.as_str()).unwrap_or_default()
+    chars
+        .next()
+        .map(|c| c.to_ascii_lowercase().to_string() + chars.as_str())
+        .unwrap_or_default()
 }
 
 /// 1-based position in ModelVariables of the variable called `name`.
@@ -64,17 +70,28 @@ fn index_of<V>(vars: &[Variable<V>], name: &str) -> Option<usize> {
     vars.iter().position(|v| v.name == name).map(|i| i + 1)
 }
 
-fn element<'a>(w: &'a mut Writer<Vec<u8>>, name: &'a str, attrs: &[(&str, String)]) -> ElementWriter<'a, Vec<u8>> {
-    w.create_element(name).with_attributes(attrs.iter().map(|(k, v)| (*k, v.as_str())))
+fn element<'a>(
+    w: &'a mut Writer<Vec<u8>>,
+    name: &'a str,
+    attrs: &[(&str, String)],
+) -> ElementWriter<'a, Vec<u8>> {
+    w.create_element(name)
+        .with_attributes(attrs.iter().map(|(k, v)| (*k, v.as_str())))
 }
 
 /// The units used by `vars`, in [`units::UNITS`] order.
 fn used_units<V>(vars: &[Variable<V>]) -> Vec<&'static units::Unit> {
     let used: HashSet<&str> = vars.iter().filter_map(|v| v.unit).collect();
     for name in &used {
-        assert!(units::lookup(name).is_some(), "unit '{name}' is not in units::UNITS (run xml::validate)");
+        assert!(
+            units::lookup(name).is_some(),
+            "unit '{name}' is not in units::UNITS (run xml::validate)"
+        );
     }
-    units::UNITS.iter().filter(|u| used.contains(u.name)).collect()
+    units::UNITS
+        .iter()
+        .filter(|u| used.contains(u.name))
+        .collect()
 }
 
 fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> io::Result<()> {
@@ -105,28 +122,37 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
             ("canSerializeFMUstate", "true"),
             ("providesDirectionalDerivative", "false"),
         ];
-        w.create_element("CoSimulation").with_attributes(cs).write_empty()?;
+        w.create_element("CoSimulation")
+            .with_attributes(cs)
+            .write_empty()?;
 
         let units = used_units(vars);
         if !units.is_empty() {
-            w.create_element("UnitDefinitions").write_inner_content(|w| {
-                for unit in units {
-                    element(w, "Unit", &[("name", unit.name.to_owned())]).write_inner_content(|w| {
-                        let mut attrs: Vec<(&str, String)> = unit.exponents().map(|(k, e)| (k, e.to_string())).collect();
-                        if unit.factor != 1.0 {
-                            attrs.push(("factor", fmt_real(unit.factor)));
-                        }
-                        element(w, "BaseUnit", &attrs).write_empty()?;
-                        Ok(())
-                    })?;
-                }
-                Ok(())
-            })?;
+            w.create_element("UnitDefinitions")
+                .write_inner_content(|w| {
+                    for unit in units {
+                        element(w, "Unit", &[("name", unit.name.to_owned())]).write_inner_content(
+                            |w| {
+                                let mut attrs: Vec<(&str, String)> =
+                                    unit.exponents().map(|(k, e)| (k, e.to_string())).collect();
+                                if unit.factor != 1.0 {
+                                    attrs.push(("factor", fmt_real(unit.factor)));
+                                }
+                                element(w, "BaseUnit", &attrs).write_empty()?;
+                                Ok(())
+                            },
+                        )?;
+                    }
+                    Ok(())
+                })?;
         }
 
         w.create_element("LogCategories").write_inner_content(|w| {
             for c in Category::ALL {
-                let attrs = [("name", c.name().to_string_lossy().into_owned()), ("description", c.description().to_owned())];
+                let attrs = [
+                    ("name", c.name().to_string_lossy().into_owned()),
+                    ("description", c.description().to_owned()),
+                ];
                 element(w, "Category", &attrs).write_empty()?;
             }
             Ok(())
@@ -141,65 +167,88 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
         ];
         element(w, "DefaultExperiment", &attrs).write_empty()?;
 
-        w.create_element("ModelVariables").write_inner_content(|w| {
-            for var in vars {
-                let mut attrs = vec![("name", var.name.to_owned()), ("valueReference", var.value_reference.to_string())];
-                if !var.description.is_empty() {
-                    attrs.push(("description", var.description.to_owned()));
-                }
-                attrs.push(("causality", lower(var.causality)));
-                attrs.push(("variability", lower(var.variability)));
-                if let Some(initial) = var.initial {
-                    attrs.push(("initial", lower(initial)));
-                }
-                element(w, "ScalarVariable", &attrs).write_inner_content(|w| {
-                    let mut attrs = Vec::new();
-                    if let Some(start) = start_text(var, &default) {
-                        attrs.push(("start", start));
+        w.create_element("ModelVariables")
+            .write_inner_content(|w| {
+                for var in vars {
+                    let mut attrs = vec![
+                        ("name", var.name.to_owned()),
+                        ("valueReference", var.value_reference.to_string()),
+                    ];
+                    if !var.description.is_empty() {
+                        attrs.push(("description", var.description.to_owned()));
                     }
-                    attrs.extend(bound_text(var, var.min).map(|t| ("min", t)));
-                    attrs.extend(bound_text(var, var.max).map(|t| ("max", t)));
-                    attrs.extend(var.unit.map(|u| ("unit", u.to_owned())));
-                    element(w, type_name(&var.access), &attrs).write_empty()?;
-                    Ok(())
-                })?;
-            }
-            Ok(())
-        })?;
-
-        w.create_element("ModelStructure").write_inner_content(|w| {
-            let outputs: Vec<(usize, &Variable<V>)> =
-                vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, v)| (i + 1, v)).collect();
-            if !outputs.is_empty() {
-                w.create_element("Outputs").write_inner_content(|w| {
-                    for &(index, var) in &outputs {
-                        let mut attrs = vec![("index", index.to_string())];
-                        if let Some(inputs) = var.depends_on {
-                            let deps: Vec<String> =
-                                inputs.iter().map(|n| index_of(vars, n).expect("validated: an input").to_string()).collect();
-                            attrs.push(("dependencies", deps.join(" ")));
-                            attrs.push(("dependenciesKind", vec!["dependent"; deps.len()].join(" ")));
+                    attrs.push(("causality", lower(var.causality)));
+                    attrs.push(("variability", lower(var.variability)));
+                    if let Some(initial) = var.initial {
+                        attrs.push(("initial", lower(initial)));
+                    }
+                    element(w, "ScalarVariable", &attrs).write_inner_content(|w| {
+                        let mut attrs = Vec::new();
+                        if let Some(start) = start_text(var, &default) {
+                            attrs.push(("start", start));
                         }
-                        element(w, "Unknown", &attrs).write_empty()?;
-                    }
-                    Ok(())
-                })?;
-            }
-            let initial: Vec<usize> = outputs
-                .iter()
-                .filter(|(_, v)| matches!(effective_initial(v), Some(Initial::Approx | Initial::Calculated)))
-                .map(|&(i, _)| i)
-                .collect();
-            if !initial.is_empty() {
-                w.create_element("InitialUnknowns").write_inner_content(|w| {
-                    for index in initial {
-                        element(w, "Unknown", &[("index", index.to_string())]).write_empty()?;
-                    }
-                    Ok(())
-                })?;
-            }
-            Ok(())
-        })?;
+                        attrs.extend(bound_text(var, var.min).map(|t| ("min", t)));
+                        attrs.extend(bound_text(var, var.max).map(|t| ("max", t)));
+                        attrs.extend(var.unit.map(|u| ("unit", u.to_owned())));
+                        element(w, type_name(&var.access), &attrs).write_empty()?;
+                        Ok(())
+                    })?;
+                }
+                Ok(())
+            })?;
+
+        w.create_element("ModelStructure")
+            .write_inner_content(|w| {
+                let outputs: Vec<(usize, &Variable<V>)> = vars
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| v.causality == Causality::Output)
+                    .map(|(i, v)| (i + 1, v))
+                    .collect();
+                if !outputs.is_empty() {
+                    w.create_element("Outputs").write_inner_content(|w| {
+                        for &(index, var) in &outputs {
+                            let mut attrs = vec![("index", index.to_string())];
+                            if let Some(inputs) = var.depends_on {
+                                let deps: Vec<String> = inputs
+                                    .iter()
+                                    .map(|n| {
+                                        index_of(vars, n).expect("validated: an input").to_string()
+                                    })
+                                    .collect();
+                                attrs.push(("dependencies", deps.join(" ")));
+                                attrs.push((
+                                    "dependenciesKind",
+                                    vec!["dependent"; deps.len()].join(" "),
+                                ));
+                            }
+                            element(w, "Unknown", &attrs).write_empty()?;
+                        }
+                        Ok(())
+                    })?;
+                }
+                let initial: Vec<usize> = outputs
+                    .iter()
+                    .filter(|(_, v)| {
+                        matches!(
+                            effective_initial(v),
+                            Some(Initial::Approx | Initial::Calculated)
+                        )
+                    })
+                    .map(|&(i, _)| i)
+                    .collect();
+                if !initial.is_empty() {
+                    w.create_element("InitialUnknowns")
+                        .write_inner_content(|w| {
+                            for index in initial {
+                                element(w, "Unknown", &[("index", index.to_string())])
+                                    .write_empty()?;
+                            }
+                            Ok(())
+                        })?;
+                }
+                Ok(())
+            })?;
         Ok(())
     })?;
     Ok(())
@@ -215,11 +264,20 @@ fn generate<V: Variant>(guid: &str) -> String {
 
 /// A GUID derived from `text`: SHA-256 formatted as a version-8 UUID in braces.
 fn guid_of(text: &str) -> String {
-    let mut b: [u8; 16] = Sha256::digest(text.as_bytes())[..16].try_into().expect("16 bytes");
+    let mut b: [u8; 16] = Sha256::digest(text.as_bytes())[..16]
+        .try_into()
+        .expect("16 bytes");
     b[6] = (b[6] & 0x0f) | 0x80;
     b[8] = (b[8] & 0x3f) | 0x80;
     let hex: String = b.iter().map(|x| format!("{x:02x}")).collect();
-    format!("{{{}-{}-{}-{}-{}}}", &hex[..8], &hex[8..12], &hex[12..16], &hex[16..20], &hex[20..])
+    format!(
+        "{{{}-{}-{}-{}-{}}}",
+        &hex[..8],
+        &hex[8..12],
+        &hex[12..16],
+        &hex[16..20],
+        &hex[20..]
+    )
 }
 
 /// `(guid, modelDescription.xml)`: the GUID hashes the XML written with an empty GUID.
@@ -242,7 +300,10 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
         let name = var.name;
         let mut err = |m: String| errors.push(format!("'{name}': {m}"));
         if name.is_empty() || name.trim() != name || name.chars().any(char::is_control) {
-            err("the name must be non-empty, without control characters or surrounding spaces".into());
+            err(
+                "the name must be non-empty, without control characters or surrounding spaces"
+                    .into(),
+            );
         }
         if !names.insert(name) {
             err("duplicate name".into());
@@ -256,7 +317,10 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
             C::Local => true,
         };
         if !legal_variability {
-            err(format!("causality {:?} with variability {:?} is illegal (FMI 2.0 table 2.2.7)", var.causality, var.variability));
+            err(format!(
+                "causality {:?} with variability {:?} is illegal (FMI 2.0 table 2.2.7)",
+                var.causality, var.variability
+            ));
         }
         let legal_initial = match (var.causality, var.variability, var.initial) {
             (_, _, None) => true,
@@ -267,7 +331,10 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
             (C::Local, _, Some(_)) => true,
         };
         if !legal_initial {
-            err(format!("initial {:?} is illegal for causality {:?}, variability {:?}", var.initial, var.causality, var.variability));
+            err(format!(
+                "initial {:?} is illegal for causality {:?}, variability {:?}",
+                var.initial, var.causality, var.variability
+            ));
         }
         let is_real = matches!(var.access, Accessor::Real { .. });
         if !is_real && var.variability == Va::Continuous {
@@ -283,16 +350,23 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
         }
         match var.unit {
             Some(_) if !is_real => err("only Real variables have a unit".into()),
-            Some(unit) if units::lookup(unit).is_none() => err(format!("unit '{unit}' is not defined in units::UNITS")),
+            Some(unit) if units::lookup(unit).is_none() => {
+                err(format!("unit '{unit}' is not defined in units::UNITS"))
+            }
             _ => {}
         }
-        if matches!(var.access, Accessor::Boolean { .. }) && (var.min.is_some() || var.max.is_some()) {
+        if matches!(var.access, Accessor::Boolean { .. })
+            && (var.min.is_some() || var.max.is_some())
+        {
             err("a Boolean has no min/max".into());
         }
         for bound in [var.min, var.max].into_iter().flatten() {
-            let integral = bound.fract() == 0.0 && (f64::from(i32::MIN)..=f64::from(i32::MAX)).contains(&bound);
+            let integral = bound.fract() == 0.0
+                && (f64::from(i32::MIN)..=f64::from(i32::MAX)).contains(&bound);
             if !bound.is_finite() || (matches!(var.access, Accessor::Integer { .. }) && !integral) {
-                err(format!("bound {bound} must be finite (and a 32-bit integer for Integer variables)"));
+                err(format!(
+                    "bound {bound} must be finite (and a 32-bit integer for Integer variables)"
+                ));
             }
         }
         if let (Some(min), Some(max)) = (var.min, var.max) {
@@ -307,15 +381,24 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
                 Accessor::Boolean { .. } => None,
             };
             if let Some(x) = start {
-                if !x.is_finite() || var.min.is_some_and(|m| x < m) || var.max.is_some_and(|m| x > m) {
-                    err(format!("start value {x} is not finite or outside {}", range_text(var.min, var.max)));
+                if !x.is_finite()
+                    || var.min.is_some_and(|m| x < m)
+                    || var.max.is_some_and(|m| x > m)
+                {
+                    err(format!(
+                        "start value {x} is not finite or outside {}",
+                        range_text(var.min, var.max)
+                    ));
                 }
             }
         }
         match (var.causality, var.depends_on) {
             (C::Output, Some(inputs)) => {
                 for input in inputs {
-                    if !vars.iter().any(|v| v.name == *input && v.causality == C::Input) {
+                    if !vars
+                        .iter()
+                        .any(|v| v.name == *input && v.causality == C::Input)
+                    {
                         err(format!("depends_on names '{input}', which is not an input"));
                     }
                 }
@@ -328,8 +411,14 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
         }
     }
     let e = V::default_experiment();
-    if !(e.start_time.is_finite() && e.stop_time > e.start_time && e.tolerance > 0.0 && e.step_size > 0.0) {
-        errors.push(format!("the default experiment {e:?} needs start < stop and positive tolerance and step"));
+    if !(e.start_time.is_finite()
+        && e.stop_time > e.start_time
+        && e.tolerance > 0.0
+        && e.step_size > 0.0)
+    {
+        errors.push(format!(
+            "the default experiment {e:?} needs start < stop and positive tolerance and step"
+        ));
     }
     if errors.is_empty() {
         Ok(())
@@ -358,13 +447,23 @@ pub fn documentation_html<V: Variant>() -> String {
         rows += "<tr>";
         for (i, cell) in cells.iter().enumerate() {
             let cell = escape(cell.as_str());
-            rows += &if i == 0 { format!("<td><code>{cell}</code></td>") } else { format!("<td>{cell}</td>") };
+            rows += &if i == 0 {
+                format!("<td><code>{cell}</code></td>")
+            } else {
+                format!("<td>{cell}</td>")
+            };
         }
         rows += "</tr>\n";
     }
     let categories: String = Category::ALL
         .iter()
-        .map(|c| format!("<li><code>{}</code>: {}</li>\n", c.name().to_string_lossy(), escape(c.description())))
+        .map(|c| {
+            format!(
+                "<li><code>{}</code>: {}</li>\n",
+                c.name().to_string_lossy(),
+                escape(c.description())
+            )
+        })
         .collect();
     let guid = &crate::registry::info::<V>().guid;
     format!(
