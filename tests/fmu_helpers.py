@@ -381,12 +381,12 @@ class Sim:
 
     # -- fast loops
     def run(self, t0: float, h: float, n_steps: int, inputs: dict[str, np.ndarray] | None,
-            outputs: Sequence[str], time_mode: str = "nh") -> np.ndarray:
+            outputs: Sequence[str], time_mode: str = "nh", read_every: int = 1) -> np.ndarray:
         """Step n_steps times from t0 with step h, Real inputs per step (arrays of length n_steps,
         set at each communication point before the step), Real outputs read after each step.
 
-        Returns an (n_steps + 1, len(outputs)) array; row 0 is read before the first step.
-        time_mode "nh": t = t0 + n h; "acc": t accumulated as t += h.
+        Returns an (n_steps // read_every + 1, len(outputs)) array; row 0 is read before the first
+        step, row r after step r * read_every. time_mode "nh": t = t0 + n h; "acc": t += h.
         """
         inputs = inputs or {}
         in_names = list(inputs)
@@ -400,7 +400,8 @@ class Sim:
             assert len(col) >= n_steps, f"input {n}: {len(col)} values for {n_steps} steps"
         f_set, f_step, f_get = self.fn["fmi2SetReal"], self.fn["fmi2DoStep"], self.fn["fmi2GetReal"]
         c = self.c
-        res = np.empty((n_steps + 1, n_out))
+        assert n_steps % read_every == 0, "n_steps must be a multiple of read_every"
+        res = np.empty((n_steps // read_every + 1, n_out))
         st = f_get(c, vr_out, n_out, vals_out)
         self.check(st, "fmi2GetReal before the first step")
         res[0] = vals_out[:]
@@ -416,11 +417,13 @@ class Sim:
             st = f_step(c, tk, h, 1)
             if st:
                 self.check(st, f"fmi2DoStep({tk!r}, {h!r}) at step {k}")
+            t += h
+            if (k + 1) % read_every:
+                continue
             st = f_get(c, vr_out, n_out, vals_out)
             if st:
                 self.check(st, f"fmi2GetReal after step {k}")
-            res[k + 1] = vals_out[:]
-            t += h
+            res[(k + 1) // read_every] = vals_out[:]
         return res
 
     def __enter__(self):

@@ -88,24 +88,34 @@ def _closed_loop_sim(new_sim, closed_loop, mode: int, a_B_z0: float) -> Sim:
     return sim
 
 
-_FMU_RUNS: dict[int, np.ndarray] = {}
+# The FMU sees its inputs held over each communication step. Held at 0.5 ms, the vibration
+# reaches the plant h/2 late on average while the controller samples it on time; at 10 Hz that
+# mismatch alone limits the rejection to about 37 dB, below the 44 dB the enhanced mode 3 reaches
+# with the continuous vibration (the model crate's own --hold 0.0005 run shows the same 8 dB).
+# So the comparison with the continuous figures holds a_B_z over 0.05 ms steps (crate: 1.2 dB
+# from continuous for mode 3), reading omega_el on the 0.5 ms grid.
+FINE_HOLD = H / 10
+_FMU_RUNS: dict[tuple[int, float], np.ndarray] = {}
+
+
+def fmu_run_omega_el(closed_loop, mode: int, hold: float) -> np.ndarray:
+    """omega_el at t_n = n * 0.5 ms from the closed-loop FMU, a_B_z(t) held over `hold` steps."""
+    key = (mode, hold)
+    if key not in _FMU_RUNS:
+        per = round(H / hold)
+        n = N_STEPS * per
+        a = paper_a_B_z(np.arange(n) * hold)
+        with Sim(closed_loop) as sim:
+            sim.init(params=dict(PAPER_PARAMS, ff_mode=mode), inputs=dict(PAPER_INPUTS, a_B_z=a[0]),
+                     stop=PAPER_STOP)
+            _FMU_RUNS[key] = sim.run(0.0, hold, n, {"a_B_z": a}, ["omega_el"], read_every=per)[:, 0]
+    return _FMU_RUNS[key]
 
 
 @pytest.fixture(scope="session")
 def fmu_formula_run(closed_loop):
-    """fmu_formula_run(mode) -> omega_el at t_n = n h, a_B_z(t_n) held on [t_n, t_n + h)."""
-
-    def get(mode: int):
-        if mode not in _FMU_RUNS:
-            t = np.arange(N_STEPS) * H
-            a = paper_a_B_z(t)
-            with Sim(closed_loop) as sim:
-                sim.init(params=dict(PAPER_PARAMS, ff_mode=mode), inputs=dict(PAPER_INPUTS, a_B_z=a[0]),
-                         stop=PAPER_STOP)
-                _FMU_RUNS[mode] = sim.run(0.0, H, N_STEPS, {"a_B_z": a}, ["omega_el"])[:, 0]
-        return _FMU_RUNS[mode]
-
-    return get
+    """fmu_formula_run(mode, hold=H) -> omega_el on the 0.5 ms grid."""
+    return lambda mode, hold=H: fmu_run_omega_el(closed_loop, mode, hold)
 
 
 def _rms_after_1s(omega_el: np.ndarray) -> float:
@@ -132,16 +142,19 @@ def test_closed_loop_fmu_matches_model_crate_for_held_input(mode, crate_held_run
 
 
 def test_vibration_figures_match_model_crate_continuous(fmu_formula_run, crate_continuous_figures):
-    rms = {m: _rms_after_1s(fmu_formula_run(m)) for m in MODES}
+    rms = {m: _rms_after_1s(fmu_formula_run(m, FINE_HOLD)) for m in MODES}
+    rms_held = {m: _rms_after_1s(fmu_formula_run(m, H)) for m in MODES}
     lines, problems = [], []
     for m in MODES:
         c = crate_continuous_figures[m]
         att = 20 * math.log10(rms[0] / rms[m])
+        att_held = 20 * math.log10(rms_held[0] / rms_held[m])
         att_c = float(c["attenuation_db"])
         rms_c = float(c["rms_rad_s"])
         rms_db = 20 * math.log10(rms[m] / rms_c)
-        lines.append(f"ff_mode={m}: FMU (a_B held 0.5 ms) rms={rms[m]:.4e} rad/s, attenuation={att:6.2f} dB | "
-                     f"model crate (continuous a_B) rms={rms_c:.4e} rad/s, attenuation={att_c:6.2f} dB")
+        lines.append(f"ff_mode={m}: model crate (continuous a_B) rms={rms_c:.4e} rad/s att={att_c:6.2f} dB | "
+                     f"FMU a_B held {FINE_HOLD * 1e3:g} ms rms={rms[m]:.4e} att={att:6.2f} dB | "
+                     f"FMU a_B held {H * 1e3:g} ms rms={rms_held[m]:.4e} att={att_held:6.2f} dB")
         if abs(rms_db) > DB_TOL:
             problems.append(f"ff_mode {m}: RMS {rms[m]:.4e} vs {rms_c:.4e} differs by {rms_db:+.2f} dB")
         if abs(att - att_c) > DB_TOL:
@@ -151,6 +164,17 @@ def test_vibration_figures_match_model_crate_continuous(fmu_formula_run, crate_c
     print("\n" + "\n".join(lines))
     assert not problems, f"FMU figures disagree with the model crate by more than {DB_TOL} dB:\n  " + \
         "\n  ".join(problems) + "\n" + "\n".join(lines)
+
+
+def test_held_figures_of_paper_modes_match_continuous(fmu_formula_run, crate_continuous_figures):
+    """The importer's plain 0.5 ms hold is close enough for the paper's own modes 0 and 1."""
+    rms = {m: _rms_after_1s(fmu_formula_run(m, H)) for m in (0, 1)}
+    att = 20 * math.log10(rms[0] / rms[1])
+    att_c = float(crate_continuous_figures[1]["attenuation_db"])
+    assert abs(att - att_c) <= DB_TOL, f"ff_mode 1 with a_B held 0.5 ms: {att:.2f} dB, continuous {att_c:.2f} dB"
+    for m in (0, 1):
+        rms_c = float(crate_continuous_figures[m]["rms_rad_s"])
+        assert abs(20 * math.log10(rms[m] / rms_c)) <= DB_TOL, f"ff_mode {m}: rms {rms[m]:.4e} vs {rms_c:.4e}"
 
 
 def test_feedforward_reduces_the_rate_error(fmu_formula_run):
