@@ -1,0 +1,324 @@
+//! `cargo run --release -p build-fmu -- [--out DIR] [--variant NAME] [--target TRIPLE]`
+//!
+//! Builds the `fmu` cdylib with cargo and writes one FMI 2.0 Co-Simulation FMU per variant:
+//! `modelDescription.xml` and `documentation/index.html` come from the `fmu` crate linked
+//! into this tool (never from loading the built library), so they always match the binary
+//! built from the same source.
+
+use std::env;
+use std::ffi::OsString;
+use std::fs::{self, File};
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+use gimbal_fmu::variants::VARIANTS;
+use gimbal_fmu::VariantEntry;
+use zip::write::SimpleFileOptions;
+use zip::{CompressionMethod, DateTime, ZipWriter};
+
+const USAGE: &str = "\
+Usage: cargo run --release -p build-fmu -- [OPTIONS]
+
+Builds the gimbal FMI library and packages one FMI 2.0 Co-Simulation FMU per variant.
+
+Options:
+  --out DIR         where to write <modelIdentifier>.fmu (default: <target dir>/fmu)
+  --variant NAME    package only this variant (a modelIdentifier, e.g. GimbalPlant)
+  --target TRIPLE   cross-build, e.g. x86_64-pc-windows-gnu (needs `rustup target add` and a linker)
+  --help            show this text";
+
+#[derive(Debug, Default, PartialEq)]
+struct Args {
+    out: Option<PathBuf>,
+    variant: Option<String>,
+    target: Option<String>,
+}
+
+/// `Ok(None)`: `--help`.
+fn parse_args(args: impl IntoIterator<Item = OsString>) -> Result<Option<Args>, String> {
+    let mut parsed = Args::default();
+    let mut args = args.into_iter();
+    while let Some(arg) = args.next() {
+        let arg = arg.to_string_lossy().into_owned();
+        let mut value = |name: &str| {
+            args.next()
+                .ok_or_else(|| format!("{name} needs a value\n\n{USAGE}"))
+        };
+        match arg.as_str() {
+            "--help" | "-h" => return Ok(None),
+            "--out" => parsed.out = Some(PathBuf::from(value("--out")?)),
+            "--variant" => {
+                parsed.variant = Some(value("--variant")?.to_string_lossy().into_owned())
+            }
+            "--target" => parsed.target = Some(value("--target")?.to_string_lossy().into_owned()),
+            other => return Err(format!("unknown argument '{other}'\n\n{USAGE}")),
+        }
+    }
+    Ok(Some(parsed))
+}
+
+/// Where an FMU keeps the library for one platform (FMI 2.0 section 2.3).
+#[derive(Debug, PartialEq)]
+struct Platform {
+    /// `binaries/<dir>/`
+    dir: &'static str,
+    /// File name prefix and extension of cargo's output, e.g. `lib` + `so`.
+    prefix: &'static str,
+    ext: &'static str,
+}
+
+fn platform(os: &str, arch: &str) -> Result<Platform, String> {
+    let bits64 = matches!(arch, "x86_64" | "aarch64");
+    let bits32 = matches!(arch, "x86" | "i686" | "i586");
+    let (dir, prefix, ext) = match (os, bits64, bits32) {
+        ("windows", true, _) => ("win64", "", "dll"),
+        ("windows", _, true) => ("win32", "", "dll"),
+        ("linux", true, _) if arch == "x86_64" => ("linux64", "lib", "so"),
+        ("linux", _, true) => ("linux32", "lib", "so"),
+        ("macos" | "darwin", true, _) => ("darwin64", "lib", "dylib"),
+        _ => {
+            return Err(format!(
+                "no FMI 2.0 platform folder for {arch} {os}: FMI 2.0 defines win32/win64, linux32/linux64 (x86) and darwin64"
+            ))
+        }
+    };
+    Ok(Platform { dir, prefix, ext })
+}
+
+/// The platform of a target triple such as `x86_64-pc-windows-gnu`.
+fn platform_of_triple(triple: &str) -> Result<Platform, String> {
+    let arch = triple.split('-').next().unwrap_or_default();
+    let os = ["windows", "linux", "darwin"]
+        .into_iter()
+        .find(|os| triple.split('-').any(|part| part == *os))
+        .unwrap_or("unknown");
+    platform(os, arch).map_err(|e| format!("target '{triple}': {e}"))
+}
+
+fn select(name: Option<&str>) -> Result<Vec<&'static VariantEntry>, String> {
+    let names: Vec<&str> = VARIANTS.iter().map(|e| e.model_identifier).collect();
+    if VARIANTS.is_empty() {
+        return Err("no variants are registered (gimbal_fmu::variants::VARIANTS is empty)".into());
+    }
+    match name {
+        None => Ok(VARIANTS.iter().collect()),
+        Some(name) => VARIANTS
+            .iter()
+            .find(|e| e.model_identifier == name)
+            .map(|e| vec![e])
+            .ok_or_else(|| {
+                format!(
+                    "unknown variant '{name}'; the variants are: {}",
+                    names.join(", ")
+                )
+            }),
+    }
+}
+
+fn cargo_build(root: &Path, target: Option<&str>) -> Result<(), String> {
+    let cargo = env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut command = Command::new(&cargo);
+    command
+        .current_dir(root)
+        .args(["build", "--release", "-p", "fmu"]);
+    if let Some(target) = target {
+        command.args(["--target", target]);
+    }
+    let shown = format!(
+        "{} build --release -p fmu{}",
+        cargo.to_string_lossy(),
+        target.map(|t| format!(" --target {t}")).unwrap_or_default()
+    );
+    eprintln!("build-fmu: running {shown}");
+    let status = command.status().map_err(|e| {
+        format!("cannot run '{}': {e}. Install Rust (https://rustup.rs) or point the CARGO variable at cargo", cargo.to_string_lossy())
+    })?;
+    if status.success() {
+        return Ok(());
+    }
+    let hint = match target {
+        Some(t) => format!(
+            " Is the target installed (`rustup target add {t}`) and is a linker for it available?"
+        ),
+        None => String::new(),
+    };
+    Err(format!(
+        "'{shown}' failed ({status}); see the compiler output above.{hint}"
+    ))
+}
+
+fn write_fmu(
+    path: &Path,
+    entry: &VariantEntry,
+    platform: &Platform,
+    library: &[u8],
+) -> io::Result<()> {
+    let options = SimpleFileOptions::default()
+        .compression_method(CompressionMethod::Deflated)
+        .last_modified_time(DateTime::default())
+        .unix_permissions(0o644);
+    let id = entry.model_identifier;
+    let (xml, html) = ((entry.model_description)(), (entry.documentation_html)());
+    let files: [(String, &[u8]); 3] = [
+        ("modelDescription.xml".into(), xml.as_bytes()),
+        (
+            format!("binaries/{}/{id}.{}", platform.dir, platform.ext),
+            library,
+        ),
+        ("documentation/index.html".into(), html.as_bytes()),
+    ];
+    let mut zip = ZipWriter::new(File::create(path)?);
+    for (name, data) in files {
+        zip.start_file(name, options)?;
+        zip.write_all(data)?;
+    }
+    zip.finish()?.sync_all()
+}
+
+fn run(args: Args) -> Result<(), String> {
+    let variants = select(args.variant.as_deref())?;
+    for entry in &variants {
+        if let Err(errors) = (entry.validate)() {
+            return Err(format!(
+                "the variable table of {} is invalid (fix it in fmu/src/variants/):\n  - {}",
+                entry.model_identifier,
+                errors.join("\n  - ")
+            ));
+        }
+    }
+    let platform = match &args.target {
+        Some(triple) => platform_of_triple(triple)?,
+        None => platform(env::consts::OS, env::consts::ARCH)?,
+    };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("build-fmu lives in the workspace");
+    cargo_build(root, args.target.as_deref())?;
+
+    let target_dir =
+        env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
+    let release = match &args.target {
+        Some(triple) => target_dir.join(triple).join("release"),
+        None => target_dir.join("release"),
+    };
+    let library_path = release.join(format!("{}gimbal_fmu.{}", platform.prefix, platform.ext));
+    let library = fs::read(&library_path).map_err(|e| {
+        format!("cannot read the built library {}: {e}. Did cargo build it somewhere else (CARGO_TARGET_DIR)?", library_path.display())
+    })?;
+
+    let out = args.out.unwrap_or_else(|| target_dir.join("fmu"));
+    fs::create_dir_all(&out).map_err(|e| {
+        format!(
+            "cannot create the output folder {}: {e}. Choose another with --out DIR",
+            out.display()
+        )
+    })?;
+    for entry in variants {
+        let path = out.join(format!("{}.fmu", entry.model_identifier));
+        // Write beside the target and rename, so a failure never leaves a broken FMU behind.
+        let partial = out.join(format!(".{}.fmu.partial", entry.model_identifier));
+        let written = write_fmu(&partial, entry, &platform, &library)
+            .and_then(|()| fs::rename(&partial, &path));
+        if let Err(e) = written {
+            let _ = fs::remove_file(&partial);
+            return Err(format!(
+                "cannot write {}: {e}. Choose another folder with --out DIR",
+                path.display()
+            ));
+        }
+        let size = fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        println!(
+            "{:<18} {}  {size} bytes  {} variables  GUID {}",
+            entry.model_identifier,
+            path.display(),
+            (entry.variable_count)(),
+            (entry.guid)()
+        );
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match parse_args(env::args_os().skip(1)) {
+        Ok(None) => {
+            println!("{USAGE}");
+            ExitCode::SUCCESS
+        }
+        Ok(Some(args)) => match run(args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(message) => {
+                eprintln!("build-fmu: error: {message}");
+                ExitCode::FAILURE
+            }
+        },
+        Err(message) => {
+            eprintln!("build-fmu: error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(list: &[&str]) -> Result<Option<Args>, String> {
+        parse_args(list.iter().map(OsString::from))
+    }
+
+    #[test]
+    fn arguments() {
+        assert_eq!(args(&[]), Ok(Some(Args::default())));
+        assert_eq!(args(&["--help"]), Ok(None));
+        let parsed = args(&[
+            "--out",
+            "d",
+            "--variant",
+            "GimbalPlant",
+            "--target",
+            "x86_64-pc-windows-gnu",
+        ])
+        .unwrap()
+        .unwrap();
+        assert_eq!(parsed.out, Some(PathBuf::from("d")));
+        assert_eq!(parsed.variant.as_deref(), Some("GimbalPlant"));
+        assert!(args(&["--out"])
+            .unwrap_err()
+            .contains("--out needs a value"));
+        assert!(args(&["--frobnicate"])
+            .unwrap_err()
+            .contains("unknown argument '--frobnicate'"));
+    }
+
+    #[test]
+    fn platforms() {
+        assert_eq!(
+            platform_of_triple("x86_64-unknown-linux-gnu").unwrap().dir,
+            "linux64"
+        );
+        let win = platform_of_triple("x86_64-pc-windows-gnu").unwrap();
+        assert_eq!((win.dir, win.prefix, win.ext), ("win64", "", "dll"));
+        assert_eq!(
+            platform_of_triple("x86_64-pc-windows-msvc").unwrap().dir,
+            "win64"
+        );
+        assert_eq!(
+            platform_of_triple("aarch64-apple-darwin").unwrap().dir,
+            "darwin64"
+        );
+        assert!(platform_of_triple("aarch64-unknown-linux-gnu").is_err());
+        assert!(platform_of_triple("wasm32-unknown-unknown").is_err());
+    }
+
+    #[test]
+    fn unknown_variant_lists_the_valid_names() {
+        match select(Some("Nope")) {
+            Err(e) if VARIANTS.is_empty() => assert!(e.contains("no variants")),
+            Err(e) => assert!(
+                e.contains("unknown variant 'Nope'") && e.contains(VARIANTS[0].model_identifier)
+            ),
+            Ok(_) => panic!("accepted an unknown variant"),
+        }
+    }
+}
