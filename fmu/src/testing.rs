@@ -1178,4 +1178,68 @@ mod tests {
         }
         assert_eq!(crate::xml::fmt_real(1e-6), "1e-6");
     }
+
+    /// Counts this thread's heap allocations (tests run on parallel threads).
+    mod counting {
+        use std::alloc::{GlobalAlloc, Layout, System};
+        use std::cell::Cell;
+
+        thread_local! { static ALLOCATIONS: Cell<usize> = const { Cell::new(0) }; }
+
+        struct Counting;
+
+        // SAFETY: forwards to the system allocator; the counter is a const-initialized Cell.
+        unsafe impl GlobalAlloc for Counting {
+            unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+                let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+                // SAFETY: same contract as ours.
+                unsafe { System.alloc(layout) }
+            }
+            unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+                // SAFETY: same contract as ours.
+                unsafe { System.dealloc(ptr, layout) }
+            }
+        }
+
+        #[global_allocator]
+        static COUNTING: Counting = Counting;
+
+        pub fn allocations() -> usize {
+            ALLOCATIONS.with(Cell::get)
+        }
+    }
+
+    #[test]
+    fn the_hot_path_does_not_allocate() {
+        let c = instantiate(&info::<Lag>().guid, FMI2_CO_SIMULATION);
+        fmi2EnterInitializationMode(c);
+        fmi2ExitInitializationMode(c);
+        let before = counting::allocations();
+        let mut y = [0.0; 2];
+        for n in 0..100 {
+            let t = f64::from(n) * 0.01;
+            assert_eq!(fmi2SetReal(c, &U, 1, &1.0), Fmi2Status::OK);
+            assert_eq!(fmi2DoStep(c, t, 0.01, 1), Fmi2Status::OK);
+            assert_eq!(
+                fmi2GetReal(c, [Y, Y_FF].as_ptr(), 2, y.as_mut_ptr()),
+                Fmi2Status::OK
+            );
+        }
+        assert_eq!(counting::allocations(), before);
+        drop(std::hint::black_box(Vec::<u8>::with_capacity(1)));
+        assert_eq!(counting::allocations(), before + 1, "the counter works");
+        fmi2FreeInstance(c);
+    }
+
+    #[test]
+    fn callback_struct_has_the_c_layout() {
+        assert_eq!(
+            std::mem::size_of::<Fmi2CallbackFunctions>(),
+            5 * std::mem::size_of::<*const ()>()
+        );
+        assert_eq!(
+            std::mem::size_of::<Fmi2Status>(),
+            std::mem::size_of::<std::ffi::c_int>()
+        );
+    }
 }
