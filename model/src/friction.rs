@@ -76,7 +76,16 @@ impl LuGreParams {
         self.sigma_2 * self.t_c / (self.t_s - self.t_c)
     }
 
-    /// Eqs 10 and 12 at joint rate `v` [rad/s] and bristle state `z` [rad].
+    /// Eqs 10 and 12 without derivatives: (dz/dt [rad/s], T_f [N.m]).
+    pub fn rate_and_torque(&self, v: f64, z: f64) -> (f64, f64) {
+        if !self.enabled {
+            return (0.0, 0.0);
+        }
+        let z_dot = v - v.abs() * z / self.g(v);
+        (z_dot, self.sigma_0 * z + self.damping(v).0 * z_dot + self.sigma_2 * v)
+    }
+
+    /// Eqs 10 and 12 at joint rate `v` [rad/s] and bristle state `z` [rad], with partials.
     pub fn evaluate(&self, v: f64, z: f64) -> FrictionEval {
         if !self.enabled {
             return FrictionEval::default();
@@ -127,6 +136,7 @@ mod tests {
                 assert!(f.z_dot.abs() < 1e-15);
                 let eq13 = p.steady_state_torque(v);
                 assert!((f.torque - eq13).abs() < 1e-14 * eq13.abs().max(1.0));
+                assert_eq!(p.rate_and_torque(v, p.steady_state_z(v)), (f.z_dot, f.torque));
             }
         }
     }

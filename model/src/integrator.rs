@@ -69,10 +69,18 @@ pub struct Stats {
 
 /// RODAS with its step-size memory: the proposed next step carries over between calls, so a
 /// sequence of co-simulation steps costs the same as one long integration with landings.
+///
+/// A call that starts at a discontinuity of the inputs (a new held voltage, say) begins instead
+/// with the first step that worked after the previous discontinuity, grown or shrunk by the
+/// error it had: the armature transient after a voltage jump needs a short first step, and
+/// guessing it from the previous interval's last (long) step would cost rejected steps at
+/// every sample.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Rodas {
     /// Proposed size of the next step [s]; 0 means "choose one".
     pub h_next: f64,
+    /// First step after a discontinuity [s]; 0 means "not known yet".
+    pub h_restart: f64,
     /// Upper bound on the step size [s].
     pub h_max: f64,
     /// Bound on the work of one [`Rodas::integrate`] call (accepted plus rejected steps).
@@ -82,7 +90,7 @@ pub struct Rodas {
 
 impl Default for Rodas {
     fn default() -> Self {
-        Self { h_next: 0.0, h_max: f64::INFINITY, max_steps: 100_000, stats: Stats::default() }
+        Self { h_next: 0.0, h_restart: 0.0, h_max: f64::INFINITY, max_steps: 100_000, stats: Stats::default() }
     }
 }
 
@@ -128,8 +136,9 @@ const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 6.0;
 
 impl Rodas {
-    /// Integrates `y` from `t0` to exactly `t1` (the last step is shortened to land on it).
-    /// On error `y` holds the state at the returned time of the last accepted step.
+    /// Integrates `y` from `t0` to exactly `t1` (the last step is shortened to land on it);
+    /// `discontinuity` says that the inputs jumped at `t0`. On error `y` holds the state at
+    /// the returned time of the last accepted step.
     pub fn integrate<const N: usize, S: OdeSystem<N>>(
         &mut self,
         sys: &S,
@@ -137,6 +146,7 @@ impl Rodas {
         t1: f64,
         y: &mut SVector<f64, N>,
         tol: &Tolerance<N>,
+        discontinuity: bool,
     ) -> Result<(), (f64, SolverError)>
     where
         Const<N>: DimMin<Const<N>, Output = Const<N>>,
@@ -145,11 +155,15 @@ impl Rodas {
         if t1 <= t0 {
             return Ok(());
         }
-        if !(self.h_next > 0.0) {
+        if discontinuity && self.h_restart > 0.0 {
+            self.h_next = self.h_restart;
+        }
+        if self.h_next.is_nan() || self.h_next <= 0.0 {
             self.h_next = (1e-4f64).min(t1 - t0);
         }
         let mut steps = 0u32;
         let mut last_failed = false;
+        let mut first = discontinuity;
         while t < t1 {
             if steps >= self.max_steps {
                 return Err((t, SolverError::TooManySteps { t, steps }));
@@ -178,6 +192,10 @@ impl Rodas {
                     // A landing step may be much shorter than the controller would choose; do
                     // not let it shrink the step proposed for the next call.
                     let h_ctrl = h * fac;
+                    if first {
+                        self.h_restart = h_ctrl;
+                        first = false;
+                    }
                     self.h_next = if landing { h_ctrl.max(self.h_next) } else { h_ctrl };
                 }
                 Some((_, err)) => {
@@ -296,7 +314,7 @@ mod tests {
         let mut r = Rodas::default();
         for k in 0..n {
             r.h_next = h;
-            r.integrate(sys, k as f64 * h, (k + 1) as f64 * h, &mut y, &tol).unwrap();
+            r.integrate(sys, k as f64 * h, (k + 1) as f64 * h, &mut y, &tol, false).unwrap();
         }
         y
     }
@@ -331,7 +349,7 @@ mod tests {
         let mut t = 0.0;
         for k in 1..=7 {
             let t1 = k as f64 * 0.3;
-            r.integrate(&sys, t, t1, &mut y, &tol).unwrap();
+            r.integrate(&sys, t, t1, &mut y, &tol, k % 2 == 0).unwrap();
             t = t1;
         }
         assert!((y - phi(2.1)).norm() < 1e-8, "error {}", (y - phi(2.1)).norm());
@@ -344,7 +362,7 @@ mod tests {
         let mut y = phi(0.0);
         let mut r = Rodas { max_steps: 5, ..Default::default() };
         let tol = Tolerance { rtol: 1e-12, atol: Vector2::repeat(1e-14) };
-        let err = r.integrate(&sys, 0.0, 100.0, &mut y, &tol).unwrap_err();
+        let err = r.integrate(&sys, 0.0, 100.0, &mut y, &tol, false).unwrap_err();
         assert!(matches!(err.1, SolverError::TooManySteps { .. }));
     }
 }

@@ -26,16 +26,33 @@ pub fn rot_base_to_elevation(psi: f64, theta: f64) -> Matrix3<f64> {
     Matrix3::new(cp * ct, ct * sp, -st, -sp, cp, 0.0, cp * st, sp * st, ct)
 }
 
-/// d R_B^A / d psi.
-fn d_rot_base_to_azimuth(psi: f64) -> Matrix3<f64> {
-    let (s, c) = psi.sin_cos();
-    Matrix3::new(-s, c, 0.0, -c, -s, 0.0, 0.0, 0.0, 0.0)
+/// Sines and cosines of the joint angles, computed once per evaluation of the plant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    pub sin_psi: f64,
+    pub cos_psi: f64,
+    pub sin_theta: f64,
+    pub cos_theta: f64,
 }
 
-/// d R_A^E / d theta.
-fn d_rot_azimuth_to_elevation(theta: f64) -> Matrix3<f64> {
-    let (s, c) = theta.sin_cos();
-    Matrix3::new(-s, 0.0, -c, 0.0, 0.0, 0.0, c, 0.0, -s)
+impl Pose {
+    pub fn new(psi: f64, theta: f64) -> Self {
+        let (sin_psi, cos_psi) = psi.sin_cos();
+        let (sin_theta, cos_theta) = theta.sin_cos();
+        Self { sin_psi, cos_psi, sin_theta, cos_theta }
+    }
+
+    /// a_A = R_B^A a_B (eq 4).
+    fn to_azimuth(self, a_b: &Vector3<f64>) -> Vector3<f64> {
+        let (s, c) = (self.sin_psi, self.cos_psi);
+        Vector3::new(c * a_b.x + s * a_b.y, -s * a_b.x + c * a_b.y, a_b.z)
+    }
+
+    /// x and z of R_A^E a_A (eq 5 from eq 4): the y component is unchanged.
+    fn to_elevation_xz(self, a_a: &Vector3<f64>) -> (f64, f64) {
+        let (s, c) = (self.sin_theta, self.cos_theta);
+        (c * a_a.x - s * a_a.z, s * a_a.x + c * a_a.z)
+    }
 }
 
 /// Unbalance torques about the two joint axes [N.m], and their partial derivatives.
@@ -55,47 +72,48 @@ pub struct UnbalanceTorques {
 }
 
 impl UnbalanceParams {
-    /// Row vector e with T_Ey = m_E e . a_E, from (r_E x a_E)_y = r_Ez a_Ex - r_Ex a_Ez (eq 6).
-    fn elevation_lever(&self) -> RowVector3<f64> {
-        RowVector3::new(self.r_e.z, 0.0, -self.r_e.x) * self.m_e
+    /// First moment p = m_A r_A + m_E r_EA(theta) in A coordinates, r_EA = (R_A^E)^T r_E:
+    /// (p_x, p_y) and d p_x / d theta (p_y does not depend on theta).
+    fn azimuth_moment(&self, pose: &Pose) -> (f64, f64, f64) {
+        let (s, c) = (pose.sin_theta, pose.cos_theta);
+        let r = &self.r_e;
+        (
+            self.m_a * self.r_a.x + self.m_e * (c * r.x + s * r.z),
+            self.m_a * self.r_a.y + self.m_e * r.y,
+            self.m_e * (-s * r.x + c * r.z),
+        )
     }
 
-    /// First moment p = m_A r_A + m_E r_EA(theta) in A coordinates, r_EA = (R_A^E)^T r_E,
-    /// and its derivative with respect to theta.
-    fn azimuth_moment(&self, theta: f64) -> (Vector3<f64>, Vector3<f64>) {
-        let p = self.r_a * self.m_a + rot_azimuth_to_elevation(theta).transpose() * self.r_e * self.m_e;
-        let dp = d_rot_azimuth_to_elevation(theta).transpose() * self.r_e * self.m_e;
-        (p, dp)
+    /// (T_Az, T_Ey) [N.m] at `pose` under base acceleration `a_b` [m/s2, base frame,
+    /// gravity included]: eqs 4-7,
+    /// T_Ey = m_E (r_Ez a_Ex - r_Ex a_Ez), T_Az = (p x a_A)_z = p_x a_Ay - p_y a_Ax.
+    pub fn torque_values(&self, pose: &Pose, a_b: &Vector3<f64>) -> (f64, f64) {
+        let a_a = pose.to_azimuth(a_b);
+        let (a_ex, a_ez) = pose.to_elevation_xz(&a_a);
+        let (p_x, p_y, _) = self.azimuth_moment(pose);
+        (p_x * a_a.y - p_y * a_a.x, self.m_e * (self.r_e.z * a_ex - self.r_e.x * a_ez))
     }
 
-    /// Unbalance torques at joint angles (psi, theta) [rad] under base acceleration `a_b`
-    /// [m/s2, base frame, gravity included]: eqs 4-7.
+    /// The torques at joint angles (psi, theta) [rad] with their partial derivatives.
     pub fn torques(&self, psi: f64, theta: f64, a_b: &Vector3<f64>) -> UnbalanceTorques {
-        let r_ba = rot_base_to_azimuth(psi);
-        let dr_ba = d_rot_base_to_azimuth(psi);
-        let r_ae = rot_azimuth_to_elevation(theta);
-        let dr_ae = d_rot_azimuth_to_elevation(theta);
-        let a_a = r_ba * a_b; // eq 4
-        let da_a = dr_ba * a_b;
+        self.torques_at(&Pose::new(psi, theta), a_b)
+    }
 
-        // Elevation, eq 6: T = m_E e . (R_A^E R_B^A a_B).
-        let e = self.elevation_lever();
-        let el = (e * r_ae * a_a)[0];
-        let d_a_el = e * r_ae * r_ba;
-
-        // Azimuth, eq 7: T = (p x a_A)_z = w . a_A with w = (-p_y, p_x, 0).
-        let (p, dp) = self.azimuth_moment(theta);
-        let w = RowVector3::new(-p.y, p.x, 0.0);
-        let dw = RowVector3::new(-dp.y, dp.x, 0.0);
-        let az = (w * a_a)[0];
-
+    /// [`Self::torques`] at a precomputed pose.
+    pub fn torques_at(&self, pose: &Pose, a_b: &Vector3<f64>) -> UnbalanceTorques {
+        let (sp, cp, st, ct) = (pose.sin_psi, pose.cos_psi, pose.sin_theta, pose.cos_theta);
+        let a_a = pose.to_azimuth(a_b);
+        let (a_ex, a_ez) = pose.to_elevation_xz(&a_a);
+        let (p_x, p_y, dp_x) = self.azimuth_moment(pose);
+        let (m, r) = (self.m_e, &self.r_e);
+        // d a_A / d psi = (a_Ay, -a_Ax, 0); d(a_Ex, a_Ez)/d theta = (-a_Ez, a_Ex).
         UnbalanceTorques {
-            az,
-            el,
-            d_psi: [(w * da_a)[0], (e * r_ae * da_a)[0]],
-            d_theta: [(dw * a_a)[0], (e * dr_ae * a_a)[0]],
-            d_a_az: w * r_ba,
-            d_a_el,
+            az: p_x * a_a.y - p_y * a_a.x,
+            el: m * (r.z * a_ex - r.x * a_ez),
+            d_psi: [-(p_x * a_a.x + p_y * a_a.y), m * (r.z * ct - r.x * st) * a_a.y],
+            d_theta: [dp_x * a_a.y, -m * (r.z * a_ez + r.x * a_ex)],
+            d_a_az: RowVector3::new(-p_y * cp - p_x * sp, -p_y * sp + p_x * cp, 0.0),
+            d_a_el: RowVector3::new(cp * ct, ct * sp, -st) * (m * r.z) - RowVector3::new(cp * st, sp * st, ct) * (m * r.x),
         }
     }
 }
@@ -166,6 +184,8 @@ mod tests {
                 let t = u.torques(psi, theta, &a_b);
                 assert!((t.az - expected).abs() < 1e-15);
                 assert!((t.el - expected_el).abs() < 1e-15);
+                let (az, el) = u.torque_values(&Pose::new(psi, theta), &a_b);
+                assert!((az - expected).abs() < 1e-15 && (el - expected_el).abs() < 1e-15);
             }
         }
     }

@@ -7,8 +7,8 @@
 //! v_az = Omega_az - w_Bz,  v_el = Omega_el - (R_B^A w_B)_y,  dpsi/dt = v_az,  dtheta/dt = v_el.
 
 use crate::carrier::{CarrierMotion, CarrierState};
-use crate::friction::FrictionEval;
 use crate::integrator::{OdeSystem, Rodas, SolverError, Tolerance};
+use crate::kinematics::Pose;
 use crate::params::{AxisParams, PlantParams};
 use nalgebra::{RowVector3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
@@ -79,8 +79,8 @@ struct JointRates {
     dv_el_dw: RowVector3<f64>,
 }
 
-fn joint_rates(x: &State, w_b: &Vector3<f64>) -> JointRates {
-    let (s, c) = x[PSI].sin_cos();
+fn joint_rates(x: &State, pose: &Pose, w_b: &Vector3<f64>) -> JointRates {
+    let (s, c) = (pose.sin_psi, pose.cos_psi);
     // (R_B^A w_B)_y = -sin(psi) w_x + cos(psi) w_y.
     JointRates {
         v_az: x[OMEGA_AZ] - w_b.z,
@@ -97,21 +97,23 @@ pub struct PlantOde<'a, M> {
     pub motion: &'a M,
 }
 
-/// One axis' contribution to f: (d angle, d Omega, d i, d z).
-fn axis_rhs(p: &AxisParams, u: f64, v: f64, i: f64, t_bal: f64, f: &FrictionEval) -> [f64; 4] {
-    [v, (p.k_t * i + t_bal - f.torque) / p.j, (u - p.r * i - p.k_e * v) / p.l, f.z_dot]
+/// One axis' contribution to f: (d angle, d Omega, d i, d z), given the joint rate `v`, the
+/// current `i`, the unbalance torque and the friction (dz/dt, T_f).
+fn axis_rhs(p: &AxisParams, u: f64, v: f64, i: f64, t_bal: f64, (z_dot, t_f): (f64, f64)) -> [f64; 4] {
+    [v, (p.k_t * i + t_bal - t_f) / p.j, (u - p.r * i - p.k_e * v) / p.l, z_dot]
 }
 
 impl<M: CarrierMotion> PlantOde<'_, M> {
     /// f(t, x) with the carrier value already evaluated.
     fn rhs_at(&self, x: &State, carrier: &CarrierState) -> State {
         let p = self.params;
-        let jr = joint_rates(x, &carrier.w_b);
-        let tb = p.unbalance.torques(x[PSI], x[THETA], &carrier.a_b);
-        let f_az = p.az.friction.evaluate(jr.v_az, x[Z_AZ]);
-        let f_el = p.el.friction.evaluate(jr.v_el, x[Z_EL]);
-        let az = axis_rhs(&p.az, self.u.az, jr.v_az, x[I_AZ], tb.az, &f_az);
-        let el = axis_rhs(&p.el, self.u.el, jr.v_el, x[I_EL], tb.el, &f_el);
+        let pose = Pose::new(x[PSI], x[THETA]);
+        let jr = joint_rates(x, &pose, &carrier.w_b);
+        let (tb_az, tb_el) = p.unbalance.torque_values(&pose, &carrier.a_b);
+        let f_az = p.az.friction.rate_and_torque(jr.v_az, x[Z_AZ]);
+        let f_el = p.el.friction.rate_and_torque(jr.v_el, x[Z_EL]);
+        let az = axis_rhs(&p.az, self.u.az, jr.v_az, x[I_AZ], tb_az, f_az);
+        let el = axis_rhs(&p.el, self.u.el, jr.v_el, x[I_EL], tb_el, f_el);
         State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]])
     }
 }
@@ -124,8 +126,9 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
     fn jacobian(&self, t: f64, x: &State) -> (SMatrix<f64, N_STATES, N_STATES>, State) {
         let p = self.params;
         let (carrier, rate) = self.motion.at(t);
-        let jr = joint_rates(x, &carrier.w_b);
-        let tb = p.unbalance.torques(x[PSI], x[THETA], &carrier.a_b);
+        let pose = Pose::new(x[PSI], x[THETA]);
+        let jr = joint_rates(x, &pose, &carrier.w_b);
+        let tb = p.unbalance.torques_at(&pose, &carrier.a_b);
         let f_az = p.az.friction.evaluate(jr.v_az, x[Z_AZ]);
         let f_el = p.el.friction.evaluate(jr.v_el, x[Z_EL]);
         let mut jac = SMatrix::<f64, N_STATES, N_STATES>::zeros();
@@ -181,18 +184,30 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
 /// Default relative tolerance of the plant integrator.
 pub const DEFAULT_RTOL: f64 = 1e-6;
 
-/// Absolute tolerances are rtol times these magnitudes: 1 rad, 0.1 rad/s, 0.1 A and, for the
-/// bristle state, T_c / sigma_0 (the deflection that carries the Coulomb torque).
+/// Rate magnitude [rad/s] that the absolute tolerances are built around.
+const RATE_SCALE: f64 = 0.1;
+
+/// Absolute tolerances are rtol times a magnitude per state, chosen by the state's effect on
+/// the rates: 1 rad for the angles, [`RATE_SCALE`] for the rates; for the current, the error
+/// that would move the rate by RATE_SCALE over one armature time constant,
+/// RATE_SCALE J / (k_t L/R) (about 42 A for Table I: current errors during the armature
+/// transient after each voltage step barely reach the rate, and resolving them more finely
+/// would triple the steps); for the bristle state, T_c / sigma_0 (the deflection that carries
+/// the Coulomb torque).
 fn tolerance(params: &PlantParams, rtol: f64) -> Tolerance<N_STATES> {
-    let z_scale = |a: &AxisParams| {
-        let s = a.friction.t_c / a.friction.sigma_0;
-        if a.friction.enabled && s > 0.0 && s.is_finite() {
-            s
-        } else {
-            1e-4
-        }
-    };
-    let atol = State::from([1.0, 0.1, 0.1, z_scale(&params.az), 1.0, 0.1, 0.1, z_scale(&params.el)]) * rtol;
+    let positive = |v: f64, fallback: f64| if v > 0.0 && v.is_finite() { v } else { fallback };
+    let z_scale = |a: &AxisParams| positive(a.friction.t_c / a.friction.sigma_0, 1e-4);
+    let i_scale = |a: &AxisParams| positive(RATE_SCALE * a.j / (a.k_t * a.electrical_time_constant()), 1.0);
+    let atol = State::from([
+        1.0,
+        RATE_SCALE,
+        i_scale(&params.az),
+        z_scale(&params.az),
+        1.0,
+        RATE_SCALE,
+        i_scale(&params.el),
+        z_scale(&params.el),
+    ]) * rtol;
     Tolerance { rtol, atol }
 }
 
@@ -204,6 +219,8 @@ pub struct Plant {
     state: State,
     solver: Rodas,
     tolerance: Tolerance<N_STATES>,
+    /// Voltages of the previous [`Plant::advance`]; a change is a discontinuity.
+    last_u: Option<Voltages>,
 }
 
 impl Plant {
@@ -217,10 +234,17 @@ impl Plant {
         x[THETA] = i.theta;
         x[OMEGA_AZ] = i.omega_az;
         x[OMEGA_EL] = i.omega_el;
-        let jr = joint_rates(&x, &carrier.w_b);
+        let jr = joint_rates(&x, &Pose::new(x[PSI], x[THETA]), &carrier.w_b);
         x[Z_AZ] = params.az.friction.steady_state_z(jr.v_az);
         x[Z_EL] = params.el.friction.steady_state_z(jr.v_el);
-        Self { params, time: t0, state: x, solver: Rodas::default(), tolerance: tolerance(&params, DEFAULT_RTOL) }
+        Self {
+            params,
+            time: t0,
+            state: x,
+            solver: Rodas::default(),
+            tolerance: tolerance(&params, DEFAULT_RTOL),
+            last_u: None,
+        }
     }
 
     pub fn params(&self) -> &PlantParams {
@@ -255,8 +279,9 @@ impl Plant {
     pub fn outputs(&self, carrier: &CarrierState) -> PlantOutputs {
         let x = &self.state;
         let p = &self.params;
-        let jr = joint_rates(x, &carrier.w_b);
-        let tb = p.unbalance.torques(x[PSI], x[THETA], &carrier.a_b);
+        let pose = Pose::new(x[PSI], x[THETA]);
+        let jr = joint_rates(x, &pose, &carrier.w_b);
+        let (t_bal_az, t_bal_el) = p.unbalance.torque_values(&pose, &carrier.a_b);
         PlantOutputs {
             psi: x[PSI],
             theta: x[THETA],
@@ -266,10 +291,10 @@ impl Plant {
             omega_el: x[OMEGA_EL],
             i_az: x[I_AZ],
             i_el: x[I_EL],
-            t_bal_az: tb.az,
-            t_bal_el: tb.el,
-            t_fric_az: p.az.friction.evaluate(jr.v_az, x[Z_AZ]).torque,
-            t_fric_el: p.el.friction.evaluate(jr.v_el, x[Z_EL]).torque,
+            t_bal_az,
+            t_bal_el,
+            t_fric_az: p.az.friction.rate_and_torque(jr.v_az, x[Z_AZ]).1,
+            t_fric_el: p.el.friction.rate_and_torque(jr.v_el, x[Z_EL]).1,
         }
     }
 
@@ -284,7 +309,9 @@ impl Plant {
             return Ok(());
         }
         let ode = PlantOde { params: &self.params, u, motion };
-        let result = self.solver.integrate(&ode, self.time, t1, &mut self.state, &self.tolerance);
+        let jump = self.last_u != Some(u);
+        self.last_u = Some(u);
+        let result = self.solver.integrate(&ode, self.time, t1, &mut self.state, &self.tolerance, jump);
         match result {
             Ok(()) => {
                 self.time = t1;

@@ -41,6 +41,7 @@ impl Chirp {
 }
 
 impl Signal for Chirp {
+    #[inline]
     fn value(&self, t: f64) -> f64 {
         self.amplitude * self.phase(t).sin()
     }
@@ -99,6 +100,7 @@ pub struct VerticalVibration<S> {
 }
 
 impl<S: Signal> CarrierMotion for VerticalVibration<S> {
+    #[inline]
     fn at(&self, t: f64) -> (CarrierState, CarrierState) {
         (
             CarrierState { a_b: Vector3::new(0.0, 0.0, self.g + self.signal.value(t)), w_b: Vector3::zeros() },

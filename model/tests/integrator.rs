@@ -105,9 +105,10 @@ fn the_same_inputs_on_a_20_ms_grid_give_the_same_states_whatever_the_step() {
         states
     };
     let (a, b, c) = (run(1), run(5), run(20));
-    // Differences in units of the integrator's tolerance atol_i + rtol |x_i| (rtol 1e-6; atol
-    // 1e-6 times 1 rad, 0.1 rad/s, 0.1 A and T_c/sigma_0 for the bristles): a few local
-    // tolerances of global error, nothing that depends on where the steps fall.
+    // Differences in units of atol_i + rtol |x_i| with rtol 1e-6 and atol 1e-6 times 1 rad,
+    // 0.1 rad/s, 0.1 A and T_c/sigma_0 (stricter than the integrator's own, which allows
+    // more current error): a few local tolerances of global error, nothing that depends on
+    // where the steps fall.
     let p = s.plant_params();
     let atol = State::from([1.0, 0.1, 0.1, p.az.friction.t_c / p.az.friction.sigma_0, 1.0, 0.1, 0.1, p.el.friction.t_c / p.el.friction.sigma_0]) * 1e-6;
     let worst = |p: &[State], q: &[State]| {

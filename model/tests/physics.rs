@@ -32,7 +32,7 @@ fn friction_converges_to_eq_13_at_constant_rate() {
             // From the bristles at rest, over 20 relaxation times g/|v|.
             let mut z = Vector1::new(0.0);
             let t_end = 20.0 * p.g(v) / v.abs();
-            Rodas::default().integrate(&Bristle { p, v }, 0.0, t_end, &mut z, &tol).unwrap();
+            Rodas::default().integrate(&Bristle { p, v }, 0.0, t_end, &mut z, &tol, false).unwrap();
             let tf = p.evaluate(v, z[0]).torque;
             let eq13 = p.steady_state_torque(v);
             assert!(((tf - eq13) / eq13).abs() < 1e-3, "v = {v}: T_f = {tf}, eq 13 = {eq13}");
@@ -146,7 +146,7 @@ fn electrical_energy_balances_copper_losses_kinetic_and_magnetic_energy() {
         let t = k as f64 * 0.005;
         let u = Voltages { az: 10.0 * (7.0 * t).sin(), el: 8.0 * (3.0 * t).cos() - 2.0 };
         let sys = WithEnergy { plant: PlantOde { params: &p, u, motion: &carrier } };
-        solver.integrate(&sys, t, t + 0.005, &mut y, &tol).unwrap();
+        solver.integrate(&sys, t, t + 0.005, &mut y, &tol, true).unwrap();
     }
     let (input, copper) = (y[8], y[9]);
     let stored = energy(&y);

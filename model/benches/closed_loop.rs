@@ -1,0 +1,66 @@
+//! Real-time factor of the closed-loop double gimbal over 100 s of the paper's scenario
+//! (vertical chirp 0.1 to 10 Hz swept over the 100 s, continuous in the plant).
+//!
+//! `cargo bench -p model` prints, per feedforward mode and output grid, the best wall time of
+//! several runs, the real-time factor and the integrator's steps per controller sample.
+
+use gimbal_model::carrier::CarrierMotion;
+use gimbal_model::closed_loop::ClosedLoop;
+use gimbal_model::controller::FeedforwardMode;
+use gimbal_model::scenario::PaperScenario;
+use std::time::Instant;
+
+const SIMULATED: f64 = 100.0;
+const RUNS: usize = 5;
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    format!("{cpu}, {cores} cores available, one used")
+}
+
+/// One run: returns (wall seconds, accepted steps, rejected steps).
+fn run(mode: FeedforwardMode, output_step: f64) -> (f64, u64, u64) {
+    let s = PaperScenario { ff_mode: mode, ..PaperScenario::paper(SIMULATED) };
+    let motion = s.motion();
+    let refs = s.references();
+    let start = Instant::now();
+    let mut cl = ClosedLoop::new(s.plant_params(), s.controller_params(), 0.0, &refs, &motion.at(0.0).0);
+    let n = (SIMULATED / output_step).round() as u64;
+    for k in 1..=n {
+        cl.advance(k as f64 * output_step, &refs, &motion).expect("the scenario runs");
+    }
+    let wall = start.elapsed().as_secs_f64();
+    std::hint::black_box(cl.plant().state());
+    let st = cl.plant().solver_stats();
+    (wall, st.accepted, st.rejected)
+}
+
+fn main() {
+    println!("closed-loop gimbal, {SIMULATED} s of the paper's scenario, best of {RUNS} runs; {}", machine());
+    println!("{:<8} {:>12} {:>10} {:>12} {:>16}", "ff_mode", "output step", "wall [ms]", "real-time x", "steps/sample");
+    for mode in [FeedforwardMode::Off, FeedforwardMode::Reduced, FeedforwardMode::Predictive] {
+        for output_step in [0.005, 0.0005] {
+            let mut best = (f64::INFINITY, 0, 0);
+            for _ in 0..RUNS {
+                let r = run(mode, output_step);
+                if r.0 < best.0 {
+                    best = r;
+                }
+            }
+            let samples = SIMULATED / 0.005;
+            println!(
+                "{:<8} {:>10} ms {:>10.1} {:>12.0} {:>10.2} (+{} rejected)",
+                mode.code(),
+                output_step * 1e3,
+                best.0 * 1e3,
+                SIMULATED / best.0,
+                best.1 as f64 / samples,
+                best.2
+            );
+        }
+    }
+}
