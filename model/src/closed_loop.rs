@@ -16,15 +16,6 @@ pub struct References {
     pub omega_el: f64,
 }
 
-/// The stabilized gimbal: plant, controller, sample clock and the held voltage.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ClosedLoop {
-    plant: Plant,
-    controller: Controller,
-    clock: SampleClock,
-    command: Command,
-}
-
 /// The controller's measurements taken from the plant outputs and the accelerometer.
 pub fn measure(out: &PlantOutputs, carrier: &CarrierState, refs: &References) -> Measurements {
     Measurements {
@@ -38,6 +29,73 @@ pub fn measure(out: &PlantOutputs, carrier: &CarrierState, refs: &References) ->
     }
 }
 
+/// The controller with its sample clock and last command: samples exactly at
+/// t_k = t_0 + k T, each held until the next.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SampledController {
+    controller: Controller,
+    clock: SampleClock,
+    command: Command,
+}
+
+impl SampledController {
+    /// The controller at `t0` [s] after its sample at t0 on the measurements `m`.
+    pub fn new(params: ControllerParams, t0: f64, m: &Measurements) -> Self {
+        let mut s = Self {
+            controller: Controller::new(params),
+            clock: SampleClock::new(t0, params.t_sample),
+            command: Command::default(),
+        };
+        s.sample(m);
+        s
+    }
+
+    /// Executes the next sample on `m`.
+    pub fn sample(&mut self, m: &Measurements) {
+        self.command = self.controller.sample(m);
+        self.clock.next += 1;
+    }
+
+    /// Time of the next sample, if it falls before `t_end` (within the clock's tolerance).
+    pub fn next_sample_before(&self, t_end: f64) -> Option<f64> {
+        self.clock.next_is_before(t_end).then(|| self.clock.next_time())
+    }
+
+    /// Executes every sample in [now, `t_end`) on the same measurements `m` (inputs held
+    /// over a co-simulation step).
+    pub fn run_until(&mut self, t_end: f64, m: &Measurements) {
+        while self.next_sample_before(t_end).is_some() {
+            self.sample(m);
+        }
+    }
+
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// Mutable access, for tunable parameters between steps.
+    pub fn controller_mut(&mut self) -> &mut Controller {
+        &mut self.controller
+    }
+
+    /// The last sample's command.
+    pub fn command(&self) -> &Command {
+        &self.command
+    }
+
+    /// The voltages the motors receive until the next sample.
+    pub fn voltages(&self) -> Voltages {
+        Voltages { az: self.command.u_az, el: self.command.u_el }
+    }
+}
+
+/// The stabilized gimbal: the plant and the sampled controller.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClosedLoop {
+    plant: Plant,
+    controller: SampledController,
+}
+
 impl ClosedLoop {
     /// The loop at `t0` [s] with the plant in its initial state, after the sample at t0
     /// (computed from the initial state, `refs` and `carrier`).
@@ -48,20 +106,9 @@ impl ClosedLoop {
         refs: &References,
         carrier: &CarrierState,
     ) -> Self {
-        let mut s = Self {
-            plant: Plant::new(plant, t0, carrier),
-            controller: Controller::new(controller),
-            clock: SampleClock::new(t0, controller.t_sample),
-            command: Command::default(),
-        };
-        s.sample(refs, carrier);
-        s
-    }
-
-    fn sample(&mut self, refs: &References, carrier: &CarrierState) {
-        let m = measure(&self.plant.outputs(carrier), carrier, refs);
-        self.command = self.controller.sample(&m);
-        self.clock.next += 1;
+        let plant = Plant::new(plant, t0, carrier);
+        let m = measure(&plant.outputs(carrier), carrier, refs);
+        Self { plant, controller: SampledController::new(controller, t0, &m) }
     }
 
     pub fn plant(&self) -> &Plant {
@@ -74,17 +121,17 @@ impl ClosedLoop {
     }
 
     pub fn controller(&self) -> &Controller {
-        &self.controller
+        self.controller.controller()
     }
 
     /// Mutable access to the controller, for tunable parameters between steps.
     pub fn controller_mut(&mut self) -> &mut Controller {
-        &mut self.controller
+        self.controller.controller_mut()
     }
 
     /// The last sample's outputs (voltages the motors receive now).
     pub fn command(&self) -> &Command {
-        &self.command
+        self.controller.command()
     }
 
     pub fn time(&self) -> f64 {
@@ -100,15 +147,31 @@ impl ClosedLoop {
         refs: &References,
         motion: &M,
     ) -> Result<(), (f64, SolverError)> {
-        while self.clock.next_is_before(t1) {
-            let tk = self.clock.next_time();
-            self.plant.advance(tk, self.voltages(), motion)?;
-            self.sample(refs, &motion.at(tk).0);
+        while let Some(tk) = self.controller.next_sample_before(t1) {
+            self.plant.advance(tk, self.controller.voltages(), motion)?;
+            let carrier = motion.at(tk).0;
+            self.controller.sample(&measure(&self.plant.outputs(&carrier), &carrier, refs));
         }
-        self.plant.advance(t1, self.voltages(), motion)
+        self.plant.advance(t1, self.controller.voltages(), motion)
     }
+}
 
-    fn voltages(&self) -> Voltages {
-        Voltages { az: self.command.u_az, el: self.command.u_el }
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_until_executes_exactly_the_samples_in_the_interval() {
+        let params = ControllerParams::default();
+        let m = Measurements { omega_el_ref: 0.1, ..Default::default() };
+        let mut c = SampledController::new(params, 1.0, &m);
+        assert_eq!(c.controller().samples(), 1, "the sample at t0 runs at construction");
+        c.run_until(1.0 + 0.012, &m); // samples at 1.005 and 1.010
+        assert_eq!(c.controller().samples(), 3);
+        c.run_until(1.015 - 1e-12, &m); // 1.015 lies at the end (within tolerance): not yet
+        assert_eq!(c.controller().samples(), 3);
+        c.run_until(1.02, &m); // 1.015
+        assert_eq!(c.controller().samples(), 4);
+        assert_eq!(c.next_sample_before(1.0201), Some(1.0 + 4.0 * 0.005));
     }
 }
