@@ -1,2 +1,58 @@
-//! The three FMU variants (owned by the lead; filled in once the model crate is ready).
-pub const VARIANTS: &[crate::VariantEntry] = &[];
+//! The three FMUs of the interface contract, each a [`Variant`](crate::variant::Variant) of
+//! the one generic FMI layer:
+//! [`GimbalPlant`], [`GimbalController`] and [`GimbalClosedLoop`].
+
+mod closed_loop;
+mod controller;
+mod plant;
+mod rows;
+
+pub use closed_loop::GimbalClosedLoop;
+pub use controller::GimbalController;
+pub use plant::GimbalPlant;
+
+use crate::variant::{DefaultExperiment, StepError};
+use crate::{entry, VariantEntry};
+use gimbal_model::integrator::SolverError;
+use gimbal_model::params::{AxisParams, PlantParams};
+
+/// Every variant `fmi2Instantiate` accepts, found by GUID.
+pub const VARIANTS: &[VariantEntry] = &[entry::<GimbalPlant>(), entry::<GimbalController>(), entry::<GimbalClosedLoop>()];
+
+/// 10 s at the controller's 5 ms period, the paper's run length.
+const DEFAULT_EXPERIMENT: DefaultExperiment =
+    DefaultExperiment { start_time: 0.0, stop_time: 10.0, tolerance: gimbal_model::plant::DEFAULT_RTOL, step_size: 0.005 };
+
+/// Cross-parameter checks of the plant (the ranges of single parameters are declared in the
+/// table and checked by the layer on every set).
+fn check_plant(p: &PlantParams) -> Result<(), String> {
+    let axis = |name: &str, a: &AxisParams| {
+        let f = &a.friction;
+        if f.enabled && f.t_s < f.t_c {
+            Err(format!(
+                "{name}_T_s = {} is below {name}_T_c = {}: the LuGre model needs T_s >= T_c (set {name}_T_s >= {})",
+                f.t_s, f.t_c, f.t_c
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    axis("az", &p.az)?;
+    axis("el", &p.el)
+}
+
+/// The integrator tolerance: the one given to fmi2SetupExperiment if any (clamped to the
+/// range of the `rtol` parameter), else the `rtol` parameter.
+fn effective_rtol(parameter: f64, setup: Option<f64>) -> f64 {
+    setup.map_or(parameter, |t| t.clamp(1e-12, 1e-2))
+}
+
+/// A solver failure as a step discard at the time the integrator reached.
+fn discard((t, e): (f64, SolverError)) -> StepError {
+    StepError::Discard { message: format!("{e}; the step is discarded at t = {t} s"), last_successful_time: t }
+}
+
+/// The error for a step before initialization (the layer's state table prevents it).
+fn not_initialized() -> StepError {
+    StepError::Error("doStep before fmi2ExitInitializationMode".into())
+}

@@ -1,0 +1,160 @@
+//! `GimbalController`: the sampled rate controller with acceleration feedforward alone.
+//! In doStep(t, h) it executes every sample t_k in [t, t+h) on the inputs as set.
+
+use super::rows::{self, CarrierInputs, ControllerSide, Gravity};
+use super::{not_initialized, DEFAULT_EXPERIMENT};
+use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
+use gimbal_model::carrier::CarrierState;
+use gimbal_model::closed_loop::{References, SampledController};
+use gimbal_model::controller::{Command, ControllerParams, Measurements};
+use serde::{Deserialize, Serialize};
+use std::sync::LazyLock;
+
+/// The gyro and encoder inputs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct Sensors {
+    omega_az: f64,
+    omega_el: f64,
+    psi: f64,
+    theta: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GimbalController {
+    params: ControllerParams,
+    start_time: f64,
+    sensors: Sensors,
+    /// Only a_B is an input of the controller; w_B stays zero.
+    carrier: CarrierState,
+    refs: References,
+    /// The running controller, from fmi2ExitInitializationMode on.
+    controller: Option<SampledController>,
+    command: Command,
+}
+
+impl Default for GimbalController {
+    fn default() -> Self {
+        let params = ControllerParams::default();
+        Self {
+            params,
+            start_time: 0.0,
+            sensors: Sensors::default(),
+            carrier: CarrierState::at_rest(params.g),
+            refs: References::default(),
+            controller: None,
+            command: Command::default(),
+        }
+    }
+}
+
+impl GimbalController {
+    fn measurements(&self) -> Measurements {
+        let s = self.sensors;
+        Measurements {
+            omega_az: s.omega_az,
+            omega_el: s.omega_el,
+            psi: s.psi,
+            theta: s.theta,
+            a_b: self.carrier.a_b,
+            omega_az_ref: self.refs.omega_az,
+            omega_el_ref: self.refs.omega_el,
+        }
+    }
+}
+
+impl CarrierInputs for GimbalController {
+    fn carrier(&self) -> &CarrierState {
+        &self.carrier
+    }
+    fn carrier_mut(&mut self) -> &mut CarrierState {
+        &mut self.carrier
+    }
+}
+
+impl ControllerSide for GimbalController {
+    fn controller_params(&self) -> &ControllerParams {
+        &self.params
+    }
+    fn controller_params_mut(&mut self) -> &mut ControllerParams {
+        &mut self.params
+    }
+    fn command(&self) -> &Command {
+        &self.command
+    }
+    fn references(&self) -> &References {
+        &self.refs
+    }
+    fn references_mut(&mut self) -> &mut References {
+        &mut self.refs
+    }
+}
+
+impl Gravity for GimbalController {
+    fn g(&self) -> f64 {
+        self.params.g
+    }
+    fn set_g(&mut self, g: f64) {
+        self.params.g = g;
+    }
+}
+
+static VARIABLES: LazyLock<Vec<Variable<GimbalController>>> = LazyLock::new(|| {
+    type C = GimbalController;
+    let mut v = vec![
+        rows::input("omega_az", 104, "rad/s", "Azimuth gyro: inertial rate", |m: &C| m.sensors.omega_az, |m, x| m.sensors.omega_az = x),
+        rows::input("omega_el", 105, "rad/s", "Elevation gyro: inertial rate", |m: &C| m.sensors.omega_el, |m, x| m.sensors.omega_el = x),
+        rows::input("psi", 100, "rad", "Azimuth encoder", |m: &C| m.sensors.psi, |m, x| m.sensors.psi = x),
+        rows::input("theta", 101, "rad", "Elevation encoder", |m: &C| m.sensors.theta, |m, x| m.sensors.theta = x),
+    ];
+    v.extend(rows::acceleration_inputs());
+    v.extend(rows::reference_inputs());
+    v.extend(rows::controller_outputs());
+    v.extend(rows::controller_parameters());
+    v.push(rows::gravity());
+    v
+});
+
+impl Variant for GimbalController {
+    const MODEL_IDENTIFIER: &'static str = "GimbalController";
+    const DESCRIPTION: &'static str =
+        "Sampled inertial rate controller (PI per axis, anti-windup) with accelerometer feedforward of the elevation unbalance";
+
+    fn variables() -> &'static [Variable<Self>] {
+        &VARIABLES
+    }
+
+    fn default_experiment() -> DefaultExperiment {
+        DEFAULT_EXPERIMENT
+    }
+
+    fn documentation_html() -> &'static str {
+        include_str!("doc/controller.html")
+    }
+
+    fn setup_experiment(&mut self, start_time: f64, _tolerance: Option<f64>) {
+        self.start_time = start_time;
+    }
+
+    fn exit_initialization(&mut self) -> Result<(), String> {
+        let c = SampledController::new(self.params, self.start_time, &self.measurements());
+        self.command = *c.command();
+        self.controller = Some(c);
+        Ok(())
+    }
+
+    fn refresh_outputs(&mut self) {
+        if self.controller.is_none() {
+            // Initialization Mode: the sample at t_0 that ExitInitializationMode will execute.
+            self.command = *SampledController::new(self.params, self.start_time, &self.measurements()).command();
+        }
+    }
+
+    fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
+        let m = self.measurements();
+        let c = self.controller.as_mut().ok_or_else(not_initialized)?;
+        c.controller_mut().params = self.params;
+        c.run_until(t + h, &m);
+        self.command = *c.command();
+        Ok(())
+    }
+}
