@@ -381,12 +381,14 @@ class Sim:
 
     # -- fast loops
     def run(self, t0: float, h: float, n_steps: int, inputs: dict[str, np.ndarray] | None,
-            outputs: Sequence[str], time_mode: str = "nh", read_every: int = 1) -> np.ndarray:
+            outputs: Sequence[str], time_mode: str = "nh", read_every: int = 1, k0: int = 0) -> np.ndarray:
         """Step n_steps times from t0 with step h, Real inputs per step (arrays of length n_steps,
         set at each communication point before the step), Real outputs read after each step.
 
         Returns an (n_steps // read_every + 1, len(outputs)) array; row 0 is read before the first
-        step, row r after step r * read_every. time_mode "nh": t = t0 + n h; "acc": t += h.
+        step, row r after step r * read_every. time_mode "nh": t = t0 + (k0 + k) h for step k, so
+        a run continued from step k0 meets the same communication points as one from the start;
+        "acc": t accumulated as t += h from t0 + k0 h.
         """
         inputs = inputs or {}
         in_names = list(inputs)
@@ -405,7 +407,7 @@ class Sim:
         st = f_get(c, vr_out, n_out, vals_out)
         self.check(st, "fmi2GetReal before the first step")
         res[0] = vals_out[:]
-        t = t0
+        t = t0 + k0 * h
         for k in range(n_steps):
             if n_in:
                 for j in range(n_in):
@@ -413,7 +415,7 @@ class Sim:
                 st = f_set(c, vr_in, n_in, vals_in)
                 if st:
                     self.check(st, f"fmi2SetReal at step {k}")
-            tk = t if time_mode == "acc" else t0 + k * h
+            tk = t if time_mode == "acc" else t0 + (k0 + k) * h
             st = f_step(c, tk, h, 1)
             if st:
                 self.check(st, f"fmi2DoStep({tk!r}, {h!r}) at step {k}")

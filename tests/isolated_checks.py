@@ -72,7 +72,7 @@ def percent_category(path: str) -> dict:
     return {"status": status, "messages": msgs}
 
 
-def restore_state(path: str, blob_file: str, t0: str, h: str, n: str, inputs_file: str) -> dict:
+def restore_state(path: str, blob_file: str, k0: str, h: str, n: str, inputs_file: str) -> dict:
     """Deserialize a state blob made in another process into a fresh instance and continue."""
     import numpy as np
 
@@ -84,7 +84,7 @@ def restore_state(path: str, blob_file: str, t0: str, h: str, n: str, inputs_fil
     sim.set_state(state)
     sim.free_state(state)
     inputs = {k: np.array(v) for k, v in json.loads(Path(inputs_file).read_text()).items()}
-    out = sim.run(float(t0), float(h), int(n), inputs, info.real_outputs)
+    out = sim.run(0.0, float(h), int(n), inputs, info.real_outputs, k0=int(k0))
     sim.free()
     return {"outputs_hex": [[float(x).hex() for x in row] for row in out]}
 

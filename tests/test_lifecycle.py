@@ -63,7 +63,7 @@ def drive(sim: Sim, k0: int, n: int, h: float = H) -> np.ndarray:
     """n steps from t = k0 h with the scenario inputs; rows = outputs after each step (row 0 before)."""
     name = sim.info.name
     t = (k0 + np.arange(n)) * h
-    return sim.run(k0 * h, h, n, scenario_inputs(name, t), sim.info.real_outputs)
+    return sim.run(0.0, h, n, scenario_inputs(name, t), sim.info.real_outputs, k0=k0)
 
 
 def blob_of(sim: Sim) -> bytes:
@@ -366,7 +366,7 @@ def test_serialized_state_restores_in_a_new_process(fmu, new_sim, tmp_path):
     inputs = {k: v.tolist() for k, v in scenario_inputs(fmu.name, t).items()}
     (tmp_path / "inputs.json").write_text(json.dumps(inputs))
     want = drive(a, 150, 100)
-    res = run_isolated("restore_state", fmu.path, tmp_path / "state.bin", repr(150 * H), repr(H), 100,
+    res = run_isolated("restore_state", fmu.path, tmp_path / "state.bin", 150, repr(H), 100,
                        tmp_path / "inputs.json")
     got = np.array([[float.fromhex(x) for x in row] for row in res["outputs_hex"]])
     assert_identical(want, got, fmu.real_outputs, "continuation in another process from the serialized state")
