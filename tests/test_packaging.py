@@ -68,15 +68,33 @@ def test_needed_libraries_are_only_the_c_runtime(fmu):
         f"{fmu.binary.name} needs {sorted(set(needed) - ALLOWED_NEEDED)} beyond {sorted(ALLOWED_NEEDED)}"
 
 
-def test_report_glibc_symbol_versions(fmu):
-    """Informative (checklist 3): print the newest GLIBC symbol version the binary needs."""
-    proc = subprocess.run(["objdump", "-T", str(fmu.binary)], capture_output=True, text=True)
-    if proc.returncode != 0:
-        pytest.skip("objdump not available")
-    versions = sorted({tuple(int(x) for x in v.split(".")) for v in re.findall(r"GLIBC_(\d+(?:\.\d+)+)", proc.stdout)})
-    newest = ".".join(map(str, versions[-1])) if versions else "none"
-    print(f"\n{fmu.name}: newest GLIBC symbol version required: {newest}")
-    assert versions, "no GLIBC-versioned symbols found: is this a dynamically linked Linux binary?"
+GLIBC_BASELINE = (2, 28)  # manylinux_2_28: RHEL 8, Debian 10, Ubuntu 20.04 (2.31) and newer
+
+
+def _glibc_versions(binary) -> dict[tuple, set]:
+    proc = subprocess.run(["objdump", "-T", str(binary)], capture_output=True, text=True, check=True)
+    found: dict[tuple, set] = {}
+    for line in proc.stdout.splitlines():
+        m = re.search(r"GLIBC_(\d+(?:\.\d+)+)\)?\s+(\S+)\s*$", line)
+        if m:
+            found.setdefault(tuple(int(x) for x in m.group(1).split(".")), set()).add(m.group(2))
+    return found
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "checklist 3: the .so files are linked against the build machine's glibc (Debian 12, 2.36) and need "
+    "GLIBC_2.35 (hypot), 2.34 (pthread_key_create/delete, pthread_setspecific), 2.33 (stat64, fstat64), "
+    "2.30 (gettid), 2.29 (exp, pow), so importers on RHEL 8 / Ubuntu 20.04 cannot load them. Fix in "
+    "build-fmu: link the cdylib against an older glibc, e.g. `cargo zigbuild --target "
+    "x86_64-unknown-linux-gnu.2.28` (zig from the ziglang PyPI wheel) or a manylinux_2_28 build root."))
+def test_glibc_symbol_versions_are_portable(fmu):
+    found = _glibc_versions(fmu.binary)
+    assert found, "no GLIBC-versioned symbols found: is this a dynamically linked Linux binary?"
+    newest = max(found)
+    print(f"\n{fmu.name}: newest GLIBC symbol version required: {'.'.join(map(str, newest))}")
+    too_new = {".".join(map(str, v)): sorted(names) for v, names in sorted(found.items()) if v > GLIBC_BASELINE}
+    assert not too_new, (f"{fmu.binary.name} needs glibc symbols newer than "
+                         f"{'.'.join(map(str, GLIBC_BASELINE))}: {too_new}")
 
 
 def test_zip_entry_names(fmu):
