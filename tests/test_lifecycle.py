@@ -33,8 +33,8 @@ FIXED = {"GimbalPlant": ("el_J", 0.05), "GimbalController": ("T_sample", 0.01), 
 TUNABLE = {"GimbalController": ("el_K_p", 100.0), "GimbalClosedLoop": ("el_K_p", 100.0)}
 OUT_OF_RANGE = {
     "GimbalPlant": [("el_R", 0.0), ("el_J", -1.0), ("el_L", 0.0)],
-    "GimbalController": [("T_sample", 0.0), ("T_sample", -0.005)],
-    "GimbalClosedLoop": [("el_R", 0.0), ("el_J", -1.0), ("T_sample", 0.0)],
+    "GimbalController": [("T_sample", 0.0), ("T_sample", -0.005), ("u_max", 0.0), ("ff_mode", 4), ("ff_mode", -1)],
+    "GimbalClosedLoop": [("el_R", 0.0), ("el_J", -1.0), ("T_sample", 0.0), ("ff_mode", 4)],
 }
 POISONED_INPUT = {"GimbalPlant": "a_B_z", "GimbalController": "omega_el", "GimbalClosedLoop": "a_B_z"}
 
@@ -526,6 +526,44 @@ def test_non_finite_tunable_parameter_is_rejected(which, all_infos, new_sim):
     expect_error(sim, sim.try_set({"el_K_p": math.nan}), "el_K_p = NaN")
     assert_logged(sim, mark, "el_K_p = NaN", must_contain=["el_K_p"])
     assert sim.get1("el_K_p") == before
+
+
+@pytest.mark.parametrize("which", ["GimbalController", "GimbalClosedLoop"])
+def test_out_of_range_tunable_parameter_between_steps_changes_nothing(which, all_infos, new_sim):
+    info = all_infos[which]
+
+    def sequence(poison: bool):
+        sim = start(new_sim(info))
+        drive(sim, 0, 20)
+        if poison:
+            mark = len(sim.log)
+            expect_error(sim, sim.try_set({"ff_mode": 4}), "ff_mode = 4 (max 3) between steps")
+            assert_logged(sim, mark, "ff_mode = 4 between steps", must_contain=["ff_mode"])
+            assert sim.get1("ff_mode") == PARAMS[which]["ff_mode"], "the rejected ff_mode was kept"
+        return drive(sim, 20, 30)
+
+    assert_identical(sequence(False), sequence(True), info.real_outputs,
+                     "run with a rejected ff_mode = 4 vs the same run without that call")
+
+
+def test_only_binaries_extracted_is_enough(fmu, new_sim, tmp_path):
+    """Checklist 5: some importers extract only binaries/ and resources/."""
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+
+    d = fmpy.extract(str(fmu.path), unzipdir=str(tmp_path / "x"),
+                     include=lambda n: n.startswith("binaries/") or n.startswith("resources/"))
+    s = FMU2Slave(guid=fmu.guid, unzipDirectory=d, modelIdentifier=fmu.model_identifier)
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    for k in range(10):
+        s.doStep(k * H, H)
+    vals = s.getReal([fmu.var(n).vr for n in fmu.real_outputs])
+    s.terminate()
+    s.freeInstance()
+    assert all(math.isfinite(v) for v in vals)
 
 
 def test_out_of_range_parameters_are_rejected_naming_the_variable(fmu, new_sim):
