@@ -791,3 +791,9 @@ def test_every_call_of_a_normal_run_returns_ok(fmu, new_sim):
     bad = [c for c in calls if " -> " in c and not c.endswith("-> OK") and not c.startswith("fmi2Instantiate")]
     assert not bad, f"calls of a normal run that did not return fmi2OK: {bad[:10]}"
     assert sum(c.startswith("fmi2DoStep") for c in calls) == 20
+
+
+def test_types_platform_and_version(fmu, new_sim):
+    sim = new_sim(fmu)
+    assert sim.fn["fmi2GetTypesPlatform"]() == b"default", "fmi2GetTypesPlatform must return \"default\""
+    assert sim.fn["fmi2GetVersion"]() == b"2.0", "fmi2GetVersion must return \"2.0\""
