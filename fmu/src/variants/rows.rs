@@ -239,6 +239,9 @@ pub fn tolerance<V: PlantSide>() -> Variable<V> {
 }
 
 /// The rows of one drive axis, `$p` being "az_" or "el_" and `$a` the field `az` or `el`.
+/// T_c and T_s are positive: g(v) (eq 11) is at least min(T_c, T_s)/sigma_0, and LuGre divides
+/// by it (dz/dt = v - |v| z/g), so a zero made the friction torque NaN (no friction at all is
+/// `friction = false`).
 macro_rules! axis_parameters {
     ($V:ident, $p:literal, $a:ident, $base:literal, $axis:literal) => {{
         use Variability::Fixed as F;
@@ -248,8 +251,8 @@ macro_rules! axis_parameters {
             parameter::<$V>(concat!($p, "k_e"), $base + 2, F, "V.s/rad", (0.0, 1e6), concat!($axis, " back-EMF constant k_e"), |v| v.plant_params().$a.k_e, |v, x| v.plant_params_mut().$a.k_e = x),
             parameter::<$V>(concat!($p, "R"), $base + 3, F, "Ohm", (1e-9, 1e9), concat!($axis, " armature resistance R"), |v| v.plant_params().$a.r, |v, x| v.plant_params_mut().$a.r = x),
             parameter::<$V>(concat!($p, "L"), $base + 4, F, "H", (1e-12, 1e6), concat!($axis, " armature inductance L"), |v| v.plant_params().$a.l, |v, x| v.plant_params_mut().$a.l = x),
-            parameter::<$V>(concat!($p, "T_c"), $base + 5, F, "N.m", (0.0, 1e6), concat!($axis, " Coulomb friction torque T_c (eq 11)"), |v| v.plant_params().$a.friction.t_c, |v, x| v.plant_params_mut().$a.friction.t_c = x),
-            parameter::<$V>(concat!($p, "T_s"), $base + 6, F, "N.m", (0.0, 1e6), concat!($axis, " Stribeck (static) friction torque T_s >= T_c (eq 11)"), |v| v.plant_params().$a.friction.t_s, |v, x| v.plant_params_mut().$a.friction.t_s = x),
+            parameter::<$V>(concat!($p, "T_c"), $base + 5, F, "N.m", (1e-9, 1e6), concat!($axis, " Coulomb friction torque T_c (eq 11)"), |v| v.plant_params().$a.friction.t_c, |v, x| v.plant_params_mut().$a.friction.t_c = x),
+            parameter::<$V>(concat!($p, "T_s"), $base + 6, F, "N.m", (1e-9, 1e6), concat!($axis, " Stribeck (static) friction torque T_s >= T_c (eq 11)"), |v| v.plant_params().$a.friction.t_s, |v, x| v.plant_params_mut().$a.friction.t_s = x),
             parameter::<$V>(concat!($p, "omega_s"), $base + 7, F, "rad/s", (1e-9, 1e6), concat!($axis, " Stribeck velocity omega_s (eq 11)"), |v| v.plant_params().$a.friction.omega_s, |v, x| v.plant_params_mut().$a.friction.omega_s = x),
             parameter::<$V>(concat!($p, "sigma_0"), $base + 8, F, "N.m/rad", (1e-9, 1e12), concat!($axis, " LuGre bristle stiffness sigma_0 (eq 12)"), |v| v.plant_params().$a.friction.sigma_0, |v, x| v.plant_params_mut().$a.friction.sigma_0 = x),
             parameter::<$V>(concat!($p, "sigma_1"), $base + 9, F, "N.m.s/rad", (0.0, 1e6), concat!($axis, " LuGre bristle damping sigma_1 (eq 12); Table I's 2.97 exceeds the passivity bound sigma_2 T_c/(T_s - T_c)"), |v| v.plant_params().$a.friction.sigma_1, |v, x| v.plant_params_mut().$a.friction.sigma_1 = x),
