@@ -32,7 +32,7 @@ PARAMS = {
 FIXED = {"GimbalPlant": ("el_J", 0.05), "GimbalController": ("T_sample", 0.01), "GimbalClosedLoop": ("el_J", 0.05)}
 TUNABLE = {"GimbalController": ("el_K_p", 100.0), "GimbalClosedLoop": ("el_K_p", 100.0)}
 OUT_OF_RANGE = {
-    "GimbalPlant": [("el_R", 0.0), ("el_J", -1.0), ("el_L", 0.0)],
+    "GimbalPlant": [("el_R", 0.0), ("el_J", -1.0), ("el_L", 0.0), ("el_T_c", 0.0), ("az_T_s", 0.0)],
     "GimbalController": [("T_sample", 0.0), ("T_sample", -0.005), ("u_max", 0.0), ("ff_mode", 4), ("ff_mode", -1)],
     "GimbalClosedLoop": [("el_R", 0.0), ("el_J", -1.0), ("T_sample", 0.0), ("ff_mode", 4)],
 }
