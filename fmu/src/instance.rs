@@ -685,6 +685,9 @@ impl<V: Variant> Component for Instance<V> {
                 &format!("the step from {t} by {h} does not advance the FMU's time {now}"),
             );
         }
+        if let Err(message) = self.d.model.check_step(now, end - now) {
+            return self.fail(func, &message);
+        }
         match self.d.model.do_step(now, end - now) {
             Ok(()) => {
                 self.d.time = end;

@@ -122,6 +122,13 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
         Ok(())
     }
 
+    /// Why `fmi2DoStep` may not take a step of `h` from `t` at all, checked by the layer before
+    /// anything changes (`Err`: fmi2Error, the instance stays as it was). Bounds the work of
+    /// one call, e.g. the number of controller samples in it.
+    fn check_step(&self, _t: f64, _h: f64) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Bring outputs up to date with the current inputs (called by the layer before any get
     /// after a set). Must be cheap and must not advance time.
     fn refresh_outputs(&mut self);

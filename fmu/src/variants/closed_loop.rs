@@ -2,7 +2,7 @@
 //! t_k whatever communication step the importer takes.
 
 use super::rows::{self, CarrierInputs, ControllerSide, Gravity, PlantSide};
-use super::{check_plant, discard, effective_rtol, not_initialized, DEFAULT_EXPERIMENT};
+use super::{check_samples, check_plant, discard, effective_rtol, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, References, SampledController};
@@ -160,6 +160,10 @@ impl Variant for GimbalClosedLoop {
                 self.command = *SampledController::new(self.controller_params, self.start_time, &m).command();
             }
         }
+    }
+
+    fn check_step(&self, _t: f64, h: f64) -> Result<(), String> {
+        check_samples(h, self.controller_params.t_sample)
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {

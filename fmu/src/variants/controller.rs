@@ -2,7 +2,7 @@
 //! In doStep(t, h) it executes every sample t_k in [t, t+h) on the inputs as set.
 
 use super::rows::{self, CarrierInputs, ControllerSide, Gravity};
-use super::{not_initialized, DEFAULT_EXPERIMENT};
+use super::{check_samples, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::CarrierState;
 use gimbal_model::closed_loop::{References, SampledController};
@@ -147,6 +147,10 @@ impl Variant for GimbalController {
             // Initialization Mode: the sample at t_0 that ExitInitializationMode will execute.
             self.command = *SampledController::new(self.params, self.start_time, &self.measurements()).command();
         }
+    }
+
+    fn check_step(&self, _t: f64, h: f64) -> Result<(), String> {
+        check_samples(h, self.params.t_sample)
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {

@@ -41,6 +41,23 @@ fn check_plant(p: &PlantParams) -> Result<(), String> {
     axis("el", &p.el)
 }
 
+/// The most controller samples one fmi2DoStep executes (5000 s at the default 5 ms period).
+/// Without a bound a huge step (h = 1e6 s with T_sample = 1e-6 s, or any h when the step is
+/// unbounded) loops for hours: the FMU must answer, so such a step is refused up front.
+pub const MAX_SAMPLES_PER_DO_STEP: f64 = 1e6;
+
+/// `Variant::check_step` of the variants with a controller.
+fn check_samples(h: f64, t_sample: f64) -> Result<(), String> {
+    let n = h / t_sample;
+    if n > MAX_SAMPLES_PER_DO_STEP {
+        Err(format!(
+            "communicationStepSize {h} s spans {n:.3e} controller samples (T_sample = {t_sample} s); one fmi2DoStep executes at most {MAX_SAMPLES_PER_DO_STEP:e}: take smaller steps"
+        ))
+    } else {
+        Ok(())
+    }
+}
+
 /// The integrator tolerance: the one given to fmi2SetupExperiment if any (clamped to the
 /// range of the `rtol` parameter), else the `rtol` parameter.
 fn effective_rtol(parameter: f64, setup: Option<f64>) -> f64 {
