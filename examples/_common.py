@@ -81,10 +81,18 @@ def pyplot():
 
 
 def save(fig, path: Path) -> Path:
+    """Save as PNG, reduced to a 64-colour palette (figures stay small enough to check in)."""
     fig.savefig(path, bbox_inches="tight")
     import matplotlib.pyplot as plt
     plt.close(fig)
-    print(f"wrote {path}")
+    try:
+        from PIL import Image
+        with Image.open(path) as im:
+            small = im.convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+        small.save(path, optimize=True)
+    except ImportError:  # pillow comes with matplotlib; without it the full-colour PNG stays
+        pass
+    print(f"wrote {path} ({Path(path).stat().st_size // 1024} kB)")
     return path
 
 

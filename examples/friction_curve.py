@@ -101,6 +101,10 @@ def main(argv=None) -> dict:
     print(f"friction curve: {len(rates)} rates in ±[1e-3, 2] rad/s; largest |FMU - eq 13| / |eq 13| = "
           f"{summary['max_rel_error']:.2e} (at v = {summary['worst_rate']:+.3g} rad/s); "
           f"largest rate error in the last second {summary['max_rate_error']:.1e} rad/s")
+    rel_rate = np.array(rate_err) / np.abs(rates)
+    c.check(np.all(rel_rate <= 1e-3),
+            f"the rate has not settled at v = {rates[int(np.argmax(rel_rate))]:+.3g} rad/s "
+            f"(error {np.max(rel_rate):.1%} of v in the last second): increase --seconds")
     c.check(summary["max_rel_error"] <= TOLERANCE,
             f"FMU friction differs from eq 13 by {summary['max_rel_error']:.2%} at v = {summary['worst_rate']:+.3g} "
             f"rad/s (tolerance {TOLERANCE:.1%}); see {out / 'friction_curve.txt'}")
