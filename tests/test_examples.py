@@ -1,0 +1,132 @@
+"""The paper-reproduction examples in examples/ run as a user runs them, with their key numbers checked.
+
+Each example's main(argv) is called in-process with --out in a temporary folder (shorter runs where
+the example allows); the examples raise ExampleError on a failed check of their own. One test runs
+an example as a script to check the exit code and message when the FMUs are missing.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fmu_helpers import FMU_DIR, report
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+PNG_LIMIT = 100 * 1024
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _examples_on_path():
+    for name in ("GimbalPlant", "GimbalController", "GimbalClosedLoop"):
+        if not (FMU_DIR / f"{name}.fmu").is_file():
+            pytest.fail(f"{FMU_DIR / name}.fmu missing: run `cargo run --release -p build-fmu`", pytrace=False)
+    sys.path.insert(0, str(EXAMPLES))
+    yield
+    sys.path.remove(str(EXAMPLES))
+
+
+def example(name: str):
+    return importlib.import_module(name)
+
+
+def pngs_ok(out: Path, names: list[str]) -> None:
+    for n in names:
+        f = out / n
+        assert f.is_file(), f"{n} not written"
+        assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f"{n} is not a PNG"
+        assert 5_000 < f.stat().st_size < PNG_LIMIT, f"{n}: {f.stat().st_size} bytes"
+
+
+def test_friction_curve(tmp_path):
+    r = example("friction_curve").main(["--out", str(tmp_path), "--points", "6"])
+    report(f"friction_curve: {r['rates']} rates, max rel. error vs eq 13 {r['max_rel_error']:.1e}")
+    assert r["rates"] == 12
+    assert r["max_rel_error"] <= 0.005
+    assert r["T_at_1e-3"] == pytest.approx(0.03 + 0.0364 * 0.99960008 + 0.0644e-3, rel=1e-4)
+    assert r["T_at_2"] == pytest.approx(0.03 + 0.0644 * 2, rel=1e-4)
+    pngs_ok(tmp_path, ["friction_curve.png"])
+    assert (tmp_path / "friction_curve.csv").read_text().count("\n") == 13
+
+
+@pytest.fixture(scope="module")
+def identified(tmp_path_factory):
+    out = tmp_path_factory.mktemp("identify")
+    r = example("identify_unbalance").main(["--out", str(out), "--turns", "1.5"])
+    return out, r
+
+
+def test_identify_unbalance(identified):
+    out, r = identified
+    report(f"identify_unbalance: A {r['A']:.5f} V ({r['A_rel_error']:+.1e}), B {r['B']:.5f} V "
+           f"({r['B_rel_error']:+.1e}), C {r['C']:.4f} V, u_fb_el p-p drop {r['ptp_drop']:.2%}")
+    assert r["A_true"] == pytest.approx(3.4197, abs=1e-4) and r["B_true"] == pytest.approx(1.7098, abs=1e-4)
+    assert abs(r["A_rel_error"]) < 0.01 and abs(r["B_rel_error"]) < 0.01
+    assert r["C"] == pytest.approx(2.548, abs=0.01)
+    assert r["ptp_drop"] > 0.90
+    data = json.loads((out / "identified_unbalance.json").read_text())
+    assert data["parameters"] == {"ff_el_A": r["A"], "ff_el_B": r["B"]}
+    assert r["ssv_params"] == data["parameters"] and r["ssv_rerun_diff"] == 0.0
+    assert r["controller_u_ff_el"] == pytest.approx(r["controller_u_ff_el_expected"], abs=1e-9)
+    assert "http://ssp-standard.org/SSP1/SystemStructureParameterValues" in (out / "identified_unbalance.ssv").read_text()
+    pngs_ok(out, ["fig7_right_fit.png", "fig3_8_voltage.png"])
+
+
+def test_vibration_rejection_with_identified_params(identified, tmp_path):
+    ident_out, ident = identified
+    r = example("vibration_rejection").main(["--out", str(tmp_path), "--params", str(ident_out / "identified_unbalance.ssv")])
+    report(f"vibration_rejection (0.5 ms hold, identified A, B): ff_mode 1 {r['mode1_db']:.1f} dB, "
+           f"2 {r['mode2_db']:.1f} dB, 3 {r['mode3_db']:.1f} dB")
+    assert r["A"] == ident["A"] and r["B"] == ident["B"]
+    assert r["mode1_db"] >= 15.0 and r["best_db"] >= 30.0
+    # The FMU at 0.5 ms hold: about 20.5 dB (eq 21) and 36.6 dB (prediction).
+    assert r["mode1_db"] == pytest.approx(20.5, abs=1.0)
+    assert r["mode3_db"] == pytest.approx(36.6, abs=1.5)
+    assert r["rms_off"] == pytest.approx(1.393e-2, rel=0.02)
+    db = {(row["variant"], row["ff_mode"]): row["attenuation_db"] for row in r["table"]}
+    for mode in (1, 2, 3):
+        assert db[("exact A, B", mode)] > db[("A, B 10 % too large", mode)] > db[("A, B 30 % too large", mode)]
+        assert db[("one-sample computation delay", mode)] < db[("exact A, B", mode)]
+    assert len(r["table"]) == 16
+    pngs_ok(tmp_path, ["fig10_rate_error.png", "attenuation_vs_frequency.png"])
+    assert (tmp_path / "vibration_rejection.csv").is_file() and (tmp_path / "vibration_rejection.txt").is_file()
+
+
+def test_cosimulation(tmp_path):
+    r = example("cosimulation").main(["--out", str(tmp_path)])
+    report(f"cosimulation: Gauss-Seidel 5 ms {r['gs_5ms_max_diff']:.1e}, Jacobi {r['jacobi_5ms_max_diff']:.1e} rad/s "
+           f"(RMS {r['rms_closed_loop_5ms']:.2e} -> {r['rms_jacobi_5ms']:.2e}), GS 10 / 20 ms "
+           f"{r['gs_10ms_max_diff']:.1e} / {r['gs_20ms_max_diff']:.1e}")
+    assert r["connections_to_plant"] == ["u_az", "u_el"]
+    assert sorted(r["connections_to_controller"]) == ["omega_az", "omega_el", "psi", "theta"]
+    assert r["gs_5ms_max_diff"] <= 1e-9
+    assert r["jacobi_5ms_max_diff"] > 1e-4 and r["rms_jacobi_5ms"] > 2 * r["rms_closed_loop_5ms"]
+    assert r["jacobi_vs_computation_delay"] <= 1e-8
+    assert r["gs_10ms_max_diff"] > 1e-6 and r["gs_20ms_max_diff"] > r["gs_10ms_max_diff"]
+    pngs_ok(tmp_path, ["cosimulation.png"])
+
+
+def test_benchmark_completes(tmp_path):
+    r = example("benchmark").main(["--out", str(tmp_path), "--seconds", "10", "--repeats", "1"])
+    report(f"benchmark (10 s, 1 repeat, {r['machine']}): fmpy {r['fmpy_rtf']:.0f}x real time, native "
+           f"{r['native_rtf']:.0f}x, FMU share of fmpy wall {r['share_native_over_fmpy']:.0%}")
+    assert r["steps"] == 2000
+    for k in ("fmpy_wall_s", "native_loop_s", "native_total_s", "timed_wall_s"):
+        assert r[k] > 0
+    assert r["rms_rel_diff"] < 1e-6
+    assert r["fmi_calls"]["fmi2DoStep"] == 2000
+    text = (tmp_path / "benchmark.txt").read_text()
+    assert "real_time_factor" in text and "share of fmpy's wall time" in text
+    pngs_ok(tmp_path, ["benchmark.png"])
+
+
+def test_missing_fmu_message(tmp_path):
+    r = subprocess.run([sys.executable, str(EXAMPLES / "friction_curve.py"), "--fmu-dir", str(tmp_path),
+                        "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1, r
+    assert "cargo run --release -p build-fmu" in r.stderr and "GimbalClosedLoop.fmu not found" in r.stderr
