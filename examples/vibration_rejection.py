@@ -15,7 +15,7 @@ and with computation_delay = true.
     .venv/bin/python examples/vibration_rejection.py [--out DIR] [--params identified_unbalance.json|.ssv]
 
 Writes fig10_rate_error.png, attenuation_vs_frequency.png, vibration_rejection.{csv,txt}.
-Fails unless ff_mode 1 attenuates >= 15 dB and the best mode >= 30 dB (exact A, B).
+Fails unless ff_mode 1 attenuates >= 15 dB and the best mode >= 30 dB (exact or given A, B).
 """
 
 from __future__ import annotations
@@ -63,7 +63,8 @@ def main(argv=None) -> dict:
     print(f"paper scenario, ff_el_A = {a0:.6f} V, ff_el_B = {b0:.6f} V from {source}")
     print(note)
 
-    variants = [("exact A, B", 1.0, False), ("A, B 10 % too large", 1.1, False),
+    base = "A, B from --params" if args.params else "exact A, B"
+    variants = [(base, 1.0, False), ("A, B 10 % too large", 1.1, False),
                 ("A, B 30 % too large", 1.3, False), ("one-sample computation delay", 1.0, True)]
     rows, traces = [], {}
     for label, scale, delay in variants:
@@ -92,9 +93,9 @@ def main(argv=None) -> dict:
     plt = c.pyplot()
     # Fig. 10: rate error for each mode (exact A, B).
     fig, axes = plt.subplots(4, 1, figsize=(8, 8.5), sharex=True, layout="constrained")
-    exact = {r[1]: r for r in rows if r[0] == "exact A, B"}
+    exact = {r[1]: r for r in rows if r[0] == base}
     for ax, mode in zip(axes, MODES):
-        tt, err = traces[("exact A, B", mode)]
+        tt, err = traces[(base, mode)]
         ax.plot(tt, err * 1e3, lw=0.6, color=f"C{mode}")
         lim = 1.25e3 * np.max(np.abs(err[tt >= SETTLE]))
         ax.set_ylim(-lim, lim)
@@ -118,15 +119,15 @@ def main(argv=None) -> dict:
         return np.array([np.sqrt(np.mean(err[(tt >= lo) & (tt < hi)] ** 2)) for lo, hi in zip(edges[:-1], edges[1:])])
 
     fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True, height_ratios=[1, 1.6])
-    off_w = window_rms(*traces[("exact A, B", 0)])
+    off_w = window_rms(*traces[(base, 0)])
     ax0.semilogy(freq, off_w, "o-", ms=3, color="C0", label="ff_mode 0 (off)")
     for mode in MODES[1:]:
-        ax0.semilogy(freq, window_rms(*traces[("exact A, B", mode)]), "o-", ms=3, color=f"C{mode}",
+        ax0.semilogy(freq, window_rms(*traces[(base, mode)]), "o-", ms=3, color=f"C{mode}",
                      label=f"ff_mode {MODE_NAMES[mode]}")
     ax0.set_ylabel("RMS ω_el − 0.2 [rad/s]")
     ax0.set_title(f"Rate error in {args.window:g} s windows against the instantaneous vibration frequency", fontsize=10)
     ax0.legend(fontsize=7, ncol=2)
-    for label, ls in (("exact A, B", "-"), ("A, B 30 % too large", ":"), ("one-sample computation delay", "--")):
+    for label, ls in ((base, "-"), ("A, B 30 % too large", ":"), ("one-sample computation delay", "--")):
         off_v = window_rms(*traces[(label, 0)])
         for mode in MODES[1:]:
             ax1.plot(freq, 20 * np.log10(off_v / window_rms(*traces[(label, mode)])), ls, marker="o", ms=2.5,
@@ -137,7 +138,7 @@ def main(argv=None) -> dict:
     c.save(fig, out / "attenuation_vs_frequency.png")
 
     best = max(MODES[1:], key=lambda m: exact[m][3])
-    summary = {"comm_step": h, "A": a0, "B": b0,
+    summary = {"comm_step": h, "A": a0, "B": b0, "base_variant": base,
                "table": [{"variant": r[0], "ff_mode": r[1], "rms": r[2], "attenuation_db": r[3]} for r in rows],
                "rms_off": exact[0][2], "mode1_db": exact[1][3], "mode2_db": exact[2][3], "mode3_db": exact[3][3],
                "best_mode": best, "best_db": exact[best][3]}

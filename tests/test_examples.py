@@ -89,9 +89,11 @@ def test_vibration_rejection_with_identified_params(identified, tmp_path):
     assert r["mode3_db"] == pytest.approx(36.6, abs=1.5)
     assert r["rms_off"] == pytest.approx(1.393e-2, rel=0.02)
     db = {(row["variant"], row["ff_mode"]): row["attenuation_db"] for row in r["table"]}
+    base = r["base_variant"]
+    assert base == "A, B from --params"
     for mode in (1, 2, 3):
-        assert db[("exact A, B", mode)] > db[("A, B 10 % too large", mode)] > db[("A, B 30 % too large", mode)]
-        assert db[("one-sample computation delay", mode)] < db[("exact A, B", mode)]
+        assert db[(base, mode)] > db[("A, B 10 % too large", mode)] > db[("A, B 30 % too large", mode)]
+        assert db[("one-sample computation delay", mode)] < db[(base, mode)]
     assert len(r["table"]) == 16
     pngs_ok(tmp_path, ["fig10_rate_error.png", "attenuation_vs_frequency.png"])
     assert (tmp_path / "vibration_rejection.csv").is_file() and (tmp_path / "vibration_rejection.txt").is_file()
