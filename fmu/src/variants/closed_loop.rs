@@ -7,6 +7,7 @@ use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, References, SampledController};
 use gimbal_model::controller::{Command, ControllerParams};
+use gimbal_model::integrator::SolverError;
 use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{Plant, PlantOutputs, DEFAULT_RTOL};
 use serde::{Deserialize, Serialize};
@@ -195,14 +196,14 @@ fn advance_bounded(
     let tol = 1e-6 * period; // SampleClock::tolerance
     let work = |l: &ClosedLoop| l.plant().solver_stats().accepted + l.plant().solver_stats().rejected;
     let first = work(live);
+    let over_budget = |t: f64| StepError::Discard {
+        message: format!("the step needs more than {MAX_STEPS_PER_DO_STEP} integrator steps, the bound of one fmi2DoStep; discarded at t = {t} s"),
+        last_successful_time: t,
+    };
     loop {
         let left = MAX_STEPS_PER_DO_STEP.saturating_sub(work(live) - first);
         if left == 0 {
-            let t = live.time();
-            return Err(StepError::Discard {
-                message: format!("the step needs more than {MAX_STEPS_PER_DO_STEP} integrator steps, the bound of one fmi2DoStep; discarded at t = {t} s"),
-                last_successful_time: t,
-            });
+            return Err(over_budget(live.time()));
         }
         live.plant_mut().set_max_steps(left.min(100_000) as u32);
         let k = live.controller().samples();
@@ -211,7 +212,10 @@ fn advance_bounded(
             target = start + (k + 1) as f64 * period;
         }
         let last = !(target < t_end - tol);
-        live.advance(if last { t_end } else { target }, refs, motion).map_err(discard)?;
+        live.advance(if last { t_end } else { target }, refs, motion).map_err(|(t, e)| match e {
+            SolverError::TooManySteps { .. } if left < 100_000 => over_budget(t),
+            _ => discard((t, e)),
+        })?;
         if last {
             return Ok(());
         }
