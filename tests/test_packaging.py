@@ -81,13 +81,9 @@ def _glibc_versions(binary) -> dict[tuple, set]:
     return found
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "checklist 3: the .so files are linked against the build machine's glibc (Debian 12, 2.36) and need "
-    "GLIBC_2.35 (hypot), 2.34 (pthread_key_create/delete, pthread_setspecific), 2.33 (stat64, fstat64), "
-    "2.30 (gettid), 2.29 (exp, pow), so importers on RHEL 8 / Ubuntu 20.04 cannot load them. Fix in "
-    "build-fmu: link the cdylib against an older glibc, e.g. `cargo zigbuild --target "
-    "x86_64-unknown-linux-gnu.2.28` (zig from the ziglang PyPI wheel) or a manylinux_2_28 build root."))
 def test_glibc_symbol_versions_are_portable(fmu):
+    """Checklist 3: tests/run builds with `build-fmu --glibc 2.28` (cargo-zigbuild), so the binary loads on
+    RHEL 8 / Ubuntu 20.04 and newer."""
     found = _glibc_versions(fmu.binary)
     assert found, "no GLIBC-versioned symbols found: is this a dynamically linked Linux binary?"
     newest = max(found)

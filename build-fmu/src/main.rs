@@ -26,6 +26,9 @@ Options:
   --out DIR         where to write <modelIdentifier>.fmu (default: <target dir>/fmu)
   --variant NAME    package only this variant (a modelIdentifier, e.g. GimbalPlant)
   --target TRIPLE   cross-build, e.g. x86_64-pc-windows-gnu (needs `rustup target add` and a linker)
+  --glibc VERSION   link against glibc VERSION (e.g. 2.28) so the .so loads on older Linux
+                    distributions; builds with cargo-zigbuild (`cargo install --locked
+                    cargo-zigbuild`, and zig: `pip install ziglang` or CARGO_ZIGBUILD_ZIG_PATH)
   --help            show this text";
 
 #[derive(Debug, Default, PartialEq)]
@@ -33,6 +36,7 @@ struct Args {
     out: Option<PathBuf>,
     variant: Option<String>,
     target: Option<String>,
+    glibc: Option<String>,
 }
 
 /// `Ok(None)`: `--help`.
@@ -52,6 +56,18 @@ fn parse_args(args: impl IntoIterator<Item = OsString>) -> Result<Option<Args>, 
                 parsed.variant = Some(value("--variant")?.to_string_lossy().into_owned())
             }
             "--target" => parsed.target = Some(value("--target")?.to_string_lossy().into_owned()),
+            "--glibc" => {
+                let v = value("--glibc")?.to_string_lossy().into_owned();
+                let valid = v.split('.').count() == 2
+                    && v.split('.')
+                        .all(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()));
+                if !valid {
+                    return Err(format!(
+                        "--glibc: '{v}' is not a glibc version such as 2.28\n\n{USAGE}"
+                    ));
+                }
+                parsed.glibc = Some(v)
+            }
             other => return Err(format!("unknown argument '{other}'\n\n{USAGE}")),
         }
     }
@@ -116,19 +132,29 @@ fn select(name: Option<&str>) -> Result<Vec<&'static VariantEntry>, String> {
     }
 }
 
-fn cargo_build(root: &Path, target: Option<&str>) -> Result<(), String> {
+/// `cargo build` (or, with a glibc baseline, `cargo zigbuild` for `<triple>.<glibc>`) of the
+/// fmu cdylib.
+fn cargo_build(root: &Path, target: Option<&str>, glibc: Option<&str>) -> Result<(), String> {
     let cargo = env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut command = Command::new(&cargo);
+    let subcommand = if glibc.is_some() { "zigbuild" } else { "build" };
     command
         .current_dir(root)
-        .args(["build", "--release", "-p", "fmu"]);
-    if let Some(target) = target {
+        .args([subcommand, "--release", "-p", "fmu"]);
+    let target = match (target, glibc) {
+        (t, Some(g)) => Some(format!("{}.{g}", t.unwrap_or(HOST_LINUX_TRIPLE))),
+        (t, None) => t.map(str::to_string),
+    };
+    if let Some(target) = &target {
         command.args(["--target", target]);
     }
     let shown = format!(
-        "{} build --release -p fmu{}",
+        "{} {subcommand} --release -p fmu{}",
         cargo.to_string_lossy(),
-        target.map(|t| format!(" --target {t}")).unwrap_or_default()
+        target
+            .as_deref()
+            .map(|t| format!(" --target {t}"))
+            .unwrap_or_default()
     );
     eprintln!("build-fmu: running {shown}");
     let status = command.status().map_err(|e| {
@@ -137,16 +163,24 @@ fn cargo_build(root: &Path, target: Option<&str>) -> Result<(), String> {
     if status.success() {
         return Ok(());
     }
-    let hint = match target {
-        Some(t) => format!(
+    let hint = match (&target, glibc) {
+        (_, Some(_)) => {
+            " --glibc needs cargo-zigbuild (`cargo install --locked cargo-zigbuild`) and zig \
+             (`pip install ziglang`, or CARGO_ZIGBUILD_ZIG_PATH=/path/to/zig)."
+                .to_string()
+        }
+        (Some(t), None) => format!(
             " Is the target installed (`rustup target add {t}`) and is a linker for it available?"
         ),
-        None => String::new(),
+        (None, None) => String::new(),
     };
     Err(format!(
         "'{shown}' failed ({status}); see the compiler output above.{hint}"
     ))
 }
+
+/// The triple `--glibc` builds for when no `--target` is given.
+const HOST_LINUX_TRIPLE: &str = "x86_64-unknown-linux-gnu";
 
 fn write_fmu(
     path: &Path,
@@ -194,13 +228,23 @@ fn run(args: Args) -> Result<(), String> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("build-fmu lives in the workspace");
-    cargo_build(root, args.target.as_deref())?;
+    if args.glibc.is_some()
+        && !args
+            .target
+            .as_deref()
+            .unwrap_or(HOST_LINUX_TRIPLE)
+            .contains("linux-gnu")
+    {
+        return Err("--glibc applies to *-linux-gnu targets only".into());
+    }
+    cargo_build(root, args.target.as_deref(), args.glibc.as_deref())?;
 
     let target_dir =
         env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
-    let release = match &args.target {
-        Some(triple) => target_dir.join(triple).join("release"),
-        None => target_dir.join("release"),
+    let release = match (&args.target, &args.glibc) {
+        (Some(triple), _) => target_dir.join(triple).join("release"),
+        (None, Some(_)) => target_dir.join(HOST_LINUX_TRIPLE).join("release"),
+        (None, None) => target_dir.join("release"),
     };
     let library_path = release.join(format!("{}gimbal_fmu.{}", platform.prefix, platform.ext));
     let library = fs::read(&library_path).map_err(|e| {
@@ -289,6 +333,22 @@ mod tests {
         assert!(args(&["--frobnicate"])
             .unwrap_err()
             .contains("unknown argument '--frobnicate'"));
+        assert_eq!(
+            args(&["--glibc", "2.28"])
+                .unwrap()
+                .unwrap()
+                .glibc
+                .as_deref(),
+            Some("2.28")
+        );
+        for bad in ["2", "2.28.1", "two.28", "2."] {
+            assert!(
+                args(&["--glibc", bad])
+                    .unwrap_err()
+                    .contains("is not a glibc version"),
+                "{bad}"
+            );
+        }
     }
 
     #[test]
