@@ -7,14 +7,25 @@
 //! 1 rad/s), so explicit methods need steps of a few tenths of a millisecond. A Rosenbrock
 //! method needs no Newton iteration: one Jacobian and one LU decomposition of an 8x8 matrix
 //! per step, six linear solves and six right-hand sides, all on the stack (`SMatrix`), so a
-//! step allocates nothing and is deterministic bit for bit. The co-simulation grid already
-//! forces a step boundary every controller sample (5 ms), and at that length a 4th-order
-//! L-stable method usually takes the interval in one or two steps at rtol 1e-6, where
-//! second-order implicit methods (TR-BDF2, Rosenbrock23) need about ten times more steps. The
-//! general-purpose crates were weighed: they work on heap vectors and dynamic matrices (an
-//! allocation per step at this size) and do not land exactly on a communication point without
-//! re-initialisation; for 8 states a 100-line method with an analytic Jacobian is smaller,
-//! faster and easier to audit. Its order and stability are tested below against analytic
+//! step allocates nothing and is deterministic bit for bit. The co-simulation grid forces a
+//! step boundary, and a voltage jump, at every controller sample (5 ms).
+//!
+//! Measured against diffsol 0.19 (nalgebra back end, our analytic Jacobian, our per-state
+//! absolute tolerances, landing on each sample with `set_stop_time` and a restart after each
+//! voltage jump) on the paper's closed loop over 10 s, error = largest rate difference from
+//! RODAS at rtol 1e-12, best wall time on the 2-core development machine:
+//!
+//! | method | rtol | error [rad/s] | wall [ms] | steps | allocations |
+//! |---|---|---|---|---|---|
+//! | RODAS (this) | 1e-6 | 3.1e-7 | 10.0 | 9 619 | none |
+//! | diffsol esdirk34 | 1e-6 | 1.2e-7 | 25.7 | 15 318 | 2 per Jacobian update |
+//! | diffsol bdf | 1e-8 | 4.3e-8 | 74.3 | 76 363 | 2 per Jacobian update |
+//! | diffsol tr_bdf2 | 1e-8 | 1.2e-7 | 71.5 | 78 261 | 2 per Jacobian update |
+//!
+//! At the same accuracy RODAS is about 2.5 times faster than the best of them and never
+//! allocates. Most of the difference comes from the voltage jump every 5 ms: the multistep
+//! method restarts at order 1, the SDIRK methods need their stage derivative reset and reject
+//! steps after each jump. RODAS's order and stability are tested below against analytic
 //! solutions.
 
 use nalgebra::{Const, DimMin, SMatrix, SVector};
