@@ -3,6 +3,9 @@
 //! "Vibration rejection for inertially stabilized double gimbal platform using acceleration
 //! feedforward". Pure Rust: no FFI, no I/O.
 
+// Units are written in brackets, "[s]", "[rad/s]": rustdoc would take them for links.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 pub mod carrier;
 pub mod clock;
 pub mod closed_loop;
