@@ -1,0 +1,67 @@
+//! Same FMU, same inputs: bit-identical outputs. The paper's closed-loop run (10 s, chirp
+//! vibration, feedforward on) twice in one process, plus its hash printed with the build
+//! profile, so a debug and a release run can be compared:
+//!   cargo test -p fmu --test determinism -- --nocapture             (debug)
+//!   cargo test -p fmu --test determinism --release -- --nocapture   (release)
+//! Rust never contracts a*b+c into an FMA without an explicit mul_add, and libm is the same,
+//! so both profiles must print the same hash.
+
+mod common;
+
+use common::*;
+
+/// The hash of every Real output after each 5 ms step of the paper's run of `variant`.
+fn paper_run(variant: usize, seconds: f64) -> u64 {
+    let t = &tables()[variant];
+    let f = Fmu::new(variant, "determinism");
+    assert_eq!(f.setup(Some(seconds)), OK);
+    let params: &[(&str, f64)] = match variant {
+        0 => &[("omega_el_0", 0.2), ("theta_0", 0.1)],
+        1 => &[("el_K_p", 130.0), ("el_K_i", 1600.0)],
+        _ => &[("el_K_p", 130.0), ("el_K_i", 1600.0), ("omega_el_0", 0.2)],
+    };
+    for &(name, x) in params {
+        assert_eq!(f.set_real(&[vr_of(t, name)], &[x]), OK);
+    }
+    if variant != 0 {
+        assert_eq!(f.set_integer(&[vr_of(t, "ff_mode")], &[1]), OK);
+    }
+    assert_eq!(f.enter(), OK);
+    let a_b_z = |t: f64| 9.81 + 8.0 * (2.0 * std::f64::consts::PI * (0.1 * t + (10.0 - 0.1) * t * t / 20.0)).sin();
+    let inputs: Vec<(&str, fn(f64) -> f64)> = match variant {
+        0 => vec![("u_el", |t| 1.5 + 2.0 * (7.0 * t).sin()), ("u_az", |t| 0.5 * (3.0 * t).cos())],
+        1 => vec![("omega_el", |t| 0.2 + 0.01 * (40.0 * t).sin()), ("theta", |t| 0.1 + 0.2 * t), ("omega_el_ref", |_| 0.2)],
+        _ => vec![("omega_el_ref", |_| 0.2), ("omega_az_ref", |t| 0.01 * t.sin())],
+    };
+    let outputs: Vec<u32> = t.iter().filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Output).map(|v| v.vr).collect();
+    let az = vr_of(t, "a_B_z");
+    let mut hash = FNV_OFFSET;
+    let n = (seconds / 5e-3).round() as usize;
+    for k in 0..n {
+        let time = k as f64 * 5e-3;
+        for (name, u) in &inputs {
+            assert_eq!(f.set_real(&[vr_of(t, name)], &[u(time)]), OK);
+        }
+        assert_eq!(f.set_real(&[az], &[a_b_z(time)]), OK);
+        if k == 0 {
+            assert_eq!(f.exit(), OK);
+        }
+        assert_eq!(f.step(time, 5e-3), OK, "{:?}", f.errors());
+        let (s, y) = f.get_real(&outputs);
+        assert_eq!(s, OK);
+        hash_reals(&mut hash, &y);
+    }
+    hash
+}
+
+#[test]
+fn the_same_run_twice_is_bit_identical_and_its_hash_is_printed() {
+    let profile = if cfg!(debug_assertions) { "debug" } else { "release" };
+    for (variant, (id, _)) in guids().iter().enumerate() {
+        let seconds = 10.0;
+        let a = paper_run(variant, seconds);
+        let b = paper_run(variant, seconds);
+        assert_eq!(a, b, "{id}: two identical runs differ");
+        eprintln!("determinism {profile}: {id} {seconds} s paper run output hash {a:016x}");
+    }
+}
