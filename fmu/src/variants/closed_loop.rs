@@ -185,6 +185,8 @@ pub const MAX_STEPS_PER_DO_STEP: u64 = 2_000_000;
 /// `live.advance(t_end)` one sample interval at a time, within [`MAX_STEPS_PER_DO_STEP`]. The
 /// pieces end at the sample instants t_k = start + k T, computed as the sample clock does,
 /// where `advance` lands anyway: the result is bit for bit that of one call.
+// The negated comparisons are deliberate: a NaN sample time ends the step instead of looping.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn advance_bounded(
     live: &mut ClosedLoop,
     start: f64,
