@@ -29,20 +29,46 @@ impl Run {
         let f = Fmu::new(variant, &format!("run{i}"));
         assert_eq!(f.setup(Some(10.0)), OK);
         if variant != 1 {
-            assert_eq!(f.set_real(&[vr_of(t, "omega_el_0")], &[0.01 * (i % 17) as f64]), OK);
+            assert_eq!(
+                f.set_real(&[vr_of(t, "omega_el_0")], &[0.01 * (i % 17) as f64]),
+                OK
+            );
         }
         if variant != 0 {
-            assert_eq!(f.set_real(&[vr_of(t, "el_K_p")], &[100.0 + (i % 13) as f64]), OK);
+            assert_eq!(
+                f.set_real(&[vr_of(t, "el_K_p")], &[100.0 + (i % 13) as f64]),
+                OK
+            );
         }
         assert_eq!(f.enter(), OK);
-        let inputs = t.iter().filter(|v| v.causality == gimbal_fmu::variant::Causality::Input).map(|v| v.vr).collect();
-        let outputs = t.iter().filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Output).map(|v| v.vr).collect();
-        Run { f, i, k: 0, hash: FNV_OFFSET, inputs, outputs }
+        let inputs = t
+            .iter()
+            .filter(|v| v.causality == gimbal_fmu::variant::Causality::Input)
+            .map(|v| v.vr)
+            .collect();
+        let outputs = t
+            .iter()
+            .filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Output)
+            .map(|v| v.vr)
+            .collect();
+        Run {
+            f,
+            i,
+            k: 0,
+            hash: FNV_OFFSET,
+            inputs,
+            outputs,
+        }
     }
 
     fn inputs_at(&self, t: f64) -> Vec<f64> {
         let phase = self.i as f64 * 0.37;
-        (0..self.inputs.len()).map(|j| 0.05 * ((7.0 + j as f64) * t + phase).sin() + if self.inputs[j] == 5 { 9.81 } else { 0.0 }).collect()
+        (0..self.inputs.len())
+            .map(|j| {
+                0.05 * ((7.0 + j as f64) * t + phase).sin()
+                    + if self.inputs[j] == 5 { 9.81 } else { 0.0 }
+            })
+            .collect()
     }
 
     /// One step (the first call also exits initialization); false when done.
@@ -57,12 +83,21 @@ impl Run {
             let blob = self.f.snapshot();
             unsafe {
                 let mut s: State = std::ptr::null_mut();
-                assert_eq!(fmi2DeSerializeFMUstate(self.f.c, blob.as_ptr().cast(), blob.len(), &mut s), OK);
+                assert_eq!(
+                    fmi2DeSerializeFMUstate(self.f.c, blob.as_ptr().cast(), blob.len(), &mut s),
+                    OK
+                );
                 assert_eq!(fmi2SetFMUstate(self.f.c, s), OK);
                 assert_eq!(fmi2FreeFMUstate(self.f.c, &mut s), OK);
             }
         }
-        assert_eq!(self.f.step(t, H), OK, "run {}: {:?}", self.i, self.f.errors());
+        assert_eq!(
+            self.f.step(t, H),
+            OK,
+            "run {}: {:?}",
+            self.i,
+            self.f.errors()
+        );
         let (s, y) = self.f.get_real(&self.outputs);
         assert_eq!(s, OK);
         hash_reals(&mut self.hash, &y);
@@ -81,7 +116,14 @@ fn alone(i: usize, tables: &[Vec<Var>]) -> u64 {
 fn many_instances_on_many_threads_match_the_runs_done_one_by_one() {
     let tables = tables();
     let expected: Vec<u64> = (0..INSTANCES).map(|i| alone(i, &tables)).collect();
-    assert!(expected.iter().collect::<std::collections::HashSet<_>>().len() > INSTANCES / 2, "runs should differ");
+    assert!(
+        expected
+            .iter()
+            .collect::<std::collections::HashSet<_>>()
+            .len()
+            > INSTANCES / 2,
+        "runs should differ"
+    );
 
     let got: Vec<AtomicU64> = (0..INSTANCES).map(|_| AtomicU64::new(0)).collect();
     let next = AtomicUsize::new(0);
@@ -115,7 +157,14 @@ fn many_instances_on_many_threads_match_the_runs_done_one_by_one() {
             });
         }
     });
-    let mismatches: Vec<usize> = (0..INSTANCES).filter(|&i| got[i].load(Ordering::SeqCst) != expected[i]).collect();
-    assert!(mismatches.is_empty(), "{} of {INSTANCES} runs differ on threads, e.g. {:?}", mismatches.len(), &mismatches[..mismatches.len().min(10)]);
+    let mismatches: Vec<usize> = (0..INSTANCES)
+        .filter(|&i| got[i].load(Ordering::SeqCst) != expected[i])
+        .collect();
+    assert!(
+        mismatches.is_empty(),
+        "{} of {INSTANCES} runs differ on threads, e.g. {:?}",
+        mismatches.len(),
+        &mismatches[..mismatches.len().min(10)]
+    );
     eprintln!("concurrency: {INSTANCES} instances x {STEPS} steps on {THREADS} threads: bit-identical to the runs done one by one");
 }

@@ -27,13 +27,30 @@ fn paper_run(variant: usize, seconds: f64) -> u64 {
         assert_eq!(f.set_integer(&[vr_of(t, "ff_mode")], &[1]), OK);
     }
     assert_eq!(f.enter(), OK);
-    let a_b_z = |t: f64| 9.81 + 8.0 * (2.0 * std::f64::consts::PI * (0.1 * t + (10.0 - 0.1) * t * t / 20.0)).sin();
-    let inputs: Vec<(&str, fn(f64) -> f64)> = match variant {
-        0 => vec![("u_el", |t| 1.5 + 2.0 * (7.0 * t).sin()), ("u_az", |t| 0.5 * (3.0 * t).cos())],
-        1 => vec![("omega_el", |t| 0.2 + 0.01 * (40.0 * t).sin()), ("theta", |t| 0.1 + 0.2 * t), ("omega_el_ref", |_| 0.2)],
-        _ => vec![("omega_el_ref", |_| 0.2), ("omega_az_ref", |t| 0.01 * t.sin())],
+    let a_b_z = |t: f64| {
+        9.81 + 8.0 * (2.0 * std::f64::consts::PI * (0.1 * t + (10.0 - 0.1) * t * t / 20.0)).sin()
     };
-    let outputs: Vec<u32> = t.iter().filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Output).map(|v| v.vr).collect();
+    type Signal = (&'static str, fn(f64) -> f64);
+    let inputs: Vec<Signal> = match variant {
+        0 => vec![
+            ("u_el", |t| 1.5 + 2.0 * (7.0 * t).sin()),
+            ("u_az", |t| 0.5 * (3.0 * t).cos()),
+        ],
+        1 => vec![
+            ("omega_el", |t| 0.2 + 0.01 * (40.0 * t).sin()),
+            ("theta", |t| 0.1 + 0.2 * t),
+            ("omega_el_ref", |_| 0.2),
+        ],
+        _ => vec![
+            ("omega_el_ref", |_| 0.2),
+            ("omega_az_ref", |t| 0.01 * t.sin()),
+        ],
+    };
+    let outputs: Vec<u32> = t
+        .iter()
+        .filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Output)
+        .map(|v| v.vr)
+        .collect();
     let az = vr_of(t, "a_B_z");
     let mut hash = FNV_OFFSET;
     let n = (seconds / 5e-3).round() as usize;
@@ -56,7 +73,11 @@ fn paper_run(variant: usize, seconds: f64) -> u64 {
 
 #[test]
 fn the_same_run_twice_is_bit_identical_and_its_hash_is_printed() {
-    let profile = if cfg!(debug_assertions) { "debug" } else { "release" };
+    let profile = if cfg!(debug_assertions) {
+        "debug"
+    } else {
+        "release"
+    };
     for (variant, (id, _)) in guids().iter().enumerate() {
         let seconds = 10.0;
         let a = paper_run(variant, seconds);

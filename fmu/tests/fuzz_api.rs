@@ -27,7 +27,10 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 fn env_u64(name: &str, default: u64) -> u64 {
-    std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default)
+    std::env::var(name)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
 }
 
 /// What the watchdog prints if a call never returns.
@@ -61,8 +64,15 @@ struct World<'a> {
     seed: u64,
 }
 
-const CATEGORIES: [&str; 7] =
-    ["logStatusError", "logStatusDiscard", "logStatusWarning", "logEvents", "logCalls", "bogus", ""];
+const CATEGORIES: [&str; 7] = [
+    "logStatusError",
+    "logStatusDiscard",
+    "logStatusWarning",
+    "logEvents",
+    "logCalls",
+    "bogus",
+    "",
+];
 
 impl World<'_> {
     fn note(&mut self, s: String) {
@@ -92,7 +102,16 @@ impl World<'_> {
             0 => f64::NAN,
             1 => f64::INFINITY,
             2 => f64::NEG_INFINITY,
-            3 => *r.pick(&[1e300, -1e300, 1e-300, -1e-300, 5e-324, f64::MAX, f64::MIN, -0.0]),
+            3 => *r.pick(&[
+                1e300,
+                -1e300,
+                1e-300,
+                -1e-300,
+                5e-324,
+                f64::MAX,
+                f64::MIN,
+                -0.0,
+            ]),
             4 => f64::from_bits(r.u64()),
             5 => min.unwrap_or(0.0),
             6 => max.unwrap_or(1.0),
@@ -100,7 +119,9 @@ impl World<'_> {
             8 => max.map_or(1e6, |m| m + m.abs().max(1.0) * 1e-3),
             9 => *r.pick(&[0.0, 1.0, -1.0, 9.81, 0.2, 1e6, -1e6]),
             _ => match (min, max) {
-                (Some(lo), Some(hi)) if lo > 0.0 && hi / lo > 1e3 => (lo.ln() + (hi.ln() - lo.ln()) * r.unit()).exp(),
+                (Some(lo), Some(hi)) if lo > 0.0 && hi / lo > 1e3 => {
+                    (lo.ln() + (hi.ln() - lo.ln()) * r.unit()).exp()
+                }
                 (Some(lo), Some(hi)) => r.range(lo, hi),
                 _ => r.range(-30.0, 30.0),
             },
@@ -114,9 +135,12 @@ impl World<'_> {
                 let t = variant.unwrap_or_else(|| self.rng.below(3));
                 if self.rng.chance(0.1) {
                     {
-                    let any = self.rng.u64() as u32;
-                    (*self.rng.pick(&[0u32, 9, 99, 399, 1000, u32::MAX, any]), None)
-                }
+                        let any = self.rng.u64() as u32;
+                        (
+                            *self.rng.pick(&[0u32, 9, 99, 399, 1000, u32::MAX, any]),
+                            None,
+                        )
+                    }
                 } else {
                     let v = self.rng.pick(&self.tables[t]).clone();
                     (v.vr, Some(v))
@@ -149,14 +173,22 @@ impl World<'_> {
             }
             _ => Some(self.guids[variant].1.clone()),
         };
-        let fmu_type = if r.chance(0.9) { 1 } else { *r.pick(&[0, 2, -1, i32::MAX]) };
+        let fmu_type = if r.chance(0.9) {
+            1
+        } else {
+            *r.pick(&[0, 2, -1, i32::MAX])
+        };
         let name = match r.below(6) {
             0 => None,
             1 => Some(CString::new("").unwrap()),
             2 => Some(CString::new("50% %s %n name").unwrap()),
             _ => Some(CString::new(format!("i{}", self.calls)).unwrap()),
         };
-        let resources = if r.chance(0.5) { Some(CString::new("file:///nonexistent%20dir/").unwrap()) } else { None };
+        let resources = if r.chance(0.5) {
+            Some(CString::new("file:///nonexistent%20dir/").unwrap())
+        } else {
+            None
+        };
         let with_callbacks = r.below(10);
         let logging = r.below(3) as i32;
         let sink = (with_callbacks >= 2).then(Box::<Sink>::default);
@@ -165,15 +197,31 @@ impl World<'_> {
             allocate_memory: None,
             free_memory: None,
             step_finished: None,
-            component_environment: sink.as_ref().map_or(null_mut(), |s| (&**s as *const Sink).cast_mut().cast()),
+            component_environment: sink
+                .as_ref()
+                .map_or(null_mut(), |s| (&**s as *const Sink).cast_mut().cast()),
         };
-        let cb: *const Callbacks = if with_callbacks == 0 { null() } else { &callbacks };
+        let cb: *const Callbacks = if with_callbacks == 0 {
+            null()
+        } else {
+            &callbacks
+        };
         let cs = |s: &Option<CString>| s.as_ref().map_or(null(), |s| s.as_ptr());
         self.note(format!(
             "fmi2Instantiate(name={name:?}, type={fmu_type}, guid={guid:?}, callbacks={}, logging={logging}) [variant {variant}]",
             ["NULL", "no logger", "logger"][with_callbacks.min(2)]
         ));
-        let c = self.guarded(|| unsafe { fmi2Instantiate(cs(&name), fmu_type, cs(&guid), cs(&resources), cb, 0, logging) });
+        let c = self.guarded(|| unsafe {
+            fmi2Instantiate(
+                cs(&name),
+                fmu_type,
+                cs(&guid),
+                cs(&resources),
+                cb,
+                0,
+                logging,
+            )
+        });
         let good = fmu_type == 1 && guid.as_ref() == Some(&self.guids[variant].1);
         if c.is_null() {
             if good {
@@ -227,7 +275,13 @@ impl World<'_> {
         };
         // A quarter of the time, a well-ordered burst (reset, setup, init, set, exit, steps) so
         // the deep states are reached as often as the illegal orders.
-        let script: &[usize] = if self.rng.chance(0.25) { &[17, 3, 8, 18, 18, 12, 42, 42, 42, 42, 42, 42, 18, 42, 42, 66, 42] } else { &[100] };
+        let script: &[usize] = if self.rng.chance(0.25) {
+            &[
+                17, 3, 8, 18, 18, 12, 42, 42, 42, 42, 42, 42, 18, 42, 42, 66, 42,
+            ]
+        } else {
+            &[100]
+        };
         for &forced in script {
             if self.insts.is_empty() || i >= self.insts.len() {
                 return;
@@ -251,17 +305,29 @@ impl World<'_> {
             _ => vec![],
         };
         if let Some(r) = new.iter().find(|r| r.message.contains("panic")) {
-            self.fail(format!("{name}: a panic reached the FMI boundary: {}", r.message));
+            self.fail(format!(
+                "{name}: a panic reached the FMI boundary: {}",
+                r.message
+            ));
         }
         let has_sink = self.insts[i].sink.is_some();
         if status == ERROR {
-            if has_sink && !new.iter().any(|r| r.status == ERROR && r.category == "logStatusError") {
-                self.fail(format!("{name} returned fmi2Error without logging an error"));
+            if has_sink
+                && !new
+                    .iter()
+                    .any(|r| r.status == ERROR && r.category == "logStatusError")
+            {
+                self.fail(format!(
+                    "{name} returned fmi2Error without logging an error"
+                ));
             }
-            let state_change_documented = matches!(name, "fmi2ExitInitializationMode" | "fmi2DoStep")
-                && (!has_sink || new.iter().any(|r| r.message.contains("now in state Error")));
+            let state_change_documented =
+                matches!(name, "fmi2ExitInitializationMode" | "fmi2DoStep")
+                    && (!has_sink || new.iter().any(|r| r.message.contains("now in state Error")));
             if !state_change_documented && snapshot(c) != before {
-                self.fail(format!("{name} returned fmi2Error but changed the instance: {new:?}"));
+                self.fail(format!(
+                    "{name} returned fmi2Error but changed the instance: {new:?}"
+                ));
             }
         }
         if status == DISCARD && name == "fmi2DoStep" {
@@ -271,10 +337,15 @@ impl World<'_> {
             let mut t = f64::NAN;
             let mut term = -1;
             let (s1, s2) = self.guarded(|| unsafe {
-                (fmi2GetRealStatus(c, LAST_SUCCESSFUL_TIME, &mut t), fmi2GetBooleanStatus(c, TERMINATED, &mut term))
+                (
+                    fmi2GetRealStatus(c, LAST_SUCCESSFUL_TIME, &mut t),
+                    fmi2GetBooleanStatus(c, TERMINATED, &mut term),
+                )
             });
             if s1 != OK || !t.is_finite() || s2 != OK {
-                self.fail(format!("after fmi2Discard: LastSuccessfulTime -> {s1} {t}, Terminated -> {s2}"));
+                self.fail(format!(
+                    "after fmi2Discard: LastSuccessfulTime -> {s1} {t}, Terminated -> {s2}"
+                ));
             }
         }
         if status == OK {
@@ -289,12 +360,21 @@ impl World<'_> {
 
     fn check_no_nan(&mut self, i: usize, after: &str) {
         let c = self.insts[i].c;
-        let vrs: Vec<u32> = self.tables[self.insts[i].variant].iter().filter(|v| v.ty == Ty::Real).map(|v| v.vr).collect();
+        let vrs: Vec<u32> = self.tables[self.insts[i].variant]
+            .iter()
+            .filter(|v| v.ty == Ty::Real)
+            .map(|v| v.vr)
+            .collect();
         let mut out = vec![0.0; vrs.len()];
-        let s = self.guarded(|| unsafe { fmi2GetReal(c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) });
+        let s =
+            self.guarded(|| unsafe { fmi2GetReal(c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) });
         if s == OK {
             if let Some(k) = out.iter().position(|x| x.is_nan()) {
-                let var = &self.tables[self.insts[i].variant].iter().find(|v| v.vr == vrs[k]).unwrap().name;
+                let var = &self.tables[self.insts[i].variant]
+                    .iter()
+                    .find(|v| v.vr == vrs[k])
+                    .unwrap()
+                    .name;
                 self.fail(format!("after {after} returned fmi2OK, '{var}' reads NaN"));
             }
         }
@@ -358,33 +438,73 @@ impl World<'_> {
             0..=2 => {
                 let on = self.rng.below(3) as i32;
                 let n = self.rng.below(4);
-                let names: Vec<CString> = (0..n).map(|_| CString::new(*self.rng.pick(&CATEGORIES)).unwrap()).collect();
+                let names: Vec<CString> = (0..n)
+                    .map(|_| CString::new(*self.rng.pick(&CATEGORIES)).unwrap())
+                    .collect();
                 let mut ptrs: Vec<*const c_char> = names.iter().map(|s| s.as_ptr()).collect();
                 if n > 0 && self.rng.chance(0.2) {
                     ptrs[0] = null();
                 }
-                let p = if n > 0 && self.rng.chance(0.1) { null() } else { ptrs.as_ptr() };
-                go!("fmi2SetDebugLogging", format!("{on}, {names:?}, null={}", p.is_null()), fmi2SetDebugLogging(c, on, n, p))
+                let p = if n > 0 && self.rng.chance(0.1) {
+                    null()
+                } else {
+                    ptrs.as_ptr()
+                };
+                go!(
+                    "fmi2SetDebugLogging",
+                    format!("{on}, {names:?}, null={}", p.is_null()),
+                    fmi2SetDebugLogging(c, on, n, p)
+                )
             }
             3..=7 => {
                 let tol_def = self.rng.below(2) as i32;
-                let tol = *self.rng.pick(&[1e-6, 1e-4, 0.0, -1.0, f64::NAN, 1e-20, 0.5, f64::INFINITY]);
-                let start = *self.rng.pick(&[0.0, 0.0, 0.0, 1.5, -3.0, 1e6, 1e20, -1e300, f64::NAN, f64::INFINITY, 1e9]);
+                let tol =
+                    *self
+                        .rng
+                        .pick(&[1e-6, 1e-4, 0.0, -1.0, f64::NAN, 1e-20, 0.5, f64::INFINITY]);
+                let start = *self.rng.pick(&[
+                    0.0,
+                    0.0,
+                    0.0,
+                    1.5,
+                    -3.0,
+                    1e6,
+                    1e20,
+                    -1e300,
+                    f64::NAN,
+                    f64::INFINITY,
+                    1e9,
+                ]);
                 let stop_def = self.rng.below(2) as i32;
-                let stop = *self.rng.pick(&[1.0, 10.0, 0.0, -1.0, f64::NAN, 1e300, start, start + 0.05]);
+                let stop =
+                    *self
+                        .rng
+                        .pick(&[1.0, 10.0, 0.0, -1.0, f64::NAN, 1e300, start, start + 0.05]);
                 go!(
                     "fmi2SetupExperiment",
                     format!("{tol_def}, {tol}, {start}, {stop_def}, {stop}"),
                     fmi2SetupExperiment(c, tol_def, tol, start, stop_def, stop)
                 )
             }
-            8..=11 => go!("fmi2EnterInitializationMode", "", fmi2EnterInitializationMode(c)),
-            12..=15 => go!("fmi2ExitInitializationMode", "", fmi2ExitInitializationMode(c)),
+            8..=11 => go!(
+                "fmi2EnterInitializationMode",
+                "",
+                fmi2EnterInitializationMode(c)
+            ),
+            12..=15 => go!(
+                "fmi2ExitInitializationMode",
+                "",
+                fmi2ExitInitializationMode(c)
+            ),
             16 => go!("fmi2Terminate", "", fmi2Terminate(c)),
             17 => go!("fmi2Reset", "", fmi2Reset(c)),
             18..=33 => {
                 // Mostly the variant's own table, sometimes another variant's.
-                let own = if self.rng.chance(0.9) { Some(variant) } else { None };
+                let own = if self.rng.chance(0.9) {
+                    Some(variant)
+                } else {
+                    None
+                };
                 let vrs = self.vrs(own);
                 let vr: Vec<u32> = vrs.iter().map(|x| x.0).collect();
                 let null_vr = !vr.is_empty() && self.rng.chance(0.03);
@@ -392,9 +512,16 @@ impl World<'_> {
                 let vp = if null_vr { null() } else { vr.as_ptr() };
                 match self.rng.below(8) {
                     0..=3 => {
-                        let vals: Vec<f64> = vrs.iter().map(|(_, v)| self.real_value(v.as_ref())).collect();
+                        let vals: Vec<f64> = vrs
+                            .iter()
+                            .map(|(_, v)| self.real_value(v.as_ref()))
+                            .collect();
                         let p = if null_val { null() } else { vals.as_ptr() };
-                        go!("fmi2SetReal", format!("{vr:?}, {vals:?}, nulls {null_vr}/{null_val}"), fmi2SetReal(c, vp, vr.len(), p))
+                        go!(
+                            "fmi2SetReal",
+                            format!("{vr:?}, {vals:?}, nulls {null_vr}/{null_val}"),
+                            fmi2SetReal(c, vp, vr.len(), p)
+                        )
                     }
                     4 => {
                         let vals: Vec<i32> = vrs
@@ -405,28 +532,52 @@ impl World<'_> {
                             })
                             .collect();
                         let p = if null_val { null() } else { vals.as_ptr() };
-                        go!("fmi2SetInteger", format!("{vr:?}, {vals:?}"), fmi2SetInteger(c, vp, vr.len(), p))
+                        go!(
+                            "fmi2SetInteger",
+                            format!("{vr:?}, {vals:?}"),
+                            fmi2SetInteger(c, vp, vr.len(), p)
+                        )
                     }
                     5 => {
-                        let vals: Vec<i32> = vrs.iter().map(|_| *self.rng.pick(&[0, 1, 2, -1, i32::MIN])).collect();
+                        let vals: Vec<i32> = vrs
+                            .iter()
+                            .map(|_| *self.rng.pick(&[0, 1, 2, -1, i32::MIN]))
+                            .collect();
                         let p = if null_val { null() } else { vals.as_ptr() };
-                        go!("fmi2SetBoolean", format!("{vr:?}, {vals:?}"), fmi2SetBoolean(c, vp, vr.len(), p))
+                        go!(
+                            "fmi2SetBoolean",
+                            format!("{vr:?}, {vals:?}"),
+                            fmi2SetBoolean(c, vp, vr.len(), p)
+                        )
                     }
                     6 => {
-                        let strings: Vec<CString> = vrs.iter().map(|_| CString::new("x").unwrap()).collect();
+                        let strings: Vec<CString> =
+                            vrs.iter().map(|_| CString::new("x").unwrap()).collect();
                         let vals: Vec<*const c_char> = strings.iter().map(|s| s.as_ptr()).collect();
                         let p = if null_val { null() } else { vals.as_ptr() };
-                        go!("fmi2SetString", format!("{vr:?}"), fmi2SetString(c, vp, vr.len(), p))
+                        go!(
+                            "fmi2SetString",
+                            format!("{vr:?}"),
+                            fmi2SetString(c, vp, vr.len(), p)
+                        )
                     }
                     _ => {
                         let vals = vec![0.0f64; vr.len()];
                         let p = if null_val { null() } else { vals.as_ptr() };
-                        go!("fmi2SetReal", format!("{vr:?}, zeros"), fmi2SetReal(c, vp, vr.len(), p))
+                        go!(
+                            "fmi2SetReal",
+                            format!("{vr:?}, zeros"),
+                            fmi2SetReal(c, vp, vr.len(), p)
+                        )
                     }
                 }
             }
             34..=41 => {
-                let own = if self.rng.chance(0.9) { Some(variant) } else { None };
+                let own = if self.rng.chance(0.9) {
+                    Some(variant)
+                } else {
+                    None
+                };
                 let vrs = self.vrs(own);
                 let vr: Vec<u32> = vrs.iter().map(|x| x.0).collect();
                 let n = vr.len();
@@ -434,22 +585,50 @@ impl World<'_> {
                 match self.rng.below(4) {
                     0 | 1 => {
                         let mut out = vec![0.0f64; n];
-                        let p = if null_val { null_mut() } else { out.as_mut_ptr() };
-                        go!("fmi2GetReal", format!("{vr:?}"), fmi2GetReal(c, vr.as_ptr(), n, p))
+                        let p = if null_val {
+                            null_mut()
+                        } else {
+                            out.as_mut_ptr()
+                        };
+                        go!(
+                            "fmi2GetReal",
+                            format!("{vr:?}"),
+                            fmi2GetReal(c, vr.as_ptr(), n, p)
+                        )
                     }
                     2 => {
                         let mut out = vec![0i32; n];
-                        let p = if null_val { null_mut() } else { out.as_mut_ptr() };
-                        go!("fmi2GetInteger", format!("{vr:?}"), fmi2GetInteger(c, vr.as_ptr(), n, p))
+                        let p = if null_val {
+                            null_mut()
+                        } else {
+                            out.as_mut_ptr()
+                        };
+                        go!(
+                            "fmi2GetInteger",
+                            format!("{vr:?}"),
+                            fmi2GetInteger(c, vr.as_ptr(), n, p)
+                        )
                     }
                     _ => {
                         let mut out = vec![0i32; n];
                         let mut strs = vec![null::<c_char>(); n];
                         if self.rng.chance(0.5) {
-                            let p = if null_val { null_mut() } else { out.as_mut_ptr() };
-                            go!("fmi2GetBoolean", format!("{vr:?}"), fmi2GetBoolean(c, vr.as_ptr(), n, p))
+                            let p = if null_val {
+                                null_mut()
+                            } else {
+                                out.as_mut_ptr()
+                            };
+                            go!(
+                                "fmi2GetBoolean",
+                                format!("{vr:?}"),
+                                fmi2GetBoolean(c, vr.as_ptr(), n, p)
+                            )
                         } else {
-                            go!("fmi2GetString", format!("{vr:?}"), fmi2GetString(c, vr.as_ptr(), n, strs.as_mut_ptr()))
+                            go!(
+                                "fmi2GetString",
+                                format!("{vr:?}"),
+                                fmi2GetString(c, vr.as_ptr(), n, strs.as_mut_ptr())
+                            )
                         }
                     }
                 }
@@ -463,7 +642,11 @@ impl World<'_> {
                 } else if k < 4 && !self.states.is_empty() {
                     let j = self.rng.below(self.states.len());
                     let slot: *mut State = &mut self.states[j].0;
-                    let out = go!("fmi2GetFMUstate", format!("reuse state {j}"), fmi2GetFMUstate(c, slot));
+                    let out = go!(
+                        "fmi2GetFMUstate",
+                        format!("reuse state {j}"),
+                        fmi2GetFMUstate(c, slot)
+                    );
                     if out.1 == OK {
                         self.states[j].1 = variant;
                     }
@@ -486,7 +669,11 @@ impl World<'_> {
                 } else {
                     let j = self.rng.below(self.states.len());
                     let s = self.states[j];
-                    go!("fmi2SetFMUstate", format!("state {j} of variant {}", s.1), fmi2SetFMUstate(c, s.0))
+                    go!(
+                        "fmi2SetFMUstate",
+                        format!("state {j} of variant {}", s.1),
+                        fmi2SetFMUstate(c, s.0)
+                    )
                 }
             }
             76..=77 => {
@@ -495,12 +682,20 @@ impl World<'_> {
                     if self.rng.chance(0.5) {
                         go!("fmi2FreeFMUstate", "NULL", fmi2FreeFMUstate(c, null_mut()))
                     } else {
-                        go!("fmi2FreeFMUstate", "slot holding NULL", fmi2FreeFMUstate(c, &mut s))
+                        go!(
+                            "fmi2FreeFMUstate",
+                            "slot holding NULL",
+                            fmi2FreeFMUstate(c, &mut s)
+                        )
                     }
                 } else {
                     let j = self.rng.below(self.states.len());
                     let mut s = self.states.swap_remove(j).0;
-                    let out = go!("fmi2FreeFMUstate", format!("state {j}"), fmi2FreeFMUstate(c, &mut s));
+                    let out = go!(
+                        "fmi2FreeFMUstate",
+                        format!("state {j}"),
+                        fmi2FreeFMUstate(c, &mut s)
+                    );
                     assert!(s.is_null(), "fmi2FreeFMUstate left the slot non-NULL");
                     out
                 }
@@ -519,21 +714,65 @@ impl World<'_> {
                 let mut out = [0.0f64; 2];
                 match k {
                     0 => go!("fmi2GetStatus", kind, fmi2GetStatus(c, kind, &mut n)),
-                    1 | 2 => go!("fmi2GetRealStatus", kind, fmi2GetRealStatus(c, kind, &mut x)),
-                    3 => go!("fmi2GetIntegerStatus", kind, fmi2GetIntegerStatus(c, kind, &mut n)),
-                    4 | 5 => go!("fmi2GetBooleanStatus", kind, fmi2GetBooleanStatus(c, kind, &mut n)),
-                    6 => go!("fmi2GetStringStatus", kind, fmi2GetStringStatus(c, kind, &mut sp)),
-                    7 => go!("fmi2GetRealStatus", "NULL value", fmi2GetRealStatus(c, LAST_SUCCESSFUL_TIME, null_mut())),
+                    1 | 2 => go!(
+                        "fmi2GetRealStatus",
+                        kind,
+                        fmi2GetRealStatus(c, kind, &mut x)
+                    ),
+                    3 => go!(
+                        "fmi2GetIntegerStatus",
+                        kind,
+                        fmi2GetIntegerStatus(c, kind, &mut n)
+                    ),
+                    4 | 5 => go!(
+                        "fmi2GetBooleanStatus",
+                        kind,
+                        fmi2GetBooleanStatus(c, kind, &mut n)
+                    ),
+                    6 => go!(
+                        "fmi2GetStringStatus",
+                        kind,
+                        fmi2GetStringStatus(c, kind, &mut sp)
+                    ),
+                    7 => go!(
+                        "fmi2GetRealStatus",
+                        "NULL value",
+                        fmi2GetRealStatus(c, LAST_SUCCESSFUL_TIME, null_mut())
+                    ),
                     8 => go!(
                         "fmi2GetDirectionalDerivative",
                         "",
-                        fmi2GetDirectionalDerivative(c, vr.as_ptr(), 2, vr.as_ptr(), 2, val.as_ptr(), out.as_mut_ptr())
+                        fmi2GetDirectionalDerivative(
+                            c,
+                            vr.as_ptr(),
+                            2,
+                            vr.as_ptr(),
+                            2,
+                            val.as_ptr(),
+                            out.as_mut_ptr()
+                        )
                     ),
-                    9 => go!("fmi2SetRealInputDerivatives", "", fmi2SetRealInputDerivatives(c, vr.as_ptr(), 2, order.as_ptr(), val.as_ptr())),
+                    9 => go!(
+                        "fmi2SetRealInputDerivatives",
+                        "",
+                        fmi2SetRealInputDerivatives(
+                            c,
+                            vr.as_ptr(),
+                            2,
+                            order.as_ptr(),
+                            val.as_ptr()
+                        )
+                    ),
                     10 => go!(
                         "fmi2GetRealOutputDerivatives",
                         "",
-                        fmi2GetRealOutputDerivatives(c, vr.as_ptr(), 2, order.as_ptr(), out.as_mut_ptr())
+                        fmi2GetRealOutputDerivatives(
+                            c,
+                            vr.as_ptr(),
+                            2,
+                            order.as_ptr(),
+                            out.as_mut_ptr()
+                        )
                     ),
                     _ => go!("fmi2CancelStep", "", fmi2CancelStep(c)),
                 }
@@ -594,7 +833,10 @@ impl World<'_> {
         let mut size = 0usize;
         if self.rng.chance(0.3) {
             let null_size = self.rng.chance(0.1);
-            self.note(format!("#{i} fmi2SerializedFMUstateSize(state of {}, null size {null_size})", state.1));
+            self.note(format!(
+                "#{i} fmi2SerializedFMUstateSize(state of {}, null size {null_size})",
+                state.1
+            ));
             let p: *mut usize = if null_size { null_mut() } else { &mut size };
             let s = self.guarded(|| unsafe { fmi2SerializedFMUstateSize(c, state.0, p) });
             return ("fmi2SerializedFMUstateSize", s);
@@ -611,8 +853,15 @@ impl World<'_> {
         };
         let mut buf = vec![0u8; len];
         let null_buf = len > 0 && self.rng.chance(0.05);
-        let p = if null_buf { null_mut() } else { buf.as_mut_ptr().cast() };
-        self.note(format!("#{i} fmi2SerializeFMUstate(state of {}, len {len} of {size}, null {null_buf})", state.1));
+        let p = if null_buf {
+            null_mut()
+        } else {
+            buf.as_mut_ptr().cast()
+        };
+        self.note(format!(
+            "#{i} fmi2SerializeFMUstate(state of {}, len {len} of {size}, null {null_buf})",
+            state.1
+        ));
         let s = self.guarded(|| unsafe { fmi2SerializeFMUstate(c, state.0, p, len) });
         if s == OK && len >= size && s0 == OK {
             buf.truncate(size);
@@ -651,7 +900,11 @@ impl World<'_> {
             _ => {}
         }
         let null_bytes = self.rng.chance(0.03);
-        let p = if null_bytes { null() } else { blob.as_ptr().cast() };
+        let p = if null_bytes {
+            null()
+        } else {
+            blob.as_ptr().cast()
+        };
         let into_existing = !self.states.is_empty() && self.rng.chance(0.3);
         self.note(format!("#{i} fmi2DeSerializeFMUstate(blob of {from}, {} bytes, mutation {how}, existing {into_existing})", blob.len()));
         if into_existing {
@@ -671,7 +924,10 @@ impl World<'_> {
                 self.states.push((st, self.insts[i].variant));
             }
             if s == OK && from != self.insts[i].variant && how >= 4 {
-                self.fail(format!("a blob of variant {from} was accepted by variant {}", self.insts[i].variant));
+                self.fail(format!(
+                    "a blob of variant {from} was accepted by variant {}",
+                    self.insts[i].variant
+                ));
             }
             ("fmi2DeSerializeFMUstate", s)
         }
@@ -699,14 +955,25 @@ fn now_ms() -> u64 {
 fn run(first: u64, max_seeds: u64, calls_per_seed: u64, budget: Duration) -> (u64, u64, [u64; 5]) {
     let tables = tables();
     let guids = guids();
-    let watch = Arc::new(Watch { busy: AtomicBool::new(false), started_ms: AtomicU64::new(0), what: Mutex::new(String::new()), slowest: Mutex::new((0.0, String::new())) });
+    let watch = Arc::new(Watch {
+        busy: AtomicBool::new(false),
+        started_ms: AtomicU64::new(0),
+        what: Mutex::new(String::new()),
+        slowest: Mutex::new((0.0, String::new())),
+    });
     let limit_ms = env_u64("GIMBAL_FUZZ_CALL_LIMIT", 20) * 1000;
     {
         let watch = watch.clone();
         std::thread::spawn(move || loop {
             std::thread::sleep(Duration::from_millis(200));
-            if watch.busy.load(Ordering::SeqCst) && now_ms() - watch.started_ms.load(Ordering::SeqCst) > limit_ms {
-                eprintln!("fuzz: a call ran longer than {} s (hang): {}", limit_ms / 1000, watch.what.lock().unwrap());
+            if watch.busy.load(Ordering::SeqCst)
+                && now_ms() - watch.started_ms.load(Ordering::SeqCst) > limit_ms
+            {
+                eprintln!(
+                    "fuzz: a call ran longer than {} s (hang): {}",
+                    limit_ms / 1000,
+                    watch.what.lock().unwrap()
+                );
                 std::process::abort();
             }
         });
@@ -736,13 +1003,16 @@ fn run(first: u64, max_seeds: u64, calls_per_seed: u64, budget: Duration) -> (u6
         }
         w.clear();
         calls += w.calls;
-        for k in 0..5 {
-            statuses[k] += w.statuses[k];
+        for (total, n) in statuses.iter_mut().zip(w.statuses) {
+            *total += n;
         }
         seeds += 1;
         seed += 1;
         if seeds % 50 == 0 {
-            eprintln!("fuzz: {seeds} seeds, {calls} calls, {:.0} s, statuses {statuses:?}", start.elapsed().as_secs_f64());
+            eprintln!(
+                "fuzz: {seeds} seeds, {calls} calls, {:.0} s, statuses {statuses:?}",
+                start.elapsed().as_secs_f64()
+            );
         }
     }
     let slowest = watch.slowest.lock().unwrap();
@@ -752,7 +1022,12 @@ fn run(first: u64, max_seeds: u64, calls_per_seed: u64, budget: Duration) -> (u6
 
 #[test]
 fn random_call_sequences_never_crash_corrupt_or_hang() {
-    let budget = Duration::from_secs_f64(std::env::var("GIMBAL_FUZZ_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(20.0));
+    let budget = Duration::from_secs_f64(
+        std::env::var("GIMBAL_FUZZ_SECONDS")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(20.0),
+    );
     let first = env_u64("GIMBAL_FUZZ_SEED", 1);
     let max_seeds = env_u64("GIMBAL_FUZZ_SEEDS", u64::MAX);
     let per_seed = env_u64("GIMBAL_FUZZ_CALLS", 3000);
@@ -789,7 +1064,11 @@ fn regression_zero_friction_torque_is_refused_and_never_nan() {
             let n = f.sink.len();
             assert_eq!(f.set_real(&[vr_of(t, name)], &[0.0]), ERROR, "{name} = 0");
             let log = f.sink.since(n);
-            assert!(log.iter().any(|r| r.message.contains(name) && r.message.contains("[1e-9, 1000000]")), "{log:?}");
+            assert!(
+                log.iter()
+                    .any(|r| r.message.contains(name) && r.message.contains("[1e-9, 1000000]")),
+                "{log:?}"
+            );
         }
         // T_s below T_c (legal until the cross-check at ExitInitializationMode): still finite.
         assert_eq!(f.set_real(&[vr_of(t, "el_T_s")], &[1e-9]), OK);
@@ -797,7 +1076,10 @@ fn regression_zero_friction_torque_is_refused_and_never_nan() {
             assert!(!x.is_nan(), "{name} is NaN");
         }
         assert_eq!(f.exit(), ERROR);
-        assert!(f.errors().iter().any(|r| r.message.contains("el_T_s") && r.message.contains("el_T_c")));
+        assert!(f
+            .errors()
+            .iter()
+            .any(|r| r.message.contains("el_T_s") && r.message.contains("el_T_c")));
     }
 }
 
@@ -810,7 +1092,10 @@ fn regression_a_step_with_too_many_samples_is_refused_at_once() {
     for variant in [1, 2] {
         let f = Fmu::new(variant, "regression");
         assert_eq!(f.setup(None), OK);
-        assert_eq!(f.set_real(&[vr_of(&tables[variant], "T_sample")], &[1e-6]), OK);
+        assert_eq!(
+            f.set_real(&[vr_of(&tables[variant], "T_sample")], &[1e-6]),
+            OK
+        );
         assert_eq!(f.enter(), OK);
         assert_eq!(f.exit(), OK);
         for h in [1e6, 1e300, 1.000_01] {
@@ -820,7 +1105,13 @@ fn regression_a_step_with_too_many_samples_is_refused_at_once() {
             assert!(t0.elapsed() < Duration::from_secs(1));
             assert_eq!(f.snapshot(), before, "a refused step changed the instance");
         }
-        assert!(f.errors().iter().any(|r| r.message.contains("controller samples")), "{:?}", f.errors());
+        assert!(
+            f.errors()
+                .iter()
+                .any(|r| r.message.contains("controller samples")),
+            "{:?}",
+            f.errors()
+        );
         assert_eq!(f.step(0.0, 1e-3), OK);
     }
 }

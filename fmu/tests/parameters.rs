@@ -13,31 +13,51 @@ use gimbal_fmu::xml::fmt_real;
 #[test]
 fn every_parameter_declares_a_finite_range() {
     for (t, (id, _)) in tables().iter().zip(guids()) {
-        for v in t.iter().filter(|v| v.causality == Causality::Parameter && v.ty != Ty::Boolean) {
-            let (Some(min), Some(max)) = (v.min, v.max) else { panic!("{id}.{}: no min/max", v.name) };
-            assert!(min.is_finite() && max.is_finite() && min < max, "{id}.{}: [{min}, {max}]", v.name);
+        for v in t
+            .iter()
+            .filter(|v| v.causality == Causality::Parameter && v.ty != Ty::Boolean)
+        {
+            let (Some(min), Some(max)) = (v.min, v.max) else {
+                panic!("{id}.{}: no min/max", v.name)
+            };
+            assert!(
+                min.is_finite() && max.is_finite() && min < max,
+                "{id}.{}: [{min}, {max}]",
+                v.name
+            );
         }
     }
 }
 
 /// The range text of the layer's messages, e.g. "[1e-9, 1000000]".
 fn range(v: &Var) -> String {
-    format!("[{}, {}]", fmt_real(v.min.unwrap()), fmt_real(v.max.unwrap()))
+    format!(
+        "[{}, {}]",
+        fmt_real(v.min.unwrap()),
+        fmt_real(v.max.unwrap())
+    )
 }
 
 /// Reals to try per parameter name: each must be refused.
 fn bad_values(name: &str) -> &'static [f64] {
     let base = name.trim_start_matches("az_").trim_start_matches("el_");
     match base {
-        "J" | "R" | "L" | "T_sample" | "k_t" | "omega_s" | "sigma_0" | "v_d" | "u_max" | "T_c" | "T_s" => &[0.0, -1.0, -1e-300],
-        "sigma_1" | "sigma_2" | "k_e" | "K_p" | "K_i" | "m_E" | "m_A" | "ff_tau_e" => &[-1.0, -1e-300],
+        "J" | "R" | "L" | "T_sample" | "k_t" | "omega_s" | "sigma_0" | "v_d" | "u_max" | "T_c"
+        | "T_s" => &[0.0, -1.0, -1e-300],
+        "sigma_1" | "sigma_2" | "k_e" | "K_p" | "K_i" | "m_E" | "m_A" | "ff_tau_e" => {
+            &[-1.0, -1e-300]
+        }
         _ => &[],
     }
 }
 
 fn assert_no_nan(f: &Fmu, when: &str) {
     let t = &tables()[f.table];
-    let vrs: Vec<u32> = t.iter().filter(|v| v.ty == Ty::Real).map(|v| v.vr).collect();
+    let vrs: Vec<u32> = t
+        .iter()
+        .filter(|v| v.ty == Ty::Real)
+        .map(|v| v.vr)
+        .collect();
     let (s, x) = f.get_real(&vrs);
     assert_eq!(s, OK, "{when}");
     for (v, x) in vrs.iter().zip(x) {
@@ -49,7 +69,12 @@ fn assert_no_nan(f: &Fmu, when: &str) {
 fn run_clean(f: &Fmu, when: &str) {
     assert_eq!(f.exit(), OK, "{when}: {:?}", f.errors());
     for k in 0..40 {
-        assert_eq!(f.step(k as f64 * 5e-3, 5e-3), OK, "{when}: {:?}", f.errors());
+        assert_eq!(
+            f.step(k as f64 * 5e-3, 5e-3),
+            OK,
+            "{when}: {:?}",
+            f.errors()
+        );
     }
     assert_no_nan(f, when);
 }
@@ -62,33 +87,72 @@ fn out_of_range_and_non_finite_values_are_logged_errors_naming_variable_and_rang
         let f = Fmu::new(variant, "params");
         assert_eq!(f.setup(None), OK);
         assert_eq!(f.enter(), OK);
-        for v in t.iter().filter(|v| v.causality == Causality::Parameter && v.ty == Ty::Real) {
+        for v in t
+            .iter()
+            .filter(|v| v.causality == Causality::Parameter && v.ty == Ty::Real)
+        {
             let mut values: Vec<f64> = bad_values(v.name).to_vec();
-            values.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY, v.max.unwrap() * 2.0 + 1.0]);
+            values.extend([
+                f64::NAN,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                v.max.unwrap() * 2.0 + 1.0,
+            ]);
             for x in values {
                 let before = f.snapshot();
                 let n = f.sink.len();
                 assert_eq!(f.set_real(&[v.vr], &[x]), ERROR, "{}: {x} accepted", v.name);
                 let log = f.sink.since(n);
-                let text = log.iter().map(|r| r.message.as_str()).collect::<Vec<_>>().join(" | ");
-                assert!(log.iter().all(|r| r.status == ERROR && r.category == "logStatusError"), "{text}");
-                assert!(text.contains(&format!("'{}'", v.name)), "{}: {text}", v.name);
+                let text = log
+                    .iter()
+                    .map(|r| r.message.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" | ");
+                assert!(
+                    log.iter()
+                        .all(|r| r.status == ERROR && r.category == "logStatusError"),
+                    "{text}"
+                );
+                assert!(
+                    text.contains(&format!("'{}'", v.name)),
+                    "{}: {text}",
+                    v.name
+                );
                 if x.is_finite() {
-                    assert!(text.contains(&range(v)), "{} = {x}: no range {} in: {text}", v.name, range(v));
+                    assert!(
+                        text.contains(&range(v)),
+                        "{} = {x}: no range {} in: {text}",
+                        v.name,
+                        range(v)
+                    );
                 } else {
                     assert!(text.contains("not finite"), "{text}");
                 }
-                assert_eq!(f.snapshot(), before, "{}: a refused value changed the instance", v.name);
+                assert_eq!(
+                    f.snapshot(),
+                    before,
+                    "{}: a refused value changed the instance",
+                    v.name
+                );
                 checked += 1;
             }
         }
         assert_no_nan(&f, "initialization mode after refusals");
         run_clean(&f, "after refusals");
         // Tunable parameters between steps: the same checks, still nothing changes.
-        for v in t.iter().filter(|v| v.causality == Causality::Parameter && v.variability == Variability::Tunable && v.ty == Ty::Real) {
+        for v in t.iter().filter(|v| {
+            v.causality == Causality::Parameter
+                && v.variability == Variability::Tunable
+                && v.ty == Ty::Real
+        }) {
             for x in [f64::NAN, f64::INFINITY, v.max.unwrap() * 2.0 + 1.0] {
                 let before = f.snapshot();
-                assert_eq!(f.set_real(&[v.vr], &[x]), ERROR, "{} = {x} between steps", v.name);
+                assert_eq!(
+                    f.set_real(&[v.vr], &[x]),
+                    ERROR,
+                    "{} = {x} between steps",
+                    v.name
+                );
                 assert_eq!(f.snapshot(), before);
             }
         }
@@ -127,7 +191,14 @@ fn non_positive_physical_parameters_are_refused_by_name() {
         assert_eq!(f.set_real(&[v.vr], &[x]), ERROR, "{name} = {x}");
         let msg = &f.errors()[0].message;
         assert!(msg.contains(name), "{msg}");
-        assert!(if x.is_finite() { msg.contains(&range(v)) } else { msg.contains("not finite") }, "{msg}");
+        assert!(
+            if x.is_finite() {
+                msg.contains(&range(v))
+            } else {
+                msg.contains("not finite")
+            },
+            "{msg}"
+        );
         assert_eq!(f.enter(), OK);
         run_clean(&f, name);
     }
@@ -142,12 +213,20 @@ fn stribeck_below_coulomb_is_refused_at_exit_initialization_naming_both() {
             let f = Fmu::new(variant, "cross");
             assert_eq!(f.setup(None), OK);
             assert_eq!(f.enter(), OK);
-            let (tc, ts) = (vr_of(t, &format!("{axis}_T_c")), vr_of(t, &format!("{axis}_T_s")));
+            let (tc, ts) = (
+                vr_of(t, &format!("{axis}_T_c")),
+                vr_of(t, &format!("{axis}_T_s")),
+            );
             assert_eq!(f.set_real(&[tc, ts], &[0.05, 0.04]), OK);
             assert_no_nan(&f, "initialization mode with T_s < T_c");
             assert_eq!(f.exit(), ERROR);
             let msg = f.errors().last().unwrap().message.clone();
-            assert!(msg.contains(&format!("{axis}_T_s")) && msg.contains(&format!("{axis}_T_c")) && msg.contains(">="), "{msg}");
+            assert!(
+                msg.contains(&format!("{axis}_T_s"))
+                    && msg.contains(&format!("{axis}_T_c"))
+                    && msg.contains(">="),
+                "{msg}"
+            );
             // Error state: no stepping, but reset and a legal set start over cleanly.
             assert_eq!(f.step(0.0, 5e-3), ERROR);
             assert_eq!(unsafe { fmi2Reset(f.c) }, OK);

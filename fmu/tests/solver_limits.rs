@@ -24,20 +24,111 @@ struct Case {
 }
 
 const CASES: &[Case] = &[
-    Case { name: "a_B_z = 1e6 m/s2", variant: 0, params: &[], inputs: &[("a_B_z", 1e6)], h: 5e-3, steps: 20 },
-    Case { name: "a_B_z = 1e300", variant: 0, params: &[], inputs: &[("a_B_z", 1e300)], h: 5e-3, steps: 5 },
-    Case { name: "u_el = 1e300 V", variant: 0, params: &[], inputs: &[("u_el", 1e300)], h: 5e-3, steps: 5 },
-    Case { name: "w_B_z = 1e300 rad/s", variant: 0, params: &[], inputs: &[("w_B_z", 1e300)], h: 5e-3, steps: 5 },
-    Case { name: "el_L = 1e-12, el_J = 1e-9", variant: 0, params: &[("el_L", 1e-12), ("el_J", 1e-9)], inputs: &[("u_el", 5.0)], h: 5e-3, steps: 20 },
-    Case { name: "plant, one 1e6 s step, stiff", variant: 0, params: &[("el_L", 1e-12), ("el_J", 1e-9)], inputs: &[("u_el", 5.0), ("a_B_x", 1e3)], h: 1e6, steps: 1 },
-    Case { name: "closed loop, el_L = 1e-12, el_J = 1e-9", variant: 2, params: &[("el_L", 1e-12), ("el_J", 1e-9)], inputs: &[("omega_el_ref", 0.2)], h: 5e-3, steps: 20 },
-    Case { name: "closed loop, a_B_z = 1e6", variant: 2, params: &[], inputs: &[("a_B_z", 1e6)], h: 0.1, steps: 5 },
-    Case { name: "closed loop, a_B_x = 1e300", variant: 2, params: &[], inputs: &[("a_B_x", 1e300)], h: 0.1, steps: 3 },
-    Case { name: "closed loop, h = 1000 s, w_B_z = 2.7e46", variant: 2, params: &[], inputs: &[("w_B_z", 2.7e46)], h: 1000.0, steps: 1 },
+    Case {
+        name: "a_B_z = 1e6 m/s2",
+        variant: 0,
+        params: &[],
+        inputs: &[("a_B_z", 1e6)],
+        h: 5e-3,
+        steps: 20,
+    },
+    Case {
+        name: "a_B_z = 1e300",
+        variant: 0,
+        params: &[],
+        inputs: &[("a_B_z", 1e300)],
+        h: 5e-3,
+        steps: 5,
+    },
+    Case {
+        name: "u_el = 1e300 V",
+        variant: 0,
+        params: &[],
+        inputs: &[("u_el", 1e300)],
+        h: 5e-3,
+        steps: 5,
+    },
+    Case {
+        name: "w_B_z = 1e300 rad/s",
+        variant: 0,
+        params: &[],
+        inputs: &[("w_B_z", 1e300)],
+        h: 5e-3,
+        steps: 5,
+    },
+    Case {
+        name: "el_L = 1e-12, el_J = 1e-9",
+        variant: 0,
+        params: &[("el_L", 1e-12), ("el_J", 1e-9)],
+        inputs: &[("u_el", 5.0)],
+        h: 5e-3,
+        steps: 20,
+    },
+    Case {
+        name: "plant, one 1e6 s step, stiff",
+        variant: 0,
+        params: &[("el_L", 1e-12), ("el_J", 1e-9)],
+        inputs: &[("u_el", 5.0), ("a_B_x", 1e3)],
+        h: 1e6,
+        steps: 1,
+    },
+    Case {
+        name: "closed loop, el_L = 1e-12, el_J = 1e-9",
+        variant: 2,
+        params: &[("el_L", 1e-12), ("el_J", 1e-9)],
+        inputs: &[("omega_el_ref", 0.2)],
+        h: 5e-3,
+        steps: 20,
+    },
+    Case {
+        name: "closed loop, a_B_z = 1e6",
+        variant: 2,
+        params: &[],
+        inputs: &[("a_B_z", 1e6)],
+        h: 0.1,
+        steps: 5,
+    },
+    Case {
+        name: "closed loop, a_B_x = 1e300",
+        variant: 2,
+        params: &[],
+        inputs: &[("a_B_x", 1e300)],
+        h: 0.1,
+        steps: 3,
+    },
+    Case {
+        name: "closed loop, h = 1000 s, w_B_z = 2.7e46",
+        variant: 2,
+        params: &[],
+        inputs: &[("w_B_z", 2.7e46)],
+        h: 1000.0,
+        steps: 1,
+    },
     // The slow ones (seconds each) run with GIMBAL_SOLVER_LIMITS_FULL=1.
-    Case { name: "FULL closed loop, h = 5000 s (1e6 samples)", variant: 2, params: &[], inputs: &[("omega_el_ref", 0.2)], h: 4999.0, steps: 1 },
-    Case { name: "FULL closed loop, T_sample = 1e-6, h = 1 s", variant: 2, params: &[("T_sample", 1e-6), ("el_L", 1e-12), ("el_J", 1e-9)], inputs: &[("omega_el_ref", 0.2)], h: 0.999_999, steps: 1 },
-    Case { name: "controller, 1e6 samples in one step", variant: 1, params: &[("T_sample", 1e-6)], inputs: &[("omega_el", 1e300)], h: 0.999_999, steps: 2 },
+    Case {
+        name: "FULL closed loop, h = 5000 s (1e6 samples)",
+        variant: 2,
+        params: &[],
+        inputs: &[("omega_el_ref", 0.2)],
+        h: 4999.0,
+        steps: 1,
+    },
+    Case {
+        name: "FULL closed loop, T_sample = 1e-6, h = 1 s",
+        variant: 2,
+        params: &[("T_sample", 1e-6), ("el_L", 1e-12), ("el_J", 1e-9)],
+        inputs: &[("omega_el_ref", 0.2)],
+        h: 0.999_999,
+        steps: 1,
+    },
+    Case {
+        name: "controller, 1e6 samples in one step",
+        variant: 1,
+        params: &[("T_sample", 1e-6)],
+        inputs: &[("omega_el", 1e300)],
+        h: 0.999_999,
+        steps: 2,
+    },
 ];
 
 #[test]
@@ -50,18 +141,37 @@ fn hard_steps_end_in_discard_or_error_within_a_bounded_time() {
         let f = Fmu::new(case.variant, case.name);
         assert_eq!(f.setup(None), OK);
         for &(name, x) in case.params {
-            assert_eq!(f.set_real(&[vr_of(t, name)], &[x]), OK, "{}: {name}", case.name);
+            assert_eq!(
+                f.set_real(&[vr_of(t, name)], &[x]),
+                OK,
+                "{}: {name}",
+                case.name
+            );
         }
         assert_eq!(f.enter(), OK);
         for &(name, x) in case.inputs {
-            assert_eq!(f.set_real(&[vr_of(t, name)], &[x]), OK, "{}: {name}", case.name);
+            assert_eq!(
+                f.set_real(&[vr_of(t, name)], &[x]),
+                OK,
+                "{}: {name}",
+                case.name
+            );
         }
-        let outputs: Vec<u32> = t.iter().filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Output).map(|v| v.vr).collect();
+        let outputs: Vec<u32> = t
+            .iter()
+            .filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Output)
+            .map(|v| v.vr)
+            .collect();
         let exit = f.exit();
         let mut slowest = Duration::ZERO;
         let mut last = exit;
         let mut time = 0.0;
-        assert!(f.errors().is_empty() || exit != OK, "{}: {:?}", case.name, f.errors());
+        assert!(
+            f.errors().is_empty() || exit != OK,
+            "{}: {:?}",
+            case.name,
+            f.errors()
+        );
         if exit == OK {
             for _ in 0..case.steps {
                 let t0 = Instant::now();
@@ -74,13 +184,25 @@ fn hard_steps_end_in_discard_or_error_within_a_bounded_time() {
                         time += case.h;
                         let (s, y) = f.get_real(&outputs);
                         assert_eq!(s, OK);
-                        assert!(y.iter().all(|x| !x.is_nan()), "{}: NaN output after fmi2OK: {y:?}", case.name);
+                        assert!(
+                            y.iter().all(|x| !x.is_nan()),
+                            "{}: NaN output after fmi2OK: {y:?}",
+                            case.name
+                        );
                     }
                     DISCARD => {
                         let (s, t_ok) = f.last_successful_time();
                         assert_eq!(s, OK, "{}", case.name);
-                        assert!(t_ok.is_finite() && t_ok >= time && t_ok <= time + case.h, "{}: {t_ok}", case.name);
-                        assert!(f.errors().iter().any(|r| r.status == DISCARD), "{}: no log line", case.name);
+                        assert!(
+                            t_ok.is_finite() && t_ok >= time && t_ok <= time + case.h,
+                            "{}: {t_ok}",
+                            case.name
+                        );
+                        assert!(
+                            f.errors().iter().any(|r| r.status == DISCARD),
+                            "{}: no log line",
+                            case.name
+                        );
                         break;
                     }
                     ERROR => {
@@ -94,8 +216,17 @@ fn hard_steps_end_in_discard_or_error_within_a_bounded_time() {
             assert_eq!(exit, ERROR);
             assert!(!f.errors().is_empty());
         }
-        let msg = f.errors().last().map(|r| r.message.clone()).unwrap_or_default();
-        eprintln!("{:<45} slowest doStep {:>9.3} ms, last status {last}: {}", case.name, slowest.as_secs_f64() * 1e3, &msg[..msg.len().min(150)]);
+        let msg = f
+            .errors()
+            .last()
+            .map(|r| r.message.clone())
+            .unwrap_or_default();
+        eprintln!(
+            "{:<45} slowest doStep {:>9.3} ms, last status {last}: {}",
+            case.name,
+            slowest.as_secs_f64() * 1e3,
+            &msg[..msg.len().min(150)]
+        );
         if slowest > worst.0 {
             worst = (slowest, case.name);
         }

@@ -23,7 +23,14 @@ pub const FATAL: i32 = 4;
 
 /// `fmi2CallbackLogger` as called by this library (always with format "%s" and one string).
 /// On x86_64/aarch64 a non-variadic callee receives such a call correctly.
-pub type LoggerFn = unsafe extern "C" fn(*mut c_void, *const c_char, i32, *const c_char, *const c_char, *const c_char);
+pub type LoggerFn = unsafe extern "C" fn(
+    *mut c_void,
+    *const c_char,
+    i32,
+    *const c_char,
+    *const c_char,
+    *const c_char,
+);
 
 #[repr(C)]
 pub struct Callbacks {
@@ -37,7 +44,8 @@ pub struct Callbacks {
 extern "C" {
     pub fn fmi2GetTypesPlatform() -> *const c_char;
     pub fn fmi2GetVersion() -> *const c_char;
-    pub fn fmi2SetDebugLogging(c: Comp, on: i32, n: usize, categories: *const *const c_char) -> i32;
+    pub fn fmi2SetDebugLogging(c: Comp, on: i32, n: usize, categories: *const *const c_char)
+        -> i32;
     pub fn fmi2Instantiate(
         name: *const c_char,
         fmu_type: i32,
@@ -48,7 +56,14 @@ extern "C" {
         logging_on: i32,
     ) -> Comp;
     pub fn fmi2FreeInstance(c: Comp);
-    pub fn fmi2SetupExperiment(c: Comp, tol_def: i32, tol: f64, start: f64, stop_def: i32, stop: f64) -> i32;
+    pub fn fmi2SetupExperiment(
+        c: Comp,
+        tol_def: i32,
+        tol: f64,
+        start: f64,
+        stop_def: i32,
+        stop: f64,
+    ) -> i32;
     pub fn fmi2EnterInitializationMode(c: Comp) -> i32;
     pub fn fmi2ExitInitializationMode(c: Comp) -> i32;
     pub fn fmi2Terminate(c: Comp) -> i32;
@@ -66,7 +81,12 @@ extern "C" {
     pub fn fmi2FreeFMUstate(c: Comp, s: *mut State) -> i32;
     pub fn fmi2SerializedFMUstateSize(c: Comp, s: State, size: *mut usize) -> i32;
     pub fn fmi2SerializeFMUstate(c: Comp, s: State, bytes: *mut c_char, size: usize) -> i32;
-    pub fn fmi2DeSerializeFMUstate(c: Comp, bytes: *const c_char, size: usize, s: *mut State) -> i32;
+    pub fn fmi2DeSerializeFMUstate(
+        c: Comp,
+        bytes: *const c_char,
+        size: usize,
+        s: *mut State,
+    ) -> i32;
     pub fn fmi2GetDirectionalDerivative(
         c: Comp,
         unknown: *const u32,
@@ -76,8 +96,20 @@ extern "C" {
         dv_known: *const f64,
         dv_unknown: *mut f64,
     ) -> i32;
-    pub fn fmi2SetRealInputDerivatives(c: Comp, vr: *const u32, n: usize, order: *const i32, v: *const f64) -> i32;
-    pub fn fmi2GetRealOutputDerivatives(c: Comp, vr: *const u32, n: usize, order: *const i32, v: *mut f64) -> i32;
+    pub fn fmi2SetRealInputDerivatives(
+        c: Comp,
+        vr: *const u32,
+        n: usize,
+        order: *const i32,
+        v: *const f64,
+    ) -> i32;
+    pub fn fmi2GetRealOutputDerivatives(
+        c: Comp,
+        vr: *const u32,
+        n: usize,
+        order: *const i32,
+        v: *mut f64,
+    ) -> i32;
     pub fn fmi2DoStep(c: Comp, t: f64, h: f64, no_set_prior: i32) -> i32;
     pub fn fmi2CancelStep(c: Comp) -> i32;
     pub fn fmi2GetStatus(c: Comp, kind: i32, v: *mut i32) -> i32;
@@ -131,7 +163,10 @@ pub unsafe extern "C" fn record_logger(
     arg: *const c_char,
 ) {
     let (name, category, fmt, arg) = unsafe { (text(name), text(category), text(fmt), text(arg)) };
-    assert!(!env.is_null(), "logger called with a NULL componentEnvironment");
+    assert!(
+        !env.is_null(),
+        "logger called with a NULL componentEnvironment"
+    );
     assert_eq!(fmt.as_deref(), Some("%s"), "the format must be \"%s\"");
     let record = Record {
         instance: name.expect("logger called with a NULL instanceName"),
@@ -145,7 +180,10 @@ pub unsafe extern "C" fn record_logger(
 
 /// The three variants' GUIDs and model identifiers, in `VARIANTS` order.
 pub fn guids() -> Vec<(&'static str, CString)> {
-    VARIANTS.iter().map(|e| (e.model_identifier, CString::new((e.guid)()).unwrap())).collect()
+    VARIANTS
+        .iter()
+        .map(|e| (e.model_identifier, CString::new((e.guid)()).unwrap()))
+        .collect()
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -188,14 +226,22 @@ fn table<V: Variant>() -> Vec<Var> {
 
 /// The variable tables in `VARIANTS` order (checked against the model identifiers).
 pub fn tables() -> Vec<Vec<Var>> {
-    let t = vec![table::<GimbalPlant>(), table::<GimbalController>(), table::<GimbalClosedLoop>()];
+    let t = vec![
+        table::<GimbalPlant>(),
+        table::<GimbalController>(),
+        table::<GimbalClosedLoop>(),
+    ];
     let ids: Vec<&str> = VARIANTS.iter().map(|e| e.model_identifier).collect();
     assert_eq!(ids, ["GimbalPlant", "GimbalController", "GimbalClosedLoop"]);
     t
 }
 
 pub fn vr_of(table: &[Var], name: &str) -> u32 {
-    table.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("no variable {name}")).vr
+    table
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("no variable {name}"))
+        .vr
 }
 
 /// xorshift64*: small, fast, and the same sequence on every machine.
@@ -250,9 +296,23 @@ impl Fmu {
             step_finished: None,
             component_environment: (&*sink as *const Sink).cast_mut().cast(),
         };
-        let c = unsafe { fmi2Instantiate(name.as_ptr(), 1, guid.as_ptr(), std::ptr::null(), &callbacks, 0, 0) };
+        let c = unsafe {
+            fmi2Instantiate(
+                name.as_ptr(),
+                1,
+                guid.as_ptr(),
+                std::ptr::null(),
+                &callbacks,
+                0,
+                0,
+            )
+        };
         assert!(!c.is_null(), "instantiate {variant}: {:?}", sink.since(0));
-        Fmu { c, sink, table: variant }
+        Fmu {
+            c,
+            sink,
+            table: variant,
+        }
     }
     pub fn set_real(&self, vr: &[u32], v: &[f64]) -> i32 {
         assert_eq!(vr.len(), v.len());
@@ -267,7 +327,16 @@ impl Fmu {
         unsafe { fmi2SetInteger(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }
     }
     pub fn setup(&self, stop: Option<f64>) -> i32 {
-        unsafe { fmi2SetupExperiment(self.c, 0, 0.0, 0.0, stop.is_some() as i32, stop.unwrap_or(0.0)) }
+        unsafe {
+            fmi2SetupExperiment(
+                self.c,
+                0,
+                0.0,
+                0.0,
+                stop.is_some() as i32,
+                stop.unwrap_or(0.0),
+            )
+        }
     }
     pub fn enter(&self) -> i32 {
         unsafe { fmi2EnterInitializationMode(self.c) }
@@ -288,7 +357,11 @@ impl Fmu {
         snapshot(self.c)
     }
     pub fn errors(&self) -> Vec<Record> {
-        self.sink.since(0).into_iter().filter(|r| r.status == ERROR || r.status == DISCARD).collect()
+        self.sink
+            .since(0)
+            .into_iter()
+            .filter(|r| r.status == ERROR || r.status == DISCARD)
+            .collect()
     }
 }
 
