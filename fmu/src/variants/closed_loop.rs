@@ -213,6 +213,11 @@ fn advance_bounded(
         if !(target > live.time() + tol) {
             target = start + (k + 1) as f64 * period;
         }
+        if !(target > live.time() + tol) {
+            // Far from zero (t = 1e20) sample instants round together: no pieces to cut, the
+            // model's own loop still ends after the samples in the step.
+            return live.advance(t_end, refs, motion).map_err(discard);
+        }
         let last = !(target < t_end - tol);
         live.advance(if last { t_end } else { target }, refs, motion).map_err(|(t, e)| match e {
             SolverError::TooManySteps { .. } if left < 100_000 => over_budget(t),
