@@ -1115,3 +1115,24 @@ fn regression_a_step_with_too_many_samples_is_refused_at_once() {
         assert_eq!(f.step(0.0, 1e-3), OK);
     }
 }
+
+/// Found by seed 100146 of the long run: with startTime = 1e20 the sample instants
+/// 1e20 + k T_sample round together (T_sample = 1000 s is below ulp(1e20) = 16384 s), and the
+/// closed loop's per-sample pieces of a doStep made no progress: doStep(1e20, 1e6) never
+/// returned. It must return at once.
+#[test]
+fn regression_a_step_far_from_zero_with_collapsed_sample_times_returns() {
+    let tables = tables();
+    let f = Fmu::new(2, "regression");
+    assert_eq!(
+        unsafe { fmi2SetupExperiment(f.c, 0, 0.0, 1e20, 0, 0.0) },
+        OK
+    );
+    assert_eq!(f.set_real(&[vr_of(&tables[2], "T_sample")], &[1000.0]), OK);
+    assert_eq!(f.enter(), OK);
+    assert_eq!(f.exit(), OK);
+    let t0 = Instant::now();
+    let s = f.step(1e20, 1e6);
+    assert!(t0.elapsed() < Duration::from_secs(2), "{:?}", t0.elapsed());
+    assert!(s == OK || s == DISCARD, "{s}: {:?}", f.errors());
+}
