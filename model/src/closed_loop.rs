@@ -89,11 +89,16 @@ impl SampledController {
     }
 }
 
+/// Default bound on the integrator work (accepted plus rejected steps) of one
+/// [`ClosedLoop::advance`], over all its sample intervals: about 2 s of computing.
+pub const DEFAULT_MAX_STEPS_PER_ADVANCE: u64 = 2_000_000;
+
 /// The stabilized gimbal: the plant and the sampled controller.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClosedLoop {
     plant: Plant,
     controller: SampledController,
+    max_steps_per_advance: u64,
 }
 
 impl ClosedLoop {
@@ -108,7 +113,36 @@ impl ClosedLoop {
     ) -> Self {
         let plant = Plant::new(plant, t0, carrier);
         let m = measure(&plant.outputs(carrier), carrier, refs);
-        Self { plant, controller: SampledController::new(controller, t0, &m) }
+        Self {
+            plant,
+            controller: SampledController::new(controller, t0, &m),
+            max_steps_per_advance: DEFAULT_MAX_STEPS_PER_ADVANCE,
+        }
+    }
+
+    /// Bounds the integrator work of one [`ClosedLoop::advance`] (default
+    /// [`DEFAULT_MAX_STEPS_PER_ADVANCE`]); beyond it the call ends with
+    /// [`SolverError::TooManySteps`] at the time reached.
+    pub fn set_max_steps_per_advance(&mut self, steps: u64) {
+        self.max_steps_per_advance = steps;
+    }
+
+    /// Accepted plus rejected integrator steps so far.
+    fn work(&self) -> u64 {
+        let s = self.plant.solver_stats();
+        s.accepted + s.rejected
+    }
+
+    /// Lets the plant's next integration use what is left of this advance's budget.
+    fn budget(&mut self, first: u64) -> Result<(), (f64, SolverError)> {
+        let used = self.work() - first;
+        let left = self.max_steps_per_advance.saturating_sub(used);
+        if left == 0 {
+            let t = self.plant.time();
+            return Err((t, SolverError::TooManySteps { t, steps: used.min(u32::MAX as u64) as u32 }));
+        }
+        self.plant.set_max_steps(left.min(u32::MAX as u64) as u32);
+        Ok(())
     }
 
     pub fn plant(&self) -> &Plant {
@@ -140,18 +174,22 @@ impl ClosedLoop {
 
     /// Advances to `t1` [s], executing every sample in [t, t1) with references `refs` held
     /// and the carrier following `motion` (the plant sees it continuously, the controller at
-    /// its samples). On error the loop stays at the time the integrator reached.
+    /// its samples), within the work bound of [`Self::set_max_steps_per_advance`]. On error
+    /// the loop stays at the time the integrator reached.
     pub fn advance<M: CarrierMotion>(
         &mut self,
         t1: f64,
         refs: &References,
         motion: &M,
     ) -> Result<(), (f64, SolverError)> {
+        let first = self.work();
         while let Some(tk) = self.controller.next_sample_before(t1) {
+            self.budget(first)?;
             self.plant.advance(tk, self.controller.voltages(), motion)?;
             let carrier = motion.at(tk).0;
             self.controller.sample(&measure(&self.plant.outputs(&carrier), &carrier, refs));
         }
+        self.budget(first)?;
         self.plant.advance(t1, self.controller.voltages(), motion)
     }
 }
@@ -159,6 +197,46 @@ impl ClosedLoop {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::carrier::Held;
+    use crate::signals::{Chirp, VerticalVibration};
+
+    fn paper_loop() -> (ClosedLoop, References, VerticalVibration<Chirp>) {
+        let motion = VerticalVibration { g: 9.81, signal: Chirp::paper(10.0) };
+        let refs = References { omega_az: 0.0, omega_el: 0.2 };
+        let cl = ClosedLoop::new(PlantParams::default(), ControllerParams::default(), 0.0, &refs, &motion.at(0.0).0);
+        (cl, refs, motion)
+    }
+
+    #[test]
+    fn one_advance_over_many_samples_equals_advances_per_sample_and_respects_the_budget() {
+        let (mut one, refs, motion) = paper_loop();
+        let mut many = one.clone();
+        one.advance(1.0, &refs, &motion).unwrap();
+        for k in 1..=200 {
+            many.advance(k as f64 * 0.005, &refs, &motion).unwrap();
+        }
+        assert_eq!(one.plant().state(), many.plant().state());
+        // A budget smaller than the work of the step stops it, at the time it reached.
+        let (mut tight, refs, motion) = paper_loop();
+        tight.set_max_steps_per_advance(50);
+        let (t, e) = tight.advance(1.0, &refs, &motion).unwrap_err();
+        assert!(matches!(e, SolverError::TooManySteps { .. }), "{e:?}");
+        assert!(t > 0.0 && t < 1.0 && tight.time() == t);
+        let s = tight.plant().solver_stats();
+        assert!(s.accepted + s.rejected <= 50);
+    }
+
+    #[test]
+    fn sample_instants_that_round_together_still_end() {
+        // Far from zero a 1000 s period is below the resolution of the time axis: the
+        // samples of a step collapse onto the same instants and must still end.
+        let params = ControllerParams { t_sample: 1000.0, ..Default::default() };
+        let carrier = CarrierState::at_rest(9.81);
+        let refs = References::default();
+        let mut cl = ClosedLoop::new(PlantParams::default(), params, 1e20, &refs, &carrier);
+        cl.advance(1e20 + 1e6, &refs, &Held(carrier)).unwrap();
+        assert!(cl.controller().samples() <= 1001);
+    }
 
     #[test]
     fn run_until_executes_exactly_the_samples_in_the_interval() {
