@@ -1,0 +1,178 @@
+"""Independent importers: DNV's libcosim (libcosimpy, built on FMI Library) and Ecos (ecospy, built
+on fmi4c) load and run every FMU, and agree with fmpy (FMU2Slave driven call by call).
+
+Each scenario is run three times with the same held inputs: set at t_k, doStep(t_k, h), outputs
+read at t_k + h. What differs between the masters is only their clock:
+- fmpy loop (Sim.run): t_k = k h, step h = 0.005 exactly as written;
+- libcosim: time is an integer number of nanoseconds; the FMU sees t_k = k 5e6 ns / 1e9 and the
+  step (t_k+1 - t_k) converted back to seconds, e.g. 0.004999999999999005 s;
+- Ecos: t += h accumulated in doubles (it reaches 10.000000000000163 s after 2000 steps).
+The FMUs start each step at their internal time and end at t + h and sample the controller on an
+integer clock, so these last-bit differences in the step length only move the plant's end time by
+~1e-15 s; the comparison tolerance is 1e-9.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fmu_helpers import PAPER_INPUTS, PAPER_PARAMS, first_mismatch, paper_a_B_z, report
+
+H = 0.005
+TOL = 1e-9
+
+
+# --------------------------------------------------------------------------- scenarios
+
+def _scenario(name: str):
+    """(parameters, inputs held per step as arrays, number of steps) for each FMU."""
+    if name == "GimbalClosedLoop":  # the paper's experiment, 10 s
+        n = 2000
+        t = np.arange(n) * H
+        inputs = {k: np.full(n, v) for k, v in PAPER_INPUTS.items()}
+        inputs["a_B_z"] = paper_a_B_z(t)
+        return dict(PAPER_PARAMS), inputs, n
+    if name == "GimbalPlant":  # open loop: a sine voltage on both axes under the chirp, 2 s
+        n = 400
+        t = np.arange(n) * H
+        inputs = {"u_el": 4.0 * np.sin(2 * np.pi * 1.5 * t), "u_az": 2.0 * np.cos(2 * np.pi * 0.7 * t),
+                  "a_B_z": paper_a_B_z(t), "w_B_z": 0.05 * np.sin(2 * np.pi * t)}
+        return {"omega_el_0": 0.2}, inputs, n
+    if name == "GimbalController":  # fed with synthetic sensor signals, 2 s
+        n = 400
+        t = np.arange(n) * H
+        inputs = {"omega_el": 0.2 + 0.05 * np.sin(2 * np.pi * 3 * t), "theta": 0.2 * t,
+                  "omega_az": 0.02 * np.sin(2 * np.pi * t), "psi": 0.01 * t,
+                  "a_B_z": paper_a_B_z(t), "omega_el_ref": np.full(n, 0.2)}
+        return {"el_K_p": 130.0, "el_K_i": 1600.0}, inputs, n
+    raise AssertionError(name)
+
+
+# --------------------------------------------------------------------------- masters
+
+def run_fmpy(info, new_sim, params, inputs, n, outputs):
+    sim = new_sim(info)
+    sim.init(params=params, inputs={k: v[0] for k, v in inputs.items()}, stop=n * H)
+    return sim.run(0.0, H, n, inputs, outputs)
+
+
+def _libcosim():
+    try:
+        from libcosimpy import CosimLogging
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimManipulator import CosimManipulator
+        from libcosimpy.CosimObserver import CosimObserver
+        from libcosimpy.CosimSlave import CosimLocalSlave
+    except Exception as exc:  # pinned in requirements.txt: a failure here is a broken venv
+        pytest.fail(f"libcosimpy does not import ({exc!r}): run `bash tests/run` to install the pinned venv")
+    CosimLogging.log_output_level(CosimLogging.CosimLogLevel.ERROR)
+    return CosimExecution, CosimLocalSlave, CosimManipulator, CosimObserver
+
+
+def libcosim_variables(execution, index: int) -> dict[str, int]:
+    return {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+
+
+def run_libcosim(path, params, inputs, n, outputs, instance="m"):
+    CosimExecution, CosimLocalSlave, CosimManipulator, CosimObserver = _libcosim()
+    ex = CosimExecution.from_step_size(step_size=round(H * 1e9))  # nanoseconds
+    index = ex.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name=instance))
+    vr = libcosim_variables(ex, index)
+    manipulator = CosimManipulator.create_override()
+    ex.add_manipulator(manipulator)
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer)
+    for name, value in params.items():
+        assert ex.real_initial_value(index, vr[name], float(value)), name
+    for name, col in inputs.items():
+        assert ex.real_initial_value(index, vr[name], float(col[0])), name
+    in_vrs = [vr[k] for k in inputs]
+    out_vrs = [vr[k] for k in outputs]
+    cols = [np.asarray(c, dtype=float) for c in inputs.values()]
+    res = np.empty((n + 1, len(outputs)))
+    for k in range(n):
+        # The override is applied at the start of the next step, before the FMU's doStep.
+        manipulator.slave_real_values(index, in_vrs, [float(c[k]) for c in cols])
+        assert ex.step(1), f"libcosim step {k} failed: {ex.status()}"
+        if k == 0:  # the last-value observer holds the outputs of the latest step only
+            res[0] = np.nan
+        res[k + 1] = observer.last_real_values(index, out_vrs)
+    return res
+
+
+def ecos_or_skip():
+    try:
+        import ecospy  # loads libecosc.so, which needs libtbb.so.12
+    except OSError as exc:
+        pytest.skip(f"ecospy's native library cannot be loaded ({exc}); on Debian: apt-get install -y libtbb12 "
+                    f"(tests/run does this when it runs as root)")
+    ecospy.EcosLib.set_log_level("warn")
+    return ecospy
+
+
+def run_ecos(path, params, inputs, n, outputs, instance="m"):
+    ecospy = ecos_or_skip()
+    structure = ecospy.EcosSimulationStructure()
+    structure.add_model(instance, str(path))
+    init = {f"{instance}::{k}": float(v) for k, v in params.items()}
+    init.update({f"{instance}::{k}": float(col[0]) for k, col in inputs.items()})
+    structure.add_parameter_set("init", init)
+    sim = ecospy.EcosSimulation(structure=structure, step_size=H)
+    try:
+        sim.init(parameter_set="init")
+        ids = [f"{instance}::{k}" for k in outputs]
+        res = np.empty((n + 1, len(outputs)))
+        res[0] = [sim.get_real(i) for i in ids]
+        for k in range(n):
+            for name, col in inputs.items():
+                sim.set_real(f"{instance}::{name}", float(col[k]))
+            sim.step(1)
+            res[k + 1] = [sim.get_real(i) for i in ids]
+        sim.terminate()
+    finally:
+        sim.free()
+    return res
+
+
+def _compare(importer, name, got, ref, outputs, skip_first=False):
+    rows = slice(1, None) if skip_first else slice(None)
+    got, ref = got[rows], ref[rows]
+    times = (np.arange(len(ref)) + (1 if skip_first else 0)) * H
+    worst = float(np.max(np.abs(got - ref)))
+    j = int(np.argmax(np.max(np.abs(got - ref), axis=0)))
+    report(f"{importer} vs fmpy, {name}: max |diff| = {worst:.1e} over {len(outputs)} outputs "
+           f"({len(ref)} steps of 5 ms; largest in {outputs[j]})")
+    assert worst <= TOL, f"{importer} differs from fmpy for {name}: " + first_mismatch(got, ref, outputs, times, TOL)
+    return worst
+
+
+def _assert_order_matters(info, new_sim, params, inputs, n, outputs, ref, got, importer):
+    """The agreement pins the input-setting order: the same run with every input applied one
+    step late (what a master that sets inputs after doStep would do) is far from both."""
+    late = {k: np.concatenate([v[:1], v[:-1]]) for k, v in inputs.items()}
+    shifted = run_fmpy(info, new_sim, params, late, n, outputs)
+    gap = float(np.nanmax(np.abs(shifted[1:] - ref[1:])))
+    assert gap > 1e3 * TOL, f"{info.name}: a one-step input delay changes only {gap:.1e}: the test cannot see the order"
+    assert float(np.nanmax(np.abs(shifted[1:] - got[1:]))) > 1e3 * TOL, f"{importer} applies inputs one step late"
+
+
+# --------------------------------------------------------------------------- tests
+
+def test_libcosim_runs_every_fmu_like_fmpy(fmu, new_sim):
+    params, inputs, n = _scenario(fmu.name)
+    outputs = fmu.real_outputs
+    ref = run_fmpy(fmu, new_sim, params, inputs, n, outputs)
+    got = run_libcosim(fmu.path, params, inputs, n, outputs)
+    _compare("libcosim", fmu.name, got, ref, outputs, skip_first=True)
+    assert np.ptp(ref, axis=0).max() > 1e-3, "the scenario moved nothing"
+    _assert_order_matters(fmu, new_sim, params, inputs, n, outputs, ref, got, "libcosim")
+
+
+def test_ecos_runs_every_fmu_like_fmpy(fmu, new_sim):
+    params, inputs, n = _scenario(fmu.name)
+    outputs = fmu.real_outputs
+    ref = run_fmpy(fmu, new_sim, params, inputs, n, outputs)
+    got = run_ecos(fmu.path, params, inputs, n, outputs)
+    _compare("Ecos", fmu.name, got, ref, outputs)
+    _assert_order_matters(fmu, new_sim, params, inputs, n, outputs, ref, got, "Ecos")
