@@ -12,6 +12,8 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
+mod ssp;
+
 use gimbal_fmu::variants::VARIANTS;
 use gimbal_fmu::VariantEntry;
 use zip::write::SimpleFileOptions;
@@ -188,10 +190,7 @@ fn write_fmu(
     platform: &Platform,
     library: &[u8],
 ) -> io::Result<()> {
-    let options = SimpleFileOptions::default()
-        .compression_method(CompressionMethod::Deflated)
-        .last_modified_time(DateTime::default())
-        .unix_permissions(0o644);
+    let options = zip_options();
     let id = entry.model_identifier;
     let (xml, html) = ((entry.model_description)(), (entry.documentation_html)());
     let files: [(String, &[u8]); 3] = [
@@ -208,6 +207,59 @@ fn write_fmu(
         zip.write_all(data)?;
     }
     zip.finish()?.sync_all()
+}
+
+/// Deflated, fixed timestamp and permissions: the same input gives the same archive bytes.
+fn zip_options() -> SimpleFileOptions {
+    SimpleFileOptions::default()
+        .compression_method(CompressionMethod::Deflated)
+        .last_modified_time(DateTime::default())
+        .unix_permissions(0o644)
+}
+
+/// `GimbalSystem.ssp`: SystemStructure.ssd, OspSystemStructure.xml, the two FMUs and their
+/// default parameter sets under resources/.
+fn write_ssp(path: &Path, components: &[ssp::Component], fmus: &[Vec<u8>]) -> io::Result<()> {
+    let mut files: Vec<(String, Vec<u8>)> = vec![
+        (
+            "SystemStructure.ssd".into(),
+            ssp::system_structure(components).into_bytes(),
+        ),
+        (
+            "OspSystemStructure.xml".into(),
+            ssp::osp_system_structure(components).into_bytes(),
+        ),
+    ];
+    for (c, fmu) in components.iter().zip(fmus) {
+        files.push((c.source(), fmu.clone()));
+        files.push((c.parameter_file(), ssp::parameter_values(c).into_bytes()));
+    }
+    let mut zip = ZipWriter::new(File::create(path)?);
+    for (name, data) in files {
+        zip.start_file(name, zip_options())?;
+        zip.write_all(&data)?;
+    }
+    zip.finish()?.sync_all()
+}
+
+/// Write `final_path` through a temporary file beside it, so a failure leaves nothing broken.
+fn write_atomically(
+    final_path: &Path,
+    write: impl FnOnce(&Path) -> io::Result<()>,
+) -> Result<(), String> {
+    let name = final_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let partial = final_path.with_file_name(format!(".{name}.partial"));
+    let written = write(&partial).and_then(|()| fs::rename(&partial, final_path));
+    written.map_err(|e| {
+        let _ = fs::remove_file(&partial);
+        format!(
+            "cannot write {}: {e}. Choose another folder with --out DIR",
+            final_path.display()
+        )
+    })
 }
 
 fn run(args: Args) -> Result<(), String> {
@@ -258,19 +310,11 @@ fn run(args: Args) -> Result<(), String> {
             out.display()
         )
     })?;
-    for entry in variants {
+    for entry in &variants {
         let path = out.join(format!("{}.fmu", entry.model_identifier));
-        // Write beside the target and rename, so a failure never leaves a broken FMU behind.
-        let partial = out.join(format!(".{}.fmu.partial", entry.model_identifier));
-        let written = write_fmu(&partial, entry, &platform, &library)
-            .and_then(|()| fs::rename(&partial, &path));
-        if let Err(e) = written {
-            let _ = fs::remove_file(&partial);
-            return Err(format!(
-                "cannot write {}: {e}. Choose another folder with --out DIR",
-                path.display()
-            ));
-        }
+        write_atomically(&path, |partial| {
+            write_fmu(partial, entry, &platform, &library)
+        })?;
         let size = fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
         println!(
             "{:<18} {}  {size} bytes  {} variables  GUID {}",
@@ -278,6 +322,29 @@ fn run(args: Args) -> Result<(), String> {
             path.display(),
             (entry.variable_count)(),
             (entry.guid)()
+        );
+    }
+    // The system needs both FMUs of the loop.
+    let find = |id: &str| variants.iter().copied().find(|e| e.model_identifier == id);
+    if let (Some(plant), Some(controller)) = (find("GimbalPlant"), find("GimbalController")) {
+        let components = [
+            ssp::Component::new("plant", plant),
+            ssp::Component::new("controller", controller),
+        ];
+        let fmus = components
+            .iter()
+            .map(|c| {
+                let p = out.join(format!("{}.fmu", c.entry.model_identifier));
+                fs::read(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let path = out.join(format!("{}.ssp", ssp::SYSTEM_NAME));
+        write_atomically(&path, |partial| write_ssp(partial, &components, &fmus))?;
+        let size = fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        println!(
+            "{:<18} {}  {size} bytes  plant + controller, connected by name",
+            ssp::SYSTEM_NAME,
+            path.display()
         );
     }
     Ok(())

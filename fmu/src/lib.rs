@@ -17,4 +17,4 @@ pub mod variant;
 pub mod variants;
 pub mod xml;
 
-pub use registry::{entry, VariantEntry};
+pub use registry::{entry, VariableSummary, VariantEntry};

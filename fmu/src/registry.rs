@@ -16,6 +16,9 @@ pub struct VariantEntry {
     pub model_description: fn() -> String,
     pub documentation_html: fn() -> String,
     pub variable_count: fn() -> usize,
+    /// Name, causality, type and start value of every variable, in table order (what an SSP
+    /// needs to declare connectors and a parameter set).
+    pub variables: fn() -> Vec<VariableSummary>,
     /// Every problem of the variable table (see [`crate::xml::validate`]).
     pub validate: fn() -> Result<(), Vec<String>>,
     pub(crate) instantiate: fn(Logger) -> Box<dyn Component>,
@@ -29,6 +32,7 @@ pub const fn entry<V: Variant>() -> VariantEntry {
         model_description: model_description::<V>,
         documentation_html: crate::xml::documentation_html::<V>,
         variable_count: variable_count::<V>,
+        variables: summaries::<V>,
         validate: crate::xml::validate::<V>,
         instantiate: instantiate::<V>,
     }
@@ -44,6 +48,25 @@ fn model_description<V: Variant>() -> String {
 
 fn variable_count<V: Variant>() -> usize {
     V::variables().len()
+}
+
+/// One variable as tools outside the layer see it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VariableSummary {
+    pub name: &'static str,
+    /// `"parameter"`, `"input"`, `"output"` or `"local"`.
+    pub causality: &'static str,
+    /// `"fixed"`, `"tunable"`, `"discrete"` or `"continuous"`.
+    pub variability: &'static str,
+    /// `"Real"`, `"Integer"` or `"Boolean"`.
+    pub type_name: &'static str,
+    pub unit: Option<&'static str>,
+    /// The start value as written in modelDescription.xml, where there is one.
+    pub start: Option<String>,
+}
+
+fn summaries<V: Variant>() -> Vec<VariableSummary> {
+    crate::xml::summaries::<V>()
 }
 
 fn instantiate<V: Variant>(log: Logger) -> Box<dyn Component> {
