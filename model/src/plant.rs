@@ -181,6 +181,53 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
     }
 }
 
+/// Partial derivatives of f with respect to the plant's inputs at one (t, x): what a Model
+/// Exchange importer needs beside df/dx for directional derivatives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputJacobian {
+    /// Columns: u_az, u_el.
+    pub du: SMatrix<f64, N_STATES, 2>,
+    /// Columns: a_B x, y, z.
+    pub da_b: SMatrix<f64, N_STATES, 3>,
+    /// Columns: w_B x, y, z.
+    pub dw_b: SMatrix<f64, N_STATES, 3>,
+}
+
+impl<M: CarrierMotion> PlantOde<'_, M> {
+    /// df/du, df/da_B, df/dw_B at (t, x); df/dt of [`OdeSystem::jacobian`] is
+    /// `da_b * rate.a_b + dw_b * rate.w_b`.
+    pub fn input_jacobian(&self, t: f64, x: &State) -> InputJacobian {
+        let p = self.params;
+        let (carrier, _) = self.motion.at(t);
+        let pose = Pose::new(x[PSI], x[THETA]);
+        let jr = joint_rates(x, &pose, &carrier.w_b);
+        let tb = p.unbalance.torques_at(&pose, &carrier.a_b);
+        let f_az = p.az.friction.evaluate(jr.v_az, x[Z_AZ]);
+        let f_el = p.el.friction.evaluate(jr.v_el, x[Z_EL]);
+        let mut du = SMatrix::<f64, N_STATES, 2>::zeros();
+        du[(I_AZ, 0)] = 1.0 / p.az.l;
+        du[(I_EL, 1)] = 1.0 / p.el.l;
+        let mut da_b = SMatrix::<f64, N_STATES, 3>::zeros();
+        let mut dw_b = SMatrix::<f64, N_STATES, 3>::zeros();
+        for k in 0..3 {
+            da_b[(OMEGA_AZ, k)] = tb.d_a_az[k] / p.az.j;
+            da_b[(OMEGA_EL, k)] = tb.d_a_el[k] / p.el.j;
+        }
+        // w_B enters through the joint rates: v_az = Omega_az - w_Bz, v_el = Omega_el + s w_x - c w_y.
+        let dv_az = RowVector3::new(0.0, 0.0, -1.0);
+        let axes = [(PSI, OMEGA_AZ, I_AZ, Z_AZ, &p.az, &f_az, dv_az), (THETA, OMEGA_EL, I_EL, Z_EL, &p.el, &f_el, jr.dv_el_dw)];
+        for (angle, omega, current, z, a, f, dv) in axes {
+            for k in 0..3 {
+                dw_b[(angle, k)] = dv[k];
+                dw_b[(omega, k)] = -f.dtorque_dv * dv[k] / a.j;
+                dw_b[(current, k)] = -a.k_e / a.l * dv[k];
+                dw_b[(z, k)] = f.dz_dot_dv * dv[k];
+            }
+        }
+        InputJacobian { du, da_b, dw_b }
+    }
+}
+
 /// Default relative tolerance of the plant integrator.
 pub const DEFAULT_RTOL: f64 = 1e-6;
 
@@ -258,6 +305,32 @@ impl Plant {
 
     pub fn state(&self) -> &State {
         &self.state
+    }
+
+    /// Replaces time and state (a Model Exchange importer integrates the plant itself). The
+    /// next [`Plant::advance`] restarts the integrator's memory, as after a voltage jump.
+    pub fn set_state(&mut self, t: f64, x: State) {
+        self.time = t;
+        self.state = x;
+        self.last_u = None;
+    }
+
+    /// Sets only the time (Model Exchange: `fmi2SetTime`).
+    pub fn set_time(&mut self, t: f64) {
+        self.time = t;
+    }
+
+    /// dx/dt at the current time and state, voltages `u` and carrier `carrier` held.
+    pub fn derivatives(&self, u: Voltages, carrier: &CarrierState) -> State {
+        let motion = crate::carrier::Held(*carrier);
+        PlantOde { params: &self.params, u, motion: &motion }.rhs(self.time, &self.state)
+    }
+
+    /// (df/dx, df/d inputs) at the current time and state.
+    pub fn jacobians(&self, u: Voltages, carrier: &CarrierState) -> (SMatrix<f64, N_STATES, N_STATES>, InputJacobian) {
+        let motion = crate::carrier::Held(*carrier);
+        let ode = PlantOde { params: &self.params, u, motion: &motion };
+        (ode.jacobian(self.time, &self.state).0, ode.input_jacobian(self.time, &self.state))
     }
 
     /// Integrator step counters.
@@ -378,6 +451,67 @@ mod tests {
         for r in 0..N_STATES {
             assert!((fd_t[r] - dfdt[r]).abs() < 1e-5 * fd_t[r].abs().max(1.0), "df/dt[{r}]");
         }
+    }
+
+    #[test]
+    fn input_jacobian_matches_central_differences() {
+        let params = PlantParams {
+            unbalance: UnbalanceParams {
+                m_e: 3.0,
+                r_e: Vector3::new(1e-3, 5e-4, 2e-3),
+                m_a: 5.0,
+                r_a: Vector3::new(2e-3, -1e-3, 0.0),
+            },
+            ..Default::default()
+        };
+        let carrier = CarrierState { a_b: Vector3::new(1.0, -2.0, 11.0), w_b: Vector3::new(0.05, -0.03, 0.02) };
+        let u = Voltages { az: 1.0, el: -2.0 };
+        let x = State::from([0.3, 0.21, 0.05, 4e-5, -0.4, -0.15, -0.02, -6e-5]);
+        let f = |u: Voltages, c: CarrierState| {
+            let m = Held(c);
+            PlantOde { params: &params, u, motion: &m }.rhs(0.0, &x)
+        };
+        let m = Held(carrier);
+        let jac = PlantOde { params: &params, u, motion: &m }.input_jacobian(0.0, &x);
+        let check = |name: &str, fd: State, an: State| {
+            for r in 0..N_STATES {
+                let scale = fd[r].abs().max(an[r].abs()).max(1.0);
+                assert!((fd[r] - an[r]).abs() < 1e-6 * scale, "{name} row {r}: fd {} vs {}", fd[r], an[r]);
+            }
+        };
+        let h = 1e-6;
+        for k in 0..2 {
+            let (mut up, mut um) = (u, u);
+            if k == 0 {
+                up.az += h;
+                um.az -= h;
+            } else {
+                up.el += h;
+                um.el -= h;
+            }
+            check("du", (f(up, carrier) - f(um, carrier)) / (2.0 * h), jac.du.column(k).into());
+        }
+        for k in 0..3 {
+            let (mut cp, mut cm) = (carrier, carrier);
+            cp.a_b[k] += h;
+            cm.a_b[k] -= h;
+            check("da_b", (f(u, cp) - f(u, cm)) / (2.0 * h), jac.da_b.column(k).into());
+            // w_B moves the joint rate, which the bristle dynamics see at ~omega_s: smaller steps.
+            let hw = 1e-9;
+            let (mut cp, mut cm) = (carrier, carrier);
+            cp.w_b[k] += hw;
+            cm.w_b[k] -= hw;
+            check("dw_b", (f(u, cp) - f(u, cm)) / (2.0 * hw), jac.dw_b.column(k).into());
+        }
+        // Consistent with df/dt of the Rosenbrock Jacobian.
+        let motion = Linear {
+            value: carrier,
+            rate: CarrierState { a_b: Vector3::new(3.0, 1.0, -40.0), w_b: Vector3::new(0.2, 0.1, -0.3) },
+        };
+        let ode = PlantOde { params: &params, u, motion: &motion };
+        let (_, dfdt) = ode.jacobian(0.0, &x);
+        let via_inputs = jac.da_b * motion.rate.a_b + jac.dw_b * motion.rate.w_b;
+        assert!((dfdt - via_inputs).abs().max() < 1e-9 * dfdt.abs().max().max(1.0));
     }
 
     #[test]
