@@ -47,17 +47,33 @@ def test_binary_at_standard_path(fmu):
         f"a 'lib'-prefixed binary is in the FMU: {names}"
 
 
-def test_exports_exactly_the_34_cs_functions(fmu):
+# The ten functions only Model Exchange has (FMI 2.0 fmi2FunctionTypes.h).
+FMI2_ME_ONLY = [
+    "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode", "fmi2CompletedIntegratorStep",
+    "fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetDerivatives", "fmi2GetEventIndicators",
+    "fmi2GetContinuousStates", "fmi2GetNominalsOfContinuousStates",
+]
+
+
+def test_exports_exactly_the_fmi2_functions(fmu):
+    """One library serves all three FMUs and GimbalPlant declares Model Exchange, so the library
+    exports the 34 CS functions plus the 10 ME-only ones (44) in every FMU: the checklist's "every
+    function the declared interface types need" for the plant, nothing beyond the FMI 2.0 API for
+    any. The CS-only FMUs refuse fmuType fmi2ModelExchange at instantiation (test_me.py)."""
     proc = subprocess.run(["nm", "-D", "--defined-only", str(fmu.binary)], capture_output=True, text=True, check=True)
     exported = set()
     for line in proc.stdout.splitlines():
         parts = line.split()
         if len(parts) >= 3 and parts[1] in "TtWwDdBbRrVvi":
             exported.add(parts[2].split("@")[0])
-    missing = sorted(set(FMI2_CS_FUNCTIONS) - exported)
-    extra = sorted(exported - set(FMI2_CS_FUNCTIONS))
+    expected = set(FMI2_CS_FUNCTIONS) | set(FMI2_ME_ONLY)
+    assert len(expected) == 44
+    missing = sorted(expected - exported)
+    extra = sorted(exported - expected)
     assert not missing, f"{fmu.binary.name} does not export {missing}"
-    assert not extra, f"{fmu.binary.name} exports symbols beyond the FMI 2.0 CS API: {extra[:30]}"
+    assert not extra, f"{fmu.binary.name} exports symbols beyond the FMI 2.0 CS + ME API: {extra[:30]}"
+    has_me = fmu.md.modelExchange is not None
+    assert has_me == (fmu.name == "GimbalPlant"), f"{fmu.name}: ModelExchange declared = {has_me}"
 
 
 def test_needed_libraries_are_only_the_c_runtime(fmu):

@@ -1,5 +1,7 @@
-//! The C ABI: the types of `fmi2TypesPlatform.h`/`fmi2FunctionTypes.h` and the 34 exported
-//! FMI 2.0 Co-Simulation functions.
+//! The C ABI: the types of `fmi2TypesPlatform.h`/`fmi2FunctionTypes.h` and the 44 exported
+//! FMI 2.0 functions: the 34 of Co-Simulation and the 10 that only Model Exchange has. One
+//! library serves every variant, so it exports the union; a Co-Simulation-only variant refuses
+//! fmuType fmi2ModelExchange at instantiation, and its instances refuse the ME functions.
 //!
 //! Every function is a thin boundary: check the instance pointer, turn raw pointers into
 //! slices (NULL with length 0 is fine), catch panics, and forward to a safe method of
@@ -11,7 +13,7 @@ use std::ffi::{c_char, c_int, c_uint, c_void, CStr};
 use std::panic::{self, AssertUnwindSafe};
 use std::ptr;
 
-use crate::instance::{Component, Func};
+use crate::instance::{Component, Func, Kind};
 use crate::logging::{Category, Logger};
 use crate::registry;
 
@@ -32,6 +34,7 @@ pub type Fmi2Type = c_int;
 /// `fmi2StatusKind` (received as an int).
 pub type Fmi2StatusKind = c_int;
 
+pub const FMI2_MODEL_EXCHANGE: Fmi2Type = 0;
 pub const FMI2_CO_SIMULATION: Fmi2Type = 1;
 pub const STATUS_KIND_DO_STEP: Fmi2StatusKind = 0;
 pub const STATUS_KIND_PENDING: Fmi2StatusKind = 1;
@@ -173,8 +176,8 @@ pub extern "C" fn fmi2Instantiate(
             log(name.as_deref().unwrap_or("gimbal-fmu")).error(&format!("fmi2Instantiate: {message}"));
             ptr::null_mut()
         };
-        if fmu_type != FMI2_CO_SIMULATION {
-            return refuse(format!("fmuType {fmu_type} requested; this FMU supports only fmi2CoSimulation (1)"));
+        if fmu_type != FMI2_CO_SIMULATION && fmu_type != FMI2_MODEL_EXCHANGE {
+            return refuse(format!("fmuType {fmu_type} requested; FMI 2.0 knows fmi2ModelExchange (0) and fmi2CoSimulation (1)"));
         }
         let guid = guid.map(|g| g.to_string_lossy().into_owned()).unwrap_or_default();
         let Some(entry) = registry::find(&guid) else {
@@ -184,8 +187,19 @@ pub extern "C" fn fmi2Instantiate(
                 if known.is_empty() { "nothing".to_owned() } else { known.join(", ") }
             ));
         };
+        let kind = if fmu_type == FMI2_MODEL_EXCHANGE {
+            if !(entry.model_exchange)() {
+                return refuse(format!(
+                    "fmuType fmi2ModelExchange (0) requested; {} supports only fmi2CoSimulation (1)",
+                    entry.model_identifier
+                ));
+            }
+            Kind::ModelExchange
+        } else {
+            Kind::CoSimulation
+        };
         let name = name.as_deref().unwrap_or(entry.model_identifier);
-        let comp = (entry.instantiate)(log(name));
+        let comp = (entry.instantiate)(log(name), kind);
         comp.logger().log(Category::Events, || {
             format!("fmi2Instantiate: {} instance '{name}', resources {resources:?}", entry.model_identifier)
         });
@@ -593,16 +607,29 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
 #[no_mangle]
 pub extern "C" fn fmi2GetDirectionalDerivative(
     c: Fmi2Component,
-    _v_unknown_ref: *const Fmi2ValueReference,
-    _n_unknown: usize,
-    _v_known_ref: *const Fmi2ValueReference,
-    _n_known: usize,
-    _dv_known: *const Fmi2Real,
-    _dv_unknown: *mut Fmi2Real,
+    v_unknown_ref: *const Fmi2ValueReference,
+    n_unknown: usize,
+    v_known_ref: *const Fmi2ValueReference,
+    n_known: usize,
+    dv_known: *const Fmi2Real,
+    dv_unknown: *mut Fmi2Real,
 ) -> Fmi2Status {
     let func = Func::GetDirectionalDerivative;
-    call(c, func, String::new, |comp| {
-        comp.unsupported(func, "providesDirectionalDerivative=\"false\"")
+    let args = || format!("nUnknown={n_unknown}, nKnown={n_known}");
+    call(c, func, args, |comp| {
+        // SAFETY: FMI: the arrays hold n_unknown, n_known, n_known and n_unknown elements.
+        let arrays = unsafe {
+            (
+                slice(v_unknown_ref, n_unknown),
+                slice(v_known_ref, n_known),
+                slice(dv_known, n_known),
+                slice_mut(dv_unknown, n_unknown),
+            )
+        };
+        match arrays {
+            (Some(u), Some(k), Some(dk), Some(du)) => comp.get_directional_derivative(u, k, dk, du),
+            _ => comp.fail(func, "an array argument is NULL"),
+        }
     })
 }
 
@@ -743,4 +770,163 @@ pub extern "C" fn fmi2GetStringStatus(
     status_of(c, Func::GetStringStatus, kind, value, |comp| {
         Err(comp.no_status(Func::GetStringStatus, kind))
     })
+}
+
+// ---- The ten functions only Model Exchange has.
+
+/// `fmi2EventInfo`.
+#[repr(C)]
+pub struct Fmi2EventInfo {
+    pub new_discrete_states_needed: Fmi2Boolean,
+    pub terminate_simulation: Fmi2Boolean,
+    pub nominals_of_continuous_states_changed: Fmi2Boolean,
+    pub values_of_continuous_states_changed: Fmi2Boolean,
+    pub next_event_time_defined: Fmi2Boolean,
+    pub next_event_time: Fmi2Real,
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2EnterEventMode(c: Fmi2Component) -> Fmi2Status {
+    let func = Func::EnterEventMode;
+    call(c, func, String::new, |comp| comp.model_exchange_mode(func))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2NewDiscreteStates(
+    c: Fmi2Component,
+    event_info: *mut Fmi2EventInfo,
+) -> Fmi2Status {
+    let func = Func::NewDiscreteStates;
+    call(c, func, String::new, |comp| {
+        // SAFETY: FMI: `event_info` points to the importer's fmi2EventInfo.
+        let Some(info) = (unsafe { event_info.as_mut() }) else {
+            return null_argument(comp, func, "fmi2EventInfo");
+        };
+        let status = comp.model_exchange_mode(func);
+        if status == Fmi2Status::OK {
+            // No discrete states, no time events: the event iteration ends at once.
+            *info = Fmi2EventInfo {
+                new_discrete_states_needed: 0,
+                terminate_simulation: 0,
+                nominals_of_continuous_states_changed: 0,
+                values_of_continuous_states_changed: 0,
+                next_event_time_defined: 0,
+                next_event_time: 0.0,
+            };
+        }
+        status
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2EnterContinuousTimeMode(c: Fmi2Component) -> Fmi2Status {
+    let func = Func::EnterContinuousTimeMode;
+    call(c, func, String::new, |comp| comp.model_exchange_mode(func))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2CompletedIntegratorStep(
+    c: Fmi2Component,
+    _no_set_fmu_state_prior_to_current_point: Fmi2Boolean,
+    enter_event_mode: *mut Fmi2Boolean,
+    terminate_simulation: *mut Fmi2Boolean,
+) -> Fmi2Status {
+    let func = Func::CompletedIntegratorStep;
+    call(c, func, String::new, |comp| {
+        // SAFETY: FMI: both point to the importer's fmi2Boolean variables.
+        let (Some(enter), Some(terminate)) = (unsafe { enter_event_mode.as_mut() }, unsafe {
+            terminate_simulation.as_mut()
+        }) else {
+            return null_argument(comp, func, "enterEventMode or terminateSimulation");
+        };
+        let status = comp.model_exchange_mode(func);
+        if status == Fmi2Status::OK {
+            *enter = 0;
+            *terminate = 0;
+        }
+        status
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetTime(c: Fmi2Component, time: Fmi2Real) -> Fmi2Status {
+    call(
+        c,
+        Func::SetTime,
+        || format!("time={time}"),
+        |comp| comp.set_time(time),
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetContinuousStates(
+    c: Fmi2Component,
+    x: *const Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    let func = Func::SetContinuousStates;
+    call(
+        c,
+        func,
+        || format!("nx={nx}"),
+        |comp| {
+            // SAFETY: FMI: `x` holds `nx` values.
+            match unsafe { slice(x, nx) } {
+                Some(x) => comp.set_continuous_states(x),
+                None => null_argument(comp, func, "x"),
+            }
+        },
+    )
+}
+
+/// The boundary of the four functions that fill a vector of `n` reals.
+fn vector(c: Fmi2Component, func: Func, out: *mut Fmi2Real, n: usize) -> Fmi2Status {
+    call(
+        c,
+        func,
+        || format!("n={n}"),
+        |comp| {
+            // SAFETY: FMI: `out` has room for `n` values.
+            match unsafe { slice_mut(out, n) } {
+                Some(out) => comp.get_vector(func, out),
+                None => null_argument(comp, func, "the output array"),
+            }
+        },
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetDerivatives(
+    c: Fmi2Component,
+    derivatives: *mut Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    vector(c, Func::GetDerivatives, derivatives, nx)
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetEventIndicators(
+    c: Fmi2Component,
+    event_indicators: *mut Fmi2Real,
+    ni: usize,
+) -> Fmi2Status {
+    vector(c, Func::GetEventIndicators, event_indicators, ni)
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetContinuousStates(
+    c: Fmi2Component,
+    x: *mut Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    vector(c, Func::GetContinuousStates, x, nx)
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetNominalsOfContinuousStates(
+    c: Fmi2Component,
+    x_nominal: *mut Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    vector(c, Func::GetNominalsOfContinuousStates, x_nominal, nx)
 }

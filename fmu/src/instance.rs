@@ -1,5 +1,6 @@
-//! `Instance<V>`: the FMI 2.0 Co-Simulation state machine and the safe methods behind every
-//! exported `fmi2*` function, generic over the variant.
+//! `Instance<V>`: the FMI 2.0 state machines (Co-Simulation and, for variants with continuous
+//! states, Model Exchange) and the safe methods behind every exported `fmi2*` function,
+//! generic over the variant.
 
 use std::any::Any;
 use std::ffi::CStr;
@@ -15,8 +16,8 @@ use crate::registry::{self, Info};
 use crate::variant::{Accessor, Causality, StepError, Variability, Variable, Variant};
 use crate::xml::fmt_real;
 
-/// The states of the FMI 2.0 Co-Simulation state machine (spec section 4.2.4) this layer can
-/// reach. `fmi2DoStep` completes before it returns, so stepInProgress and stepCanceled never
+/// The states of the FMI 2.0 Co-Simulation (spec section 4.2.4) and Model Exchange (3.2.3)
+/// state machines this layer can reach. `fmi2DoStep` completes before it returns, so stepInProgress and stepCanceled never
 /// occur; no instance can corrupt another, so a failure never warrants fmiFatal's "all
 /// instances are lost".
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -25,6 +26,10 @@ pub enum State {
     InitializationMode,
     StepComplete,
     StepFailed,
+    /// Model Exchange only.
+    EventMode,
+    /// Model Exchange only.
+    ContinuousTimeMode,
     Terminated,
     Error,
 }
@@ -62,6 +67,16 @@ pub enum Func {
     GetIntegerStatus,
     GetBooleanStatus,
     GetStringStatus,
+    EnterEventMode,
+    NewDiscreteStates,
+    EnterContinuousTimeMode,
+    CompletedIntegratorStep,
+    SetTime,
+    SetContinuousStates,
+    GetDerivatives,
+    GetEventIndicators,
+    GetContinuousStates,
+    GetNominalsOfContinuousStates,
 }
 
 impl Func {
@@ -99,6 +114,24 @@ impl Func {
             GetIntegerStatus,
             GetBooleanStatus,
             GetStringStatus,
+        ]
+    };
+
+    /// The ten functions only Model Exchange has.
+    #[cfg(test)]
+    pub const MODEL_EXCHANGE: [Func; 10] = {
+        use Func::*;
+        [
+            EnterEventMode,
+            NewDiscreteStates,
+            EnterContinuousTimeMode,
+            CompletedIntegratorStep,
+            SetTime,
+            SetContinuousStates,
+            GetDerivatives,
+            GetEventIndicators,
+            GetContinuousStates,
+            GetNominalsOfContinuousStates,
         ]
     };
 
@@ -147,8 +180,95 @@ impl Func {
             GetStatus | GetRealStatus | GetIntegerStatus | GetBooleanStatus | GetStringStatus => {
                 &[StepComplete, StepFailed, Terminated]
             }
+            EnterEventMode
+            | NewDiscreteStates
+            | EnterContinuousTimeMode
+            | CompletedIntegratorStep
+            | SetTime
+            | SetContinuousStates
+            | GetDerivatives
+            | GetEventIndicators
+            | GetContinuousStates
+            | GetNominalsOfContinuousStates => &[],
         }
     }
+
+    /// THE Model Exchange state table (FMI 2.0.4, 3.2.3). There are no events: Event Mode is
+    /// passed through after initialization and whenever the importer asks for it.
+    pub fn allowed_in_model_exchange(self) -> &'static [State] {
+        use Func::*;
+        use State::*;
+        const EVERY: &[State] = &[
+            Instantiated,
+            InitializationMode,
+            EventMode,
+            ContinuousTimeMode,
+            Terminated,
+            Error,
+        ];
+        const READ: &[State] = &[
+            InitializationMode,
+            EventMode,
+            ContinuousTimeMode,
+            Terminated,
+            Error,
+        ];
+        const WRITE: &[State] = &[
+            Instantiated,
+            InitializationMode,
+            EventMode,
+            ContinuousTimeMode,
+        ];
+        match self {
+            SetDebugLogging
+            | Reset
+            | GetFMUstate
+            | SetFMUstate
+            | FreeFMUstate
+            | SerializedFMUstateSize
+            | SerializeFMUstate
+            | DeSerializeFMUstate => EVERY,
+            SetupExperiment | EnterInitializationMode => &[Instantiated],
+            ExitInitializationMode => &[InitializationMode],
+            Terminate => &[EventMode, ContinuousTimeMode],
+            GetReal
+            | GetInteger
+            | GetBoolean
+            | GetString
+            | GetDirectionalDerivative
+            | GetDerivatives
+            | GetEventIndicators
+            | GetContinuousStates => READ,
+            GetNominalsOfContinuousStates => &[
+                Instantiated,
+                EventMode,
+                ContinuousTimeMode,
+                Terminated,
+                Error,
+            ],
+            SetReal | SetInteger | SetBoolean | SetString => WRITE,
+            EnterEventMode => &[EventMode, ContinuousTimeMode],
+            NewDiscreteStates | EnterContinuousTimeMode => &[EventMode],
+            SetTime => &[EventMode, ContinuousTimeMode],
+            CompletedIntegratorStep | SetContinuousStates => &[ContinuousTimeMode],
+            SetRealInputDerivatives
+            | GetRealOutputDerivatives
+            | DoStep
+            | CancelStep
+            | GetStatus
+            | GetRealStatus
+            | GetIntegerStatus
+            | GetBooleanStatus
+            | GetStringStatus => &[],
+        }
+    }
+}
+
+/// Which interface an instance was instantiated for (`fmuType` of fmi2Instantiate).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    CoSimulation,
+    ModelExchange,
 }
 
 /// Tolerance for comparing communication points: 1 ns, or 1e-10 relative beyond 10 s.
@@ -318,22 +438,47 @@ pub trait Component {
     fn free_state(&mut self) -> Fmi2Status;
     fn serialize_state(&mut self, func: Func, state: &dyn Any) -> Result<Vec<u8>, Fmi2Status>;
     fn deserialize_state(&mut self, bytes: &[u8]) -> Result<Box<dyn Any>, Fmi2Status>;
+    /// `fmi2EnterEventMode`, `fmi2EnterContinuousTimeMode`, `fmi2NewDiscreteStates` and
+    /// `fmi2CompletedIntegratorStep`: mode changes of Model Exchange (there are no events).
+    fn model_exchange_mode(&mut self, func: Func) -> Fmi2Status;
+    fn set_time(&mut self, t: f64) -> Fmi2Status;
+    fn set_continuous_states(&mut self, x: &[f64]) -> Fmi2Status;
+    /// `fmi2GetDerivatives`, `fmi2GetContinuousStates`, `fmi2GetNominalsOfContinuousStates`,
+    /// `fmi2GetEventIndicators`: a vector of the given length.
+    fn get_vector(&mut self, func: Func, out: &mut [f64]) -> Fmi2Status;
+    fn get_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> Fmi2Status;
 }
 
 /// One FMU instance of variant `V`.
 pub struct Instance<V: Variant> {
     info: &'static Info<V>,
     log: Logger,
+    kind: Kind,
     d: Dynamic<V>,
 }
 
 impl<V: Variant> Instance<V> {
-    pub fn new(log: Logger) -> Self {
+    pub fn new(log: Logger, kind: Kind) -> Self {
         Instance {
             info: registry::info::<V>(),
             log,
+            kind,
             d: Dynamic::fresh(),
         }
+    }
+
+    /// Between steps (CS) or after initialization (ME): fixed parameters are frozen.
+    fn running(&self) -> bool {
+        matches!(
+            self.d.state,
+            State::StepComplete | State::EventMode | State::ContinuousTimeMode
+        )
     }
 
     #[cfg(test)]
@@ -347,9 +492,25 @@ impl<V: Variant> Instance<V> {
     }
 
     fn check_state(&self, func: Func) -> Result<(), Fmi2Status> {
-        let allowed = func.allowed_in();
+        let allowed = match self.kind {
+            Kind::CoSimulation => func.allowed_in(),
+            Kind::ModelExchange => func.allowed_in_model_exchange(),
+        };
         if allowed.contains(&self.d.state) {
             return Ok(());
+        }
+        if allowed.is_empty() {
+            let other = match self.kind {
+                Kind::CoSimulation => "Model Exchange",
+                Kind::ModelExchange => "Co-Simulation",
+            };
+            return Err(self.fail(
+                func,
+                &format!(
+                    "a {other} function, not available: this instance was instantiated as {:?}",
+                    self.kind
+                ),
+            ));
         }
         let names: Vec<String> = allowed.iter().map(|s| format!("{s:?}")).collect();
         let allowed = if names.is_empty() {
@@ -429,10 +590,15 @@ impl<V: Variant> Instance<V> {
         }
         if var.causality == Causality::Parameter
             && var.variability == Variability::Fixed
-            && self.d.state == State::StepComplete
+            && self.running()
         {
             return Err(format!(
                 "'{name}' is a fixed parameter: it can be set only before fmi2ExitInitializationMode"
+            ));
+        }
+        if var.causality == Causality::Parameter && self.d.state == State::ContinuousTimeMode {
+            return Err(format!(
+                "'{name}' is a tunable parameter: in Model Exchange it changes only in Event Mode"
             ));
         }
         let (_, set) = T::access(&var.access).expect("type checked by lookup");
@@ -462,8 +628,8 @@ impl<V: Variant> Instance<V> {
         for (&vr, &value) in vrs.iter().zip(values) {
             match self.settable(vr, T::from_c(value)) {
                 Ok((var, _)) => {
-                    tunable_between_steps |= var.causality == Causality::Parameter
-                        && self.d.state == State::StepComplete;
+                    tunable_between_steps |=
+                        var.causality == Causality::Parameter && self.running();
                 }
                 Err(message) => return self.fail(T::SET, &message),
             }
@@ -568,7 +734,10 @@ impl<V: Variant> Component for Instance<V> {
         }
         match self.d.model.exit_initialization() {
             Ok(()) => {
-                self.d.state = State::StepComplete;
+                self.d.state = match self.kind {
+                    Kind::CoSimulation => State::StepComplete,
+                    Kind::ModelExchange => State::EventMode,
+                };
                 self.d.time = self.d.start_time;
                 self.d.outputs_stale = false;
                 self.event(|| format!("initialized at t = {}", self.d.time));
@@ -809,5 +978,111 @@ impl<V: Variant> Component for Instance<V> {
         let state: Dynamic<V> = crate::state::decode(&self.info.guid, bytes)
             .map_err(|message| self.fail(func, &message))?;
         Ok(Box::new(state))
+    }
+
+    fn model_exchange_mode(&mut self, func: Func) -> Fmi2Status {
+        if let Err(status) = self.check_state(func) {
+            return status;
+        }
+        match func {
+            Func::EnterEventMode => self.d.state = State::EventMode,
+            Func::EnterContinuousTimeMode => self.d.state = State::ContinuousTimeMode,
+            Func::NewDiscreteStates | Func::CompletedIntegratorStep => {}
+            _ => return self.fail(func, "not a mode change"),
+        }
+        Fmi2Status::OK
+    }
+
+    fn set_time(&mut self, t: f64) -> Fmi2Status {
+        if let Err(status) = self.check_state(Func::SetTime) {
+            return status;
+        }
+        if !t.is_finite() {
+            return self.fail(Func::SetTime, &format!("time {t} is not finite"));
+        }
+        self.d.time = t;
+        self.d.model.set_time(t);
+        self.d.outputs_stale = true;
+        Fmi2Status::OK
+    }
+
+    fn set_continuous_states(&mut self, x: &[f64]) -> Fmi2Status {
+        let func = Func::SetContinuousStates;
+        if let Err(status) = self.check_state(func) {
+            return status;
+        }
+        if let Err(message) = self.check_length(x.len()) {
+            return self.fail(func, &message);
+        }
+        if let Some(bad) = x.iter().find(|v| !v.is_finite()) {
+            return self.fail(func, &format!("state value {bad} is not finite"));
+        }
+        self.d.model.set_states(x);
+        self.d.outputs_stale = true;
+        Fmi2Status::OK
+    }
+
+    fn get_vector(&mut self, func: Func, out: &mut [f64]) -> Fmi2Status {
+        if let Err(status) = self.check_state(func) {
+            return status;
+        }
+        if func == Func::GetEventIndicators {
+            return if out.is_empty() {
+                Fmi2Status::OK
+            } else {
+                self.fail(func, &format!("{} event indicators requested; this FMU has none (numberOfEventIndicators=0)", out.len()))
+            };
+        }
+        if let Err(message) = self.check_length(out.len()) {
+            return self.fail(func, &message);
+        }
+        match func {
+            Func::GetDerivatives => self.d.model.get_derivatives(out),
+            Func::GetContinuousStates => self.d.model.get_states(out),
+            Func::GetNominalsOfContinuousStates => self.d.model.nominals(out),
+            _ => return self.fail(func, "not a state vector"),
+        }
+        Fmi2Status::OK
+    }
+
+    fn get_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> Fmi2Status {
+        let func = Func::GetDirectionalDerivative;
+        if self.kind == Kind::CoSimulation {
+            return self.unsupported(
+                func,
+                "providesDirectionalDerivative=\"false\" for Co-Simulation",
+            );
+        }
+        if let Err(status) = self.check_state(func) {
+            return status;
+        }
+        match self
+            .d
+            .model
+            .directional_derivative(unknowns, knowns, dv_known, dv_unknown)
+        {
+            Ok(()) => Fmi2Status::OK,
+            Err(message) => self.fail(func, &message),
+        }
+    }
+}
+
+impl<V: Variant> Instance<V> {
+    /// A state vector of `n` elements is what the variant has.
+    fn check_length(&self, n: usize) -> Result<(), String> {
+        let want = V::continuous_states().len();
+        if n == want {
+            Ok(())
+        } else {
+            Err(format!(
+                "nx = {n}, but this FMU has {want} continuous states"
+            ))
+        }
     }
 }

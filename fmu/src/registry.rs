@@ -4,7 +4,7 @@ use std::any::{Any, TypeId};
 use std::collections::HashMap;
 use std::sync::{LazyLock, Mutex, PoisonError};
 
-use crate::instance::{Component, Instance};
+use crate::instance::{Component, Instance, Kind};
 use crate::logging::Logger;
 use crate::variant::{Variable, Variant};
 
@@ -21,7 +21,9 @@ pub struct VariantEntry {
     pub variables: fn() -> Vec<VariableSummary>,
     /// Every problem of the variable table (see [`crate::xml::validate`]).
     pub validate: fn() -> Result<(), Vec<String>>,
-    pub(crate) instantiate: fn(Logger) -> Box<dyn Component>,
+    /// Whether the variant has continuous states, so the FMU declares Model Exchange too.
+    pub model_exchange: fn() -> bool,
+    pub(crate) instantiate: fn(Logger, Kind) -> Box<dyn Component>,
 }
 
 /// The registry entry of variant `V`.
@@ -34,6 +36,7 @@ pub const fn entry<V: Variant>() -> VariantEntry {
         variable_count: variable_count::<V>,
         variables: summaries::<V>,
         validate: crate::xml::validate::<V>,
+        model_exchange: model_exchange::<V>,
         instantiate: instantiate::<V>,
     }
 }
@@ -69,8 +72,12 @@ fn summaries<V: Variant>() -> Vec<VariableSummary> {
     crate::xml::summaries::<V>()
 }
 
-fn instantiate<V: Variant>(log: Logger) -> Box<dyn Component> {
-    Box::new(Instance::<V>::new(log))
+fn model_exchange<V: Variant>() -> bool {
+    !V::continuous_states().is_empty()
+}
+
+fn instantiate<V: Variant>(log: Logger, kind: Kind) -> Box<dyn Component> {
+    Box::new(Instance::<V>::new(log, kind))
 }
 
 /// Every variant `fmi2Instantiate` accepts (in unit tests, also the test variants).

@@ -248,7 +248,7 @@ mod tests {
 
     use super::*;
     use crate::fmi2::*;
-    use crate::instance::{Component, Func, Instance, State};
+    use crate::instance::{Component, Func, Instance, Kind, State};
     use crate::logging::{Logger, Records};
     use crate::registry::info;
 
@@ -262,7 +262,7 @@ mod tests {
 
     fn lag() -> (Instance<Lag>, Records) {
         let (log, records) = Logger::capture("lag", true);
-        (Instance::new(log), records)
+        (Instance::new(log, Kind::CoSimulation), records)
     }
 
     fn last_error(records: &Records) -> String {
@@ -354,7 +354,46 @@ mod tests {
             | Func::SetRealInputDerivatives
             | Func::GetRealOutputDerivatives
             | Func::CancelStep => i.unsupported(func, "test"),
+            Func::EnterEventMode
+            | Func::NewDiscreteStates
+            | Func::EnterContinuousTimeMode
+            | Func::CompletedIntegratorStep => i.model_exchange_mode(func),
+            Func::SetTime => i.set_time(0.0),
+            Func::SetContinuousStates => i.set_continuous_states(&[]),
+            Func::GetDerivatives
+            | Func::GetEventIndicators
+            | Func::GetContinuousStates
+            | Func::GetNominalsOfContinuousStates => i.get_vector(func, &mut []),
         };
+    }
+
+    #[test]
+    fn a_co_simulation_instance_refuses_every_model_exchange_function() {
+        use State::*;
+        for state in [
+            Instantiated,
+            InitializationMode,
+            StepComplete,
+            StepFailed,
+            Terminated,
+            Error,
+        ] {
+            for func in Func::MODEL_EXCHANGE {
+                let (mut i, records) = in_state(state);
+                invoke(&mut i, func);
+                let message = last_error(&records);
+                assert!(
+                    message.starts_with(&func.name())
+                        && message.contains("a Model Exchange function, not available"),
+                    "{func:?} in {state:?}: {message}"
+                );
+                assert_eq!(
+                    i.state(),
+                    state,
+                    "{func:?} refused in {state:?} changed the state"
+                );
+            }
+        }
     }
 
     #[test]
@@ -637,7 +676,7 @@ mod tests {
         assert!(a.deserialize_state(&flipped).is_err());
 
         let log = Logger::capture("foreign", false).0;
-        let mut f = Instance::<Foreign>::new(log);
+        let mut f = Instance::<Foreign>::new(log, Kind::CoSimulation);
         let foreign_state = f.get_state().unwrap();
         let foreign_blob = f
             .serialize_state(Func::SerializeFMUstate, foreign_state.as_ref())

@@ -56,6 +56,8 @@ pub const UNITS: &[Unit] = &[
     si("V/rad", 1, 2, -3, -1, -1),
     si("1/s", 0, 0, -1, 0, 0),
     si("V.s2/rad", 1, 2, -1, -1, -1),
+    si("rad/s2", 0, 0, -2, 0, 1),
+    si("A/s", 0, 0, -1, 1, 0),
 ];
 
 /// The unit called `name`, if the layer knows it.

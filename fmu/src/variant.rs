@@ -137,4 +137,43 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
     /// layer restores nothing itself: a Discard must leave the variant at its last successful
     /// time, an Error may leave it anywhere (the instance is then unusable).
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError>;
+
+    // ---- Model Exchange: optional continuous-state access. A variant that lists continuous
+    // states is offered as Model Exchange too; the same instance then serves both entry paths.
+
+    /// `(state, derivative)` variable names, in state-vector order. Empty (the default): the
+    /// variant is Co-Simulation only and the other methods below are never called.
+    fn continuous_states() -> &'static [(&'static str, &'static str)] {
+        &[]
+    }
+
+    /// `fmi2SetTime` (Model Exchange).
+    fn set_time(&mut self, _t: f64) {}
+
+    /// The continuous state vector (`x.len()` = number of states).
+    fn get_states(&self, _x: &mut [f64]) {}
+
+    /// `fmi2SetContinuousStates`.
+    fn set_states(&mut self, _x: &[f64]) {}
+
+    /// dx/dt at the current time, state and inputs.
+    fn get_derivatives(&self, _dx: &mut [f64]) {}
+
+    /// Nominal magnitudes of the states (for the importer's error control).
+    fn nominals(&self, n: &mut [f64]) {
+        n.fill(1.0);
+    }
+
+    /// `fmi2GetDirectionalDerivative`: `dv_unknown = J dv_known` with J the partial derivatives
+    /// of the variables `unknowns` (derivatives, outputs) w.r.t. `knowns` (states, inputs), by
+    /// value reference. `Err`: a pair the variant has no partial derivative for.
+    fn directional_derivative(
+        &self,
+        _unknowns: &[u32],
+        _knowns: &[u32],
+        _dv_known: &[f64],
+        _dv_unknown: &mut [f64],
+    ) -> Result<(), String> {
+        Err("this FMU provides no directional derivatives".into())
+    }
 }

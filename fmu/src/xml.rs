@@ -156,6 +156,21 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
             ("canSerializeFMUstate", "true"),
             ("providesDirectionalDerivative", "false"),
         ];
+        if !V::continuous_states().is_empty() {
+            let me = [
+                ("modelIdentifier", V::MODEL_IDENTIFIER),
+                ("needsExecutionTool", "false"),
+                ("completedIntegratorStepNotNeeded", "true"),
+                ("canBeInstantiatedOnlyOncePerProcess", "false"),
+                ("canNotUseMemoryManagementFunctions", "true"),
+                ("canGetAndSetFMUstate", "true"),
+                ("canSerializeFMUstate", "true"),
+                ("providesDirectionalDerivative", "true"),
+            ];
+            w.create_element("ModelExchange")
+                .with_attributes(me)
+                .write_empty()?;
+        }
         w.create_element("CoSimulation")
             .with_attributes(cs)
             .write_empty()?;
@@ -224,6 +239,10 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
                         attrs.extend(bound_text(var, var.min).map(|t| ("min", t)));
                         attrs.extend(bound_text(var, var.max).map(|t| ("max", t)));
                         attrs.extend(var.unit.map(|u| ("unit", u.to_owned())));
+                        if let Some(state) = state_of::<V>(var.name) {
+                            let index = index_of(vars, state).expect("validated: a state");
+                            attrs.push(("derivative", index.to_string()));
+                        }
                         element(w, type_name(&var.access), &attrs).write_empty()?;
                         Ok(())
                     })?;
@@ -261,16 +280,35 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
                         Ok(())
                     })?;
                 }
-                let initial: Vec<usize> = outputs
+                let derivatives: Vec<usize> = V::continuous_states()
                     .iter()
-                    .filter(|(_, v)| {
+                    .map(|(_, der)| index_of(vars, der).expect("validated: a derivative"))
+                    .collect();
+                if !derivatives.is_empty() {
+                    w.create_element("Derivatives").write_inner_content(|w| {
+                        for &index in &derivatives {
+                            element(w, "Unknown", &[("index", index.to_string())]).write_empty()?;
+                        }
+                        Ok(())
+                    })?;
+                }
+                // Outputs, and (Model Exchange) states and derivatives, computed at initialization.
+                let states = V::continuous_states()
+                    .iter()
+                    .map(|(x, _)| index_of(vars, x).expect("validated: a state"));
+                let mut initial: Vec<usize> = outputs
+                    .iter()
+                    .map(|&(i, _)| i)
+                    .chain(states)
+                    .chain(derivatives.iter().copied())
+                    .filter(|&i| {
                         matches!(
-                            effective_initial(v),
+                            effective_initial(&vars[i - 1]),
                             Some(Initial::Approx | Initial::Calculated)
                         )
                     })
-                    .map(|&(i, _)| i)
                     .collect();
+                initial.sort_unstable();
                 if !initial.is_empty() {
                     w.create_element("InitialUnknowns")
                         .write_inner_content(|w| {
@@ -286,6 +324,14 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
         Ok(())
     })?;
     Ok(())
+}
+
+/// The state whose derivative is the variable `name`, if it is one.
+fn state_of<V: Variant>(name: &str) -> Option<&'static str> {
+    V::continuous_states()
+        .iter()
+        .find(|(_, der)| *der == name)
+        .map(|(x, _)| *x)
 }
 
 fn generate<V: Variant>(guid: &str) -> String {
@@ -442,6 +488,21 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
             }
             (C::Output, None) | (_, None) => {}
             (_, Some(_)) => err("only outputs have depends_on".into()),
+        }
+    }
+    for (x, der) in V::continuous_states() {
+        for (name, what) in [(x, "state"), (der, "derivative")] {
+            let ok = vars.iter().any(|v| {
+                v.name == *name
+                    && matches!(v.access, Accessor::Real { .. })
+                    && v.variability == Va::Continuous
+                    && v.causality == C::Local
+            });
+            if !ok {
+                errors.push(format!(
+                    "continuous {what} '{name}' must be a local continuous Real variable"
+                ));
+            }
         }
     }
     let e = V::default_experiment();

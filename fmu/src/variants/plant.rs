@@ -1,11 +1,12 @@
 //! `GimbalPlant`: the double gimbal alone, driven by motor voltages and the carrier's motion.
 
 use super::rows::{self, CarrierInputs, Gravity, PlantSide};
+use crate::variant::{Causality, Variability};
 use super::{check_plant, discard, effective_rtol, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::params::PlantParams;
-use gimbal_model::plant::{Plant, PlantOutputs, Voltages, DEFAULT_RTOL};
+use gimbal_model::plant::{index, Plant, PlantOutputs, State, Voltages, DEFAULT_RTOL, N_STATES};
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
 
@@ -74,6 +75,112 @@ impl Gravity for GimbalPlant {
     }
 }
 
+/// Model Exchange: (state, derivative) names in the model's state-vector order
+/// (`gimbal_model::plant::index`).
+const STATES: [(&str, &str); N_STATES] = [
+    ("x_psi", "der(x_psi)"),
+    ("x_omega_az", "der(x_omega_az)"),
+    ("x_i_az", "der(x_i_az)"),
+    ("x_z_az", "der(x_z_az)"),
+    ("x_theta", "der(x_theta)"),
+    ("x_omega_el", "der(x_omega_el)"),
+    ("x_i_el", "der(x_i_el)"),
+    ("x_z_el", "der(x_z_el)"),
+];
+/// (unit of the state, unit of its derivative, description).
+const STATE_INFO: [(&str, &str, &str); N_STATES] = [
+    ("rad", "rad/s", "azimuth angle psi"),
+    ("rad/s", "rad/s2", "azimuth inertial rate"),
+    ("A", "A/s", "azimuth current"),
+    ("rad", "rad/s", "azimuth LuGre bristle deflection z"),
+    ("rad", "rad/s", "elevation angle theta"),
+    ("rad/s", "rad/s2", "elevation inertial rate"),
+    ("A", "A/s", "elevation current"),
+    ("rad", "rad/s", "elevation LuGre bristle deflection z"),
+];
+const STATE_VR: u32 = 400;
+const DERIVATIVE_VR: u32 = 420;
+/// The inputs in the column order of [`GimbalPlant::jacobian`] after the states.
+const INPUTS: [&str; 8] = ["u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z"];
+/// Outputs that are states: (output, state index).
+const STATE_OUTPUTS: [(&str, usize); 6] = [
+    ("psi", index::PSI),
+    ("theta", index::THETA),
+    ("omega_az", index::OMEGA_AZ),
+    ("omega_el", index::OMEGA_EL),
+    ("i_az", index::I_AZ),
+    ("i_el", index::I_EL),
+];
+
+fn state_k<const K: usize>(m: &GimbalPlant) -> f64 {
+    m.state()[K]
+}
+
+fn derivative_k<const K: usize>(m: &GimbalPlant) -> f64 {
+    m.derivatives()[K]
+}
+
+fn state_rows() -> Vec<Variable<GimbalPlant>> {
+    let states: [fn(&GimbalPlant) -> f64; N_STATES] =
+        [state_k::<0>, state_k::<1>, state_k::<2>, state_k::<3>, state_k::<4>, state_k::<5>, state_k::<6>, state_k::<7>];
+    let derivatives: [fn(&GimbalPlant) -> f64; N_STATES] = [
+        derivative_k::<0>,
+        derivative_k::<1>,
+        derivative_k::<2>,
+        derivative_k::<3>,
+        derivative_k::<4>,
+        derivative_k::<5>,
+        derivative_k::<6>,
+        derivative_k::<7>,
+    ];
+    let mut rows = Vec::new();
+    for k in 0..N_STATES {
+        let ((x, der), (unit, der_unit, what)) = (STATES[k], STATE_INFO[k]);
+        let d_state: &'static str = Box::leak(format!("Continuous state (Model Exchange): {what}").into_boxed_str());
+        let d_der: &'static str = Box::leak(format!("Time derivative of {x}").into_boxed_str());
+        let n = k as u32;
+        rows.push(rows::real(x, STATE_VR + n, Causality::Local, Variability::Continuous, unit, d_state, states[k], None));
+        rows.push(rows::real(der, DERIVATIVE_VR + n, Causality::Local, Variability::Continuous, der_unit, d_der, derivatives[k], None));
+    }
+    rows
+}
+
+impl GimbalPlant {
+    /// The plant as it runs, or (before fmi2ExitInitializationMode) as it will start.
+    fn with_plant<T>(&self, f: impl FnOnce(&Plant) -> T) -> T {
+        match &self.plant {
+            Some(p) => f(p),
+            None => f(&Plant::new(self.params, self.start_time, &self.carrier)),
+        }
+    }
+
+    fn state(&self) -> State {
+        self.with_plant(|p| *p.state())
+    }
+
+    fn derivatives(&self) -> State {
+        self.with_plant(|p| p.derivatives(self.u, &self.carrier))
+    }
+
+    /// [df/dx | df/du | df/da_B | df/dw_B]: 8 rows, 8 + 8 columns.
+    fn jacobian(&self) -> [[f64; 16]; N_STATES] {
+        let (dfdx, inputs) = self.with_plant(|p| p.jacobians(self.u, &self.carrier));
+        let mut j = [[0.0; 16]; N_STATES];
+        for (r, row) in j.iter_mut().enumerate() {
+            for c in 0..N_STATES {
+                row[c] = dfdx[(r, c)];
+            }
+            row[8] = inputs.du[(r, 0)];
+            row[9] = inputs.du[(r, 1)];
+            for k in 0..3 {
+                row[10 + k] = inputs.da_b[(r, k)];
+                row[13 + k] = inputs.dw_b[(r, k)];
+            }
+        }
+        j
+    }
+}
+
 static VARIABLES: LazyLock<Vec<Variable<GimbalPlant>>> = LazyLock::new(|| {
     let mut v = vec![
         rows::input("u_az", 1, "V", "Azimuth motor voltage", |m: &GimbalPlant| m.u.az, |m, x| m.u.az = x),
@@ -84,6 +191,7 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalPlant>>> = LazyLock::new(|| {
     v.extend(rows::plant_outputs());
     v.extend(rows::plant_parameters());
     v.push(rows::gravity());
+    v.extend(state_rows());
     v
 });
 
@@ -131,5 +239,89 @@ impl Variant for GimbalPlant {
         let result = plant.advance(t + h, self.u, &Held(self.carrier));
         self.refresh_outputs();
         result.map_err(discard)
+    }
+
+    fn continuous_states() -> &'static [(&'static str, &'static str)] {
+        &STATES
+    }
+
+    fn set_time(&mut self, t: f64) {
+        if let Some(p) = &mut self.plant {
+            p.set_time(t);
+        }
+    }
+
+    fn get_states(&self, x: &mut [f64]) {
+        x.copy_from_slice(self.state().as_slice());
+    }
+
+    fn set_states(&mut self, x: &[f64]) {
+        if let Some(p) = &mut self.plant {
+            p.set_state(p.time(), State::from_column_slice(x));
+        }
+    }
+
+    fn get_derivatives(&self, dx: &mut [f64]) {
+        dx.copy_from_slice(self.derivatives().as_slice());
+    }
+
+    fn nominals(&self, n: &mut [f64]) {
+        // The bristle deflection is ~T_c/sigma_0 (1e-5 rad for Table I), the rest O(1).
+        n.fill(1.0);
+        for (k, a) in [(index::Z_AZ, &self.params.az), (index::Z_EL, &self.params.el)] {
+            let z = a.friction.t_c / a.friction.sigma_0;
+            n[k] = if z.is_finite() && z > 0.0 { z } else { 1.0 };
+        }
+    }
+
+    fn directional_derivative(
+        &self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> Result<(), String> {
+        let name = |vr: u32| VARIABLES.iter().find(|v| v.value_reference == vr).map(|v| v.name);
+        let columns = knowns
+            .iter()
+            .map(|&vr| {
+                let n = name(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+                STATES
+                    .iter()
+                    .position(|(x, _)| *x == n)
+                    .or_else(|| INPUTS.iter().position(|i| *i == n).map(|i| N_STATES + i))
+                    .ok_or_else(|| format!("'{n}' (value reference {vr}) is not a state or a Real input: it cannot be a known"))
+            })
+            .collect::<Result<Vec<usize>, String>>()?;
+        // Row r of the unknown: a derivative is row k of the Jacobian; an output that is a
+        // state k is the unit row e_k.
+        enum Row {
+            Derivative(usize),
+            State(usize),
+        }
+        let rows = unknowns
+            .iter()
+            .map(|&vr| {
+                let n = name(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+                if let Some(k) = STATES.iter().position(|(_, d)| *d == n) {
+                    return Ok(Row::Derivative(k));
+                }
+                STATE_OUTPUTS.iter().find(|(o, _)| *o == n).map(|&(_, k)| Row::State(k)).ok_or_else(|| {
+                    format!("no directional derivative of '{n}' (value reference {vr}): provided for the state derivatives and the outputs psi, theta, omega_az, omega_el, i_az, i_el")
+                })
+            })
+            .collect::<Result<Vec<Row>, String>>()?;
+        let jac = self.jacobian();
+        for (out, row) in dv_unknown.iter_mut().zip(&rows) {
+            *out = columns
+                .iter()
+                .zip(dv_known)
+                .map(|(&c, &dv)| match row {
+                    Row::Derivative(k) => jac[*k][c] * dv,
+                    Row::State(k) => if c == *k { dv } else { 0.0 },
+                })
+                .sum();
+        }
+        Ok(())
     }
 }
