@@ -222,7 +222,9 @@ impl World<'_> {
                 logging,
             )
         });
-        let good = fmu_type == 1 && guid.as_ref() == Some(&self.guids[variant].1);
+        // fmi2ModelExchange (0) is accepted by the variants that declare it (the plant).
+        let me_ok = fmu_type == 0 && (gimbal_fmu::variants::VARIANTS[variant].model_exchange)();
+        let good = (fmu_type == 1 || me_ok) && guid.as_ref() == Some(&self.guids[variant].1);
         if c.is_null() {
             if good {
                 self.fail("fmi2Instantiate with a real GUID returned NULL".into());
