@@ -136,6 +136,60 @@ fn select(name: Option<&str>) -> Result<Vec<&'static VariantEntry>, String> {
 
 /// `cargo build` (or, with a glibc baseline, `cargo zigbuild` for `<triple>.<glibc>`) of the
 /// fmu cdylib.
+/// The MinGW-w64 C compiler that rustc links `*-windows-gnu` targets with.
+fn mingw_linker(triple: &str) -> Option<String> {
+    triple.ends_with("-windows-gnu").then(|| {
+        let arch = triple.split('-').next().unwrap_or("x86_64");
+        format!("{arch}-w64-mingw32-gcc")
+    })
+}
+
+fn on_path(program: &str) -> bool {
+    env::var_os("PATH")
+        .is_some_and(|paths| env::split_paths(&paths).any(|dir| dir.join(program).is_file()))
+}
+
+/// Why a cross build for `triple` cannot work on this machine, if it cannot: the target's
+/// standard library must be in rustc's sysroot (only rustup's servers provide it) and, for
+/// `*-windows-gnu`, the MinGW-w64 linker must be on PATH.
+fn missing_for_target(triple: &str) -> Option<String> {
+    let rustc = env::var_os("RUSTC").unwrap_or_else(|| "rustc".into());
+    // Without a working rustc, let cargo report the problem.
+    let out = Command::new(&rustc)
+        .args(["--print", "sysroot"])
+        .output()
+        .ok()?;
+    let sysroot = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
+    let rustlib = sysroot.join("lib").join("rustlib");
+    let mut problems = Vec::new();
+    if !rustlib.join(triple).join("lib").is_dir() {
+        let mut installed: Vec<String> = fs::read_dir(&rustlib)
+            .map(|dir| {
+                dir.filter_map(Result::ok)
+                    .filter(|e| e.path().join("lib").is_dir())
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default();
+        installed.sort();
+        problems.push(format!(
+            "the Rust standard library for {triple} is not installed (no {}; installed: {}). Install it with \
+             `rustup target add {triple}`: rustup downloads it from static.rust-lang.org, not from crates.io, so a \
+             machine that reaches only crates.io cannot; copy lib/rustlib/{triple} from a machine that has it \
+             into this sysroot instead",
+            rustlib.join(triple).display(),
+            if installed.is_empty() { "none".to_owned() } else { installed.join(", ") }
+        ));
+    }
+    if let Some(linker) = mingw_linker(triple).filter(|l| !on_path(l)) {
+        problems.push(format!(
+            "the linker {linker} is not on PATH (Debian: apt-get install gcc-mingw-w64-x86-64)"
+        ));
+    }
+    (!problems.is_empty())
+        .then(|| format!("cannot build for {triple}: {}", problems.join("; and ")))
+}
+
 fn cargo_build(root: &Path, target: Option<&str>, glibc: Option<&str>) -> Result<(), String> {
     let cargo = env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut command = Command::new(&cargo);
@@ -289,6 +343,9 @@ fn run(args: Args) -> Result<(), String> {
     {
         return Err("--glibc applies to *-linux-gnu targets only".into());
     }
+    if let Some(problem) = args.target.as_deref().and_then(missing_for_target) {
+        return Err(problem);
+    }
     cargo_build(root, args.target.as_deref(), args.glibc.as_deref())?;
 
     let target_dir =
@@ -436,6 +493,35 @@ mod tests {
         );
         assert!(platform_of_triple("aarch64-unknown-linux-gnu").is_err());
         assert!(platform_of_triple("wasm32-unknown-unknown").is_err());
+    }
+
+    #[test]
+    fn a_missing_cross_target_is_named_with_the_install_command() {
+        assert_eq!(
+            missing_for_target(&host_triple()),
+            None,
+            "the host target is always installed"
+        );
+        let fake = "x86_64-pc-windows-gnu-not-a-target";
+        let message = missing_for_target(fake).expect("a fake target cannot be installed");
+        assert!(
+            message.contains(&format!("rustup target add {fake}")),
+            "{message}"
+        );
+        assert!(message.contains("static.rust-lang.org"), "{message}");
+        assert_eq!(
+            mingw_linker("x86_64-pc-windows-gnu").as_deref(),
+            Some("x86_64-w64-mingw32-gcc")
+        );
+        assert_eq!(mingw_linker("x86_64-pc-windows-msvc"), None);
+    }
+
+    fn host_triple() -> String {
+        let out = Command::new("rustc").arg("-vV").output().unwrap();
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .find_map(|l| l.strip_prefix("host: ").map(str::to_owned))
+            .unwrap()
     }
 
     #[test]
