@@ -224,3 +224,81 @@ def test_win64_dll_exports_every_fmi2_function_and_imports_only_system_dlls(tmp_
         imports = {d.lower() for d in re.findall(r"DLL Name:\s*(\S+)", dump)}
         foreign = {d for d in imports if d not in WINDOWS_SYSTEM_DLLS and not d.startswith("api-ms-win-")}
         assert not foreign, f"{name}.dll imports non-system DLLs {sorted(foreign)} (all imports: {sorted(imports)})"
+
+
+# --------------------------------------------------------------------------- interpolated inputs
+
+def _run_with_input_derivatives(sim, info, t0, h, n, values, slopes, outputs, read_every):
+    """Like Sim.run, also calling fmi2SetRealInputDerivatives (order 1) at each step when slopes
+    are given (arrays of length n, the inputs' rates over each step)."""
+    from ctypes import c_double, c_int, c_uint
+    names = list(values)
+    k_in = len(names)
+    vr = (c_uint * k_in)(*[info.var(x).vr for x in names])
+    order = (c_int * k_in)(*([1] * k_in))
+    val = (c_double * k_in)()
+    vr_out = (c_uint * len(outputs))(*[info.var(x).vr for x in outputs])
+    out = (c_double * len(outputs))()
+    f_set, f_der = sim.fn["fmi2SetReal"], sim.fn["fmi2SetRealInputDerivatives"]
+    f_step, f_get = sim.fn["fmi2DoStep"], sim.fn["fmi2GetReal"]
+    res = []
+    for k in range(n):
+        for j, x in enumerate(names):
+            val[j] = values[x][k]
+        sim.check(f_set(sim.c, vr, k_in, val), "fmi2SetReal")
+        if slopes is not None:
+            for j, x in enumerate(names):
+                val[j] = slopes[x][k]
+            sim.check(f_der(sim.c, vr, k_in, order, val), "fmi2SetRealInputDerivatives")
+        sim.check(f_step(sim.c, t0 + k * h, h, 1), "fmi2DoStep")
+        if (k + 1) % read_every == 0:
+            sim.check(f_get(sim.c, vr_out, len(outputs), out), "fmi2GetReal")
+            res.append(out[:])
+    return np.array(res)
+
+
+def test_first_order_input_derivatives_make_5ms_steps_match_fine_steps(plant, new_sim):
+    """canInterpolateInputs (GimbalPlant): with the value and the first derivative of each input
+    set at every communication point, the plant sees the inputs as ramps over the step. Driven
+    through the chirp at 5 ms, it then matches a 0.1 ms run far better than with held inputs.
+    The voltage (8 V + 2 V sine) keeps the elevation sliding one way: through rate reversals the
+    LuGre stick-slip amplifies any timing difference, held or interpolated alike."""
+    assert plant.md.coSimulation.canInterpolateInputs
+    stop, h_fine, h = 10.0, 1e-4, 5e-3
+    ratio = round(h / h_fine)
+    outputs = ["omega_el", "theta", "i_el", "T_bal_el"]
+
+    def signals(t):
+        return {"a_B_z": paper_a_B_z(t), "u_el": 8.0 + 2.0 * np.sin(2 * np.pi * 1.7 * t), "a_B_x": 3.0 * np.cos(2 * np.pi * 2.3 * t)}
+
+    def run(step, with_slopes):
+        n = round(stop / step)
+        t = np.arange(n + 1) * step
+        v = signals(t)
+        values = {k: x[:-1] for k, x in v.items()}
+        slopes = {k: np.diff(x) / step for k, x in v.items()} if with_slopes else None
+        sim = new_sim(plant)
+        sim.init(params={"omega_el_0": 0.2}, inputs={k: x[0] for k, x in values.items()}, stop=stop, tolerance=1e-9)
+        return _run_with_input_derivatives(sim, plant, 0.0, step, n, values, slopes, outputs,
+                                           ratio if step == h_fine else 1)
+
+    ref = run(h_fine, True)  # the inputs' piecewise-linear interpolation at 0.1 ms
+    held = run(h, False)
+    ramps = run(h, True)
+    scale = np.max(np.abs(ref), axis=0)
+    err_held = np.max(np.abs(held - ref), axis=0) / scale
+    err_ramps = np.max(np.abs(ramps - ref), axis=0) / scale
+    report("input derivatives, plant through the chirp, 5 ms vs 0.1 ms: max error / range "
+           + ", ".join(f"{x} held {a:.1e} -> ramps {b:.1e}" for x, a, b in zip(outputs, err_held, err_ramps)))
+    assert np.all(err_ramps < err_held / 20), "first-order input derivatives should cut the 5 ms error by far"
+    assert np.all(err_ramps < 2e-3)
+
+
+def test_input_derivatives_are_refused_where_inputs_are_held(controller, new_sim):
+    from ctypes import c_double, c_int, c_uint
+    assert not controller.md.coSimulation.canInterpolateInputs
+    sim = new_sim(controller)
+    sim.init(stop=1.0)
+    st = sim.call("fmi2SetRealInputDerivatives", (c_uint * 1)(controller.var("a_B_z").vr), 1, (c_int * 1)(1),
+                  (c_double * 1)(1.0))
+    assert st == 3 and "canInterpolateInputs" in sim.log_text()

@@ -636,18 +636,29 @@ pub extern "C" fn fmi2GetDirectionalDerivative(
 #[no_mangle]
 pub extern "C" fn fmi2SetRealInputDerivatives(
     c: Fmi2Component,
-    _vr: *const Fmi2ValueReference,
-    _nvr: usize,
-    _order: *const Fmi2Integer,
-    _value: *const Fmi2Real,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    order: *const Fmi2Integer,
+    value: *const Fmi2Real,
 ) -> Fmi2Status {
     let func = Func::SetRealInputDerivatives;
-    call(c, func, String::new, |comp| {
-        comp.unsupported(
-            func,
-            "canInterpolateInputs=\"false\": inputs are held over a step",
-        )
-    })
+    call(
+        c,
+        func,
+        || format!("nvr={nvr}"),
+        |comp| {
+            // SAFETY: FMI: the three arrays hold `nvr` elements.
+            match unsafe { (slice(vr, nvr), slice(order, nvr), slice(value, nvr)) } {
+                (Some(vr), Some(order), Some(value)) => {
+                    comp.set_real_input_derivatives(vr, order, value)
+                }
+                _ => comp.fail(
+                    func,
+                    &format!("vr, order or value is NULL with nvr = {nvr}"),
+                ),
+            }
+        },
+    )
 }
 
 #[no_mangle]

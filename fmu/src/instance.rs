@@ -453,6 +453,12 @@ pub trait Component {
         dv_known: &[f64],
         dv_unknown: &mut [f64],
     ) -> Fmi2Status;
+    fn set_real_input_derivatives(
+        &mut self,
+        vr: &[u32],
+        order: &[i32],
+        value: &[f64],
+    ) -> Fmi2Status;
 }
 
 /// One FMU instance of variant `V`.
@@ -978,6 +984,55 @@ impl<V: Variant> Component for Instance<V> {
         let state: Dynamic<V> = crate::state::decode(&self.info.guid, bytes)
             .map_err(|message| self.fail(func, &message))?;
         Ok(Box::new(state))
+    }
+
+    fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> Fmi2Status {
+        let func = Func::SetRealInputDerivatives;
+        if !V::can_interpolate_inputs() {
+            return self.unsupported(
+                func,
+                "canInterpolateInputs=\"false\": inputs are held over a step",
+            );
+        }
+        if let Err(status) = self.check_state(func) {
+            return status;
+        }
+        let mut names = Vec::with_capacity(vrs.len());
+        for ((&vr, &order), &value) in vrs.iter().zip(orders).zip(values) {
+            let var = match self.lookup(vr, "Real") {
+                Ok(var) => var,
+                Err(message) => return self.fail(func, &message),
+            };
+            let problem = if var.causality != Causality::Input
+                || var.variability != Variability::Continuous
+            {
+                Some(format!("'{}' is not a continuous Real input", var.name))
+            } else if order != 1 {
+                Some(format!("order {order} for '{}': only first derivatives are used (inputs are interpolated linearly)", var.name))
+            } else if !value.is_finite() {
+                Some(format!(
+                    "derivative {value} for '{}' is not finite",
+                    var.name
+                ))
+            } else {
+                None
+            };
+            if let Some(message) = problem {
+                return self.fail(func, &message);
+            }
+            names.push(var.name);
+        }
+        for (name, &value) in names.into_iter().zip(values) {
+            if let Err(message) = self.d.model.set_input_derivative(name, value) {
+                return self.fail(func, &message);
+            }
+        }
+        Fmi2Status::OK
     }
 
     fn model_exchange_mode(&mut self, func: Func) -> Fmi2Status {

@@ -138,6 +138,18 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
     /// time, an Error may leave it anywhere (the instance is then unusable).
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError>;
 
+    /// Co-Simulation `canInterpolateInputs`: the variant accepts first-order derivatives of its
+    /// continuous Real inputs (fmi2SetRealInputDerivatives) and treats each input as the ramp
+    /// value + derivative (t - t_set) over the following steps, until either is set again.
+    fn can_interpolate_inputs() -> bool {
+        false
+    }
+
+    /// The first time derivative of the continuous Real input `name` (checked by the layer).
+    fn set_input_derivative(&mut self, _name: &str, _value: f64) -> Result<(), String> {
+        Err("canInterpolateInputs=\"false\": inputs are held over a step".into())
+    }
+
     // ---- Model Exchange: optional continuous-state access. A variant that lists continuous
     // states is offered as Model Exchange too; the same instance then serves both entry paths.
 

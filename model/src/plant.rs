@@ -228,6 +228,36 @@ impl<M: CarrierMotion> PlantOde<'_, M> {
     }
 }
 
+/// The plant with voltages ramping from `t0`: u(t) = u + u_rate (t - t0).
+struct RampedVoltages<'a, M> {
+    params: &'a PlantParams,
+    u: Voltages,
+    u_rate: Voltages,
+    t0: f64,
+    motion: &'a M,
+}
+
+impl<'a, M: CarrierMotion> RampedVoltages<'a, M> {
+    fn at(&self, t: f64) -> PlantOde<'a, M> {
+        let dt = t - self.t0;
+        let u = Voltages { az: self.u.az + self.u_rate.az * dt, el: self.u.el + self.u_rate.el * dt };
+        PlantOde { params: self.params, u, motion: self.motion }
+    }
+}
+
+impl<M: CarrierMotion> OdeSystem<N_STATES> for RampedVoltages<'_, M> {
+    fn rhs(&self, t: f64, x: &State) -> State {
+        self.at(t).rhs(t, x)
+    }
+
+    fn jacobian(&self, t: f64, x: &State) -> (SMatrix<f64, N_STATES, N_STATES>, State) {
+        let (jac, mut dfdt) = self.at(t).jacobian(t, x);
+        dfdt[I_AZ] += self.u_rate.az / self.params.az.l;
+        dfdt[I_EL] += self.u_rate.el / self.params.el.l;
+        (jac, dfdt)
+    }
+}
+
 /// Default relative tolerance of the plant integrator.
 pub const DEFAULT_RTOL: f64 = 1e-6;
 
@@ -377,14 +407,34 @@ impl Plant {
     /// A `t1` within a few ulps of the current time only moves the clock: such a sliver is
     /// floating-point noise of the caller's time axis, not a step.
     pub fn advance<M: CarrierMotion>(&mut self, t1: f64, u: Voltages, motion: &M) -> Result<(), (f64, SolverError)> {
+        let params = self.params;
+        self.run(t1, &PlantOde { params: &params, u, motion }, u, u)
+    }
+
+    /// As [`Plant::advance`], with the voltages ramping from `u` at the current time at the
+    /// rate `u_rate` [V/s] (a master's first-order input derivatives).
+    pub fn advance_with_voltage_rate<M: CarrierMotion>(
+        &mut self,
+        t1: f64,
+        u: Voltages,
+        u_rate: Voltages,
+        motion: &M,
+    ) -> Result<(), (f64, SolverError)> {
+        let params = self.params;
+        let dt = t1 - self.time;
+        let u_end = Voltages { az: u.az + u_rate.az * dt, el: u.el + u_rate.el * dt };
+        self.run(t1, &RampedVoltages { params: &params, u, u_rate, t0: self.time, motion }, u, u_end)
+    }
+
+    /// Integrate `ode` to `t1`; `u_start` differing from the previous end voltage is a jump.
+    fn run<S: OdeSystem<N_STATES>>(&mut self, t1: f64, ode: &S, u_start: Voltages, u_end: Voltages) -> Result<(), (f64, SolverError)> {
         if t1 - self.time <= 64.0 * f64::EPSILON * self.time.abs().max(1.0) {
             self.time = self.time.max(t1);
             return Ok(());
         }
-        let ode = PlantOde { params: &self.params, u, motion };
-        let jump = self.last_u != Some(u);
-        self.last_u = Some(u);
-        let result = self.solver.integrate(&ode, self.time, t1, &mut self.state, &self.tolerance, jump);
+        let jump = self.last_u != Some(u_start);
+        self.last_u = Some(u_end);
+        let result = self.solver.integrate(ode, self.time, t1, &mut self.state, &self.tolerance, jump);
         match result {
             Ok(()) => {
                 self.time = t1;
@@ -512,6 +562,35 @@ mod tests {
         let (_, dfdt) = ode.jacobian(0.0, &x);
         let via_inputs = jac.da_b * motion.rate.a_b + jac.dw_b * motion.rate.w_b;
         assert!((dfdt - via_inputs).abs().max() < 1e-9 * dfdt.abs().max().max(1.0));
+    }
+
+    #[test]
+    fn ramped_voltages_are_integrated_as_ramps() {
+        // Friction off: the current obeys L di/dt = u(t) - R i - k_e v; compare a ramp with the
+        // same ramp as many small held steps.
+        let mut params = PlantParams::default();
+        params.el.friction.enabled = false;
+        params.az.friction.enabled = false;
+        let rest = Held(CarrierState::at_rest(9.81));
+        let mut ramp = Plant::new(params, 0.0, &rest.0);
+        ramp.set_rtol(1e-10);
+        let mut fine = ramp.clone();
+        let (u0, rate) = (Voltages { az: 1.0, el: -2.0 }, Voltages { az: 40.0, el: 100.0 });
+        ramp.advance_with_voltage_rate(0.005, u0, rate, &rest).unwrap();
+        let n = 2000;
+        for k in 0..n {
+            let tm = (k as f64 + 0.5) * 0.005 / n as f64;
+            let u = Voltages { az: u0.az + rate.az * tm, el: u0.el + rate.el * tm };
+            fine.advance((k + 1) as f64 * 0.005 / n as f64, u, &rest).unwrap();
+        }
+        let d = (ramp.state() - fine.state()).abs().max();
+        assert!(d < 1e-6 * fine.state().abs().max(), "ramp vs fine held steps: {d:e}");
+        // Zero rate is the held voltage exactly.
+        let mut a = Plant::new(params, 0.0, &rest.0);
+        let mut b = a.clone();
+        a.advance(0.01, u0, &rest).unwrap();
+        b.advance_with_voltage_rate(0.01, u0, Voltages::default(), &rest).unwrap();
+        assert_eq!(a.state(), b.state());
     }
 
     #[test]

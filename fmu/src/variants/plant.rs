@@ -4,7 +4,7 @@ use super::rows::{self, CarrierInputs, Gravity, PlantSide};
 use crate::variant::{Causality, Variability};
 use super::{check_plant, discard, effective_rtol, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
-use gimbal_model::carrier::{CarrierState, Held};
+use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
 use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{index, Plant, PlantOutputs, State, Voltages, DEFAULT_RTOL, N_STATES};
 use serde::{Deserialize, Serialize};
@@ -18,6 +18,10 @@ pub struct GimbalPlant {
     start_time: f64,
     u: Voltages,
     carrier: CarrierState,
+    /// First time derivatives of the inputs (fmi2SetRealInputDerivatives): over a step each
+    /// input is the ramp value + rate (t - t_step).
+    u_rate: Voltages,
+    carrier_rate: CarrierState,
     /// The running plant, from fmi2ExitInitializationMode on.
     plant: Option<Plant>,
     outputs: PlantOutputs,
@@ -33,6 +37,8 @@ impl Default for GimbalPlant {
             start_time: 0.0,
             u: Voltages::default(),
             carrier: CarrierState::at_rest(params.g),
+            u_rate: Voltages::default(),
+            carrier_rate: CarrierState::default(),
             plant: None,
             outputs: PlantOutputs::default(),
         }
@@ -236,9 +242,41 @@ impl Variant for GimbalPlant {
 
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
         let plant = self.plant.as_mut().ok_or_else(not_initialized)?;
-        let result = plant.advance(t + h, self.u, &Held(self.carrier));
+        let held = self.u_rate == Voltages::default() && self.carrier_rate == CarrierState::default();
+        let result = if held {
+            plant.advance(t + h, self.u, &Held(self.carrier))
+        } else {
+            let motion = Linear { value: self.carrier, rate: self.carrier_rate, t0: t };
+            let result = plant.advance_with_voltage_rate(t + h, self.u, self.u_rate, &motion);
+            // The inputs continue as ramps: they now show their value where the plant is.
+            let dt = plant.time() - t;
+            self.u.az += self.u_rate.az * dt;
+            self.u.el += self.u_rate.el * dt;
+            self.carrier = motion.at(plant.time()).0;
+            result
+        };
         self.refresh_outputs();
         result.map_err(discard)
+    }
+
+    fn can_interpolate_inputs() -> bool {
+        true
+    }
+
+    fn set_input_derivative(&mut self, name: &str, value: f64) -> Result<(), String> {
+        let slot = match name {
+            "u_az" => &mut self.u_rate.az,
+            "u_el" => &mut self.u_rate.el,
+            "a_B_x" => &mut self.carrier_rate.a_b.x,
+            "a_B_y" => &mut self.carrier_rate.a_b.y,
+            "a_B_z" => &mut self.carrier_rate.a_b.z,
+            "w_B_x" => &mut self.carrier_rate.w_b.x,
+            "w_B_y" => &mut self.carrier_rate.w_b.y,
+            "w_B_z" => &mut self.carrier_rate.w_b.z,
+            _ => return Err(format!("'{name}' has no input derivative")),
+        };
+        *slot = value;
+        Ok(())
     }
 
     fn continuous_states() -> &'static [(&'static str, &'static str)] {
