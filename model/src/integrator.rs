@@ -64,7 +64,7 @@ impl std::fmt::Display for SolverError {
         match self {
             Self::StepTooSmall { t, h } => write!(f, "integrator step size {h:e} s too small at t = {t} s"),
             Self::TooManySteps { t, steps } => {
-                write!(f, "integrator needed more than {steps} steps in one call, stopped at t = {t} s")
+                write!(f, "the integrator reached its work bound ({steps} steps) at t = {t} s")
             }
             Self::NonFinite { t } => write!(f, "state became non-finite at t = {t} s"),
         }

@@ -7,7 +7,6 @@ use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, References, SampledController};
 use gimbal_model::controller::{Command, ControllerParams};
-use gimbal_model::integrator::SolverError;
 use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{Plant, PlantOutputs, DEFAULT_RTOL};
 use serde::{Deserialize, Serialize};
@@ -168,63 +167,12 @@ impl Variant for GimbalClosedLoop {
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
-        let (start, period) = (self.start_time, self.controller_params.t_sample);
         let live = self.live.as_mut().ok_or_else(not_initialized)?;
         live.controller_mut().params = self.controller_params;
-        let result = advance_bounded(live, start, period, t + h, &self.refs, &Held(self.carrier));
+        // Bounded work: ClosedLoop::advance stops after DEFAULT_MAX_STEPS_PER_ADVANCE
+        // integrator steps over all the samples of the step.
+        let result = live.advance(t + h, &self.refs, &Held(self.carrier));
         self.refresh_outputs();
-        result
-    }
-}
-
-/// Integrator steps (accepted and rejected) one fmi2DoStep of the closed loop may take in all.
-/// The integrator bounds each call (one per sample interval) to 100 000; without a bound over
-/// the whole step, a step of many samples each needing thousands of steps ran for minutes.
-pub const MAX_STEPS_PER_DO_STEP: u64 = 2_000_000;
-
-/// `live.advance(t_end)` one sample interval at a time, within [`MAX_STEPS_PER_DO_STEP`]. The
-/// pieces end at the sample instants t_k = start + k T, computed as the sample clock does,
-/// where `advance` lands anyway: the result is bit for bit that of one call.
-// The negated comparisons are deliberate: a NaN sample time ends the step instead of looping.
-#[allow(clippy::neg_cmp_op_on_partial_ord)]
-fn advance_bounded(
-    live: &mut ClosedLoop,
-    start: f64,
-    period: f64,
-    t_end: f64,
-    refs: &References,
-    motion: &Held,
-) -> Result<(), StepError> {
-    let tol = 1e-6 * period; // SampleClock::tolerance
-    let work = |l: &ClosedLoop| l.plant().solver_stats().accepted + l.plant().solver_stats().rejected;
-    let first = work(live);
-    let over_budget = |t: f64| StepError::Discard {
-        message: format!("the step needs more than {MAX_STEPS_PER_DO_STEP} integrator steps, the bound of one fmi2DoStep; discarded at t = {t} s"),
-        last_successful_time: t,
-    };
-    loop {
-        let left = MAX_STEPS_PER_DO_STEP.saturating_sub(work(live) - first);
-        if left == 0 {
-            return Err(over_budget(live.time()));
-        }
-        live.plant_mut().set_max_steps(left.min(100_000) as u32);
-        let k = live.controller().samples();
-        let mut target = start + k as f64 * period;
-        if !(target > live.time() + tol) {
-            target = start + (k + 1) as f64 * period;
-        }
-        if !(target > live.time() + tol) {
-            // Far from zero (t = 1e20) sample instants round together: no pieces to cut, the
-            // model's own loop still ends after the samples in the step.
-            return live.advance(t_end, refs, motion).map_err(discard);
-        }
-        let last = !(target < t_end - tol);
-        live.advance(if last { t_end } else { target }, refs, motion).map_err(|(t, e)| match e {
-            SolverError::TooManySteps { .. } if left < 100_000 => over_budget(t),
-            _ => discard((t, e)),
-        })?;
-        if last {
-            return Ok(());
-        }
+        result.map_err(discard)
     }
 }
