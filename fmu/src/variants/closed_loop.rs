@@ -1,46 +1,34 @@
 //! `GimbalClosedLoop`: plant and controller in one FMU, the controller sampled exactly at
 //! t_k whatever communication step the importer takes.
 
-use super::rows::{self, CarrierInputs, ControllerSide, Gravity, PlantSide};
-use super::{check_samples, check_plant, discard, effective_rtol, not_initialized, DEFAULT_EXPERIMENT};
+use super::rows::{self, CarrierInputs, ControllerPart, ControllerSide, Gravity, PlantPart, PlantSide};
+use super::{check_samples, check_plant, discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
-use gimbal_model::closed_loop::{measure, ClosedLoop, References, SampledController};
-use gimbal_model::controller::{Command, ControllerParams};
-use gimbal_model::params::PlantParams;
-use gimbal_model::plant::{Plant, PlantOutputs, DEFAULT_RTOL};
+use gimbal_model::closed_loop::{measure, ClosedLoop, SampledController};
+use gimbal_model::plant::Plant;
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GimbalClosedLoop {
-    plant_params: PlantParams,
-    controller_params: ControllerParams,
-    rtol: f64,
-    setup_tolerance: Option<f64>,
+    plant: PlantPart,
+    controller: ControllerPart,
     start_time: f64,
-    refs: References,
     carrier: CarrierState,
     /// The running loop, from fmi2ExitInitializationMode on.
     live: Option<ClosedLoop>,
-    outputs: PlantOutputs,
-    command: Command,
 }
 
 impl Default for GimbalClosedLoop {
     fn default() -> Self {
-        let plant_params = PlantParams::default();
+        let plant = PlantPart::default();
         Self {
-            plant_params,
-            controller_params: ControllerParams::default(),
-            rtol: DEFAULT_RTOL,
-            setup_tolerance: None,
+            carrier: CarrierState::at_rest(plant.params.g),
+            plant,
+            controller: ControllerPart::default(),
             start_time: 0.0,
-            refs: References::default(),
-            carrier: CarrierState::at_rest(plant_params.g),
             live: None,
-            outputs: PlantOutputs::default(),
-            command: Command::default(),
         }
     }
 }
@@ -55,49 +43,31 @@ impl CarrierInputs for GimbalClosedLoop {
 }
 
 impl PlantSide for GimbalClosedLoop {
-    fn plant_params(&self) -> &PlantParams {
-        &self.plant_params
+    fn plant(&self) -> &PlantPart {
+        &self.plant
     }
-    fn plant_params_mut(&mut self) -> &mut PlantParams {
-        &mut self.plant_params
-    }
-    fn plant_outputs(&self) -> &PlantOutputs {
-        &self.outputs
-    }
-    fn rtol(&self) -> f64 {
-        self.rtol
-    }
-    fn rtol_mut(&mut self) -> &mut f64 {
-        &mut self.rtol
+    fn plant_mut(&mut self) -> &mut PlantPart {
+        &mut self.plant
     }
 }
 
 impl ControllerSide for GimbalClosedLoop {
-    fn controller_params(&self) -> &ControllerParams {
-        &self.controller_params
+    fn controller(&self) -> &ControllerPart {
+        &self.controller
     }
-    fn controller_params_mut(&mut self) -> &mut ControllerParams {
-        &mut self.controller_params
-    }
-    fn command(&self) -> &Command {
-        &self.command
-    }
-    fn references(&self) -> &References {
-        &self.refs
-    }
-    fn references_mut(&mut self) -> &mut References {
-        &mut self.refs
+    fn controller_mut(&mut self) -> &mut ControllerPart {
+        &mut self.controller
     }
 }
 
 impl Gravity for GimbalClosedLoop {
     fn g(&self) -> f64 {
-        self.plant_params.g
+        self.plant.params.g
     }
     /// One `g` for the plant's gravity and the controller's accelerometer scaling.
     fn set_g(&mut self, g: f64) {
-        self.plant_params.g = g;
-        self.controller_params.g = g;
+        self.plant.params.g = g;
+        self.controller.params.g = g;
     }
 }
 
@@ -132,14 +102,14 @@ impl Variant for GimbalClosedLoop {
 
     fn setup_experiment(&mut self, start_time: f64, tolerance: Option<f64>) {
         self.start_time = start_time;
-        self.setup_tolerance = tolerance;
+        self.plant.setup_tolerance = tolerance;
     }
 
     fn exit_initialization(&mut self) -> Result<(), String> {
-        check_plant(&self.plant_params)?;
+        check_plant(&self.plant.params)?;
         let mut live =
-            ClosedLoop::new(self.plant_params, self.controller_params, self.start_time, &self.refs, &self.carrier);
-        live.plant_mut().set_rtol(effective_rtol(self.rtol, self.setup_tolerance));
+            ClosedLoop::new(self.plant.params, self.controller.params, self.start_time, &self.controller.refs, &self.carrier);
+        live.plant_mut().set_rtol(self.plant.effective_rtol());
         self.live = Some(live);
         self.refresh_outputs();
         Ok(())
@@ -148,30 +118,30 @@ impl Variant for GimbalClosedLoop {
     fn refresh_outputs(&mut self) {
         match &self.live {
             Some(live) => {
-                self.outputs = live.plant().outputs(&self.carrier);
-                self.command = *live.command();
+                self.plant.outputs = live.plant().outputs(&self.carrier);
+                self.controller.command = *live.command();
             }
             None => {
                 // Initialization Mode: the initial state and the sample at t_0 that
                 // ExitInitializationMode will execute.
-                let plant = Plant::new(self.plant_params, self.start_time, &self.carrier);
-                self.outputs = plant.outputs(&self.carrier);
-                let m = measure(&self.outputs, &self.carrier, &self.refs);
-                self.command = *SampledController::new(self.controller_params, self.start_time, &m).command();
+                let plant = Plant::new(self.plant.params, self.start_time, &self.carrier);
+                self.plant.outputs = plant.outputs(&self.carrier);
+                let m = measure(&self.plant.outputs, &self.carrier, &self.controller.refs);
+                self.controller.command = *SampledController::new(self.controller.params, self.start_time, &m).command();
             }
         }
     }
 
     fn check_step(&self, _t: f64, h: f64) -> Result<(), String> {
-        check_samples(h, self.controller_params.t_sample)
+        check_samples(h, self.controller.params.t_sample)
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
         let live = self.live.as_mut().ok_or_else(not_initialized)?;
-        live.controller_mut().params = self.controller_params;
+        live.controller_mut().params = self.controller.params;
         // Bounded work: ClosedLoop::advance stops after DEFAULT_MAX_STEPS_PER_ADVANCE
         // integrator steps over all the samples of the step.
-        let result = live.advance(t + h, &self.refs, &Held(self.carrier));
+        let result = live.advance(t + h, &self.controller.refs, &Held(self.carrier));
         self.refresh_outputs();
         result.map_err(discard)
     }

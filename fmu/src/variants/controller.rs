@@ -1,12 +1,12 @@
 //! `GimbalController`: the sampled rate controller with acceleration feedforward alone.
 //! In doStep(t, h) it executes every sample t_k in [t, t+h) on the inputs as set.
 
-use super::rows::{self, CarrierInputs, ControllerSide, Gravity};
+use super::rows::{self, CarrierInputs, ControllerPart, ControllerSide, Gravity};
 use super::{check_samples, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::CarrierState;
-use gimbal_model::closed_loop::{References, SampledController};
-use gimbal_model::controller::{Command, ControllerParams, Measurements};
+use gimbal_model::closed_loop::SampledController;
+use gimbal_model::controller::Measurements;
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
 
@@ -21,28 +21,24 @@ struct Sensors {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GimbalController {
-    params: ControllerParams,
+    controller: ControllerPart,
     start_time: f64,
     sensors: Sensors,
     /// Only a_B is an input of the controller; w_B stays zero.
     carrier: CarrierState,
-    refs: References,
     /// The running controller, from fmi2ExitInitializationMode on.
-    controller: Option<SampledController>,
-    command: Command,
+    live: Option<SampledController>,
 }
 
 impl Default for GimbalController {
     fn default() -> Self {
-        let params = ControllerParams::default();
+        let controller = ControllerPart::default();
         Self {
-            params,
+            carrier: CarrierState::at_rest(controller.params.g),
+            controller,
             start_time: 0.0,
             sensors: Sensors::default(),
-            carrier: CarrierState::at_rest(params.g),
-            refs: References::default(),
-            controller: None,
-            command: Command::default(),
+            live: None,
         }
     }
 }
@@ -56,8 +52,8 @@ impl GimbalController {
             psi: s.psi,
             theta: s.theta,
             a_b: self.carrier.a_b,
-            omega_az_ref: self.refs.omega_az,
-            omega_el_ref: self.refs.omega_el,
+            omega_az_ref: self.controller.refs.omega_az,
+            omega_el_ref: self.controller.refs.omega_el,
         }
     }
 }
@@ -72,29 +68,20 @@ impl CarrierInputs for GimbalController {
 }
 
 impl ControllerSide for GimbalController {
-    fn controller_params(&self) -> &ControllerParams {
-        &self.params
+    fn controller(&self) -> &ControllerPart {
+        &self.controller
     }
-    fn controller_params_mut(&mut self) -> &mut ControllerParams {
-        &mut self.params
-    }
-    fn command(&self) -> &Command {
-        &self.command
-    }
-    fn references(&self) -> &References {
-        &self.refs
-    }
-    fn references_mut(&mut self) -> &mut References {
-        &mut self.refs
+    fn controller_mut(&mut self) -> &mut ControllerPart {
+        &mut self.controller
     }
 }
 
 impl Gravity for GimbalController {
     fn g(&self) -> f64 {
-        self.params.g
+        self.controller.params.g
     }
     fn set_g(&mut self, g: f64) {
-        self.params.g = g;
+        self.controller.params.g = g;
     }
 }
 
@@ -136,29 +123,29 @@ impl Variant for GimbalController {
     }
 
     fn exit_initialization(&mut self) -> Result<(), String> {
-        let c = SampledController::new(self.params, self.start_time, &self.measurements());
-        self.command = *c.command();
-        self.controller = Some(c);
+        let c = SampledController::new(self.controller.params, self.start_time, &self.measurements());
+        self.controller.command = *c.command();
+        self.live = Some(c);
         Ok(())
     }
 
     fn refresh_outputs(&mut self) {
-        if self.controller.is_none() {
+        if self.live.is_none() {
             // Initialization Mode: the sample at t_0 that ExitInitializationMode will execute.
-            self.command = *SampledController::new(self.params, self.start_time, &self.measurements()).command();
+            self.controller.command = *SampledController::new(self.controller.params, self.start_time, &self.measurements()).command();
         }
     }
 
     fn check_step(&self, _t: f64, h: f64) -> Result<(), String> {
-        check_samples(h, self.params.t_sample)
+        check_samples(h, self.controller.params.t_sample)
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
         let m = self.measurements();
-        let c = self.controller.as_mut().ok_or_else(not_initialized)?;
-        c.controller_mut().params = self.params;
+        let c = self.live.as_mut().ok_or_else(not_initialized)?;
+        c.controller_mut().params = self.controller.params;
         c.run_until(t + h, &m);
-        self.command = *c.command();
+        self.controller.command = *c.command();
         Ok(())
     }
 }

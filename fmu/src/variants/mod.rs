@@ -58,12 +58,6 @@ fn check_samples(h: f64, t_sample: f64) -> Result<(), String> {
     }
 }
 
-/// The integrator tolerance: the one given to fmi2SetupExperiment if any (clamped to the
-/// range of the `rtol` parameter), else the `rtol` parameter.
-fn effective_rtol(parameter: f64, setup: Option<f64>) -> f64 {
-    setup.map_or(parameter, |t| t.clamp(1e-12, 1e-2))
-}
-
 /// A solver failure as a step discard at the time the integrator reached.
 fn discard((t, e): (f64, SolverError)) -> StepError {
     StepError::Discard { message: format!("{e}; the step is discarded at t = {t} s"), last_successful_time: t }

@@ -1,20 +1,17 @@
 //! `GimbalPlant`: the double gimbal alone, driven by motor voltages and the carrier's motion.
 
-use super::rows::{self, CarrierInputs, Gravity, PlantSide};
+use super::rows::{self, CarrierInputs, Gravity, PlantPart, PlantSide};
 use crate::variant::{Causality, Variability};
-use super::{check_plant, discard, effective_rtol, not_initialized, DEFAULT_EXPERIMENT};
+use super::{check_plant, discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
-use gimbal_model::params::PlantParams;
-use gimbal_model::plant::{index, Plant, PlantOutputs, State, Voltages, DEFAULT_RTOL, N_STATES};
+use gimbal_model::plant::{index, Plant, State, Voltages, N_STATES};
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GimbalPlant {
-    params: PlantParams,
-    rtol: f64,
-    setup_tolerance: Option<f64>,
+    plant: PlantPart,
     start_time: f64,
     u: Voltages,
     carrier: CarrierState,
@@ -23,24 +20,20 @@ pub struct GimbalPlant {
     u_rate: Voltages,
     carrier_rate: CarrierState,
     /// The running plant, from fmi2ExitInitializationMode on.
-    plant: Option<Plant>,
-    outputs: PlantOutputs,
+    live: Option<Plant>,
 }
 
 impl Default for GimbalPlant {
     fn default() -> Self {
-        let params = PlantParams::default();
+        let plant = PlantPart::default();
         Self {
-            params,
-            rtol: DEFAULT_RTOL,
-            setup_tolerance: None,
+            carrier: CarrierState::at_rest(plant.params.g),
+            plant,
             start_time: 0.0,
             u: Voltages::default(),
-            carrier: CarrierState::at_rest(params.g),
             u_rate: Voltages::default(),
             carrier_rate: CarrierState::default(),
-            plant: None,
-            outputs: PlantOutputs::default(),
+            live: None,
         }
     }
 }
@@ -55,29 +48,20 @@ impl CarrierInputs for GimbalPlant {
 }
 
 impl PlantSide for GimbalPlant {
-    fn plant_params(&self) -> &PlantParams {
-        &self.params
+    fn plant(&self) -> &PlantPart {
+        &self.plant
     }
-    fn plant_params_mut(&mut self) -> &mut PlantParams {
-        &mut self.params
-    }
-    fn plant_outputs(&self) -> &PlantOutputs {
-        &self.outputs
-    }
-    fn rtol(&self) -> f64 {
-        self.rtol
-    }
-    fn rtol_mut(&mut self) -> &mut f64 {
-        &mut self.rtol
+    fn plant_mut(&mut self) -> &mut PlantPart {
+        &mut self.plant
     }
 }
 
 impl Gravity for GimbalPlant {
     fn g(&self) -> f64 {
-        self.params.g
+        self.plant.params.g
     }
     fn set_g(&mut self, g: f64) {
-        self.params.g = g;
+        self.plant.params.g = g;
     }
 }
 
@@ -154,9 +138,9 @@ fn state_rows() -> Vec<Variable<GimbalPlant>> {
 impl GimbalPlant {
     /// The plant as it runs, or (before fmi2ExitInitializationMode) as it will start.
     fn with_plant<T>(&self, f: impl FnOnce(&Plant) -> T) -> T {
-        match &self.plant {
+        match &self.live {
             Some(p) => f(p),
-            None => f(&Plant::new(self.params, self.start_time, &self.carrier)),
+            None => f(&Plant::new(self.plant.params, self.start_time, &self.carrier)),
         }
     }
 
@@ -220,28 +204,28 @@ impl Variant for GimbalPlant {
 
     fn setup_experiment(&mut self, start_time: f64, tolerance: Option<f64>) {
         self.start_time = start_time;
-        self.setup_tolerance = tolerance;
+        self.plant.setup_tolerance = tolerance;
     }
 
     fn exit_initialization(&mut self) -> Result<(), String> {
-        check_plant(&self.params)?;
-        let mut plant = Plant::new(self.params, self.start_time, &self.carrier);
-        plant.set_rtol(effective_rtol(self.rtol, self.setup_tolerance));
-        self.plant = Some(plant);
+        check_plant(&self.plant.params)?;
+        let mut plant = Plant::new(self.plant.params, self.start_time, &self.carrier);
+        plant.set_rtol(self.plant.effective_rtol());
+        self.live = Some(plant);
         self.refresh_outputs();
         Ok(())
     }
 
     fn refresh_outputs(&mut self) {
-        self.outputs = match &self.plant {
+        self.plant.outputs = match &self.live {
             Some(p) => p.outputs(&self.carrier),
             // Initialization Mode: the state the plant will start from.
-            None => Plant::new(self.params, self.start_time, &self.carrier).outputs(&self.carrier),
+            None => Plant::new(self.plant.params, self.start_time, &self.carrier).outputs(&self.carrier),
         };
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
-        let plant = self.plant.as_mut().ok_or_else(not_initialized)?;
+        let plant = self.live.as_mut().ok_or_else(not_initialized)?;
         let held = self.u_rate == Voltages::default() && self.carrier_rate == CarrierState::default();
         let result = if held {
             plant.advance(t + h, self.u, &Held(self.carrier))
@@ -284,7 +268,7 @@ impl Variant for GimbalPlant {
     }
 
     fn set_time(&mut self, t: f64) {
-        if let Some(p) = &mut self.plant {
+        if let Some(p) = &mut self.live {
             p.set_time(t);
         }
     }
@@ -294,7 +278,7 @@ impl Variant for GimbalPlant {
     }
 
     fn set_states(&mut self, x: &[f64]) {
-        if let Some(p) = &mut self.plant {
+        if let Some(p) = &mut self.live {
             p.set_state(p.time(), State::from_column_slice(x));
         }
     }
@@ -306,7 +290,7 @@ impl Variant for GimbalPlant {
     fn nominals(&self, n: &mut [f64]) {
         // The bristle deflection is ~T_c/sigma_0 (1e-5 rad for Table I), the rest O(1).
         n.fill(1.0);
-        for (k, a) in [(index::Z_AZ, &self.params.az), (index::Z_EL, &self.params.el)] {
+        for (k, a) in [(index::Z_AZ, &self.plant.params.az), (index::Z_EL, &self.plant.params.el)] {
             let z = a.friction.t_c / a.friction.sigma_0;
             n[k] = if z.is_finite() && z > 0.0 { z } else { 1.0 };
         }
