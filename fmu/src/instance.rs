@@ -34,107 +34,76 @@ pub enum State {
     Error,
 }
 
-/// The FMI functions that act on an instance, for the state table and messages.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Func {
-    SetDebugLogging,
-    SetupExperiment,
-    EnterInitializationMode,
-    ExitInitializationMode,
-    Terminate,
-    Reset,
-    GetReal,
-    GetInteger,
-    GetBoolean,
-    GetString,
-    SetReal,
-    SetInteger,
-    SetBoolean,
-    SetString,
-    GetFMUstate,
-    SetFMUstate,
-    FreeFMUstate,
-    SerializedFMUstateSize,
-    SerializeFMUstate,
-    DeSerializeFMUstate,
-    GetDirectionalDerivative,
-    SetRealInputDerivatives,
-    GetRealOutputDerivatives,
-    DoStep,
-    CancelStep,
-    GetStatus,
-    GetRealStatus,
-    GetIntegerStatus,
-    GetBooleanStatus,
-    GetStringStatus,
-    EnterEventMode,
-    NewDiscreteStates,
-    EnterContinuousTimeMode,
-    CompletedIntegratorStep,
-    SetTime,
-    SetContinuousStates,
-    GetDerivatives,
-    GetEventIndicators,
-    GetContinuousStates,
-    GetNominalsOfContinuousStates,
+/// Declares [`Func`] and, for the tests, the lists of its Co-Simulation and Model Exchange
+/// functions from one list of names.
+macro_rules! functions {
+    (co_simulation: [$($c:ident,)*] model_exchange_only: [$($m:ident,)*]) => {
+        /// The FMI functions that act on an instance, for the state table and messages.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum Func {
+            $($c,)*
+            $($m,)*
+        }
+
+        impl Func {
+            /// Every function of a Co-Simulation FMU.
+            #[cfg(test)]
+            pub const ALL: &'static [Func] = &[$(Func::$c),*];
+            /// The ten functions only Model Exchange has.
+            #[cfg(test)]
+            pub const MODEL_EXCHANGE: &'static [Func] = &[$(Func::$m),*];
+        }
+    };
+}
+
+functions! {
+    co_simulation: [
+        SetDebugLogging,
+        SetupExperiment,
+        EnterInitializationMode,
+        ExitInitializationMode,
+        Terminate,
+        Reset,
+        GetReal,
+        GetInteger,
+        GetBoolean,
+        GetString,
+        SetReal,
+        SetInteger,
+        SetBoolean,
+        SetString,
+        GetFMUstate,
+        SetFMUstate,
+        FreeFMUstate,
+        SerializedFMUstateSize,
+        SerializeFMUstate,
+        DeSerializeFMUstate,
+        GetDirectionalDerivative,
+        SetRealInputDerivatives,
+        GetRealOutputDerivatives,
+        DoStep,
+        CancelStep,
+        GetStatus,
+        GetRealStatus,
+        GetIntegerStatus,
+        GetBooleanStatus,
+        GetStringStatus,
+    ]
+    model_exchange_only: [
+        EnterEventMode,
+        NewDiscreteStates,
+        EnterContinuousTimeMode,
+        CompletedIntegratorStep,
+        SetTime,
+        SetContinuousStates,
+        GetDerivatives,
+        GetEventIndicators,
+        GetContinuousStates,
+        GetNominalsOfContinuousStates,
+    ]
 }
 
 impl Func {
-    #[cfg(test)]
-    pub const ALL: [Func; 30] = {
-        use Func::*;
-        [
-            SetDebugLogging,
-            SetupExperiment,
-            EnterInitializationMode,
-            ExitInitializationMode,
-            Terminate,
-            Reset,
-            GetReal,
-            GetInteger,
-            GetBoolean,
-            GetString,
-            SetReal,
-            SetInteger,
-            SetBoolean,
-            SetString,
-            GetFMUstate,
-            SetFMUstate,
-            FreeFMUstate,
-            SerializedFMUstateSize,
-            SerializeFMUstate,
-            DeSerializeFMUstate,
-            GetDirectionalDerivative,
-            SetRealInputDerivatives,
-            GetRealOutputDerivatives,
-            DoStep,
-            CancelStep,
-            GetStatus,
-            GetRealStatus,
-            GetIntegerStatus,
-            GetBooleanStatus,
-            GetStringStatus,
-        ]
-    };
-
-    /// The ten functions only Model Exchange has.
-    #[cfg(test)]
-    pub const MODEL_EXCHANGE: [Func; 10] = {
-        use Func::*;
-        [
-            EnterEventMode,
-            NewDiscreteStates,
-            EnterContinuousTimeMode,
-            CompletedIntegratorStep,
-            SetTime,
-            SetContinuousStates,
-            GetDerivatives,
-            GetEventIndicators,
-            GetContinuousStates,
-            GetNominalsOfContinuousStates,
-        ]
-    };
-
     /// The C name, e.g. `"fmi2DoStep"`.
     pub fn name(self) -> String {
         format!("fmi2{self:?}")

@@ -378,7 +378,7 @@ mod tests {
             Terminated,
             Error,
         ] {
-            for func in Func::MODEL_EXCHANGE {
+            for &func in Func::MODEL_EXCHANGE {
                 let (mut i, records) = in_state(state);
                 invoke(&mut i, func);
                 let message = last_error(&records);
@@ -413,7 +413,7 @@ mod tests {
             Terminated,
             Error,
         ] {
-            for func in Func::ALL {
+            for &func in Func::ALL {
                 if unsupported.contains(&func) {
                     continue;
                 }
