@@ -41,9 +41,18 @@ pub enum Initial {
 /// `set` is `None` for variables the importer may not set (outputs, locals).
 /// The layer checks finiteness, `min`/`max` and the state machine before it calls `set`.
 pub enum Accessor<V> {
-    Real { get: fn(&V) -> f64, set: Option<fn(&mut V, f64)> },
-    Integer { get: fn(&V) -> i32, set: Option<fn(&mut V, i32)> },
-    Boolean { get: fn(&V) -> bool, set: Option<fn(&mut V, bool)> },
+    Real {
+        get: fn(&V) -> f64,
+        set: Option<fn(&mut V, f64)>,
+    },
+    Integer {
+        get: fn(&V) -> i32,
+        set: Option<fn(&mut V, i32)>,
+    },
+    Boolean {
+        get: fn(&V) -> bool,
+        set: Option<fn(&mut V, bool)>,
+    },
 }
 
 /// One row of a variant's variable table.
@@ -71,7 +80,10 @@ pub struct Variable<V> {
 pub enum StepError {
     /// The step could not be completed (e.g. the integrator gave up); the state is left at the
     /// last successful time, reported through `fmi2LastSuccessfulTime`.
-    Discard { message: String, last_successful_time: f64 },
+    Discard {
+        message: String,
+        last_successful_time: f64,
+    },
     /// Unrecoverable: the instance goes to the Error state.
     Error(String),
 }

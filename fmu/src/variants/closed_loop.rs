@@ -1,8 +1,10 @@
 //! `GimbalClosedLoop`: plant and controller in one FMU, the controller sampled exactly at
 //! t_k whatever communication step the importer takes.
 
-use super::rows::{self, CarrierInputs, ControllerPart, ControllerSide, Gravity, PlantPart, PlantSide};
-use super::{check_samples, check_plant, discard, not_initialized, DEFAULT_EXPERIMENT};
+use super::rows::{
+    self, CarrierInputs, ControllerPart, ControllerSide, Gravity, PlantPart, PlantSide,
+};
+use super::{check_plant, check_samples, discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, SampledController};
@@ -107,8 +109,13 @@ impl Variant for GimbalClosedLoop {
 
     fn exit_initialization(&mut self) -> Result<(), String> {
         check_plant(&self.plant.params)?;
-        let mut live =
-            ClosedLoop::new(self.plant.params, self.controller.params, self.start_time, &self.controller.refs, &self.carrier);
+        let mut live = ClosedLoop::new(
+            self.plant.params,
+            self.controller.params,
+            self.start_time,
+            &self.controller.refs,
+            &self.carrier,
+        );
         live.plant_mut().set_rtol(self.plant.effective_rtol());
         self.live = Some(live);
         self.refresh_outputs();
@@ -127,7 +134,8 @@ impl Variant for GimbalClosedLoop {
                 let plant = Plant::new(self.plant.params, self.start_time, &self.carrier);
                 self.plant.outputs = plant.outputs(&self.carrier);
                 let m = measure(&self.plant.outputs, &self.carrier, &self.controller.refs);
-                self.controller.command = *SampledController::new(self.controller.params, self.start_time, &m).command();
+                self.controller.command =
+                    *SampledController::new(self.controller.params, self.start_time, &m).command();
             }
         }
     }

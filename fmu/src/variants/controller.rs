@@ -88,10 +88,38 @@ impl Gravity for GimbalController {
 static VARIABLES: LazyLock<Vec<Variable<GimbalController>>> = LazyLock::new(|| {
     type C = GimbalController;
     let mut v = vec![
-        rows::input("omega_az", 104, "rad/s", "Azimuth gyro: inertial rate", |m: &C| m.sensors.omega_az, |m, x| m.sensors.omega_az = x),
-        rows::input("omega_el", 105, "rad/s", "Elevation gyro: inertial rate", |m: &C| m.sensors.omega_el, |m, x| m.sensors.omega_el = x),
-        rows::input("psi", 100, "rad", "Azimuth encoder", |m: &C| m.sensors.psi, |m, x| m.sensors.psi = x),
-        rows::input("theta", 101, "rad", "Elevation encoder", |m: &C| m.sensors.theta, |m, x| m.sensors.theta = x),
+        rows::input(
+            "omega_az",
+            104,
+            "rad/s",
+            "Azimuth gyro: inertial rate",
+            |m: &C| m.sensors.omega_az,
+            |m, x| m.sensors.omega_az = x,
+        ),
+        rows::input(
+            "omega_el",
+            105,
+            "rad/s",
+            "Elevation gyro: inertial rate",
+            |m: &C| m.sensors.omega_el,
+            |m, x| m.sensors.omega_el = x,
+        ),
+        rows::input(
+            "psi",
+            100,
+            "rad",
+            "Azimuth encoder",
+            |m: &C| m.sensors.psi,
+            |m, x| m.sensors.psi = x,
+        ),
+        rows::input(
+            "theta",
+            101,
+            "rad",
+            "Elevation encoder",
+            |m: &C| m.sensors.theta,
+            |m, x| m.sensors.theta = x,
+        ),
     ];
     v.extend(rows::acceleration_inputs());
     v.extend(rows::reference_inputs());
@@ -123,7 +151,11 @@ impl Variant for GimbalController {
     }
 
     fn exit_initialization(&mut self) -> Result<(), String> {
-        let c = SampledController::new(self.controller.params, self.start_time, &self.measurements());
+        let c = SampledController::new(
+            self.controller.params,
+            self.start_time,
+            &self.measurements(),
+        );
         self.controller.command = *c.command();
         self.live = Some(c);
         Ok(())
@@ -132,7 +164,12 @@ impl Variant for GimbalController {
     fn refresh_outputs(&mut self) {
         if self.live.is_none() {
             // Initialization Mode: the sample at t_0 that ExitInitializationMode will execute.
-            self.controller.command = *SampledController::new(self.controller.params, self.start_time, &self.measurements()).command();
+            self.controller.command = *SampledController::new(
+                self.controller.params,
+                self.start_time,
+                &self.measurements(),
+            )
+            .command();
         }
     }
 

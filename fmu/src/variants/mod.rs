@@ -17,11 +17,19 @@ use gimbal_model::integrator::SolverError;
 use gimbal_model::params::{AxisParams, PlantParams};
 
 /// Every variant `fmi2Instantiate` accepts, found by GUID.
-pub const VARIANTS: &[VariantEntry] = &[entry::<GimbalPlant>(), entry::<GimbalController>(), entry::<GimbalClosedLoop>()];
+pub const VARIANTS: &[VariantEntry] = &[
+    entry::<GimbalPlant>(),
+    entry::<GimbalController>(),
+    entry::<GimbalClosedLoop>(),
+];
 
 /// 10 s at the controller's 5 ms period, the paper's run length.
-const DEFAULT_EXPERIMENT: DefaultExperiment =
-    DefaultExperiment { start_time: 0.0, stop_time: 10.0, tolerance: gimbal_model::plant::DEFAULT_RTOL, step_size: 0.005 };
+const DEFAULT_EXPERIMENT: DefaultExperiment = DefaultExperiment {
+    start_time: 0.0,
+    stop_time: 10.0,
+    tolerance: gimbal_model::plant::DEFAULT_RTOL,
+    step_size: 0.005,
+};
 
 /// Cross-parameter checks of the plant (the ranges of single parameters are declared in the
 /// table and checked by the layer on every set).
@@ -60,7 +68,10 @@ fn check_samples(h: f64, t_sample: f64) -> Result<(), String> {
 
 /// A solver failure as a step discard at the time the integrator reached.
 fn discard((t, e): (f64, SolverError)) -> StepError {
-    StepError::Discard { message: format!("{e}; the step is discarded at t = {t} s"), last_successful_time: t }
+    StepError::Discard {
+        message: format!("{e}; the step is discarded at t = {t} s"),
+        last_successful_time: t,
+    }
 }
 
 /// The error for a step before initialization (the layer's state table prevents it).

@@ -1,8 +1,8 @@
 //! `GimbalPlant`: the double gimbal alone, driven by motor voltages and the carrier's motion.
 
 use super::rows::{self, CarrierInputs, Gravity, PlantPart, PlantSide};
-use crate::variant::{Causality, Variability};
 use super::{check_plant, discard, not_initialized, DEFAULT_EXPERIMENT};
+use crate::variant::{Causality, Variability};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
 use gimbal_model::plant::{index, Plant, State, Voltages, N_STATES};
@@ -91,7 +91,9 @@ const STATE_INFO: [(&str, &str, &str); N_STATES] = [
 const STATE_VR: u32 = 400;
 const DERIVATIVE_VR: u32 = 420;
 /// The inputs in the column order of [`GimbalPlant::jacobian`] after the states.
-const INPUTS: [&str; 8] = ["u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z"];
+const INPUTS: [&str; 8] = [
+    "u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z",
+];
 /// Outputs that are states: (output, state index).
 const STATE_OUTPUTS: [(&str, usize); 6] = [
     ("psi", index::PSI),
@@ -111,8 +113,16 @@ fn derivative_k<const K: usize>(m: &GimbalPlant) -> f64 {
 }
 
 fn state_rows() -> Vec<Variable<GimbalPlant>> {
-    let states: [fn(&GimbalPlant) -> f64; N_STATES] =
-        [state_k::<0>, state_k::<1>, state_k::<2>, state_k::<3>, state_k::<4>, state_k::<5>, state_k::<6>, state_k::<7>];
+    let states: [fn(&GimbalPlant) -> f64; N_STATES] = [
+        state_k::<0>,
+        state_k::<1>,
+        state_k::<2>,
+        state_k::<3>,
+        state_k::<4>,
+        state_k::<5>,
+        state_k::<6>,
+        state_k::<7>,
+    ];
     let derivatives: [fn(&GimbalPlant) -> f64; N_STATES] = [
         derivative_k::<0>,
         derivative_k::<1>,
@@ -126,11 +136,30 @@ fn state_rows() -> Vec<Variable<GimbalPlant>> {
     let mut rows = Vec::new();
     for k in 0..N_STATES {
         let ((x, der), (unit, der_unit, what)) = (STATES[k], STATE_INFO[k]);
-        let d_state: &'static str = Box::leak(format!("Continuous state (Model Exchange): {what}").into_boxed_str());
+        let d_state: &'static str =
+            Box::leak(format!("Continuous state (Model Exchange): {what}").into_boxed_str());
         let d_der: &'static str = Box::leak(format!("Time derivative of {x}").into_boxed_str());
         let n = k as u32;
-        rows.push(rows::real(x, STATE_VR + n, Causality::Local, Variability::Continuous, unit, d_state, states[k], None));
-        rows.push(rows::real(der, DERIVATIVE_VR + n, Causality::Local, Variability::Continuous, der_unit, d_der, derivatives[k], None));
+        rows.push(rows::real(
+            x,
+            STATE_VR + n,
+            Causality::Local,
+            Variability::Continuous,
+            unit,
+            d_state,
+            states[k],
+            None,
+        ));
+        rows.push(rows::real(
+            der,
+            DERIVATIVE_VR + n,
+            Causality::Local,
+            Variability::Continuous,
+            der_unit,
+            d_der,
+            derivatives[k],
+            None,
+        ));
     }
     rows
 }
@@ -140,7 +169,11 @@ impl GimbalPlant {
     fn with_plant<T>(&self, f: impl FnOnce(&Plant) -> T) -> T {
         match &self.live {
             Some(p) => f(p),
-            None => f(&Plant::new(self.plant.params, self.start_time, &self.carrier)),
+            None => f(&Plant::new(
+                self.plant.params,
+                self.start_time,
+                &self.carrier,
+            )),
         }
     }
 
@@ -173,8 +206,22 @@ impl GimbalPlant {
 
 static VARIABLES: LazyLock<Vec<Variable<GimbalPlant>>> = LazyLock::new(|| {
     let mut v = vec![
-        rows::input("u_az", 1, "V", "Azimuth motor voltage", |m: &GimbalPlant| m.u.az, |m, x| m.u.az = x),
-        rows::input("u_el", 2, "V", "Elevation motor voltage", |m: &GimbalPlant| m.u.el, |m, x| m.u.el = x),
+        rows::input(
+            "u_az",
+            1,
+            "V",
+            "Azimuth motor voltage",
+            |m: &GimbalPlant| m.u.az,
+            |m, x| m.u.az = x,
+        ),
+        rows::input(
+            "u_el",
+            2,
+            "V",
+            "Elevation motor voltage",
+            |m: &GimbalPlant| m.u.el,
+            |m, x| m.u.el = x,
+        ),
     ];
     v.extend(rows::acceleration_inputs());
     v.extend(rows::rotation_inputs());
@@ -220,17 +267,24 @@ impl Variant for GimbalPlant {
         self.plant.outputs = match &self.live {
             Some(p) => p.outputs(&self.carrier),
             // Initialization Mode: the state the plant will start from.
-            None => Plant::new(self.plant.params, self.start_time, &self.carrier).outputs(&self.carrier),
+            None => {
+                Plant::new(self.plant.params, self.start_time, &self.carrier).outputs(&self.carrier)
+            }
         };
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
         let plant = self.live.as_mut().ok_or_else(not_initialized)?;
-        let held = self.u_rate == Voltages::default() && self.carrier_rate == CarrierState::default();
+        let held =
+            self.u_rate == Voltages::default() && self.carrier_rate == CarrierState::default();
         let result = if held {
             plant.advance(t + h, self.u, &Held(self.carrier))
         } else {
-            let motion = Linear { value: self.carrier, rate: self.carrier_rate, t0: t };
+            let motion = Linear {
+                value: self.carrier,
+                rate: self.carrier_rate,
+                t0: t,
+            };
             let result = plant.advance_with_voltage_rate(t + h, self.u, self.u_rate, &motion);
             // The inputs continue as ramps: they now show their value where the plant is.
             let dt = plant.time() - t;
@@ -290,7 +344,10 @@ impl Variant for GimbalPlant {
     fn nominals(&self, n: &mut [f64]) {
         // The bristle deflection is ~T_c/sigma_0 (1e-5 rad for Table I), the rest O(1).
         n.fill(1.0);
-        for (k, a) in [(index::Z_AZ, &self.plant.params.az), (index::Z_EL, &self.plant.params.el)] {
+        for (k, a) in [
+            (index::Z_AZ, &self.plant.params.az),
+            (index::Z_EL, &self.plant.params.el),
+        ] {
             let z = a.friction.t_c / a.friction.sigma_0;
             n[k] = if z.is_finite() && z > 0.0 { z } else { 1.0 };
         }
@@ -303,7 +360,12 @@ impl Variant for GimbalPlant {
         dv_known: &[f64],
         dv_unknown: &mut [f64],
     ) -> Result<(), String> {
-        let name = |vr: u32| VARIABLES.iter().find(|v| v.value_reference == vr).map(|v| v.name);
+        let name = |vr: u32| {
+            VARIABLES
+                .iter()
+                .find(|v| v.value_reference == vr)
+                .map(|v| v.name)
+        };
         let columns = knowns
             .iter()
             .map(|&vr| {
@@ -340,7 +402,13 @@ impl Variant for GimbalPlant {
                 .zip(dv_known)
                 .map(|(&c, &dv)| match row {
                     Row::Derivative(k) => jac[*k][c] * dv,
-                    Row::State(k) => if c == *k { dv } else { 0.0 },
+                    Row::State(k) => {
+                        if c == *k {
+                            dv
+                        } else {
+                            0.0
+                        }
+                    }
                 })
                 .sum();
         }

@@ -31,7 +31,12 @@ pub struct PlantPart {
 
 impl Default for PlantPart {
     fn default() -> Self {
-        Self { params: PlantParams::default(), rtol: DEFAULT_RTOL, setup_tolerance: None, outputs: PlantOutputs::default() }
+        Self {
+            params: PlantParams::default(),
+            rtol: DEFAULT_RTOL,
+            setup_tolerance: None,
+            outputs: PlantOutputs::default(),
+        }
     }
 }
 
@@ -39,7 +44,8 @@ impl PlantPart {
     /// The integrator tolerance: the one given to fmi2SetupExperiment if any (clamped to the
     /// range of the `rtol` parameter), else the `rtol` parameter.
     pub fn effective_rtol(&self) -> f64 {
-        self.setup_tolerance.map_or(self.rtol, |t| t.clamp(1e-12, 1e-2))
+        self.setup_tolerance
+            .map_or(self.rtol, |t| t.clamp(1e-12, 1e-2))
     }
 }
 
@@ -111,8 +117,20 @@ pub fn boolean_parameter<V>(
     set: fn(&mut V, bool),
 ) -> Variable<V> {
     Variable {
-        access: Accessor::Boolean { get, set: Some(set) },
-        ..real(name, value_reference, Causality::Parameter, variability, "", description, |_| 0.0, None)
+        access: Accessor::Boolean {
+            get,
+            set: Some(set),
+        },
+        ..real(
+            name,
+            value_reference,
+            Causality::Parameter,
+            variability,
+            "",
+            description,
+            |_| 0.0,
+            None,
+        )
     }
 }
 
@@ -131,7 +149,16 @@ pub fn parameter<V>(
     Variable {
         min: Some(min),
         max: Some(max),
-        ..real(name, value_reference, Causality::Parameter, variability, unit, description, get, Some(set))
+        ..real(
+            name,
+            value_reference,
+            Causality::Parameter,
+            variability,
+            unit,
+            description,
+            get,
+            Some(set),
+        )
     }
 }
 
@@ -147,7 +174,16 @@ pub fn output<V>(
 ) -> Variable<V> {
     Variable {
         depends_on: Some(depends_on),
-        ..real(name, value_reference, Causality::Output, variability, unit, description, get, None)
+        ..real(
+            name,
+            value_reference,
+            Causality::Output,
+            variability,
+            unit,
+            description,
+            get,
+            None,
+        )
     }
 }
 
@@ -160,16 +196,46 @@ pub fn input<V>(
     get: fn(&V) -> f64,
     set: fn(&mut V, f64),
 ) -> Variable<V> {
-    real(name, value_reference, Causality::Input, Variability::Continuous, unit, description, get, Some(set))
+    real(
+        name,
+        value_reference,
+        Causality::Input,
+        Variability::Continuous,
+        unit,
+        description,
+        get,
+        Some(set),
+    )
 }
 
 /// a_B_x, a_B_y, a_B_z.
 pub fn acceleration_inputs<V: CarrierInputs>() -> Vec<Variable<V>> {
     const D: &str = "Base acceleration a_B in base coordinates (x forward, y starboard, z down), gravity included: (0, 0, g) at rest";
     vec![
-        input("a_B_x", 3, "m/s2", D, |v| v.carrier().a_b.x, |v, x| v.carrier_mut().a_b.x = x),
-        input("a_B_y", 4, "m/s2", D, |v| v.carrier().a_b.y, |v, x| v.carrier_mut().a_b.y = x),
-        input("a_B_z", 5, "m/s2", D, |v| v.carrier().a_b.z, |v, x| v.carrier_mut().a_b.z = x),
+        input(
+            "a_B_x",
+            3,
+            "m/s2",
+            D,
+            |v| v.carrier().a_b.x,
+            |v, x| v.carrier_mut().a_b.x = x,
+        ),
+        input(
+            "a_B_y",
+            4,
+            "m/s2",
+            D,
+            |v| v.carrier().a_b.y,
+            |v, x| v.carrier_mut().a_b.y = x,
+        ),
+        input(
+            "a_B_z",
+            5,
+            "m/s2",
+            D,
+            |v| v.carrier().a_b.z,
+            |v, x| v.carrier_mut().a_b.z = x,
+        ),
     ]
 }
 
@@ -177,21 +243,52 @@ pub fn acceleration_inputs<V: CarrierInputs>() -> Vec<Variable<V>> {
 pub fn rotation_inputs<V: PlantSide>() -> Vec<Variable<V>> {
     const D: &str = "Angular rate w_B of the base (carrier) in base coordinates";
     vec![
-        input("w_B_x", 6, "rad/s", D, |v| v.carrier().w_b.x, |v, x| v.carrier_mut().w_b.x = x),
-        input("w_B_y", 7, "rad/s", D, |v| v.carrier().w_b.y, |v, x| v.carrier_mut().w_b.y = x),
-        input("w_B_z", 8, "rad/s", D, |v| v.carrier().w_b.z, |v, x| v.carrier_mut().w_b.z = x),
+        input(
+            "w_B_x",
+            6,
+            "rad/s",
+            D,
+            |v| v.carrier().w_b.x,
+            |v, x| v.carrier_mut().w_b.x = x,
+        ),
+        input(
+            "w_B_y",
+            7,
+            "rad/s",
+            D,
+            |v| v.carrier().w_b.y,
+            |v, x| v.carrier_mut().w_b.y = x,
+        ),
+        input(
+            "w_B_z",
+            8,
+            "rad/s",
+            D,
+            |v| v.carrier().w_b.z,
+            |v, x| v.carrier_mut().w_b.z = x,
+        ),
     ]
 }
 
 /// omega_az_ref, omega_el_ref.
 pub fn reference_inputs<V: ControllerSide>() -> Vec<Variable<V>> {
     vec![
-        input("omega_az_ref", 20, "rad/s", "Azimuth inertial rate reference", |v| v.controller().refs.omega_az, |v, x| {
-            v.controller_mut().refs.omega_az = x
-        }),
-        input("omega_el_ref", 21, "rad/s", "Elevation inertial rate reference", |v| v.controller().refs.omega_el, |v, x| {
-            v.controller_mut().refs.omega_el = x
-        }),
+        input(
+            "omega_az_ref",
+            20,
+            "rad/s",
+            "Azimuth inertial rate reference",
+            |v| v.controller().refs.omega_az,
+            |v, x| v.controller_mut().refs.omega_az = x,
+        ),
+        input(
+            "omega_el_ref",
+            21,
+            "rad/s",
+            "Elevation inertial rate reference",
+            |v| v.controller().refs.omega_el,
+            |v, x| v.controller_mut().refs.omega_el = x,
+        ),
     ]
 }
 
@@ -203,22 +300,96 @@ const A_B: &[&str] = &["a_B_x", "a_B_y", "a_B_z"];
 pub fn plant_outputs<V: PlantSide>() -> Vec<Variable<V>> {
     use Variability::Continuous as C;
     vec![
-        output("psi", 100, C, "rad", "Azimuth joint angle psi", &[], |v| v.plant().outputs.psi),
-        output("theta", 101, C, "rad", "Elevation joint angle theta", &[], |v| v.plant().outputs.theta),
-        output("psi_dot", 102, C, "rad/s", "Azimuth joint rate dpsi/dt = omega_az - w_Bz", W_Z, |v| v.plant().outputs.psi_dot),
-        output("theta_dot", 103, C, "rad/s", "Elevation joint rate dtheta/dt = omega_el - (R_B^A w_B)_y", W_XY, |v| {
-            v.plant().outputs.theta_dot
+        output("psi", 100, C, "rad", "Azimuth joint angle psi", &[], |v| {
+            v.plant().outputs.psi
         }),
-        output("omega_az", 104, C, "rad/s", "Azimuth inertial rate (the azimuth gyro signal)", &[], |v| v.plant().outputs.omega_az),
-        output("omega_el", 105, C, "rad/s", "Elevation inertial rate (the elevation gyro signal)", &[], |v| {
-            v.plant().outputs.omega_el
+        output(
+            "theta",
+            101,
+            C,
+            "rad",
+            "Elevation joint angle theta",
+            &[],
+            |v| v.plant().outputs.theta,
+        ),
+        output(
+            "psi_dot",
+            102,
+            C,
+            "rad/s",
+            "Azimuth joint rate dpsi/dt = omega_az - w_Bz",
+            W_Z,
+            |v| v.plant().outputs.psi_dot,
+        ),
+        output(
+            "theta_dot",
+            103,
+            C,
+            "rad/s",
+            "Elevation joint rate dtheta/dt = omega_el - (R_B^A w_B)_y",
+            W_XY,
+            |v| v.plant().outputs.theta_dot,
+        ),
+        output(
+            "omega_az",
+            104,
+            C,
+            "rad/s",
+            "Azimuth inertial rate (the azimuth gyro signal)",
+            &[],
+            |v| v.plant().outputs.omega_az,
+        ),
+        output(
+            "omega_el",
+            105,
+            C,
+            "rad/s",
+            "Elevation inertial rate (the elevation gyro signal)",
+            &[],
+            |v| v.plant().outputs.omega_el,
+        ),
+        output("i_az", 106, C, "A", "Azimuth motor current", &[], |v| {
+            v.plant().outputs.i_az
         }),
-        output("i_az", 106, C, "A", "Azimuth motor current", &[], |v| v.plant().outputs.i_az),
-        output("i_el", 107, C, "A", "Elevation motor current", &[], |v| v.plant().outputs.i_el),
-        output("T_bal_az", 108, C, "N.m", "Azimuth unbalance torque T_Az (eq 7)", A_B, |v| v.plant().outputs.t_bal_az),
-        output("T_bal_el", 109, C, "N.m", "Elevation unbalance torque T_Ey (eq 6)", A_B, |v| v.plant().outputs.t_bal_el),
-        output("T_fric_az", 110, C, "N.m", "Azimuth LuGre friction torque (eq 12)", W_Z, |v| v.plant().outputs.t_fric_az),
-        output("T_fric_el", 111, C, "N.m", "Elevation LuGre friction torque (eq 12)", W_XY, |v| v.plant().outputs.t_fric_el),
+        output("i_el", 107, C, "A", "Elevation motor current", &[], |v| {
+            v.plant().outputs.i_el
+        }),
+        output(
+            "T_bal_az",
+            108,
+            C,
+            "N.m",
+            "Azimuth unbalance torque T_Az (eq 7)",
+            A_B,
+            |v| v.plant().outputs.t_bal_az,
+        ),
+        output(
+            "T_bal_el",
+            109,
+            C,
+            "N.m",
+            "Elevation unbalance torque T_Ey (eq 6)",
+            A_B,
+            |v| v.plant().outputs.t_bal_el,
+        ),
+        output(
+            "T_fric_az",
+            110,
+            C,
+            "N.m",
+            "Azimuth LuGre friction torque (eq 12)",
+            W_Z,
+            |v| v.plant().outputs.t_fric_az,
+        ),
+        output(
+            "T_fric_el",
+            111,
+            C,
+            "N.m",
+            "Elevation LuGre friction torque (eq 12)",
+            W_XY,
+            |v| v.plant().outputs.t_fric_el,
+        ),
     ]
 }
 
@@ -227,14 +398,60 @@ pub fn plant_outputs<V: PlantSide>() -> Vec<Variable<V>> {
 pub fn controller_outputs<V: ControllerSide>() -> Vec<Variable<V>> {
     use Variability::Discrete as D;
     vec![
-        output("u_az", 1, D, "V", "Azimuth motor voltage (what the motor receives)", &[], |v| v.controller().command.u_az),
-        output("u_el", 2, D, "V", "Elevation motor voltage (what the motor receives)", &[], |v| v.controller().command.u_el),
-        output("u_ff_az", 10, D, "V", "Azimuth feedforward voltage (always 0: no azimuth feedforward)", &[], |v| {
-            v.controller().command.u_ff_az
-        }),
-        output("u_ff_el", 11, D, "V", "Elevation feedforward voltage of the last sample", &[], |v| v.controller().command.u_ff_el),
-        output("u_fb_az", 12, D, "V", "Azimuth PI feedback voltage of the last sample", &[], |v| v.controller().command.u_fb_az),
-        output("u_fb_el", 13, D, "V", "Elevation PI feedback voltage of the last sample", &[], |v| v.controller().command.u_fb_el),
+        output(
+            "u_az",
+            1,
+            D,
+            "V",
+            "Azimuth motor voltage (what the motor receives)",
+            &[],
+            |v| v.controller().command.u_az,
+        ),
+        output(
+            "u_el",
+            2,
+            D,
+            "V",
+            "Elevation motor voltage (what the motor receives)",
+            &[],
+            |v| v.controller().command.u_el,
+        ),
+        output(
+            "u_ff_az",
+            10,
+            D,
+            "V",
+            "Azimuth feedforward voltage (always 0: no azimuth feedforward)",
+            &[],
+            |v| v.controller().command.u_ff_az,
+        ),
+        output(
+            "u_ff_el",
+            11,
+            D,
+            "V",
+            "Elevation feedforward voltage of the last sample",
+            &[],
+            |v| v.controller().command.u_ff_el,
+        ),
+        output(
+            "u_fb_az",
+            12,
+            D,
+            "V",
+            "Azimuth PI feedback voltage of the last sample",
+            &[],
+            |v| v.controller().command.u_fb_az,
+        ),
+        output(
+            "u_fb_el",
+            13,
+            D,
+            "V",
+            "Elevation PI feedback voltage of the last sample",
+            &[],
+            |v| v.controller().command.u_fb_el,
+        ),
     ]
 }
 
@@ -298,18 +515,126 @@ pub fn plant_parameters<V: PlantSide>() -> Vec<Variable<V>> {
     let mut rows = axis_parameters!(V, "az_", az, 200, "Azimuth");
     rows.extend(axis_parameters!(V, "el_", el, 220, "Elevation"));
     rows.extend([
-        parameter::<V>("m_E", 260, F, "kg", (0.0, 1e6), "Mass of the elevation gimbal with payload m_E", |v| v.plant().params.unbalance.m_e, |v, x| v.plant_mut().params.unbalance.m_e = x),
-        parameter::<V>("r_E_x", 261, F, "m", (-100.0, 100.0), "Elevation centre-of-mass offset r_E, x in E coordinates", |v| v.plant().params.unbalance.r_e.x, |v, x| v.plant_mut().params.unbalance.r_e.x = x),
-        parameter::<V>("r_E_y", 262, F, "m", (-100.0, 100.0), "Elevation centre-of-mass offset r_E, y in E coordinates", |v| v.plant().params.unbalance.r_e.y, |v, x| v.plant_mut().params.unbalance.r_e.y = x),
-        parameter::<V>("r_E_z", 263, F, "m", (-100.0, 100.0), "Elevation centre-of-mass offset r_E, z in E coordinates", |v| v.plant().params.unbalance.r_e.z, |v, x| v.plant_mut().params.unbalance.r_e.z = x),
-        parameter::<V>("m_A", 264, F, "kg", (0.0, 1e6), "Mass of the azimuth gimbal m_A", |v| v.plant().params.unbalance.m_a, |v, x| v.plant_mut().params.unbalance.m_a = x),
-        parameter::<V>("r_A_x", 265, F, "m", (-100.0, 100.0), "Azimuth centre-of-mass offset r_A, x in A coordinates", |v| v.plant().params.unbalance.r_a.x, |v, x| v.plant_mut().params.unbalance.r_a.x = x),
-        parameter::<V>("r_A_y", 266, F, "m", (-100.0, 100.0), "Azimuth centre-of-mass offset r_A, y in A coordinates", |v| v.plant().params.unbalance.r_a.y, |v, x| v.plant_mut().params.unbalance.r_a.y = x),
-        parameter::<V>("r_A_z", 267, F, "m", (-100.0, 100.0), "Azimuth centre-of-mass offset r_A, z in A coordinates", |v| v.plant().params.unbalance.r_a.z, |v, x| v.plant_mut().params.unbalance.r_a.z = x),
-        parameter::<V>("psi_0", 270, F, "rad", (-1e6, 1e6), "Initial azimuth angle", |v| v.plant().params.initial.psi, |v, x| v.plant_mut().params.initial.psi = x),
-        parameter::<V>("theta_0", 271, F, "rad", (-1e6, 1e6), "Initial elevation angle", |v| v.plant().params.initial.theta, |v, x| v.plant_mut().params.initial.theta = x),
-        parameter::<V>("omega_az_0", 272, F, "rad/s", (-1e3, 1e3), "Initial azimuth inertial rate (friction starts in steady sliding)", |v| v.plant().params.initial.omega_az, |v, x| v.plant_mut().params.initial.omega_az = x),
-        parameter::<V>("omega_el_0", 273, F, "rad/s", (-1e3, 1e3), "Initial elevation inertial rate (friction starts in steady sliding)", |v| v.plant().params.initial.omega_el, |v, x| v.plant_mut().params.initial.omega_el = x),
+        parameter::<V>(
+            "m_E",
+            260,
+            F,
+            "kg",
+            (0.0, 1e6),
+            "Mass of the elevation gimbal with payload m_E",
+            |v| v.plant().params.unbalance.m_e,
+            |v, x| v.plant_mut().params.unbalance.m_e = x,
+        ),
+        parameter::<V>(
+            "r_E_x",
+            261,
+            F,
+            "m",
+            (-100.0, 100.0),
+            "Elevation centre-of-mass offset r_E, x in E coordinates",
+            |v| v.plant().params.unbalance.r_e.x,
+            |v, x| v.plant_mut().params.unbalance.r_e.x = x,
+        ),
+        parameter::<V>(
+            "r_E_y",
+            262,
+            F,
+            "m",
+            (-100.0, 100.0),
+            "Elevation centre-of-mass offset r_E, y in E coordinates",
+            |v| v.plant().params.unbalance.r_e.y,
+            |v, x| v.plant_mut().params.unbalance.r_e.y = x,
+        ),
+        parameter::<V>(
+            "r_E_z",
+            263,
+            F,
+            "m",
+            (-100.0, 100.0),
+            "Elevation centre-of-mass offset r_E, z in E coordinates",
+            |v| v.plant().params.unbalance.r_e.z,
+            |v, x| v.plant_mut().params.unbalance.r_e.z = x,
+        ),
+        parameter::<V>(
+            "m_A",
+            264,
+            F,
+            "kg",
+            (0.0, 1e6),
+            "Mass of the azimuth gimbal m_A",
+            |v| v.plant().params.unbalance.m_a,
+            |v, x| v.plant_mut().params.unbalance.m_a = x,
+        ),
+        parameter::<V>(
+            "r_A_x",
+            265,
+            F,
+            "m",
+            (-100.0, 100.0),
+            "Azimuth centre-of-mass offset r_A, x in A coordinates",
+            |v| v.plant().params.unbalance.r_a.x,
+            |v, x| v.plant_mut().params.unbalance.r_a.x = x,
+        ),
+        parameter::<V>(
+            "r_A_y",
+            266,
+            F,
+            "m",
+            (-100.0, 100.0),
+            "Azimuth centre-of-mass offset r_A, y in A coordinates",
+            |v| v.plant().params.unbalance.r_a.y,
+            |v, x| v.plant_mut().params.unbalance.r_a.y = x,
+        ),
+        parameter::<V>(
+            "r_A_z",
+            267,
+            F,
+            "m",
+            (-100.0, 100.0),
+            "Azimuth centre-of-mass offset r_A, z in A coordinates",
+            |v| v.plant().params.unbalance.r_a.z,
+            |v, x| v.plant_mut().params.unbalance.r_a.z = x,
+        ),
+        parameter::<V>(
+            "psi_0",
+            270,
+            F,
+            "rad",
+            (-1e6, 1e6),
+            "Initial azimuth angle",
+            |v| v.plant().params.initial.psi,
+            |v, x| v.plant_mut().params.initial.psi = x,
+        ),
+        parameter::<V>(
+            "theta_0",
+            271,
+            F,
+            "rad",
+            (-1e6, 1e6),
+            "Initial elevation angle",
+            |v| v.plant().params.initial.theta,
+            |v, x| v.plant_mut().params.initial.theta = x,
+        ),
+        parameter::<V>(
+            "omega_az_0",
+            272,
+            F,
+            "rad/s",
+            (-1e3, 1e3),
+            "Initial azimuth inertial rate (friction starts in steady sliding)",
+            |v| v.plant().params.initial.omega_az,
+            |v, x| v.plant_mut().params.initial.omega_az = x,
+        ),
+        parameter::<V>(
+            "omega_el_0",
+            273,
+            F,
+            "rad/s",
+            (-1e3, 1e3),
+            "Initial elevation inertial rate (friction starts in steady sliding)",
+            |v| v.plant().params.initial.omega_el,
+            |v, x| v.plant_mut().params.initial.omega_el = x,
+        ),
         tolerance(),
     ]);
     rows
