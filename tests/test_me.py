@@ -149,7 +149,31 @@ def test_directional_derivative_is_the_exact_jacobian(plant, model):
     # Outputs that are states have unit rows.
     d = model.getDirectionalDerivative(_vr(plant, ["omega_el", "psi"]), _vr(plant, ["x_omega_el", "x_psi"]), [2.0, 3.0])
     assert list(d) == [2.0, 3.0]
-    report(f"ME directional derivatives (8 derivatives x 16 knowns) vs central differences: max rel. diff {worst:.1e}")
+    # The outputs that are not states (joint rates, unbalance and friction torques).
+    derived = ["psi_dot", "theta_dot", "T_bal_az", "T_bal_el", "T_fric_az", "T_fric_el"]
+    JO = np.column_stack([np.array(model.getDirectionalDerivative(_vr(plant, derived), [plant.var(k).vr], [1.0]))
+                          for k in knowns])
+    for j, k in enumerate(knowns):
+        v = values[k]
+        h = 1e-6 * max(abs(v), 1e-3 if not k.startswith("x_z") else 1e-5)
+
+        def out(value):
+            if k in md_states:
+                xx = x0.copy()
+                xx[md_states.index(k)] = value
+                model.setContinuousStates((c_double * nx)(*xx), nx)
+            else:
+                model.setReal([plant.var(k).vr], [value])
+            return np.array(model.getReal(_vr(plant, derived)))
+
+        fd = (out(v + h) - out(v - h)) / (2 * h)
+        out(v)
+        scale = max(np.maximum(np.abs(fd), np.abs(JO[:, j])).max(), 1.0)
+        err = np.max(np.abs(fd - JO[:, j])) / scale
+        worst = max(worst, err)
+        assert err < 1e-6, f"d outputs / d {k}: analytic {JO[:, j]} vs central difference {fd}"
+    report(f"ME directional derivatives (8 derivatives and 6 derived outputs x 16 knowns) vs central differences: "
+           f"max rel. diff {worst:.1e}")
 
 
 def test_model_exchange_lifecycle_and_no_event_indicators(plant, model):

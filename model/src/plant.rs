@@ -46,6 +46,9 @@ pub struct Voltages {
     pub el: f64,
 }
 
+/// The outputs that are not states, in the row order of [`Plant::output_jacobian`].
+pub const DERIVED_OUTPUTS: [&str; 6] = ["psi_dot", "theta_dot", "T_bal_az", "T_bal_el", "T_fric_az", "T_fric_el"];
+
 /// Everything the contract's plant outputs show.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlantOutputs {
@@ -363,6 +366,45 @@ impl Plant {
         (ode.jacobian(self.time, &self.state).0, ode.input_jacobian(self.time, &self.state))
     }
 
+    /// d(output)/d(x, u, a_B, w_B) of the outputs that are not states, in the order of
+    /// [`DERIVED_OUTPUTS`]; columns: the 8 states, u_az, u_el, a_B x y z, w_B x y z.
+    pub fn output_jacobian(&self, carrier: &CarrierState) -> SMatrix<f64, 6, 16> {
+        const A: usize = N_STATES + 2;
+        const W: usize = N_STATES + 5;
+        let x = &self.state;
+        let p = &self.params;
+        let pose = Pose::new(x[PSI], x[THETA]);
+        let jr = joint_rates(x, &pose, &carrier.w_b);
+        let tb = p.unbalance.torques_at(&pose, &carrier.a_b);
+        let f_az = p.az.friction.evaluate(jr.v_az, x[Z_AZ]);
+        let f_el = p.el.friction.evaluate(jr.v_el, x[Z_EL]);
+        let mut j = SMatrix::<f64, 6, 16>::zeros();
+        // psi_dot = Omega_az - w_Bz; theta_dot = Omega_el - (R_B^A(psi) w_B)_y.
+        j[(0, OMEGA_AZ)] = 1.0;
+        j[(0, W + 2)] = -1.0;
+        j[(1, OMEGA_EL)] = 1.0;
+        j[(1, PSI)] = jr.dv_el_dpsi;
+        // Unbalance torques (eqs 6-7).
+        for (row, k) in [(2, 0), (3, 1)] {
+            j[(row, PSI)] = tb.d_psi[k];
+            j[(row, THETA)] = tb.d_theta[k];
+        }
+        // Friction torques (eq 12) through v and z.
+        j[(4, OMEGA_AZ)] = f_az.dtorque_dv;
+        j[(4, Z_AZ)] = f_az.dtorque_dz;
+        j[(4, W + 2)] = -f_az.dtorque_dv;
+        j[(5, OMEGA_EL)] = f_el.dtorque_dv;
+        j[(5, Z_EL)] = f_el.dtorque_dz;
+        j[(5, PSI)] = f_el.dtorque_dv * jr.dv_el_dpsi;
+        for i in 0..3 {
+            j[(1, W + i)] = jr.dv_el_dw[i];
+            j[(2, A + i)] = tb.d_a_az[i];
+            j[(3, A + i)] = tb.d_a_el[i];
+            j[(5, W + i)] = f_el.dtorque_dv * jr.dv_el_dw[i];
+        }
+        j
+    }
+
     /// Integrator step counters.
     pub fn solver_stats(&self) -> crate::integrator::Stats {
         self.solver.stats
@@ -591,6 +633,46 @@ mod tests {
         a.advance(0.01, u0, &rest).unwrap();
         b.advance_with_voltage_rate(0.01, u0, Voltages::default(), &rest).unwrap();
         assert_eq!(a.state(), b.state());
+    }
+
+    #[test]
+    fn output_jacobian_matches_central_differences() {
+        let params = PlantParams {
+            unbalance: UnbalanceParams {
+                m_e: 3.0,
+                r_e: Vector3::new(1e-3, 5e-4, 2e-3),
+                m_a: 5.0,
+                r_a: Vector3::new(2e-3, -1e-3, 0.0),
+            },
+            ..Default::default()
+        };
+        let carrier = CarrierState { a_b: Vector3::new(1.0, -2.0, 11.0), w_b: Vector3::new(0.05, -0.03, 0.02) };
+        let mut plant = Plant::new(params, 0.0, &carrier);
+        plant.state = State::from([0.3, 0.21, 0.05, 4e-5, -0.4, -0.15, -0.02, -6e-5]);
+        let j = plant.output_jacobian(&carrier);
+        let derived = |pl: &Plant, c: &CarrierState| {
+            let o = pl.outputs(c);
+            [o.psi_dot, o.theta_dot, o.t_bal_az, o.t_bal_el, o.t_fric_az, o.t_fric_el]
+        };
+        for col in 0..16 {
+            let h = if col == Z_AZ || col == Z_EL { 1e-10 } else { 1e-7 };
+            let eval = |d: f64| {
+                let (mut pl, mut c) = (plant.clone(), carrier);
+                match col {
+                    0..=7 => pl.state[col] += d,
+                    8 | 9 => return [0.0; 6], // the voltages reach no output directly
+                    10..=12 => c.a_b[col - 10] += d,
+                    _ => c.w_b[col - 13] += d,
+                }
+                derived(&pl, &c)
+            };
+            let (p, m) = (eval(h), eval(-h));
+            for r in 0..6 {
+                let fd = (p[r] - m[r]) / (2.0 * h);
+                let scale = fd.abs().max(j[(r, col)].abs()).max(1.0);
+                assert!((fd - j[(r, col)]).abs() < 1e-6 * scale, "d{}/dcol{col}: fd {fd} vs {}", DERIVED_OUTPUTS[r], j[(r, col)]);
+            }
+        }
     }
 
     #[test]

@@ -5,7 +5,7 @@ use super::{check_plant, discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{Causality, Variability};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
-use gimbal_model::plant::{index, Plant, State, Voltages, N_STATES};
+use gimbal_model::plant::{index, Plant, State, Voltages, DERIVED_OUTPUTS, N_STATES};
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
 
@@ -382,6 +382,7 @@ impl Variant for GimbalPlant {
         enum Row {
             Derivative(usize),
             State(usize),
+            Output(usize),
         }
         let rows = unknowns
             .iter()
@@ -390,18 +391,23 @@ impl Variant for GimbalPlant {
                 if let Some(k) = STATES.iter().position(|(_, d)| *d == n) {
                     return Ok(Row::Derivative(k));
                 }
+                if let Some(k) = DERIVED_OUTPUTS.iter().position(|o| *o == n) {
+                    return Ok(Row::Output(k));
+                }
                 STATE_OUTPUTS.iter().find(|(o, _)| *o == n).map(|&(_, k)| Row::State(k)).ok_or_else(|| {
-                    format!("no directional derivative of '{n}' (value reference {vr}): provided for the state derivatives and the outputs psi, theta, omega_az, omega_el, i_az, i_el")
+                    format!("'{n}' (value reference {vr}) is not an output or a state derivative: it cannot be an unknown")
                 })
             })
             .collect::<Result<Vec<Row>, String>>()?;
         let jac = self.jacobian();
+        let out_jac = self.with_plant(|p| p.output_jacobian(&self.carrier));
         for (out, row) in dv_unknown.iter_mut().zip(&rows) {
             *out = columns
                 .iter()
                 .zip(dv_known)
                 .map(|(&c, &dv)| match row {
                     Row::Derivative(k) => jac[*k][c] * dv,
+                    Row::Output(k) => out_jac[(*k, c)] * dv,
                     Row::State(k) => {
                         if c == *k {
                             dv
