@@ -70,7 +70,57 @@ impl Default for AxisParams {
     }
 }
 
+impl LuGreParams {
+    /// The conditions eqs 10-12 need, for the axis whose parameters are named `{axis}_T_c`
+    /// etc.: T_c > 0 (g(v) of eq 11 tends to T_c/sigma_0 and is divided by), T_s >= T_c,
+    /// omega_s, sigma_0 and v_d positive, sigma_1 and sigma_2 not negative. Nothing is
+    /// required when friction is off.
+    pub fn validate(&self, axis: &str) -> Result<(), String> {
+        if !self.enabled {
+            return Ok(());
+        }
+        positive(axis, "T_c", self.t_c, "g(v) of eq 11 falls to T_c/sigma_0 at high rates; no friction at all is friction = false")?;
+        positive(axis, "omega_s", self.omega_s, "the Stribeck velocity scales eq 11")?;
+        positive(axis, "sigma_0", self.sigma_0, "the bristle stiffness divides eq 11")?;
+        positive(axis, "v_d", self.v_d, "the decay velocity of sigma_1(v)")?;
+        for (name, v) in [("sigma_1", self.sigma_1), ("sigma_2", self.sigma_2)] {
+            if !(v >= 0.0) {
+                return Err(format!("{axis}_{name} = {v} must not be negative"));
+            }
+        }
+        if !(self.t_s >= self.t_c) {
+            return Err(format!(
+                "{axis}_T_s = {} is below {axis}_T_c = {}: the LuGre model needs T_s >= T_c (set {axis}_T_s >= {})",
+                self.t_s, self.t_c, self.t_c
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// `Err` naming `{axis}_{name}` unless `value` is positive and finite.
+fn positive(axis: &str, name: &str, value: f64, why: &str) -> Result<(), String> {
+    if value > 0.0 && value.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("{axis}_{name} = {value} must be positive: {why}"))
+    }
+}
+
 impl AxisParams {
+    /// The conditions of eqs 8-12 for the axis `axis` ("az" or "el"): J, k_t, R, L positive,
+    /// k_e not negative, and the friction's [`LuGreParams::validate`].
+    pub fn validate(&self, axis: &str) -> Result<(), String> {
+        positive(axis, "J", self.j, "the inertia divides eq 8")?;
+        positive(axis, "k_t", self.k_t, "the motor must produce torque")?;
+        positive(axis, "R", self.r, "the resistance sets the electrical pole R/L")?;
+        positive(axis, "L", self.l, "the inductance divides eq 9")?;
+        if !(self.k_e >= 0.0) {
+            return Err(format!("{axis}_k_e = {} must not be negative", self.k_e));
+        }
+        self.friction.validate(axis)
+    }
+
     /// Electrical time constant L/R [s].
     pub fn electrical_time_constant(&self) -> f64 {
         self.l / self.r
@@ -136,10 +186,47 @@ impl Default for PlantParams {
 }
 
 impl PlantParams {
+    /// Whether the plant equations are well defined for these parameters; the message names
+    /// the offending parameter as the FMUs do (e.g. `el_T_s`).
+    pub fn validate(&self) -> Result<(), String> {
+        self.az.validate("az")?;
+        self.el.validate("el")
+    }
+
     /// The eq 17 coefficients (A, B) [V] of the elevation axis that these parameters imply,
     /// with the erratum of the interface contract: A = m_E g r_Ez R/k_t, B = m_E g r_Ex R/k_t.
     pub fn elevation_unbalance_coefficients(&self) -> (f64, f64) {
         let scale = self.unbalance.m_e * self.g * self.el.r / self.el.k_t;
         (scale * self.unbalance.r_e.z, scale * self.unbalance.r_e.x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_each_broken_condition_is_named() {
+        assert_eq!(PlantParams::default().validate(), Ok(()));
+        let broken: [(&str, fn(&mut PlantParams)); 8] = [
+            ("el_T_c", |p| p.el.friction.t_c = 0.0),
+            ("az_T_s", |p| p.az.friction.t_s = 0.01),
+            ("el_omega_s", |p| p.el.friction.omega_s = -1.0),
+            ("el_sigma_0", |p| p.el.friction.sigma_0 = f64::NAN),
+            ("az_sigma_1", |p| p.az.friction.sigma_1 = -0.1),
+            ("el_J", |p| p.el.j = 0.0),
+            ("az_L", |p| p.az.l = 0.0),
+            ("el_R", |p| p.el.r = -16.5),
+        ];
+        for (name, breaks) in broken {
+            let mut p = PlantParams::default();
+            breaks(&mut p);
+            let e = p.validate().unwrap_err();
+            assert!(e.starts_with(name), "{name}: {e}");
+        }
+        // Without friction its parameters do not matter.
+        let mut p = PlantParams::default();
+        p.el.friction = LuGreParams { enabled: false, t_c: 0.0, ..p.el.friction };
+        assert_eq!(p.validate(), Ok(()));
     }
 }

@@ -4,7 +4,7 @@
 use super::rows::{
     self, CarrierInputs, ControllerPart, ControllerSide, Gravity, PlantPart, PlantSide,
 };
-use super::{check_plant, check_samples, discard, not_initialized, DEFAULT_EXPERIMENT};
+use super::{check_samples, discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, SampledController};
@@ -108,7 +108,7 @@ impl Variant for GimbalClosedLoop {
     }
 
     fn exit_initialization(&mut self) -> Result<(), String> {
-        check_plant(&self.plant.params)?;
+        self.plant.params.validate()?;
         let mut live = ClosedLoop::new(
             self.plant.params,
             self.controller.params,

@@ -14,7 +14,6 @@ pub use plant::GimbalPlant;
 use crate::variant::{DefaultExperiment, StepError};
 use crate::{entry, VariantEntry};
 use gimbal_model::integrator::SolverError;
-use gimbal_model::params::{AxisParams, PlantParams};
 
 /// Every variant `fmi2Instantiate` accepts, found by GUID.
 pub const VARIANTS: &[VariantEntry] = &[
@@ -30,24 +29,6 @@ const DEFAULT_EXPERIMENT: DefaultExperiment = DefaultExperiment {
     tolerance: gimbal_model::plant::DEFAULT_RTOL,
     step_size: 0.005,
 };
-
-/// Cross-parameter checks of the plant (the ranges of single parameters are declared in the
-/// table and checked by the layer on every set).
-fn check_plant(p: &PlantParams) -> Result<(), String> {
-    let axis = |name: &str, a: &AxisParams| {
-        let f = &a.friction;
-        if f.enabled && f.t_s < f.t_c {
-            Err(format!(
-                "{name}_T_s = {} is below {name}_T_c = {}: the LuGre model needs T_s >= T_c (set {name}_T_s >= {})",
-                f.t_s, f.t_c, f.t_c
-            ))
-        } else {
-            Ok(())
-        }
-    };
-    axis("az", &p.az)?;
-    axis("el", &p.el)
-}
 
 /// The most controller samples one fmi2DoStep executes (5000 s at the default 5 ms period).
 /// Without a bound a huge step (h = 1e6 s with T_sample = 1e-6 s, or any h when the step is

@@ -1,7 +1,7 @@
 //! `GimbalPlant`: the double gimbal alone, driven by motor voltages and the carrier's motion.
 
 use super::rows::{self, CarrierInputs, Gravity, PlantPart, PlantSide};
-use super::{check_plant, discard, not_initialized, DEFAULT_EXPERIMENT};
+use super::{discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{Causality, Variability};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
@@ -255,7 +255,7 @@ impl Variant for GimbalPlant {
     }
 
     fn exit_initialization(&mut self) -> Result<(), String> {
-        check_plant(&self.plant.params)?;
+        self.plant.params.validate()?;
         let mut plant = Plant::new(self.plant.params, self.start_time, &self.carrier);
         plant.set_rtol(self.plant.effective_rtol());
         self.live = Some(plant);
