@@ -122,26 +122,33 @@ def test_directional_derivative_is_the_exact_jacobian(plant, model):
     values.update(zip(inputs, [1.0, -2.0, 1.5, -0.7, 11.0, 0.05, -0.03, 0.02]))
     J = np.column_stack([np.array(model.getDirectionalDerivative(_vr(plant, ders), [plant.var(k).vr], [1.0]))
                          for k in knowns])
-    worst = 0.0
-    for j, k in enumerate(knowns):
-        v = values[k]
-        h = 1e-6 * max(abs(v), 1e-3 if not k.startswith("x_z") else 1e-5)
 
-        def at(value):
-            if k in md_states:
-                xx = x0.copy()
-                xx[md_states.index(k)] = value
-                model.setContinuousStates((c_double * nx)(*xx), nx)
-            else:
-                model.setReal([plant.var(k).vr], [value])
-            return f()
+    def set_known(k, value):
+        if k in md_states:
+            xx = x0.copy()
+            xx[md_states.index(k)] = value
+            model.setContinuousStates((c_double * nx)(*xx), nx)
+        else:
+            model.setReal([plant.var(k).vr], [value])
 
-        fd = (at(v + h) - at(v - h)) / (2 * h)
-        at(v)
-        scale = np.maximum(np.abs(fd), np.abs(J[:, j])).max() + 1e-300
-        err = np.max(np.abs(fd - J[:, j])) / max(scale, 1.0)
-        worst = max(worst, err)
-        assert err < 1e-6, f"d der / d {k}: analytic {J[:, j]} vs central difference {fd}"
+    def worst_difference(J, read, what):
+        """Largest relative difference of the columns of J from central differences of read()."""
+        worst = 0.0
+        for j, k in enumerate(knowns):
+            v = values[k]
+            h = 1e-6 * max(abs(v), 1e-3 if not k.startswith("x_z") else 1e-5)
+            set_known(k, v + h)
+            up = read()
+            set_known(k, v - h)
+            fd = (up - read()) / (2 * h)
+            set_known(k, v)
+            scale = max(np.maximum(np.abs(fd), np.abs(J[:, j])).max(), 1.0)
+            err = np.max(np.abs(fd - J[:, j])) / scale
+            assert err < 1e-6, f"d {what} / d {k}: analytic {J[:, j]} vs central difference {fd}"
+            worst = max(worst, err)
+        return worst
+
+    worst = worst_difference(J, f, "der")
     # A seed combining several knowns is the sum of the columns (linearity of the API).
     seed = np.linspace(-1, 1, len(knowns))
     combined = np.array(model.getDirectionalDerivative(_vr(plant, ders), _vr(plant, knowns), list(seed)))
@@ -153,25 +160,7 @@ def test_directional_derivative_is_the_exact_jacobian(plant, model):
     derived = ["psi_dot", "theta_dot", "T_bal_az", "T_bal_el", "T_fric_az", "T_fric_el"]
     JO = np.column_stack([np.array(model.getDirectionalDerivative(_vr(plant, derived), [plant.var(k).vr], [1.0]))
                           for k in knowns])
-    for j, k in enumerate(knowns):
-        v = values[k]
-        h = 1e-6 * max(abs(v), 1e-3 if not k.startswith("x_z") else 1e-5)
-
-        def out(value):
-            if k in md_states:
-                xx = x0.copy()
-                xx[md_states.index(k)] = value
-                model.setContinuousStates((c_double * nx)(*xx), nx)
-            else:
-                model.setReal([plant.var(k).vr], [value])
-            return np.array(model.getReal(_vr(plant, derived)))
-
-        fd = (out(v + h) - out(v - h)) / (2 * h)
-        out(v)
-        scale = max(np.maximum(np.abs(fd), np.abs(JO[:, j])).max(), 1.0)
-        err = np.max(np.abs(fd - JO[:, j])) / scale
-        worst = max(worst, err)
-        assert err < 1e-6, f"d outputs / d {k}: analytic {JO[:, j]} vs central difference {fd}"
+    worst = max(worst, worst_difference(JO, lambda: np.array(model.getReal(_vr(plant, derived))), "outputs"))
     report(f"ME directional derivatives (8 derivatives and 6 derived outputs x 16 knowns) vs central differences: "
            f"max rel. diff {worst:.1e}")
 

@@ -507,9 +507,10 @@ mod tests {
         }
     }
 
-    #[test]
-    fn jacobian_matches_central_differences() {
-        let params = PlantParams {
+    /// Default parameters with an unbalance in every direction, so every torque partial is
+    /// exercised.
+    fn unbalanced() -> PlantParams {
+        PlantParams {
             unbalance: UnbalanceParams {
                 m_e: 3.0,
                 r_e: Vector3::new(1e-3, 5e-4, 2e-3),
@@ -517,7 +518,12 @@ mod tests {
                 r_a: Vector3::new(2e-3, -1e-3, 0.0),
             },
             ..Default::default()
-        };
+        }
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences() {
+        let params = unbalanced();
         let motion = Linear {
             value: CarrierState { a_b: Vector3::new(1.0, -2.0, 11.0), w_b: Vector3::new(0.05, -0.03, 0.02) },
             rate: CarrierState { a_b: Vector3::new(3.0, 1.0, -40.0), w_b: Vector3::new(0.2, 0.1, -0.3) },
@@ -547,15 +553,7 @@ mod tests {
 
     #[test]
     fn input_jacobian_matches_central_differences() {
-        let params = PlantParams {
-            unbalance: UnbalanceParams {
-                m_e: 3.0,
-                r_e: Vector3::new(1e-3, 5e-4, 2e-3),
-                m_a: 5.0,
-                r_a: Vector3::new(2e-3, -1e-3, 0.0),
-            },
-            ..Default::default()
-        };
+        let params = unbalanced();
         let carrier = CarrierState { a_b: Vector3::new(1.0, -2.0, 11.0), w_b: Vector3::new(0.05, -0.03, 0.02) };
         let u = Voltages { az: 1.0, el: -2.0 };
         let x = State::from([0.3, 0.21, 0.05, 4e-5, -0.4, -0.15, -0.02, -6e-5]);
@@ -637,15 +635,7 @@ mod tests {
 
     #[test]
     fn output_jacobian_matches_central_differences() {
-        let params = PlantParams {
-            unbalance: UnbalanceParams {
-                m_e: 3.0,
-                r_e: Vector3::new(1e-3, 5e-4, 2e-3),
-                m_a: 5.0,
-                r_a: Vector3::new(2e-3, -1e-3, 0.0),
-            },
-            ..Default::default()
-        };
+        let params = unbalanced();
         let carrier = CarrierState { a_b: Vector3::new(1.0, -2.0, 11.0), w_b: Vector3::new(0.05, -0.03, 0.02) };
         let mut plant = Plant::new(params, 0.0, &carrier);
         plant.state = State::from([0.3, 0.21, 0.05, 4e-5, -0.4, -0.15, -0.02, -6e-5]);
