@@ -68,7 +68,9 @@ pub fn fit_unbalance(theta: &[f64], u: &[f64]) -> Result<UnbalanceFit, FitError>
     if smallest < MIN_EIGENVALUE {
         return Err(FitError::PoorCoverage { span_rad: hi - lo, smallest_eigenvalue: smallest });
     }
-    let x = normal.cholesky().expect("positive definite once coverage is checked").solve(&rhs);
+    // 3x3 and well conditioned once coverage is checked: the closed-form inverse is exact
+    // enough and, unlike nalgebra's Cholesky, clean under Miri's Stacked Borrows.
+    let x = normal.try_inverse().expect("invertible once coverage is checked") * rhs;
     let ss: f64 = theta.iter().zip(u).map(|(&th, &v)| (v - x[0] * th.sin() - x[1] * th.cos() - x[2]).powi(2)).sum();
     Ok(UnbalanceFit { a: x[0], b: x[1], c: x[2], residual_rms: (ss / n).sqrt() })
 }
