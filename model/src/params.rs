@@ -84,11 +84,11 @@ impl LuGreParams {
         positive(axis, "sigma_0", self.sigma_0, "the bristle stiffness divides eq 11")?;
         positive(axis, "v_d", self.v_d, "the decay velocity of sigma_1(v)")?;
         for (name, v) in [("sigma_1", self.sigma_1), ("sigma_2", self.sigma_2)] {
-            if !(v >= 0.0) {
+            if v.is_nan() || v < 0.0 {
                 return Err(format!("{axis}_{name} = {v} must not be negative"));
             }
         }
-        if !(self.t_s >= self.t_c) {
+        if self.t_s.is_nan() || self.t_s < self.t_c {
             return Err(format!(
                 "{axis}_T_s = {} is below {axis}_T_c = {}: the LuGre model needs T_s >= T_c (set {axis}_T_s >= {})",
                 self.t_s, self.t_c, self.t_c
@@ -115,7 +115,7 @@ impl AxisParams {
         positive(axis, "k_t", self.k_t, "the motor must produce torque")?;
         positive(axis, "R", self.r, "the resistance sets the electrical pole R/L")?;
         positive(axis, "L", self.l, "the inductance divides eq 9")?;
-        if !(self.k_e >= 0.0) {
+        if self.k_e.is_nan() || self.k_e < 0.0 {
             return Err(format!("{axis}_k_e = {} must not be negative", self.k_e));
         }
         self.friction.validate(axis)
@@ -208,7 +208,8 @@ mod tests {
     #[test]
     fn defaults_are_valid_and_each_broken_condition_is_named() {
         assert_eq!(PlantParams::default().validate(), Ok(()));
-        let broken: [(&str, fn(&mut PlantParams)); 8] = [
+        type Breaks = fn(&mut PlantParams);
+        let broken: [(&str, Breaks); 8] = [
             ("el_T_c", |p| p.el.friction.t_c = 0.0),
             ("az_T_s", |p| p.az.friction.t_s = 0.01),
             ("el_omega_s", |p| p.el.friction.omega_s = -1.0),
