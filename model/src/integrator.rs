@@ -28,15 +28,47 @@
 //! steps after each jump. RODAS's order and stability are tested below against analytic
 //! solutions.
 
-use nalgebra::{Const, DimMin, SMatrix, SVector};
+use nalgebra::{Const, DimMin, SMatrix, SVector, LU};
 use serde::{Deserialize, Serialize};
 
 /// A first-order ODE system dy/dt = f(t, y) with an analytic Jacobian.
 pub trait OdeSystem<const N: usize> {
+    /// How the stage matrix d I - df/dy is factored: [`DenseLu`] for any system, or a
+    /// factorization that knows the system's sparsity.
+    type Factor: StageFactor<N>;
     /// f(t, y).
     fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
     /// (df/dy, df/dt) at (t, y).
     fn jacobian(&self, t: f64, y: &SVector<f64, N>) -> (SMatrix<f64, N, N>, SVector<f64, N>);
+}
+
+/// A factorization of the stage matrix W = d I - J (d = 1/(gamma h)) that every stage of a
+/// step solves with.
+pub trait StageFactor<const N: usize>: Sized {
+    /// Factors d I - `jac`; `None` when it is singular.
+    fn factor(jac: &SMatrix<f64, N, N>, d: f64) -> Option<Self>;
+    /// W^-1 b; `None` when W turned out singular.
+    fn solve(&self, b: &SVector<f64, N>) -> Option<SVector<f64, N>>;
+}
+
+/// LU decomposition with partial pivoting: the factorization for systems without a structure
+/// to exploit.
+pub struct DenseLu<const N: usize>(LU<f64, Const<N>, Const<N>>)
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>;
+
+impl<const N: usize> StageFactor<N> for DenseLu<N>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    fn factor(jac: &SMatrix<f64, N, N>, d: f64) -> Option<Self> {
+        let lu = (SMatrix::<f64, N, N>::identity() * d - jac).lu();
+        lu.is_invertible().then_some(Self(lu))
+    }
+
+    fn solve(&self, b: &SVector<f64, N>) -> Option<SVector<f64, N>> {
+        self.0.solve(b)
+    }
 }
 
 /// Error control: a step is accepted when the embedded error e satisfies
@@ -158,10 +190,7 @@ impl Rodas {
         y: &mut SVector<f64, N>,
         tol: &Tolerance<N>,
         discontinuity: bool,
-    ) -> Result<(), (f64, SolverError)>
-    where
-        Const<N>: DimMin<Const<N>, Output = Const<N>>,
-    {
+    ) -> Result<(), (f64, SolverError)> {
         let mut t = t0;
         if t1 <= t0 {
             return Ok(());
@@ -236,14 +265,10 @@ impl Rodas {
         h: f64,
         y: &SVector<f64, N>,
         tol: &Tolerance<N>,
-    ) -> Option<(SVector<f64, N>, f64)>
-    where
-        Const<N>: DimMin<Const<N>, Output = Const<N>>,
-    {
+    ) -> Option<(SVector<f64, N>, f64)> {
         let (jac, dfdt) = sys.jacobian(t, y);
-        let w = SMatrix::<f64, N, N>::identity() * (1.0 / (GAMMA * h)) - jac;
-        let lu = w.lu();
-        let solve = |b: SVector<f64, N>| lu.solve(&b);
+        let w = S::Factor::factor(&jac, 1.0 / (GAMMA * h))?;
+        let solve = |b: SVector<f64, N>| w.solve(&b);
         let inv_h = 1.0 / h;
 
         let f0 = sys.rhs(t, y);
@@ -296,6 +321,7 @@ mod tests {
         Vector2::new(-t.sin(), -4.0 * (2.0 * t).cos())
     }
     impl OdeSystem<2> for ProtheroRobinson {
+        type Factor = DenseLu<2>;
         fn rhs(&self, t: f64, y: &Vector2<f64>) -> Vector2<f64> {
             (y - phi(t)) * self.lambda + dphi(t)
         }
@@ -307,6 +333,7 @@ mod tests {
     /// The Brusselator, a nonlinear oscillator; reference from a very fine run.
     struct Brusselator;
     impl OdeSystem<2> for Brusselator {
+        type Factor = DenseLu<2>;
         fn rhs(&self, _t: f64, y: &Vector2<f64>) -> Vector2<f64> {
             Vector2::new(1.0 + y[0] * y[0] * y[1] - 4.0 * y[0], 3.0 * y[0] - y[0] * y[0] * y[1])
         }

@@ -19,3 +19,4 @@ pub mod params;
 pub mod plant;
 pub mod scenario;
 pub mod signals;
+pub mod stage_matrix;

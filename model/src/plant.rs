@@ -10,6 +10,7 @@ use crate::carrier::{CarrierMotion, CarrierState};
 use crate::integrator::{OdeSystem, Rodas, SolverError, Tolerance};
 use crate::kinematics::Pose;
 use crate::params::{AxisParams, PlantParams};
+use crate::stage_matrix::PlantFactor;
 use nalgebra::{RowVector3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -122,6 +123,8 @@ impl<M: CarrierMotion> PlantOde<'_, M> {
 }
 
 impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
+    type Factor = PlantFactor;
+
     fn rhs(&self, t: f64, x: &State) -> State {
         self.rhs_at(x, &self.motion.at(t).0)
     }
@@ -249,6 +252,8 @@ impl<'a, M: CarrierMotion> RampedVoltages<'a, M> {
 }
 
 impl<M: CarrierMotion> OdeSystem<N_STATES> for RampedVoltages<'_, M> {
+    type Factor = PlantFactor;
+
     fn rhs(&self, t: f64, x: &State) -> State {
         self.at(t).rhs(t, x)
     }

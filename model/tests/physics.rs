@@ -4,7 +4,7 @@ use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{ClosedLoop, References};
 use gimbal_model::controller::{ControllerParams, FeedforwardMode};
 use gimbal_model::identification::fit_unbalance;
-use gimbal_model::integrator::{OdeSystem, Rodas, Tolerance};
+use gimbal_model::integrator::{DenseLu, OdeSystem, Rodas, Tolerance};
 use gimbal_model::params::{LuGreParams, PlantParams};
 use gimbal_model::plant::{index::*, PlantOde, Voltages, N_STATES};
 use nalgebra::{SMatrix, SVector, Vector1};
@@ -15,6 +15,7 @@ struct Bristle {
     v: f64,
 }
 impl OdeSystem<1> for Bristle {
+    type Factor = DenseLu<1>;
     fn rhs(&self, _t: f64, z: &Vector1<f64>) -> Vector1<f64> {
         Vector1::new(self.p.evaluate(self.v, z[0]).z_dot)
     }
@@ -98,6 +99,7 @@ struct WithEnergy<'a> {
     plant: PlantOde<'a, Held>,
 }
 impl OdeSystem<10> for WithEnergy<'_> {
+    type Factor = DenseLu<10>;
     fn rhs(&self, t: f64, y: &SVector<f64, 10>) -> SVector<f64, 10> {
         let x: SVector<f64, N_STATES> = y.fixed_rows::<N_STATES>(0).into();
         let f = self.plant.rhs(t, &x);
