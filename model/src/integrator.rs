@@ -5,12 +5,16 @@
 //! Why this method for the gimbal: the plant has 8 states with two stiff modes, the electrical
 //! pole R/L (about 2600 1/s) and the LuGre bristle relaxation |v|/g(v) (about 1e4 1/s at
 //! 1 rad/s), so explicit methods need steps of a few tenths of a millisecond. A Rosenbrock
-//! method needs no Newton iteration: one Jacobian and one LU decomposition of an 8x8 matrix
-//! per step, six linear solves and six right-hand sides, all on the stack (`SMatrix`), so a
-//! step allocates nothing and is deterministic bit for bit. The co-simulation grid forces a
-//! step boundary, and a voltage jump, at every controller sample (5 ms).
+//! method needs no Newton iteration: one Jacobian and one factorization of the 8x8 stage
+//! matrix per step ([`OdeSystem::Factor`]: a dense LU, or the plant's sparse elimination in
+//! `stage_matrix`), six linear solves and six right-hand sides, all on the stack (`SMatrix`),
+//! so a step allocates nothing and is deterministic bit for bit. The co-simulation grid forces
+//! a step boundary, and a voltage jump, at every controller sample (5 ms); the plant carries
+//! the armature transient that follows analytically (`armature`).
 //!
-//! Measured against diffsol 0.19 (nalgebra back end, our analytic Jacobian, our per-state
+//! Solver choice, measured before the sparse factorization and the analytic armature
+//! transient (both would serve any of these methods), against diffsol 0.19 (nalgebra back
+//! end, our analytic Jacobian, our per-state
 //! absolute tolerances, landing on each sample with `set_stop_time` and a restart after each
 //! voltage jump) on the paper's closed loop over 10 s, error = largest rate difference from
 //! RODAS at rtol 1e-12, best wall time on the 2-core development machine:
@@ -224,7 +228,7 @@ impl Rodas {
                     *y = y_new;
                     t = if landing { t1 } else { t + h };
                     self.stats.accepted += 1;
-                    let mut fac = (SAFETY * err.powf(-0.25)).clamp(FAC_MIN, FAC_MAX);
+                    let mut fac = (SAFETY * err.sqrt().sqrt().recip()).clamp(FAC_MIN, FAC_MAX);
                     if last_failed {
                         fac = fac.min(1.0);
                     }
@@ -241,7 +245,7 @@ impl Rodas {
                 Some((_, err)) => {
                     self.stats.rejected += 1;
                     last_failed = true;
-                    self.h_next = h * (SAFETY * err.powf(-0.25)).clamp(FAC_MIN, 1.0);
+                    self.h_next = h * (SAFETY * err.sqrt().sqrt().recip()).clamp(FAC_MIN, 1.0);
                 }
                 None => {
                     self.stats.rejected += 1;

@@ -6,6 +6,7 @@
 //! J dOmega/dt = k_t i + T_bal - T_f(v),  L di/dt = u - R i - k_e v,
 //! v_az = Omega_az - w_Bz,  v_el = Omega_el - (R_B^A w_B)_y,  dpsi/dt = v_az,  dtheta/dt = v_el.
 
+use crate::armature::{ArmatureTransient, Shifted};
 use crate::carrier::{CarrierMotion, CarrierState};
 use crate::integrator::{OdeSystem, Rodas, SolverError, Tolerance};
 use crate::kinematics::Pose;
@@ -275,10 +276,9 @@ const RATE_SCALE: f64 = 0.1;
 /// Absolute tolerances are rtol times a magnitude per state, chosen by the state's effect on
 /// the rates: 1 rad for the angles, [`RATE_SCALE`] for the rates; for the current, the error
 /// that would move the rate by RATE_SCALE over one armature time constant,
-/// RATE_SCALE J / (k_t L/R) (about 42 A for Table I: current errors during the armature
-/// transient after each voltage step barely reach the rate, and resolving them more finely
-/// would triple the steps); for the bristle state, T_c / sigma_0 (the deflection that carries
-/// the Coulomb torque).
+/// RATE_SCALE J / (k_t L/R) (about 42 A for Table I: current errors barely reach the rate;
+/// a 0.1 A scale costs 30 % more steps on the paper's scenario for no gain in the rates);
+/// for the bristle state, T_c / sigma_0 (the deflection that carries the Coulomb torque).
 fn tolerance(params: &PlantParams, rtol: f64) -> Tolerance<N_STATES> {
     let positive = |v: f64, fallback: f64| if v > 0.0 && v.is_finite() { v } else { fallback };
     let z_scale = |a: &AxisParams| positive(a.friction.t_c / a.friction.sigma_0, 1e-4);
@@ -455,7 +455,8 @@ impl Plant {
     /// floating-point noise of the caller's time axis, not a step.
     pub fn advance<M: CarrierMotion>(&mut self, t1: f64, u: Voltages, motion: &M) -> Result<(), (f64, SolverError)> {
         let params = self.params;
-        self.run(t1, &PlantOde { params: &params, u, motion }, u, u)
+        let w_b = motion.at(self.time).0.w_b;
+        self.run(t1, &PlantOde { params: &params, u, motion }, u, u, &w_b)
     }
 
     /// As [`Plant::advance`], with the voltages ramping from `u` at the current time at the
@@ -470,28 +471,40 @@ impl Plant {
         let params = self.params;
         let dt = t1 - self.time;
         let u_end = Voltages { az: u.az + u_rate.az * dt, el: u.el + u_rate.el * dt };
-        self.run(t1, &RampedVoltages { params: &params, u, u_rate, t0: self.time, motion }, u, u_end)
+        let w_b = motion.at(self.time).0.w_b;
+        self.run(t1, &RampedVoltages { params: &params, u, u_rate, t0: self.time, motion }, u, u_end, &w_b)
     }
 
-    /// Integrate `ode` to `t1`; `u_start` differing from the previous end voltage is a jump.
-    fn run<S: OdeSystem<N_STATES>>(&mut self, t1: f64, ode: &S, u_start: Voltages, u_end: Voltages) -> Result<(), (f64, SolverError)> {
+    /// Integrate `ode` to `t1`, in the coordinates that carry the armature transient
+    /// analytically ([`crate::armature`]); `u_start` differing from the previous end voltage
+    /// is a jump; `w_b` is the carrier's angular rate now.
+    fn run<S: OdeSystem<N_STATES>>(
+        &mut self,
+        t1: f64,
+        ode: &S,
+        u_start: Voltages,
+        u_end: Voltages,
+        w_b: &Vector3<f64>,
+    ) -> Result<(), (f64, SolverError)> {
         if t1 - self.time <= 64.0 * f64::EPSILON * self.time.abs().max(1.0) {
             self.time = self.time.max(t1);
             return Ok(());
         }
         let jump = self.last_u != Some(u_start);
         self.last_u = Some(u_end);
-        let result = self.solver.integrate(ode, self.time, t1, &mut self.state, &self.tolerance, jump);
-        match result {
-            Ok(()) => {
-                self.time = t1;
-                Ok(())
-            }
-            Err((t, e)) => {
-                self.time = t;
-                Err((t, e))
-            }
-        }
+        let x = &self.state;
+        let jr = joint_rates(x, &Pose::new(x[PSI], x[THETA]), w_b);
+        let atol = [self.tolerance.atol[I_AZ], self.tolerance.atol[I_EL]];
+        let transient = ArmatureTransient::new(&self.params, self.time, x, u_start, [jr.v_az, jr.v_el], atol);
+        let mut y = x - transient.shift(self.time)[0];
+        let shifted = Shifted { ode, transient };
+        let result = self.solver.integrate(&shifted, self.time, t1, &mut y, &self.tolerance, jump);
+        self.time = match result {
+            Ok(()) => t1,
+            Err((t, _)) => t,
+        };
+        self.state = y + transient.shift(self.time)[0];
+        result
     }
 }
 

@@ -134,3 +134,25 @@ fn runs_are_deterministic() {
     assert!(a.outputs.iter().zip(&b.outputs).all(|(x, y)| x == y));
     assert!(a.outputs.iter().map(|o| o.omega_el.to_bits()).eq(b.outputs.iter().map(|o| o.omega_el.to_bits())));
 }
+
+/// The armature transient after each voltage jump is carried analytically
+/// (gimbal_model::armature), so the integrator's steps follow the smooth dynamics: on the
+/// paper's scenario (10 s, the chirp to 10 Hz) 1.7 steps per 5 ms sample, one at the slow
+/// start. Resolving the transient numerically took 4.3. Step counts are deterministic, so
+/// this is a regression check of the work, not a timing.
+#[test]
+fn the_armature_transient_costs_no_steps() {
+    let s = PaperScenario { ff_mode: FeedforwardMode::Reduced, ..Default::default() };
+    let motion = s.motion();
+    let refs = s.references();
+    let mut cl = ClosedLoop::new(s.plant_params(), s.controller_params(), 0.0, &refs, &motion.at(0.0).0);
+    let t = s.controller_params().t_sample;
+    for k in 1..=SAMPLES {
+        cl.advance(k as f64 * t, &refs, &motion).unwrap();
+    }
+    let st = cl.plant().solver_stats();
+    let per_sample = st.accepted as f64 / SAMPLES as f64;
+    println!("accepted steps per sample {per_sample:.3}, rejected {}", st.rejected);
+    assert!(per_sample < 2.0, "{per_sample} accepted steps per sample");
+    assert!(st.rejected * 10 < st.accepted, "{} rejected of {} accepted steps", st.rejected, st.accepted);
+}
