@@ -113,12 +113,17 @@ impl<S: OdeSystem<N_STATES>> OdeSystem<N_STATES> for Shifted<'_, S> {
         self.ode.rhs(t, &(y + s)) - ds
     }
 
-    /// J~ = J(t, x); df~/dt = df/dt + J shift' - shift''.
     fn jacobian(&self, t: f64, y: &State) -> (SMatrix<f64, N_STATES, N_STATES>, State) {
-        let [s, ds, dds] = self.transient.shift(t);
-        let (jac, dfdt) = self.ode.jacobian(t, &(y + s));
-        let dfdt = dfdt + jac * ds - dds;
+        let (_, jac, dfdt) = self.linearize(t, y);
         (jac, dfdt)
+    }
+
+    /// J~ = J(t, x); df~/dt = df/dt + J shift' - shift''.
+    fn linearize(&self, t: f64, y: &State) -> (State, SMatrix<f64, N_STATES, N_STATES>, State) {
+        let [s, ds, dds] = self.transient.shift(t);
+        let (f, jac, dfdt) = self.ode.linearize(t, &(y + s));
+        let dfdt = dfdt + jac * ds - dds;
+        (f - ds, jac, dfdt)
     }
 }
 
@@ -175,7 +180,8 @@ mod tests {
         let u = Voltages { az: 4.0, el: -6.0 };
         let x = State::from([0.1, 0.2, -0.3, 0.0, -0.3, -0.1, 0.2, 0.0]);
         let tr = transient(&p, &x, u);
-        let ode = PlantOde { params: &p, u, motion: &Held(CarrierState::default()) };
+        let rest = Held(CarrierState::default());
+        let ode = PlantOde::new(&p, u, &rest);
         let shifted = Shifted { ode: &ode, transient: tr };
         let y0 = x - tr.shift(0.3)[0];
         let f0 = shifted.rhs(0.3, &y0);

@@ -6,7 +6,7 @@ use crate::clock::SampleClock;
 use crate::controller::{Command, Controller, ControllerParams, Measurements};
 use crate::integrator::SolverError;
 use crate::params::PlantParams;
-use crate::plant::{Plant, PlantOutputs, Voltages};
+use crate::plant::{index::*, Plant, State, Voltages};
 use serde::{Deserialize, Serialize};
 
 /// Rate references [rad/s].
@@ -16,13 +16,14 @@ pub struct References {
     pub omega_el: f64,
 }
 
-/// The controller's measurements taken from the plant outputs and the accelerometer.
-pub fn measure(out: &PlantOutputs, carrier: &CarrierState, refs: &References) -> Measurements {
+/// The controller's measurements: the gyro rates and encoder angles, which are plant
+/// states, and the accelerometer.
+pub fn measure(x: &State, carrier: &CarrierState, refs: &References) -> Measurements {
     Measurements {
-        omega_az: out.omega_az,
-        omega_el: out.omega_el,
-        psi: out.psi,
-        theta: out.theta,
+        omega_az: x[OMEGA_AZ],
+        omega_el: x[OMEGA_EL],
+        psi: x[PSI],
+        theta: x[THETA],
         a_b: carrier.a_b,
         omega_az_ref: refs.omega_az,
         omega_el_ref: refs.omega_el,
@@ -112,7 +113,7 @@ impl ClosedLoop {
         carrier: &CarrierState,
     ) -> Self {
         let plant = Plant::new(plant, t0, carrier);
-        let m = measure(&plant.outputs(carrier), carrier, refs);
+        let m = measure(plant.state(), carrier, refs);
         Self {
             plant,
             controller: SampledController::new(controller, t0, &m),
@@ -187,7 +188,7 @@ impl ClosedLoop {
             self.budget(first)?;
             self.plant.advance(tk, self.controller.voltages(), motion)?;
             let carrier = motion.at(tk).0;
-            self.controller.sample(&measure(&self.plant.outputs(&carrier), &carrier, refs));
+            self.controller.sample(&measure(self.plant.state(), &carrier, refs));
         }
         self.budget(first)?;
         self.plant.advance(t1, self.controller.voltages(), motion)

@@ -44,6 +44,12 @@ pub trait OdeSystem<const N: usize> {
     fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
     /// (df/dy, df/dt) at (t, y).
     fn jacobian(&self, t: f64, y: &SVector<f64, N>) -> (SMatrix<f64, N, N>, SVector<f64, N>);
+    /// (f, df/dy, df/dt) at (t, y), what each step starts with; override it when f comes
+    /// almost free with the Jacobian.
+    fn linearize(&self, t: f64, y: &SVector<f64, N>) -> (SVector<f64, N>, SMatrix<f64, N, N>, SVector<f64, N>) {
+        let (jac, dfdt) = self.jacobian(t, y);
+        (self.rhs(t, y), jac, dfdt)
+    }
 }
 
 /// A factorization of the stage matrix W = d I - J (d = 1/(gamma h)) that every stage of a
@@ -270,12 +276,11 @@ impl Rodas {
         y: &SVector<f64, N>,
         tol: &Tolerance<N>,
     ) -> Option<(SVector<f64, N>, f64)> {
-        let (jac, dfdt) = sys.jacobian(t, y);
+        let (f0, jac, dfdt) = sys.linearize(t, y);
         let w = S::Factor::factor(&jac, 1.0 / (GAMMA * h))?;
         let solve = |b: SVector<f64, N>| w.solve(&b);
         let inv_h = 1.0 / h;
 
-        let f0 = sys.rhs(t, y);
         let k1 = solve(f0 + dfdt * (h * D1))?;
         let f2 = sys.rhs(t + C2 * h, &(y + k1 * A21));
         let k2 = solve(f2 + dfdt * (h * D2) + k1 * (C21 * inv_h))?;

@@ -55,6 +55,58 @@ impl Pose {
     }
 }
 
+/// A pose with its angles, from which nearby poses follow by the angle-addition formulas:
+/// the integrator's stages all lie within a step of one state, so their sines and cosines
+/// need no libm call.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Anchor {
+    psi: f64,
+    theta: f64,
+    pose: Pose,
+}
+
+/// Largest angle increment [rad] taken by series; beyond it [`Anchor::pose`] calls libm.
+/// Within one 5 ms co-simulation step the angles move by rate times 5 ms, a few mrad.
+const MAX_INCREMENT: f64 = 0.01;
+
+/// (sin d, cos d) by their Taylor series, for |d| <= MAX_INCREMENT: the first omitted terms,
+/// d^7/7! and d^8/8!, are below 2e-18, under a fiftieth of an ulp of 1.
+fn sin_cos_small(d: f64) -> (f64, f64) {
+    let d2 = d * d;
+    let s = d + d * d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0));
+    let c = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0)));
+    (s, c)
+}
+
+impl Anchor {
+    pub fn new(psi: f64, theta: f64) -> Self {
+        Self { psi, theta, pose: Pose::new(psi, theta) }
+    }
+
+    /// The anchor's own pose.
+    pub fn at_anchor(&self) -> &Pose {
+        &self.pose
+    }
+
+    /// The pose at (psi, theta): sin(a + d) = sin a cos d + cos a sin d and
+    /// cos(a + d) = cos a cos d - sin a sin d, within a few ulps of libm.
+    pub fn pose(&self, psi: f64, theta: f64) -> Pose {
+        let (dp, dt) = (psi - self.psi, theta - self.theta);
+        if !(dp.abs() <= MAX_INCREMENT && dt.abs() <= MAX_INCREMENT) {
+            return Pose::new(psi, theta);
+        }
+        let p = &self.pose;
+        let (sp, cp) = sin_cos_small(dp);
+        let (st, ct) = sin_cos_small(dt);
+        Pose {
+            sin_psi: p.sin_psi * cp + p.cos_psi * sp,
+            cos_psi: p.cos_psi * cp - p.sin_psi * sp,
+            sin_theta: p.sin_theta * ct + p.cos_theta * st,
+            cos_theta: p.cos_theta * ct - p.sin_theta * st,
+        }
+    }
+}
+
 /// Unbalance torques about the two joint axes [N.m], and their partial derivatives.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UnbalanceTorques {
@@ -124,6 +176,28 @@ mod tests {
     use std::f64::consts::PI;
 
     const ANGLES: [f64; 7] = [-3.0, -1.2, -0.3, 0.0, 0.4, 1.5, 2.9];
+
+    #[test]
+    fn poses_near_an_anchor_match_libm() {
+        for &a in &ANGLES {
+            let anchor = Anchor::new(a, -a);
+            assert_eq!(anchor.pose(a, -a), Pose::new(a, -a));
+            for d in [1e-12, -3e-7, 1e-4, -2e-3, 0.007, -0.00999, 0.01, 0.03, -0.0999, 0.25, -4.0, f64::NAN] {
+                let (near, libm) = (anchor.pose(a + d, -a + d), Pose::new(a + d, -a + d));
+                let diff = [
+                    near.sin_psi - libm.sin_psi,
+                    near.cos_psi - libm.cos_psi,
+                    near.sin_theta - libm.sin_theta,
+                    near.cos_theta - libm.cos_theta,
+                ];
+                if d.is_nan() {
+                    assert!(diff.iter().all(|x| x.is_nan()));
+                } else {
+                    assert!(diff.iter().all(|x| x.abs() <= 4.0 * f64::EPSILON), "a {a}, d {d}: {diff:?}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn eq3_is_the_product_of_eqs_1_and_2_and_rotations_are_orthonormal() {

@@ -9,7 +9,7 @@
 use crate::armature::{ArmatureTransient, Shifted};
 use crate::carrier::{CarrierMotion, CarrierState};
 use crate::integrator::{OdeSystem, Rodas, SolverError, Tolerance};
-use crate::kinematics::Pose;
+use crate::kinematics::{Anchor, Pose};
 use crate::params::{AxisParams, PlantParams};
 use crate::stage_matrix::PlantFactor;
 use nalgebra::{RowVector3, SMatrix, SVector, Vector3};
@@ -100,6 +100,26 @@ pub struct PlantOde<'a, M> {
     pub params: &'a PlantParams,
     pub u: Voltages,
     pub motion: &'a M,
+    /// Where nearby joint angles take their sines and cosines from, if anywhere.
+    anchor: Option<Anchor>,
+}
+
+impl<'a, M> PlantOde<'a, M> {
+    pub fn new(params: &'a PlantParams, u: Voltages, motion: &'a M) -> Self {
+        Self { params, u, motion, anchor: None }
+    }
+
+    /// The same ODE, taking the trigonometry of states near `anchor` by angle increments.
+    pub fn anchored(self, anchor: Anchor) -> Self {
+        Self { anchor: Some(anchor), ..self }
+    }
+
+    fn pose(&self, x: &State) -> Pose {
+        match &self.anchor {
+            Some(a) => a.pose(x[PSI], x[THETA]),
+            None => Pose::new(x[PSI], x[THETA]),
+        }
+    }
 }
 
 /// One axis' contribution to f: (d angle, d Omega, d i, d z), given the joint rate `v`, the
@@ -112,7 +132,7 @@ impl<M: CarrierMotion> PlantOde<'_, M> {
     /// f(t, x) with the carrier value already evaluated.
     fn rhs_at(&self, x: &State, carrier: &CarrierState) -> State {
         let p = self.params;
-        let pose = Pose::new(x[PSI], x[THETA]);
+        let pose = self.pose(x);
         let jr = joint_rates(x, &pose, &carrier.w_b);
         let (tb_az, tb_el) = p.unbalance.torque_values(&pose, &carrier.a_b);
         let f_az = p.az.friction.rate_and_torque(jr.v_az, x[Z_AZ]);
@@ -131,9 +151,16 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
     }
 
     fn jacobian(&self, t: f64, x: &State) -> (SMatrix<f64, N_STATES, N_STATES>, State) {
+        let (_, jac, dfdt) = self.linearize(t, x);
+        (jac, dfdt)
+    }
+
+    /// f from the same evaluations as the Jacobian (the friction and unbalance values come
+    /// with their partials): equal to [`OdeSystem::rhs`] bit for bit.
+    fn linearize(&self, t: f64, x: &State) -> (State, SMatrix<f64, N_STATES, N_STATES>, State) {
         let p = self.params;
         let (carrier, rate) = self.motion.at(t);
-        let pose = Pose::new(x[PSI], x[THETA]);
+        let pose = self.pose(x);
         let jr = joint_rates(x, &pose, &carrier.w_b);
         let tb = p.unbalance.torques_at(&pose, &carrier.a_b);
         let f_az = p.az.friction.evaluate(jr.v_az, x[Z_AZ]);
@@ -184,7 +211,10 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
             -e.k_e / e.l * dv_el_dt,
             fe.dz_dot_dv * dv_el_dt,
         ]);
-        (jac, dfdt)
+        let az = axis_rhs(a, self.u.az, jr.v_az, x[I_AZ], tb.az, (fa.z_dot, fa.torque));
+        let el = axis_rhs(e, self.u.el, jr.v_el, x[I_EL], tb.el, (fe.z_dot, fe.torque));
+        let f = State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]]);
+        (f, jac, dfdt)
     }
 }
 
@@ -242,13 +272,14 @@ struct RampedVoltages<'a, M> {
     u_rate: Voltages,
     t0: f64,
     motion: &'a M,
+    anchor: Anchor,
 }
 
 impl<'a, M: CarrierMotion> RampedVoltages<'a, M> {
     fn at(&self, t: f64) -> PlantOde<'a, M> {
         let dt = t - self.t0;
         let u = Voltages { az: self.u.az + self.u_rate.az * dt, el: self.u.el + self.u_rate.el * dt };
-        PlantOde { params: self.params, u, motion: self.motion }
+        PlantOde::new(self.params, u, self.motion).anchored(self.anchor)
     }
 }
 
@@ -260,10 +291,15 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for RampedVoltages<'_, M> {
     }
 
     fn jacobian(&self, t: f64, x: &State) -> (SMatrix<f64, N_STATES, N_STATES>, State) {
-        let (jac, mut dfdt) = self.at(t).jacobian(t, x);
+        let (_, jac, dfdt) = self.linearize(t, x);
+        (jac, dfdt)
+    }
+
+    fn linearize(&self, t: f64, x: &State) -> (State, SMatrix<f64, N_STATES, N_STATES>, State) {
+        let (f, jac, mut dfdt) = self.at(t).linearize(t, x);
         dfdt[I_AZ] += self.u_rate.az / self.params.az.l;
         dfdt[I_EL] += self.u_rate.el / self.params.el.l;
-        (jac, dfdt)
+        (f, jac, dfdt)
     }
 }
 
@@ -361,13 +397,13 @@ impl Plant {
     /// dx/dt at the current time and state, voltages `u` and carrier `carrier` held.
     pub fn derivatives(&self, u: Voltages, carrier: &CarrierState) -> State {
         let motion = crate::carrier::Held(*carrier);
-        PlantOde { params: &self.params, u, motion: &motion }.rhs(self.time, &self.state)
+        PlantOde::new(&self.params, u, &motion).rhs(self.time, &self.state)
     }
 
     /// (df/dx, df/d inputs) at the current time and state.
     pub fn jacobians(&self, u: Voltages, carrier: &CarrierState) -> (SMatrix<f64, N_STATES, N_STATES>, InputJacobian) {
         let motion = crate::carrier::Held(*carrier);
-        let ode = PlantOde { params: &self.params, u, motion: &motion };
+        let ode = PlantOde::new(&self.params, u, &motion);
         (ode.jacobian(self.time, &self.state).0, ode.input_jacobian(self.time, &self.state))
     }
 
@@ -455,8 +491,8 @@ impl Plant {
     /// floating-point noise of the caller's time axis, not a step.
     pub fn advance<M: CarrierMotion>(&mut self, t1: f64, u: Voltages, motion: &M) -> Result<(), (f64, SolverError)> {
         let params = self.params;
-        let w_b = motion.at(self.time).0.w_b;
-        self.run(t1, &PlantOde { params: &params, u, motion }, u, u, &w_b)
+        let anchor = Anchor::new(self.state[PSI], self.state[THETA]);
+        self.run(t1, &PlantOde::new(&params, u, motion).anchored(anchor), u, u, &anchor, motion)
     }
 
     /// As [`Plant::advance`], with the voltages ramping from `u` at the current time at the
@@ -471,20 +507,22 @@ impl Plant {
         let params = self.params;
         let dt = t1 - self.time;
         let u_end = Voltages { az: u.az + u_rate.az * dt, el: u.el + u_rate.el * dt };
-        let w_b = motion.at(self.time).0.w_b;
-        self.run(t1, &RampedVoltages { params: &params, u, u_rate, t0: self.time, motion }, u, u_end, &w_b)
+        let anchor = Anchor::new(self.state[PSI], self.state[THETA]);
+        let ode = RampedVoltages { params: &params, u, u_rate, t0: self.time, motion, anchor };
+        self.run(t1, &ode, u, u_end, &anchor, motion)
     }
 
     /// Integrate `ode` to `t1`, in the coordinates that carry the armature transient
     /// analytically ([`crate::armature`]); `u_start` differing from the previous end voltage
-    /// is a jump; `w_b` is the carrier's angular rate now.
-    fn run<S: OdeSystem<N_STATES>>(
+    /// is a jump; `now` is the pose of the current state.
+    fn run<S: OdeSystem<N_STATES>, M: CarrierMotion>(
         &mut self,
         t1: f64,
         ode: &S,
         u_start: Voltages,
         u_end: Voltages,
-        w_b: &Vector3<f64>,
+        now: &Anchor,
+        motion: &M,
     ) -> Result<(), (f64, SolverError)> {
         if t1 - self.time <= 64.0 * f64::EPSILON * self.time.abs().max(1.0) {
             self.time = self.time.max(t1);
@@ -493,7 +531,7 @@ impl Plant {
         let jump = self.last_u != Some(u_start);
         self.last_u = Some(u_end);
         let x = &self.state;
-        let jr = joint_rates(x, &Pose::new(x[PSI], x[THETA]), w_b);
+        let jr = joint_rates(x, now.at_anchor(), &motion.at(self.time).0.w_b);
         let atol = [self.tolerance.atol[I_AZ], self.tolerance.atol[I_EL]];
         let transient = ArmatureTransient::new(&self.params, self.time, x, u_start, [jr.v_az, jr.v_el], atol);
         let mut y = x - transient.shift(self.time)[0];
@@ -546,10 +584,17 @@ mod tests {
             value: CarrierState { a_b: Vector3::new(1.0, -2.0, 11.0), w_b: Vector3::new(0.05, -0.03, 0.02) },
             rate: CarrierState { a_b: Vector3::new(3.0, 1.0, -40.0), w_b: Vector3::new(0.2, 0.1, -0.3) },
         };
-        let ode = PlantOde { params: &params, u: Voltages { az: 1.0, el: -2.0 }, motion: &motion };
+        let ode = PlantOde::new(&params, Voltages { az: 1.0, el: -2.0 }, &motion);
         let x = State::from([0.3, 0.21, 0.05, 4e-5, -0.4, -0.15, -0.02, -6e-5]);
         let t = 0.7;
         let (jac, dfdt) = ode.jacobian(t, &x);
+        // The f that comes with the linearization is rhs itself, with either damping law.
+        let mut vdd = params;
+        vdd.el.friction.velocity_dependent_damping = true;
+        for p in [&params, &vdd] {
+            let o = PlantOde::new(p, ode.u, &motion);
+            assert_eq!(o.linearize(t, &x).0, o.rhs(t, &x));
+        }
         for k in 0..N_STATES {
             let h = if k == Z_AZ || k == Z_EL { 1e-10 } else { 1e-7 };
             let mut xp = x;
@@ -577,10 +622,10 @@ mod tests {
         let x = State::from([0.3, 0.21, 0.05, 4e-5, -0.4, -0.15, -0.02, -6e-5]);
         let f = |u: Voltages, c: CarrierState| {
             let m = Held(c);
-            PlantOde { params: &params, u, motion: &m }.rhs(0.0, &x)
+            PlantOde::new(&params, u, &m).rhs(0.0, &x)
         };
         let m = Held(carrier);
-        let jac = PlantOde { params: &params, u, motion: &m }.input_jacobian(0.0, &x);
+        let jac = PlantOde::new(&params, u, &m).input_jacobian(0.0, &x);
         let check = |name: &str, fd: State, an: State| {
             for r in 0..N_STATES {
                 let scale = fd[r].abs().max(an[r].abs()).max(1.0);
@@ -616,7 +661,7 @@ mod tests {
             value: carrier,
             rate: CarrierState { a_b: Vector3::new(3.0, 1.0, -40.0), w_b: Vector3::new(0.2, 0.1, -0.3) },
         };
-        let ode = PlantOde { params: &params, u, motion: &motion };
+        let ode = PlantOde::new(&params, u, &motion);
         let (_, dfdt) = ode.jacobian(0.0, &x);
         let via_inputs = jac.da_b * motion.rate.a_b + jac.dw_b * motion.rate.w_b;
         assert!((dfdt - via_inputs).abs().max() < 1e-9 * dfdt.abs().max().max(1.0));

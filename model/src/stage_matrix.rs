@@ -184,7 +184,8 @@ mod tests {
             for k in 0..N_STATES {
                 x[k] = n.next() * [3.0, 1.0, 2.0, 1e-4, 3.0, 1.0, 2.0, 1e-4][k];
             }
-            let ode = PlantOde { params: &p, u: Voltages { az: n.next(), el: n.next() }, motion: &Held(carrier) };
+            let motion = Held(carrier);
+            let ode = PlantOde::new(&p, Voltages { az: n.next(), el: n.next() }, &motion);
             out.push(ode.jacobian(n.next(), &x).0);
         }
         out

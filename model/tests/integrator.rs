@@ -5,7 +5,7 @@ use gimbal_model::carrier::{CarrierMotion, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop};
 use gimbal_model::controller::{Controller, FeedforwardMode};
 use gimbal_model::integrator::OdeSystem;
-use gimbal_model::plant::{index::*, Plant, PlantOde, PlantOutputs, State, Voltages};
+use gimbal_model::plant::{index::*, Plant, PlantOde, State, Voltages};
 use gimbal_model::scenario::PaperScenario;
 use nalgebra::Vector3;
 
@@ -41,18 +41,11 @@ fn rk4_run() -> Vec<[f64; 2]> {
     let substeps = 500;
     let period = s.controller_params().t_sample;
     let h = period / substeps as f64;
-    let outputs = |x: &State| PlantOutputs {
-        psi: x[PSI],
-        theta: x[THETA],
-        omega_az: x[OMEGA_AZ],
-        omega_el: x[OMEGA_EL],
-        ..Default::default()
-    };
     let mut result = Vec::with_capacity(SAMPLES);
     for k in 0..SAMPLES {
         let tk = k as f64 * period;
-        let cmd = ctrl.sample(&measure(&outputs(&x), &motion.at(tk).0, &refs));
-        let ode = PlantOde { params: &params, u: Voltages { az: cmd.u_az, el: cmd.u_el }, motion: &motion };
+        let cmd = ctrl.sample(&measure(&x, &motion.at(tk).0, &refs));
+        let ode = PlantOde::new(&params, Voltages { az: cmd.u_az, el: cmd.u_el }, &motion);
         for j in 0..substeps {
             let t = tk + j as f64 * h;
             let k1 = ode.rhs(t, &x);

@@ -147,7 +147,7 @@ fn electrical_energy_balances_copper_losses_kinetic_and_magnetic_energy() {
     for k in 0..400 {
         let t = k as f64 * 0.005;
         let u = Voltages { az: 10.0 * (7.0 * t).sin(), el: 8.0 * (3.0 * t).cos() - 2.0 };
-        let sys = WithEnergy { plant: PlantOde { params: &p, u, motion: &carrier } };
+        let sys = WithEnergy { plant: PlantOde::new(&p, u, &carrier) };
         solver.integrate(&sys, t, t + 0.005, &mut y, &tol, true).unwrap();
     }
     let (input, copper) = (y[8], y[9]);

@@ -133,7 +133,7 @@ impl Variant for GimbalClosedLoop {
                 // ExitInitializationMode will execute.
                 let plant = Plant::new(self.plant.params, self.start_time, &self.carrier);
                 self.plant.outputs = plant.outputs(&self.carrier);
-                let m = measure(&self.plant.outputs, &self.carrier, &self.controller.refs);
+                let m = measure(plant.state(), &self.carrier, &self.controller.refs);
                 self.controller.command =
                     *SampledController::new(self.controller.params, self.start_time, &m).command();
             }
