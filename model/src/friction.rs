@@ -26,29 +26,24 @@ pub struct FrictionEval {
 }
 
 impl LuGreParams {
-    /// Eq 11 and its derivative: (g(v) [rad], g'(v) [s]).
-    fn g_and_slope(&self, v: f64) -> (f64, f64) {
-        let x = v / self.omega_s;
-        let stribeck = (self.t_s - self.t_c) * (-x * x).exp();
-        let g = (self.t_c + stribeck) / self.sigma_0;
-        let dg = stribeck * (-2.0 * x / self.omega_s) / self.sigma_0;
-        (g, dg)
+    /// The coefficients every evaluation uses, computed once.
+    pub fn lugre(&self) -> LuGre {
+        LuGre {
+            enabled: self.enabled,
+            g_c: self.t_c / self.sigma_0,
+            g_s: (self.t_s - self.t_c) / self.sigma_0,
+            inv_omega_s: 1.0 / self.omega_s,
+            sigma_0: self.sigma_0,
+            sigma_1: self.sigma_1,
+            sigma_2: self.sigma_2,
+            damping_decays: self.velocity_dependent_damping,
+            inv_v_d: 1.0 / self.v_d,
+        }
     }
 
     /// Eq 11: g(v) [rad], the steady bristle deflection.
     pub fn g(&self, v: f64) -> f64 {
-        self.g_and_slope(v).0
-    }
-
-    /// sigma_1(v) [N.m.s/rad] and its derivative.
-    fn damping(&self, v: f64) -> (f64, f64) {
-        if self.velocity_dependent_damping {
-            let x = v / self.v_d;
-            let s = self.sigma_1 * (-x * x).exp();
-            (s, s * (-2.0 * x / self.v_d))
-        } else {
-            (self.sigma_1, 0.0)
-        }
+        self.lugre().g_and_slope(v).0
     }
 
     /// The bristle state in steady sliding at joint rate `v`: sgn(v) g(v) (0 at rest).
@@ -78,10 +73,60 @@ impl LuGreParams {
 
     /// Eqs 10 and 12 without derivatives: (dz/dt [rad/s], T_f [N.m]).
     pub fn rate_and_torque(&self, v: f64, z: f64) -> (f64, f64) {
+        self.lugre().rate_and_torque(v, z)
+    }
+
+    /// Eqs 10 and 12 at joint rate `v` [rad/s] and bristle state `z` [rad], with partials.
+    pub fn evaluate(&self, v: f64, z: f64) -> FrictionEval {
+        self.lugre().evaluate(v, z)
+    }
+}
+
+/// [`LuGreParams`] as the evaluations need them: g(v) = g_c + g_s exp(-(v/omega_s)^2)
+/// (eq 11 divided through by sigma_0), reciprocals instead of divisors, so an evaluation
+/// divides only by g(v).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LuGre {
+    enabled: bool,
+    /// T_c / sigma_0 [rad].
+    g_c: f64,
+    /// (T_s - T_c) / sigma_0 [rad].
+    g_s: f64,
+    /// 1 / omega_s [s/rad].
+    inv_omega_s: f64,
+    sigma_0: f64,
+    sigma_1: f64,
+    sigma_2: f64,
+    damping_decays: bool,
+    /// 1 / v_d [s/rad].
+    inv_v_d: f64,
+}
+
+impl LuGre {
+    /// Eq 11 and its derivative: (g(v) [rad], g'(v) [s]).
+    fn g_and_slope(&self, v: f64) -> (f64, f64) {
+        let x = v * self.inv_omega_s;
+        let stribeck = self.g_s * (-x * x).exp();
+        (self.g_c + stribeck, stribeck * (-2.0 * x * self.inv_omega_s))
+    }
+
+    /// sigma_1(v) [N.m.s/rad] and its derivative.
+    fn damping(&self, v: f64) -> (f64, f64) {
+        if self.damping_decays {
+            let x = v * self.inv_v_d;
+            let s = self.sigma_1 * (-x * x).exp();
+            (s, s * (-2.0 * x * self.inv_v_d))
+        } else {
+            (self.sigma_1, 0.0)
+        }
+    }
+
+    /// Eqs 10 and 12 without derivatives: (dz/dt [rad/s], T_f [N.m]).
+    pub fn rate_and_torque(&self, v: f64, z: f64) -> (f64, f64) {
         if !self.enabled {
             return (0.0, 0.0);
         }
-        let z_dot = v - v.abs() * z / self.g(v);
+        let z_dot = v - v.abs() * z / self.g_and_slope(v).0;
         (z_dot, self.sigma_0 * z + self.damping(v).0 * z_dot + self.sigma_2 * v)
     }
 
@@ -91,6 +136,7 @@ impl LuGreParams {
             return FrictionEval::default();
         }
         let (g, dg) = self.g_and_slope(v);
+        let inv_g = 1.0 / g;
         let abs_v = v.abs();
         let sgn = if v > 0.0 {
             1.0
@@ -100,8 +146,8 @@ impl LuGreParams {
             0.0
         };
         let z_dot = v - abs_v * z / g;
-        let dz_dot_dz = -abs_v / g;
-        let dz_dot_dv = 1.0 - z * (sgn / g - abs_v * dg / (g * g));
+        let dz_dot_dz = -abs_v * inv_g;
+        let dz_dot_dv = 1.0 - z * inv_g * (sgn - abs_v * dg * inv_g);
         let (s1, ds1) = self.damping(v);
         FrictionEval {
             z_dot,

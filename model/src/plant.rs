@@ -8,6 +8,7 @@
 
 use crate::armature::{ArmatureTransient, Shifted};
 use crate::carrier::{CarrierMotion, CarrierState};
+use crate::friction::LuGre;
 use crate::integrator::{OdeSystem, Rodas, SolverError, Tolerance};
 use crate::kinematics::{Anchor, Pose};
 use crate::params::{AxisParams, PlantParams};
@@ -102,11 +103,34 @@ pub struct PlantOde<'a, M> {
     pub motion: &'a M,
     /// Where nearby joint angles take their sines and cosines from, if anywhere.
     anchor: Option<Anchor>,
+    /// Azimuth and elevation coefficients.
+    axes: [Axis; 2],
+}
+
+/// One axis' coefficients of eqs 8-9 as the right-hand side uses them: reciprocals of J and L
+/// and the friction's, computed once per integration instead of divisions at every
+/// evaluation (they were a sixth of the integrator's time).
+#[derive(Clone, Copy, Debug)]
+struct Axis {
+    k_t: f64,
+    k_e: f64,
+    r: f64,
+    /// 1/J [1/(kg.m2)].
+    inv_j: f64,
+    /// 1/L [1/H].
+    inv_l: f64,
+    friction: LuGre,
+}
+
+impl Axis {
+    fn new(p: &AxisParams) -> Self {
+        Self { k_t: p.k_t, k_e: p.k_e, r: p.r, inv_j: 1.0 / p.j, inv_l: 1.0 / p.l, friction: p.friction.lugre() }
+    }
 }
 
 impl<'a, M> PlantOde<'a, M> {
     pub fn new(params: &'a PlantParams, u: Voltages, motion: &'a M) -> Self {
-        Self { params, u, motion, anchor: None }
+        Self { params, u, motion, anchor: None, axes: [Axis::new(&params.az), Axis::new(&params.el)] }
     }
 
     /// The same ODE, taking the trigonometry of states near `anchor` by angle increments.
@@ -124,8 +148,8 @@ impl<'a, M> PlantOde<'a, M> {
 
 /// One axis' contribution to f: (d angle, d Omega, d i, d z), given the joint rate `v`, the
 /// current `i`, the unbalance torque and the friction (dz/dt, T_f).
-fn axis_rhs(p: &AxisParams, u: f64, v: f64, i: f64, t_bal: f64, (z_dot, t_f): (f64, f64)) -> [f64; 4] {
-    [v, (p.k_t * i + t_bal - t_f) / p.j, (u - p.r * i - p.k_e * v) / p.l, z_dot]
+fn axis_rhs(a: &Axis, u: f64, v: f64, i: f64, t_bal: f64, (z_dot, t_f): (f64, f64)) -> [f64; 4] {
+    [v, (a.k_t * i + t_bal - t_f) * a.inv_j, (u - a.r * i - a.k_e * v) * a.inv_l, z_dot]
 }
 
 impl<M: CarrierMotion> PlantOde<'_, M> {
@@ -135,10 +159,11 @@ impl<M: CarrierMotion> PlantOde<'_, M> {
         let pose = self.pose(x);
         let jr = joint_rates(x, &pose, &carrier.w_b);
         let (tb_az, tb_el) = p.unbalance.torque_values(&pose, &carrier.a_b);
-        let f_az = p.az.friction.rate_and_torque(jr.v_az, x[Z_AZ]);
-        let f_el = p.el.friction.rate_and_torque(jr.v_el, x[Z_EL]);
-        let az = axis_rhs(&p.az, self.u.az, jr.v_az, x[I_AZ], tb_az, f_az);
-        let el = axis_rhs(&p.el, self.u.el, jr.v_el, x[I_EL], tb_el, f_el);
+        let [a, e] = &self.axes;
+        let f_az = a.friction.rate_and_torque(jr.v_az, x[Z_AZ]);
+        let f_el = e.friction.rate_and_torque(jr.v_el, x[Z_EL]);
+        let az = axis_rhs(a, self.u.az, jr.v_az, x[I_AZ], tb_az, f_az);
+        let el = axis_rhs(e, self.u.el, jr.v_el, x[I_EL], tb_el, f_el);
         State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]])
     }
 }
@@ -163,35 +188,36 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
         let pose = self.pose(x);
         let jr = joint_rates(x, &pose, &carrier.w_b);
         let tb = p.unbalance.torques_at(&pose, &carrier.a_b);
-        let f_az = p.az.friction.evaluate(jr.v_az, x[Z_AZ]);
-        let f_el = p.el.friction.evaluate(jr.v_el, x[Z_EL]);
+        let [a, e] = &self.axes;
+        let f_az = a.friction.evaluate(jr.v_az, x[Z_AZ]);
+        let f_el = e.friction.evaluate(jr.v_el, x[Z_EL]);
         let mut jac = SMatrix::<f64, N_STATES, N_STATES>::zeros();
 
         // Azimuth: v_az = Omega_az - w_Bz.
-        let (a, fa) = (&p.az, &f_az);
+        let fa = &f_az;
         jac[(PSI, OMEGA_AZ)] = 1.0;
-        jac[(OMEGA_AZ, PSI)] = tb.d_psi[0] / a.j;
-        jac[(OMEGA_AZ, THETA)] = tb.d_theta[0] / a.j;
-        jac[(OMEGA_AZ, OMEGA_AZ)] = -fa.dtorque_dv / a.j;
-        jac[(OMEGA_AZ, I_AZ)] = a.k_t / a.j;
-        jac[(OMEGA_AZ, Z_AZ)] = -fa.dtorque_dz / a.j;
-        jac[(I_AZ, OMEGA_AZ)] = -a.k_e / a.l;
-        jac[(I_AZ, I_AZ)] = -a.r / a.l;
+        jac[(OMEGA_AZ, PSI)] = tb.d_psi[0] * a.inv_j;
+        jac[(OMEGA_AZ, THETA)] = tb.d_theta[0] * a.inv_j;
+        jac[(OMEGA_AZ, OMEGA_AZ)] = -fa.dtorque_dv * a.inv_j;
+        jac[(OMEGA_AZ, I_AZ)] = a.k_t * a.inv_j;
+        jac[(OMEGA_AZ, Z_AZ)] = -fa.dtorque_dz * a.inv_j;
+        jac[(I_AZ, OMEGA_AZ)] = -a.k_e * a.inv_l;
+        jac[(I_AZ, I_AZ)] = -a.r * a.inv_l;
         jac[(Z_AZ, OMEGA_AZ)] = fa.dz_dot_dv;
         jac[(Z_AZ, Z_AZ)] = fa.dz_dot_dz;
 
         // Elevation: v_el = Omega_el - (R_B^A(psi) w_B)_y also depends on psi.
-        let (e, fe, dv) = (&p.el, &f_el, jr.dv_el_dpsi);
+        let (fe, dv) = (&f_el, jr.dv_el_dpsi);
         jac[(THETA, OMEGA_EL)] = 1.0;
         jac[(THETA, PSI)] = dv;
-        jac[(OMEGA_EL, PSI)] = (tb.d_psi[1] - fe.dtorque_dv * dv) / e.j;
-        jac[(OMEGA_EL, THETA)] = tb.d_theta[1] / e.j;
-        jac[(OMEGA_EL, OMEGA_EL)] = -fe.dtorque_dv / e.j;
-        jac[(OMEGA_EL, I_EL)] = e.k_t / e.j;
-        jac[(OMEGA_EL, Z_EL)] = -fe.dtorque_dz / e.j;
-        jac[(I_EL, PSI)] = -e.k_e / e.l * dv;
-        jac[(I_EL, OMEGA_EL)] = -e.k_e / e.l;
-        jac[(I_EL, I_EL)] = -e.r / e.l;
+        jac[(OMEGA_EL, PSI)] = (tb.d_psi[1] - fe.dtorque_dv * dv) * e.inv_j;
+        jac[(OMEGA_EL, THETA)] = tb.d_theta[1] * e.inv_j;
+        jac[(OMEGA_EL, OMEGA_EL)] = -fe.dtorque_dv * e.inv_j;
+        jac[(OMEGA_EL, I_EL)] = e.k_t * e.inv_j;
+        jac[(OMEGA_EL, Z_EL)] = -fe.dtorque_dz * e.inv_j;
+        jac[(I_EL, PSI)] = -e.k_e * e.inv_l * dv;
+        jac[(I_EL, OMEGA_EL)] = -e.k_e * e.inv_l;
+        jac[(I_EL, I_EL)] = -e.r * e.inv_l;
         jac[(Z_EL, PSI)] = fe.dz_dot_dv * dv;
         jac[(Z_EL, OMEGA_EL)] = fe.dz_dot_dv;
         jac[(Z_EL, Z_EL)] = fe.dz_dot_dz;
@@ -203,12 +229,12 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
         let dtb_el = (tb.d_a_el * rate.a_b)[0];
         let dfdt = State::from([
             dv_az_dt,
-            (dtb_az - fa.dtorque_dv * dv_az_dt) / a.j,
-            -a.k_e / a.l * dv_az_dt,
+            (dtb_az - fa.dtorque_dv * dv_az_dt) * a.inv_j,
+            -a.k_e * a.inv_l * dv_az_dt,
             fa.dz_dot_dv * dv_az_dt,
             dv_el_dt,
-            (dtb_el - fe.dtorque_dv * dv_el_dt) / e.j,
-            -e.k_e / e.l * dv_el_dt,
+            (dtb_el - fe.dtorque_dv * dv_el_dt) * e.inv_j,
+            -e.k_e * e.inv_l * dv_el_dt,
             fe.dz_dot_dv * dv_el_dt,
         ]);
         let az = axis_rhs(a, self.u.az, jr.v_az, x[I_AZ], tb.az, (fa.z_dot, fa.torque));
@@ -271,15 +297,15 @@ struct RampedVoltages<'a, M> {
     u: Voltages,
     u_rate: Voltages,
     t0: f64,
-    motion: &'a M,
-    anchor: Anchor,
+    /// The plant at voltages `u`.
+    base: PlantOde<'a, M>,
 }
 
 impl<'a, M: CarrierMotion> RampedVoltages<'a, M> {
     fn at(&self, t: f64) -> PlantOde<'a, M> {
         let dt = t - self.t0;
         let u = Voltages { az: self.u.az + self.u_rate.az * dt, el: self.u.el + self.u_rate.el * dt };
-        PlantOde::new(self.params, u, self.motion).anchored(self.anchor)
+        PlantOde { u, ..self.base }
     }
 }
 
@@ -508,7 +534,8 @@ impl Plant {
         let dt = t1 - self.time;
         let u_end = Voltages { az: u.az + u_rate.az * dt, el: u.el + u_rate.el * dt };
         let anchor = Anchor::new(self.state[PSI], self.state[THETA]);
-        let ode = RampedVoltages { params: &params, u, u_rate, t0: self.time, motion, anchor };
+        let base = PlantOde::new(&params, u, motion).anchored(anchor);
+        let ode = RampedVoltages { params: &params, u, u_rate, t0: self.time, base };
         self.run(t1, &ode, u, u_end, &anchor, motion)
     }
 
