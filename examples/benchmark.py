@@ -7,7 +7,8 @@ sweeping 0.1 -> 10 Hz over the whole run), communication step 5 ms, a_B_z an inp
 - fmpy: simulate_fmu on the extracted FMU with the input array, best of --repeats.
 - native: examples/native_loop.c, compiled here with gcc -O2, dlopens
   binaries/linux64/GimbalClosedLoop.so from the same extraction, instantiates with the GUID, sets
-  the same parameters and loops setReal(a_B_z) / doStep / getReal(3 outputs); best of --repeats.
+  the same parameters and loops setReal(a_B_z) / doStep / getReal(3 outputs); best of
+  --native-repeats.
   Its RMS rate error must match fmpy's run (same FMU, same inputs).
 - Share of fmpy's wall time spent in the FMU, measured two ways: (a) native wall / fmpy wall (the
   FMU's own work is what the native loop times); (b) one extra fmpy run on an instance whose ctypes
@@ -15,7 +16,7 @@ sweeping 0.1 -> 10 Hz over the whole run), communication step 5 ms, a_B_z an inp
   (fmi_call_logger off): time inside them over that run's wall time (includes the timer's and
   ctypes' own overhead, so an upper bound).
 
-    .venv/bin/python examples/benchmark.py [--out DIR] [--seconds S] [--repeats N]
+    .venv/bin/python examples/benchmark.py [--out DIR] [--seconds S] [--repeats N] [--native-repeats N]
 
 Writes benchmark.{csv,txt} and benchmark.png. No timing is asserted: the numbers are reported.
 """
@@ -54,7 +55,10 @@ def build_native(out: Path) -> Path:
 def main(argv=None) -> dict:
     p = c.arg_parser(__doc__.splitlines()[0])
     p.add_argument("--seconds", type=float, default=100.0, help="simulated time (default 100 s)")
-    p.add_argument("--repeats", type=int, default=3, help="runs of each kind, best taken (default 3)")
+    p.add_argument("--repeats", type=int, default=3, help="fmpy runs, best taken (default 3)")
+    p.add_argument("--native-repeats", type=int, default=20,
+                   help="native loop runs, best taken (default 20: one run takes some 30 ms, "
+                        "so a single hiccup of a shared machine would dominate it)")
     args = p.parse_args(argv)
     out = c.out_dir(args)
     T = args.seconds
@@ -120,14 +124,14 @@ def main(argv=None) -> dict:
             code = {"Real": "R", "Integer": "I", "Boolean": "B"}[var.type]
             ptxt.append(f"{code}:{var.valueReference}={float(v)!r}")
         cmd = [str(exe), str(so), md.guid, resources, repr(T), repr(H), repr(T),
-               str(vars_["a_B_z"].valueReference), str(args.repeats),
+               str(vars_["a_B_z"].valueReference), str(args.native_repeats),
                *[str(vars_[o].valueReference) for o in OUTPUTS], "--", *ptxt]
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0:
             raise c.ExampleError(f"native loop failed ({r.returncode}):\n{' '.join(cmd)}\n{r.stderr}")
         runs = [dict((k, float(v)) for k, v in re.findall(r"(\w[\w.]*)=([-+0-9.eE]+)", line))
                 for line in r.stdout.splitlines() if line.startswith("loop_s=")]
-        c.check(len(runs) == args.repeats, f"native loop printed {r.stdout!r}")
+        c.check(len(runs) == args.native_repeats, f"native loop printed {r.stdout!r}")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -149,7 +153,7 @@ def main(argv=None) -> dict:
     }
     rows = [
         ["fmpy simulate_fmu (best of %d)" % args.repeats, fmpy_wall, T / fmpy_wall, fmpy_wall / n * 1e6],
-        ["native C loop, stepping only (best of %d)" % args.repeats, native_loop, T / native_loop, native_loop / n * 1e6],
+        ["native C loop, stepping only (best of %d)" % args.native_repeats, native_loop, T / native_loop, native_loop / n * 1e6],
         ["native C loop, with instantiate + init", native_total, T / native_total, native_total / n * 1e6],
         ["fmpy with timed FMI calls (1 run)", timed_wall, T / timed_wall, timed_wall / n * 1e6],
     ]

@@ -114,7 +114,7 @@ def test_cosimulation(tmp_path):
 
 
 def test_benchmark_completes(tmp_path):
-    r = example("benchmark").main(["--out", str(tmp_path), "--seconds", "10", "--repeats", "1"])
+    r = example("benchmark").main(["--out", str(tmp_path), "--seconds", "10", "--repeats", "1", "--native-repeats", "2"])
     report(f"benchmark (10 s, 1 repeat, {r['machine']}): fmpy {r['fmpy_rtf']:.0f}x real time, native "
            f"{r['native_rtf']:.0f}x, FMU share of fmpy wall {r['share_native_over_fmpy']:.0%}")
     assert r["steps"] == 2000

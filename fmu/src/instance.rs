@@ -354,6 +354,14 @@ impl Scalar for bool {
     }
 }
 
+fn type_mismatch<V>(vr: u32, var: &Variable<V>, want: &str) -> String {
+    format!(
+        "value reference {vr} is '{}', a {} variable, not a {want}",
+        var.name,
+        type_name(&var.access)
+    )
+}
+
 /// The type name of a variable's accessor.
 pub fn type_name<V>(a: &Accessor<V>) -> &'static str {
     match a {
@@ -508,18 +516,28 @@ impl<V: Variant> Instance<V> {
 
     /// The variable with value reference `vr`, if it has type `want`.
     fn lookup(&self, vr: u32, want: &str) -> Result<&'static Variable<V>, String> {
-        let var = self
-            .info
-            .find(vr)
-            .ok_or_else(|| format!("unknown value reference {vr}"))?;
-        let have = type_name(&var.access);
-        if have != want {
-            return Err(format!(
-                "value reference {vr} is '{}', a {have} variable, not a {want}",
-                var.name
-            ));
+        let var = self.find(vr)?;
+        if type_name(&var.access) != want {
+            return Err(type_mismatch(vr, var, want));
         }
         Ok(var)
+    }
+
+    /// The variable with value reference `vr` and its accessors, if it has type `T` (the
+    /// get/set path: no string comparison).
+    fn lookup_as<T: Scalar>(
+        &self,
+        vr: u32,
+    ) -> Result<(&'static Variable<V>, Access<V, T>), String> {
+        let var = self.find(vr)?;
+        let access = T::access(&var.access).ok_or_else(|| type_mismatch(vr, var, T::TYPE))?;
+        Ok((var, access))
+    }
+
+    fn find(&self, vr: u32) -> Result<&'static Variable<V>, String> {
+        self.info
+            .find(vr)
+            .ok_or_else(|| format!("unknown value reference {vr}"))
     }
 
     fn refresh_if_stale(&mut self) {
@@ -534,14 +552,13 @@ impl<V: Variant> Instance<V> {
             return status;
         }
         for &vr in vrs {
-            if let Err(message) = self.lookup(vr, T::TYPE) {
+            if let Err(message) = self.lookup_as::<T>(vr) {
                 return self.fail(T::GET, &message);
             }
         }
         self.refresh_if_stale();
         for (slot, &vr) in out.iter_mut().zip(vrs) {
-            let var = self.lookup(vr, T::TYPE).expect("checked above");
-            let (get, _) = T::access(&var.access).expect("type checked by lookup");
+            let (_, (get, _)) = self.lookup_as::<T>(vr).expect("checked above");
             *slot = get(&self.d.model).to_c();
         }
         Fmi2Status::OK
@@ -553,7 +570,7 @@ impl<V: Variant> Instance<V> {
         vr: u32,
         value: T,
     ) -> Result<(&'static Variable<V>, Setter<V, T>), String> {
-        let var = self.lookup(vr, T::TYPE)?;
+        let (var, (_, set)) = self.lookup_as::<T>(vr)?;
         let name = var.name;
         let kind = match var.causality {
             Causality::Output => Some("an output"),
@@ -576,7 +593,6 @@ impl<V: Variant> Instance<V> {
                 "'{name}' is a tunable parameter: in Model Exchange it changes only in Event Mode"
             ));
         }
-        let (_, set) = T::access(&var.access).expect("type checked by lookup");
         let set = set.ok_or_else(|| format!("'{name}' has no setter"))?;
         if let Some(x) = value.number() {
             if !x.is_finite() {

@@ -97,8 +97,9 @@ pub fn find(guid: &str) -> Option<&'static VariantEntry> {
 /// Immutable data of variant `V`, computed on first use.
 pub struct Info<V: 'static> {
     variables: &'static [Variable<V>],
-    /// `(value reference, index into variables)`, sorted.
-    by_vr: Vec<(u32, usize)>,
+    /// Index into `variables` by value reference (`usize::MAX`: none); value references are
+    /// small, dense numbers.
+    by_vr: Vec<usize>,
     pub guid: String,
     pub model_description: String,
 }
@@ -106,12 +107,19 @@ pub struct Info<V: 'static> {
 impl<V: Variant> Info<V> {
     fn build() -> Self {
         let variables = V::variables();
-        let mut by_vr: Vec<(u32, usize)> = variables
+        // Value references above the bound are refused by xml::validate (tested for every
+        // variant); here they are just not found.
+        let indexable = |v: &&Variable<V>| v.value_reference <= crate::xml::MAX_VALUE_REFERENCE;
+        let len = variables
             .iter()
-            .enumerate()
-            .map(|(i, v)| (v.value_reference, i))
-            .collect();
-        by_vr.sort_unstable();
+            .filter(indexable)
+            .map(|v| v.value_reference as usize + 1)
+            .max()
+            .unwrap_or(0);
+        let mut by_vr = vec![usize::MAX; len];
+        for (i, v) in variables.iter().enumerate().filter(|(_, v)| indexable(v)) {
+            by_vr[v.value_reference as usize] = i;
+        }
         let (guid, model_description) = crate::xml::model_description_and_guid::<V>();
         Info {
             variables,
@@ -122,8 +130,8 @@ impl<V: Variant> Info<V> {
     }
 
     pub fn find(&self, vr: u32) -> Option<&'static Variable<V>> {
-        let i = self.by_vr.binary_search_by_key(&vr, |&(vr, _)| vr).ok()?;
-        Some(&self.variables[self.by_vr[i].1])
+        let &i = self.by_vr.get(usize::try_from(vr).ok()?)?;
+        self.variables.get(i)
     }
 }
 

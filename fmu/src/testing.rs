@@ -1113,7 +1113,7 @@ mod tests {
         },
         Variable {
             name: " l",
-            value_reference: 4,
+            value_reference: 70_000,
             causality: C::Local,
             variability: Va::Fixed,
             initial: Some(Initial::Exact),
@@ -1174,6 +1174,7 @@ mod tests {
             "'o': depends_on names 'o', which is not an input",
             "initial Some(Exact) is illegal for causality Local",
             "' l': the name must be non-empty",
+            "value reference 70000 is above 65535",
             "the default experiment",
         ] {
             assert!(

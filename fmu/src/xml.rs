@@ -374,6 +374,10 @@ pub(crate) fn model_description_and_guid<V: Variant>() -> (String, String) {
     (guid, xml)
 }
 
+/// Largest value reference a variable table may use: the layer finds variables by indexing a
+/// table with it.
+pub const MAX_VALUE_REFERENCE: u32 = 65_535;
+
 /// Every violation of the FMI 2.0 rules (and of this layer's) in `V`'s table.
 pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
     use Causality as C;
@@ -397,6 +401,12 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
         }
         if !vrs.insert(var.value_reference) {
             err(format!("duplicate value reference {}", var.value_reference));
+        }
+        if var.value_reference > MAX_VALUE_REFERENCE {
+            err(format!(
+                "value reference {} is above {MAX_VALUE_REFERENCE}: value references index a table",
+                var.value_reference
+            ));
         }
         let legal_variability = match var.causality {
             C::Parameter => matches!(var.variability, Va::Fixed | Va::Tunable),
