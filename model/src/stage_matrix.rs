@@ -53,7 +53,12 @@ struct Eliminated {
 /// W factored by eliminating angles, currents and bristle states onto the two rates.
 #[derive(Clone, Copy, Debug)]
 pub struct PlantFactor {
-    jac: Jacobian,
+    /// d theta/dt, d i_el/dt and d z_el/dt by psi.
+    by_psi: [f64; 3],
+    /// The azimuth rate row at psi, i_az, z_az, theta.
+    row_az: [f64; 4],
+    /// The elevation rate row at psi, theta, i_el, z_el.
+    row_el: [f64; 4],
     psi: Eliminated,
     i_az: Eliminated,
     z_az: Eliminated,
@@ -97,28 +102,23 @@ impl StageFactor<N_STATES> for PlantFactor {
             return None;
         }
         let s_inv = [[s22 / det, -s12 / det], [-s21 / det, s11 / det]];
-        Some(Self { jac: *j, psi, i_az, z_az, theta, i_el, z_el, s_inv })
+        let by_psi = [j[(THETA, PSI)], j[(I_EL, PSI)], j[(Z_EL, PSI)]];
+        let row_az = [j[(OMEGA_AZ, PSI)], j[(OMEGA_AZ, I_AZ)], j[(OMEGA_AZ, Z_AZ)], j[(OMEGA_AZ, THETA)]];
+        let row_el = [j[(OMEGA_EL, PSI)], j[(OMEGA_EL, THETA)], j[(OMEGA_EL, I_EL)], j[(OMEGA_EL, Z_EL)]];
+        Some(Self { by_psi, row_az, row_el, psi, i_az, z_az, theta, i_el, z_el, s_inv })
     }
 
     fn solve(&self, b: &Vector) -> Option<Vector> {
-        let j = &self.jac;
+        let (p, az, el) = (&self.by_psi, &self.row_az, &self.row_el);
         // The parts a of the eliminated unknowns that come from b.
         let a_psi = b[PSI] * self.psi.inv;
         let a_i_az = b[I_AZ] * self.i_az.inv;
         let a_z_az = b[Z_AZ] * self.z_az.inv;
-        let a_theta = (b[THETA] + j[(THETA, PSI)] * a_psi) * self.theta.inv;
-        let a_i_el = (b[I_EL] + j[(I_EL, PSI)] * a_psi) * self.i_el.inv;
-        let a_z_el = (b[Z_EL] + j[(Z_EL, PSI)] * a_psi) * self.z_el.inv;
-        let r_az = b[OMEGA_AZ]
-            + j[(OMEGA_AZ, PSI)] * a_psi
-            + j[(OMEGA_AZ, I_AZ)] * a_i_az
-            + j[(OMEGA_AZ, Z_AZ)] * a_z_az
-            + j[(OMEGA_AZ, THETA)] * a_theta;
-        let r_el = b[OMEGA_EL]
-            + j[(OMEGA_EL, PSI)] * a_psi
-            + j[(OMEGA_EL, THETA)] * a_theta
-            + j[(OMEGA_EL, I_EL)] * a_i_el
-            + j[(OMEGA_EL, Z_EL)] * a_z_el;
+        let a_theta = (b[THETA] + p[0] * a_psi) * self.theta.inv;
+        let a_i_el = (b[I_EL] + p[1] * a_psi) * self.i_el.inv;
+        let a_z_el = (b[Z_EL] + p[2] * a_psi) * self.z_el.inv;
+        let r_az = b[OMEGA_AZ] + az[0] * a_psi + az[1] * a_i_az + az[2] * a_z_az + az[3] * a_theta;
+        let r_el = b[OMEGA_EL] + el[0] * a_psi + el[1] * a_theta + el[2] * a_i_el + el[3] * a_z_el;
         let s = &self.s_inv;
         let (k_az, k_el) = (s[0][0] * r_az + s[0][1] * r_el, s[1][0] * r_az + s[1][1] * r_el);
         let at = |a: f64, e: &Eliminated| a + e.p * k_az + e.q * k_el;
