@@ -125,9 +125,9 @@ pub struct Stats {
 ///
 /// A call that starts at a discontinuity of the inputs (a new held voltage, say) begins instead
 /// with the first step that worked after the previous discontinuity, grown or shrunk by the
-/// error it had: the armature transient after a voltage jump needs a short first step, and
-/// guessing it from the previous interval's last (long) step would cost rejected steps at
-/// every sample.
+/// error it had: the step that suits the start of a sample is not the one that ended the
+/// previous sample, and guessing from the latter costs rejected steps (on 100 s of the paper's
+/// scenario 7 700 instead of 830, and 12 % more time).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Rodas {
     /// Proposed size of the next step [s]; 0 means "choose one".
