@@ -1,64 +1,84 @@
 //! The armature transient after a voltage change, carried analytically.
 //!
 //! With the voltage u held, the current of eq 9, L di/dt = u - R i - k_e v, relaxes to its
-//! quasi-steady value (u - k_e v)/R with the time constant tau = L/R (0.38 ms for Table I).
-//! After every controller sample u jumps, and resolving that transient to the tolerance was
-//! what set the integrator's step size: four to seven steps per 5 ms sample.
+//! quasi-steady value (u - k_e v)/R with the time constant L/R (0.38 ms for Table I). After
+//! every controller sample u jumps, and resolving that transient to the tolerance was what set
+//! the integrator's step size: four to seven steps per 5 ms sample.
 //!
-//! The homogeneous solution c e^(-s/tau), s = t - t0, solves eq 9 exactly for any c. So the
-//! plant is integrated in shifted coordinates x = x~ + shift(t), where per axis
+//! The transient is the fast mode of eqs 8-9 linearized in (Omega, i) at the start of the
+//! integration, with the friction's slope d = dT_f/dv (eq 12):
 //!
-//! - current:  c e^(-s/tau)
-//! - rate:     b (1 - e^(-s/tau)),            b = k_t c tau / J (what that current adds to
-//!   J dOmega/dt, eq 8, integrated)
-//! - angle:    b (s - tau (1 - e^(-s/tau)))   (the rate's shift integrated)
+//! J dOmega/dt = k_t i - d Omega,  L di/dt = -R i - k_e Omega,
 //!
-//! and c = i(t0) - (u - k_e v(t0))/R, so that x~ starts on the quasi-steady current. The change
-//! of variables is exact whatever c is: the shifted system f~(t, x~) = f(t, x~ + shift(t)) -
-//! shift'(t) is the plant itself, evaluated at the true state. What is left for the
-//! integrator is smooth; the fast part reaches it only through friction and back-EMF at the
-//! joint rate, some hundred times smaller. The integrator's error estimate then measures the
-//! smooth dynamics, and one or two steps cover a sample.
+//! whose fast eigenvalue lambda (about -R/L) and eigenvector (w, 1) give the homogeneous
+//! solution c e^(lambda s) (w, 1), s = t - t0. The plant is integrated in shifted coordinates
+//! x = x~ + shift(t), per axis
+//!
+//! - current:  c e
+//! - rate:     c w (e - 1)
+//! - angle:    c w ((e - 1)/lambda - s)    (the rate's shift integrated), e = e^(lambda s),
+//!
+//! with c = i(t0) - (u - k_e v(t0))/R, so that x~ starts on the quasi-steady current and every
+//! state is continuous at t0. The change of variables is exact whatever c, lambda and w are:
+//! the shifted system f~(t, x~) = f(t, x~ + shift(t)) - shift'(t) is the plant itself,
+//! evaluated at the true state. With the eigenmode the fast terms cancel in f~ to first order,
+//! motor torque against rate, back-EMF and viscous friction alike, so the integrator's error
+//! estimate measures the smooth dynamics only: on the paper's scenario with inputs held per
+//! 5 ms step, one step per sample, 4.3 before. (Carrying the bare armature pole, c e^(-sR/L),
+//! left the friction's part of the mode to the integrator: 1.5 steps per sample.)
 
 use crate::integrator::OdeSystem;
 use crate::params::{AxisParams, PlantParams};
 use crate::plant::{index::*, State, Voltages, N_STATES};
 use nalgebra::SMatrix;
 
-/// One axis' transient: amplitude c [A], time constant tau [s], and rate amplitude b [rad/s].
+/// One axis' transient: the fast mode c e^(lambda s) (1, w) of (current, rate).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct AxisTransient {
+    /// Current amplitude [A].
     c: f64,
-    tau: f64,
-    b: f64,
+    /// Fast eigenvalue [1/s], negative.
+    lambda: f64,
+    /// Rate per current of the fast mode [rad/(s.A)].
+    w: f64,
 }
 
 impl AxisTransient {
-    /// The transient of an axis whose current is `i` at joint rate `v` under voltage `u`;
-    /// none if its amplitude is within `negligible` [A].
-    fn new(p: &AxisParams, u: f64, v: f64, i: f64, negligible: f64) -> Self {
-        let tau = p.electrical_time_constant();
+    /// The transient of an axis whose current is `i` at joint rate `v` under voltage `u`, with
+    /// friction slope `d` = dT_f/dv [N.m.s/rad]; none if its amplitude is within
+    /// `negligible` [A].
+    ///
+    /// The fast mode is that of eqs 8-9 linearized in (Omega, i):
+    /// J dOmega/dt = k_t i - d Omega, L di/dt = -R i - k_e Omega, whose eigenvalues solve
+    /// lambda^2 + (d/J + R/L) lambda + (d R + k_t k_e)/(J L) = 0.
+    fn new(p: &AxisParams, u: f64, v: f64, i: f64, d: f64, negligible: f64) -> Self {
         let c = i - (u - p.k_e * v) / p.r;
-        let b = p.k_t * c * tau / p.j;
-        if c.is_finite() && b.is_finite() && tau > 0.0 && c.abs() > negligible {
-            Self { c, tau, b }
+        let (sum, product) = (d / p.j + p.r / p.l, (d * p.r + p.k_t * p.k_e) / (p.j * p.l));
+        let discriminant = sum * sum - 4.0 * product;
+        let lambda = -(sum + discriminant.sqrt()) / 2.0;
+        let w = p.k_t / (p.j * lambda + d);
+        let usable = |x: f64| x.is_finite();
+        if usable(c) && usable(lambda) && usable(w) && lambda < 0.0 && discriminant > 0.0 && c.abs() > negligible {
+            Self { c, lambda, w }
         } else {
             Self::default()
         }
     }
 
-    /// (shift, d shift/dt, d2 shift/dt2) of (angle, rate, current) at `s` [s] after t0.
+    /// (shift, d shift/dt, d2 shift/dt2) of (angle, rate, current) at `s` [s] after t0:
+    /// current c e, rate c w (e - 1), angle c w ((e - 1)/lambda - s), e = e^(lambda s).
     fn at(&self, s: f64) -> [[f64; 3]; 3] {
         if self.c == 0.0 {
             return [[0.0; 3]; 3];
         }
-        let (c, tau, b) = (self.c, self.tau, self.b);
-        let e = (-s / tau).exp();
-        let rise = 1.0 - e;
+        let (c, l) = (self.c, self.lambda);
+        let cw = c * self.w;
+        let e = (l * s).exp();
+        let em1 = e - 1.0;
         [
-            [b * (s - tau * rise), b * rise, c * e],
-            [b * rise, b * e / tau, -c * e / tau],
-            [b * e / tau, -b * e / (tau * tau), c * e / (tau * tau)],
+            [cw * (em1 / l - s), cw * em1, c * e],
+            [cw * em1, cw * l * e, c * l * e],
+            [cw * l * e, cw * l * l * e, c * l * l * e],
         ]
     }
 }
@@ -76,10 +96,12 @@ impl ArmatureTransient {
     /// `v_el` [rad/s]. An axis whose transient is within the current's absolute tolerance
     /// `atol` [A] gets none: the integrator resolves it, and nothing is evaluated for it.
     pub fn new(params: &PlantParams, t0: f64, x: &State, u: Voltages, v: [f64; 2], atol: [f64; 2]) -> Self {
+        let slope = |a: &AxisParams, v: f64, z: f64| a.friction.evaluate(v, z).dtorque_dv;
+        let (d_az, d_el) = (slope(&params.az, v[0], x[Z_AZ]), slope(&params.el, v[1], x[Z_EL]));
         Self {
             t0,
-            az: AxisTransient::new(&params.az, u.az, v[0], x[I_AZ], atol[0]),
-            el: AxisTransient::new(&params.el, u.el, v[1], x[I_EL], atol[1]),
+            az: AxisTransient::new(&params.az, u.az, v[0], x[I_AZ], d_az, atol[0]),
+            el: AxisTransient::new(&params.el, u.el, v[1], x[I_EL], d_el, atol[1]),
         }
     }
 
@@ -166,15 +188,14 @@ mod tests {
         assert_eq!([s0[PSI], s0[OMEGA_AZ], s0[THETA], s0[OMEGA_EL]], [0.0; 4]);
     }
 
-    /// Friction and unbalance off and k_e = 0: each axis is J dOmega/dt = k_t i,
-    /// L di/dt = u - R i, whose solution from i0 is the quasi-steady current u/R plus
-    /// (i0 - u/R) e^(-s/tau). The shifted coordinates then carry the whole transient: their
-    /// right-hand side is that of the quasi-steady motion, constant in time.
+    /// Friction and unbalance off: each axis is linear, x' = A x + b with angle' = Omega,
+    /// J Omega' = k_t i, L i' = u - R i - k_e Omega. The shift is A's fast eigenmode, so
+    /// A shift - shift' keeps no e^(lambda s) term: at a fixed x~ the shifted right-hand side
+    /// does not change in time (only the constant k_e c w / L of the rate's offset is left).
     #[test]
     fn the_shift_carries_the_exact_transient_of_eqs_8_and_9() {
         let mut p = PlantParams::default();
         for a in [&mut p.az, &mut p.el] {
-            a.k_e = 0.0;
             a.friction = LuGreParams { enabled: false, ..Default::default() };
         }
         let u = Voltages { az: 4.0, el: -6.0 };
@@ -185,20 +206,35 @@ mod tests {
         let shifted = Shifted { ode: &ode, transient: tr };
         let y0 = x - tr.shift(0.3)[0];
         let f0 = shifted.rhs(0.3, &y0);
-        let quasi_steady = |a: &AxisParams, uv: f64| a.k_t * uv / a.r / a.j;
-        assert!((f0[OMEGA_AZ] - quasi_steady(&p.az, u.az)).abs() < 1e-12);
-        assert!((f0[OMEGA_EL] - quasi_steady(&p.el, u.el)).abs() < 1e-12);
-        assert!(f0[I_AZ].abs() < 1e-12 && f0[I_EL].abs() < 1e-12, "x~ starts on the quasi-steady current");
+        let plain = ode.rhs(0.3, &x);
         for t in [0.3001, 0.3005, 0.301, 0.305] {
-            // x~ moves as the quasi-steady motion: the rates ramp, the angles follow them.
-            let mut y = y0;
-            y[OMEGA_AZ] += f0[OMEGA_AZ] * (t - 0.3);
-            y[OMEGA_EL] += f0[OMEGA_EL] * (t - 0.3);
-            let f = shifted.rhs(t, &y);
-            for k in [OMEGA_AZ, I_AZ, OMEGA_EL, I_EL] {
-                assert!((f[k] - f0[k]).abs() < 1e-10 * (1.0 + f0[k].abs()), "f~[{k}] at {t}: {} vs {}", f[k], f0[k]);
+            let f = shifted.rhs(t, &y0);
+            for k in 0..N_STATES {
+                assert!((f[k] - f0[k]).abs() < 1e-12 * (1.0 + plain[k].abs()), "f~[{k}] at {t}: {} vs {}", f[k], f0[k]);
             }
         }
+        // The plant itself sees the transient: its current derivative is the jump over L.
+        assert!((plain[I_EL] - f0[I_EL]).abs() > 100.0 * f0[I_EL].abs());
+    }
+
+    #[test]
+    fn the_fast_mode_is_an_eigenmode_of_eqs_8_and_9_with_the_friction_slope() {
+        let p = PlantParams::default();
+        for (v, z) in [(0.2, 9e-5), (-0.01, -2e-5), (0.0, 0.0), (1.5, 1e-4)] {
+            let d = p.el.friction.evaluate(v, z).dtorque_dv;
+            let m = AxisTransient::new(&p.el, 1.0, v, 0.5, d, 0.0);
+            let a = &p.el;
+            // A (w, 1) = lambda (w, 1) for A = [[-d/J, k_t/J], [-k_e/L, -R/L]].
+            let rate = (-d / a.j) * m.w + a.k_t / a.j - m.lambda * m.w;
+            let current = (-a.k_e / a.l) * m.w - a.r / a.l - m.lambda;
+            assert!(rate.abs() < 1e-9 * (a.k_t / a.j) && current.abs() < 1e-9 * (a.r / a.l), "v = {v}: {rate}, {current}");
+            assert!(m.lambda < -0.9 * a.r / a.l, "the fast one: {}", m.lambda);
+        }
+        // An oscillatory electromechanical mode has no real fast eigenvalue: no transient is
+        // carried, and the integrator resolves it.
+        let mut q = p.el;
+        q.j = 1e-7;
+        assert_eq!(AxisTransient::new(&q, 1.0, 0.0, 0.5, 0.0, 0.0), AxisTransient::default());
     }
 
     #[test]

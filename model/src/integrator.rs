@@ -127,7 +127,7 @@ pub struct Stats {
 /// with the first step that worked after the previous discontinuity, grown or shrunk by the
 /// error it had: the step that suits the start of a sample is not the one that ended the
 /// previous sample, and guessing from the latter costs rejected steps (on 100 s of the paper's
-/// scenario 7 700 instead of 830, and 12 % more time).
+/// scenario with a continuous chirp 420 instead of 210).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Rodas {
     /// Proposed size of the next step [s]; 0 means "choose one".

@@ -64,7 +64,7 @@ fn max_diff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
 }
 
 #[test]
-fn default_tolerance_is_within_1e_6_rad_s_of_two_independent_references() {
+fn default_tolerance_is_within_1e_7_rad_s_of_two_independent_references() {
     let tight = rodas_run(1e-12);
     let rk4 = rk4_run();
     let default = rodas_run(gimbal_model::plant::DEFAULT_RTOL);
@@ -72,7 +72,7 @@ fn default_tolerance_is_within_1e_6_rad_s_of_two_independent_references() {
     let err = max_diff(&default, &tight);
     println!("RODAS rtol 1e-12 vs RK4 10 us: {cross:.2e} rad/s; RODAS rtol 1e-6 vs reference: {err:.2e} rad/s");
     assert!(cross < 1e-9, "the two references disagree by {cross}");
-    assert!(err < 1e-6, "default tolerance error {err} rad/s");
+    assert!(err < 1e-7, "default tolerance error {err} rad/s");
 }
 
 #[test]
@@ -129,23 +129,33 @@ fn runs_are_deterministic() {
 }
 
 /// The armature transient after each voltage jump is carried analytically
-/// (gimbal_model::armature), so the integrator's steps follow the smooth dynamics: on the
-/// paper's scenario (10 s, the chirp to 10 Hz) 1.7 steps per 5 ms sample, one at the slow
-/// start. Resolving the transient numerically took 4.3. Step counts are deterministic, so
-/// this is a regression check of the work, not a timing.
+/// (gimbal_model::armature), so the integrator's steps follow the smooth dynamics. On the
+/// paper's scenario (10 s, the chirp to 10 Hz): with the carrier held per 5 ms sample, as a
+/// co-simulation master gives it, one step per sample; with the chirp continuous inside the
+/// samples 1.3, the second steps where the 6-10 Hz chirp itself needs them. Resolving the
+/// transient numerically took 4.3. Step counts are deterministic, so this is a regression check
+/// of the work, not a timing.
 #[test]
 fn the_armature_transient_costs_no_steps() {
     let s = PaperScenario { ff_mode: FeedforwardMode::Reduced, ..Default::default() };
     let motion = s.motion();
     let refs = s.references();
-    let mut cl = ClosedLoop::new(s.plant_params(), s.controller_params(), 0.0, &refs, &motion.at(0.0).0);
     let t = s.controller_params().t_sample;
-    for k in 1..=SAMPLES {
-        cl.advance(k as f64 * t, &refs, &motion).unwrap();
+    for held in [true, false] {
+        let mut cl = ClosedLoop::new(s.plant_params(), s.controller_params(), 0.0, &refs, &motion.at(0.0).0);
+        for k in 1..=SAMPLES {
+            let t1 = k as f64 * t;
+            if held {
+                cl.advance(t1, &refs, &Held(motion.at(t1 - t).0)).unwrap();
+            } else {
+                cl.advance(t1, &refs, &motion).unwrap();
+            }
+        }
+        let st = cl.plant().solver_stats();
+        let per_sample = st.accepted as f64 / SAMPLES as f64;
+        println!("carrier held {held}: accepted steps per sample {per_sample:.3}, rejected {}", st.rejected);
+        let bound = if held { 1.01 } else { 1.5 };
+        assert!(per_sample < bound, "{per_sample} accepted steps per sample");
+        assert!(st.rejected * 10 < st.accepted, "{} rejected of {} accepted steps", st.rejected, st.accepted);
     }
-    let st = cl.plant().solver_stats();
-    let per_sample = st.accepted as f64 / SAMPLES as f64;
-    println!("accepted steps per sample {per_sample:.3}, rejected {}", st.rejected);
-    assert!(per_sample < 2.0, "{per_sample} accepted steps per sample");
-    assert!(st.rejected * 10 < st.accepted, "{} rejected of {} accepted steps", st.rejected, st.accepted);
 }
