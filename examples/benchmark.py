@@ -13,9 +13,8 @@ sweeping 0.1 -> 10 Hz over the whole run), communication step 5 ms, a_B_z an inp
 - Share of fmpy's wall time spent in the FMU, measured two ways: (a) native wall / fmpy wall (the
   FMU's own work is what the native loop times); (b) one extra fmpy run on an instance whose ctypes
   functions fmi2DoStep / fmi2SetReal / fmi2GetReal are wrapped with perf_counter timers
-  (fmi_call_logger off): time inside them over that run's wall time, as measured (an upper
-  bound: it includes the timer's and ctypes' own cost) and without that cost per call (measured
-  by as many empty fmi2GetReal calls through the same wrapper).
+  (fmi_call_logger off): time inside them over that run's wall time (an upper bound: it
+  includes ctypes' argument conversion and the timer's own cost, about 1 us per call here).
 
     .venv/bin/python examples/benchmark.py [--out DIR] [--seconds S] [--repeats N] [--native-repeats N]
 
@@ -24,7 +23,6 @@ Writes benchmark.{csv,txt} and benchmark.png. No timing is asserted: the numbers
 
 from __future__ import annotations
 
-import ctypes
 import functools
 import re
 import shutil
@@ -114,14 +112,6 @@ def main(argv=None) -> dict:
         t0 = time.perf_counter()
         fmpy_run(inst)
         timed_wall = time.perf_counter() - t0
-        # What the timer and ctypes cost per call by themselves: as many fmi2GetReal calls with
-        # no value references (the FMU checks its state and returns), through the same wrapper.
-        vr0, val0 = (ctypes.c_uint * 1)(), (ctypes.c_double * 1)()
-        before = spent["fmi2GetReal"], calls["fmi2GetReal"]
-        for _ in range(n):
-            inst.fmi2GetReal(inst.component, vr0, 0, val0)
-        per_call = (spent["fmi2GetReal"] - before[0]) / (calls["fmi2GetReal"] - before[1])
-        spent["fmi2GetReal"], calls["fmi2GetReal"] = before
         inst.freeInstance()
 
         # Native loop.
@@ -152,15 +142,13 @@ def main(argv=None) -> dict:
     share_native = native_total / fmpy_wall
     share_dostep = spent["fmi2DoStep"] / timed_wall
     share_calls = sum(spent.values()) / timed_wall
-    share_calls_net = (sum(spent.values()) - per_call * sum(calls.values())) / timed_wall
     summary = {
         "machine": mach, "seconds": T, "steps": n,
         "fmpy_wall_s": fmpy_wall, "fmpy_rtf": T / fmpy_wall, "fmpy_walls": walls,
         "native_loop_s": native_loop, "native_total_s": native_total, "native_rtf": T / native_loop,
         "us_per_step_native": native_loop / n * 1e6, "us_per_step_fmpy": fmpy_wall / n * 1e6,
         "share_native_over_fmpy": share_native, "share_doStep_timed": share_dostep,
-        "share_fmi_calls_timed": share_calls, "share_fmi_calls_net": share_calls_net,
-        "empty_call_s": per_call, "timed_wall_s": timed_wall, "fmi_calls": calls,
+        "share_fmi_calls_timed": share_calls, "timed_wall_s": timed_wall, "fmi_calls": calls,
         "fmpy_rms": fmpy_rms, "native_rms": native_rms, "rms_rel_diff": agree,
     }
     rows = [
@@ -174,9 +162,8 @@ def main(argv=None) -> dict:
                          title=f"GimbalClosedLoop.fmu, {T:g} s of the paper scenario at h = {H * 1e3:g} ms; machine: {mach}")
     extra = (f"share of fmpy's wall time in the FMU: {share_native:.1%} (native wall / fmpy wall); "
              f"{share_dostep:.1%} in fmi2DoStep, {share_calls:.1%} in fmi2DoStep + fmi2SetReal + fmi2GetReal "
-             f"(timed run: {calls['fmi2DoStep']}, {calls['fmi2SetReal']}, {calls['fmi2GetReal']} calls); "
-             f"{share_calls_net:.1%} without the {per_call * 1e6:.2f} us that timer and ctypes cost per call "
-             f"(an empty fmi2GetReal)\n"
+             f"(timed run: {calls['fmi2DoStep']}, {calls['fmi2SetReal']}, {calls['fmi2GetReal']} calls; "
+             f"these include ctypes' and the timer's own cost)\n"
              f"native and fmpy runs agree: RMS rate error {native_rms:.6e} vs {fmpy_rms:.6e} rad/s "
              f"(relative difference {agree:.1e})\n")
     with open(out / "benchmark.txt", "a") as f:
