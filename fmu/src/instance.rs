@@ -234,7 +234,7 @@ impl Func {
 }
 
 /// Which interface an instance was instantiated for (`fmuType` of fmi2Instantiate).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Kind {
     CoSimulation,
     ModelExchange,
@@ -250,6 +250,9 @@ pub fn time_tolerance(t: f64) -> f64 {
 #[derive(Clone, Serialize, Deserialize)]
 pub struct Dynamic<V> {
     model: V,
+    /// The interface of the instance the state was taken from: the states of the state
+    /// table, and so an FMU state, belong to one of them.
+    kind: Kind,
     state: State,
     time: f64,
     start_time: f64,
@@ -259,9 +262,10 @@ pub struct Dynamic<V> {
 }
 
 impl<V: Variant> Dynamic<V> {
-    fn fresh() -> Self {
+    fn fresh(kind: Kind) -> Self {
         Dynamic {
             model: V::default(),
+            kind,
             state: State::Instantiated,
             time: 0.0,
             start_time: 0.0,
@@ -452,7 +456,7 @@ impl<V: Variant> Instance<V> {
             info: registry::info::<V>(),
             log,
             kind,
-            d: Dynamic::fresh(),
+            d: Dynamic::fresh(kind),
         }
     }
 
@@ -759,7 +763,7 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(status) = self.check_state(Func::Reset) {
             return status;
         }
-        self.d = Dynamic::fresh();
+        self.d = Dynamic::fresh(self.kind);
         self.event(|| "reset to the freshly instantiated state".into());
         Fmi2Status::OK
     }
@@ -932,6 +936,15 @@ impl<V: Variant> Component for Instance<V> {
                 ),
             );
         };
+        if state.kind != self.kind {
+            return self.fail(
+                Func::SetFMUstate,
+                &format!(
+                    "the FMU state was taken from a {:?} instance; this one is {:?}",
+                    state.kind, self.kind
+                ),
+            );
+        }
         self.d = state.clone();
         self.event(|| {
             format!(

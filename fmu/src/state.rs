@@ -11,7 +11,8 @@ use serde::{de::DeserializeOwned, Serialize};
 use sha2::{Digest, Sha256};
 
 const MAGIC: &[u8; 8] = b"GIMBALFS";
-const FORMAT_VERSION: u16 = 1;
+/// 2: the state records the interface (Co-Simulation or Model Exchange) it was taken in.
+const FORMAT_VERSION: u16 = 2;
 const CHECKSUM_LEN: usize = 8;
 const HEADER_LEN: usize = MAGIC.len() + 2 + 2;
 

@@ -692,6 +692,32 @@ mod tests {
         assert_eq!(a.state(), State::StepComplete);
     }
 
+    /// Found by the fuzzer (seed 5058): a state taken from a Model Exchange instance of
+    /// GimbalPlant was accepted by a Co-Simulation instance of it, which was then in a state
+    /// its own table does not have (fmi2GetFMUstate failed from then on).
+    #[test]
+    fn a_state_of_the_other_interface_is_refused() {
+        let (mut cs, records) = initialized();
+        let (log, _) = Logger::capture("me", false);
+        let mut me = Instance::<Lag>::new(log, Kind::ModelExchange);
+        let me_state = me.get_state().unwrap();
+        let me_blob = me
+            .serialize_state(Func::SerializeFMUstate, me_state.as_ref())
+            .unwrap();
+        let before = blob_of(&mut cs);
+        assert_eq!(cs.set_state(me_state.as_ref()), Fmi2Status::Error);
+        assert!(
+            last_error(&records)
+                .contains("taken from a ModelExchange instance; this one is CoSimulation"),
+            "{}",
+            last_error(&records)
+        );
+        let decoded = cs.deserialize_state(&me_blob).unwrap();
+        assert_eq!(cs.set_state(decoded.as_ref()), Fmi2Status::Error);
+        assert_eq!(blob_of(&mut cs), before, "nothing changed");
+        assert!(cs.get_state().is_ok());
+    }
+
     #[test]
     fn strings_and_status_kinds() {
         let (mut i, records) = initialized();
