@@ -2,7 +2,7 @@
 //!
 //! One cdylib serves the three FMUs: [`variants::VARIANTS`] lists them, `fmi2Instantiate`
 //! picks one by GUID. The exported `fmi2*` functions (in the private `fmi2` module) forward
-//! to one generic [`Instance`](instance) per [`Variant`](variant::Variant); the XML, the GUID and
+//! to one generic `Instance` (private module `instance`) per [`Variant`](variant::Variant); the XML, the GUID and
 //! documentation/index.html come from each variant's variable table ([`xml`]).
 
 mod fmi2;

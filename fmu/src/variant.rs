@@ -4,7 +4,7 @@
 //! value references, names, types, causality, variability, ranges, units, descriptions and
 //! output dependencies), how it initializes and how it advances by one communication step.
 //! It never sees a raw pointer, a C string or the FMI state machine; the layer in
-//! [`crate::instance`] does all of that for every variant alike.
+//! `crate::instance` (private) does all of that for every variant alike.
 
 use serde::{de::DeserializeOwned, Serialize};
 
