@@ -446,7 +446,7 @@ pub trait Component {
 pub struct Instance<V: Variant> {
     info: &'static Info<V>,
     log: Logger,
-    kind: Kind,
+    /// What fmi2GetFMUstate captures, with the interface the instance was instantiated for.
     d: Dynamic<V>,
 }
 
@@ -455,7 +455,6 @@ impl<V: Variant> Instance<V> {
         Instance {
             info: registry::info::<V>(),
             log,
-            kind,
             d: Dynamic::fresh(kind),
         }
     }
@@ -479,7 +478,7 @@ impl<V: Variant> Instance<V> {
     }
 
     fn check_state(&self, func: Func) -> Result<(), Fmi2Status> {
-        let allowed = match self.kind {
+        let allowed = match self.d.kind {
             Kind::CoSimulation => func.allowed_in(),
             Kind::ModelExchange => func.allowed_in_model_exchange(),
         };
@@ -487,7 +486,7 @@ impl<V: Variant> Instance<V> {
             return Ok(());
         }
         if allowed.is_empty() {
-            let other = match self.kind {
+            let other = match self.d.kind {
                 Kind::CoSimulation => "Model Exchange",
                 Kind::ModelExchange => "Co-Simulation",
             };
@@ -495,7 +494,7 @@ impl<V: Variant> Instance<V> {
                 func,
                 &format!(
                     "a {other} function, not available: this instance was instantiated as {:?}",
-                    self.kind
+                    self.d.kind
                 ),
             ));
         }
@@ -729,7 +728,7 @@ impl<V: Variant> Component for Instance<V> {
         }
         match self.d.model.exit_initialization() {
             Ok(()) => {
-                self.d.state = match self.kind {
+                self.d.state = match self.d.kind {
                     Kind::CoSimulation => State::StepComplete,
                     Kind::ModelExchange => State::EventMode,
                 };
@@ -763,7 +762,7 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(status) = self.check_state(Func::Reset) {
             return status;
         }
-        self.d = Dynamic::fresh(self.kind);
+        self.d = Dynamic::fresh(self.d.kind);
         self.event(|| "reset to the freshly instantiated state".into());
         Fmi2Status::OK
     }
@@ -936,12 +935,12 @@ impl<V: Variant> Component for Instance<V> {
                 ),
             );
         };
-        if state.kind != self.kind {
+        if state.kind != self.d.kind {
             return self.fail(
                 Func::SetFMUstate,
                 &format!(
                     "the FMU state was taken from a {:?} instance; this one is {:?}",
-                    state.kind, self.kind
+                    state.kind, self.d.kind
                 ),
             );
         }
@@ -1106,7 +1105,7 @@ impl<V: Variant> Component for Instance<V> {
         dv_unknown: &mut [f64],
     ) -> Fmi2Status {
         let func = Func::GetDirectionalDerivative;
-        if self.kind == Kind::CoSimulation {
+        if self.d.kind == Kind::CoSimulation {
             return self.unsupported(
                 func,
                 "providesDirectionalDerivative=\"false\" for Co-Simulation",
