@@ -135,11 +135,6 @@ impl<S: OdeSystem<N_STATES>> OdeSystem<N_STATES> for Shifted<'_, S> {
         self.ode.rhs(t, &(y + s)) - ds
     }
 
-    fn jacobian(&self, t: f64, y: &State) -> (SMatrix<f64, N_STATES, N_STATES>, State) {
-        let (_, jac, dfdt) = self.linearize(t, y);
-        (jac, dfdt)
-    }
-
     /// J~ = J(t, x); df~/dt = df/dt + J shift' - shift''.
     fn linearize(&self, t: f64, y: &State) -> (State, SMatrix<f64, N_STATES, N_STATES>, State) {
         let [s, ds, dds] = self.transient.shift(t);

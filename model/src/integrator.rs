@@ -42,14 +42,9 @@ pub trait OdeSystem<const N: usize> {
     type Factor: StageFactor<N>;
     /// f(t, y).
     fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
-    /// (df/dy, df/dt) at (t, y).
-    fn jacobian(&self, t: f64, y: &SVector<f64, N>) -> (SMatrix<f64, N, N>, SVector<f64, N>);
-    /// (f, df/dy, df/dt) at (t, y), what each step starts with; override it when f comes
-    /// almost free with the Jacobian.
-    fn linearize(&self, t: f64, y: &SVector<f64, N>) -> (SVector<f64, N>, SMatrix<f64, N, N>, SVector<f64, N>) {
-        let (jac, dfdt) = self.jacobian(t, y);
-        (self.rhs(t, y), jac, dfdt)
-    }
+    /// (f, df/dy, df/dt) at (t, y), what each step starts with (f comes almost free with the
+    /// partials in a system like the plant's).
+    fn linearize(&self, t: f64, y: &SVector<f64, N>) -> (SVector<f64, N>, SMatrix<f64, N, N>, SVector<f64, N>);
 }
 
 /// A factorization of the stage matrix W = d I - J (d = 1/(gamma h)) that every stage of a
@@ -334,8 +329,8 @@ mod tests {
         fn rhs(&self, t: f64, y: &Vector2<f64>) -> Vector2<f64> {
             (y - phi(t)) * self.lambda + dphi(t)
         }
-        fn jacobian(&self, t: f64, _y: &Vector2<f64>) -> (Matrix2<f64>, Vector2<f64>) {
-            (Matrix2::identity() * self.lambda, -dphi(t) * self.lambda + ddphi(t))
+        fn linearize(&self, t: f64, y: &Vector2<f64>) -> (Vector2<f64>, Matrix2<f64>, Vector2<f64>) {
+            (self.rhs(t, y), Matrix2::identity() * self.lambda, -dphi(t) * self.lambda + ddphi(t))
         }
     }
 
@@ -346,8 +341,9 @@ mod tests {
         fn rhs(&self, _t: f64, y: &Vector2<f64>) -> Vector2<f64> {
             Vector2::new(1.0 + y[0] * y[0] * y[1] - 4.0 * y[0], 3.0 * y[0] - y[0] * y[0] * y[1])
         }
-        fn jacobian(&self, _t: f64, y: &Vector2<f64>) -> (Matrix2<f64>, Vector2<f64>) {
+        fn linearize(&self, t: f64, y: &Vector2<f64>) -> (Vector2<f64>, Matrix2<f64>, Vector2<f64>) {
             (
+                self.rhs(t, y),
                 Matrix2::new(2.0 * y[0] * y[1] - 4.0, y[0] * y[0], 3.0 - 2.0 * y[0] * y[1], -y[0] * y[0]),
                 Vector2::zeros(),
             )

@@ -175,11 +175,6 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
         self.rhs_at(x, &self.motion.at(t).0)
     }
 
-    fn jacobian(&self, t: f64, x: &State) -> (SMatrix<f64, N_STATES, N_STATES>, State) {
-        let (_, jac, dfdt) = self.linearize(t, x);
-        (jac, dfdt)
-    }
-
     /// f from the same evaluations as the Jacobian (the friction and unbalance values come
     /// with their partials): equal to [`OdeSystem::rhs`] bit for bit.
     fn linearize(&self, t: f64, x: &State) -> (State, SMatrix<f64, N_STATES, N_STATES>, State) {
@@ -257,7 +252,7 @@ pub struct InputJacobian {
 }
 
 impl<M: CarrierMotion> PlantOde<'_, M> {
-    /// df/du, df/da_B, df/dw_B at (t, x); df/dt of [`OdeSystem::jacobian`] is
+    /// df/du, df/da_B, df/dw_B at (t, x); df/dt of [`OdeSystem::linearize`] is
     /// `da_b * rate.a_b + dw_b * rate.w_b`.
     pub fn input_jacobian(&self, t: f64, x: &State) -> InputJacobian {
         let p = self.params;
@@ -314,11 +309,6 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for RampedVoltages<'_, M> {
 
     fn rhs(&self, t: f64, x: &State) -> State {
         self.at(t).rhs(t, x)
-    }
-
-    fn jacobian(&self, t: f64, x: &State) -> (SMatrix<f64, N_STATES, N_STATES>, State) {
-        let (_, jac, dfdt) = self.linearize(t, x);
-        (jac, dfdt)
     }
 
     fn linearize(&self, t: f64, x: &State) -> (State, SMatrix<f64, N_STATES, N_STATES>, State) {
@@ -430,7 +420,7 @@ impl Plant {
     pub fn jacobians(&self, u: Voltages, carrier: &CarrierState) -> (SMatrix<f64, N_STATES, N_STATES>, InputJacobian) {
         let motion = crate::carrier::Held(*carrier);
         let ode = PlantOde::new(&self.params, u, &motion);
-        (ode.jacobian(self.time, &self.state).0, ode.input_jacobian(self.time, &self.state))
+        (ode.linearize(self.time, &self.state).1, ode.input_jacobian(self.time, &self.state))
     }
 
     /// d(output)/d(x, u, a_B, w_B) of the outputs that are not states, in the order of
@@ -614,7 +604,7 @@ mod tests {
         let ode = PlantOde::new(&params, Voltages { az: 1.0, el: -2.0 }, &motion);
         let x = State::from([0.3, 0.21, 0.05, 4e-5, -0.4, -0.15, -0.02, -6e-5]);
         let t = 0.7;
-        let (jac, dfdt) = ode.jacobian(t, &x);
+        let (_, jac, dfdt) = ode.linearize(t, &x);
         // The f that comes with the linearization is rhs itself, with either damping law.
         let mut vdd = params;
         vdd.el.friction.velocity_dependent_damping = true;
@@ -689,7 +679,7 @@ mod tests {
             rate: CarrierState { a_b: Vector3::new(3.0, 1.0, -40.0), w_b: Vector3::new(0.2, 0.1, -0.3) },
         };
         let ode = PlantOde::new(&params, u, &motion);
-        let (_, dfdt) = ode.jacobian(0.0, &x);
+        let (_, _, dfdt) = ode.linearize(0.0, &x);
         let via_inputs = jac.da_b * motion.rate.a_b + jac.dw_b * motion.rate.w_b;
         assert!((dfdt - via_inputs).abs().max() < 1e-9 * dfdt.abs().max().max(1.0));
     }

@@ -186,7 +186,7 @@ mod tests {
             }
             let motion = Held(carrier);
             let ode = PlantOde::new(&p, Voltages { az: n.next(), el: n.next() }, &motion);
-            out.push(ode.jacobian(n.next(), &x).0);
+            out.push(ode.linearize(n.next(), &x).1);
         }
         out
     }

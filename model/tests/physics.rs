@@ -19,8 +19,9 @@ impl OdeSystem<1> for Bristle {
     fn rhs(&self, _t: f64, z: &Vector1<f64>) -> Vector1<f64> {
         Vector1::new(self.p.evaluate(self.v, z[0]).z_dot)
     }
-    fn jacobian(&self, _t: f64, z: &Vector1<f64>) -> (SMatrix<f64, 1, 1>, Vector1<f64>) {
-        (SMatrix::<f64, 1, 1>::new(self.p.evaluate(self.v, z[0]).dz_dot_dz), Vector1::zeros())
+    fn linearize(&self, t: f64, z: &Vector1<f64>) -> (Vector1<f64>, SMatrix<f64, 1, 1>, Vector1<f64>) {
+        let dz_dot_dz = self.p.evaluate(self.v, z[0]).dz_dot_dz;
+        (self.rhs(t, z), SMatrix::<f64, 1, 1>::new(dz_dot_dz), Vector1::zeros())
     }
 }
 
@@ -111,9 +112,9 @@ impl OdeSystem<10> for WithEnergy<'_> {
         out[9] = r_az * x[I_AZ].powi(2) + r * x[I_EL].powi(2);
         out
     }
-    fn jacobian(&self, t: f64, y: &SVector<f64, 10>) -> (SMatrix<f64, 10, 10>, SVector<f64, 10>) {
+    fn linearize(&self, t: f64, y: &SVector<f64, 10>) -> (SVector<f64, 10>, SMatrix<f64, 10, 10>, SVector<f64, 10>) {
         let x: SVector<f64, N_STATES> = y.fixed_rows::<N_STATES>(0).into();
-        let (j, dfdt) = self.plant.jacobian(t, &x);
+        let (_, j, dfdt) = self.plant.linearize(t, &x);
         let mut jac = SMatrix::<f64, 10, 10>::zeros();
         jac.fixed_view_mut::<N_STATES, N_STATES>(0, 0).copy_from(&j);
         jac[(8, I_AZ)] = self.plant.u.az;
@@ -122,7 +123,7 @@ impl OdeSystem<10> for WithEnergy<'_> {
         jac[(9, I_EL)] = 2.0 * self.plant.params.el.r * x[I_EL];
         let mut d = SVector::<f64, 10>::zeros();
         d.fixed_rows_mut::<N_STATES>(0).copy_from(&dfdt);
-        (jac, d)
+        (self.rhs(t, y), jac, d)
     }
 }
 
