@@ -92,8 +92,8 @@ pub struct ArmatureTransient {
 }
 
 impl ArmatureTransient {
-    /// The transient of the state `x` at `t0` under voltages `u`, with joint rates `v_az`,
-    /// `v_el` [rad/s]. An axis whose transient is within the current's absolute tolerance
+    /// The transient of the state `x` at `t0` under voltages `u`, with joint rates
+    /// `v` = (v_az, v_el) [rad/s]. An axis whose transient is within the current's absolute tolerance
     /// `atol` [A] gets none: the integrator resolves it, and nothing is evaluated for it.
     pub fn new(params: &PlantParams, t0: f64, x: &State, u: Voltages, v: [f64; 2], atol: [f64; 2]) -> Self {
         let slope = |a: &AxisParams, v: f64, z: f64| a.friction.evaluate(v, z).dtorque_dv;
