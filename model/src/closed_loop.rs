@@ -51,6 +51,20 @@ impl SampledController {
         s
     }
 
+    /// The controller at `t0` [s] with its sample at t0 still to execute: [`Self::command`]
+    /// previews that sample on `m` (the controller's memory is untouched), and the first
+    /// [`Self::run_until`] past t0 executes it on the measurements given then, so the PI
+    /// integrator counts it once. This is the controller-only FMU's t_0 (interface contract:
+    /// the preview shown after initialization, the sample executed by the first doStep).
+    pub fn with_preview(params: ControllerParams, t0: f64, m: &Measurements) -> Self {
+        let controller = Controller::new(params);
+        Self {
+            command: controller.clone().sample(m),
+            controller,
+            clock: SampleClock::new(t0, params.t_sample),
+        }
+    }
+
     /// Executes the next sample on `m`.
     pub fn sample(&mut self, m: &Measurements) {
         self.command = self.controller.sample(m);
@@ -237,6 +251,26 @@ mod tests {
         let mut cl = ClosedLoop::new(PlantParams::default(), params, 1e20, &refs, &carrier);
         cl.advance(1e20 + 1e6, &refs, &Held(carrier)).unwrap();
         assert!(cl.controller().samples() <= 1001);
+    }
+
+    #[test]
+    fn a_previewed_first_sample_runs_once_on_the_measurements_of_the_first_step() {
+        // Preview at rest with the gyro at 0 against a 0.2 rad/s reference: saturated.
+        let params = ControllerParams::default();
+        let early = Measurements { omega_el_ref: 0.2, a_b: nalgebra::Vector3::new(0.0, 0.0, 9.81), ..Default::default() };
+        let late = Measurements { omega_el: 0.2, ..early };
+        let mut c = SampledController::with_preview(params, 0.0, &early);
+        assert_eq!(c.controller().samples(), 0, "the preview executes nothing");
+        assert_eq!(c.command().u_el, params.u_max, "preview: e = 0.2 rad/s saturates");
+        // The first step executes t_0 on what it is given, then t_1: the same as a controller
+        // that sampled `late` at t_0 in the first place.
+        c.run_until(0.01, &late);
+        let mut direct = SampledController::new(params, 0.0, &late);
+        direct.run_until(0.01, &late);
+        assert_eq!(c, direct);
+        assert_eq!(c.controller().samples(), 2);
+        // No rate error at either sample and I_0 = 0: nothing integrated, no voltage.
+        assert_eq!(c.command().u_el, 0.0, "{:?}", c.command());
     }
 
     #[test]

@@ -1,5 +1,6 @@
 //! `GimbalController`: the sampled rate controller with acceleration feedforward alone.
-//! In doStep(t, h) it executes every sample t_k in [t, t+h) on the inputs as set.
+//! In doStep(t, h) it executes every sample t_k in [t, t+h) on the inputs as set, the sample at
+//! t_0 included (fmi2ExitInitializationMode only previews it).
 
 use super::rows::{self, CarrierInputs, ControllerPart, ControllerSide, Gravity};
 use super::{check_samples, not_initialized, DEFAULT_EXPERIMENT};
@@ -55,6 +56,17 @@ impl GimbalController {
             omega_az_ref: self.controller.refs.omega_az,
             omega_el_ref: self.controller.refs.omega_el,
         }
+    }
+}
+
+impl GimbalController {
+    /// The controller at t_0, its sample at t_0 previewed on the current inputs, not executed.
+    fn preview(&self) -> SampledController {
+        SampledController::with_preview(
+            self.controller.params,
+            self.start_time,
+            &self.measurements(),
+        )
     }
 }
 
@@ -150,12 +162,12 @@ impl Variant for GimbalController {
         self.start_time = start_time;
     }
 
+    /// The outputs show a preview of the sample at t_0 on the inputs of Initialization Mode;
+    /// the first doStep executes that sample on the inputs as set then (interface contract,
+    /// controller-only FMU), so a master that sets the sensor inputs only before each doStep
+    /// gets the same first sample as one that also sets them here.
     fn exit_initialization(&mut self) -> Result<(), String> {
-        let c = SampledController::new(
-            self.controller.params,
-            self.start_time,
-            &self.measurements(),
-        );
+        let c = self.preview();
         self.controller.command = *c.command();
         self.live = Some(c);
         Ok(())
@@ -163,13 +175,8 @@ impl Variant for GimbalController {
 
     fn refresh_outputs(&mut self) {
         if self.live.is_none() {
-            // Initialization Mode: the sample at t_0 that ExitInitializationMode will execute.
-            self.controller.command = *SampledController::new(
-                self.controller.params,
-                self.start_time,
-                &self.measurements(),
-            )
-            .command();
+            // Initialization Mode: the preview of the sample at t_0 on the inputs as they are.
+            self.controller.command = *self.preview().command();
         }
     }
 
