@@ -22,8 +22,8 @@ pub trait CarrierInputs {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlantPart {
     pub params: PlantParams,
-    /// Relative tolerance of the plant integrator (the `rtol` parameter).
-    pub rtol: f64,
+    /// The `rtol` parameter, `None` until the importer sets it.
+    pub rtol: Option<f64>,
     /// The tolerance given to fmi2SetupExperiment, if any.
     pub setup_tolerance: Option<f64>,
     pub outputs: PlantOutputs,
@@ -33,7 +33,7 @@ impl Default for PlantPart {
     fn default() -> Self {
         Self {
             params: PlantParams::default(),
-            rtol: DEFAULT_RTOL,
+            rtol: None,
             setup_tolerance: None,
             outputs: PlantOutputs::default(),
         }
@@ -41,11 +41,16 @@ impl Default for PlantPart {
 }
 
 impl PlantPart {
-    /// The integrator tolerance: the one given to fmi2SetupExperiment if any (clamped to the
-    /// range of the `rtol` parameter), else the `rtol` parameter.
+    /// The integrator tolerance, one documented source: the `rtol` parameter if the importer
+    /// set it, else the tolerance given to fmi2SetupExperiment (clamped to `rtol`'s range),
+    /// else `rtol`'s start value. Masters that pass the DefaultExperiment's tolerance whenever
+    /// the user gives none (fmpy does) thus cannot silently override an explicit `rtol`.
     pub fn effective_rtol(&self) -> f64 {
-        self.setup_tolerance
-            .map_or(self.rtol, |t| t.clamp(1e-12, 1e-2))
+        self.rtol
+            .or(self
+                .setup_tolerance
+                .map(|t| t.clamp(RTOL_RANGE.0, RTOL_RANGE.1)))
+            .unwrap_or(DEFAULT_RTOL)
     }
 }
 
@@ -134,7 +139,8 @@ pub fn boolean_parameter<V>(
     }
 }
 
-/// A parameter row with its allowed range (`unit` "" for dimensionless).
+/// A parameter row with its allowed range (`unit` "1" for a dimensionless Real, "" for an
+/// Integer, which has no unit).
 #[allow(clippy::too_many_arguments)]
 pub fn parameter<V>(
     name: &'static str,
@@ -469,17 +475,20 @@ pub fn gravity<V: Gravity>() -> Variable<V> {
     )
 }
 
-/// `rtol`.
+/// The range of `rtol`, to which an experiment's tolerance is clamped too.
+const RTOL_RANGE: (f64, f64) = (1e-12, 1e-2);
+
+/// `rtol` (see [`PlantPart::effective_rtol`]).
 pub fn tolerance<V: PlantSide>() -> Variable<V> {
     parameter(
         "rtol",
         290,
         Variability::Fixed,
-        "",
-        (1e-12, 1e-2),
-        "Relative tolerance of the plant integrator (RODAS); a tolerance given to fmi2SetupExperiment takes precedence",
-        |v| v.plant().rtol,
-        |v, x| v.plant_mut().rtol = x,
+        "1",
+        RTOL_RANGE,
+        "Relative tolerance of the plant integrator (RODAS). Set explicitly, it is used whatever tolerance fmi2SetupExperiment gives; never set, the experiment's tolerance is used (clamped to this range), or this start value without one",
+        |v| v.plant().rtol.unwrap_or(DEFAULT_RTOL),
+        |v, x| v.plant_mut().rtol = Some(x),
     )
 }
 
