@@ -86,6 +86,7 @@ static LAG_VARIABLES: [Variable<Lag>; 7] = [
     Variable {
         depends_on: Some(&["u"]),
         description: "gain * u",
+        unit: Some("rad"),
         ..real("y_ff", 3, C::Output, Va::Continuous, |m| m.y_ff, None)
     },
     Variable {
@@ -209,7 +210,7 @@ static FOREIGN_VARIABLES: [Variable<Foreign>; 1] = [Variable {
     causality: C::Input,
     variability: Va::Continuous,
     initial: None,
-    unit: None,
+    unit: Some("1"),
     min: None,
     max: None,
     description: "",
@@ -1189,6 +1190,7 @@ mod tests {
             "causality Parameter with variability Continuous is illegal",
             "initial Some(Calculated) is illegal",
             "unit 'furlong' is not defined",
+            "' l': a Real needs a unit",
             "min 2 > max 1",
             "need a setter",
             "only outputs have depends_on",

@@ -36,6 +36,8 @@ const fn si(name: &'static str, kg: i8, m: i8, s: i8, a: i8, rad: i8) -> Unit {
 
 /// Every unit known to the layer.
 pub const UNITS: &[Unit] = &[
+    // Dimensionless: declared, not omitted, so tools can tell it from a forgotten unit.
+    si("1", 0, 0, 0, 0, 0),
     si("rad", 0, 0, 0, 0, 1),
     si("rad/s", 0, 0, -1, 0, 1),
     si("V", 1, 2, -3, -1, 0),

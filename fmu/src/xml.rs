@@ -450,6 +450,7 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
             Some(unit) if units::lookup(unit).is_none() => {
                 err(format!("unit '{unit}' is not defined in units::UNITS"))
             }
+            None if is_real => err("a Real needs a unit (\"1\" if it is dimensionless)".into()),
             _ => {}
         }
         if matches!(var.access, Accessor::Boolean { .. })
