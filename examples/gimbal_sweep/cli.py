@@ -1,0 +1,156 @@
+"""`examples/sweep.py STUDY.toml`: run a design study of GimbalClosedLoop.fmu on Dask.
+
+    .venv/bin/python examples/sweep.py examples/studies/unbalance_vs_frequency.toml
+        [--out DIR] [--fmu FILE | --fmu-dir DIR] [--scheduler ADDRESS] [--workers N] [--threads]
+        [--batch N] [--checkpoint SECONDS] [--fresh] [--no-progress] [--no-figures]
+
+Without --scheduler a LocalCluster with one single-thread worker process per core runs the
+study; with it, the cluster at ADDRESS (e.g. tcp://10.0.0.5:8786) does, unchanged otherwise (its
+workers need numpy, fmpy and dask.distributed; this package is uploaded to them). Writes
+DIR/NAME.parquet (default DIR: target/sweeps/NAME/) and the figures beside it. An existing results
+file is resumed: runs it holds are not run again (--fresh starts over).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import _common as c
+
+from . import StudyError
+from . import cluster as cl
+from . import figures
+from . import results
+from . import study as st
+
+MAX_BATCH = 32
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sweep.py", description=__doc__.splitlines()[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="Study files: examples/studies/*.toml; format in examples/gimbal_sweep/study.py.")
+    p.add_argument("study", type=Path, help="the study file (TOML)")
+    p.add_argument("--out", type=Path, default=None, help="folder for NAME.parquet and the figures "
+                   "(default: target/sweeps/NAME/)")
+    p.add_argument("--fmu", type=Path, default=None, help="the closed-loop FMU (default: FMU-DIR/GimbalClosedLoop.fmu)")
+    p.add_argument("--fmu-dir", type=Path, default=c.DEFAULT_FMU_DIR,
+                   help=f"folder of the FMUs (default: {c.DEFAULT_FMU_DIR}/)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="address of an existing Dask scheduler (default: a LocalCluster on this machine)")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                   help="LocalCluster workers, one thread each (default: one per core, here %(default)s)")
+    p.add_argument("--threads", action="store_true",
+                   help="LocalCluster workers as threads of this process instead of processes")
+    p.add_argument("--batch", type=int, default=None,
+                   help=f"runs per Dask task (default: enough for 8 tasks per worker, at most {MAX_BATCH})")
+    p.add_argument("--checkpoint", type=float, default=10.0,
+                   help="rewrite the results file at most this often while running [s] (default 10)")
+    p.add_argument("--fresh", action="store_true", help="ignore an existing results file and run everything")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-figures", action="store_true", help="results file only")
+    return p
+
+
+def main(argv=None) -> dict:
+    args = parser().parse_args(argv)
+    if args.workers < 1 or (args.batch is not None and args.batch < 1) or args.checkpoint < 0:
+        raise c.ExampleError("--workers and --batch must be >= 1, --checkpoint >= 0")
+    fmu = Path(args.fmu) if args.fmu else Path(c.fmu_file(args, "GimbalClosedLoop"))
+    if not fmu.is_file():
+        raise c.ExampleError(f"{fmu} not found. Build the FMUs first: `cargo run --release -p build-fmu`")
+    from fmpy import read_model_description
+    fmu_bytes = fmu.read_bytes()
+    fmu_sha = hashlib.sha256(fmu_bytes).hexdigest()
+    try:
+        study = st.load(args.study, read_model_description(str(fmu)))
+        sims = study.simulations()
+        out = Path(args.out) if args.out else c.REPO_ROOT / "target" / "sweeps" / study.name
+        out.mkdir(parents=True, exist_ok=True)
+        path = out / f"{study.name}.parquet"
+        earlier = {} if args.fresh else results.read(path, fmu_sha)
+    except StudyError as e:
+        raise c.ExampleError(str(e)) from e
+    done = {k: v for k, v in earlier.items() if k in sims}
+    todo = [r for r in sims.values() if r.key not in done]
+    n_study = sum(r.index is not None for r in sims.values())
+    print(f"study {study.name}: {n_study} runs + {len(sims) - n_study} feedforward-off references, "
+          f"{len(done)} already in {path}" + (f" ({len(earlier) - len(done)} rows of an earlier "
+                                              "study definition dropped)" if len(earlier) > len(done) else ""))
+    meta = {"study": study.name, "study_file": str(args.study), "fmu": str(fmu), "fmu_sha256": fmu_sha,
+            "scenario": st.scenario_identity(study.scenario)}
+
+    def write(complete: bool) -> None:
+        results.write(path, results.table_rows(study, sims, done), {**meta, "complete": complete})
+
+    t0 = time.perf_counter()
+    workers = 0
+    if todo:
+        workers = _run(args, study, fmu_bytes, todo, done, write)
+    wall = time.perf_counter() - t0
+    write(complete=True)
+    rows = results.table_rows(study, sims, done)
+    figs = []
+    if not args.no_figures:
+        plt = c.pyplot()
+        try:
+            figs = [p for p in (figures.heatmap(study, rows, out, plt, c.save),
+                                figures.histogram(study, rows, out, plt, c.save)) if p]
+        except StudyError as e:
+            raise c.ExampleError(str(e)) from e
+    failed = [r for r in rows if r["status"] != "ok"]
+    summary = {"study": study.name, "results": str(path), "figures": [str(p) for p in figs],
+               "runs": n_study, "references": len(sims) - n_study, "executed": len(todo),
+               "skipped": len(sims) - len(todo), "failed": len(failed), "wall_s": wall, "workers": workers,
+               "runs_per_s": len(todo) / wall if todo and wall > 0 else math.nan}
+    print(f"{len(todo)} simulations in {wall:.1f} s on {workers} workers"
+          + (f" ({summary['runs_per_s']:.1f} per second)" if todo else "") + f"; {len(failed)} failed; "
+          f"results: {path}")
+    for r in failed[:5]:
+        print(f"  failed run {r['run']} ({r['key']}): {r['message']}")
+    return summary
+
+
+def _run(args, study, fmu_bytes: bytes, todo: list, done: dict, write) -> int:
+    """Run the missing simulations on the cluster; returns the number of workers used."""
+    client, cluster = cl.connect(args.scheduler, args.workers, args.threads)
+    plugin = cl.FmuOnWorkers(cl.plugin_name(fmu_bytes), fmu_bytes, study.scenario)
+    try:
+        if args.scheduler:
+            with tempfile.TemporaryDirectory() as tmp:
+                client.upload_file(str(cl.package_zip(Path(tmp))))
+        n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
+        if n_workers == 0:
+            raise c.ExampleError(f"the cluster at {args.scheduler} has no workers")
+        client.register_plugin(plugin, name=plugin.name)
+        batch = args.batch or max(1, min(MAX_BATCH, math.ceil(len(todo) / (8 * n_workers))))
+        specs = [(r.key, r.settings, r.scenario) for r in todo]
+        batches = [specs[i:i + batch] for i in range(0, len(specs), batch)]
+        last = [time.monotonic()]
+
+        def on_rows(rows):
+            for r in rows:
+                done[r["key"]] = {k: r.get(k) for k in results.RESULT_FIELDS}
+            if time.monotonic() - last[0] >= args.checkpoint:
+                write(complete=False)
+                last[0] = time.monotonic()
+
+        try:
+            cl.run_all(client, plugin, batches, on_rows, progress=not args.no_progress, total=len(todo))
+        finally:  # also on Ctrl-C: keep what finished
+            write(complete=False)
+        return n_workers
+    finally:
+        try:
+            client.unregister_worker_plugin(plugin.name)
+        except Exception:  # a plugin that never registered; the cluster closes anyway
+            pass
+        client.close()
+        if cluster is not None:
+            cluster.close()

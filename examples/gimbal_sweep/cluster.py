@@ -1,0 +1,140 @@
+"""Dask: the FMU shipped to every worker, runs in batches, results streamed back as they finish.
+
+- The FMU travels as bytes inside a WorkerPlugin (`FmuOnWorkers`): the scheduler hands it to every
+  worker, also to workers that join later, and no file system is shared. Its setup() on each
+  worker extracts the FMU and instantiates it once (runner.FmuRunner); every task then reuses that
+  instance through fmi2Reset. A worker with several threads gets one instance per thread, made on
+  first use. teardown() (when the study unregisters the plugin) frees them and deletes the folders.
+- The study's base scenario (a CSV record included) travels in the plugin too; a task carries
+  only its runs' keys, settings and scenario changes, a few hundred bytes per run.
+- Runs go in batches (`run_batch`), so that the scheduler's cost per task (a millisecond or so)
+  is shared by several runs; the benchmark in README measures it.
+- A run the FMU refuses comes back failed with the FMU's message (runner.py). A batch whose task
+  itself fails (a worker dies, a bug) comes back as failed runs with the exception's text: the
+  study goes on either way.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import queue
+import time
+import zipfile
+from pathlib import Path
+
+from distributed import WorkerPlugin, get_worker
+
+from .runner import FmuRunner
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+class FmuOnWorkers(WorkerPlugin):
+    """The FMU and the base scenario of one study on every worker."""
+
+    def __init__(self, name: str, fmu_bytes: bytes, scenario: dict):
+        self.name = name
+        self.fmu_bytes = fmu_bytes
+        self.scenario = scenario
+        self._idle: queue.SimpleQueue | None = None
+        self._all: list[FmuRunner] = []
+
+    def setup(self, worker) -> None:
+        self._idle = queue.SimpleQueue()
+        self._add()
+
+    def _add(self) -> None:
+        r = FmuRunner(self.fmu_bytes)
+        self._all.append(r)
+        self._idle.put(r)
+
+    def acquire(self) -> FmuRunner:
+        try:
+            return self._idle.get_nowait()
+        except queue.Empty:  # a second thread of this worker: a second instance
+            self._add()
+            return self._idle.get_nowait()
+
+    def release(self, runner: FmuRunner) -> None:
+        self._idle.put(runner)
+
+    def teardown(self, worker) -> None:
+        for r in self._all:
+            r.close()
+        self._all.clear()
+
+
+def run_batch(plugin_name: str, batch: list[tuple[str, dict, dict]]) -> list[dict]:
+    """On a worker: run each (key, settings, scenario changes) of the batch on this worker's instance."""
+    worker = get_worker()
+    plugin = worker.plugins[plugin_name]
+    runner = plugin.acquire()
+    try:
+        out = []
+        for key, settings, scenario in batch:
+            r = runner.run(settings, {**plugin.scenario, **scenario})
+            r["key"] = key
+            r["worker"] = worker.address
+            r["instantiations"] = runner.instantiations
+            out.append(r)
+        return out
+    finally:
+        plugin.release(runner)
+
+
+def package_zip(directory: Path) -> Path:
+    """gimbal_sweep as a zip for Client.upload_file (workers of an existing cluster lack it)."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        for f in sorted(PACKAGE_DIR.glob("*.py")):
+            z.write(f, f"gimbal_sweep/{f.name}")
+    path = directory / "gimbal_sweep.zip"
+    path.write_bytes(buf.getvalue())
+    return path
+
+
+def plugin_name(fmu_bytes: bytes) -> str:
+    return f"gimbal-sweep-{hashlib.sha256(fmu_bytes).hexdigest()[:12]}-{os.getpid()}-{time.time_ns()}"
+
+
+def connect(scheduler: str | None, workers: int, threads: bool):
+    """(client, cluster): the cluster at `scheduler`, or a LocalCluster of `workers` single-thread
+    workers (processes, or threads of this process with threads=True). cluster is None for an
+    existing one (it is not ours to close)."""
+    import logging
+
+    from distributed import Client, LocalCluster
+    if scheduler:
+        return Client(scheduler, timeout="30s"), None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=not threads,
+                           dashboard_address=None, silence_logs=logging.WARNING)
+    return Client(cluster), cluster
+
+
+def run_all(client, plugin: FmuOnWorkers, batches: list[list[tuple[str, dict, dict]]], on_rows,
+            progress: bool, total: int) -> None:
+    """Submit every batch and hand each finished batch's rows to on_rows(rows), in completion order."""
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    futures = {client.submit(run_batch, plugin.name, b, pure=False): b for b in batches}
+    bar = tqdm(total=total, unit="run", disable=None if progress else True, smoothing=0.05, dynamic_ncols=True)
+    failed = 0
+    try:
+        for fut in as_completed(futures):
+            try:
+                rows = fut.result()
+            except Exception as e:  # the task itself failed: its runs are recorded as failed
+                rows = [{"key": k, "status": "failed",
+                         "message": f"the worker's task failed: {type(e).__name__}: {e}"}
+                        for k, _, _ in futures[fut]]
+            failed += sum(r["status"] != "ok" for r in rows)
+            on_rows(rows)
+            bar.update(len(rows))
+            if failed:
+                bar.set_postfix(failed=failed)
+    finally:
+        bar.close()
+        client.cancel(list(futures))

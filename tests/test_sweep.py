@@ -1,0 +1,331 @@
+"""Design studies on Dask (examples/sweep.py, examples/gimbal_sweep/): runs on a LocalCluster equal
+the same runs done serially with fmpy's simulate_fmu, with the metrics recomputed here from the
+traces; failed runs are recorded with the FMU's message; an interrupted study resumes.
+
+The studies use a 2 s chirp (0.1 -> 10 Hz over 2 s) at the paper's 5 ms communication step, except
+the one check of the paper's 10 s chirp against the model crate's attenuations.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmu_helpers import report
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+STUDIES = EXAMPLES / "studies"
+TRACE = ["omega_el", "omega_az", "u_el", "u_az"]
+HEAD = """
+[scenario]
+kind = "chirp"
+stop_time = 2.0
+duration = 2.0
+step = 0.005
+settle = 0.5
+
+[parameters]
+el_K_p = 130.0
+el_K_i = 1600.0
+omega_el_0 = 0.2
+omega_el_ref = 0.2
+"""
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _examples_on_path():
+    sys.path.insert(0, str(EXAMPLES))
+    yield
+    sys.path.remove(str(EXAMPLES))
+
+
+@pytest.fixture(scope="module")
+def md(closed_loop_fmu):
+    from fmpy import read_model_description
+    return read_model_description(str(closed_loop_fmu))
+
+
+def sweep(fmu: Path, study: Path, out: Path, *extra: str) -> dict:
+    from gimbal_sweep.cli import main
+    return main([str(study), "--fmu", str(fmu), "--out", str(out), "--no-progress", *extra])
+
+
+def write_study(tmp_path: Path, text: str, name: str = "study") -> Path:
+    p = tmp_path / f"{name}.toml"
+    p.write_text(text)
+    return p
+
+
+def rows_of(summary: dict) -> list[dict]:
+    import pyarrow.parquet as pq
+    return pq.read_table(summary["results"]).to_pylist()
+
+
+# --------------------------------------------------------------------------- the serial reference
+
+def chirp(t, stop=2.0):
+    """The paper's chirp stretched to `stop`: 9.81 + 8 sin(2 pi (0.1 t + 9.9 t^2 / (2 stop)))."""
+    return 9.81 + 8.0 * np.sin(2 * np.pi * (0.1 * t + 9.9 * t ** 2 / (2 * stop)))
+
+
+def serial_metrics(fmu: Path, md, row: dict, a_B_z, stop: float, settle: float, h: float = 0.005) -> dict:
+    """The row's run through fmpy's simulate_fmu, metrics computed here from its result."""
+    from fmpy import simulate_fmu
+    t = np.arange(round(stop / h) + 1) * h
+    signals = np.array(list(zip(t, a_B_z(t))), dtype=[("time", float), ("a_B_z", float)])
+    start = {}
+    for v in md.modelVariables:
+        if v.causality in ("parameter", "input") and v.name in row and v.name != "a_B_z":
+            default = {"Real": float, "Integer": int}.get(v.type, lambda s: s == "true")(v.start)
+            if row[v.name] != default:
+                start[v.name] = row[v.name]
+    res = simulate_fmu(str(fmu), stop_time=stop, output_interval=h, input=signals, start_values=start,
+                       output=TRACE)
+    after = res["time"] >= settle - 1e-12
+    e_el = res["omega_el"][after] - row["omega_el_ref"]
+    e_az = res["omega_az"][after] - row["omega_az_ref"]
+    u_max = row["u_max"]
+    return {"rms_err_el": np.sqrt(np.mean(e_el ** 2)), "peak_err_el": np.abs(e_el).max(),
+            "rms_err_az": np.sqrt(np.mean(e_az ** 2)), "peak_err_az": np.abs(e_az).max(),
+            "peak_u_el": np.abs(res["u_el"]).max(), "peak_u_az": np.abs(res["u_az"]).max(),
+            "sat_time_el": h * np.sum(np.abs(res["u_el"][1:]) >= u_max * (1 - 1e-12)),
+            "sat_time_az": h * np.sum(np.abs(res["u_az"][1:]) >= u_max * (1 - 1e-12))}
+
+
+def assert_equal_to_serial(fmu, md, rows, a_B_z, stop, settle) -> float:
+    """Every row's metrics and attenuation against simulate_fmu runs; returns the largest difference."""
+    worst = 0.0
+    serial = {r["key"]: serial_metrics(fmu, md, r, a_B_z, stop, settle) for r in rows if r["status"] == "ok"}
+    for r in rows:
+        assert r["status"] == "ok", r["message"]
+        for k, v in serial[r["key"]].items():
+            assert r[k] == pytest.approx(v, rel=1e-12, abs=1e-15), (k, r["run"], r[k], v)
+            worst = max(worst, abs(r[k] - v))
+        want = 20 * math.log10(serial[r["reference"]]["rms_err_el"] / serial[r["key"]]["rms_err_el"])
+        assert r["attenuation_db"] == pytest.approx(want, rel=1e-12, abs=1e-12)
+    return worst
+
+
+# --------------------------------------------------------------------------- the tests
+
+def test_grid_on_two_worker_processes_equals_serial_fmpy(closed_loop_fmu, md, tmp_path):
+    study = write_study(tmp_path, HEAD + """
+[grid]
+ff_mode = [0, 1, 2, 3]
+m_E = [2.7, 3.0, 3.3]
+
+[figures]
+heatmap = ["m_E", "ff_mode"]
+""")
+    s = sweep(closed_loop_fmu, study, tmp_path / "out", "--workers", "2", "--batch", "2")
+    rows = rows_of(s)
+    # ff_mode 0 runs are their own references: 12 simulations, no extra ones
+    assert (s["runs"], s["references"], s["executed"], s["failed"], s["workers"]) == (12, 0, 12, 0, 2)
+    assert [r["run"] for r in rows] == list(range(12))
+    assert [(r["ff_mode"], r["m_E"]) for r in rows] == [(f, m) for f in (0, 1, 2, 3) for m in (2.7, 3.0, 3.3)]
+    assert len({r["worker"] for r in rows}) == 2, "both worker processes ran (the FMU bytes reached both)"
+    assert {r["instantiations"] for r in rows} == {1}, "each worker reused its one instance"
+    worst = assert_equal_to_serial(closed_loop_fmu, md, rows, chirp, 2.0, 0.5)
+    assert all(r["attenuation_db"] == 0.0 for r in rows if r["ff_mode"] == 0)
+    assert all(r["attenuation_db"] > 10 for r in rows if r["ff_mode"] > 0)
+    png = Path(s["figures"][0])
+    assert png.name == "study_heatmap.png" and png.read_bytes()[:4] == b"\x89PNG"
+    report(f"sweep grid: 12 runs on 2 worker processes equal simulate_fmu (largest difference {worst:.1e})")
+
+
+def test_monte_carlo_equals_serial_fmpy_and_draws_from_the_seed(closed_loop_fmu, md, tmp_path):
+    study = write_study(tmp_path, HEAD + """
+[study]
+seed = 7
+samples = 20
+
+[grid]
+ff_mode = [1]
+
+[random]
+m_E = {dist = "normal", mean = 3.0, std = 0.3}
+el_K_p = {dist = "uniform", low = 110.0, high = 150.0}
+""")
+    s = sweep(closed_loop_fmu, study, tmp_path / "out", "--workers", "2", "--threads")
+    rows = rows_of(s)
+    study_rows = [r for r in rows if r["role"] == "study"]
+    # every draw changes the plant or the loop, so every run has its own feedforward-off reference
+    assert (s["runs"], s["references"], s["failed"]) == (20, 20, 0)
+    rng = np.random.default_rng(7)
+    assert [r["m_E"] for r in study_rows] == rng.normal(3.0, 0.3, 20).tolist()
+    assert [r["el_K_p"] for r in study_rows] == rng.uniform(110.0, 150.0, 20).tolist()
+    refs = {r["key"]: r for r in rows if r["role"] == "reference"}
+    for r in study_rows:
+        ref = refs[r["reference"]]
+        assert (ref["ff_mode"], ref["m_E"], ref["el_K_p"]) == (0, r["m_E"], r["el_K_p"])
+    worst = assert_equal_to_serial(closed_loop_fmu, md, rows, chirp, 2.0, 0.5)
+    report(f"sweep Monte Carlo: 20 runs + 20 references on 2 workers equal simulate_fmu (largest difference {worst:.1e})")
+
+
+def test_paper_chirp_attenuation_matches_the_model_crate(closed_loop_fmu, tmp_path):
+    """The paper's 10 s chirp at 5 ms with a_B_z held per step is the model crate's 'vibration held
+    per 5 ms sample' case (README, `cargo run -p model --example paper`): 37.1, 58.7, 20.4 dB."""
+    study = write_study(tmp_path, HEAD.replace("stop_time = 2.0\nduration = 2.0\n", "stop_time = 10.0\n")
+                        .replace("settle = 0.5", "settle = 1.0") + "[grid]\nff_mode = [1, 2, 3]\n")
+    s = sweep(closed_loop_fmu, study, tmp_path / "out", "--workers", "1", "--threads")
+    rows = [r for r in rows_of(s) if r["role"] == "study"]
+    got = [r["attenuation_db"] for r in rows]
+    assert got == pytest.approx([37.1, 58.7, 20.4], abs=0.1)
+    ref = next(r for r in rows_of(s) if r["role"] == "reference")
+    assert ref["rms_err_el"] == pytest.approx(1.39e-2, rel=0.02)   # README: 1.393e-2 at a 0.5 ms hold
+    report("sweep paper chirp: attenuation " + ", ".join(f"{x:.2f}" for x in got) + " dB (model crate 37.1, 58.7, 20.4)")
+
+
+def test_invalid_parameters_are_recorded_as_failed_and_the_study_goes_on(closed_loop_fmu, md, tmp_path):
+    study = write_study(tmp_path, HEAD + """
+[grid]
+el_T_s = [0.01, 0.0664]      # below T_c = 0.03: refused at ExitInitializationMode
+m_E = [-1.0, 3.0]            # below the declared min 0: refused by fmi2SetReal
+ff_mode = [1]
+""")
+    s = sweep(closed_loop_fmu, study, tmp_path / "out", "--workers", "1", "--threads", "--batch", "8")
+    rows = rows_of(s)
+    by = {(r["el_T_s"], r["m_E"], r["ff_mode"]): r for r in rows}
+    assert s["failed"] == 6  # 3 of the 4 study runs and their 3 references
+    for key in [(0.01, -1.0), (0.0664, -1.0)]:
+        for mode in (0, 1):
+            r = by[(*key, mode)]
+            assert r["status"] == "failed" and math.isnan(r["rms_err_el"]) and math.isnan(r["attenuation_db"])
+            assert "fmi2SetReal" in r["message"] and "m_E" in r["message"] and "outside [0, " in r["message"], r["message"]
+    r = by[(0.01, 3.0, 1)]
+    assert r["status"] == "failed"
+    assert "fmi2ExitInitializationMode returned fmi2Error" in r["message"] and "T_s >= T_c" in r["message"], r["message"]
+    ok = [r for r in rows if r["status"] == "ok"]
+    assert [(r["el_T_s"], r["m_E"]) for r in ok] == [(0.0664, 3.0)] * 2
+    # the instance that went through the errors (one worker, one batch) still runs exactly
+    for o in ok:
+        ser = serial_metrics(closed_loop_fmu, md, o, chirp, 2.0, 0.5)
+        assert o["rms_err_el"] == pytest.approx(ser["rms_err_el"], rel=1e-12)
+    report(f"sweep failures: {s['failed']} runs failed with the FMU's message, e.g. {r['message'][:90]}...")
+
+
+def test_resume_skips_finished_runs(closed_loop_fmu, tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    study = write_study(tmp_path, HEAD + "[grid]\nff_mode = [1, 3]\nel_K_i = [1400.0, 1600.0, 1800.0]\n")
+    out = tmp_path / "out"
+    first = sweep(closed_loop_fmu, study, out, "--workers", "1", "--threads", "--no-figures")
+    assert (first["runs"], first["references"], first["executed"]) == (6, 3, 9)
+    full = pq.read_table(first["results"])
+    rows = full.to_pylist()
+    # an interrupted study: the file holds 4 of the 9 simulations, one with a marked value
+    part = rows[:4]
+    part[0] = dict(part[0], peak_u_el=123.0)
+    pq.write_table(pa.Table.from_pylist(part, schema=full.schema), first["results"])
+    second = sweep(closed_loop_fmu, study, out, "--workers", "2", "--threads", "--no-figures")
+    assert (second["executed"], second["skipped"]) == (5, 4)
+    again = pq.read_table(second["results"]).to_pylist()
+    assert again[0]["peak_u_el"] == 123.0, "a finished run was run again"
+    strip = lambda r: {k: v for k, v in r.items() if k not in ("peak_u_el", "init_s", "loop_s", "metrics_s", "worker")}  # noqa: E731
+    assert [strip(r) for r in again] == [strip(r) for r in rows]
+    third = sweep(closed_loop_fmu, study, out, "--no-figures")
+    assert (third["executed"], third["skipped"]) == (0, 9)
+    # a results file of another FMU is not mixed in
+    from _common import ExampleError
+    meta = full.schema.metadata
+    other = full.replace_schema_metadata({b"gimbal_sweep": meta[b"gimbal_sweep"].replace(b'"fmu_sha256": "', b'"fmu_sha256": "0')})
+    pq.write_table(other, first["results"])
+    with pytest.raises(ExampleError, match="holds results of another FMU.*--fresh"):
+        sweep(closed_loop_fmu, study, out, "--no-figures")
+
+
+def test_feedforward_settings_leave_the_off_run_unchanged(closed_loop_fmu, md):
+    """study.py runs one reference per configuration with the feedforward settings removed:
+    with ff_mode 0 the FMU must not read them."""
+    from gimbal_sweep.study import FEEDFORWARD_ONLY
+    base = {"el_K_p": 130.0, "el_K_i": 1600.0, "omega_el_0": 0.2, "omega_el_ref": 0.2, "ff_mode": 0,
+            "u_max": 26.0, "omega_az_ref": 0.0}
+    plain = serial_metrics(closed_loop_fmu, md, base, chirp, 2.0, 0.5)
+    changed = dict(base, ff_el_A=1.0, ff_el_B=-2.0, ff_tau_e=0.01, ff_cutoff=5.0)
+    assert set(FEEDFORWARD_ONLY) <= set(changed)
+    assert serial_metrics(closed_loop_fmu, md, changed, chirp, 2.0, 0.5) == plain
+
+
+def test_csv_scenario_equals_the_same_signal_given_as_a_sine(closed_loop_fmu, tmp_path):
+    t = np.arange(401) * 0.005
+    a = 9.81 + 3.0 * np.sin(2 * np.pi * 4.0 * t)
+    (tmp_path / "record.csv").write_text("# a 4 Hz sine sampled at the communication points\ntime,a_B_z\n"
+                                         + "".join(f"{x!r},{y!r}\n" for x, y in zip(t.tolist(), a.tolist())))
+    common = HEAD.split("[parameters]")[1]
+    csv_study = write_study(tmp_path, "[scenario]\nkind = 'csv'\npath = 'record.csv'\nstop_time = 2.0\nsettle = 0.5\n"
+                            "[parameters]" + common + "[grid]\nff_mode = [1]\n", "csv")
+    sine_study = write_study(tmp_path, "[scenario]\nkind = 'sine'\namplitude = 3.0\nfrequency = 4.0\nstop_time = 2.0\n"
+                             "settle = 0.5\n[parameters]" + common + "[grid]\nff_mode = [1]\n", "sine")
+    a_csv = rows_of(sweep(closed_loop_fmu, csv_study, tmp_path / "c", "--workers", "1", "--threads", "--no-figures"))
+    a_sine = rows_of(sweep(closed_loop_fmu, sine_study, tmp_path / "s", "--workers", "1", "--threads", "--no-figures"))
+    for r1, r2 in zip(a_csv, a_sine):
+        assert r1["status"] == r2["status"] == "ok"
+        assert r1["rms_err_el"] == r2["rms_err_el"] and r1["attenuation_db"] == r2["attenuation_db"]
+    assert a_csv[0]["scenario.csv_sha256"] and a_csv[0]["scenario.path"] == "record.csv"
+
+
+def test_existing_scheduler_gets_the_package_and_the_fmu(closed_loop_fmu, tmp_path):
+    """A cluster started on its own (dask scheduler + dask worker processes on the loopback, with
+    examples/ not on their path, no shared folder with the FMU): the study uploads its package and
+    ships the FMU's bytes, and leaves the cluster running without its plugin."""
+    import json
+    import subprocess
+    import time
+
+    from distributed import Client
+    dask = Path(sys.executable).with_name("dask")
+    sfile = tmp_path / "scheduler.json"
+    env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONPATH"}
+    procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                               "--scheduler-file", str(sfile)], cwd=tmp_path, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(300):
+            if sfile.is_file() and sfile.stat().st_size:
+                break
+            time.sleep(0.1)
+        address = json.loads(sfile.read_text())["address"]
+        procs.append(subprocess.Popen([str(dask), "worker", address, "--nthreads", "1", "--nworkers", "1",
+                                       "--no-dashboard", "--host", "127.0.0.1"], cwd=tmp_path, env=env,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(1, timeout=60)
+        study = write_study(tmp_path, HEAD + "[grid]\nff_mode = [1, 2]\n")
+        s = sweep(closed_loop_fmu, study, tmp_path / "out", "--scheduler", address, "--no-figures")
+        assert (s["executed"], s["failed"], s["workers"]) == (3, 0, 1)
+        assert all(r["status"] == "ok" and r["rms_err_el"] > 0 for r in rows_of(s))
+        with Client(address, timeout="30s") as client:
+            plugins = next(iter(client.run(lambda dask_worker: list(dask_worker.plugins)).values()))
+            assert not [n for n in plugins if n.startswith("gimbal-sweep-")]
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+            p.wait(timeout=30)
+
+
+def test_study_files_are_checked_against_the_fmu(md, tmp_path):
+    from gimbal_sweep import StudyError, study as st
+    for text, message in [
+        ("[parameters]\nel_Kp = 1.0\n", "el_Kp is not a variable of GimbalClosedLoop; did you mean el_K_p"),
+        ("[grid]\nomega_el = [1.0]\n", "omega_el is an output"),
+        ("[grid]\na_B_z = [9.81]\n", "a_B_z is driven by the scenario"),
+        ("[grid]\nff_mode = [1.5]\n", "ff_mode is Integer: 1.5 is not a whole number"),
+        ("[grid]\nscenario.frequency = [1.0]\n", "the 'chirp' scenario has no such field"),
+        ("[random]\nm_E = {dist = 'normal', mean = 3.0}\n", "takes exactly mean, std"),
+        ("[random]\nm_E = {dist = 'normal', mean = 3.0, std = 0.1}\n", r"needs \[study\] samples"),
+        ("[scenario]\nkind = 'csv'\npath = 'missing.csv'\n", "missing.csv not found"),
+    ]:
+        with pytest.raises(StudyError, match=message):
+            st.load(write_study(tmp_path, text), md)
+    sizes = {}
+    for f in sorted(STUDIES.glob("*.toml")):
+        s = st.load(f, md)
+        sims = s.simulations()
+        sizes[f.stem] = (len(s.runs()), len(sims) - len(s.runs()))
+    assert sizes == {"ab_error_grid": (1000, 1), "measured_vibration": (12, 4), "plant_tolerance_mc": (200, 200),
+                     "unbalance_vs_frequency": (147, 49)}
