@@ -1,9 +1,10 @@
-//! `cargo run --release -p build-fmu -- [--out DIR] [--variant NAME] [--target TRIPLE]`
+//! `cargo run --release -p build-fmu -- [--out DIR] [--variant NAME] [--platforms LIST] [--glibc V]`
 //!
-//! Builds the `fmu` cdylib with cargo and writes one FMI 2.0 Co-Simulation FMU per variant:
-//! `modelDescription.xml` and `documentation/index.html` come from the `fmu` crate linked
-//! into this tool (never from loading the built library), so they always match the binary
-//! built from the same source.
+//! Builds the `fmu` cdylib with cargo for each platform (this machine's, and win64 whenever a
+//! Windows toolchain is found, see [`toolchain`]) and writes one FMI 2.0 FMU per variant that
+//! carries all of them: `modelDescription.xml` and `documentation/index.html` come from the
+//! `fmu` crate linked into this tool (never from loading the built library), so they always
+//! match the binaries built from the same source.
 
 use std::env;
 use std::ffi::OsString;
@@ -13,31 +14,49 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
 mod ssp;
+mod toolchain;
 
 use gimbal_fmu::variants::VARIANTS;
 use gimbal_fmu::VariantEntry;
+use toolchain::{WindowsToolchain, WINDOWS_TRIPLE};
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, DateTime, ZipWriter};
 
 const USAGE: &str = "\
 Usage: cargo run --release -p build-fmu -- [OPTIONS]
 
-Builds the gimbal FMI library and packages one FMI 2.0 Co-Simulation FMU per variant.
+Builds the gimbal FMI library and packages one FMI 2.0 FMU per variant, with a binary for each
+platform.
 
 Options:
-  --out DIR         where to write <modelIdentifier>.fmu (default: <target dir>/fmu)
+  --out DIR         where to write <modelIdentifier>.fmu (default: <cargo target dir>/fmu)
   --variant NAME    package only this variant (a modelIdentifier, e.g. GimbalPlant)
-  --target TRIPLE   cross-build, e.g. x86_64-pc-windows-gnu (needs `rustup target add` and a linker)
-  --glibc VERSION   link against glibc VERSION (e.g. 2.28) so the .so loads on older Linux
+  --platforms LIST  comma-separated FMI platforms: this machine's (linux64) and win64.
+                    Default `auto`: this machine's, plus win64 whenever a Windows toolchain is
+                    found (rustup's x86_64-pc-windows-gnu target, or Debian's Rust:
+                    apt-get install rustc-web cargo-web rust-web-src gcc-mingw-w64-x86-64).
+                    Naming win64 makes a missing toolchain an error; `--platforms linux64`
+                    builds linux64 only.
+  --glibc VERSION   link the Linux binary against glibc VERSION (e.g. 2.28) so it loads on older
                     distributions; builds with cargo-zigbuild (`cargo install --locked
                     cargo-zigbuild`, and zig: `pip install ziglang` or CARGO_ZIGBUILD_ZIG_PATH)
   --help            show this text";
+
+/// Which platforms to build.
+#[derive(Clone, Debug, Default, PartialEq)]
+enum Platforms {
+    /// This machine's, plus win64 when a toolchain for it is found.
+    #[default]
+    Auto,
+    /// Exactly these FMI platform folders; a missing toolchain is an error.
+    List(Vec<String>),
+}
 
 #[derive(Debug, Default, PartialEq)]
 struct Args {
     out: Option<PathBuf>,
     variant: Option<String>,
-    target: Option<String>,
+    platforms: Platforms,
     glibc: Option<String>,
 }
 
@@ -49,17 +68,19 @@ fn parse_args(args: impl IntoIterator<Item = OsString>) -> Result<Option<Args>, 
         let arg = arg.to_string_lossy().into_owned();
         let mut value = |name: &str| {
             args.next()
+                .map(|v| v.to_string_lossy().into_owned())
                 .ok_or_else(|| format!("{name} needs a value\n\n{USAGE}"))
         };
         match arg.as_str() {
             "--help" | "-h" => return Ok(None),
             "--out" => parsed.out = Some(PathBuf::from(value("--out")?)),
-            "--variant" => {
-                parsed.variant = Some(value("--variant")?.to_string_lossy().into_owned())
-            }
-            "--target" => parsed.target = Some(value("--target")?.to_string_lossy().into_owned()),
+            "--variant" => parsed.variant = Some(value("--variant")?),
+            "--platforms" => parsed.platforms = parse_platforms(&value("--platforms")?)?,
+            "--target" => return Err(format!(
+                "--target is replaced by --platforms (e.g. --platforms linux64,win64)\n\n{USAGE}"
+            )),
             "--glibc" => {
-                let v = value("--glibc")?.to_string_lossy().into_owned();
+                let v = value("--glibc")?;
                 let valid = v.split('.').count() == 2
                     && v.split('.')
                         .all(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()));
@@ -76,8 +97,23 @@ fn parse_args(args: impl IntoIterator<Item = OsString>) -> Result<Option<Args>, 
     Ok(Some(parsed))
 }
 
+fn parse_platforms(list: &str) -> Result<Platforms, String> {
+    if list == "auto" {
+        return Ok(Platforms::Auto);
+    }
+    let names: Vec<String> = list.split(',').map(|p| p.trim().to_owned()).collect();
+    let known = [host_platform()?.dir, "win64"];
+    match names.iter().find(|n| !known.contains(&n.as_str())) {
+        Some(bad) => Err(format!(
+            "--platforms: '{bad}' is not a platform this machine builds; choose from {} (or auto)",
+            known.join(", ")
+        )),
+        None => Ok(Platforms::List(names)),
+    }
+}
+
 /// Where an FMU keeps the library for one platform (FMI 2.0 section 2.3).
-#[derive(Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct Platform {
     /// `binaries/<dir>/`
     dir: &'static str,
@@ -104,14 +140,9 @@ fn platform(os: &str, arch: &str) -> Result<Platform, String> {
     Ok(Platform { dir, prefix, ext })
 }
 
-/// The platform of a target triple such as `x86_64-pc-windows-gnu`.
-fn platform_of_triple(triple: &str) -> Result<Platform, String> {
-    let arch = triple.split('-').next().unwrap_or_default();
-    let os = ["windows", "linux", "darwin"]
-        .into_iter()
-        .find(|os| triple.split('-').any(|part| part == *os))
-        .unwrap_or("unknown");
-    platform(os, arch).map_err(|e| format!("target '{triple}': {e}"))
+/// This machine's platform: the one the host build produces.
+fn host_platform() -> Result<Platform, String> {
+    platform(env::consts::OS, env::consts::ARCH)
 }
 
 fn select(name: Option<&str>) -> Result<Vec<&'static VariantEntry>, String> {
@@ -134,73 +165,31 @@ fn select(name: Option<&str>) -> Result<Vec<&'static VariantEntry>, String> {
     }
 }
 
-/// `cargo build` (or, with a glibc baseline, `cargo zigbuild` for `<triple>.<glibc>`) of the
-/// fmu cdylib.
-/// The MinGW-w64 C compiler that rustc links `*-windows-gnu` targets with.
-fn mingw_linker(triple: &str) -> Option<String> {
-    triple.ends_with("-windows-gnu").then(|| {
-        let arch = triple.split('-').next().unwrap_or("x86_64");
-        format!("{arch}-w64-mingw32-gcc")
-    })
-}
-
-fn on_path(program: &str) -> bool {
-    env::var_os("PATH")
-        .is_some_and(|paths| env::split_paths(&paths).any(|dir| dir.join(program).is_file()))
-}
-
-/// Why a cross build for `triple` cannot work on this machine, if it cannot: the target's
-/// standard library must be in rustc's sysroot (only rustup's servers provide it) and, for
-/// `*-windows-gnu`, the MinGW-w64 linker must be on PATH.
-fn missing_for_target(triple: &str) -> Option<String> {
-    let rustc = env::var_os("RUSTC").unwrap_or_else(|| "rustc".into());
-    // Without a working rustc, let cargo report the problem.
-    let out = Command::new(&rustc)
-        .args(["--print", "sysroot"])
-        .output()
-        .ok()?;
-    let sysroot = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
-    let rustlib = sysroot.join("lib").join("rustlib");
-    let mut problems = Vec::new();
-    if !rustlib.join(triple).join("lib").is_dir() {
-        let mut installed: Vec<String> = fs::read_dir(&rustlib)
-            .map(|dir| {
-                dir.filter_map(Result::ok)
-                    .filter(|e| e.path().join("lib").is_dir())
-                    .map(|e| e.file_name().to_string_lossy().into_owned())
-                    .collect()
-            })
-            .unwrap_or_default();
-        installed.sort();
-        problems.push(format!(
-            "the Rust standard library for {triple} is not installed (no {}; installed: {}). Install it with \
-             `rustup target add {triple}`: rustup downloads it from static.rust-lang.org, not from crates.io, so a \
-             machine that reaches only crates.io cannot; copy lib/rustlib/{triple} from a machine that has it \
-             into this sysroot instead",
-            rustlib.join(triple).display(),
-            if installed.is_empty() { "none".to_owned() } else { installed.join(", ") }
-        ));
+/// Runs a cargo build, saying what runs and, when it fails, what may be missing.
+fn run_build(mut command: Command, shown: &str, hint: &str) -> Result<(), String> {
+    eprintln!("build-fmu: running {shown}");
+    let status = command.status().map_err(|e| {
+        format!("cannot run '{shown}': {e}. Install Rust (https://rustup.rs) or point the CARGO variable at cargo")
+    })?;
+    if status.success() {
+        return Ok(());
     }
-    if let Some(linker) = mingw_linker(triple).filter(|l| !on_path(l)) {
-        problems.push(format!(
-            "the linker {linker} is not on PATH (Debian: apt-get install gcc-mingw-w64-x86-64)"
-        ));
-    }
-    (!problems.is_empty())
-        .then(|| format!("cannot build for {triple}: {}", problems.join("; and ")))
+    Err(format!(
+        "'{shown}' failed ({status}); see the compiler output above.{hint}"
+    ))
 }
 
-fn cargo_build(root: &Path, target: Option<&str>, glibc: Option<&str>) -> Result<(), String> {
+/// `cargo build` (or, with a glibc baseline, `cargo zigbuild` for `<host triple>.<glibc>`) of
+/// the fmu cdylib for this machine; returns the library's path.
+fn build_host(root: &Path, target_dir: &Path, glibc: Option<&str>) -> Result<PathBuf, String> {
     let cargo = env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut command = Command::new(&cargo);
     let subcommand = if glibc.is_some() { "zigbuild" } else { "build" };
     command
         .current_dir(root)
+        .env("CARGO_TARGET_DIR", target_dir)
         .args([subcommand, "--release", "-p", "fmu"]);
-    let target = match (target, glibc) {
-        (t, Some(g)) => Some(format!("{}.{g}", t.unwrap_or(HOST_LINUX_TRIPLE))),
-        (t, None) => t.map(str::to_string),
-    };
+    let target = glibc.map(|g| format!("{HOST_LINUX_TRIPLE}.{g}"));
     if let Some(target) = &target {
         command.args(["--target", target]);
     }
@@ -212,49 +201,67 @@ fn cargo_build(root: &Path, target: Option<&str>, glibc: Option<&str>) -> Result
             .map(|t| format!(" --target {t}"))
             .unwrap_or_default()
     );
-    eprintln!("build-fmu: running {shown}");
-    let status = command.status().map_err(|e| {
-        format!("cannot run '{}': {e}. Install Rust (https://rustup.rs) or point the CARGO variable at cargo", cargo.to_string_lossy())
-    })?;
-    if status.success() {
-        return Ok(());
-    }
-    let hint = match (&target, glibc) {
-        (_, Some(_)) => {
-            " --glibc needs cargo-zigbuild (`cargo install --locked cargo-zigbuild`) and zig \
-             (`pip install ziglang`, or CARGO_ZIGBUILD_ZIG_PATH=/path/to/zig)."
-                .to_string()
-        }
-        (Some(t), None) => format!(
-            " Is the target installed (`rustup target add {t}`) and is a linker for it available?"
-        ),
-        (None, None) => String::new(),
+    let hint = if glibc.is_some() {
+        " --glibc needs cargo-zigbuild (`cargo install --locked cargo-zigbuild`) and zig \
+         (`pip install ziglang`, or CARGO_ZIGBUILD_ZIG_PATH=/path/to/zig)."
+    } else {
+        ""
     };
-    Err(format!(
-        "'{shown}' failed ({status}); see the compiler output above.{hint}"
-    ))
+    run_build(command, &shown, hint)?;
+    let host = host_platform()?;
+    let release = match glibc {
+        Some(_) => target_dir.join(HOST_LINUX_TRIPLE).join("release"),
+        None => target_dir.join("release"),
+    };
+    Ok(release.join(format!("{}gimbal_fmu.{}", host.prefix, host.ext)))
 }
 
-/// The triple `--glibc` builds for when no `--target` is given.
+/// The win64 library built with `toolchain`; returns its path.
+fn build_windows(
+    root: &Path,
+    target_dir: &Path,
+    toolchain: &WindowsToolchain,
+) -> Result<PathBuf, String> {
+    let command = toolchain.command(root, target_dir);
+    let shown = format!(
+        "{} {}",
+        command.get_program().to_string_lossy(),
+        command
+            .get_args()
+            .map(|a| a.to_string_lossy())
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    run_build(
+        command,
+        &shown,
+        " The win64 binaries need that toolchain working; `--platforms linux64` skips them.",
+    )?;
+    Ok(target_dir
+        .join(WINDOWS_TRIPLE)
+        .join("release")
+        .join("gimbal_fmu.dll"))
+}
+
+/// The triple `--glibc` builds for.
 const HOST_LINUX_TRIPLE: &str = "x86_64-unknown-linux-gnu";
 
 fn write_fmu(
     path: &Path,
     entry: &VariantEntry,
-    platform: &Platform,
-    library: &[u8],
+    binaries: &[(Platform, Vec<u8>)],
 ) -> io::Result<()> {
     let options = zip_options();
     let id = entry.model_identifier;
     let (xml, html) = ((entry.model_description)(), (entry.documentation_html)());
-    let files: [(String, &[u8]); 3] = [
-        ("modelDescription.xml".into(), xml.as_bytes()),
-        (
+    let mut files: Vec<(String, &[u8])> = vec![("modelDescription.xml".into(), xml.as_bytes())];
+    for (platform, library) in binaries {
+        files.push((
             format!("binaries/{}/{id}.{}", platform.dir, platform.ext),
             library,
-        ),
-        ("documentation/index.html".into(), html.as_bytes()),
-    ];
+        ));
+    }
+    files.push(("documentation/index.html".into(), html.as_bytes()));
     let mut zip = ZipWriter::new(File::create(path)?);
     for (name, data) in files {
         zip.start_file(name, options)?;
@@ -316,6 +323,48 @@ fn write_atomically(
     })
 }
 
+/// Whether and how to build win64: one line on stderr says which toolchain, or why none.
+fn windows_plan(
+    host: &Platform,
+    platforms: &Platforms,
+) -> Result<Option<WindowsToolchain>, String> {
+    let asked = match platforms {
+        Platforms::Auto => false,
+        Platforms::List(list) if list.iter().any(|p| p == "win64") => true,
+        Platforms::List(_) => {
+            eprintln!("build-fmu: win64: not built (--platforms without win64)");
+            return Ok(None);
+        }
+    };
+    if host.dir == "win64" {
+        return Ok(None); // the host build is the Windows one
+    }
+    match toolchain::find_windows_toolchain() {
+        Ok(toolchain) => {
+            eprintln!("build-fmu: win64: building with {}", toolchain.describe());
+            Ok(Some(toolchain))
+        }
+        Err(why) if asked => Err(format!("--platforms asks for win64, but: {why}")),
+        Err(why) => {
+            eprintln!(
+                "build-fmu: win64: not built, no Windows toolchain: {why}. The FMUs carry {} only \
+                 (`--platforms {}` says so explicitly)",
+                host.dir, host.dir
+            );
+            Ok(None)
+        }
+    }
+}
+
+fn read_library(path: &Path) -> Result<Vec<u8>, String> {
+    fs::read(path).map_err(|e| {
+        format!(
+            "cannot read the built library {}: {e}. Did cargo build it somewhere else?",
+            path.display()
+        )
+    })
+}
+
 fn run(args: Args) -> Result<(), String> {
     let variants = select(args.variant.as_deref())?;
     for entry in &variants {
@@ -327,38 +376,36 @@ fn run(args: Args) -> Result<(), String> {
             ));
         }
     }
-    let platform = match &args.target {
-        Some(triple) => platform_of_triple(triple)?,
-        None => platform(env::consts::OS, env::consts::ARCH)?,
-    };
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("build-fmu lives in the workspace");
-    if args.glibc.is_some()
-        && !args
-            .target
-            .as_deref()
-            .unwrap_or(HOST_LINUX_TRIPLE)
-            .contains("linux-gnu")
-    {
-        return Err("--glibc applies to *-linux-gnu targets only".into());
+    let host = host_platform()?;
+    if args.glibc.is_some() && host.dir != "linux64" {
+        return Err("--glibc applies to the Linux build only".into());
     }
-    if let Some(problem) = args.target.as_deref().and_then(missing_for_target) {
-        return Err(problem);
-    }
-    cargo_build(root, args.target.as_deref(), args.glibc.as_deref())?;
+    let windows = windows_plan(&host, &args.platforms)?;
+    let target_dir = toolchain::target_dir(root)?;
 
-    let target_dir =
-        env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
-    let release = match (&args.target, &args.glibc) {
-        (Some(triple), _) => target_dir.join(triple).join("release"),
-        (None, Some(_)) => target_dir.join(HOST_LINUX_TRIPLE).join("release"),
-        (None, None) => target_dir.join("release"),
+    let mut binaries = Vec::new();
+    let wants_host = match &args.platforms {
+        Platforms::Auto => true,
+        Platforms::List(list) => list.iter().any(|p| p == host.dir),
     };
-    let library_path = release.join(format!("{}gimbal_fmu.{}", platform.prefix, platform.ext));
-    let library = fs::read(&library_path).map_err(|e| {
-        format!("cannot read the built library {}: {e}. Did cargo build it somewhere else (CARGO_TARGET_DIR)?", library_path.display())
-    })?;
+    if wants_host {
+        let path = build_host(root, &target_dir, args.glibc.as_deref())?;
+        binaries.push((host, read_library(&path)?));
+    }
+    if let Some(toolchain) = &windows {
+        let path = build_windows(root, &target_dir, toolchain)?;
+        let win = platform("windows", "x86_64")?;
+        binaries.push((win, read_library(&path)?));
+    }
+    if binaries.is_empty() {
+        return Err(format!(
+            "--platforms names no platform this machine builds ({})",
+            host.dir
+        ));
+    }
 
     let out = args.out.unwrap_or_else(|| target_dir.join("fmu"));
     fs::create_dir_all(&out).map_err(|e| {
@@ -369,15 +416,15 @@ fn run(args: Args) -> Result<(), String> {
     })?;
     for entry in &variants {
         let path = out.join(format!("{}.fmu", entry.model_identifier));
-        write_atomically(&path, |partial| {
-            write_fmu(partial, entry, &platform, &library)
-        })?;
+        write_atomically(&path, |partial| write_fmu(partial, entry, &binaries))?;
         let size = fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        let dirs: Vec<&str> = binaries.iter().map(|(p, _)| p.dir).collect();
         println!(
-            "{:<18} {}  {size} bytes  {} variables  GUID {}",
+            "{:<18} {}  {size} bytes  {} variables  {}  GUID {}",
             entry.model_identifier,
             path.display(),
             (entry.variable_count)(),
+            dirs.join("+"),
             (entry.guid)()
         );
     }
@@ -444,13 +491,29 @@ mod tests {
             "d",
             "--variant",
             "GimbalPlant",
-            "--target",
-            "x86_64-pc-windows-gnu",
+            "--platforms",
+            "linux64,win64",
         ])
         .unwrap()
         .unwrap();
         assert_eq!(parsed.out, Some(PathBuf::from("d")));
         assert_eq!(parsed.variant.as_deref(), Some("GimbalPlant"));
+        assert_eq!(
+            parsed.platforms,
+            Platforms::List(vec!["linux64".into(), "win64".into()])
+        );
+        assert_eq!(
+            args(&["--platforms", "auto"]).unwrap().unwrap().platforms,
+            Platforms::Auto
+        );
+        let bad = args(&["--platforms", "linux64,win32"]).unwrap_err();
+        assert!(
+            bad.contains("'win32' is not a platform") && bad.contains("win64"),
+            "{bad}"
+        );
+        assert!(args(&["--target", "x86_64-pc-windows-gnu"])
+            .unwrap_err()
+            .contains("replaced by --platforms"));
         assert!(args(&["--out"])
             .unwrap_err()
             .contains("--out needs a value"));
@@ -477,51 +540,46 @@ mod tests {
 
     #[test]
     fn platforms() {
-        assert_eq!(
-            platform_of_triple("x86_64-unknown-linux-gnu").unwrap().dir,
-            "linux64"
-        );
-        let win = platform_of_triple("x86_64-pc-windows-gnu").unwrap();
+        assert_eq!(platform("linux", "x86_64").unwrap().dir, "linux64");
+        let win = platform("windows", "x86_64").unwrap();
         assert_eq!((win.dir, win.prefix, win.ext), ("win64", "", "dll"));
-        assert_eq!(
-            platform_of_triple("x86_64-pc-windows-msvc").unwrap().dir,
-            "win64"
-        );
-        assert_eq!(
-            platform_of_triple("aarch64-apple-darwin").unwrap().dir,
-            "darwin64"
-        );
-        assert!(platform_of_triple("aarch64-unknown-linux-gnu").is_err());
-        assert!(platform_of_triple("wasm32-unknown-unknown").is_err());
+        assert_eq!(platform("macos", "aarch64").unwrap().dir, "darwin64");
+        assert!(platform("linux", "aarch64").is_err());
+        assert!(platform("unknown", "wasm32").is_err());
     }
 
     #[test]
-    fn a_missing_cross_target_is_named_with_the_install_command() {
-        assert_eq!(
-            missing_for_target(&host_triple()),
-            None,
-            "the host target is always installed"
-        );
-        let fake = "x86_64-pc-windows-gnu-not-a-target";
-        let message = missing_for_target(fake).expect("a fake target cannot be installed");
-        assert!(
-            message.contains(&format!("rustup target add {fake}")),
-            "{message}"
-        );
-        assert!(message.contains("static.rust-lang.org"), "{message}");
-        assert_eq!(
-            mingw_linker("x86_64-pc-windows-gnu").as_deref(),
-            Some("x86_64-w64-mingw32-gcc")
-        );
-        assert_eq!(mingw_linker("x86_64-pc-windows-msvc"), None);
+    fn asking_for_linux64_only_builds_no_windows_binary() {
+        let host = host_platform().unwrap();
+        let only_host = Platforms::List(vec![host.dir.to_owned()]);
+        assert_eq!(windows_plan(&host, &only_host), Ok(None));
     }
 
-    fn host_triple() -> String {
-        let out = Command::new("rustc").arg("-vV").output().unwrap();
-        String::from_utf8_lossy(&out.stdout)
-            .lines()
-            .find_map(|l| l.strip_prefix("host: ").map(str::to_owned))
-            .unwrap()
+    #[test]
+    fn asking_for_win64_without_a_toolchain_is_an_error_that_says_why() {
+        let host = host_platform().unwrap();
+        let asked = Platforms::List(vec!["win64".into()]);
+        match toolchain::find_windows_toolchain() {
+            Ok(found) => assert_eq!(windows_plan(&host, &asked), Ok(Some(found))),
+            Err(why) => {
+                assert!(
+                    why.contains("rustup target add") || why.contains("apt-get install"),
+                    "{why}"
+                );
+                let err = windows_plan(&host, &asked).unwrap_err();
+                assert!(err.contains("--platforms asks for win64"), "{err}");
+                assert_eq!(windows_plan(&host, &Platforms::Auto), Ok(None));
+            }
+        }
+    }
+
+    #[test]
+    fn the_target_dir_is_cargos() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        let dir = toolchain::target_dir(root).unwrap();
+        let expected =
+            env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
+        assert_eq!(dir, expected);
     }
 
     #[test]
