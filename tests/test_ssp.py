@@ -1,32 +1,33 @@
 """GimbalSystem.ssp: plant + controller wired by name, run by three SSP/OSP importers.
 
-The archive (written by build-fmu) holds SystemStructure.ssd (SSP 1.0, system input connectors
-a_B_*, w_B_*, omega_*_ref), the two FMUs and their default parameter sets under resources/, and
-OspSystemStructure.xml for libcosim.
+The archive (written by build-fmu) holds SystemStructure.ssd (SSP 1.0, with OMSimulator's
+fixed-step master annotation on the root system), the two FMUs and their default parameter sets
+under resources/, and OspSystemStructure.xml for libcosim. Only the six plant <-> controller
+signals are connected; the carrier inputs (a_B_*, w_B_*) and the references are open and not
+listed as connectors, so every master keeps the FMUs' start values: the carrier at rest with
+gravity. The same archive loads unmodified in fmpy, libcosim (through the OSP file) and Ecos,
+and masters drive the open inputs by component and name (plant.a_B_z, controller.a_B_z).
 
 All three masters are Jacobi masters (every FMU steps from the values exchanged at the end of
 the previous step), unlike the closed-loop FMU and the Gauss-Seidel test in
 test_cosimulation.py. Jacobi adds a one-step delay from the controller's voltage to the plant,
 so each importer is compared at 1e-9 with a Jacobi master written here from the same FMU calls,
 configured as that importer's algorithm does it:
-- fmpy.ssp.simulate_ssp (read from fmpy/ssp/simulation.py): all connectors start at 0 and no
-  input is set during initialization; per step every component sets its inputs from the
-  connectors, steps, and only then are the connections applied - so the system inputs too reach
-  the FMUs one step late, and the first step runs with every input at 0 (a_B_z = 0 included).
+- fmpy.ssp.simulate_ssp (read from fmpy/ssp/simulation.py): the connectors start at 0 and no
+  input is set during initialization; per step every component sets its listed inputs from the
+  connectors, steps, and only then are the connections applied, so the first step runs with
+  u and the fed-back signals at 0. Its parameter_set sets start values (parameters and the open
+  inputs) before initialization: the way to give fmpy a constant carrier state or reference.
 - libcosim (OspSystemStructure.xml, fixed-step algorithm): connections are exchanged during
   initialization, inputs we override reach the FMUs before the step, outputs after it.
-- Ecos: as libcosim. Ecos 0.7.2 and libcosim reject an SSD connection whose start is the system
-  (Ecos: "No element named: ", libcosim: "No such node (<xmlattr>.startElement)"), so Ecos reads
-  the archive's SSD with the system-level connections removed and gets the system inputs set on
-  the components, exactly what OspSystemStructure.xml says for libcosim.
+- Ecos: as libcosim.
 The Jacobi result equals the closed-loop FMU with computation_delay = true (the contract's
-one-sample delay of the voltage), and differs from the default closed loop by that delay.
+one-sample delay of the voltage), and differs from the default closed loop by that delay's effect.
 """
 
 from __future__ import annotations
 
-import re
-import shutil
+import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
@@ -48,6 +49,11 @@ PLANT_PARAMS = {"omega_el_0": PAPER_PARAMS["omega_el_0"]}
 CONTROLLER_PARAMS = {"el_K_p": PAPER_PARAMS["el_K_p"], "el_K_i": PAPER_PARAMS["el_K_i"]}
 OMEGA_EL_REF = 0.2
 COMPARED = ["omega_el", "theta", "i_el", "omega_az", "psi"]
+OPEN_PLANT = ["a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z"]
+OPEN_CONTROLLER = ["a_B_x", "a_B_y", "a_B_z", "omega_az_ref", "omega_el_ref"]
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
 
 
 @pytest.fixture(scope="module")
@@ -76,39 +82,41 @@ def _system_inputs(t):
 
 # --------------------------------------------------------------------------- reference masters
 
-def jacobi(plant, controller, new_sim, fmpy_style: bool):
-    """Our Jacobi master; returns plant outputs COMPARED after each step, shape (N, len)."""
+def jacobi(plant, controller, new_sim, fmpy_style: bool, drive: bool = True):
+    """Our Jacobi master; returns plant outputs COMPARED after each step, shape (N, len).
+
+    drive: the open inputs follow _system_inputs at every step (as libcosim and Ecos are driven
+    here); otherwise they keep their start values, with omega_el_ref = 0.2 set before
+    initialization (as fmpy's parameter_set does)."""
     t = np.arange(N) * H
     sys_in = _system_inputs(t)
     p, c = new_sim(plant), new_sim(controller)
-    plant_in = [n for n in plant.inputs if n not in U]
-    ctrl_sys_in = [n for n in controller.inputs if n not in FEEDBACK]
+    plant_open = [n for n in plant.inputs if n not in U]
+    ctrl_open = [n for n in controller.inputs if n not in FEEDBACK]
     if fmpy_style:
         p.init(params=PLANT_PARAMS)
-        c.init(params=CONTROLLER_PARAMS)
-        conn = {f"plant.{n}": 0.0 for n in plant.inputs}
-        conn.update({f"controller.{n}": 0.0 for n in controller.inputs})
+        c.init(params=CONTROLLER_PARAMS if drive else dict(CONTROLLER_PARAMS, omega_el_ref=OMEGA_EL_REF))
+        conn = {f"plant.{n}": 0.0 for n in U}
+        conn.update({f"controller.{n}": 0.0 for n in FEEDBACK})
     else:
-        p.init(params=PLANT_PARAMS, inputs={n: sys_in[n][0] for n in plant_in})
+        p.init(params=PLANT_PARAMS, inputs={n: sys_in[n][0] for n in plant_open} if drive else None)
         y0 = dict(zip(FEEDBACK, p.get(*FEEDBACK)))
-        c.init(params=CONTROLLER_PARAMS, inputs=dict(y0, **{n: sys_in[n][0] for n in ctrl_sys_in}))
+        c.init(params=CONTROLLER_PARAMS, inputs=dict(y0, **{n: sys_in[n][0] for n in ctrl_open}))
         u0 = dict(zip(U, c.get(*U)))
         p.set(u0)
     out = np.empty((N, len(COMPARED)))
     for k in range(N):
+        if drive:
+            p.set({n: sys_in[n][k] for n in plant_open})
+            c.set({n: sys_in[n][k] for n in ctrl_open})
         if fmpy_style:
-            p.set({n: conn[f"plant.{n}"] for n in plant.inputs})
-            c.set({n: conn[f"controller.{n}"] for n in controller.inputs})
-        else:
-            p.set({n: sys_in[n][k] for n in plant_in})
-            c.set({n: sys_in[n][k] for n in ctrl_sys_in})
+            p.set({n: conn[f"plant.{n}"] for n in U})
+            c.set({n: conn[f"controller.{n}"] for n in FEEDBACK})
         p.step(k * H, H)
         c.step(k * H, H)
         y = dict(zip(FEEDBACK, p.get(*FEEDBACK)))
         u = dict(zip(U, c.get(*U)))
-        if fmpy_style:  # connections after the step: system inputs given at t_k too
-            conn.update({f"plant.{n}": sys_in[n][k] for n in plant_in})
-            conn.update({f"controller.{n}": sys_in[n][k] for n in ctrl_sys_in})
+        if fmpy_style:  # connections after the step
             conn.update({f"plant.{n}": v for n, v in u.items()})
             conn.update({f"controller.{n}": v for n, v in y.items()})
         else:
@@ -116,6 +124,18 @@ def jacobi(plant, controller, new_sim, fmpy_style: bool):
             c.set(y)
         out[k] = p.get(*COMPARED)
     return out
+
+
+def assert_gravity_acts(master: str, plant, theta, t_bal_el):
+    """The carrier at rest: a_B = [0, 0, g], so eq 6 gives
+    T_bal_el = m_E (r_Ez a_Ex - r_Ex a_Ez) = -m_E g (r_Ez sin(theta) + r_Ex cos(theta))."""
+    v = {n: float(plant.var(n).start) for n in ("m_E", "r_E_x", "r_E_z", "g")}
+    want = -v["m_E"] * v["g"] * (v["r_E_z"] * np.sin(theta) + v["r_E_x"] * np.cos(theta))
+    assert np.max(np.abs(want)) > 0.02, "the default unbalance should make a gravity torque"
+    worst = float(np.max(np.abs(t_bal_el - want)))
+    report(f"SSP default run in {master}: T_bal_el is gravity's (eq 6 with a_B = [0, 0, g]) to {worst:.1e} N.m "
+           f"over theta in [{np.min(theta):.3f}, {np.max(theta):.3f}] rad")
+    assert worst <= 1e-12 * v["m_E"] * v["g"], f"{master}: the default SSP run has no gravity"
 
 
 def closed_loop_run(closed_loop, new_sim, computation_delay=False):
@@ -145,10 +165,18 @@ def test_archive_layout_and_wiring(ssp, extracted):
         assert ("controller", u, "plant", u) in conns
     for y in FEEDBACK:
         assert ("plant", y, "controller", y) in conns
-    for a in ["a_B_x", "a_B_y", "a_B_z"]:
-        assert (None, a, "plant", a) in conns and (None, a, "controller", a) in conns
-    sys_conn = {c.name for c in ssd.system.connectors}
-    assert sys_conn == {"a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z", "omega_az_ref", "omega_el_ref"}
+    assert len(conns) == len(U) + len(FEEDBACK), conns
+    assert not ssd.system.connectors, "system connectors: fmpy would drive the carrier inputs with 0"
+    listed = {(c.name, k.name) for c in ssd.system.elements for k in c.connectors}
+    for name in OPEN_PLANT:
+        assert ("plant", name) not in listed, name
+    for name in OPEN_CONTROLLER:
+        assert ("controller", name) not in listed, name
+    assert ("plant", "T_bal_el") in listed and ("controller", "T_sample") in listed
+    root = ET.fromstring(zipfile.ZipFile(ssp).read("SystemStructure.ssd"))
+    master = root.find("ssd:System/ssd:Annotations/ssc:Annotation[@type='org.openmodelica']/oms:Annotations/"
+                       "oms:SimulationInformation/oms:FixedStepMaster", NS)
+    assert master is not None and float(master.get("stepSize")) == H, "OMSimulator's annotation is missing"
     ps = read_ssv(str(extracted / "resources" / "controller.ssv"))
     values = {p.name: p.value for p in ps.parameters}
     assert float(values["T_sample"]) == 0.005 and "el_K_p" in values
@@ -170,20 +198,38 @@ def test_default_parameter_sets_are_the_start_values(extracted, plant, controlle
 
 # --------------------------------------------------------------------------- importers
 
-def test_fmpy_ssp_is_a_jacobi_master(ssp, plant, controller, new_sim):
+def test_fmpy_ssp_default_run_has_gravity_and_is_a_jacobi_master(ssp, plant, controller, new_sim):
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import Parameter, ParameterSet
     ps = ParameterSet(name="scenario")
     ps.parameters = ([Parameter(name=f"plant.{k}", type="Real", value=v) for k, v in PLANT_PARAMS.items()]
-                     + [Parameter(name=f"controller.{k}", type="Real", value=v) for k, v in CONTROLLER_PARAMS.items()])
-    res = simulate_ssp(str(ssp), stop_time=STOP, step_size=H, parameter_set=ps,
-                       input={"a_B_z": lambda t: float(paper_a_B_z(t)), "omega_el_ref": lambda t: OMEGA_EL_REF})
+                     + [Parameter(name=f"controller.{k}", type="Real", value=v)
+                        for k, v in dict(CONTROLLER_PARAMS, omega_el_ref=OMEGA_EL_REF).items()])
+    res = simulate_ssp(str(ssp), stop_time=STOP, step_size=H, parameter_set=ps)
     got = np.column_stack([res[f"plant.{n}"] for n in COMPARED])[:N]
     # fmpy's time axis is t += h; its row k holds the connector values after the step from t_k.
-    ref = jacobi(plant, controller, new_sim, fmpy_style=True)
+    ref = jacobi(plant, controller, new_sim, fmpy_style=True, drive=False)
     worst = float(np.max(np.abs(got - ref)))
     report(f"SSP fmpy.ssp.simulate_ssp vs our fmpy-style Jacobi master: max |diff| = {worst:.1e} (10 s, h = 5 ms)")
     assert worst <= TOL
+    assert_gravity_acts("fmpy", plant, res["plant.theta"][:N], res["plant.T_bal_el"][:N])
+    omega_el = res["plant.omega_el"][round(1 / H):N]
+    assert np.max(np.abs(omega_el - OMEGA_EL_REF)) < 0.01, "the reference set by parameter_set was not followed"
+
+
+def test_libcosim_default_run_has_gravity(extracted, plant):
+    CosimExecution, _, _, CosimObserver = _libcosim()
+    ex = CosimExecution.from_osp_config_file(str(extracted / "OspSystemStructure.xml"))
+    i = ex.slave_index_from_instance_name("plant")
+    vr = libcosim_variables(ex, i)
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer)
+    rows = []
+    for _ in range(200):
+        assert ex.step(1)
+        rows.append(observer.last_real_values(i, [vr["theta"], vr["T_bal_el"]]))
+    theta, t_bal = np.array(rows).T
+    assert_gravity_acts("libcosim", plant, theta, t_bal)
 
 
 def test_libcosim_osp_configuration(extracted, plant, controller, new_sim):
@@ -215,19 +261,9 @@ def test_libcosim_osp_configuration(extracted, plant, controller, new_sim):
     assert worst <= TOL
 
 
-def _ecos_ssp_dir(extracted: Path, tmp: Path) -> Path:
-    d = tmp / "ecos"
-    shutil.copytree(extracted, d)
-    ssd = (d / "SystemStructure.ssd").read_text()
-    stripped = re.sub(r'\s*<ssd:Connection startConnector="[^"]*" endElement="[^"]*" endConnector="[^"]*"/>', "", ssd)
-    assert stripped.count("<ssd:Connection ") == 6, "expected the 6 plant<->controller connections to remain"
-    (d / "SystemStructure.ssd").write_text(stripped)
-    return d
-
-
-def test_ecos_ssp(extracted, tmp_path, plant, controller, new_sim):
+def test_ecos_ssp(ssp, plant, controller, new_sim):
     ecospy = ecos_or_skip()
-    sim = ecospy.EcosSimulation(ssp_path=str(_ecos_ssp_dir(extracted, tmp_path)), step_size=H)
+    sim = ecospy.EcosSimulation(ssp_path=str(ssp), step_size=H)
     try:
         for k, v in PLANT_PARAMS.items():
             sim.set_real(f"plant::{k}", v)
@@ -251,9 +287,9 @@ def test_ecos_ssp(extracted, tmp_path, plant, controller, new_sim):
     assert worst <= TOL
 
 
-def test_ecos_loads_the_default_parameter_set(extracted, tmp_path, plant, controller):
+def test_ecos_loads_the_default_parameter_set_and_has_gravity(ssp, plant, controller):
     ecospy = ecos_or_skip()
-    sim = ecospy.EcosSimulation(ssp_path=str(_ecos_ssp_dir(extracted, tmp_path)), step_size=H)
+    sim = ecospy.EcosSimulation(ssp_path=str(ssp), step_size=H)
     try:
         sim.set_real("controller::el_K_p", 1.0)  # overwritten by the parameter set
         sim.init(parameter_set="default")
@@ -261,6 +297,12 @@ def test_ecos_loads_the_default_parameter_set(extracted, tmp_path, plant, contro
             for n, v in info.vars.items():
                 if v.causality == "parameter" and v.type == "Real":
                     assert sim.get_real(f"{name}::{n}") == float(v.start), f"{name}::{n}"
+        rows = []
+        for _ in range(200):
+            sim.step(1)
+            rows.append([sim.get_real("plant::theta"), sim.get_real("plant::T_bal_el")])
+        theta, t_bal = np.array(rows).T
+        assert_gravity_acts("Ecos", plant, theta, t_bal)
     finally:
         sim.free()
 

@@ -1,12 +1,20 @@
 //! `GimbalSystem.ssp`: the plant and controller FMUs wired into the loop, as an SSP 1.0
-//! archive (for fmpy, Ecos and other SSP importers) that also carries an
+//! archive (for fmpy, Ecos, OMSimulator and other SSP importers) that also carries an
 //! `OspSystemStructure.xml` (for libcosim's OSP configuration loader).
 //!
 //! Connections are made by name, as the interface contract promises ("names shared by two FMUs
 //! mean the same signal"): every input of one component that is an output of the other is
-//! connected to it; every other input becomes a system input connector of the same name, wired
-//! to each component input of that name. The parameter sets hold the start values of the
-//! variable tables, taken from the `fmu` crate linked into this tool.
+//! connected to it. The remaining inputs (the carrier's `a_B_*`, `w_B_*` and the rate
+//! references) are left open: they are not listed as connectors, so every master keeps the
+//! FMUs' start values, the carrier at rest with gravity (`a_B_z` = 9.81 m/s2) and zero
+//! references. A system-level connector would not do: fmpy starts every connector at 0 and
+//! drives the component inputs from it, and Ecos and libcosim refuse connections that start at
+//! the system. Masters drive the open inputs by component and name (`plant.a_B_z`), see
+//! README. The parameter sets hold the start values of the variable tables, taken from the
+//! `fmu` crate linked into this tool.
+//!
+//! The root system carries OMSimulator's vendor annotation (a fixed-step master at the
+//! controller's sample period), without which OMSimulator cannot tell the system's type.
 
 use std::io;
 
@@ -65,41 +73,61 @@ impl Component {
     }
 }
 
-/// A connection `(start element, start connector, end element, end connector)`;
-/// `None` as element is the system itself.
-pub type Connection = (Option<&'static str>, String, Option<&'static str>, String);
+/// A connection `(start component, connector, end component)`: connections are by name, so
+/// both ends carry the same connector name.
+pub type Connection = (&'static str, &'static str, &'static str);
 
-/// The wiring by name, and the system input connectors (name, type) it needs.
-pub fn wiring(components: &[Component]) -> (Vec<Connection>, Vec<(String, &'static str)>) {
+/// The wiring by name, and the inputs left open (component, name): those that no other
+/// component provides.
+pub fn wiring(components: &[Component]) -> (Vec<Connection>, Vec<(&'static str, &'static str)>) {
     let mut connections = Vec::new();
-    let mut system_inputs: Vec<(String, &'static str)> = Vec::new();
+    let mut open = Vec::new();
     for sink in components {
         for input in sink.with("input") {
             let source = components
                 .iter()
                 .find(|c| c.name != sink.name && c.output(input.name).is_some());
             match source {
-                Some(source) => connections.push((
-                    Some(source.name),
-                    input.name.to_owned(),
-                    Some(sink.name),
-                    input.name.to_owned(),
-                )),
-                None => {
-                    if !system_inputs.iter().any(|(n, _)| n == input.name) {
-                        system_inputs.push((input.name.to_owned(), input.type_name));
-                    }
-                    connections.push((
-                        None,
-                        input.name.to_owned(),
-                        Some(sink.name),
-                        input.name.to_owned(),
-                    ));
-                }
+                Some(source) => connections.push((source.name, input.name, sink.name)),
+                None => open.push((sink.name, input.name)),
             }
         }
     }
-    (connections, system_inputs)
+    (connections, open)
+}
+
+/// OMSimulator's namespace for its `org.openmodelica` annotations.
+pub const NS_OMS: &str =
+    "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd";
+
+/// OMSimulator's vendor annotation of a system (the last child of `ssd:System`): a
+/// fixed-step master ("oms-ma") at `step_size`. OMSimulator reads the system's type only from
+/// here; without it, importing the SSP fails with `[NewSystem] internal error`.
+fn omsimulator_annotation(w: &mut Writer<Vec<u8>>, step_size: f64) -> io::Result<()> {
+    w.create_element("ssd:Annotations")
+        .write_inner_content(|w| {
+            w.create_element("ssc:Annotation")
+                .with_attribute(("type", "org.openmodelica"))
+                .write_inner_content(|w| {
+                    w.create_element("oms:Annotations")
+                        .write_inner_content(|w| {
+                            w.create_element("oms:SimulationInformation")
+                                .write_inner_content(|w| {
+                                    w.create_element("oms:FixedStepMaster")
+                                        .with_attributes([
+                                            ("description", "oms-ma"),
+                                            ("stepSize", fmt_real(step_size).as_str()),
+                                        ])
+                                        .write_empty()?;
+                                    Ok(())
+                                })?;
+                            Ok(())
+                        })?;
+                    Ok(())
+                })?;
+            Ok(())
+        })?;
+    Ok(())
 }
 
 fn writer() -> Writer<Vec<u8>> {
@@ -128,33 +156,31 @@ fn connector_type(w: &mut Writer<Vec<u8>>, type_name: &str) -> io::Result<()> {
 
 /// `SystemStructure.ssd` (SSP 1.0).
 pub fn system_structure(components: &[Component]) -> String {
-    let (connections, system_inputs) = wiring(components);
+    let (connections, open) = wiring(components);
+    let listed = |c: &Component, v: &VariableSummary| {
+        v.causality != "local" && !open.contains(&(c.name, v.name))
+    };
+    let open_names: Vec<String> = open.iter().map(|(c, n)| format!("{c}.{n}")).collect();
+    let description = format!(
+        "Gimbal plant and rate controller in closed loop, connected by name. Open inputs, at \
+         the FMUs' start values (carrier at rest with gravity) unless a master sets them: {}",
+        open_names.join(", ")
+    );
     let mut w = writer();
     w.create_element("ssd:SystemStructureDescription")
         .with_attributes([
             ("xmlns:ssc", NS_SSC),
             ("xmlns:ssd", NS_SSD),
             ("xmlns:ssv", NS_SSV),
+            ("xmlns:oms", NS_OMS),
             ("version", "1.0"),
             ("name", SYSTEM_NAME),
         ])
         .write_inner_content(|w| {
             w.create_element("ssd:System")
                 .with_attribute(("name", SYSTEM_NAME))
-                .with_attribute((
-                    "description",
-                    "Gimbal plant and rate controller in closed loop, connected by name",
-                ))
+                .with_attribute(("description", description.as_str()))
                 .write_inner_content(|w| {
-                    w.create_element("ssd:Connectors")
-                        .write_inner_content(|w| {
-                            for (name, type_name) in &system_inputs {
-                                w.create_element("ssd:Connector")
-                                    .with_attributes([("name", name.as_str()), ("kind", "input")])
-                                    .write_inner_content(|w| connector_type(w, type_name))?;
-                            }
-                            Ok(())
-                        })?;
                     w.create_element("ssd:Elements").write_inner_content(|w| {
                         for c in components {
                             let source = c.source();
@@ -167,11 +193,7 @@ pub fn system_structure(components: &[Component]) -> String {
                                 .write_inner_content(|w| {
                                     w.create_element("ssd:Connectors").write_inner_content(
                                         |w| {
-                                            for v in c
-                                                .variables
-                                                .iter()
-                                                .filter(|v| v.causality != "local")
-                                            {
+                                            for v in c.variables.iter().filter(|v| listed(c, v)) {
                                                 w.create_element("ssd:Connector")
                                                     .with_attributes([
                                                         ("name", v.name),
@@ -202,23 +224,19 @@ pub fn system_structure(components: &[Component]) -> String {
                     })?;
                     w.create_element("ssd:Connections")
                         .write_inner_content(|w| {
-                            for (start_element, start, end_element, end) in &connections {
-                                let mut attrs: Vec<(&str, &str)> = Vec::new();
-                                if let Some(e) = start_element {
-                                    attrs.push(("startElement", e));
-                                }
-                                attrs.push(("startConnector", start));
-                                if let Some(e) = end_element {
-                                    attrs.push(("endElement", e));
-                                }
-                                attrs.push(("endConnector", end));
+                            for (from, name, to) in &connections {
                                 w.create_element("ssd:Connection")
-                                    .with_attributes(attrs)
+                                    .with_attributes([
+                                        ("startElement", *from),
+                                        ("startConnector", *name),
+                                        ("endElement", *to),
+                                        ("endConnector", *name),
+                                    ])
                                     .write_empty()?;
                             }
                             Ok(())
                         })?;
-                    Ok(())
+                    omsimulator_annotation(w, BASE_STEP_SIZE)
                 })?;
             w.create_element("ssd:DefaultExperiment")
                 .with_attributes([("startTime", "0"), ("stopTime", "10")])
@@ -261,8 +279,8 @@ pub fn parameter_values(component: &Component) -> String {
     finish(w)
 }
 
-/// `OspSystemStructure.xml` for libcosim: the same simulators and connections (libcosim's
-/// configuration has no system connectors: the importer sets those inputs on the components).
+/// `OspSystemStructure.xml` for libcosim: the same simulators and connections; the open
+/// inputs keep their start values unless the importer sets them on the components.
 pub fn osp_system_structure(components: &[Component]) -> String {
     let (connections, _) = wiring(components);
     let mut w = writer();
@@ -289,17 +307,14 @@ pub fn osp_system_structure(components: &[Component]) -> String {
                 Ok(())
             })?;
             w.create_element("Connections").write_inner_content(|w| {
-                for (start_element, start, end_element, end) in &connections {
-                    let (Some(from), Some(to)) = (start_element, end_element) else {
-                        continue;
-                    };
+                for (from, name, to) in &connections {
                     w.create_element("VariableConnection")
                         .write_inner_content(|w| {
                             w.create_element("Variable")
-                                .with_attributes([("simulator", *from), ("name", start.as_str())])
+                                .with_attributes([("simulator", *from), ("name", *name)])
                                 .write_empty()?;
                             w.create_element("Variable")
-                                .with_attributes([("simulator", *to), ("name", end.as_str())])
+                                .with_attributes([("simulator", *to), ("name", *name)])
                                 .write_empty()?;
                             Ok(())
                         })?;
@@ -327,40 +342,179 @@ mod tests {
 
     #[test]
     fn wires_the_loop_by_name() {
-        let (connections, inputs) = wiring(&components());
-        let has = |from: Option<&str>, name: &str, to: &str| {
-            connections
-                .iter()
-                .any(|(f, s, t, e)| *f == from && s == name && *t == Some(to) && e == name)
-        };
+        let (connections, open) = wiring(&components());
         for u in ["u_az", "u_el"] {
-            assert!(has(Some("controller"), u, "plant"), "{u}");
+            assert!(connections.contains(&("controller", u, "plant")), "{u}");
         }
         for y in ["omega_az", "omega_el", "psi", "theta"] {
-            assert!(has(Some("plant"), y, "controller"), "{y}");
+            assert!(connections.contains(&("plant", y, "controller")), "{y}");
         }
+        assert_eq!(connections.len(), 2 + 4);
+        let mut want = vec![];
         for a in ["a_B_x", "a_B_y", "a_B_z"] {
-            assert!(has(None, a, "plant") && has(None, a, "controller"), "{a}");
+            want.push(("plant", a));
+            want.push(("controller", a));
         }
         for w in ["w_B_x", "w_B_y", "w_B_z"] {
-            assert!(has(None, w, "plant"), "{w}");
+            want.push(("plant", w));
         }
-        let names: Vec<&str> = inputs.iter().map(|(n, _)| n.as_str()).collect();
-        let mut sorted = names.clone();
-        sorted.sort_unstable();
-        let mut want = vec![
-            "a_B_x",
-            "a_B_y",
-            "a_B_z",
-            "w_B_x",
-            "w_B_y",
-            "w_B_z",
-            "omega_az_ref",
-            "omega_el_ref",
-        ];
+        want.push(("controller", "omega_az_ref"));
+        want.push(("controller", "omega_el_ref"));
+        let mut open = open;
+        open.sort_unstable();
         want.sort_unstable();
-        assert_eq!(sorted, want);
-        assert_eq!(connections.len(), 2 + 4 + 3 * 2 + 3 + 2);
+        assert_eq!(open, want);
+    }
+
+    type Attributes = Vec<(String, String)>;
+
+    /// Every element of `xml` in document order: its path from the root and its attributes.
+    fn elements(xml: &str) -> Vec<(Vec<String>, Attributes)> {
+        use quick_xml::events::Event;
+        use quick_xml::XmlVersion;
+        let mut reader = quick_xml::Reader::from_str(xml);
+        let mut path: Vec<String> = Vec::new();
+        let mut out = Vec::new();
+        loop {
+            let (e, empty) = match reader.read_event().expect("well-formed XML") {
+                Event::Start(e) => (e, false),
+                Event::Empty(e) => (e, true),
+                Event::End(_) => {
+                    path.pop();
+                    continue;
+                }
+                Event::Eof => break,
+                _ => continue,
+            };
+            path.push(e.name().as_ref().to_owned());
+            let attrs = e
+                .attributes()
+                .map(|a| {
+                    let a = a.unwrap();
+                    let key = a.key.as_ref().to_owned();
+                    (
+                        key,
+                        a.normalized_value(XmlVersion::Implicit1_0)
+                            .unwrap()
+                            .into_owned(),
+                    )
+                })
+                .collect();
+            out.push((path.clone(), attrs));
+            if empty {
+                path.pop();
+            }
+        }
+        out
+    }
+
+    /// The names of the children of the first element named `parent`, in order.
+    fn children(xml: &str, parent: &str) -> Vec<String> {
+        let all = elements(xml);
+        let (at, _) = all
+            .iter()
+            .find(|(p, _)| p.last().map(String::as_str) == Some(parent))
+            .unwrap_or_else(|| panic!("no {parent} in {xml}"));
+        all.iter()
+            .filter(|(p, _)| p.len() == at.len() + 1 && p.starts_with(at))
+            .map(|(p, _)| p.last().unwrap().clone())
+            .collect()
+    }
+
+    /// The attributes of the first element at `path`.
+    fn find(xml: &str, path: &[&str]) -> Attributes {
+        elements(xml)
+            .into_iter()
+            .find(|(p, _)| p.iter().map(String::as_str).eq(path.iter().copied()))
+            .unwrap_or_else(|| panic!("no element at {path:?} in {xml}"))
+            .1
+    }
+
+    fn attr<'a>(attrs: &'a Attributes, key: &str) -> Option<&'a str> {
+        attrs
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
+    }
+
+    #[test]
+    fn root_system_carries_the_omsimulator_annotation() {
+        let ssd = system_structure(&components());
+        assert!(
+            ssd.contains(&format!(r#"xmlns:oms="{NS_OMS}""#)),
+            "the oms prefix is declared on the root: {ssd}"
+        );
+        // OMSimulator's format (its own SSD export and test suite): the annotation is the last
+        // child of the root ssd:System, as SSP 1.0's schema orders a system's children.
+        let root_children: Vec<String> = children(&ssd, "ssd:System");
+        assert_eq!(
+            root_children,
+            ["ssd:Elements", "ssd:Connections", "ssd:Annotations"],
+            "{ssd}"
+        );
+        let master = find(
+            &ssd,
+            &[
+                "ssd:SystemStructureDescription",
+                "ssd:System",
+                "ssd:Annotations",
+                "ssc:Annotation",
+                "oms:Annotations",
+                "oms:SimulationInformation",
+                "oms:FixedStepMaster",
+            ],
+        );
+        let annotation = find(
+            &ssd,
+            &[
+                "ssd:SystemStructureDescription",
+                "ssd:System",
+                "ssd:Annotations",
+                "ssc:Annotation",
+            ],
+        );
+        assert_eq!(attr(&annotation, "type"), Some("org.openmodelica"));
+        assert_eq!(attr(&master, "description"), Some("oms-ma"));
+        let step: f64 = attr(&master, "stepSize").unwrap().parse().unwrap();
+        assert_eq!(step, BASE_STEP_SIZE);
+        let t_sample = components()[1]
+            .variables
+            .iter()
+            .find(|v| v.name == "T_sample")
+            .and_then(|v| v.start.as_deref()?.parse::<f64>().ok());
+        assert_eq!(
+            Some(step),
+            t_sample,
+            "the master steps at the controller's sample period"
+        );
+    }
+
+    #[test]
+    fn open_inputs_are_not_connectors_and_nothing_starts_at_the_system() {
+        let ssd = system_structure(&components());
+        assert!(
+            children(&ssd, "ssd:System")
+                .iter()
+                .all(|c| c != "ssd:Connectors"),
+            "no system connectors: {ssd}"
+        );
+        for tag in ssd.split("<ssd:Connection ").skip(1) {
+            assert!(
+                tag.contains("startElement=") && tag.contains("endElement="),
+                "{tag}"
+            );
+        }
+        for name in ["a_B_z", "w_B_x", "omega_el_ref"] {
+            assert!(
+                !ssd.contains(&format!(r#"<ssd:Connector name="{name}""#)),
+                "{name} is open, so it is not a connector: fmpy would drive it with 0"
+            );
+        }
+        assert!(ssd.contains(r#"<ssd:Connector name="T_bal_el" kind="output">"#));
+        assert!(
+            ssd.contains("plant.a_B_z"),
+            "the description names the open inputs"
+        );
     }
 
     #[test]
