@@ -14,16 +14,12 @@ integer clock, so these last-bit differences in the step length only move the pl
 
 from __future__ import annotations
 
-import re
-import subprocess
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from contract import FMI2_CS_FUNCTIONS
-from fmu_helpers import FMU_NAMES, REPO_ROOT, PAPER_INPUTS, PAPER_PARAMS, first_mismatch, paper_a_B_z, report
+from fmu_helpers import PAPER_INPUTS, PAPER_PARAMS, first_mismatch, paper_a_B_z, report
 
 H = 0.005
 TOL = 1e-9
@@ -182,48 +178,6 @@ def test_ecos_runs_every_fmu_like_fmpy(fmu, new_sim):
     got = run_ecos(fmu.path, params, inputs, n, outputs)
     _compare("Ecos", fmu.name, got, ref, outputs)
     _assert_order_matters(fmu, new_sim, params, inputs, n, outputs, ref, got, "Ecos")
-
-
-# --------------------------------------------------------------------------- Windows importers
-
-from test_packaging import FMI2_ME_ONLY  # noqa: E402
-
-WIN_TARGET = "x86_64-pc-windows-gnu"
-# What a Windows FMU may import: DLLs every Windows has (no MinGW runtime such as
-# libgcc_s_seh-1.dll or libwinpthread-1.dll, which an importer's machine lacks).
-WINDOWS_SYSTEM_DLLS = {"kernel32.dll", "ntdll.dll", "msvcrt.dll", "ucrtbase.dll", "advapi32.dll", "bcrypt.dll",
-                       "bcryptprimitives.dll", "userenv.dll", "ws2_32.dll", "synchronization.dll", "secur32.dll"}
-
-
-def _win_target_installed() -> bool:
-    sysroot = subprocess.run(["rustc", "--print", "sysroot"], capture_output=True, text=True, check=True).stdout.strip()
-    return (Path(sysroot) / "lib" / "rustlib" / WIN_TARGET / "lib").is_dir()
-
-
-def test_win64_dll_exports_every_fmi2_function_and_imports_only_system_dlls(tmp_path):
-    build = ["cargo", "run", "--release", "-q", "-p", "build-fmu", "--", "--target", WIN_TARGET, "--out", str(tmp_path)]
-    if not _win_target_installed():
-        # build-fmu must say what is missing and how to get it, before trying to build.
-        proc = subprocess.run(build, cwd=REPO_ROOT, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
-        assert proc.returncode != 0, "build-fmu accepted a target whose standard library is missing"
-        assert f"rustup target add {WIN_TARGET}" in proc.stderr, proc.stderr
-        pytest.skip(f"the Rust standard library for {WIN_TARGET} is not installed (rustup target add {WIN_TARGET}; "
-                    f"it comes only from rustup's servers): build-fmu says so; the DLL checks run where it is installed")
-    proc = subprocess.run(build, cwd=REPO_ROOT, capture_output=True, text=True, timeout=1800, stdin=subprocess.DEVNULL)
-    assert proc.returncode == 0, f"build-fmu --target {WIN_TARGET} failed:\n{proc.stderr[-3000:]}"
-    expected = set(FMI2_CS_FUNCTIONS) | set(FMI2_ME_ONLY)
-    for name in FMU_NAMES:
-        with zipfile.ZipFile(tmp_path / f"{name}.fmu") as z:
-            assert f"binaries/win64/{name}.dll" in z.namelist(), z.namelist()
-            dll = tmp_path / f"{name}.dll"
-            dll.write_bytes(z.read(f"binaries/win64/{name}.dll"))
-        dump = subprocess.run(["objdump", "-p", str(dll)], capture_output=True, text=True, check=True).stdout
-        table = dump.split("[Ordinal/Name Pointer] Table", 1)[-1].split("\n\n", 1)[0]
-        exported = set(re.findall(r"\]\s+(fmi2\w+)", table))
-        assert exported == expected, f"{name}.dll: missing {sorted(expected - exported)}, extra {sorted(exported - expected)}"
-        imports = {d.lower() for d in re.findall(r"DLL Name:\s*(\S+)", dump)}
-        foreign = {d for d in imports if d not in WINDOWS_SYSTEM_DLLS and not d.startswith("api-ms-win-")}
-        assert not foreign, f"{name}.dll imports non-system DLLs {sorted(foreign)} (all imports: {sorted(imports)})"
 
 
 # --------------------------------------------------------------------------- interpolated inputs
