@@ -16,7 +16,10 @@ from pathlib import Path
 import numpy as np
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_FMU_DIR = REPO_ROOT / "target" / "fmu"
+# Where build-fmu wrote the FMUs: GIMBAL_FMU_DIR if set (tests/run sets it from `cargo metadata`),
+# else <CARGO_TARGET_DIR or target>/fmu, as build-fmu's default.
+DEFAULT_FMU_DIR = Path(os.environ.get("GIMBAL_FMU_DIR")
+                       or Path(os.environ.get("CARGO_TARGET_DIR") or REPO_ROOT / "target") / "fmu")
 DEFAULT_OUT = REPO_ROOT / "target" / "examples"
 
 # The paper's Sec. IV scenario (interface.md, GimbalClosedLoop documentation).
@@ -49,7 +52,7 @@ def arg_parser(description: str) -> argparse.ArgumentParser:
                    help=f"folder for figures and tables (default: {DEFAULT_OUT.relative_to(REPO_ROOT)}/)")
     p.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
                    help="folder with GimbalPlant.fmu, GimbalController.fmu, GimbalClosedLoop.fmu "
-                        f"(default: {DEFAULT_FMU_DIR.relative_to(REPO_ROOT)}/)")
+                        f"(default: {DEFAULT_FMU_DIR}/)")
     return p
 
 
