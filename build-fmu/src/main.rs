@@ -76,9 +76,11 @@ fn parse_args(args: impl IntoIterator<Item = OsString>) -> Result<Option<Args>, 
             "--out" => parsed.out = Some(PathBuf::from(value("--out")?)),
             "--variant" => parsed.variant = Some(value("--variant")?),
             "--platforms" => parsed.platforms = parse_platforms(&value("--platforms")?)?,
-            "--target" => return Err(format!(
+            "--target" => {
+                return Err(format!(
                 "--target is replaced by --platforms (e.g. --platforms linux64,win64)\n\n{USAGE}"
-            )),
+            ))
+            }
             "--glibc" => {
                 let v = value("--glibc")?;
                 let valid = v.split('.').count() == 2
@@ -580,6 +582,11 @@ mod tests {
         let expected =
             env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
         assert_eq!(dir, expected);
+        // A shared target directory, as people who set CARGO_TARGET_DIR have.
+        let shared = env::temp_dir().join("gimbal-shared-target");
+        let mut metadata = toolchain::metadata_command(root);
+        metadata.env("CARGO_TARGET_DIR", &shared);
+        assert_eq!(toolchain::target_dir_of(metadata), Ok(shared));
     }
 
     #[test]

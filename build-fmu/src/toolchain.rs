@@ -181,18 +181,27 @@ fn debian_rust() -> Result<String, String> {
 /// The target directory cargo uses for the workspace at `root` (`cargo metadata`), so that
 /// `CARGO_TARGET_DIR` and `build.target-dir` in a cargo config are honoured.
 pub fn target_dir(root: &Path) -> Result<PathBuf, String> {
-    let cargo = env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let out = Command::new(&cargo)
-        .current_dir(root)
-        .args([
-            "metadata",
-            "--format-version",
-            "1",
-            "--no-deps",
-            "--offline",
-        ])
+    target_dir_of(metadata_command(root))
+}
+
+/// `cargo metadata` for the workspace at `root`.
+pub fn metadata_command(root: &Path) -> Command {
+    let mut command = Command::new(env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
+    command.current_dir(root).args([
+        "metadata",
+        "--format-version",
+        "1",
+        "--no-deps",
+        "--offline",
+    ]);
+    command
+}
+
+/// The `target_directory` that a `cargo metadata` command prints.
+pub fn target_dir_of(mut metadata: Command) -> Result<PathBuf, String> {
+    let out = metadata
         .output()
-        .map_err(|e| format!("cannot run '{} metadata': {e}", cargo.to_string_lossy()))?;
+        .map_err(|e| format!("cannot run 'cargo metadata': {e}"))?;
     if !out.status.success() {
         return Err(format!(
             "'cargo metadata' failed: {}",
