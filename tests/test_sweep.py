@@ -180,6 +180,25 @@ def test_paper_chirp_attenuation_matches_the_model_crate(closed_loop_fmu, tmp_pa
     report("sweep paper chirp: attenuation " + ", ".join(f"{x:.2f}" for x in got) + " dB (model crate 37.1, 58.7, 20.4)")
 
 
+def test_unbalance_error_sets_the_attenuation(closed_loop_fmu, tmp_path):
+    """Analytic: the unbalance torque is proportional to m_E (eq 6) and the feedforward cancels
+    the torque of the m_E = 3 kg its A, B were computed for (eq 17, the FMU's defaults), so a
+    fraction |m_E - 3| / m_E of the disturbance is left; the rate loop being linear around the
+    constant 0.2 rad/s (friction sliding), the attenuation is -20 log10(|m_E - 3| / m_E) where the
+    feedforward itself is exact: a slow (0.5 Hz) vibration with the eq 20 feedforward (ff_mode 2)."""
+    study = write_study(tmp_path, HEAD.replace('kind = "chirp"', 'kind = "sine"\nfrequency = 0.5')
+                        .replace("duration = 2.0\n", "").replace("stop_time = 2.0", "stop_time = 4.0")
+                        .replace("settle = 0.5", "settle = 1.0")
+                        + "[grid]\nff_mode = [2]\nm_E = [2.4, 2.7, 3.3, 3.6]\n")
+    s = sweep(closed_loop_fmu, study, tmp_path / "out", "--workers", "2", "--threads", "--no-figures")
+    rows = [r for r in rows_of(s) if r["role"] == "study"]
+    got = [r["attenuation_db"] for r in rows]
+    want = [-20 * math.log10(abs(m - 3.0) / m) for m in (2.4, 2.7, 3.3, 3.6)]
+    assert got == pytest.approx(want, abs=0.1)
+    report("sweep unbalance error: attenuation " + ", ".join(f"{g:.2f}" for g in got) + " dB, analytic "
+           + ", ".join(f"{w:.2f}" for w in want))
+
+
 def test_invalid_parameters_are_recorded_as_failed_and_the_study_goes_on(closed_loop_fmu, md, tmp_path):
     study = write_study(tmp_path, HEAD + """
 [grid]

@@ -90,9 +90,9 @@ def main(argv=None) -> dict:
         results.write(path, results.table_rows(study, sims, done), {**meta, "complete": complete})
 
     t0 = time.perf_counter()
-    workers = 0
+    timing = {"workers": 0, "cluster_start_s": 0.0, "compute_s": 0.0}
     if todo:
-        workers = _run(args, study, fmu_bytes, todo, done, write)
+        timing = _run(args, study, fmu_bytes, todo, done, write)
     wall = time.perf_counter() - t0
     write(complete=True)
     rows = results.table_rows(study, sims, done)
@@ -107,9 +107,9 @@ def main(argv=None) -> dict:
     failed = [r for r in rows if r["status"] != "ok"]
     summary = {"study": study.name, "results": str(path), "figures": [str(p) for p in figs],
                "runs": n_study, "references": len(sims) - n_study, "executed": len(todo),
-               "skipped": len(sims) - len(todo), "failed": len(failed), "wall_s": wall, "workers": workers,
+               "skipped": len(sims) - len(todo), "failed": len(failed), "wall_s": wall, **timing,
                "runs_per_s": len(todo) / wall if todo and wall > 0 else math.nan}
-    print(f"{len(todo)} simulations in {wall:.1f} s on {workers} workers"
+    print(f"{len(todo)} simulations in {wall:.1f} s on {timing['workers']} workers"
           + (f" ({summary['runs_per_s']:.1f} per second)" if todo else "") + f"; {len(failed)} failed; "
           f"results: {path}")
     for r in failed[:5]:
@@ -117,8 +117,10 @@ def main(argv=None) -> dict:
     return summary
 
 
-def _run(args, study, fmu_bytes: bytes, todo: list, done: dict, write) -> int:
-    """Run the missing simulations on the cluster; returns the number of workers used."""
+def _run(args, study, fmu_bytes: bytes, todo: list, done: dict, write) -> dict:
+    """Run the missing simulations on the cluster; returns the number of workers and the time
+    to start the cluster and ship the FMU (cluster_start_s) and to run (compute_s)."""
+    t0 = time.perf_counter()
     client, cluster = cl.connect(args.scheduler, args.workers, args.threads)
     plugin = cl.FmuOnWorkers(cl.plugin_name(fmu_bytes), fmu_bytes, study.scenario)
     try:
@@ -141,11 +143,12 @@ def _run(args, study, fmu_bytes: bytes, todo: list, done: dict, write) -> int:
                 write(complete=False)
                 last[0] = time.monotonic()
 
+        t1 = time.perf_counter()
         try:
             cl.run_all(client, plugin, batches, on_rows, progress=not args.no_progress, total=len(todo))
         finally:  # also on Ctrl-C: keep what finished
             write(complete=False)
-        return n_workers
+        return {"workers": n_workers, "cluster_start_s": t1 - t0, "compute_s": time.perf_counter() - t1}
     finally:
         try:
             client.unregister_worker_plugin(plugin.name)
