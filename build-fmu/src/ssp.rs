@@ -100,34 +100,44 @@ pub fn wiring(components: &[Component]) -> (Vec<Connection>, Vec<(&'static str, 
 pub const NS_OMS: &str =
     "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd";
 
+/// An element's name and attributes.
+type Tag<'a> = (&'a str, &'a [(&'a str, &'a str)]);
+
+/// `<outer[0]><outer[1]>...<leaf/>...</outer[1]></outer[0]>`: each element holds only the next.
+fn nested(w: &mut Writer<Vec<u8>>, outer: &[Tag], leaf: Tag) -> io::Result<()> {
+    match outer.split_first() {
+        None => {
+            w.create_element(leaf.0)
+                .with_attributes(leaf.1.iter().copied())
+                .write_empty()?;
+        }
+        Some(((name, attrs), rest)) => {
+            w.create_element(*name)
+                .with_attributes(attrs.iter().copied())
+                .write_inner_content(|w| nested(w, rest, leaf))?;
+        }
+    }
+    Ok(())
+}
+
 /// OMSimulator's vendor annotation of a system (the last child of `ssd:System`): a
 /// fixed-step master ("oms-ma") at `step_size`. OMSimulator reads the system's type only from
 /// here; without it, importing the SSP fails with `[NewSystem] internal error`.
 fn omsimulator_annotation(w: &mut Writer<Vec<u8>>, step_size: f64) -> io::Result<()> {
-    w.create_element("ssd:Annotations")
-        .write_inner_content(|w| {
-            w.create_element("ssc:Annotation")
-                .with_attribute(("type", "org.openmodelica"))
-                .write_inner_content(|w| {
-                    w.create_element("oms:Annotations")
-                        .write_inner_content(|w| {
-                            w.create_element("oms:SimulationInformation")
-                                .write_inner_content(|w| {
-                                    w.create_element("oms:FixedStepMaster")
-                                        .with_attributes([
-                                            ("description", "oms-ma"),
-                                            ("stepSize", fmt_real(step_size).as_str()),
-                                        ])
-                                        .write_empty()?;
-                                    Ok(())
-                                })?;
-                            Ok(())
-                        })?;
-                    Ok(())
-                })?;
-            Ok(())
-        })?;
-    Ok(())
+    let step = fmt_real(step_size);
+    nested(
+        w,
+        &[
+            ("ssd:Annotations", &[]),
+            ("ssc:Annotation", &[("type", "org.openmodelica")]),
+            ("oms:Annotations", &[]),
+            ("oms:SimulationInformation", &[]),
+        ],
+        (
+            "oms:FixedStepMaster",
+            &[("description", "oms-ma"), ("stepSize", &step)],
+        ),
+    )
 }
 
 fn writer() -> Writer<Vec<u8>> {
@@ -207,17 +217,17 @@ pub fn system_structure(components: &[Component]) -> String {
                                         },
                                     )?;
                                     let file = c.parameter_file();
-                                    w.create_element("ssd:ParameterBindings")
-                                        .write_inner_content(|w| {
-                                            w.create_element("ssd:ParameterBinding")
-                                                .with_attributes([
-                                                    ("type", "application/x-ssp-parameter-set"),
-                                                    ("source", file.as_str()),
-                                                ])
-                                                .write_empty()?;
-                                            Ok(())
-                                        })?;
-                                    Ok(())
+                                    nested(
+                                        w,
+                                        &[("ssd:ParameterBindings", &[])],
+                                        (
+                                            "ssd:ParameterBinding",
+                                            &[
+                                                ("type", "application/x-ssp-parameter-set"),
+                                                ("source", &file),
+                                            ],
+                                        ),
+                                    )
                                 })?;
                         }
                         Ok(())
