@@ -19,7 +19,7 @@ pub trait CarrierInputs {
 }
 
 /// The plant's share of a variant's data.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlantPart {
     pub params: PlantParams,
     /// The `rtol` parameter, `None` until the importer sets it.
@@ -27,17 +27,6 @@ pub struct PlantPart {
     /// The tolerance given to fmi2SetupExperiment, if any.
     pub setup_tolerance: Option<f64>,
     pub outputs: PlantOutputs,
-}
-
-impl Default for PlantPart {
-    fn default() -> Self {
-        Self {
-            params: PlantParams::default(),
-            rtol: None,
-            setup_tolerance: None,
-            outputs: PlantOutputs::default(),
-        }
-    }
 }
 
 impl PlantPart {
