@@ -1,5 +1,6 @@
-//! The C ABI: the types of `fmi2TypesPlatform.h`/`fmi2FunctionTypes.h` and the 44 exported
-//! FMI 2.0 functions: the 34 of Co-Simulation and the 10 that only Model Exchange has. One
+//! The FMI 2.0 ABI over the instance: the 44 exported FMI 2.0 functions, the 34 of
+//! Co-Simulation and the 10 that only Model Exchange has (`fmi2Instantiate` is generated in
+//! the crate root by [`export_variants`], which hands the layer its variants). One
 //! library serves every variant, so it exports the union; a Co-Simulation-only variant refuses
 //! fmuType fmi2ModelExchange at instantiation, and its instances refuse the ME functions.
 //!
@@ -9,70 +10,16 @@
 #![allow(non_snake_case)]
 
 use std::any::Any;
-use std::ffi::{c_char, c_int, c_uint, c_void, CStr};
+use std::ffi::{c_char, c_void, CStr};
 use std::panic::{self, AssertUnwindSafe};
 use std::ptr;
 
-use crate::instance::{Component, Func, Kind};
+pub use crate::abi::*;
+use crate::component::Component;
 use crate::logging::{Category, Logger};
-use crate::registry;
-
-/// `fmi2Component`: a `Box<Box<dyn Component>>` from [`fmi2Instantiate`].
-pub type Fmi2Component = *mut c_void;
-/// `fmi2ComponentEnvironment`: the importer's, never dereferenced.
-pub type Fmi2ComponentEnvironment = *mut c_void;
-/// `fmi2FMUstate`: a `Box<Box<dyn Any>>` holding an instance's dynamic state.
-pub type Fmi2FMUstate = *mut c_void;
-pub type Fmi2ValueReference = c_uint;
-pub type Fmi2Real = f64;
-pub type Fmi2Integer = c_int;
-pub type Fmi2Boolean = c_int;
-pub type Fmi2String = *const c_char;
-pub type Fmi2Byte = c_char;
-/// `fmi2Type` (received as an int: an out-of-range enum from C must not be UB).
-pub type Fmi2Type = c_int;
-/// `fmi2StatusKind` (received as an int).
-pub type Fmi2StatusKind = c_int;
-
-pub const FMI2_MODEL_EXCHANGE: Fmi2Type = 0;
-pub const FMI2_CO_SIMULATION: Fmi2Type = 1;
-pub const STATUS_KIND_DO_STEP: Fmi2StatusKind = 0;
-pub const STATUS_KIND_PENDING: Fmi2StatusKind = 1;
-pub const STATUS_KIND_LAST_SUCCESSFUL_TIME: Fmi2StatusKind = 2;
-pub const STATUS_KIND_TERMINATED: Fmi2StatusKind = 3;
-
-/// `fmi2Status` (all of it: `Pending` is never returned, fmi2DoStep is synchronous).
-#[allow(dead_code)]
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Fmi2Status {
-    OK = 0,
-    Warning = 1,
-    Discard = 2,
-    Error = 3,
-    Fatal = 4,
-    Pending = 5,
-}
-
-/// `fmi2CallbackLogger`: printf-like, hence variadic.
-pub type LoggerFn = unsafe extern "C" fn(
-    Fmi2ComponentEnvironment,
-    Fmi2String,
-    Fmi2Status,
-    Fmi2String,
-    Fmi2String,
-    ...
-);
-
-/// `fmi2CallbackFunctions`.
-#[repr(C)]
-pub struct Fmi2CallbackFunctions {
-    pub logger: Option<LoggerFn>,
-    pub allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
-    pub free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
-    pub step_finished: Option<unsafe extern "C" fn(Fmi2ComponentEnvironment, Fmi2Status)>,
-    pub component_environment: Fmi2ComponentEnvironment,
-}
+use crate::registry::VariantEntry;
+use crate::snapshot::OwnerOf;
+use crate::state_table::{Func, Kind};
 
 type StateBox = Box<dyn Any>;
 
@@ -154,8 +101,66 @@ pub extern "C" fn fmi2GetVersion() -> *const c_char {
     c"2.0".as_ptr()
 }
 
-#[no_mangle]
-pub extern "C" fn fmi2Instantiate(
+/// Exports `fmi2Instantiate` for a list of variants, from the crate root: the layer itself
+/// names no variant. `exported` is the public `VARIANTS` list (what `build-fmu` packages);
+/// `test_only` variants are instantiable in the crate's unit tests as well.
+macro_rules! export_variants {
+    (exported: [$($v:ty),* $(,)?] test_only: [$($t:ty),* $(,)?]) => {
+        /// Every variant this library exports, each found by its GUID at `fmi2Instantiate`.
+        pub const VARIANTS: &[$crate::registry::VariantEntry] = &[$($crate::registry::entry::<$v>()),*];
+
+        /// What `fmi2Instantiate` accepts.
+        #[cfg(not(test))]
+        const INSTANTIABLE: &[$crate::registry::VariantEntry] = VARIANTS;
+        /// What `fmi2Instantiate` accepts: in unit tests the test variants too.
+        #[cfg(test)]
+        const INSTANTIABLE: &[$crate::registry::VariantEntry] =
+            &[$($crate::registry::entry::<$v>(),)* $($crate::registry::entry::<$t>(),)*];
+
+        fn owner_of(guid: &str) -> Option<&'static str> {
+            $crate::registry::owner_of(INSTANTIABLE, guid)
+        }
+
+        /// `fmi2Instantiate` over [`VARIANTS`]. Like every exported function it takes what
+        /// FMI 2.0 allows an importer to pass and checks each pointer before use.
+        #[no_mangle]
+        #[allow(clippy::not_unsafe_ptr_arg_deref)]
+        pub extern "C" fn fmi2Instantiate(
+            instance_name: $crate::fmi2::Fmi2String,
+            fmu_type: $crate::fmi2::Fmi2Type,
+            fmu_guid: $crate::fmi2::Fmi2String,
+            fmu_resource_location: $crate::fmi2::Fmi2String,
+            functions: *const $crate::fmi2::Fmi2CallbackFunctions,
+            visible: $crate::fmi2::Fmi2Boolean,
+            logging_on: $crate::fmi2::Fmi2Boolean,
+        ) -> $crate::fmi2::Fmi2Component {
+            // SAFETY: the importer's arguments, as fmi2Instantiate received them.
+            unsafe { $crate::fmi2::instantiate(
+                INSTANTIABLE,
+                owner_of,
+                instance_name,
+                fmu_type,
+                fmu_guid,
+                fmu_resource_location,
+                functions,
+                visible,
+                logging_on,
+            ) }
+        }
+    };
+}
+pub(crate) use export_variants;
+
+/// The body of `fmi2Instantiate` (see [`export_variants`]): the instance of the variant in
+/// `variants` whose GUID is `fmu_guid`.
+///
+/// # Safety
+/// The pointers are what FMI 2.0 allows an importer to pass to `fmi2Instantiate`: NULL, or
+/// NUL-terminated strings and a callbacks struct valid during the call.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn instantiate(
+    variants: &'static [VariantEntry],
+    owner_of: OwnerOf,
     instance_name: Fmi2String,
     fmu_type: Fmi2Type,
     fmu_guid: Fmi2String,
@@ -180,8 +185,8 @@ pub extern "C" fn fmi2Instantiate(
             return refuse(format!("fmuType {fmu_type} requested; FMI 2.0 knows fmi2ModelExchange (0) and fmi2CoSimulation (1)"));
         }
         let guid = guid.map(|g| g.to_string_lossy().into_owned()).unwrap_or_default();
-        let Some(entry) = registry::find(&guid) else {
-            let known: Vec<String> = registry::all().map(|e| format!("{} {}", e.model_identifier, (e.guid)())).collect();
+        let Some(entry) = crate::registry::find(variants, &guid) else {
+            let known: Vec<String> = variants.iter().map(|e| format!("{} {}", e.model_identifier, (e.guid)())).collect();
             return refuse(format!(
                 "unknown GUID '{guid}'; this binary implements: {}. Use the modelDescription.xml shipped with this binary",
                 if known.is_empty() { "nothing".to_owned() } else { known.join(", ") }
@@ -199,7 +204,7 @@ pub extern "C" fn fmi2Instantiate(
             Kind::CoSimulation
         };
         let name = name.as_deref().unwrap_or(entry.model_identifier);
-        let comp = (entry.instantiate)(log(name), kind);
+        let comp = (entry.instantiate)(log(name), kind, owner_of);
         comp.logger().log(Category::Events, || {
             format!("fmi2Instantiate: {} instance '{name}', resources {resources:?}", entry.model_identifier)
         });

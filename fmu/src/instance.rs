@@ -7,238 +7,17 @@ use std::ffi::CStr;
 
 use serde::{Deserialize, Serialize};
 
-use crate::fmi2::{
+use crate::abi::{
     Fmi2Status, STATUS_KIND_DO_STEP, STATUS_KIND_LAST_SUCCESSFUL_TIME, STATUS_KIND_PENDING,
     STATUS_KIND_TERMINATED,
 };
+use crate::component::Component;
+use crate::info::{self, Info};
 use crate::logging::{Category, Logger};
-use crate::registry::{self, Info};
+use crate::snapshot::{self, OwnerOf};
+use crate::state_table::{Func, Kind, State};
+use crate::text::{fmt_real, range_text, type_name};
 use crate::variant::{Accessor, Causality, StepError, Variability, Variable, Variant};
-use crate::xml::fmt_real;
-
-/// The states of the FMI 2.0 Co-Simulation (spec section 4.2.4) and Model Exchange (3.2.3)
-/// state machines this layer can reach. `fmi2DoStep` completes before it returns, so stepInProgress and stepCanceled never
-/// occur; no instance can corrupt another, so a failure never warrants fmiFatal's "all
-/// instances are lost".
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum State {
-    Instantiated,
-    InitializationMode,
-    StepComplete,
-    StepFailed,
-    /// Model Exchange only.
-    EventMode,
-    /// Model Exchange only.
-    ContinuousTimeMode,
-    Terminated,
-    Error,
-}
-
-/// Declares [`Func`] and, for the tests, the lists of its Co-Simulation and Model Exchange
-/// functions from one list of names.
-macro_rules! functions {
-    (co_simulation: [$($c:ident,)*] model_exchange_only: [$($m:ident,)*]) => {
-        /// The FMI functions that act on an instance, for the state table and messages.
-        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-        pub enum Func {
-            $($c,)*
-            $($m,)*
-        }
-
-        impl Func {
-            /// Every function of a Co-Simulation FMU.
-            #[cfg(test)]
-            pub const ALL: &'static [Func] = &[$(Func::$c),*];
-            /// The ten functions only Model Exchange has.
-            #[cfg(test)]
-            pub const MODEL_EXCHANGE: &'static [Func] = &[$(Func::$m),*];
-        }
-    };
-}
-
-functions! {
-    co_simulation: [
-        SetDebugLogging,
-        SetupExperiment,
-        EnterInitializationMode,
-        ExitInitializationMode,
-        Terminate,
-        Reset,
-        GetReal,
-        GetInteger,
-        GetBoolean,
-        GetString,
-        SetReal,
-        SetInteger,
-        SetBoolean,
-        SetString,
-        GetFMUstate,
-        SetFMUstate,
-        FreeFMUstate,
-        SerializedFMUstateSize,
-        SerializeFMUstate,
-        DeSerializeFMUstate,
-        GetDirectionalDerivative,
-        SetRealInputDerivatives,
-        GetRealOutputDerivatives,
-        DoStep,
-        CancelStep,
-        GetStatus,
-        GetRealStatus,
-        GetIntegerStatus,
-        GetBooleanStatus,
-        GetStringStatus,
-    ]
-    model_exchange_only: [
-        EnterEventMode,
-        NewDiscreteStates,
-        EnterContinuousTimeMode,
-        CompletedIntegratorStep,
-        SetTime,
-        SetContinuousStates,
-        GetDerivatives,
-        GetEventIndicators,
-        GetContinuousStates,
-        GetNominalsOfContinuousStates,
-    ]
-}
-
-impl Func {
-    /// The C name, e.g. `"fmi2DoStep"`.
-    pub fn name(self) -> String {
-        format!("fmi2{self:?}")
-    }
-
-    /// THE state table: the states in which the function may be called (FMI 2.0.4, 4.2.4).
-    pub fn allowed_in(self) -> &'static [State] {
-        use Func::*;
-        use State::*;
-        const EVERY: &[State] = &[
-            Instantiated,
-            InitializationMode,
-            StepComplete,
-            StepFailed,
-            Terminated,
-            Error,
-        ];
-        const READ: &[State] = &[
-            InitializationMode,
-            StepComplete,
-            StepFailed,
-            Terminated,
-            Error,
-        ];
-        const WRITE: &[State] = &[Instantiated, InitializationMode, StepComplete];
-        match self {
-            SetDebugLogging
-            | Reset
-            | GetFMUstate
-            | SetFMUstate
-            | FreeFMUstate
-            | SerializedFMUstateSize
-            | SerializeFMUstate
-            | DeSerializeFMUstate => EVERY,
-            SetupExperiment | EnterInitializationMode => &[Instantiated],
-            ExitInitializationMode => &[InitializationMode],
-            Terminate => &[StepComplete, StepFailed],
-            GetReal | GetInteger | GetBoolean | GetString | GetDirectionalDerivative => READ,
-            SetReal | SetInteger | SetBoolean | SetString | SetRealInputDerivatives => WRITE,
-            GetRealOutputDerivatives => &[StepComplete, StepFailed, Terminated, Error],
-            DoStep => &[StepComplete],
-            CancelStep => &[],
-            GetStatus | GetRealStatus | GetIntegerStatus | GetBooleanStatus | GetStringStatus => {
-                &[StepComplete, StepFailed, Terminated]
-            }
-            EnterEventMode
-            | NewDiscreteStates
-            | EnterContinuousTimeMode
-            | CompletedIntegratorStep
-            | SetTime
-            | SetContinuousStates
-            | GetDerivatives
-            | GetEventIndicators
-            | GetContinuousStates
-            | GetNominalsOfContinuousStates => &[],
-        }
-    }
-
-    /// THE Model Exchange state table (FMI 2.0.4, 3.2.3). There are no events: Event Mode is
-    /// passed through after initialization and whenever the importer asks for it.
-    pub fn allowed_in_model_exchange(self) -> &'static [State] {
-        use Func::*;
-        use State::*;
-        const EVERY: &[State] = &[
-            Instantiated,
-            InitializationMode,
-            EventMode,
-            ContinuousTimeMode,
-            Terminated,
-            Error,
-        ];
-        const READ: &[State] = &[
-            InitializationMode,
-            EventMode,
-            ContinuousTimeMode,
-            Terminated,
-            Error,
-        ];
-        const WRITE: &[State] = &[
-            Instantiated,
-            InitializationMode,
-            EventMode,
-            ContinuousTimeMode,
-        ];
-        match self {
-            SetDebugLogging
-            | Reset
-            | GetFMUstate
-            | SetFMUstate
-            | FreeFMUstate
-            | SerializedFMUstateSize
-            | SerializeFMUstate
-            | DeSerializeFMUstate => EVERY,
-            SetupExperiment | EnterInitializationMode => &[Instantiated],
-            ExitInitializationMode => &[InitializationMode],
-            Terminate => &[EventMode, ContinuousTimeMode],
-            GetReal
-            | GetInteger
-            | GetBoolean
-            | GetString
-            | GetDirectionalDerivative
-            | GetDerivatives
-            | GetEventIndicators
-            | GetContinuousStates => READ,
-            GetNominalsOfContinuousStates => &[
-                Instantiated,
-                EventMode,
-                ContinuousTimeMode,
-                Terminated,
-                Error,
-            ],
-            SetReal | SetInteger | SetBoolean | SetString => WRITE,
-            EnterEventMode => &[EventMode, ContinuousTimeMode],
-            NewDiscreteStates | EnterContinuousTimeMode => &[EventMode],
-            SetTime => &[EventMode, ContinuousTimeMode],
-            CompletedIntegratorStep | SetContinuousStates => &[ContinuousTimeMode],
-            SetRealInputDerivatives
-            | GetRealOutputDerivatives
-            | DoStep
-            | CancelStep
-            | GetStatus
-            | GetRealStatus
-            | GetIntegerStatus
-            | GetBooleanStatus
-            | GetStringStatus => &[],
-        }
-    }
-}
-
-/// Which interface an instance was instantiated for (`fmuType` of fmi2Instantiate).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Kind {
-    CoSimulation,
-    ModelExchange,
-}
 
 /// Tolerance for comparing communication points: 1 ns, or 1e-10 relative beyond 10 s.
 /// Covers `t0 + n*h` versus `t += h` and nanosecond round trips; a real gap is far larger.
@@ -366,95 +145,22 @@ fn type_mismatch<V>(vr: u32, var: &Variable<V>, want: &str) -> String {
     )
 }
 
-/// The type name of a variable's accessor.
-pub fn type_name<V>(a: &Accessor<V>) -> &'static str {
-    match a {
-        Accessor::Real { .. } => "Real",
-        Accessor::Integer { .. } => "Integer",
-        Accessor::Boolean { .. } => "Boolean",
-    }
-}
-
-/// `[min, max]` for messages, with open ends as `-inf`/`inf`.
-pub fn range_text(min: Option<f64>, max: Option<f64>) -> String {
-    let end = |x: Option<f64>, open: &str| x.map_or_else(|| open.to_owned(), fmt_real);
-    format!("[{}, {}]", end(min, "-inf"), end(max, "inf"))
-}
-
-/// The object-safe face of `Instance<V>` that the exported functions call.
-pub trait Component {
-    fn logger(&self) -> &Logger;
-    /// Log `message` as the error of `func` and return fmi2Error.
-    fn fail(&self, func: Func, message: &str) -> Fmi2Status;
-    /// A panic escaped the variant during `func`: log it, go to Error.
-    fn panicked(&mut self, func: Func, message: &str) -> Fmi2Status;
-    fn unsupported(&self, func: Func, why: &str) -> Fmi2Status;
-    fn set_debug_logging(&mut self, on: bool, categories: &[&CStr]) -> Fmi2Status;
-    fn setup_experiment(
-        &mut self,
-        tolerance: Option<f64>,
-        start: f64,
-        stop: Option<f64>,
-    ) -> Fmi2Status;
-    fn enter_initialization_mode(&mut self) -> Fmi2Status;
-    fn exit_initialization_mode(&mut self) -> Fmi2Status;
-    fn terminate(&mut self) -> Fmi2Status;
-    fn reset(&mut self) -> Fmi2Status;
-    fn free_instance(&self);
-    fn get_real(&mut self, vr: &[u32], value: &mut [f64]) -> Fmi2Status;
-    fn get_integer(&mut self, vr: &[u32], value: &mut [i32]) -> Fmi2Status;
-    fn get_boolean(&mut self, vr: &[u32], value: &mut [i32]) -> Fmi2Status;
-    fn set_real(&mut self, vr: &[u32], value: &[f64]) -> Fmi2Status;
-    fn set_integer(&mut self, vr: &[u32], value: &[i32]) -> Fmi2Status;
-    fn set_boolean(&mut self, vr: &[u32], value: &[i32]) -> Fmi2Status;
-    /// `fmi2GetString`/`fmi2SetString`: there are no String variables.
-    fn string_access(&mut self, func: Func, vr: &[u32]) -> Fmi2Status;
-    fn do_step(&mut self, t: f64, h: f64) -> Fmi2Status;
-    fn real_status(&mut self, kind: i32) -> Result<f64, Fmi2Status>;
-    fn boolean_status(&mut self, kind: i32) -> Result<bool, Fmi2Status>;
-    /// `fmi2GetStatus`, `fmi2GetIntegerStatus`, `fmi2GetStringStatus`: nothing to report.
-    fn no_status(&mut self, func: Func, kind: i32) -> Fmi2Status;
-    fn get_state(&mut self) -> Result<Box<dyn Any>, Fmi2Status>;
-    fn set_state(&mut self, state: &dyn Any) -> Fmi2Status;
-    fn free_state(&mut self) -> Fmi2Status;
-    fn serialize_state(&mut self, func: Func, state: &dyn Any) -> Result<Vec<u8>, Fmi2Status>;
-    fn deserialize_state(&mut self, bytes: &[u8]) -> Result<Box<dyn Any>, Fmi2Status>;
-    /// `fmi2EnterEventMode`, `fmi2EnterContinuousTimeMode`, `fmi2NewDiscreteStates` and
-    /// `fmi2CompletedIntegratorStep`: mode changes of Model Exchange (there are no events).
-    fn model_exchange_mode(&mut self, func: Func) -> Fmi2Status;
-    fn set_time(&mut self, t: f64) -> Fmi2Status;
-    fn set_continuous_states(&mut self, x: &[f64]) -> Fmi2Status;
-    /// `fmi2GetDerivatives`, `fmi2GetContinuousStates`, `fmi2GetNominalsOfContinuousStates`,
-    /// `fmi2GetEventIndicators`: a vector of the given length.
-    fn get_vector(&mut self, func: Func, out: &mut [f64]) -> Fmi2Status;
-    fn get_directional_derivative(
-        &mut self,
-        unknowns: &[u32],
-        knowns: &[u32],
-        dv_known: &[f64],
-        dv_unknown: &mut [f64],
-    ) -> Fmi2Status;
-    fn set_real_input_derivatives(
-        &mut self,
-        vr: &[u32],
-        order: &[i32],
-        value: &[f64],
-    ) -> Fmi2Status;
-}
-
 /// One FMU instance of variant `V`.
 pub struct Instance<V: Variant> {
     info: &'static Info<V>,
     log: Logger,
+    /// Names the FMU a foreign serialized state belongs to, for the refusal message.
+    owner_of: OwnerOf,
     /// What fmi2GetFMUstate captures, with the interface the instance was instantiated for.
     d: Dynamic<V>,
 }
 
 impl<V: Variant> Instance<V> {
-    pub fn new(log: Logger, kind: Kind) -> Self {
+    pub fn new(log: Logger, kind: Kind, owner_of: OwnerOf) -> Self {
         Instance {
-            info: registry::info::<V>(),
+            info: info::of::<V>(),
             log,
+            owner_of,
             d: Dynamic::fresh(kind),
         }
     }
@@ -972,13 +678,13 @@ impl<V: Variant> Component for Instance<V> {
                 ),
             )
         })?;
-        crate::state::encode(&self.info.guid, state).map_err(|message| self.fail(func, &message))
+        snapshot::encode(&self.info.guid, state).map_err(|message| self.fail(func, &message))
     }
 
     fn deserialize_state(&mut self, bytes: &[u8]) -> Result<Box<dyn Any>, Fmi2Status> {
         let func = Func::DeSerializeFMUstate;
         self.check_state(func)?;
-        let state: Dynamic<V> = crate::state::decode(&self.info.guid, bytes)
+        let state: Dynamic<V> = snapshot::decode(&self.info.guid, bytes, self.owner_of)
             .map_err(|message| self.fail(func, &message))?;
         Ok(Box::new(state))
     }

@@ -5,7 +5,7 @@
 
 use std::ffi::{c_void, CStr, CString};
 
-use crate::fmi2::{Fmi2Status, LoggerFn};
+use crate::abi::{Fmi2Status, LoggerFn};
 
 /// The log categories declared in `LogCategories`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -6,9 +6,6 @@ use crate::variant::{
     Accessor, Causality as C, DefaultExperiment, Initial, StepError, Variability as Va, Variable,
     Variant,
 };
-use crate::{entry, VariantEntry};
-
-pub const TEST_VARIANTS: &[VariantEntry] = &[entry::<Lag>(), entry::<Foreign>()];
 
 /// `dy/dt = (u - y) / tau`, exact per step; `y_ff = gain * u` (direct feedthrough).
 /// `u > 1e3` makes a step discard, `u < -1e3` fail, `u == 666` panic.
@@ -248,10 +245,12 @@ mod tests {
     use std::ptr;
 
     use super::*;
+    use crate::component::Component;
     use crate::fmi2::*;
-    use crate::instance::{Component, Func, Instance, Kind, State};
+    use crate::fmi2Instantiate;
+    use crate::instance::Instance;
     use crate::logging::{Logger, Records};
-    use crate::registry::info;
+    use crate::state_table::{Func, Kind, State};
 
     const U: u32 = 1;
     const Y: u32 = 2;
@@ -263,7 +262,10 @@ mod tests {
 
     fn lag() -> (Instance<Lag>, Records) {
         let (log, records) = Logger::capture("lag", true);
-        (Instance::new(log, Kind::CoSimulation), records)
+        (
+            Instance::new(log, Kind::CoSimulation, crate::owner_of),
+            records,
+        )
     }
 
     fn last_error(records: &Records) -> String {
@@ -677,7 +679,7 @@ mod tests {
         assert!(a.deserialize_state(&flipped).is_err());
 
         let log = Logger::capture("foreign", false).0;
-        let mut f = Instance::<Foreign>::new(log, Kind::CoSimulation);
+        let mut f = Instance::<Foreign>::new(log, Kind::CoSimulation, crate::owner_of);
         let foreign_state = f.get_state().unwrap();
         let foreign_blob = f
             .serialize_state(Func::SerializeFMUstate, foreign_state.as_ref())
@@ -700,7 +702,7 @@ mod tests {
     fn a_state_of_the_other_interface_is_refused() {
         let (mut cs, records) = initialized();
         let (log, _) = Logger::capture("me", false);
-        let mut me = Instance::<Lag>::new(log, Kind::ModelExchange);
+        let mut me = Instance::<Lag>::new(log, Kind::ModelExchange, crate::owner_of);
         let me_state = me.get_state().unwrap();
         let me_blob = me
             .serialize_state(Func::SerializeFMUstate, me_state.as_ref())
@@ -756,7 +758,7 @@ mod tests {
 
     #[test]
     fn c_abi_lifecycle_with_null_logger() {
-        let guid = info::<Lag>().guid.as_str();
+        let guid = crate::info::of::<Lag>().guid.as_str();
         assert!(instantiate("{nope}", FMI2_CO_SIMULATION).is_null());
         assert!(instantiate(guid, 0).is_null(), "Model Exchange is refused");
         let c = instantiate(guid, FMI2_CO_SIMULATION);
@@ -879,7 +881,7 @@ mod tests {
 
     #[test]
     fn a_panic_becomes_an_error_state_and_reset_recovers() {
-        let c = instantiate(&info::<Lag>().guid, FMI2_CO_SIMULATION);
+        let c = instantiate(&crate::info::of::<Lag>().guid, FMI2_CO_SIMULATION);
         fmi2EnterInitializationMode(c);
         fmi2ExitInitializationMode(c);
         fmi2SetReal(c, &U, 1, &666.0);
@@ -953,7 +955,7 @@ mod tests {
 
     #[test]
     fn model_description_matches_the_table() {
-        let info = info::<Lag>();
+        let info = crate::info::of::<Lag>();
         let xml = &info.model_description;
         assert!(xml.starts_with("<?xml version=\"1.0\" encoding=\"UTF-8\"?>"));
         assert!(!xml.contains("generationDateAndTime"));
@@ -1060,13 +1062,13 @@ mod tests {
 
     #[test]
     fn guid_is_stable_and_follows_the_table() {
-        let guid = info::<Lag>().guid.clone();
+        let guid = crate::info::of::<Lag>().guid.clone();
         assert_eq!(
             crate::xml::model_description_and_guid::<Lag>().0,
             guid,
             "deterministic"
         );
-        assert_ne!(guid, info::<Foreign>().guid);
+        assert_ne!(guid, crate::info::of::<Foreign>().guid);
         assert_eq!(guid.len(), 38);
         assert!(
             guid.chars()
@@ -1079,7 +1081,7 @@ mod tests {
 
     #[test]
     fn every_variant_table_is_valid() {
-        for e in crate::registry::all() {
+        for e in crate::INSTANTIABLE {
             assert_eq!((e.validate)(), Ok(()), "{}", e.model_identifier);
             parse(&(e.model_description)());
             assert!((e.variable_count)() > 0);
@@ -1214,7 +1216,7 @@ mod tests {
 
     #[test]
     fn documentation_is_a_complete_page() {
-        let html = crate::xml::documentation_html::<Lag>();
+        let html = crate::xml::documentation_html::<Lag>(&crate::info::of::<Lag>().guid);
         assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
         assert!(html.contains("<title>TestLag</title>"));
         assert!(html.contains("First-order lag &lt;test&gt; &amp; check"));
@@ -1279,7 +1281,7 @@ mod tests {
 
     #[test]
     fn the_hot_path_does_not_allocate() {
-        let c = instantiate(&info::<Lag>().guid, FMI2_CO_SIMULATION);
+        let c = instantiate(&crate::info::of::<Lag>().guid, FMI2_CO_SIMULATION);
         fmi2EnterInitializationMode(c);
         fmi2ExitInitializationMode(c);
         let before = counting::allocations();

@@ -10,21 +10,13 @@ use quick_xml::writer::ElementWriter;
 use quick_xml::Writer;
 use sha2::{Digest, Sha256};
 
-use crate::instance::{range_text, type_name};
 use crate::logging::Category;
+pub use crate::text::fmt_real;
+use crate::text::{range_text, type_name};
 use crate::units;
 use crate::variant::{Accessor, Causality, Initial, Variability, Variable, Variant};
 
 const VERSION: &str = env!("CARGO_PKG_VERSION");
-
-/// Shortest text that reads back as the same `f64`, in xs:double syntax.
-pub fn fmt_real(x: f64) -> String {
-    if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
-}
 
 /// `initial` as FMI defines it when the attribute is absent (spec 2.2.7); `None` for inputs.
 pub fn effective_initial<V>(var: &Variable<V>) -> Option<Initial> {
@@ -540,8 +532,9 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
     }
 }
 
-/// documentation/index.html: the variant's own text, its variables, its log categories.
-pub fn documentation_html<V: Variant>() -> String {
+/// documentation/index.html: the variant's own text, its variables, its log categories, and
+/// the GUID of the model description it belongs to.
+pub fn documentation_html<V: Variant>(guid: &str) -> String {
     let default = V::default();
     let id = V::MODEL_IDENTIFIER;
     let mut rows = String::new();
@@ -578,7 +571,6 @@ pub fn documentation_html<V: Variant>() -> String {
             )
         })
         .collect();
-    let guid = &crate::registry::info::<V>().guid;
     format!(
         r#"<!DOCTYPE html>
 <html lang="en">

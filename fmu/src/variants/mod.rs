@@ -12,15 +12,10 @@ pub use controller::GimbalController;
 pub use plant::GimbalPlant;
 
 use crate::variant::{DefaultExperiment, StepError};
-use crate::{entry, VariantEntry};
 use gimbal_model::integrator::SolverError;
 
-/// Every variant `fmi2Instantiate` accepts, found by GUID.
-pub const VARIANTS: &[VariantEntry] = &[
-    entry::<GimbalPlant>(),
-    entry::<GimbalController>(),
-    entry::<GimbalClosedLoop>(),
-];
+/// Every variant `fmi2Instantiate` accepts, found by GUID (declared in the crate root).
+pub use crate::VARIANTS;
 
 /// 10 s at the controller's 5 ms period, the paper's run length.
 const DEFAULT_EXPERIMENT: DefaultExperiment = DefaultExperiment {

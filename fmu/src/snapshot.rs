@@ -1,4 +1,4 @@
-//! Self-contained serialized FMU state.
+//! Self-contained serialized FMU state (a leaf: it knows no instance and no registry).
 //!
 //! Layout (integers little-endian):
 //! `MAGIC (8) | format version u16 | GUID length u16 | GUID | payload length u32 | payload |
@@ -53,7 +53,16 @@ fn take<'a>(bytes: &'a [u8], at: &mut usize, n: usize) -> Result<&'a [u8], Strin
     Ok(part)
 }
 
-pub fn decode<T: DeserializeOwned>(guid: &str, bytes: &[u8]) -> Result<T, String> {
+/// The model identifier of the FMU with GUID `guid`, if this binary knows it (for messages).
+pub type OwnerOf = fn(guid: &str) -> Option<&'static str>;
+
+/// The state in `bytes` if it is a well-formed blob of the FMU with GUID `guid`; `owner_of`
+/// names the FMU a foreign blob belongs to.
+pub fn decode<T: DeserializeOwned>(
+    guid: &str,
+    bytes: &[u8],
+    owner_of: OwnerOf,
+) -> Result<T, String> {
     let mut at = 0;
     if take(bytes, &mut at, MAGIC.len())? != MAGIC {
         return Err(
@@ -81,8 +90,7 @@ pub fn decode<T: DeserializeOwned>(guid: &str, bytes: &[u8]) -> Result<T, String
     }
     if blob_guid != guid.as_bytes() {
         let blob_guid = String::from_utf8_lossy(&blob_guid);
-        let owner = crate::registry::find(&blob_guid)
-            .map_or("an unknown FMU or another release", |e| e.model_identifier);
+        let owner = owner_of(&blob_guid).unwrap_or("an unknown FMU or another release");
         return Err(format!("the serialized FMU state belongs to GUID {blob_guid} ({owner}), not to this FMU's GUID {guid}"));
     }
     match postcard::take_from_bytes(payload) {
@@ -102,6 +110,7 @@ mod tests {
     use super::*;
 
     const GUID: &str = "{00000000-0000-8000-8000-000000000000}";
+    const NONE: OwnerOf = |_| None;
 
     #[test]
     fn round_trip_is_bit_exact() {
@@ -112,7 +121,7 @@ mod tests {
             vec![1_i32, -2],
         );
         let blob = encode(GUID, &value).unwrap();
-        let back: (f64, f64, f64, Vec<i32>) = decode(GUID, &blob).unwrap();
+        let back: (f64, f64, f64, Vec<i32>) = decode(GUID, &blob, NONE).unwrap();
         assert_eq!(back.0.to_bits(), value.0.to_bits());
         assert_eq!(back.1.to_bits(), value.1.to_bits());
         assert_eq!(back.2.to_bits(), value.2.to_bits());
@@ -123,7 +132,7 @@ mod tests {
     fn corrupted_truncated_and_foreign_blobs_are_refused() {
         let blob = encode(GUID, &42.0_f64).unwrap();
         for n in 0..blob.len() {
-            let err = decode::<f64>(GUID, &blob[..n]).unwrap_err();
+            let err = decode::<f64>(GUID, &blob[..n], NONE).unwrap_err();
             assert!(
                 err.contains("truncated") || err.contains("magic"),
                 "{n}: {err}"
@@ -133,21 +142,27 @@ mod tests {
             let mut bad = blob.clone();
             bad[i] ^= 0x10;
             assert!(
-                decode::<f64>(GUID, &bad).is_err(),
+                decode::<f64>(GUID, &bad, NONE).is_err(),
                 "flipped byte {i} accepted"
             );
         }
         let mut long = blob.clone();
         long.push(0);
-        assert!(decode::<f64>(GUID, &long).unwrap_err().contains("trailing"));
+        assert!(decode::<f64>(GUID, &long, NONE)
+            .unwrap_err()
+            .contains("trailing"));
         let mut bad = blob.clone();
         bad[0] = b'X';
-        assert!(decode::<f64>(GUID, &bad).unwrap_err().contains("magic"));
+        assert!(decode::<f64>(GUID, &bad, NONE)
+            .unwrap_err()
+            .contains("magic"));
         let mut bad = blob.clone();
         bad[MAGIC.len()] = 9;
-        assert!(decode::<f64>(GUID, &bad).unwrap_err().contains("version 9"));
+        assert!(decode::<f64>(GUID, &bad, NONE)
+            .unwrap_err()
+            .contains("version 9"));
         let other = "{11111111-0000-8000-8000-000000000000}";
-        let err = decode::<f64>(other, &blob).unwrap_err();
+        let err = decode::<f64>(other, &blob, NONE).unwrap_err();
         assert!(
             err.contains("belongs to GUID") && err.contains(GUID),
             "{err}"

@@ -1,0 +1,72 @@
+//! The object-safe face of an instance that the exported functions call: one method per FMI
+//! operation, safe arguments only (slices, not pointers). `crate::instance::Instance<V>`
+//! implements it for every variant; an ABI module (`crate::fmi2`, later fmi3) calls it through
+//! `Box<dyn Component>` and never sees the variant.
+
+use std::any::Any;
+use std::ffi::CStr;
+
+use crate::abi::Fmi2Status;
+use crate::logging::Logger;
+use crate::state_table::Func;
+
+/// The object-safe face of `Instance<V>` that the exported functions call.
+pub trait Component {
+    fn logger(&self) -> &Logger;
+    /// Log `message` as the error of `func` and return fmi2Error.
+    fn fail(&self, func: Func, message: &str) -> Fmi2Status;
+    /// A panic escaped the variant during `func`: log it, go to Error.
+    fn panicked(&mut self, func: Func, message: &str) -> Fmi2Status;
+    fn unsupported(&self, func: Func, why: &str) -> Fmi2Status;
+    fn set_debug_logging(&mut self, on: bool, categories: &[&CStr]) -> Fmi2Status;
+    fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Fmi2Status;
+    fn enter_initialization_mode(&mut self) -> Fmi2Status;
+    fn exit_initialization_mode(&mut self) -> Fmi2Status;
+    fn terminate(&mut self) -> Fmi2Status;
+    fn reset(&mut self) -> Fmi2Status;
+    fn free_instance(&self);
+    fn get_real(&mut self, vr: &[u32], value: &mut [f64]) -> Fmi2Status;
+    fn get_integer(&mut self, vr: &[u32], value: &mut [i32]) -> Fmi2Status;
+    fn get_boolean(&mut self, vr: &[u32], value: &mut [i32]) -> Fmi2Status;
+    fn set_real(&mut self, vr: &[u32], value: &[f64]) -> Fmi2Status;
+    fn set_integer(&mut self, vr: &[u32], value: &[i32]) -> Fmi2Status;
+    fn set_boolean(&mut self, vr: &[u32], value: &[i32]) -> Fmi2Status;
+    /// `fmi2GetString`/`fmi2SetString`: there are no String variables.
+    fn string_access(&mut self, func: Func, vr: &[u32]) -> Fmi2Status;
+    fn do_step(&mut self, t: f64, h: f64) -> Fmi2Status;
+    fn real_status(&mut self, kind: i32) -> Result<f64, Fmi2Status>;
+    fn boolean_status(&mut self, kind: i32) -> Result<bool, Fmi2Status>;
+    /// `fmi2GetStatus`, `fmi2GetIntegerStatus`, `fmi2GetStringStatus`: nothing to report.
+    fn no_status(&mut self, func: Func, kind: i32) -> Fmi2Status;
+    fn get_state(&mut self) -> Result<Box<dyn Any>, Fmi2Status>;
+    fn set_state(&mut self, state: &dyn Any) -> Fmi2Status;
+    fn free_state(&mut self) -> Fmi2Status;
+    fn serialize_state(&mut self, func: Func, state: &dyn Any) -> Result<Vec<u8>, Fmi2Status>;
+    fn deserialize_state(&mut self, bytes: &[u8]) -> Result<Box<dyn Any>, Fmi2Status>;
+    /// `fmi2EnterEventMode`, `fmi2EnterContinuousTimeMode`, `fmi2NewDiscreteStates` and
+    /// `fmi2CompletedIntegratorStep`: mode changes of Model Exchange (there are no events).
+    fn model_exchange_mode(&mut self, func: Func) -> Fmi2Status;
+    fn set_time(&mut self, t: f64) -> Fmi2Status;
+    fn set_continuous_states(&mut self, x: &[f64]) -> Fmi2Status;
+    /// `fmi2GetDerivatives`, `fmi2GetContinuousStates`, `fmi2GetNominalsOfContinuousStates`,
+    /// `fmi2GetEventIndicators`: a vector of the given length.
+    fn get_vector(&mut self, func: Func, out: &mut [f64]) -> Fmi2Status;
+    fn get_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> Fmi2Status;
+    fn set_real_input_derivatives(
+        &mut self,
+        vr: &[u32],
+        order: &[i32],
+        value: &[f64],
+    ) -> Fmi2Status;
+}

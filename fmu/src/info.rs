@@ -1,0 +1,62 @@
+//! The immutable data of one variant, computed once: its table indexed by value reference,
+//! its model description and GUID.
+
+use std::any::{Any, TypeId};
+use std::collections::HashMap;
+use std::sync::{LazyLock, Mutex, PoisonError};
+
+use crate::variant::{Variable, Variant};
+
+/// Immutable data of variant `V`, computed on first use.
+pub struct Info<V: 'static> {
+    variables: &'static [Variable<V>],
+    /// Index into `variables` by value reference (`usize::MAX`: none); value references are
+    /// small, dense numbers.
+    by_vr: Vec<usize>,
+    pub guid: String,
+    pub model_description: String,
+}
+
+impl<V: Variant> Info<V> {
+    fn build() -> Self {
+        let variables = V::variables();
+        // Value references above the bound are refused by xml::validate (tested for every
+        // variant); here they are just not found.
+        let indexable = |v: &&Variable<V>| v.value_reference <= crate::xml::MAX_VALUE_REFERENCE;
+        let len = variables
+            .iter()
+            .filter(indexable)
+            .map(|v| v.value_reference as usize + 1)
+            .max()
+            .unwrap_or(0);
+        let mut by_vr = vec![usize::MAX; len];
+        for (i, v) in variables.iter().enumerate().filter(|(_, v)| indexable(v)) {
+            by_vr[v.value_reference as usize] = i;
+        }
+        let (guid, model_description) = crate::xml::model_description_and_guid::<V>();
+        Info {
+            variables,
+            by_vr,
+            guid,
+            model_description,
+        }
+    }
+
+    pub fn find(&self, vr: u32) -> Option<&'static Variable<V>> {
+        let &i = self.by_vr.get(usize::try_from(vr).ok()?)?;
+        self.variables.get(i)
+    }
+}
+
+/// The [`Info`] of `V`. Generic statics do not exist in Rust, so one map keyed by type holds
+/// every variant's (leaked, immutable) data; instances keep the reference, so the lock is
+/// taken only at instantiation and for the GUID.
+pub fn of<V: Variant>() -> &'static Info<V> {
+    static CACHE: LazyLock<Mutex<HashMap<TypeId, &'static (dyn Any + Send + Sync)>>> =
+        LazyLock::new(Default::default);
+    let mut cache = CACHE.lock().unwrap_or_else(PoisonError::into_inner);
+    let info = *cache
+        .entry(TypeId::of::<V>())
+        .or_insert_with(|| Box::leak(Box::new(Info::<V>::build())));
+    info.downcast_ref().expect("the cache is keyed by TypeId")
+}
