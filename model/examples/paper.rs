@@ -27,11 +27,15 @@ struct Options {
 }
 
 fn parse() -> Result<Options, String> {
-    let mut o = Options { t_end: 10.0, json: false, ff_mode: FeedforwardMode::Off, delay: false, hold: None, csv: None };
+    let mut o =
+        Options { t_end: 10.0, json: false, ff_mode: FeedforwardMode::Off, delay: false, hold: None, csv: None };
     let mut args = std::env::args().skip(1);
     let number = |name: &str, v: Option<String>| -> Result<f64, String> {
         let v = v.ok_or_else(|| format!("{name} needs a value"))?;
-        v.parse::<f64>().ok().filter(|x| x.is_finite() && *x > 0.0).ok_or_else(|| format!("{name}: '{v}' is not a positive number"))
+        v.parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite() && *x > 0.0)
+            .ok_or_else(|| format!("{name}: '{v}' is not a positive number"))
     };
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -89,20 +93,33 @@ fn print_table(o: &Options) -> Result<(), String> {
     if o.json {
         let rows: Vec<String> = table(&base)?
             .iter()
-            .map(|r| format!("{{\"ff_mode\":{},\"rms_rad_s\":{:e},\"attenuation_db\":{}}}", r.ff_mode.code(), r.rms, r.attenuation_db))
+            .map(|r| {
+                format!(
+                    "{{\"ff_mode\":{},\"rms_rad_s\":{:e},\"attenuation_db\":{}}}",
+                    r.ff_mode.code(),
+                    r.rms,
+                    r.attenuation_db
+                )
+            })
             .collect();
         println!("{{\"modes\":[{}]}}", rows.join(","));
         return Ok(());
     }
     println!("Vibration rejection, paper Sec. IV: elevation at 0.2 rad/s, vertical chirp 8 m/s2, 0.1 to 10 Hz");
-    println!("over {} s, 200 Hz controller, K_p = 130 V.s/rad, K_i = 1600 V/rad; RMS of omega_el - 0.2 after 1 s.", o.t_end);
+    println!(
+        "over {} s, 200 Hz controller, K_p = 130 V.s/rad, K_i = 1600 V/rad; RMS of omega_el - 0.2 after 1 s.",
+        o.t_end
+    );
     println!("{:<44} {:>8} {:>18} {:>12}", "case", "ff_mode", "RMS error [rad/s]", "attenuation");
     let cases = [
         ("exact A, B", base),
         ("A, B 10 % too large", PaperScenario { ff_coefficient_error: 0.1, ..base }),
         ("A, B 30 % too large", PaperScenario { ff_coefficient_error: 0.3, ..base }),
         ("one-sample computation delay", PaperScenario { computation_delay: true, ..base }),
-        ("vibration held per sample (co-simulation)", PaperScenario { vibration: Vibration::Held, output_step: 0.005, ..base }),
+        (
+            "vibration held per sample (co-simulation)",
+            PaperScenario { vibration: Vibration::Held, output_step: 0.005, ..base },
+        ),
     ];
     for (name, s) in cases {
         for r in table(&s)? {

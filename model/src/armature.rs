@@ -222,7 +222,10 @@ mod tests {
             // A (w, 1) = lambda (w, 1) for A = [[-d/J, k_t/J], [-k_e/L, -R/L]].
             let rate = (-d / a.j) * m.w + a.k_t / a.j - m.lambda * m.w;
             let current = (-a.k_e / a.l) * m.w - a.r / a.l - m.lambda;
-            assert!(rate.abs() < 1e-9 * (a.k_t / a.j) && current.abs() < 1e-9 * (a.r / a.l), "v = {v}: {rate}, {current}");
+            assert!(
+                rate.abs() < 1e-9 * (a.k_t / a.j) && current.abs() < 1e-9 * (a.r / a.l),
+                "v = {v}: {rate}, {current}"
+            );
             assert!(m.lambda < -0.9 * a.r / a.l, "the fast one: {}", m.lambda);
         }
         // An oscillatory electromechanical mode has no real fast eigenvalue: no transient is

@@ -58,11 +58,7 @@ impl SampledController {
     /// the preview shown after initialization, the sample executed by the first doStep).
     pub fn with_preview(params: ControllerParams, t0: f64, m: &Measurements) -> Self {
         let controller = Controller::new(params);
-        Self {
-            command: controller.clone().sample(m),
-            controller,
-            clock: SampleClock::new(t0, params.t_sample),
-        }
+        Self { command: controller.clone().sample(m), controller, clock: SampleClock::new(t0, params.t_sample) }
     }
 
     /// Executes the next sample on `m`.
@@ -257,7 +253,8 @@ mod tests {
     fn a_previewed_first_sample_runs_once_on_the_measurements_of_the_first_step() {
         // Preview at rest with the gyro at 0 against a 0.2 rad/s reference: saturated.
         let params = ControllerParams::default();
-        let early = Measurements { omega_el_ref: 0.2, a_b: nalgebra::Vector3::new(0.0, 0.0, 9.81), ..Default::default() };
+        let early =
+            Measurements { omega_el_ref: 0.2, a_b: nalgebra::Vector3::new(0.0, 0.0, 9.81), ..Default::default() };
         let late = Measurements { omega_el: 0.2, ..early };
         let mut c = SampledController::with_preview(params, 0.0, &early);
         assert_eq!(c.controller().samples(), 0, "the preview executes nothing");

@@ -99,7 +99,10 @@ mod tests {
         let c = ControllerParams::default();
         for (axis, gains) in [(&plant.el, &c.el), (&plant.az, &c.az)] {
             let (fc, pm) = loop_margins(axis, gains, c.t_sample).expect("loop crosses over");
-            println!("K_p = {:.1} V.s/rad, K_i = {:.0} V/rad: crossover {fc:.2} Hz, PM {pm:.1} deg", gains.k_p, gains.k_i);
+            println!(
+                "K_p = {:.1} V.s/rad, K_i = {:.0} V/rad: crossover {fc:.2} Hz, PM {pm:.1} deg",
+                gains.k_p, gains.k_i
+            );
             assert!((fc - 10.0).abs() < 0.5, "crossover {fc} Hz");
             assert!(pm >= 45.0, "phase margin {pm} deg");
         }

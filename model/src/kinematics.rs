@@ -165,7 +165,8 @@ impl UnbalanceParams {
             d_psi: [-(p_x * a_a.x + p_y * a_a.y), m * (r.z * ct - r.x * st) * a_a.y],
             d_theta: [dp_x * a_a.y, -m * (r.z * a_ez + r.x * a_ex)],
             d_a_az: RowVector3::new(-p_y * cp - p_x * sp, -p_y * sp + p_x * cp, 0.0),
-            d_a_el: RowVector3::new(cp * ct, ct * sp, -st) * (m * r.z) - RowVector3::new(cp * st, sp * st, ct) * (m * r.x),
+            d_a_el: RowVector3::new(cp * ct, ct * sp, -st) * (m * r.z)
+                - RowVector3::new(cp * st, sp * st, ct) * (m * r.x),
         }
     }
 }

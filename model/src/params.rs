@@ -79,7 +79,12 @@ impl LuGreParams {
         if !self.enabled {
             return Ok(());
         }
-        positive(axis, "T_c", self.t_c, "g(v) of eq 11 falls to T_c/sigma_0 at high rates; no friction at all is friction = false")?;
+        positive(
+            axis,
+            "T_c",
+            self.t_c,
+            "g(v) of eq 11 falls to T_c/sigma_0 at high rates; no friction at all is friction = false",
+        )?;
         positive(axis, "omega_s", self.omega_s, "the Stribeck velocity scales eq 11")?;
         positive(axis, "sigma_0", self.sigma_0, "the bristle stiffness divides eq 11")?;
         positive(axis, "v_d", self.v_d, "the decay velocity of sigma_1(v)")?;

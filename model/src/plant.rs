@@ -273,7 +273,10 @@ impl<M: CarrierMotion> PlantOde<'_, M> {
         }
         // w_B enters through the joint rates: v_az = Omega_az - w_Bz, v_el = Omega_el + s w_x - c w_y.
         let dv_az = RowVector3::new(0.0, 0.0, -1.0);
-        let axes = [(PSI, OMEGA_AZ, I_AZ, Z_AZ, &p.az, &f_az, dv_az), (THETA, OMEGA_EL, I_EL, Z_EL, &p.el, &f_el, jr.dv_el_dw)];
+        let axes = [
+            (PSI, OMEGA_AZ, I_AZ, Z_AZ, &p.az, &f_az, dv_az),
+            (THETA, OMEGA_EL, I_EL, Z_EL, &p.el, &f_el, jr.dv_el_dw),
+        ];
         for (angle, omega, current, z, a, f, dv) in axes {
             for k in 0..3 {
                 dw_b[(angle, k)] = dv[k];
@@ -740,7 +743,12 @@ mod tests {
             for r in 0..6 {
                 let fd = (p[r] - m[r]) / (2.0 * h);
                 let scale = fd.abs().max(j[(r, col)].abs()).max(1.0);
-                assert!((fd - j[(r, col)]).abs() < 1e-6 * scale, "d{}/dcol{col}: fd {fd} vs {}", DERIVED_OUTPUTS[r], j[(r, col)]);
+                assert!(
+                    (fd - j[(r, col)]).abs() < 1e-6 * scale,
+                    "d{}/dcol{col}: fd {fd} vs {}",
+                    DERIVED_OUTPUTS[r],
+                    j[(r, col)]
+                );
             }
         }
     }

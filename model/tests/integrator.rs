@@ -103,15 +103,24 @@ fn the_same_inputs_on_a_20_ms_grid_give_the_same_states_whatever_the_step() {
     // more current error): a few local tolerances of global error, nothing that depends on
     // where the steps fall.
     let p = s.plant_params();
-    let atol = State::from([1.0, 0.1, 0.1, p.az.friction.t_c / p.az.friction.sigma_0, 1.0, 0.1, 0.1, p.el.friction.t_c / p.el.friction.sigma_0]) * 1e-6;
+    let atol = State::from([
+        1.0,
+        0.1,
+        0.1,
+        p.az.friction.t_c / p.az.friction.sigma_0,
+        1.0,
+        0.1,
+        0.1,
+        p.el.friction.t_c / p.el.friction.sigma_0,
+    ]) * 1e-6;
     let worst = |p: &[State], q: &[State]| {
-        p.iter()
-            .zip(q)
-            .map(|(x, y)| (x - y).abs().component_div(&(atol + x.abs() * 1e-6)).max())
-            .fold(0.0, f64::max)
+        p.iter().zip(q).map(|(x, y)| (x - y).abs().component_div(&(atol + x.abs() * 1e-6)).max()).fold(0.0, f64::max)
     };
     let rates = |p: &[State], q: &[State]| {
-        p.iter().zip(q).map(|(x, y)| (x[OMEGA_AZ] - y[OMEGA_AZ]).abs().max((x[OMEGA_EL] - y[OMEGA_EL]).abs())).fold(0.0, f64::max)
+        p.iter()
+            .zip(q)
+            .map(|(x, y)| (x[OMEGA_AZ] - y[OMEGA_AZ]).abs().max((x[OMEGA_EL] - y[OMEGA_EL]).abs()))
+            .fold(0.0, f64::max)
     };
     let (ab, ac) = (worst(&a, &b), worst(&a, &c));
     let (rab, rac) = (rates(&a, &b), rates(&a, &c));

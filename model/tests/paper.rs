@@ -11,7 +11,12 @@ fn feedforward_rejects_the_vibration() {
     let modes = [FeedforwardMode::Reduced, FeedforwardMode::Proper, FeedforwardMode::Predictive];
     let table = rejection_table(&base, &modes).unwrap();
     for r in &table {
-        println!("ff_mode {}: RMS rate error {:.3e} rad/s, attenuation {:.1} dB", r.ff_mode.code(), r.rms, r.attenuation_db);
+        println!(
+            "ff_mode {}: RMS rate error {:.3e} rad/s, attenuation {:.1} dB",
+            r.ff_mode.code(),
+            r.rms,
+            r.attenuation_db
+        );
     }
     let db = |m: FeedforwardMode| table.iter().find(|r| r.ff_mode == m).unwrap().attenuation_db;
     assert!(table[0].rms > 1e-3, "without feedforward the vibration must show: {}", table[0].rms);

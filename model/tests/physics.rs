@@ -69,7 +69,10 @@ fn identification_under_the_pi_loop_recovers_a_b_c() {
     let fit = fit_unbalance(&theta, &u).unwrap();
     let (a, b) = plant.elevation_unbalance_coefficients();
     let c = plant.el.r / plant.el.k_t * plant.el.friction.steady_state_torque(v) + plant.el.k_e * v;
-    println!("A = {:.4} (true {a:.4}), B = {:.4} (true {b:.4}), C = {:.4} (true {c:.4}) V, residual {:.2e} V", fit.a, fit.b, fit.c, fit.residual_rms);
+    println!(
+        "A = {:.4} (true {a:.4}), B = {:.4} (true {b:.4}), C = {:.4} (true {c:.4}) V, residual {:.2e} V",
+        fit.a, fit.b, fit.c, fit.residual_rms
+    );
     assert!((fit.a / a - 1.0).abs() < 0.01);
     assert!((fit.b / b - 1.0).abs() < 0.01);
     assert!((fit.c / c - 1.0).abs() < 0.01);
@@ -89,7 +92,12 @@ fn reduced_feedforward_at_rest_gives_the_stall_voltage() {
         let expected = a * theta.sin() + b * theta.cos();
         let cmd = cl.command();
         let th = cl.plant().outputs(&rest().0).theta;
-        println!("theta {theta}: u = {:.5} V, u_ff = {:.5} V, A sin + B cos = {expected:.5} V, drift {:.1e} rad", cmd.u_el, cmd.u_ff_el, th - theta);
+        println!(
+            "theta {theta}: u = {:.5} V, u_ff = {:.5} V, A sin + B cos = {expected:.5} V, drift {:.1e} rad",
+            cmd.u_el,
+            cmd.u_ff_el,
+            th - theta
+        );
         assert!((cmd.u_ff_el - (a * th.sin() + b * th.cos())).abs() < 1e-12);
         assert!((cmd.u_el - expected).abs() < 1e-3 * a.hypot(b), "u = {} vs {expected}", cmd.u_el);
     }
