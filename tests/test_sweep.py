@@ -224,7 +224,17 @@ ff_mode = [1]
     for o in ok:
         ser = serial_metrics(closed_loop_fmu, md, o, chirp, 2.0, 0.5)
         assert o["rms_err_el"] == pytest.approx(ser["rms_err_el"], rel=1e-12)
-    report(f"sweep failures: {s['failed']} runs failed with the FMU's message, e.g. {r['message'][:90]}...")
+    # a step the FMU cannot finish: a bristle stiffness of 1e12 N.m/rad on a 1e-9 kg.m2 axis, undamped,
+    # at rtol 1e-12, drives the integrator's step below its minimum: fmi2Discard
+    stiff = write_study(tmp_path, HEAD + "el_sigma_0 = 1e12\nel_sigma_1 = 0.0\nrtol = 1e-12\n"
+                        "[grid]\nff_mode = [0]\nel_J = [1e-9, 0.0455]\n", "stiff")
+    s2 = sweep(closed_loop_fmu, stiff, tmp_path / "out2", "--workers", "1", "--threads", "--batch", "2")
+    discarded, fine = rows_of(s2)
+    assert discarded["status"] == "failed" and "returned fmi2Discard" in discarded["message"], discarded["message"]
+    assert "fmi2DoStep(t = 0.0" in discarded["message"] and "too small" in discarded["message"]
+    assert fine["status"] == "ok" and fine["el_J"] == 0.0455
+    report(f"sweep failures: {s['failed']} runs failed with the FMU's message, e.g. {r['message'][:90]}...; "
+           f"a discarded step: {discarded['message'][:90]}...")
 
 
 def test_resume_skips_finished_runs(closed_loop_fmu, tmp_path):
@@ -256,6 +266,37 @@ def test_resume_skips_finished_runs(closed_loop_fmu, tmp_path):
     pq.write_table(other, first["results"])
     with pytest.raises(ExampleError, match="holds results of another FMU.*--fresh"):
         sweep(closed_loop_fmu, study, out, "--no-figures")
+
+
+def test_ctrl_c_keeps_the_finished_runs(closed_loop_fmu, tmp_path, monkeypatch):
+    """A KeyboardInterrupt after two finished batches: the results file holds their runs, and the
+    next start runs only the others."""
+    import gimbal_sweep.cluster as cl
+    run_all = cl.run_all
+
+    def interrupted(client, plugin, batches, on_rows, progress, total):
+        finished = []
+
+        def on_rows_then_stop(rows):
+            on_rows(rows)
+            finished.append(len(rows))
+            if len(finished) == 2:
+                raise KeyboardInterrupt
+        run_all(client, plugin, batches, on_rows_then_stop, progress, total)
+
+    study = write_study(tmp_path, HEAD + "[grid]\nff_mode = [1, 2, 3]\nel_K_p = [120.0, 140.0]\n")
+    out = tmp_path / "out"
+    monkeypatch.setattr(cl, "run_all", interrupted)
+    from _common import ExampleError
+    with pytest.raises(ExampleError, match="interrupted: 4 of 8 simulations are in .*the same command resumes"):
+        sweep(closed_loop_fmu, study, out, "--workers", "1", "--threads", "--batch", "2", "--no-figures")
+    monkeypatch.setattr(cl, "run_all", run_all)
+    import pyarrow.parquet as pq
+    kept = pq.read_table(out / "study.parquet").to_pylist()
+    assert len(kept) == 4 and all(r["status"] == "ok" for r in kept)
+    s = sweep(closed_loop_fmu, study, out, "--workers", "1", "--threads", "--no-figures")
+    assert (s["runs"] + s["references"], s["executed"], s["skipped"]) == (8, 4, 4)
+    assert len(rows_of(s)) == 8
 
 
 def test_feedforward_settings_leave_the_off_run_unchanged(closed_loop_fmu, md):

@@ -92,7 +92,11 @@ def main(argv=None) -> dict:
     t0 = time.perf_counter()
     timing = {"workers": 0, "cluster_start_s": 0.0, "compute_s": 0.0}
     if todo:
-        timing = _run(args, study, fmu_bytes, todo, done, write)
+        try:
+            timing = _run(args, study, fmu_bytes, todo, done, write)
+        except KeyboardInterrupt:
+            raise c.ExampleError(f"interrupted: {len(done)} of {len(sims)} simulations are in {path}; "
+                                 "the same command resumes the study") from None
     wall = time.perf_counter() - t0
     write(complete=True)
     rows = results.table_rows(study, sims, done)
