@@ -47,34 +47,7 @@ static Lib open_lib(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCA
 static void *lib_sym(Lib lib, const char *name) { return dlsym(lib, name); }
 #endif
 
-typedef void *C;
-typedef void *S;
-typedef unsigned int VR;
-typedef int St;
-typedef void (*Logger)(void *, const char *, int, const char *, const char *, ...);
-typedef struct {
-    Logger logger;
-    void *(*allocate)(size_t, size_t);
-    void (*free)(void *);
-    void (*step_finished)(void *, int);
-    void *env;
-} Callbacks;
-
-static C (*Instantiate)(const char *, int, const char *, const char *, const Callbacks *, int, int);
-static void (*FreeInstance)(C);
-static St (*SetupExperiment)(C, int, double, double, int, double);
-static St (*EnterInit)(C), (*ExitInit)(C), (*Terminate)(C), (*Reset)(C);
-static St (*SetReal)(C, const VR *, size_t, const double *);
-static St (*GetReal)(C, const VR *, size_t, double *);
-static St (*SetInteger)(C, const VR *, size_t, const int *);
-static St (*SetBoolean)(C, const VR *, size_t, const int *);
-static St (*DoStep)(C, double, double, int);
-static St (*GetRealStatus)(C, int, double *);
-static St (*GetFMUstate)(C, S *), (*SetFMUstate)(C, S), (*FreeFMUstate)(C, S *);
-static St (*SerializedSize)(C, S, size_t *);
-static St (*Serialize)(C, S, char *, size_t);
-static St (*DeSerialize)(C, const char *, size_t, S *);
-static St (*SetDebugLogging)(C, int, size_t, const char *const *);
+#include "fmi2_api.h"
 
 static int errors = 0;
 
@@ -94,8 +67,8 @@ static void die(const char *what, const char *detail) {
     exit(2);
 }
 
-static void *sym(Lib lib, const char *name) {
-    void *p = lib_sym(lib, name);
+static void *sym(void *lib, const char *name) {
+    void *p = lib_sym((Lib)lib, name);
     if (!p) die("missing symbol", name);
     return p;
 }
@@ -103,26 +76,7 @@ static void *sym(Lib lib, const char *name) {
 static void load(const char *path) {
     Lib lib = open_lib(path);
     if (!lib) die("cannot load", path);
-    *(void **)&Instantiate = sym(lib, "fmi2Instantiate");
-    *(void **)&FreeInstance = sym(lib, "fmi2FreeInstance");
-    *(void **)&SetupExperiment = sym(lib, "fmi2SetupExperiment");
-    *(void **)&EnterInit = sym(lib, "fmi2EnterInitializationMode");
-    *(void **)&ExitInit = sym(lib, "fmi2ExitInitializationMode");
-    *(void **)&Terminate = sym(lib, "fmi2Terminate");
-    *(void **)&Reset = sym(lib, "fmi2Reset");
-    *(void **)&SetReal = sym(lib, "fmi2SetReal");
-    *(void **)&GetReal = sym(lib, "fmi2GetReal");
-    *(void **)&SetInteger = sym(lib, "fmi2SetInteger");
-    *(void **)&SetBoolean = sym(lib, "fmi2SetBoolean");
-    *(void **)&DoStep = sym(lib, "fmi2DoStep");
-    *(void **)&GetRealStatus = sym(lib, "fmi2GetRealStatus");
-    *(void **)&GetFMUstate = sym(lib, "fmi2GetFMUstate");
-    *(void **)&SetFMUstate = sym(lib, "fmi2SetFMUstate");
-    *(void **)&FreeFMUstate = sym(lib, "fmi2FreeFMUstate");
-    *(void **)&SerializedSize = sym(lib, "fmi2SerializedFMUstateSize");
-    *(void **)&Serialize = sym(lib, "fmi2SerializeFMUstate");
-    *(void **)&DeSerialize = sym(lib, "fmi2DeSerializeFMUstate");
-    *(void **)&SetDebugLogging = sym(lib, "fmi2SetDebugLogging");
+    bind_fmi2((void *)lib, sym);
 }
 
 static double from_bits(const char *hex) {

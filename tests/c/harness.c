@@ -17,31 +17,7 @@
 #include <string.h>
 #include <math.h>
 
-typedef void *C;
-typedef void *S;
-typedef unsigned int VR;
-typedef int St;
-typedef void (*Logger)(void *, const char *, int, const char *, const char *, ...);
-typedef struct {
-    Logger logger;
-    void *(*allocate)(size_t, size_t);
-    void (*free)(void *);
-    void (*step_finished)(void *, int);
-    void *env;
-} Callbacks;
-
-static C (*Instantiate)(const char *, int, const char *, const char *, const Callbacks *, int, int);
-static void (*FreeInstance)(C);
-static St (*SetupExperiment)(C, int, double, double, int, double);
-static St (*EnterInit)(C), (*ExitInit)(C), (*Terminate)(C), (*Reset)(C);
-static St (*SetReal)(C, const VR *, size_t, const double *);
-static St (*GetReal)(C, const VR *, size_t, double *);
-static St (*DoStep)(C, double, double, int);
-static St (*GetFMUstate)(C, S *), (*SetFMUstate)(C, S), (*FreeFMUstate)(C, S *);
-static St (*SerializedSize)(C, S, size_t *);
-static St (*Serialize)(C, S, char *, size_t);
-static St (*DeSerialize)(C, const char *, size_t, S *);
-static St (*SetDebugLogging)(C, int, size_t, const char *const *);
+#include "fmi2_api.h"
 
 static const char *guid;
 static VR in_vr[64], out_vr[64];
@@ -75,23 +51,7 @@ static void *sym(void *lib, const char *name) {
 static void *load(const char *path) {
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     CHECK(lib, "dlopen %s: %s", path, dlerror());
-    *(void **)&Instantiate = sym(lib, "fmi2Instantiate");
-    *(void **)&FreeInstance = sym(lib, "fmi2FreeInstance");
-    *(void **)&SetupExperiment = sym(lib, "fmi2SetupExperiment");
-    *(void **)&EnterInit = sym(lib, "fmi2EnterInitializationMode");
-    *(void **)&ExitInit = sym(lib, "fmi2ExitInitializationMode");
-    *(void **)&Terminate = sym(lib, "fmi2Terminate");
-    *(void **)&Reset = sym(lib, "fmi2Reset");
-    *(void **)&SetReal = sym(lib, "fmi2SetReal");
-    *(void **)&GetReal = sym(lib, "fmi2GetReal");
-    *(void **)&DoStep = sym(lib, "fmi2DoStep");
-    *(void **)&GetFMUstate = sym(lib, "fmi2GetFMUstate");
-    *(void **)&SetFMUstate = sym(lib, "fmi2SetFMUstate");
-    *(void **)&FreeFMUstate = sym(lib, "fmi2FreeFMUstate");
-    *(void **)&SerializedSize = sym(lib, "fmi2SerializedFMUstateSize");
-    *(void **)&Serialize = sym(lib, "fmi2SerializeFMUstate");
-    *(void **)&DeSerialize = sym(lib, "fmi2DeSerializeFMUstate");
-    *(void **)&SetDebugLogging = sym(lib, "fmi2SetDebugLogging");
+    bind_fmi2(lib, sym);
     return lib;
 }
 
