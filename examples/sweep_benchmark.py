@@ -52,7 +52,6 @@ def main(argv=None) -> dict:
     out = c.out_dir(args)
     fmu = Path(c.fmu_file(args, "GimbalClosedLoop"))
 
-    import numpy as np
     import pyarrow.parquet as pq
     from fmpy import read_model_description, simulate_fmu
 
@@ -101,7 +100,7 @@ def main(argv=None) -> dict:
     # -- simulate_fmu for comparison
     t = sc.times(study.scenario)
     sig = sc.signals(study.scenario, t)
-    signals = np.array(list(zip(t, sig["a_B_z"])), dtype=[("time", float), ("a_B_z", float)])
+    signals = c.input_signals(md, t, **sig, omega_el_ref=study.fixed.get("omega_el_ref", 0.0))
     walls = []
     for r in sims[: args.simulate_fmu_runs]:
         t0 = time.perf_counter()

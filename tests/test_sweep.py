@@ -368,6 +368,23 @@ def test_existing_scheduler_gets_the_package_and_the_fmu(closed_loop_fmu, tmp_pa
             p.wait(timeout=30)
 
 
+def test_benchmark_reports_where_the_time_goes(closed_loop_fmu, tmp_path):
+    """examples/sweep_benchmark.py on a small study (its numbers are reported, never asserted)."""
+    study = write_study(tmp_path, HEAD + "[grid]\nff_mode = [1, 2]\nff_el_A = [3.0, 3.4, 3.8]\n")
+    import sweep_benchmark
+    r = sweep_benchmark.main(["--study", str(study), "--fmu-dir", str(closed_loop_fmu.parent), "--out",
+                              str(tmp_path / "bench"), "--repeats", "1", "--batches", "4", "--workers", "2",
+                              "--simulate-fmu-runs", "2"])
+    assert r["simulations"] == 7 and r["steps_per_run"] == 400  # 6 runs share one reference
+    s = r["serial"]
+    assert 0 < s["init_s"] + s["loop_s"] + s["metrics_s"] <= s["wall_s"] / 7 * 1.01
+    b = r["dask"][4]["best"]
+    assert b["failed"] == 0 and b["compute_s"] > 0 and b["own_mean_s"] > 0
+    assert b["runs_per_s"] == pytest.approx(7 / b["compute_s"])
+    text = (tmp_path / "bench" / "sweep_benchmark.txt").read_text()
+    assert "Dask LocalCluster, 2 workers, batch 4" in text and "us per step" in text
+
+
 def test_study_files_are_checked_against_the_fmu(md, tmp_path):
     from gimbal_sweep import StudyError, study as st
     for text, message in [

@@ -216,16 +216,18 @@ class FmuRunner:
         self._check(get(c, vr_out, n_out, out0), "fmi2GetReal after initialization")
         for k in range(n):
             tk = ts[k]
-            if put(c, vr_in, n_in, in0 + k * in_stride) > 1:
-                self._check(3, f"fmi2SetReal of {names} at t = {tk!r}")
+            st = put(c, vr_in, n_in, in0 + k * in_stride)
+            if st > 1:
+                self._check(st, f"fmi2SetReal of {names} at t = {tk!r}")
             st = step(c, tk, ts[k + 1] - tk, 1)
             if st > 1:
                 last = c_double(math.nan)
                 self._fn["fmi2GetRealStatus"](c, FMI2_LAST_SUCCESSFUL_TIME, byref(last))
                 self._check(st, f"fmi2DoStep(t = {tk!r}, h = {ts[k + 1] - tk!r}) "
                                 f"(last successful time {last.value!r})")
-            if get(c, vr_out, n_out, out0 + (k + 1) * out_stride) > 1:
-                self._check(3, f"fmi2GetReal at t = {ts[k + 1]!r}")
+            st = get(c, vr_out, n_out, out0 + (k + 1) * out_stride)
+            if st > 1:
+                self._check(st, f"fmi2GetReal at t = {ts[k + 1]!r}")
         return trace
 
     def close(self) -> None:

@@ -12,7 +12,10 @@ grid axis or a distribution can change any of its fields (`scenario.frequency = 
 
 Every communication step t_k -> t_k + h gets the signal's value at t_k, held over the step (as
 examples/vibration_rejection.py gives it). Fields common to all kinds: stop_time [s], step [s]
-(the communication step), settle [s] (metrics from then on).
+(the communication step), settle [s] (metrics from then on). chirp and sine: input (default
+a_B_z), offset (default 9.81 on a_B_z, the carrier at rest, else 0), amplitude [m/s2 or rad/s],
+phase [rad]; chirp duration defaults to stop_time. csv: path (relative to the study file),
+time_column (default "time"), scale (multiplies every column).
 """
 
 from __future__ import annotations
@@ -89,8 +92,15 @@ def read_csv_record(path: Path, time_column: str) -> tuple[str, dict]:
     return hashlib.sha256(raw).hexdigest(), cols
 
 
+TEXT_FIELDS = ("kind", "input", "path", "time_column", "csv_sha256", "csv_data")
+
+
 def check(scn: dict) -> None:
     """Field values a run can use (called again after a grid or random value changed a field)."""
+    for name, value in scn.items():
+        if name not in TEXT_FIELDS and value is not None and (
+                isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)):
+            raise StudyError(f"scenario {name} = {value!r}: must be a finite number")
     for name in ("stop_time", "step"):
         if not (isinstance(scn[name], (int, float)) and math.isfinite(scn[name]) and scn[name] > 0):
             raise StudyError(f"scenario {name} = {scn[name]!r}: must be a positive number of seconds")
