@@ -299,6 +299,24 @@ def test_ctrl_c_keeps_the_finished_runs(closed_loop_fmu, tmp_path, monkeypatch):
     assert len(rows_of(s)) == 8
 
 
+def test_plugin_removed_while_a_task_runs_frees_the_instance_after_it(closed_loop_fmu, tmp_path):
+    """A cancelled study unregisters its plugin while a task may still run (the test above does):
+    the busy instance must stay alive until its task returns it (it was freed under the running
+    loop: a segmentation fault)."""
+    from gimbal_sweep import scenario as sc
+    from gimbal_sweep.cluster import FmuOnWorkers
+    scn = sc.normalize({"kind": "chirp", "stop_time": 0.5, "settle": 0.0}, tmp_path)
+    plugin = FmuOnWorkers("p", closed_loop_fmu.read_bytes(), scn)
+    plugin.setup(None)
+    busy = plugin.acquire()
+    plugin.teardown(None)
+    assert busy.c is not None and busy.run({"ff_mode": 1}, scn)["status"] == "ok"
+    plugin.release(busy)
+    assert busy.c is None and not Path(busy.dir).exists()
+    with pytest.raises(RuntimeError, match="was removed from this worker"):
+        plugin.acquire()
+
+
 def test_feedforward_settings_leave_the_off_run_unchanged(closed_loop_fmu, md):
     """study.py runs one reference per configuration with the feedforward settings removed:
     with ff_mode 0 the FMU must not read them."""

@@ -4,7 +4,8 @@
   worker, also to workers that join later, and no file system is shared. Its setup() on each
   worker extracts the FMU and instantiates it once (runner.FmuRunner); every task then reuses that
   instance through fmi2Reset. A worker with several threads gets one instance per thread, made on
-  first use. teardown() (when the study unregisters the plugin) frees them and deletes the folders.
+  first use. teardown() (when the study unregisters the plugin) frees them and deletes the folders;
+  an instance still in use by a task is freed when that task ends.
 - The study's base scenario (a CSV record included) travels in the plugin too; a task carries
   only its runs' keys, settings and scenario changes, a few hundred bytes per run.
 - Runs go in batches (`run_batch`), so that the scheduler's cost per task (a millisecond or so)
@@ -19,7 +20,7 @@ from __future__ import annotations
 import hashlib
 import io
 import os
-import queue
+import threading
 import time
 import zipfile
 from pathlib import Path
@@ -38,32 +39,35 @@ class FmuOnWorkers(WorkerPlugin):
         self.name = name
         self.fmu_bytes = fmu_bytes
         self.scenario = scenario
-        self._idle: queue.SimpleQueue | None = None
-        self._all: list[FmuRunner] = []
 
     def setup(self, worker) -> None:
-        self._idle = queue.SimpleQueue()
-        self._add()
-
-    def _add(self) -> None:
-        r = FmuRunner(self.fmu_bytes)
-        self._all.append(r)
-        self._idle.put(r)
+        self._lock = threading.Lock()
+        self._closed = False
+        self._idle = [FmuRunner(self.fmu_bytes)]  # extracted now: a broken FMU fails the registration
 
     def acquire(self) -> FmuRunner:
-        try:
-            return self._idle.get_nowait()
-        except queue.Empty:  # a second thread of this worker: a second instance
-            self._add()
-            return self._idle.get_nowait()
+        with self._lock:
+            if self._closed:
+                raise RuntimeError(f"the study's plugin {self.name} was removed from this worker")
+            if self._idle:
+                return self._idle.pop()
+        return FmuRunner(self.fmu_bytes)  # a second thread of this worker: a second instance
 
     def release(self, runner: FmuRunner) -> None:
-        self._idle.put(runner)
+        with self._lock:
+            if not self._closed:
+                self._idle.append(runner)
+                return
+        runner.close()  # the plugin went away while this runner was busy
 
     def teardown(self, worker) -> None:
-        for r in self._all:
+        """Free the idle instances; a busy one (a task still running after the study was
+        cancelled) is freed when its task returns it, never under it."""
+        with self._lock:
+            self._closed = True
+            idle, self._idle = self._idle, []
+        for r in idle:
             r.close()
-        self._all.clear()
 
 
 def run_batch(plugin_name: str, batch: list[tuple[str, dict, dict]]) -> list[dict]:
