@@ -414,6 +414,9 @@ def test_study_files_are_checked_against_the_fmu(md, tmp_path):
         ("[random]\nm_E = {dist = 'normal', mean = 3.0}\n", "takes exactly mean, std"),
         ("[random]\nm_E = {dist = 'normal', mean = 3.0, std = 0.1}\n", r"needs \[study\] samples"),
         ("[scenario]\nkind = 'csv'\npath = 'missing.csv'\n", "missing.csv not found"),
+        ("[grid]\nff_mode = [1]\n[figures]\nheatmap = ['ff_mode', 'm_E']\n", "'m_E' is not a \\[grid\\] axis"),
+        ("[figures]\nmetric = 'rms'\n", "a metric is one of attenuation_db, rms_err_el"),
+        ("[scenario]\nkind = 'sine'\n[grid]\nscenario.amplitude = ['8']\n", "scenario amplitude = '8': must be a finite number"),
     ]:
         with pytest.raises(StudyError, match=message):
             st.load(write_study(tmp_path, text), md)

@@ -103,11 +103,8 @@ def main(argv=None) -> dict:
     figs = []
     if not args.no_figures:
         plt = c.pyplot()
-        try:
-            figs = [p for p in (figures.heatmap(study, rows, out, plt, c.save),
-                                figures.histogram(study, rows, out, plt, c.save)) if p]
-        except StudyError as e:
-            raise c.ExampleError(str(e)) from e
+        figs = [p for p in (figures.heatmap(study, rows, out, plt, c.save),
+                            figures.histogram(study, rows, out, plt, c.save)) if p]
     failed = [r for r in rows if r["status"] != "ok"]
     summary = {"study": study.name, "results": str(path), "figures": [str(p) for p in figs],
                "runs": n_study, "references": len(sims) - n_study, "executed": len(todo),

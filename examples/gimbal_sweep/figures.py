@@ -2,7 +2,7 @@
 
 [figures] in the study file: heatmap = [x, y] (two grid axes), facet = name (one panel per value,
 e.g. ff_mode), metric (default "attenuation_db"), histogram = metric (default the same metric;
-drawn when the study has [random] draws). Cells average the successful runs that share (facet,
+drawn when the study has [random] draws; study.py checks these names). Cells average the successful runs that share (facet,
 x, y); the title says over what when other names vary too.
 """
 
@@ -12,8 +12,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-
-from . import StudyError
 
 LABELS = {"attenuation_db": "attenuation against feedforward off [dB]",
           "rms_err_el": "RMS elevation rate error after the transient [rad/s]",
@@ -37,11 +35,6 @@ def heatmap(study, rows: list[dict], out: Path, plt, save) -> Path | None:
     metric = fig_cfg.get("metric", "attenuation_db")
     facet = fig_cfg.get("facet")
     names = study.axis_names()
-    for a in [*axes, *([facet] if facet else [])]:
-        if a not in [n for n, _ in study.axes]:
-            raise StudyError(f"[figures] {a!r} is not a [grid] axis (axes: {', '.join(n for n, _ in study.axes)})")
-    if len(axes) != 2:
-        raise StudyError(f"[figures] heatmap = {axes!r}: name two [grid] axes, [x, y]")
     xs, ys = (dict(study.axes)[a] for a in axes)
     facets = dict(study.axes)[facet] if facet else [None]
     others = [n for n in names if n not in (*axes, facet)]

@@ -22,6 +22,7 @@ the instance is reset (or, if even fmi2Reset fails, instantiated anew) for the n
 from __future__ import annotations
 
 import io
+import itertools
 import math
 from pathlib import Path
 import shutil
@@ -80,13 +81,17 @@ def _raw(dll, name: str, *argtypes):
 class FmuRunner:
     """One extracted FMU and one reusable Co-Simulation instance of it."""
 
-    _next_env = 0x5E00
+    _envs = itertools.count(0x5E01)  # componentEnvironment values, one per runner of this process
 
     def __init__(self, fmu_bytes: bytes):
         from fmpy import read_model_description
         from fmpy.fmi2 import FMU2Slave
 
         self.dir = tempfile.mkdtemp(prefix="gimbal-sweep-")
+        self.c = None
+        self.slave = None
+        self.env = next(FmuRunner._envs)
+        self.log = _LOGS.setdefault(self.env, [])
         try:
             with zipfile.ZipFile(io.BytesIO(fmu_bytes)) as z:
                 z.extractall(self.dir)
@@ -103,26 +108,23 @@ class FmuRunner:
             self.slave = FMU2Slave(guid=md.guid, unzipDirectory=self.dir,
                                    modelIdentifier=md.coSimulation.modelIdentifier,
                                    instanceName="gimbal_sweep")
+            dll = self.slave.dll
+            vp, sz = c_void_p, c_size_t
+            self._get_real = _raw(dll, "fmi2GetReal", vp, vp, sz, vp)
+            self._set_real = _raw(dll, "fmi2SetReal", vp, vp, sz, vp)
+            self._do_step = _raw(dll, "fmi2DoStep", vp, c_double, c_double, c_int)
+            self._setters = {"Real": (self._set_real, c_double, float),
+                             "Integer": (_raw(dll, "fmi2SetInteger", vp, vp, sz, vp), c_int, int),
+                             "Boolean": (_raw(dll, "fmi2SetBoolean", vp, vp, sz, vp), c_int,
+                                         lambda x: 1 if x else 0)}
+            self._fn = self.slave._functions
+            self._trace_vr = (c_uint * len(m.TRACE))(*[self.vars[n].valueReference for n in m.TRACE])
+            self.callbacks = _callbacks(self.env)
+            self.instantiations = 0
+            self._instantiate()
         except BaseException:
-            shutil.rmtree(self.dir, ignore_errors=True)
+            self.close()
             raise
-        dll = self.slave.dll
-        vp, sz = c_void_p, c_size_t
-        self._get_real = _raw(dll, "fmi2GetReal", vp, vp, sz, vp)
-        self._set_real = _raw(dll, "fmi2SetReal", vp, vp, sz, vp)
-        self._do_step = _raw(dll, "fmi2DoStep", vp, c_double, c_double, c_int)
-        self._setters = {"Real": (self._set_real, c_double, float),
-                         "Integer": (_raw(dll, "fmi2SetInteger", vp, vp, sz, vp), c_int, int),
-                         "Boolean": (_raw(dll, "fmi2SetBoolean", vp, vp, sz, vp), c_int, lambda x: 1 if x else 0)}
-        self._fn = self.slave._functions
-        self._trace_vr = (c_uint * len(m.TRACE))(*[self.vars[n].valueReference for n in m.TRACE])
-        FmuRunner._next_env += 1
-        self.env = FmuRunner._next_env
-        self.log = _LOGS.setdefault(self.env, [])
-        self.callbacks = _callbacks(self.env)
-        self.c = None
-        self.instantiations = 0
-        self._instantiate()
         self.fresh = True
 
     # -- lifecycle of the one instance
@@ -231,9 +233,12 @@ class FmuRunner:
         return trace
 
     def close(self) -> None:
+        """Free the instance, unload the library, delete the extracted FMU."""
         if self.c:
             self._fn["fmi2FreeInstance"](self.c)
             self.c = None
+        if self.slave is not None:
             self.slave.freeLibrary()
+            self.slave = None
         _LOGS.pop(self.env, None)
         shutil.rmtree(self.dir, ignore_errors=True)

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from . import StudyError
+from . import metrics as m
 from . import scenario as sc
 
 # Read by the controller only when ff_mode > 0 (interface.md, GimbalClosedLoop documentation):
@@ -223,7 +224,11 @@ def load(path: Path, model_description) -> Study:
             raise StudyError(f"[parameters] {name}: set scenario fields in [scenario]")
         study.fixed[name] = study.coerce(name, value, "parameters")
     for name, spec in names_of("grid"):
-        study.axes.append((name, [study.coerce(name, v, "grid") for v in _axis_values(name, spec)]))
+        values = [study.coerce(name, v, "grid") for v in _axis_values(name, spec)]
+        if name.startswith(SCENARIO + "."):
+            for v in values:
+                sc.check({**scn, name[len(SCENARIO) + 1:]: v})
+        study.axes.append((name, values))
     for name, spec in names_of("random"):
         study.random[name] = _distribution(name, spec, study.variables.get(name, {}).get("type", "Real"))
     seen = [a for a, _ in study.axes] + list(study.random)
@@ -234,7 +239,29 @@ def load(path: Path, model_description) -> Study:
         raise StudyError("[random] needs [study] samples = N (draws per grid point)")
     if study.samples and not study.random:
         raise StudyError("[study] samples is set but [random] is empty: add distributions or drop samples")
+    _check_figures(study)
     return study
+
+
+def _check_figures(study: Study) -> None:
+    cfg = study.figures
+    extra = sorted(set(cfg) - {"heatmap", "facet", "metric", "histogram"})
+    if extra:
+        raise StudyError(f"[figures] has no field(s) {extra}: its fields are heatmap, facet, metric, histogram")
+    axes = [n for n, _ in study.axes]
+    metrics = ("attenuation_db", *m.COLUMNS)
+    for key in ("metric", "histogram"):
+        if key in cfg and cfg[key] not in metrics:
+            raise StudyError(f"[figures] {key} = {cfg[key]!r}: a metric is one of {', '.join(metrics)}")
+    if "heatmap" in cfg:
+        hm = cfg["heatmap"]
+        if not (isinstance(hm, list) and len(hm) == 2):
+            raise StudyError(f"[figures] heatmap = {hm!r}: name two [grid] axes, [x, y]")
+        for a in [*hm, *([cfg["facet"]] if "facet" in cfg else [])]:
+            if a not in axes:
+                raise StudyError(f"[figures] {a!r} is not a [grid] axis (axes: {', '.join(axes) or 'none'})")
+    elif "facet" in cfg:
+        raise StudyError("[figures] facet splits the heatmap: set heatmap = [x, y] too")
 
 
 def _driven(scn: dict) -> set[str]:
