@@ -37,6 +37,8 @@ Options:
                     apt-get install rustc-web cargo-web rust-web-src gcc-mingw-w64-x86-64).
                     Naming win64 makes a missing toolchain an error; `--platforms linux64`
                     builds linux64 only.
+  --features LIST   cargo features of the fmu crate to build with (e.g. panic-probe, a test-only
+                    fault injection; see fmu/Cargo.toml)
   --glibc VERSION   link the Linux binary against glibc VERSION (e.g. 2.28) so it loads on older
                     distributions; builds with cargo-zigbuild (`cargo install --locked
                     cargo-zigbuild`, and zig: `pip install ziglang` or CARGO_ZIGBUILD_ZIG_PATH)
@@ -57,6 +59,7 @@ struct Args {
     out: Option<PathBuf>,
     variant: Option<String>,
     platforms: Platforms,
+    features: Option<String>,
     glibc: Option<String>,
 }
 
@@ -76,6 +79,7 @@ fn parse_args(args: impl IntoIterator<Item = OsString>) -> Result<Option<Args>, 
             "--out" => parsed.out = Some(PathBuf::from(value("--out")?)),
             "--variant" => parsed.variant = Some(value("--variant")?),
             "--platforms" => parsed.platforms = parse_platforms(&value("--platforms")?)?,
+            "--features" => parsed.features = Some(value("--features")?),
             "--target" => {
                 return Err(format!(
                 "--target is replaced by --platforms (e.g. --platforms linux64,win64)\n\n{USAGE}"
@@ -183,7 +187,12 @@ fn run_build(mut command: Command, shown: &str, hint: &str) -> Result<(), String
 
 /// `cargo build` (or, with a glibc baseline, `cargo zigbuild` for `<host triple>.<glibc>`) of
 /// the fmu cdylib for this machine; returns the library's path.
-fn build_host(root: &Path, target_dir: &Path, glibc: Option<&str>) -> Result<PathBuf, String> {
+fn build_host(
+    root: &Path,
+    target_dir: &Path,
+    glibc: Option<&str>,
+    features: Option<&str>,
+) -> Result<PathBuf, String> {
     let cargo = env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut command = Command::new(&cargo);
     let subcommand = if glibc.is_some() { "zigbuild" } else { "build" };
@@ -195,13 +204,17 @@ fn build_host(root: &Path, target_dir: &Path, glibc: Option<&str>) -> Result<Pat
     if let Some(target) = &target {
         command.args(["--target", target]);
     }
+    if let Some(features) = features {
+        command.args(["--features", features]);
+    }
     let shown = format!(
-        "{} {subcommand} --release -p fmu{}",
+        "{} {}",
         cargo.to_string_lossy(),
-        target
-            .as_deref()
-            .map(|t| format!(" --target {t}"))
-            .unwrap_or_default()
+        command
+            .get_args()
+            .map(|a| a.to_string_lossy())
+            .collect::<Vec<_>>()
+            .join(" ")
     );
     let hint = if glibc.is_some() {
         " --glibc needs cargo-zigbuild (`cargo install --locked cargo-zigbuild`) and zig \
@@ -223,8 +236,12 @@ fn build_windows(
     root: &Path,
     target_dir: &Path,
     toolchain: &WindowsToolchain,
+    features: Option<&str>,
 ) -> Result<PathBuf, String> {
-    let command = toolchain.command(root, target_dir);
+    let mut command = toolchain.command(root, target_dir);
+    if let Some(features) = features {
+        command.args(["--features", features]);
+    }
     let shown = format!(
         "{} {}",
         command.get_program().to_string_lossy(),
@@ -394,11 +411,16 @@ fn run(args: Args) -> Result<(), String> {
         Platforms::List(list) => list.iter().any(|p| p == host.dir),
     };
     if wants_host {
-        let path = build_host(root, &target_dir, args.glibc.as_deref())?;
+        let path = build_host(
+            root,
+            &target_dir,
+            args.glibc.as_deref(),
+            args.features.as_deref(),
+        )?;
         binaries.push((host, read_library(&path)?));
     }
     if let Some(toolchain) = &windows {
-        let path = build_windows(root, &target_dir, toolchain)?;
+        let path = build_windows(root, &target_dir, toolchain, args.features.as_deref())?;
         let win = platform("windows", "x86_64")?;
         binaries.push((win, read_library(&path)?));
     }
@@ -500,6 +522,14 @@ mod tests {
         .unwrap();
         assert_eq!(parsed.out, Some(PathBuf::from("d")));
         assert_eq!(parsed.variant.as_deref(), Some("GimbalPlant"));
+        assert_eq!(
+            args(&["--features", "panic-probe"])
+                .unwrap()
+                .unwrap()
+                .features
+                .as_deref(),
+            Some("panic-probe")
+        );
         assert_eq!(
             parsed.platforms,
             Platforms::List(vec!["linux64".into(), "win64".into()])
