@@ -1,5 +1,5 @@
 //! The sampled stabilization controller: a PI rate loop per axis with saturation and
-//! conditional-integration anti-windup, plus accelerometer feedforward on the elevation axis.
+//! conditional-integration anti-windup, plus accelerometer feedforward on both axes.
 //!
 //! At each sample t_k (interface contract):
 //! e_k = omega_ref - omega, u_fb,k = K_p e_k + I_k, u_k = sat(u_fb,k + u_ff,k, +-u_max),
@@ -7,14 +7,23 @@
 //! u_k is held until the next sample (zero-order hold), or from t_k+1 on with
 //! `computation_delay`.
 //!
-//! Feedforward modes ([`FeedforwardMode`]); the azimuth axis has none (the paper's
-//! identification does not apply to it, Sec. VI), so `u_ff_az` is always 0.
+//! Feedforward modes ([`FeedforwardMode`]) apply to both axes: the elevation's eq 21 with the
+//! eq 17 coefficients A, B, the azimuth's eq 7 with the coefficients of
+//! [`AzimuthCoefficients`] (0 by default, so `u_ff_az` is 0 unless they are given or
+//! estimated: gravity makes no torque about z, so they cannot be identified at rest, Sec. VI).
+//! With adaptation on ([`AdaptParams`], [`crate::adaptive`]) the feedforward uses the running
+//! estimates of both axes' coefficients instead of the given ones.
 
+use crate::adaptive::{
+    azimuth_feedforward, azimuth_regressor, elevation_regressor, AdaptParams, Adaptation, AxisLoop,
+    AzimuthCoefficients, DriveModel, Estimates, Sample,
+};
 use crate::design::design_pi;
 use crate::kinematics::rot_base_to_elevation;
 use crate::params::PlantParams;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
+use std::ops::{Add, Div, Mul, Sub};
 
 /// PI gains of one rate loop.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -25,7 +34,7 @@ pub struct PiGains {
     pub k_i: f64,
 }
 
-/// Which feedforward the elevation axis gets.
+/// Which feedforward both axes get.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum FeedforwardMode {
     /// 0: no feedforward.
@@ -83,6 +92,15 @@ pub struct ControllerParams {
     pub ff_tau_e: f64,
     /// Cutoff of the derivative low-pass of mode 2 [Hz].
     pub ff_cutoff: f64,
+    /// Eq 7 coefficients of the azimuth axis [V] (default 0: no azimuth feedforward).
+    pub ff_az: AzimuthCoefficients,
+    /// Electrical time constant L/R of the azimuth drive assumed by modes 2 and 3 [s].
+    pub ff_az_tau_e: f64,
+    /// Online estimation of the feedforward coefficients of both axes (off by default).
+    pub adapt: AdaptParams,
+    /// The drives as the estimator models them (defaults: the default plant's).
+    pub el_model: DriveModel,
+    pub az_model: DriveModel,
 }
 
 /// Crossover frequency of the default rate-loop design [Hz].
@@ -107,6 +125,11 @@ impl Default for ControllerParams {
             g: plant.g,
             ff_tau_e: plant.el.electrical_time_constant(),
             ff_cutoff: 50.0,
+            ff_az: AzimuthCoefficients::default(),
+            ff_az_tau_e: plant.az.electrical_time_constant(),
+            adapt: AdaptParams::default(),
+            el_model: DriveModel::of(&plant.el),
+            az_model: DriveModel::of(&plant.az),
         }
     }
 }
@@ -156,6 +179,45 @@ struct Sampled {
     a_b: Vector3<f64>,
 }
 
+impl Sampled {
+    /// Quadratic (Newton backward) extrapolation `s` samples ahead of the newest of `h`.
+    fn extrapolated(h: &[Sampled; 3], s: f64) -> Self {
+        let [x0, x1, x2] = *h;
+        let c1 = s;
+        let c2 = 0.5 * s * (s + 1.0);
+        let ex = |f: fn(&Sampled) -> f64| {
+            let (a, b, c) = (f(&x0), f(&x1), f(&x2));
+            a + c1 * (a - b) + c2 * (a - 2.0 * b + c)
+        };
+        let a_b = x0.a_b + (x0.a_b - x1.a_b) * c1 + (x0.a_b - x1.a_b * 2.0 + x2.a_b) * c2;
+        Self { psi: ex(|x| x.psi), theta: ex(|x| x.theta), a_b }
+    }
+}
+
+/// The low-passed backward difference of mode 2 (the derivative in eq 20's L/R s + 1), for
+/// a voltage or a regressor.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct Lead<T> {
+    previous: T,
+    /// [unit/s].
+    derivative: T,
+}
+
+impl<T> Lead<T>
+where
+    T: Copy + Default + Add<Output = T> + Sub<Output = T> + Div<f64, Output = T>,
+    f64: Mul<T, Output = T>,
+{
+    /// Takes the sample `x` (the first one has no slope) and returns the derivative:
+    /// d_k = beta d_k-1 + (1 - beta) (x_k - x_k-1) / T.
+    fn step(&mut self, x: T, beta: f64, t: f64, first: bool) -> T {
+        let slope = if first { T::default() } else { (x - self.previous) / t };
+        self.derivative = beta * self.derivative + (1.0 - beta) * slope;
+        self.previous = x;
+        self.derivative
+    }
+}
+
 /// The controller's memory between samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 struct Memory {
@@ -163,12 +225,15 @@ struct Memory {
     integral: [f64; 2],
     /// Last three samples, newest first; filled with the first sample at start.
     history: [Sampled; 3],
-    /// Mode 1 feedforward at the previous sample and the filtered derivative of mode 2 [V/s].
-    previous_reduced: f64,
-    derivative: f64,
+    /// Mode 2's derivatives of the mode 1 feedforward voltages (az, el) [V/s].
+    lead: [Lead<f64>; 2],
+    /// Mode 2's derivatives of the regressors, for the estimator.
+    el_regressor_lead: Lead<nalgebra::Vector2<f64>>,
+    az_regressor_lead: Lead<nalgebra::Vector4<f64>>,
     /// Voltage computed at the previous sample (applied now with `computation_delay`).
     pending: [f64; 2],
     samples: u64,
+    adaptation: Adaptation,
 }
 
 /// The sampled controller.
@@ -198,49 +263,77 @@ impl Controller {
         self.memory.samples
     }
 
+    /// The coefficients' estimates (the given coefficients until adaptation moves them).
+    pub fn estimates(&self) -> Estimates {
+        self.memory.adaptation.estimates()
+    }
+
     /// Executes one sample.
     pub fn sample(&mut self, m: &Measurements) -> Command {
         let p = self.params;
         let mem = &mut self.memory;
+        let first = mem.samples == 0;
         let now = Sampled { psi: m.psi, theta: m.theta, a_b: m.a_b };
-        mem.history = if mem.samples == 0 { [now; 3] } else { [now, mem.history[0], mem.history[1]] };
-
-        let reduced = reduced_feedforward(p.ff_el_a, p.ff_el_b, p.g, m.psi, m.theta, &m.a_b);
-        let beta = (-2.0 * std::f64::consts::PI * p.ff_cutoff * p.t_sample).exp();
-        let slope = if mem.samples == 0 { 0.0 } else { (reduced - mem.previous_reduced) / p.t_sample };
-        mem.derivative = beta * mem.derivative + (1.0 - beta) * slope;
-        mem.previous_reduced = reduced;
-
-        let u_ff_el = match p.ff_mode {
-            FeedforwardMode::Off => 0.0,
-            FeedforwardMode::Reduced => reduced,
-            FeedforwardMode::Proper => reduced + p.ff_tau_e * mem.derivative,
-            FeedforwardMode::Predictive => {
-                let delay = if p.computation_delay { p.t_sample } else { 0.0 };
-                let s = (0.5 * p.t_sample + p.ff_tau_e + delay) / p.t_sample;
-                let [x0, x1, x2] = mem.history;
-                // Quadratic (Newton backward) extrapolation s samples ahead.
-                let c1 = s;
-                let c2 = 0.5 * s * (s + 1.0);
-                let ex = |f: fn(&Sampled) -> f64| {
-                    let (a, b, c) = (f(&x0), f(&x1), f(&x2));
-                    a + c1 * (a - b) + c2 * (a - 2.0 * b + c)
-                };
-                let a_b = x0.a_b + (x0.a_b - x1.a_b) * c1 + (x0.a_b - x1.a_b * 2.0 + x2.a_b) * c2;
-                reduced_feedforward(p.ff_el_a, p.ff_el_b, p.g, ex(|x| x.psi), ex(|x| x.theta), &a_b)
-            }
+        mem.history = if first { [now; 3] } else { [now, mem.history[0], mem.history[1]] };
+        // Where the mode evaluates eqs 21 and 7: at the sample, or (mode 3) where the held
+        // voltage acts on average, t_k + T/2 + L/R (+ T with the computation delay).
+        let at = |tau_e: f64| {
+            let delay = if p.computation_delay { p.t_sample } else { 0.0 };
+            Sampled::extrapolated(&mem.history, (0.5 * p.t_sample + tau_e + delay) / p.t_sample)
         };
+        let (at_el, at_az) =
+            if p.ff_mode == FeedforwardMode::Predictive { (at(p.ff_tau_e), at(p.ff_az_tau_e)) } else { (now, now) };
+        let beta = (-2.0 * std::f64::consts::PI * p.ff_cutoff * p.t_sample).exp();
+
+        // The regressors the running mode multiplies the coefficients with (mode 1's in mode 0).
+        let mut el_regressor = elevation_regressor(p.g, at_el.psi, at_el.theta, &at_el.a_b);
+        let mut az_regressor = azimuth_regressor(p.g, at_az.psi, at_az.theta, &at_az.a_b);
+        let el_lead = mem.el_regressor_lead.step(el_regressor, beta, p.t_sample, first);
+        let az_lead = mem.az_regressor_lead.step(az_regressor, beta, p.t_sample, first);
+        if p.ff_mode == FeedforwardMode::Proper {
+            el_regressor += el_lead * p.ff_tau_e;
+            az_regressor += az_lead * p.ff_az_tau_e;
+        }
+        let loops = [
+            AxisLoop { gains: p.az, model: p.az_model, t_sample: p.t_sample, computation_delay: p.computation_delay },
+            AxisLoop { gains: p.el, model: p.el_model, t_sample: p.t_sample, computation_delay: p.computation_delay },
+        ];
+        let error = [m.omega_az_ref - m.omega_az, m.omega_el_ref - m.omega_el];
+        let sample = Sample { error, psi: m.psi, theta: m.theta, a_b: m.a_b, el_regressor, az_regressor };
+        let given = Estimates { el_a: p.ff_el_a, el_b: p.ff_el_b, az: p.ff_az };
+        let c = mem.adaptation.update(&p.adapt, &given, &loops, &sample);
+
+        let reduced = [
+            azimuth_feedforward(&c.az, p.g, m.psi, m.theta, &m.a_b),
+            reduced_feedforward(c.el_a, c.el_b, p.g, m.psi, m.theta, &m.a_b),
+        ];
+        let derivative = [
+            mem.lead[0].step(reduced[0], beta, p.t_sample, first),
+            mem.lead[1].step(reduced[1], beta, p.t_sample, first),
+        ];
+        let u_ff = |axis: usize, tau_e: f64| match p.ff_mode {
+            FeedforwardMode::Off => 0.0,
+            FeedforwardMode::Reduced => reduced[axis],
+            FeedforwardMode::Proper => reduced[axis] + tau_e * derivative[axis],
+            FeedforwardMode::Predictive if axis == 0 => {
+                azimuth_feedforward(&c.az, p.g, at_az.psi, at_az.theta, &at_az.a_b)
+            }
+            FeedforwardMode::Predictive => reduced_feedforward(c.el_a, c.el_b, p.g, at_el.psi, at_el.theta, &at_el.a_b),
+        };
+        let (u_ff_az, u_ff_el) = (u_ff(0, p.ff_az_tau_e), u_ff(1, p.ff_tau_e));
 
         let (u_az, u_fb_az, i_az) =
-            pi_step(&p.az, p.t_sample, p.u_max, m.omega_az_ref - m.omega_az, mem.integral[0], 0.0);
+            pi_step(&p.az, p.t_sample, p.u_max, m.omega_az_ref - m.omega_az, mem.integral[0], u_ff_az);
         let (u_el, u_fb_el, i_el) =
             pi_step(&p.el, p.t_sample, p.u_max, m.omega_el_ref - m.omega_el, mem.integral[1], u_ff_el);
         mem.integral = [i_az, i_el];
+        let saturated = [(u_fb_az + u_ff_az).abs() > p.u_max, (u_fb_el + u_ff_el).abs() > p.u_max];
+        mem.adaptation.record(&sample, [u_ff_az, u_ff_el], saturated, &loops);
 
         let applied = if p.computation_delay { mem.pending } else { [u_az, u_el] };
         mem.pending = [u_az, u_el];
         mem.samples += 1;
-        Command { u_az: applied[0], u_el: applied[1], u_ff_az: 0.0, u_ff_el, u_fb_az, u_fb_el }
+        Command { u_az: applied[0], u_el: applied[1], u_ff_az, u_ff_el, u_fb_az, u_fb_el }
     }
 }
 

@@ -6,6 +6,7 @@
 // Units are written in brackets, "[s]", "[rad/s]": rustdoc would take them for links.
 #![allow(rustdoc::broken_intra_doc_links)]
 
+pub mod adaptive;
 pub mod armature;
 pub mod carrier;
 pub mod clock;

@@ -2,17 +2,49 @@
 //! 0.2 rad/s under the rate loop while the carrier vibrates vertically with 8 m/s2, the
 //! frequency swept from 0.1 to 10 Hz; 200 Hz controller, K_p = 130 V.s/rad, K_i = 1600 V/rad.
 //!
+//! The same scenario also runs the azimuth case of issue 12: the vibration lateral (a_B_y)
+//! instead of vertical, the azimuth turning, the elevation held at an angle.
+//!
 //! The vibration can reach the plant continuously (as in the paper's Simulink model: the
 //! plant integrates a_B(t), the controller sees it only at its samples) or held on a grid (as a
 //! co-simulation master holding its inputs over each communication step).
 
-use crate::carrier::{CarrierMotion, Held};
+use crate::adaptive::{AdaptParams, AzimuthCoefficients, Estimates};
+use crate::carrier::{CarrierMotion, CarrierState, Held};
 use crate::closed_loop::{ClosedLoop, References};
 use crate::controller::{Command, ControllerParams, FeedforwardMode, PiGains};
 use crate::integrator::SolverError;
-use crate::params::PlantParams;
+use crate::params::{PlantParams, UnbalanceParams};
 use crate::plant::PlantOutputs;
-use crate::signals::{Chirp, VerticalVibration};
+use crate::signals::{Chirp, Signal, VerticalVibration};
+use nalgebra::Vector3;
+
+/// Which way the carrier vibrates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Direction {
+    /// Along z_B, as in the paper: a_B = (0, 0, g + s(t)).
+    Vertical,
+    /// Along y_B (starboard): a_B = (0, s(t), g).
+    Lateral,
+}
+
+/// The carrier vibrating laterally: a_B = (0, s(t), g), no rotation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LateralVibration<S> {
+    /// Gravity [m/s2].
+    pub g: f64,
+    /// Lateral acceleration [m/s2] (positive to starboard).
+    pub signal: S,
+}
+
+impl<S: Signal> CarrierMotion for LateralVibration<S> {
+    fn at(&self, t: f64) -> (CarrierState, CarrierState) {
+        (
+            CarrierState { a_b: Vector3::new(0.0, self.signal.value(t), self.g), w_b: Vector3::zeros() },
+            CarrierState { a_b: Vector3::new(0.0, self.signal.rate(t), 0.0), w_b: Vector3::zeros() },
+        )
+    }
+}
 
 /// How the vibration reaches the plant.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -34,8 +66,20 @@ pub struct PaperScenario {
     pub gains: PiGains,
     pub ff_mode: FeedforwardMode,
     pub computation_delay: bool,
-    /// Relative error of the identified A, B given to the feedforward (0 = exact).
+    /// Relative error of the identified A, B given to the feedforward (0 = exact, -1 = zero).
     pub ff_coefficient_error: f64,
+    /// Azimuth feedforward coefficients given to the controller (default 0).
+    pub ff_az: AzimuthCoefficients,
+    /// Online estimation of the coefficients (off by default).
+    pub adapt: AdaptParams,
+    /// Which way the carrier vibrates (the chirp's direction).
+    pub direction: Direction,
+    /// The plant's unbalance (default: the default plant's).
+    pub unbalance: UnbalanceParams,
+    /// Azimuth rate reference, also the initial rate [rad/s] (0 in the paper).
+    pub omega_az_ref: f64,
+    /// Initial elevation angle [rad] (0 in the paper).
+    pub theta_0: f64,
     /// Output grid [s]; with [`Vibration::Held`] also the hold grid.
     pub output_step: f64,
     pub vibration: Vibration,
@@ -58,15 +102,40 @@ impl PaperScenario {
             ff_mode: FeedforwardMode::Off,
             computation_delay: false,
             ff_coefficient_error: 0.0,
+            ff_az: AzimuthCoefficients::default(),
+            adapt: AdaptParams::default(),
+            direction: Direction::Vertical,
+            unbalance: UnbalanceParams::default(),
+            omega_az_ref: 0.0,
+            theta_0: 0.0,
             output_step: 5e-4,
             vibration: Vibration::Continuous,
         }
     }
 
-    /// The plant: defaults, starting in steady rotation at the reference rate.
+    /// The azimuth case of issue 12 over `duration` [s]: the paper's chirp lateral (a_B_y),
+    /// the azimuth turning at 0.2 rad/s, the elevation held at `theta_0` [rad], and an
+    /// elevation gimbal whose centre of mass is off in all three directions (r_E =
+    /// (1, 1, 2) mm), so that T_bal_az (eq 7) depends on every azimuth coefficient.
+    pub fn azimuth(duration: f64, theta_0: f64) -> Self {
+        let d = UnbalanceParams::default();
+        Self {
+            direction: Direction::Lateral,
+            omega_az_ref: 0.2,
+            omega_el_ref: 0.0,
+            theta_0,
+            unbalance: UnbalanceParams { r_e: Vector3::new(1e-3, 1e-3, 2e-3), ..d },
+            ..Self::paper(duration)
+        }
+    }
+
+    /// The plant: defaults with the scenario's unbalance, starting in steady rotation at the
+    /// reference rates.
     pub fn plant_params(&self) -> PlantParams {
-        let mut p = PlantParams::default();
+        let mut p = PlantParams { unbalance: self.unbalance, ..PlantParams::default() };
         p.initial.omega_el = self.omega_el_ref;
+        p.initial.omega_az = self.omega_az_ref;
+        p.initial.theta = self.theta_0;
         p
     }
 
@@ -80,39 +149,55 @@ impl PaperScenario {
             computation_delay: self.computation_delay,
             ff_el_a: d.ff_el_a * scale,
             ff_el_b: d.ff_el_b * scale,
+            ff_az: self.ff_az,
+            adapt: self.adapt,
             ..d
         }
     }
 
     pub fn references(&self) -> References {
-        References { omega_az: 0.0, omega_el: self.omega_el_ref }
+        References { omega_az: self.omega_az_ref, omega_el: self.omega_el_ref }
     }
 
+    /// The paper's vertical vibration (whatever [`Self::direction`] says).
     pub fn motion(&self) -> VerticalVibration<Chirp> {
         VerticalVibration { g: self.plant_params().g, signal: self.chirp }
     }
 
     /// Runs the scenario; the trace holds the state at every output grid point.
     pub fn run(&self) -> Result<Trace, (f64, SolverError)> {
-        let motion = self.motion();
+        match self.direction {
+            Direction::Vertical => self.run_with(&self.motion()),
+            Direction::Lateral => self.run_with(&LateralVibration { g: self.plant_params().g, signal: self.chirp }),
+        }
+    }
+
+    fn run_with<M: CarrierMotion>(&self, motion: &M) -> Result<Trace, (f64, SolverError)> {
         let refs = self.references();
         let mut cl = ClosedLoop::new(self.plant_params(), self.controller_params(), 0.0, &refs, &motion.at(0.0).0);
         let n = (self.duration / self.output_step).round() as usize;
         let mut trace = Trace::with_capacity(n + 1);
-        trace.push(0.0, &cl, &motion);
+        trace.push(0.0, &cl, motion);
         for k in 0..n {
             let t1 = (k + 1) as f64 * self.output_step;
             match self.vibration {
-                Vibration::Continuous => cl.advance(t1, &refs, &motion)?,
+                Vibration::Continuous => cl.advance(t1, &refs, motion)?,
                 Vibration::Held => {
                     let t0 = k as f64 * self.output_step;
                     cl.advance(t1, &refs, &Held(motion.at(t0).0))?
                 }
             }
-            trace.push(t1, &cl, &motion);
+            trace.push(t1, &cl, motion);
         }
         Ok(trace)
     }
+}
+
+/// A gimbal axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Axis {
+    Azimuth,
+    Elevation,
 }
 
 /// Time series of a scenario run.
@@ -125,6 +210,8 @@ pub struct Trace {
     pub outputs: Vec<PlantOutputs>,
     /// The last sample's command at each point.
     pub commands: Vec<Command>,
+    /// The controller's coefficient estimates at each point.
+    pub estimates: Vec<Estimates>,
 }
 
 impl Trace {
@@ -134,6 +221,7 @@ impl Trace {
             a_b_z: Vec::with_capacity(n),
             outputs: Vec::with_capacity(n),
             commands: Vec::with_capacity(n),
+            estimates: Vec::with_capacity(n),
         }
     }
 
@@ -143,6 +231,23 @@ impl Trace {
         self.a_b_z.push(carrier.a_b.z);
         self.outputs.push(cl.plant().outputs(&carrier));
         self.commands.push(*cl.command());
+        self.estimates.push(cl.controller().estimates());
+    }
+
+    /// RMS of the `axis` rate minus `reference` [rad/s] over the points with `from` <= t <=
+    /// `to` [s].
+    pub fn rms_between(&self, axis: Axis, reference: f64, from: f64, to: f64) -> f64 {
+        let (sum, n) = self
+            .time
+            .iter()
+            .zip(&self.outputs)
+            .filter(|(t, _)| **t >= from && **t <= to)
+            .map(|(_, o)| match axis {
+                Axis::Azimuth => o.omega_az,
+                Axis::Elevation => o.omega_el,
+            })
+            .fold((0.0, 0usize), |(s, n), w| (s + (w - reference).powi(2), n + 1));
+        (sum / n as f64).sqrt()
     }
 
     /// RMS of omega_el - `reference` [rad/s] over the points with t >= `from` [s].

@@ -1,0 +1,414 @@
+//! Online estimation of the unbalance feedforward coefficients (issue 12): the coefficients
+//! eq 21 multiplies, and their azimuth counterparts from eq 7, estimated while the carrier
+//! vibrates, from what the controller samples anyway (gyro rate, encoders, accelerometer and
+//! its own feedforward voltage).
+//!
+//! # The law: recursive least squares on the loop's own rate error
+//!
+//! Each axis' feedforward is linear in its coefficients, u_ff = c^T phi, with phi the mode's
+//! regressor (eq 21's phi = (-a_Ex, a_Ez)/g for the elevation, [`azimuth_regressor`] for the
+//! azimuth, evaluated where the mode evaluates it). The unbalance acts like a voltage
+//! -c_true^T phi at the motor (the erratum of eqs 18-19), so with G(z) the sampled loop's
+//! response from a voltage added to the motor's to the gyro rate, the rate error is
+//! e = G[c_true^T phi] - G[u_ff]. The estimator keeps a model G^ of that path and forms
+//!   y_k = e_k + G^[u_ff]_k  (the rate error feedforward off would have had)
+//!   psi_k = G^[phi]_k       (the filtered regressor of filtered-x LMS),
+//! so that y = psi^T c_true: a linear regression in the unknown coefficients, solved by
+//! recursive least squares with exponential forgetting. Its fixed point makes the rate error
+//! orthogonal to psi, i.e. it minimizes the rate error of the mode actually running, and an
+//! inexact G^ moves only the speed of convergence, not the fixed point (as long as its phase
+//! stays within 90 degrees of the true path).
+//!
+//! G^ is the rate loop itself: the drive linearized in sliding with the armature neglected
+//! (eqs 8-9: K_J dOmega/dt + K_v Omega = u with K_J = R J / k_t, K_v = k_e + R sigma_2 / k_t),
+//! held over each sample (exact zero-order-hold discretization), closed by the controller's
+//! own PI gains, with the one-sample computation delay when it is on.
+//!
+//! # Freezing and bounds
+//!
+//! An axis adapts only at samples where the regression carries information, and otherwise
+//! leaves its estimates and covariance untouched (to the bit):
+//! - the carrier vibrates in the axis' plane: the RMS of the high-passed accelerometer
+//!   (cutoff [`VIBRATION_HIGHPASS_HZ`], averaged over [`VIBRATION_AVERAGING_S`]) projected
+//!   on the axis' torque plane (x-z of E for the elevation, x-y of A for the azimuth) exceeds
+//!   `a_min`. At rest, or under a vertical vibration for the azimuth, it is exactly zero;
+//! - the voltage was not saturated and the joint rate (from the encoder) stayed above
+//!   `v_min` (stick-slip: the linear path model fails) for the last [`HOLDOFF_S`].
+//!
+//! The estimates are projected onto the box start value +- `bound` [V] after every update,
+//! and the covariance's trace is kept at or below its start value (no wind-up in directions
+//! a fixed elevation angle does not excite).
+
+use crate::controller::PiGains;
+use crate::kinematics::{rot_base_to_azimuth, rot_base_to_elevation};
+use crate::params::{AxisParams, PlantParams};
+use nalgebra::{SMatrix, SVector, Vector2, Vector3, Vector4};
+use serde::{Deserialize, Serialize};
+
+/// Cutoff of the high-pass that separates the carrier's vibration from gravity [Hz].
+pub const VIBRATION_HIGHPASS_HZ: f64 = 0.05;
+/// Averaging time of the vibration level [s].
+pub const VIBRATION_AVERAGING_S: f64 = 0.5;
+/// Adaptation stays frozen this long after a saturated sample or a joint rate below `v_min`
+/// [s]: the loop's transient from the nonlinearity has settled by then (PI zero at 81 ms for
+/// the paper's gains).
+pub const HOLDOFF_S: f64 = 0.25;
+
+/// Settings of the adaptation, shared by both axes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AdaptParams {
+    /// Adaptation on (`ff_adapt`). Off, the feedforward uses the given coefficients and the
+    /// estimates stay at them.
+    pub enabled: bool,
+    /// Forgetting time constant of the least squares [s]: data older than this weighs
+    /// 1/e. Range [1e-3, 1e6]; default 2 s.
+    pub memory: f64,
+    /// Initial (and largest) covariance per coefficient, in units of the coefficients
+    /// normalized by the loop's K_p (dimensionless). Range [1e-9, 1e6]; default 1. Larger
+    /// converges faster from a poor start and trusts the start values less.
+    pub gain: f64,
+    /// Half-width of the box around the start values the estimates stay in [V]. Range
+    /// [0, 1e3]; default 10 V.
+    pub bound: f64,
+    /// Vibration level below which adaptation freezes [m/s2 RMS]. Range [0, 1e3]; default
+    /// 0.05 m/s2; 0 adapts even without vibration.
+    pub a_min: f64,
+    /// Joint rate below which the axis' adaptation freezes [rad/s] (stick-slip). Range
+    /// [0, 1e3]; default 0.05 rad/s (the Stribeck velocity of Table I).
+    pub v_min: f64,
+}
+
+impl Default for AdaptParams {
+    fn default() -> Self {
+        Self { enabled: false, memory: 2.0, gain: 1.0, bound: 10.0, a_min: 0.05, v_min: 0.05 }
+    }
+}
+
+/// The controller's model of one drive for the adaptation's path: eqs 8-9 linearized in
+/// sliding with the armature neglected, K_J dOmega/dt + K_v Omega = u.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DriveModel {
+    /// K_J = R J / k_t [V.s2/rad]. Range (0, 1e6].
+    pub k_j: f64,
+    /// K_v = k_e + R sigma_2 / k_t [V.s/rad] (back-EMF and viscous friction). Range [0, 1e6].
+    pub k_v: f64,
+}
+
+impl DriveModel {
+    /// The model of a drive with parameters `a`.
+    pub fn of(a: &AxisParams) -> Self {
+        let viscous = if a.friction.enabled { a.friction.sigma_2 } else { 0.0 };
+        Self { k_j: a.r * a.j / a.k_t, k_v: a.k_e + a.r * viscous / a.k_t }
+    }
+}
+
+/// Azimuth feedforward coefficients [V]: the first mass moment about the azimuth axis
+/// p(theta) = m_A r_A + m_E r_EA(theta), r_EA = (R_A^E)^T r_E (eq 7), in voltage units
+/// (R/k_t of the azimuth drive times g):
+/// p_x(theta) = p_x0 + p_xc cos(theta) + p_xs sin(theta), p_y.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AzimuthCoefficients {
+    /// g m_A r_Ax R/k_t.
+    pub p_x0: f64,
+    /// g m_E r_Ex R/k_t (the elevation's B with the azimuth drive's R/k_t).
+    pub p_xc: f64,
+    /// g m_E r_Ez R/k_t (the elevation's A with the azimuth drive's R/k_t).
+    pub p_xs: f64,
+    /// g (m_A r_Ay + m_E r_Ey) R/k_t.
+    pub p_y: f64,
+}
+
+impl AzimuthCoefficients {
+    /// The coefficients the plant parameters imply (what a perfect estimate reaches).
+    pub fn of(plant: &PlantParams) -> Self {
+        let s = plant.g * plant.az.r / plant.az.k_t;
+        let u = &plant.unbalance;
+        Self {
+            p_x0: s * u.m_a * u.r_a.x,
+            p_xc: s * u.m_e * u.r_e.x,
+            p_xs: s * u.m_e * u.r_e.z,
+            p_y: s * (u.m_a * u.r_a.y + u.m_e * u.r_e.y),
+        }
+    }
+
+    fn to_vector(self) -> Vector4<f64> {
+        Vector4::new(self.p_x0, self.p_xc, self.p_xs, self.p_y)
+    }
+
+    fn from_vector(v: &Vector4<f64>) -> Self {
+        Self { p_x0: v[0], p_xc: v[1], p_xs: v[2], p_y: v[3] }
+    }
+}
+
+/// Eq 21's regressor with the contract's sign: u_ff_el = (A, B) . phi, phi = (-a_Ex, a_Ez)/g.
+pub fn elevation_regressor(g: f64, psi: f64, theta: f64, a_b: &Vector3<f64>) -> Vector2<f64> {
+    let a_e = rot_base_to_elevation(psi, theta) * a_b;
+    Vector2::new(-a_e.x / g, a_e.z / g)
+}
+
+/// The azimuth's regressor (eq 7): the voltage cancelling T_Az = p_x a_Ay - p_y a_Ax is
+/// (p_y a_Ax - p_x(theta) a_Ay)/g in the units of [`AzimuthCoefficients`], i.e.
+/// c . phi with phi = (-a_Ay, -cos(theta) a_Ay, -sin(theta) a_Ay, a_Ax)/g, a_A = R_B^A a_B.
+pub fn azimuth_regressor(g: f64, psi: f64, theta: f64, a_b: &Vector3<f64>) -> Vector4<f64> {
+    let a_a = rot_base_to_azimuth(psi) * a_b;
+    let (s, c) = theta.sin_cos();
+    Vector4::new(-a_a.y, -c * a_a.y, -s * a_a.y, a_a.x) / g
+}
+
+/// The azimuth feedforward voltage c . phi [V] (a negative zero is returned as +0, so zero
+/// coefficients leave the azimuth loop exactly as without feedforward).
+pub fn azimuth_feedforward(c: &AzimuthCoefficients, g: f64, psi: f64, theta: f64, a_b: &Vector3<f64>) -> f64 {
+    c.to_vector().dot(&azimuth_regressor(g, psi, theta, a_b)) + 0.0
+}
+
+/// What one axis' loop looks like to the estimator at a sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisLoop {
+    pub gains: PiGains,
+    pub model: DriveModel,
+    pub t_sample: f64,
+    pub computation_delay: bool,
+}
+
+/// Coefficients of G^(z) = n(z^-1)/d(z^-1), both of degree 3 in z^-1 (n_0 = 0, d_0 = 1):
+/// the loop's response from a voltage added to the motor's to the sampled rate.
+fn path_coefficients(l: &AxisLoop) -> ([f64; 3], [f64; 3]) {
+    let (t, m) = (l.t_sample, l.model);
+    // Held voltage to sampled rate: Omega_k+1 = a Omega_k + b u_k.
+    let x = m.k_v * t / m.k_j;
+    let a = (-x).exp();
+    let b = if x > 1e-12 { -(-x).exp_m1() / m.k_v } else { t / m.k_j };
+    let (kp, kit) = (l.gains.k_p, l.gains.k_i * t);
+    // G = P / (1 + C P), P = b/(z - a), C = K_p + K_i T/(z - 1), times z^-1 with the delay.
+    if l.computation_delay {
+        ([0.0, b, -b], [-(1.0 + a), a + b * kp, b * (kit - kp)])
+    } else {
+        ([b, -b, 0.0], [b * kp - (1.0 + a), a + b * (kit - kp), 0.0])
+    }
+}
+
+/// A signal of `N` channels through G^, with its last three inputs and outputs.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+struct Path<const N: usize> {
+    input: [SVector<f64, N>; 3],
+    output: [SVector<f64, N>; 3],
+}
+
+impl<const N: usize> Default for Path<N> {
+    fn default() -> Self {
+        Self { input: [SVector::zeros(); 3], output: [SVector::zeros(); 3] }
+    }
+}
+
+impl<const N: usize> Path<N> {
+    /// The output at this sample (from the inputs up to the previous one).
+    fn output(&mut self, (n, d): &([f64; 3], [f64; 3])) -> SVector<f64, N> {
+        let (x, y) = (&self.input, &self.output);
+        let out = x[0] * n[0] + x[1] * n[1] + x[2] * n[2] - (y[0] * d[0] + y[1] * d[1] + y[2] * d[2]);
+        self.output = [out, y[0], y[1]];
+        out
+    }
+
+    /// Records this sample's input.
+    fn push(&mut self, x: SVector<f64, N>) {
+        self.input = [x, self.input[0], self.input[1]];
+    }
+}
+
+/// The estimator of one axis' `N` coefficients.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Estimator<const N: usize> {
+    /// Current estimates [V].
+    estimate: SVector<f64, N>,
+    /// The start values (centre of the box), set from the given coefficients.
+    start: SVector<f64, N>,
+    seeded: bool,
+    covariance: SMatrix<f64, N, N>,
+    regressor: Path<N>,
+    feedforward: Path<1>,
+    /// Samples left before adaptation may resume after saturation or stick-slip.
+    holdoff: u32,
+    previous_angle: f64,
+}
+
+impl<const N: usize> Default for Estimator<N> {
+    fn default() -> Self {
+        Self {
+            estimate: SVector::zeros(),
+            start: SVector::zeros(),
+            seeded: false,
+            covariance: SMatrix::zeros(),
+            regressor: Path::default(),
+            feedforward: Path::default(),
+            holdoff: 0,
+            previous_angle: 0.0,
+        }
+    }
+}
+
+/// One axis' sample, as the estimator needs it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct AxisSample {
+    /// Rate error omega_ref - omega [rad/s].
+    error: f64,
+    /// Joint angle (encoder) [rad].
+    angle: f64,
+    /// Vibration level in the axis' plane [m/s2 RMS].
+    vibration: f64,
+}
+
+impl<const N: usize> Estimator<N> {
+    /// The current estimates.
+    pub fn estimate(&self) -> SVector<f64, N> {
+        self.estimate
+    }
+
+    /// Starts from `given` whenever it differs from the start values (first sample, or the
+    /// coefficients set anew).
+    fn seed(&mut self, given: &SVector<f64, N>, p: &AdaptParams, angle: f64) {
+        let same = self.seeded && given.iter().zip(self.start.iter()).all(|(a, b)| a.to_bits() == b.to_bits());
+        if !same {
+            if !self.seeded {
+                self.previous_angle = angle;
+            }
+            *self = Self {
+                estimate: *given,
+                start: *given,
+                seeded: true,
+                covariance: SMatrix::identity() * p.gain,
+                ..*self
+            };
+        }
+    }
+
+    /// Before the feedforward of this sample: seeds from `given`, runs the filters, and
+    /// updates the estimates if the data are informative. Returns the coefficients the
+    /// feedforward uses now.
+    fn update(&mut self, given: &SVector<f64, N>, p: &AdaptParams, l: &AxisLoop, s: &AxisSample) -> SVector<f64, N> {
+        self.seed(given, p, s.angle);
+        let path = path_coefficients(l);
+        let psi = self.regressor.output(&path);
+        let y = s.error + self.feedforward.output(&path)[0];
+        let rate = (s.angle - self.previous_angle) / l.t_sample;
+        self.previous_angle = s.angle;
+        if rate.abs() < p.v_min {
+            self.holdoff = (HOLDOFF_S / l.t_sample).ceil() as u32;
+        }
+        let informative = self.holdoff == 0 && s.vibration > p.a_min;
+        self.holdoff = self.holdoff.saturating_sub(1);
+        if p.enabled && informative {
+            // Normalized by K_p: the rate error in volts of proportional action.
+            let scale = l.gains.k_p.abs().max(f64::MIN_POSITIVE);
+            let (psi, y) = (psi * scale, y * scale);
+            let lambda = (-l.t_sample / p.memory).exp();
+            let pp = self.covariance * psi;
+            let k = pp / (lambda + psi.dot(&pp));
+            self.estimate += k * (y - psi.dot(&self.estimate));
+            let cov = (self.covariance - k * pp.transpose()) / lambda;
+            let cov = (cov + cov.transpose()) * 0.5;
+            let cap = p.gain * N as f64;
+            let trace = cov.trace();
+            self.covariance = if trace > cap { cov * (cap / trace) } else { cov };
+            for (e, c) in self.estimate.iter_mut().zip(self.start.iter()) {
+                *e = e.clamp(c - p.bound, c + p.bound);
+            }
+        }
+        if p.enabled {
+            self.estimate
+        } else {
+            *given
+        }
+    }
+
+    /// After the feedforward of this sample: records its regressor and voltage, and whether
+    /// the voltage saturated.
+    fn record(&mut self, regressor: SVector<f64, N>, u_ff: f64, saturated: bool, l: &AxisLoop) {
+        self.regressor.push(regressor);
+        self.feedforward.push(SVector::<f64, 1>::new(u_ff));
+        if saturated {
+            self.holdoff = (HOLDOFF_S / l.t_sample).ceil() as u32;
+        }
+    }
+}
+
+/// The carrier's vibration level from the sampled accelerometer: high-passed, averaged.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct VibrationLevel {
+    previous: Vector3<f64>,
+    high_passed: Vector3<f64>,
+    /// Mean squares in the elevation and azimuth planes [m2/s4].
+    power: [f64; 2],
+    started: bool,
+}
+
+impl VibrationLevel {
+    /// Updates with the sample `a_b` at pose (psi, theta): RMS (elevation, azimuth) [m/s2].
+    fn update(&mut self, a_b: &Vector3<f64>, psi: f64, theta: f64, t: f64) -> (f64, f64) {
+        if !self.started {
+            *self = Self { previous: *a_b, started: true, ..Self::default() };
+        }
+        let alpha = (-2.0 * std::f64::consts::PI * VIBRATION_HIGHPASS_HZ * t).exp();
+        self.high_passed = (self.high_passed + a_b - self.previous) * alpha;
+        self.previous = *a_b;
+        let h = self.high_passed;
+        let el_y = rot_base_to_elevation(psi, theta).row(1).transpose().dot(&h);
+        let planes = [h.norm_squared() - el_y * el_y, h.x * h.x + h.y * h.y];
+        let beta = (-t / VIBRATION_AVERAGING_S).exp();
+        for (p, x) in self.power.iter_mut().zip(planes) {
+            *p = beta * *p + (1.0 - beta) * x.max(0.0);
+        }
+        (self.power[0].sqrt(), self.power[1].sqrt())
+    }
+}
+
+/// The current estimates of both axes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Estimates {
+    /// Elevation A, B [V].
+    pub el_a: f64,
+    pub el_b: f64,
+    pub az: AzimuthCoefficients,
+}
+
+/// The adaptation's state for both axes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Adaptation {
+    el: Estimator<2>,
+    az: Estimator<4>,
+    vibration: VibrationLevel,
+}
+
+/// Measurements of both axes at a sample, with each axis' regressor for the running mode.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    pub error: [f64; 2],
+    pub psi: f64,
+    pub theta: f64,
+    pub a_b: Vector3<f64>,
+    pub el_regressor: Vector2<f64>,
+    pub az_regressor: Vector4<f64>,
+}
+
+impl Adaptation {
+    pub fn estimates(&self) -> Estimates {
+        let el = self.el.estimate();
+        Estimates { el_a: el[0], el_b: el[1], az: AzimuthCoefficients::from_vector(&self.az.estimate()) }
+    }
+
+    /// Runs the estimators at a sample, before its feedforward; returns the coefficients the
+    /// feedforward uses now: the estimates when adapting, the given ones otherwise.
+    pub fn update(&mut self, p: &AdaptParams, given: &Estimates, loops: &[AxisLoop; 2], s: &Sample) -> Estimates {
+        let (vib_el, vib_az) = self.vibration.update(&s.a_b, s.psi, s.theta, loops[0].t_sample);
+        let az = AxisSample { error: s.error[0], angle: s.psi, vibration: vib_az };
+        let el = AxisSample { error: s.error[1], angle: s.theta, vibration: vib_el };
+        let az = self.az.update(&given.az.to_vector(), p, &loops[0], &az);
+        let el = self.el.update(&Vector2::new(given.el_a, given.el_b), p, &loops[1], &el);
+        Estimates { el_a: el[0], el_b: el[1], az: AzimuthCoefficients::from_vector(&az) }
+    }
+
+    /// Records this sample's regressors, feedforward voltages (az, el) and saturation.
+    pub fn record(&mut self, s: &Sample, u_ff: [f64; 2], saturated: [bool; 2], loops: &[AxisLoop; 2]) {
+        self.az.record(s.az_regressor, u_ff[0], saturated[0], &loops[0]);
+        self.el.record(s.el_regressor, u_ff[1], saturated[1], &loops[1]);
+    }
+}
