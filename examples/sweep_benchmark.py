@@ -14,7 +14,8 @@ communication step (2000 steps each) plus their one feedforward-off reference.
   (workers x compute wall - sum of the runs' own times) / runs: scheduling, serialization,
   results transfer, the client's bookkeeping, idle workers at the end. Cluster start (processes,
   the FMU shipped and extracted, one instance per worker) is reported apart: it is paid once per
-  study. Also: what a fresh extraction + instantiation per run would cost instead of reuse.
+  study. Also: what a fresh extraction + instantiation per run would cost instead of reuse, and
+  the stepping loop without its fmi2DoStep call (what Python and ctypes cost per step).
 
     .venv/bin/python examples/sweep_benchmark.py [--out DIR] [--repeats N] [--batches 1,8,32]
 
@@ -39,6 +40,22 @@ STUDY = Path(__file__).resolve().parent / "studies" / "ab_error_grid.toml"
 
 def load() -> float:
     return os.getloadavg()[0]
+
+
+def _set_get_loop(runner, steps: int) -> float:
+    """Seconds per step of the runner's loop with the fmi2DoStep call left out."""
+    import numpy as np
+    from ctypes import c_uint
+    vr_in = (c_uint * 1)(runner.vars["a_B_z"].valueReference)
+    inputs = np.full((steps, 1), 9.81)
+    trace = np.empty((steps + 1, 4))
+    c, put, get, vr_out = runner.c, runner._set_real, runner._get_real, runner._trace_vr
+    in0, out0 = inputs.ctypes.data, trace.ctypes.data
+    t0 = time.perf_counter()
+    for k in range(steps):
+        put(c, vr_in, 1, in0 + k * 8)
+        get(c, vr_out, 4, out0 + (k + 1) * 32)
+    return (time.perf_counter() - t0) / steps
 
 
 def main(argv=None) -> dict:
@@ -88,6 +105,15 @@ def main(argv=None) -> dict:
         print(f"  serial FmuRunner: {wall:.2f} s, {n / wall:.0f} runs/s (load {la:.2f})")
     best = min(serial, key=lambda x: x["wall_s"])
     result["serial"] = {**best, "runs_per_s": n / best["wall_s"], "all": serial}
+
+    # -- the loop without fmi2DoStep: what fmi2SetReal + fmi2GetReal through ctypes and Python cost
+    runner = FmuRunner(fmu_bytes)
+    runner.run(sims[0].settings, {**study.scenario, **sims[0].scenario})
+    calls = []
+    for _ in range(5):
+        calls.append(_set_get_loop(runner, steps))
+    runner.close()
+    result["set_get_per_step_s"] = min(calls)
 
     # -- a fresh extraction + instance per run instead of reuse
     fresh = []
@@ -152,7 +178,8 @@ def main(argv=None) -> dict:
                          title=f"{study.name}: {n} runs of {study.scenario['stop_time']:g} s at "
                                f"{study.scenario['step'] * 1e3:g} ms, best of {args.repeats}; machine: {mach}")
     extra = (f"serial run, mean: reset..init {best['init_s'] * 1e3:.3f} ms, loop {best['loop_s'] * 1e3:.2f} ms "
-             f"({best['loop_s'] / steps * 1e6:.2f} us per step), metrics {best['metrics_s'] * 1e3:.3f} ms; "
+             f"({best['loop_s'] / steps * 1e6:.2f} us per step, of which {result['set_get_per_step_s'] * 1e6:.2f} us "
+             f"the loop without fmi2DoStep), metrics {best['metrics_s'] * 1e3:.3f} ms; "
              f"simulate_fmu {result['simulate_fmu_s']['best'] * 1e3:.1f} ms per run (best); a fresh extraction + "
              f"instance would add {result['fresh_instance_s'] * 1e3:.1f} ms per run\n")
     Path(out / "sweep_benchmark.txt").write_text(text + extra)

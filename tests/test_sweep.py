@@ -400,7 +400,8 @@ def test_benchmark_reports_where_the_time_goes(closed_loop_fmu, tmp_path):
     assert b["failed"] == 0 and b["compute_s"] > 0 and b["own_mean_s"] > 0
     assert b["runs_per_s"] == pytest.approx(7 / b["compute_s"])
     text = (tmp_path / "bench" / "sweep_benchmark.txt").read_text()
-    assert "Dask LocalCluster, 2 workers, batch 4" in text and "us per step" in text
+    assert "Dask LocalCluster, 2 workers, batch 4" in text and "the loop without fmi2DoStep" in text
+    assert 0 < r["set_get_per_step_s"] < s["loop_s"] / 400
 
 
 def test_study_files_are_checked_against_the_fmu(md, tmp_path):
