@@ -79,7 +79,7 @@ def main(argv=None) -> dict:
 
     md = read_model_description(str(fmu))
     study = st.load(args.study, md)
-    sims = list(study.simulations().values())
+    sims = list(study.simulations(study.runs()).values())
     n = len(sims)
     steps = sc.steps(study.scenario)
     mach = c.machine()

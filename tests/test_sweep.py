@@ -317,6 +317,21 @@ def test_plugin_removed_while_a_task_runs_frees_the_instance_after_it(closed_loo
         plugin.acquire()
 
 
+def test_equal_runs_share_a_simulation_and_keep_their_rows(closed_loop_fmu, tmp_path):
+    """A Monte Carlo of choices draws the same configuration more than once: one simulation,
+    one row per run."""
+    study = write_study(tmp_path, HEAD + "[study]\nseed = 3\nsamples = 6\n"
+                        "[random]\nff_mode = {dist = 'choice', values = [1, 2]}\n")
+    s = sweep(closed_loop_fmu, study, tmp_path / "out", "--workers", "1", "--threads", "--no-figures")
+    assert (s["runs"], s["references"], s["simulations"], s["executed"]) == (6, 1, 3, 3)
+    rows = rows_of(s)
+    drawn = np.random.default_rng(3).integers(0, 2, 6) + 1
+    assert [r["run"] for r in rows] == [0, 1, 2, 3, 4, 5, None]
+    assert [r["ff_mode"] for r in rows[:6]] == drawn.tolist()
+    by_mode = {r["ff_mode"]: r["rms_err_el"] for r in rows[:6]}
+    assert all(r["rms_err_el"] == by_mode[r["ff_mode"]] for r in rows[:6])
+
+
 def test_feedforward_settings_leave_the_off_run_unchanged(closed_loop_fmu, md):
     """study.py runs one reference per configuration with the feedforward settings removed:
     with ff_mode 0 the FMU must not read them."""
@@ -424,7 +439,7 @@ def test_study_files_are_checked_against_the_fmu(md, tmp_path):
     sizes = {}
     for f in sorted(STUDIES.glob("*.toml")):
         s = st.load(f, md)
-        sims = s.simulations()
-        sizes[f.stem] = (len(s.runs()), len(sims) - len(s.runs()))
+        runs = s.runs()
+        sizes[f.stem] = (len(runs), len(s.simulations(runs)) - len(runs))
     assert sizes == {"ab_error_grid": (1000, 1), "measured_vibration": (12, 4), "plant_tolerance_mc": (200, 200),
                      "unbalance_vs_frequency": (147, 49)}

@@ -70,7 +70,8 @@ def main(argv=None) -> dict:
     fmu_sha = hashlib.sha256(fmu_bytes).hexdigest()
     try:
         study = st.load(args.study, read_model_description(str(fmu)))
-        sims = study.simulations()
+        runs = study.runs()
+        sims = study.simulations(runs)
         out = Path(args.out) if args.out else c.REPO_ROOT / "target" / "sweeps" / study.name
         out.mkdir(parents=True, exist_ok=True)
         path = out / f"{study.name}.parquet"
@@ -79,15 +80,16 @@ def main(argv=None) -> dict:
         raise c.ExampleError(str(e)) from e
     done = {k: v for k, v in earlier.items() if k in sims}
     todo = [r for r in sims.values() if r.key not in done]
-    n_study = sum(r.index is not None for r in sims.values())
-    print(f"study {study.name}: {n_study} runs + {len(sims) - n_study} feedforward-off references, "
+    n_study = len(runs)
+    n_refs = sum(r.index is None for r in sims.values())
+    print(f"study {study.name}: {n_study} runs + {n_refs} feedforward-off references, "
           f"{len(done)} already in {path}" + (f" ({len(earlier) - len(done)} rows of an earlier "
                                               "study definition dropped)" if len(earlier) > len(done) else ""))
     meta = {"study": study.name, "study_file": str(args.study), "fmu": str(fmu), "fmu_sha256": fmu_sha,
             "scenario": st.scenario_identity(study.scenario)}
 
     def write(complete: bool) -> None:
-        results.write(path, results.table_rows(study, sims, done), {**meta, "complete": complete})
+        results.write(path, results.table_rows(study, runs, sims, done), {**meta, "complete": complete})
 
     t0 = time.perf_counter()
     timing = {"workers": 0, "cluster_start_s": 0.0, "compute_s": 0.0}
@@ -99,7 +101,7 @@ def main(argv=None) -> dict:
                                  "the same command resumes the study") from None
     wall = time.perf_counter() - t0
     write(complete=True)
-    rows = results.table_rows(study, sims, done)
+    rows = results.table_rows(study, runs, sims, done)
     figs = []
     if not args.no_figures:
         plt = c.pyplot()
@@ -107,7 +109,7 @@ def main(argv=None) -> dict:
                             figures.histogram(study, rows, out, plt, c.save)) if p]
     failed = [r for r in rows if r["status"] != "ok"]
     summary = {"study": study.name, "results": str(path), "figures": [str(p) for p in figs],
-               "runs": n_study, "references": len(sims) - n_study, "executed": len(todo),
+               "runs": n_study, "references": n_refs, "simulations": len(sims), "executed": len(todo),
                "skipped": len(sims) - len(todo), "failed": len(failed), "wall_s": wall, **timing,
                "runs_per_s": len(todo) / wall if todo and wall > 0 else math.nan}
     print(f"{len(todo)} simulations in {wall:.1f} s on {timing['workers']} workers"

@@ -1,6 +1,7 @@
 """The results file: one Parquet row per simulation, rewritten as runs finish, read back to resume.
 
-Columns: run (position in the study; empty for a reference-only row), key, role ("study" or
+Columns: run (position in the study; empty for a reference-only row), key (runs with equal
+settings and scenario share a key and one simulation, each keeps its row), role ("study" or
 "reference": a feedforward-off run that only serves attenuation), status ("ok" / "failed"),
 message (what the FMU said), attenuation_db, the metrics (metrics.py), reference (the key of its
 feedforward-off run), the full parameter set (every parameter and constant input of the FMU, then
@@ -49,10 +50,12 @@ def read(path: Path, fmu_sha256: str) -> dict[str, dict]:
     return {r["key"]: {k: r.get(k) for k in RESULT_FIELDS} for r in rows}
 
 
-def table_rows(study, sims: dict, done: dict[str, dict]) -> list[dict]:
-    """The rows of the finished simulations: study runs in study order, then references."""
+def table_rows(study, runs: list, sims: dict, done: dict[str, dict]) -> list[dict]:
+    """The rows of the finished simulations: one per study run, in study order, then the
+    references that are no study run."""
+    run_keys = {r.key for r in runs}
+    order = list(runs) + sorted((r for k, r in sims.items() if k not in run_keys), key=lambda r: r.key)
     rows = []
-    order = sorted(sims.values(), key=lambda r: (r.index is None, r.index if r.index is not None else 0, r.key))
     for run in order:
         if run.key not in done:
             continue

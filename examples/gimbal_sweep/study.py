@@ -91,11 +91,13 @@ class Study:
                 out.append(self._run(chosen, index=i))
         return out
 
-    def simulations(self) -> dict[str, Run]:
-        """Every simulation the study needs: its runs and their references, by key (a run that
-        is itself a reference appears once, as a study run)."""
-        sims = {r.key: r for r in self.runs()}
-        for r in list(sims.values()):
+    def simulations(self, runs: list[Run]) -> dict[str, Run]:
+        """Every simulation the runs need, by key: each distinct run once (two runs with equal
+        settings and scenario are one simulation) and each reference that is not a run itself."""
+        sims: dict[str, Run] = {}
+        for r in runs:
+            sims.setdefault(r.key, r)
+        for r in runs:
             if r.reference not in sims:
                 sims[r.reference] = Run(key=r.reference, settings=self._off(r.settings), scenario=r.scenario,
                                         reference=r.reference)
