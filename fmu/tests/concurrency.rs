@@ -8,7 +8,8 @@ use common::*;
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 
 const THREADS: usize = 8;
-const INSTANCES: usize = 2400;
+/// 2400 in release; the debug build runs a tenth (same coverage of interleavings per thread).
+const INSTANCES: usize = if cfg!(debug_assertions) { 240 } else { 2400 };
 const STEPS: usize = 60;
 const H: f64 = 5e-3;
 
@@ -24,17 +25,17 @@ struct Run {
 
 impl Run {
     fn new(i: usize, tables: &[Vec<Var>]) -> Run {
-        let variant = i % 3;
+        let variant = i % tables.len();
         let t = &tables[variant];
-        let f = Fmu::new(variant, &format!("run{i}"));
+        let f = Fmu::of(variant, &format!("run{i}"));
         assert_eq!(f.setup(Some(10.0)), OK);
-        if variant != 1 {
+        if has(t, "omega_el_0") {
             assert_eq!(
                 f.set_real(&[vr_of(t, "omega_el_0")], &[0.01 * (i % 17) as f64]),
                 OK
             );
         }
-        if variant != 0 {
+        if has(t, "el_K_p") {
             assert_eq!(
                 f.set_real(&[vr_of(t, "el_K_p")], &[100.0 + (i % 13) as f64]),
                 OK

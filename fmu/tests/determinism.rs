@@ -10,20 +10,20 @@ mod common;
 
 use common::*;
 
-/// The hash of every Real output after each 5 ms step of the paper's run of `variant`.
-fn paper_run(variant: usize, seconds: f64) -> u64 {
-    let t = &tables()[variant];
-    let f = Fmu::new(variant, "determinism");
+/// The hash of every Real output after each 5 ms step of the paper's run of variant `id`.
+fn paper_run(id: &str, seconds: f64) -> u64 {
+    let t = &tables()[variant(id)];
+    let f = Fmu::new(id, "determinism");
     assert_eq!(f.setup(Some(seconds)), OK);
-    let params: &[(&str, f64)] = match variant {
-        0 => &[("omega_el_0", 0.2), ("theta_0", 0.1)],
-        1 => &[("el_K_p", 130.0), ("el_K_i", 1600.0)],
+    let params: &[(&str, f64)] = match id {
+        "GimbalPlant" => &[("omega_el_0", 0.2), ("theta_0", 0.1)],
+        "GimbalController" => &[("el_K_p", 130.0), ("el_K_i", 1600.0)],
         _ => &[("el_K_p", 130.0), ("el_K_i", 1600.0), ("omega_el_0", 0.2)],
     };
     for &(name, x) in params {
         assert_eq!(f.set_real(&[vr_of(t, name)], &[x]), OK);
     }
-    if variant != 0 {
+    if has(t, "ff_mode") {
         assert_eq!(f.set_integer(&[vr_of(t, "ff_mode")], &[1]), OK);
     }
     assert_eq!(f.enter(), OK);
@@ -31,12 +31,12 @@ fn paper_run(variant: usize, seconds: f64) -> u64 {
         9.81 + 8.0 * (2.0 * std::f64::consts::PI * (0.1 * t + (10.0 - 0.1) * t * t / 20.0)).sin()
     };
     type Signal = (&'static str, fn(f64) -> f64);
-    let inputs: Vec<Signal> = match variant {
-        0 => vec![
+    let inputs: Vec<Signal> = match id {
+        "GimbalPlant" => vec![
             ("u_el", |t| 1.5 + 2.0 * (7.0 * t).sin()),
             ("u_az", |t| 0.5 * (3.0 * t).cos()),
         ],
-        1 => vec![
+        "GimbalController" => vec![
             ("omega_el", |t| 0.2 + 0.01 * (40.0 * t).sin()),
             ("theta", |t| 0.1 + 0.2 * t),
             ("omega_el_ref", |_| 0.2),
@@ -78,10 +78,10 @@ fn the_same_run_twice_is_bit_identical_and_its_hash_is_printed() {
     } else {
         "release"
     };
-    for (variant, (id, _)) in guids().iter().enumerate() {
+    for (id, _) in guids() {
         let seconds = 10.0;
-        let a = paper_run(variant, seconds);
-        let b = paper_run(variant, seconds);
+        let a = paper_run(id, seconds);
+        let b = paper_run(id, seconds);
         assert_eq!(a, b, "{id}: two identical runs differ");
         eprintln!("determinism {profile}: {id} {seconds} s paper run output hash {a:016x}");
     }

@@ -15,7 +15,8 @@
 //! Environment: GIMBAL_FUZZ_SECONDS (total budget, default 20), GIMBAL_FUZZ_SEED (first seed,
 //! default 1), GIMBAL_FUZZ_SEEDS (only that many seeds), GIMBAL_FUZZ_CALLS (calls per seed,
 //! default 3000), GIMBAL_FUZZ_TRACE=1 (print every call before making it: to replay a crash),
-//! GIMBAL_FUZZ_CALL_LIMIT (watchdog seconds per call, default 20).
+//! GIMBAL_FUZZ_CALL_LIMIT (watchdog seconds per call, default 20, times PROFILE_SLOWDOWN in the
+//! debug profile).
 
 mod common;
 
@@ -132,7 +133,7 @@ impl World<'_> {
         let n = *self.rng.pick(&[0usize, 1, 1, 1, 2, 3, 5]);
         (0..n)
             .map(|_| {
-                let t = variant.unwrap_or_else(|| self.rng.below(3));
+                let t = variant.unwrap_or_else(|| self.rng.below(self.tables.len()));
                 if self.rng.chance(0.1) {
                     {
                         let any = self.rng.u64() as u32;
@@ -160,7 +161,7 @@ impl World<'_> {
 
     fn instantiate(&mut self) {
         let r = &mut self.rng;
-        let variant = r.below(3);
+        let variant = r.below(self.tables.len());
         let guid: Option<CString> = match r.below(10) {
             0 => None,
             1 => Some(CString::new("{00000000-0000-0000-0000-000000000000}").unwrap()),
@@ -937,7 +938,7 @@ impl World<'_> {
 
     /// Free every state and instance.
     fn clear(&mut self) {
-        let tmp = Fmu::new(0, "cleanup");
+        let tmp = Fmu::of(0, "cleanup");
         for (mut s, _) in std::mem::take(&mut self.states) {
             assert_eq!(unsafe { fmi2FreeFMUstate(tmp.c, &mut s) }, OK);
         }
@@ -963,7 +964,7 @@ fn run(first: u64, max_seeds: u64, calls_per_seed: u64, budget: Duration) -> (u6
         what: Mutex::new(String::new()),
         slowest: Mutex::new((0.0, String::new())),
     });
-    let limit_ms = env_u64("GIMBAL_FUZZ_CALL_LIMIT", 20) * 1000;
+    let limit_ms = env_u64("GIMBAL_FUZZ_CALL_LIMIT", 20 * u64::from(PROFILE_SLOWDOWN)) * 1000;
     {
         let watch = watch.clone();
         std::thread::spawn(move || loop {
@@ -1023,6 +1024,10 @@ fn run(first: u64, max_seeds: u64, calls_per_seed: u64, budget: Duration) -> (u6
 }
 
 #[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "single calls take up to a minute unoptimized; tests/run runs it in release (cargo test --release)"
+)]
 fn random_call_sequences_never_crash_corrupt_or_hang() {
     let budget = Duration::from_secs_f64(
         std::env::var("GIMBAL_FUZZ_SECONDS")
@@ -1057,9 +1062,9 @@ fn all_reals(f: &Fmu) -> Vec<(&'static str, f64)> {
 #[test]
 fn regression_zero_friction_torque_is_refused_and_never_nan() {
     let tables = tables();
-    for variant in [0, 2] {
+    for variant in variants_with("el_T_s") {
         let t = &tables[variant];
-        let f = Fmu::new(variant, "regression");
+        let f = Fmu::of(variant, "regression");
         assert_eq!(f.setup(None), OK);
         assert_eq!(f.enter(), OK);
         for name in ["el_T_s", "el_T_c", "az_T_s", "az_T_c"] {
@@ -1091,8 +1096,8 @@ fn regression_zero_friction_torque_is_refused_and_never_nan() {
 #[test]
 fn regression_a_step_with_too_many_samples_is_refused_at_once() {
     let tables = tables();
-    for variant in [1, 2] {
-        let f = Fmu::new(variant, "regression");
+    for variant in variants_with("T_sample") {
+        let f = Fmu::of(variant, "regression");
         assert_eq!(f.setup(None), OK);
         assert_eq!(
             f.set_real(&[vr_of(&tables[variant], "T_sample")], &[1e-6]),
@@ -1104,7 +1109,8 @@ fn regression_a_step_with_too_many_samples_is_refused_at_once() {
             let before = f.snapshot();
             let t0 = Instant::now();
             assert_eq!(f.step(0.0, h), ERROR);
-            assert!(t0.elapsed() < Duration::from_secs(1));
+            // A watchdog, not a benchmark: refused before any work, in any profile.
+            assert!(t0.elapsed() < Duration::from_secs(u64::from(PROFILE_SLOWDOWN)));
             assert_eq!(f.snapshot(), before, "a refused step changed the instance");
         }
         assert!(
@@ -1125,16 +1131,20 @@ fn regression_a_step_with_too_many_samples_is_refused_at_once() {
 #[test]
 fn regression_a_step_far_from_zero_with_collapsed_sample_times_returns() {
     let tables = tables();
-    let f = Fmu::new(2, "regression");
+    let f = Fmu::new("GimbalClosedLoop", "regression");
     assert_eq!(
         unsafe { fmi2SetupExperiment(f.c, 0, 0.0, 1e20, 0, 0.0) },
         OK
     );
-    assert_eq!(f.set_real(&[vr_of(&tables[2], "T_sample")], &[1000.0]), OK);
+    assert_eq!(
+        f.set_real(&[vr_of(&tables[f.table], "T_sample")], &[1000.0]),
+        OK
+    );
     assert_eq!(f.enter(), OK);
     assert_eq!(f.exit(), OK);
     let t0 = Instant::now();
     let s = f.step(1e20, 1e6);
-    assert!(t0.elapsed() < Duration::from_secs(2), "{:?}", t0.elapsed());
+    let limit = Duration::from_secs(2 * u64::from(PROFILE_SLOWDOWN));
+    assert!(t0.elapsed() < limit, "{:?}", t0.elapsed());
     assert!(s == OK || s == DISCARD, "{s}: {:?}", f.errors());
 }

@@ -84,7 +84,7 @@ fn out_of_range_and_non_finite_values_are_logged_errors_naming_variable_and_rang
     let tables = tables();
     let mut checked = 0;
     for (variant, t) in tables.iter().enumerate() {
-        let f = Fmu::new(variant, "params");
+        let f = Fmu::of(variant, "params");
         assert_eq!(f.setup(None), OK);
         assert_eq!(f.enter(), OK);
         for v in t
@@ -165,29 +165,32 @@ fn out_of_range_and_non_finite_values_are_logged_errors_naming_variable_and_rang
 #[test]
 fn non_positive_physical_parameters_are_refused_by_name() {
     // The list of the issue, explicitly (the generic test above covers every parameter).
-    let cases: &[(usize, &str, f64)] = &[
-        (0, "el_J", 0.0),
-        (0, "az_J", -0.08),
-        (0, "el_R", 0.0),
-        (2, "az_R", -16.5),
-        (0, "el_L", 0.0),
-        (2, "el_L", -1e-3),
-        (1, "T_sample", 0.0),
-        (2, "T_sample", -0.005),
-        (0, "el_T_c", -0.03),
-        (0, "el_T_s", -0.1),
-        (2, "az_sigma_0", -1.0),
-        (2, "el_sigma_1", -1.0),
-        (0, "az_sigma_2", -0.1),
-        (1, "el_K_p", f64::NAN),
-        (2, "az_K_i", f64::INFINITY),
-        (1, "u_max", 0.0),
+    const PLANT: &str = "GimbalPlant";
+    const CONTROLLER: &str = "GimbalController";
+    const CLOSED_LOOP: &str = "GimbalClosedLoop";
+    let cases: &[(&str, &str, f64)] = &[
+        (PLANT, "el_J", 0.0),
+        (PLANT, "az_J", -0.08),
+        (PLANT, "el_R", 0.0),
+        (CLOSED_LOOP, "az_R", -16.5),
+        (PLANT, "el_L", 0.0),
+        (CLOSED_LOOP, "el_L", -1e-3),
+        (CONTROLLER, "T_sample", 0.0),
+        (CLOSED_LOOP, "T_sample", -0.005),
+        (PLANT, "el_T_c", -0.03),
+        (PLANT, "el_T_s", -0.1),
+        (CLOSED_LOOP, "az_sigma_0", -1.0),
+        (CLOSED_LOOP, "el_sigma_1", -1.0),
+        (PLANT, "az_sigma_2", -0.1),
+        (CONTROLLER, "el_K_p", f64::NAN),
+        (CLOSED_LOOP, "az_K_i", f64::INFINITY),
+        (CONTROLLER, "u_max", 0.0),
     ];
     let tables = tables();
-    for &(variant, name, x) in cases {
-        let f = Fmu::new(variant, "named");
+    for &(id, name, x) in cases {
+        let f = Fmu::new(id, "named");
         assert_eq!(f.setup(None), OK);
-        let v = tables[variant].iter().find(|v| v.name == name).unwrap();
+        let v = tables[variant(id)].iter().find(|v| v.name == name).unwrap();
         assert_eq!(f.set_real(&[v.vr], &[x]), ERROR, "{name} = {x}");
         let msg = &f.errors()[0].message;
         assert!(msg.contains(name), "{msg}");
@@ -207,10 +210,10 @@ fn non_positive_physical_parameters_are_refused_by_name() {
 #[test]
 fn stribeck_below_coulomb_is_refused_at_exit_initialization_naming_both() {
     let tables = tables();
-    for variant in [0, 2] {
+    for variant in variants_with("el_T_s") {
         for axis in ["az", "el"] {
             let t = &tables[variant];
-            let f = Fmu::new(variant, "cross");
+            let f = Fmu::of(variant, "cross");
             assert_eq!(f.setup(None), OK);
             assert_eq!(f.enter(), OK);
             let (tc, ts) = (
@@ -241,8 +244,8 @@ fn stribeck_below_coulomb_is_refused_at_exit_initialization_naming_both() {
 #[test]
 fn a_refused_integer_or_boolean_changes_nothing() {
     let tables = tables();
-    for variant in [1, 2] {
-        let f = Fmu::new(variant, "ints");
+    for variant in variants_with("ff_mode") {
+        let f = Fmu::of(variant, "ints");
         assert_eq!(f.setup(None), OK);
         let ff = vr_of(&tables[variant], "ff_mode");
         for x in [-1, 4, i32::MIN, i32::MAX] {

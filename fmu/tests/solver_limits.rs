@@ -16,7 +16,7 @@ const LIMIT: Duration = Duration::from_secs(30);
 
 struct Case {
     name: &'static str,
-    variant: usize,
+    variant: &'static str,
     params: &'static [(&'static str, f64)],
     inputs: &'static [(&'static str, f64)],
     h: f64,
@@ -26,7 +26,7 @@ struct Case {
 const CASES: &[Case] = &[
     Case {
         name: "a_B_z = 1e6 m/s2",
-        variant: 0,
+        variant: "GimbalPlant",
         params: &[],
         inputs: &[("a_B_z", 1e6)],
         h: 5e-3,
@@ -34,7 +34,7 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "a_B_z = 1e300",
-        variant: 0,
+        variant: "GimbalPlant",
         params: &[],
         inputs: &[("a_B_z", 1e300)],
         h: 5e-3,
@@ -42,7 +42,7 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "u_el = 1e300 V",
-        variant: 0,
+        variant: "GimbalPlant",
         params: &[],
         inputs: &[("u_el", 1e300)],
         h: 5e-3,
@@ -50,7 +50,7 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "w_B_z = 1e300 rad/s",
-        variant: 0,
+        variant: "GimbalPlant",
         params: &[],
         inputs: &[("w_B_z", 1e300)],
         h: 5e-3,
@@ -58,7 +58,7 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "el_L = 1e-12, el_J = 1e-9",
-        variant: 0,
+        variant: "GimbalPlant",
         params: &[("el_L", 1e-12), ("el_J", 1e-9)],
         inputs: &[("u_el", 5.0)],
         h: 5e-3,
@@ -66,7 +66,7 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "plant, one 1e6 s step, stiff",
-        variant: 0,
+        variant: "GimbalPlant",
         params: &[("el_L", 1e-12), ("el_J", 1e-9)],
         inputs: &[("u_el", 5.0), ("a_B_x", 1e3)],
         h: 1e6,
@@ -74,7 +74,7 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "closed loop, el_L = 1e-12, el_J = 1e-9",
-        variant: 2,
+        variant: "GimbalClosedLoop",
         params: &[("el_L", 1e-12), ("el_J", 1e-9)],
         inputs: &[("omega_el_ref", 0.2)],
         h: 5e-3,
@@ -82,7 +82,7 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "closed loop, a_B_z = 1e6",
-        variant: 2,
+        variant: "GimbalClosedLoop",
         params: &[],
         inputs: &[("a_B_z", 1e6)],
         h: 0.1,
@@ -90,7 +90,7 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "closed loop, a_B_x = 1e300",
-        variant: 2,
+        variant: "GimbalClosedLoop",
         params: &[],
         inputs: &[("a_B_x", 1e300)],
         h: 0.1,
@@ -98,7 +98,7 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "closed loop, h = 1000 s, w_B_z = 2.7e46",
-        variant: 2,
+        variant: "GimbalClosedLoop",
         params: &[],
         inputs: &[("w_B_z", 2.7e46)],
         h: 1000.0,
@@ -107,7 +107,7 @@ const CASES: &[Case] = &[
     // The slow ones (seconds each) run with GIMBAL_SOLVER_LIMITS_FULL=1.
     Case {
         name: "FULL closed loop, h = 5000 s (1e6 samples)",
-        variant: 2,
+        variant: "GimbalClosedLoop",
         params: &[],
         inputs: &[("omega_el_ref", 0.2)],
         h: 4999.0,
@@ -115,7 +115,7 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "FULL closed loop, T_sample = 1e-6, h = 1 s",
-        variant: 2,
+        variant: "GimbalClosedLoop",
         params: &[("T_sample", 1e-6), ("el_L", 1e-12), ("el_J", 1e-9)],
         inputs: &[("omega_el_ref", 0.2)],
         h: 0.999_999,
@@ -123,7 +123,7 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "controller, 1e6 samples in one step",
-        variant: 1,
+        variant: "GimbalController",
         params: &[("T_sample", 1e-6)],
         inputs: &[("omega_el", 1e300)],
         h: 0.999_999,
@@ -132,12 +132,16 @@ const CASES: &[Case] = &[
 ];
 
 #[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "bounded but minutes long unoptimized; tests/run runs it in release (cargo test --release)"
+)]
 fn hard_steps_end_in_discard_or_error_within_a_bounded_time() {
     let tables = tables();
     let mut worst = (Duration::ZERO, "");
     let full = std::env::var("GIMBAL_SOLVER_LIMITS_FULL").is_ok_and(|v| v == "1");
     for case in CASES.iter().filter(|c| full || !c.name.starts_with("FULL")) {
-        let t = &tables[case.variant];
+        let t = &tables[variant(case.variant)];
         let f = Fmu::new(case.variant, case.name);
         assert_eq!(f.setup(None), OK);
         for &(name, x) in case.params {

@@ -9,8 +9,8 @@ use std::sync::Mutex;
 // Link the library: the `fmi2*` symbols below are defined in gimbal_fmu's rlib.
 extern crate gimbal_fmu;
 
-use gimbal_fmu::variant::{Accessor, Causality, Variability, Variant};
-use gimbal_fmu::variants::{GimbalClosedLoop, GimbalController, GimbalPlant, VARIANTS};
+use gimbal_fmu::variant::{Causality, Variability};
+use gimbal_fmu::variants::VARIANTS;
 
 pub type Comp = *mut c_void;
 pub type State = *mut c_void;
@@ -205,36 +205,68 @@ pub struct Var {
     pub max: Option<f64>,
 }
 
-fn table<V: Variant>() -> Vec<Var> {
-    V::variables()
-        .iter()
+/// The table of `VARIANTS[variant]`, from its type-erased summary.
+fn table(variant: usize) -> Vec<Var> {
+    (VARIANTS[variant].variables)()
+        .into_iter()
         .map(|v| Var {
             name: v.name,
             vr: v.value_reference,
-            ty: match v.access {
-                Accessor::Real { .. } => Ty::Real,
-                Accessor::Integer { .. } => Ty::Integer,
-                Accessor::Boolean { .. } => Ty::Boolean,
+            ty: match v.type_name {
+                "Real" => Ty::Real,
+                "Integer" => Ty::Integer,
+                "Boolean" => Ty::Boolean,
+                t => panic!("{}: unknown type {t}", v.name),
             },
-            causality: v.causality,
-            variability: v.variability,
+            causality: match v.causality {
+                "parameter" => Causality::Parameter,
+                "input" => Causality::Input,
+                "output" => Causality::Output,
+                "local" => Causality::Local,
+                c => panic!("{}: unknown causality {c}", v.name),
+            },
+            variability: match v.variability {
+                "fixed" => Variability::Fixed,
+                "tunable" => Variability::Tunable,
+                "discrete" => Variability::Discrete,
+                "continuous" => Variability::Continuous,
+                c => panic!("{}: unknown variability {c}", v.name),
+            },
             min: v.min,
             max: v.max,
         })
         .collect()
 }
 
-/// The variable tables in `VARIANTS` order (checked against the model identifiers).
+/// The variable tables in `VARIANTS` order.
 pub fn tables() -> Vec<Vec<Var>> {
-    let t = vec![
-        table::<GimbalPlant>(),
-        table::<GimbalController>(),
-        table::<GimbalClosedLoop>(),
-    ];
-    let ids: Vec<&str> = VARIANTS.iter().map(|e| e.model_identifier).collect();
-    assert_eq!(ids, ["GimbalPlant", "GimbalController", "GimbalClosedLoop"]);
-    t
+    (0..VARIANTS.len()).map(table).collect()
 }
+
+/// The position in `VARIANTS` of the variant with model identifier `id`.
+pub fn variant(id: &str) -> usize {
+    VARIANTS
+        .iter()
+        .position(|e| e.model_identifier == id)
+        .unwrap_or_else(|| panic!("no variant {id}"))
+}
+
+/// The variants that have a variable called `name`: a capability, e.g. "omega_el_0" (the
+/// plant inside) or "T_sample" (the controller inside).
+pub fn variants_with(name: &str) -> Vec<usize> {
+    (0..VARIANTS.len())
+        .filter(|&i| table(i).iter().any(|v| v.name == name))
+        .collect()
+}
+
+/// Whether `table` has a variable called `name`.
+pub fn has(table: &[Var], name: &str) -> bool {
+    table.iter().any(|v| v.name == name)
+}
+
+/// How much longer the unoptimized (debug) build takes for the same work: watchdogs and
+/// work budgets of the tests scale with it, so `cargo test` passes in both profiles.
+pub const PROFILE_SLOWDOWN: u32 = if cfg!(debug_assertions) { 40 } else { 1 };
 
 pub fn vr_of(table: &[Var], name: &str) -> u32 {
     table
@@ -285,7 +317,13 @@ pub struct Fmu {
 }
 
 impl Fmu {
-    pub fn new(variant: usize, name: &str) -> Fmu {
+    /// An instance of the variant with model identifier `id`.
+    pub fn new(id: &str, name: &str) -> Fmu {
+        Fmu::of(variant(id), name)
+    }
+
+    /// An instance of `VARIANTS[variant]`.
+    pub fn of(variant: usize, name: &str) -> Fmu {
         let sink = Box::<Sink>::default();
         let guid = CString::new((VARIANTS[variant].guid)()).unwrap();
         let name = CString::new(name).unwrap();
