@@ -55,19 +55,18 @@ pub enum FeedforwardMode {
 }
 
 impl FeedforwardMode {
-    /// The FMI integer code (0 to 3).
+    /// Every mode, in the order of their integer codes 0 to 3: the one list that the code, its
+    /// decoding and the range of an integer setting derive from.
+    pub const ALL: [Self; 4] = [Self::Off, Self::Reduced, Self::Proper, Self::Predictive];
+
+    /// The integer code (0 to 3): the position in [`Self::ALL`].
     pub fn code(self) -> i32 {
-        match self {
-            Self::Off => 0,
-            Self::Reduced => 1,
-            Self::Proper => 2,
-            Self::Predictive => 3,
-        }
+        Self::ALL.iter().position(|m| *m == self).map_or(-1, |i| i as i32)
     }
 
-    /// The mode of an FMI integer code, `None` outside 0 to 3.
+    /// The mode of an integer code, `None` outside 0 to 3.
     pub fn from_code(code: i32) -> Option<Self> {
-        [Self::Off, Self::Reduced, Self::Proper, Self::Predictive].get(usize::try_from(code).ok()?).copied()
+        Self::ALL.get(usize::try_from(code).ok()?).copied()
     }
 }
 

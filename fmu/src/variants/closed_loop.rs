@@ -1,9 +1,7 @@
 //! `GimbalClosedLoop`: plant and controller in one FMU, the controller sampled exactly at
 //! t_k whatever communication step the importer takes.
 
-use super::rows::{
-    self, CarrierInputs, ControllerPart, ControllerSide, Gravity, PlantPart, PlantSide,
-};
+use super::rows::{self, row, ControllerPart, PlantPart};
 use super::{check_samples, discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
@@ -35,53 +33,17 @@ impl Default for GimbalClosedLoop {
     }
 }
 
-impl CarrierInputs for GimbalClosedLoop {
-    fn carrier(&self) -> &CarrierState {
-        &self.carrier
-    }
-    fn carrier_mut(&mut self) -> &mut CarrierState {
-        &mut self.carrier
-    }
-}
-
-impl PlantSide for GimbalClosedLoop {
-    fn plant(&self) -> &PlantPart {
-        &self.plant
-    }
-    fn plant_mut(&mut self) -> &mut PlantPart {
-        &mut self.plant
-    }
-}
-
-impl ControllerSide for GimbalClosedLoop {
-    fn controller(&self) -> &ControllerPart {
-        &self.controller
-    }
-    fn controller_mut(&mut self) -> &mut ControllerPart {
-        &mut self.controller
-    }
-}
-
-impl Gravity for GimbalClosedLoop {
-    fn g(&self) -> f64 {
-        self.plant.params.g
-    }
-    /// One `g` for the plant's gravity and the controller's accelerometer scaling.
-    fn set_g(&mut self, g: f64) {
-        self.plant.params.g = g;
-        self.controller.params.g = g;
-    }
-}
-
 static VARIABLES: LazyLock<Vec<Variable<GimbalClosedLoop>>> = LazyLock::new(|| {
-    let mut v = rows::reference_inputs();
-    v.extend(rows::acceleration_inputs());
-    v.extend(rows::rotation_inputs());
-    v.extend(rows::plant_outputs());
-    v.extend(rows::controller_outputs());
-    v.extend(rows::plant_parameters());
-    v.extend(rows::controller_parameters());
-    v.push(rows::gravity());
+    type L = GimbalClosedLoop;
+    let mut v = Vec::from(rows::reference_inputs!(L));
+    v.extend(rows::acceleration_inputs!(L));
+    v.extend(rows::rotation_inputs!(L));
+    v.extend(rows::plant_outputs!(L));
+    v.extend(rows::controller_outputs!(L));
+    v.extend(rows::plant_parameters!(L));
+    v.extend(rows::controller_parameters!(L));
+    // One g for the plant's gravity and the controller's accelerometer scaling.
+    v.push(row!(L; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], get |v| v.plant.params.g, set |v, x| { v.plant.params.g = x; v.controller.params.g = x }, rows::G));
     v
 });
 

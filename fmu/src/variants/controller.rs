@@ -2,7 +2,7 @@
 //! In doStep(t, h) it executes every sample t_k in [t, t+h) on the inputs as set, the sample at
 //! t_0 included (fmi2ExitInitializationMode only previews it).
 
-use super::rows::{self, CarrierInputs, ControllerPart, ControllerSide, Gravity};
+use super::rows::{self, row, ControllerPart};
 use super::{check_samples, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::CarrierState;
@@ -70,74 +70,19 @@ impl GimbalController {
     }
 }
 
-impl CarrierInputs for GimbalController {
-    fn carrier(&self) -> &CarrierState {
-        &self.carrier
-    }
-    fn carrier_mut(&mut self) -> &mut CarrierState {
-        &mut self.carrier
-    }
-}
-
-impl ControllerSide for GimbalController {
-    fn controller(&self) -> &ControllerPart {
-        &self.controller
-    }
-    fn controller_mut(&mut self) -> &mut ControllerPart {
-        &mut self.controller
-    }
-}
-
-impl Gravity for GimbalController {
-    fn g(&self) -> f64 {
-        self.controller.params.g
-    }
-    fn set_g(&mut self, g: f64) {
-        self.controller.params.g = g;
-    }
-}
-
 static VARIABLES: LazyLock<Vec<Variable<GimbalController>>> = LazyLock::new(|| {
     type C = GimbalController;
     let mut v = vec![
-        rows::input(
-            "omega_az",
-            104,
-            "rad/s",
-            "Azimuth gyro: inertial rate",
-            |m: &C| m.sensors.omega_az,
-            |m, x| m.sensors.omega_az = x,
-        ),
-        rows::input(
-            "omega_el",
-            105,
-            "rad/s",
-            "Elevation gyro: inertial rate",
-            |m: &C| m.sensors.omega_el,
-            |m, x| m.sensors.omega_el = x,
-        ),
-        rows::input(
-            "psi",
-            100,
-            "rad",
-            "Azimuth encoder",
-            |m: &C| m.sensors.psi,
-            |m, x| m.sensors.psi = x,
-        ),
-        rows::input(
-            "theta",
-            101,
-            "rad",
-            "Elevation encoder",
-            |m: &C| m.sensors.theta,
-            |m, x| m.sensors.theta = x,
-        ),
+        row!(C; input "omega_az", 104, "rad/s", .sensors.omega_az, "Azimuth gyro: inertial rate"),
+        row!(C; input "omega_el", 105, "rad/s", .sensors.omega_el, "Elevation gyro: inertial rate"),
+        row!(C; input "psi", 100, "rad", .sensors.psi, "Azimuth encoder"),
+        row!(C; input "theta", 101, "rad", .sensors.theta, "Elevation encoder"),
     ];
-    v.extend(rows::acceleration_inputs());
-    v.extend(rows::reference_inputs());
-    v.extend(rows::controller_outputs());
-    v.extend(rows::controller_parameters());
-    v.push(rows::gravity());
+    v.extend(rows::acceleration_inputs!(C));
+    v.extend(rows::reference_inputs!(C));
+    v.extend(rows::controller_outputs!(C));
+    v.extend(rows::controller_parameters!(C));
+    v.push(row!(C; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], .controller.params.g, rows::G));
     v
 });
 

@@ -1,8 +1,7 @@
 //! `GimbalPlant`: the double gimbal alone, driven by motor voltages and the carrier's motion.
 
-use super::rows::{self, CarrierInputs, Gravity, PlantPart, PlantSide};
+use super::rows::{self, row, PlantPart};
 use super::{discard, not_initialized, DEFAULT_EXPERIMENT};
-use crate::variant::{Causality, Variability};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
 use gimbal_model::plant::{index, Plant, State, Voltages, DERIVED_OUTPUTS, N_STATES};
@@ -35,33 +34,6 @@ impl Default for GimbalPlant {
             carrier_rate: CarrierState::default(),
             live: None,
         }
-    }
-}
-
-impl CarrierInputs for GimbalPlant {
-    fn carrier(&self) -> &CarrierState {
-        &self.carrier
-    }
-    fn carrier_mut(&mut self) -> &mut CarrierState {
-        &mut self.carrier
-    }
-}
-
-impl PlantSide for GimbalPlant {
-    fn plant(&self) -> &PlantPart {
-        &self.plant
-    }
-    fn plant_mut(&mut self) -> &mut PlantPart {
-        &mut self.plant
-    }
-}
-
-impl Gravity for GimbalPlant {
-    fn g(&self) -> f64 {
-        self.plant.params.g
-    }
-    fn set_g(&mut self, g: f64) {
-        self.plant.params.g = g;
     }
 }
 
@@ -140,26 +112,10 @@ fn state_rows() -> Vec<Variable<GimbalPlant>> {
             Box::leak(format!("Continuous state (Model Exchange): {what}").into_boxed_str());
         let d_der: &'static str = Box::leak(format!("Time derivative of {x}").into_boxed_str());
         let n = k as u32;
-        rows.push(rows::real(
-            x,
-            STATE_VR + n,
-            Causality::Local,
-            Variability::Continuous,
-            unit,
-            d_state,
-            states[k],
-            None,
-        ));
-        rows.push(rows::real(
-            der,
-            DERIVATIVE_VR + n,
-            Causality::Local,
-            Variability::Continuous,
-            der_unit,
-            d_der,
-            derivatives[k],
-            None,
-        ));
+        rows.push(row!(GimbalPlant; local x, STATE_VR + n, unit, get states[k], d_state));
+        rows.push(
+            row!(GimbalPlant; local der, DERIVATIVE_VR + n, der_unit, get derivatives[k], d_der),
+        );
     }
     rows
 }
@@ -205,29 +161,16 @@ impl GimbalPlant {
 }
 
 static VARIABLES: LazyLock<Vec<Variable<GimbalPlant>>> = LazyLock::new(|| {
+    type P = GimbalPlant;
     let mut v = vec![
-        rows::input(
-            "u_az",
-            1,
-            "V",
-            "Azimuth motor voltage",
-            |m: &GimbalPlant| m.u.az,
-            |m, x| m.u.az = x,
-        ),
-        rows::input(
-            "u_el",
-            2,
-            "V",
-            "Elevation motor voltage",
-            |m: &GimbalPlant| m.u.el,
-            |m, x| m.u.el = x,
-        ),
+        row!(P; input "u_az", 1, "V", .u.az, "Azimuth motor voltage"),
+        row!(P; input "u_el", 2, "V", .u.el, "Elevation motor voltage"),
     ];
-    v.extend(rows::acceleration_inputs());
-    v.extend(rows::rotation_inputs());
-    v.extend(rows::plant_outputs());
-    v.extend(rows::plant_parameters());
-    v.push(rows::gravity());
+    v.extend(rows::acceleration_inputs!(P));
+    v.extend(rows::rotation_inputs!(P));
+    v.extend(rows::plant_outputs!(P));
+    v.extend(rows::plant_parameters!(P));
+    v.push(row!(P; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], .plant.params.g, rows::G));
     v.extend(state_rows());
     v
 });
