@@ -412,3 +412,72 @@ impl Adaptation {
         self.el.record(s.el_regressor, u_ff[1], saturated[1], &loops[1]);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::loop_gain;
+    use nalgebra::Complex;
+
+    #[test]
+    fn the_azimuth_feedforward_cancels_the_azimuth_unbalance_torque_of_eq_7() {
+        // u_ff_az k_t / R must equal -T_Az (kinematics.rs) for the coefficients the plant
+        // implies, whatever the pose and the acceleration; likewise eq 21 for the elevation.
+        let mut plant = PlantParams::default();
+        plant.unbalance.r_e = Vector3::new(1e-3, -0.7e-3, 2e-3);
+        plant.unbalance.r_a = Vector3::new(0.4e-3, 1.1e-3, 5e-3);
+        plant.az.r = 12.0;
+        let c = AzimuthCoefficients::of(&plant);
+        let (a, b) = plant.elevation_unbalance_coefficients();
+        for a_b in [Vector3::new(2.0, -1.0, 17.0), Vector3::new(-5.0, 3.0, 1.0), Vector3::new(0.0, 0.0, 9.81)] {
+            for (psi, theta) in [(0.3, -0.7), (-1.1, 2.0), (0.0, 0.0)] {
+                let t = plant.unbalance.torques(psi, theta, &a_b);
+                let u = azimuth_feedforward(&c, plant.g, psi, theta, &a_b);
+                assert!((u * plant.az.k_t / plant.az.r + t.az).abs() < 1e-15, "{u} vs {}", t.az);
+                let u_el = Vector2::new(a, b).dot(&elevation_regressor(plant.g, psi, theta, &a_b));
+                assert!((u_el * plant.el.k_t / plant.el.r + t.el).abs() < 1e-15);
+            }
+        }
+        // Zero coefficients give +0, never -0.
+        let zero = azimuth_feedforward(&AzimuthCoefficients::default(), 9.81, 0.5, 0.5, &Vector3::new(-1.0, -2.0, 9.0));
+        assert_eq!(zero.to_bits(), 0.0f64.to_bits());
+    }
+
+    /// G^(e^jwT) from the filter's coefficients.
+    fn response(l: &AxisLoop, w: f64) -> Complex<f64> {
+        let (n, d) = path_coefficients(l);
+        let zi = |k: i32| Complex::new(0.0, -w * l.t_sample * k as f64).exp();
+        let num = n[0] * zi(1) + n[1] * zi(2) + n[2] * zi(3);
+        let den = Complex::new(1.0, 0.0) + d[0] * zi(1) + d[1] * zi(2) + d[2] * zi(3);
+        num / den
+    }
+
+    #[test]
+    fn the_path_model_is_the_sampled_rate_loop_of_the_design() {
+        // design.rs derives the loop gain independently: C(e^jwT) H(jw) P(jw), with the hold's
+        // exact response and the armature. The path from a voltage at the motor to the sampled
+        // rate is H P / (1 + C H P) (times e^-jwT with the computation delay). The estimator's
+        // model neglects the armature (0.4 ms: 1.4 degrees at 10 Hz) and the hold's aliases:
+        // within 3 % and 3 degrees over the chirp's band, 0.1 to 10 Hz.
+        let plant = PlantParams::default();
+        let gains = PiGains { k_p: 130.0, k_i: 1600.0 };
+        let t = 0.005;
+        for delay in [false, true] {
+            let l = AxisLoop { gains, model: DriveModel::of(&plant.el), t_sample: t, computation_delay: delay };
+            for f in [0.1, 0.5, 1.0, 3.0, 7.0, 10.0] {
+                let w = 2.0 * std::f64::consts::PI * f;
+                let hp = loop_gain(&plant.el, &PiGains { k_p: 1.0, k_i: 0.0 }, t, w);
+                let hp = if delay { hp * Complex::new(0.0, -w * t).exp() } else { hp };
+                let c =
+                    loop_gain(&plant.el, &gains, t, w) / loop_gain(&plant.el, &PiGains { k_p: 1.0, k_i: 0.0 }, t, w);
+                let exact = hp / (1.0 + c * hp);
+                let model = response(&l, w);
+                let (ratio, phase) = ((model / exact).norm(), (model / exact).arg().to_degrees());
+                assert!(
+                    (ratio - 1.0).abs() < 0.03 && phase.abs() < 3.0,
+                    "{f} Hz, delay {delay}: gain ratio {ratio}, phase {phase} deg"
+                );
+            }
+        }
+    }
+}

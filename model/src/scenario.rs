@@ -172,7 +172,8 @@ impl PaperScenario {
         }
     }
 
-    fn run_with<M: CarrierMotion>(&self, motion: &M) -> Result<Trace, (f64, SolverError)> {
+    /// Runs the scenario with the carrier following `motion` instead of the chirp.
+    pub fn run_with<M: CarrierMotion>(&self, motion: &M) -> Result<Trace, (f64, SolverError)> {
         let refs = self.references();
         let mut cl = ClosedLoop::new(self.plant_params(), self.controller_params(), 0.0, &refs, &motion.at(0.0).0);
         let n = (self.duration / self.output_step).round() as usize;
