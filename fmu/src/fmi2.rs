@@ -6,8 +6,12 @@
 //!
 //! Every function is a thin boundary: check the instance pointer, turn raw pointers into
 //! slices (NULL with length 0 is fine), catch panics, and forward to a safe method of
-//! [`Component`]. This module holds all the `unsafe` of the crate.
+//! [`Component`]. This module holds the `unsafe` boundary helpers that `crate::fmi3` shares.
+//!
+//! The functions carry their C names only with the cargo feature `fmi2` (default): the FMI 3.0
+//! build (`--no-default-features --features fmi3`) exports no fmi2* symbol.
 #![allow(non_snake_case)]
+#![cfg_attr(not(feature = "fmi2"), allow(dead_code))]
 
 use std::any::Any;
 use std::ffi::{c_char, c_void, CStr};
@@ -21,9 +25,9 @@ use crate::registry::VariantEntry;
 use crate::snapshot::OwnerOf;
 use crate::state_table::{Func, Kind};
 
-type StateBox = Box<dyn Any>;
+pub(crate) type StateBox = Box<dyn Any>;
 
-fn panic_message(payload: &(dyn Any + Send)) -> &str {
+pub(crate) fn panic_message(payload: &(dyn Any + Send)) -> &str {
     payload
         .downcast_ref::<&str>()
         .copied()
@@ -62,7 +66,7 @@ fn call(
 ///
 /// # Safety
 /// A non-NULL `p` points to `n` initialized elements valid for `'a`.
-unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+pub(crate) unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
     match n {
         0 => Some(&[]),
         // SAFETY: guaranteed by the caller.
@@ -72,7 +76,7 @@ unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
 
 /// # Safety
 /// A non-NULL `p` points to `n` writable elements valid for `'a`, aliased by nothing else.
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+pub(crate) unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
     match n {
         0 => Some(&mut []),
         // SAFETY: guaranteed by the caller.
@@ -82,7 +86,7 @@ unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
 
 /// # Safety
 /// A non-NULL `p` is a NUL-terminated string valid for `'a`.
-unsafe fn c_str<'a>(p: *const c_char) -> Option<&'a CStr> {
+pub(crate) unsafe fn c_str<'a>(p: *const c_char) -> Option<&'a CStr> {
     // SAFETY: guaranteed by the caller.
     (!p.is_null()).then(|| unsafe { CStr::from_ptr(p) })
 }
@@ -91,12 +95,12 @@ fn null_argument(comp: &dyn Component, func: Func, what: &str) -> Fmi2Status {
     comp.fail(func, &format!("{what} is NULL"))
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
     c"default".as_ptr()
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetVersion() -> *const c_char {
     c"2.0".as_ptr()
 }
@@ -123,8 +127,8 @@ macro_rules! export_variants {
 
         /// `fmi2Instantiate` over [`VARIANTS`]. Like every exported function it takes what
         /// FMI 2.0 allows an importer to pass and checks each pointer before use.
-        #[no_mangle]
-        #[allow(clippy::not_unsafe_ptr_arg_deref)]
+        #[cfg_attr(feature = "fmi2", no_mangle)]
+        #[allow(non_snake_case, clippy::not_unsafe_ptr_arg_deref)]
         pub extern "C" fn fmi2Instantiate(
             instance_name: $crate::fmi2::Fmi2String,
             fmu_type: $crate::fmi2::Fmi2Type,
@@ -214,7 +218,7 @@ pub unsafe fn instantiate(
 }
 
 /// Accepted in every state (and with NULL), so an importer can always clean up.
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
     if c.is_null() {
         return;
@@ -228,7 +232,7 @@ pub extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
     }));
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SetDebugLogging(
     c: Fmi2Component,
     logging_on: Fmi2Boolean,
@@ -255,7 +259,7 @@ pub extern "C" fn fmi2SetDebugLogging(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SetupExperiment(
     c: Fmi2Component,
     tolerance_defined: Fmi2Boolean,
@@ -276,26 +280,26 @@ pub extern "C" fn fmi2SetupExperiment(
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
     call(c, Func::EnterInitializationMode, String::new, |comp| {
         comp.enter_initialization_mode()
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
     call(c, Func::ExitInitializationMode, String::new, |comp| {
         comp.exit_initialization_mode()
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
     call(c, Func::Terminate, String::new, |comp| comp.terminate())
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
     call(c, Func::Reset, String::new, |comp| comp.reset())
 }
@@ -324,7 +328,7 @@ fn access<T, P: Copy>(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetReal(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -342,7 +346,7 @@ pub extern "C" fn fmi2GetReal(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetInteger(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -360,7 +364,7 @@ pub extern "C" fn fmi2GetInteger(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetBoolean(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -378,7 +382,7 @@ pub extern "C" fn fmi2GetBoolean(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetString(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -396,7 +400,7 @@ pub extern "C" fn fmi2GetString(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SetReal(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -414,7 +418,7 @@ pub extern "C" fn fmi2SetReal(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SetInteger(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -432,7 +436,7 @@ pub extern "C" fn fmi2SetInteger(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SetBoolean(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -450,7 +454,7 @@ pub extern "C" fn fmi2SetBoolean(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SetString(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -466,7 +470,7 @@ pub extern "C" fn fmi2SetString(
 ///
 /// # Safety
 /// `*slot` is NULL or an fmi2FMUstate from this library that has not been freed.
-unsafe fn store_state(slot: &mut Fmi2FMUstate, state: StateBox) {
+pub(crate) unsafe fn store_state(slot: &mut Fmi2FMUstate, state: StateBox) {
     if slot.is_null() {
         *slot = Box::into_raw(Box::new(state)).cast::<c_void>();
     } else {
@@ -475,7 +479,7 @@ unsafe fn store_state(slot: &mut Fmi2FMUstate, state: StateBox) {
     }
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FMUstate) -> Fmi2Status {
     let func = Func::GetFMUstate;
     call(c, func, String::new, |comp| {
@@ -494,12 +498,12 @@ pub extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FMUstate) ->
 
 /// # Safety
 /// A non-NULL `state` is an fmi2FMUstate from this library that has not been freed.
-unsafe fn state_ref<'a>(state: Fmi2FMUstate) -> Option<&'a dyn Any> {
+pub(crate) unsafe fn state_ref<'a>(state: Fmi2FMUstate) -> Option<&'a dyn Any> {
     // SAFETY: guaranteed by the caller.
     unsafe { state.cast::<StateBox>().as_ref() }.map(|b| b.as_ref())
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FMUstate) -> Fmi2Status {
     let func = Func::SetFMUstate;
     call(c, func, String::new, |comp| {
@@ -511,7 +515,7 @@ pub extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FMUstate) -> Fmi2
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut Fmi2FMUstate) -> Fmi2Status {
     call(c, Func::FreeFMUstate, String::new, |comp| {
         let status = comp.free_state();
@@ -527,7 +531,7 @@ pub extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut Fmi2FMUstate) -
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SerializedFMUstateSize(
     c: Fmi2Component,
     state: Fmi2FMUstate,
@@ -549,7 +553,7 @@ pub extern "C" fn fmi2SerializedFMUstateSize(
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SerializeFMUstate(
     c: Fmi2Component,
     state: Fmi2FMUstate,
@@ -580,7 +584,7 @@ pub extern "C" fn fmi2SerializeFMUstate(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2DeSerializeFMUstate(
     c: Fmi2Component,
     bytes: *const Fmi2Byte,
@@ -609,7 +613,7 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetDirectionalDerivative(
     c: Fmi2Component,
     v_unknown_ref: *const Fmi2ValueReference,
@@ -638,7 +642,7 @@ pub extern "C" fn fmi2GetDirectionalDerivative(
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SetRealInputDerivatives(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -666,7 +670,7 @@ pub extern "C" fn fmi2SetRealInputDerivatives(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetRealOutputDerivatives(
     c: Fmi2Component,
     _vr: *const Fmi2ValueReference,
@@ -680,7 +684,7 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2DoStep(
     c: Fmi2Component,
     current_communication_point: Fmi2Real,
@@ -694,7 +698,7 @@ pub extern "C" fn fmi2DoStep(
     call(c, Func::DoStep, args, |comp| comp.do_step(t, h))
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
     let func = Func::CancelStep;
     call(c, func, String::new, |comp| {
@@ -733,7 +737,7 @@ fn status_of<T>(
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetStatus(
     c: Fmi2Component,
     kind: Fmi2StatusKind,
@@ -744,7 +748,7 @@ pub extern "C" fn fmi2GetStatus(
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetRealStatus(
     c: Fmi2Component,
     kind: Fmi2StatusKind,
@@ -755,7 +759,7 @@ pub extern "C" fn fmi2GetRealStatus(
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetIntegerStatus(
     c: Fmi2Component,
     kind: Fmi2StatusKind,
@@ -766,7 +770,7 @@ pub extern "C" fn fmi2GetIntegerStatus(
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetBooleanStatus(
     c: Fmi2Component,
     kind: Fmi2StatusKind,
@@ -777,7 +781,7 @@ pub extern "C" fn fmi2GetBooleanStatus(
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetStringStatus(
     c: Fmi2Component,
     kind: Fmi2StatusKind,
@@ -801,13 +805,13 @@ pub struct Fmi2EventInfo {
     pub next_event_time: Fmi2Real,
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2EnterEventMode(c: Fmi2Component) -> Fmi2Status {
     let func = Func::EnterEventMode;
     call(c, func, String::new, |comp| comp.model_exchange_mode(func))
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2NewDiscreteStates(
     c: Fmi2Component,
     event_info: *mut Fmi2EventInfo,
@@ -834,13 +838,13 @@ pub extern "C" fn fmi2NewDiscreteStates(
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2EnterContinuousTimeMode(c: Fmi2Component) -> Fmi2Status {
     let func = Func::EnterContinuousTimeMode;
     call(c, func, String::new, |comp| comp.model_exchange_mode(func))
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2CompletedIntegratorStep(
     c: Fmi2Component,
     _no_set_fmu_state_prior_to_current_point: Fmi2Boolean,
@@ -864,7 +868,7 @@ pub extern "C" fn fmi2CompletedIntegratorStep(
     })
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SetTime(c: Fmi2Component, time: Fmi2Real) -> Fmi2Status {
     call(
         c,
@@ -874,7 +878,7 @@ pub extern "C" fn fmi2SetTime(c: Fmi2Component, time: Fmi2Real) -> Fmi2Status {
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2SetContinuousStates(
     c: Fmi2Component,
     x: *const Fmi2Real,
@@ -911,7 +915,7 @@ fn vector(c: Fmi2Component, func: Func, out: *mut Fmi2Real, n: usize) -> Fmi2Sta
     )
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetDerivatives(
     c: Fmi2Component,
     derivatives: *mut Fmi2Real,
@@ -920,7 +924,7 @@ pub extern "C" fn fmi2GetDerivatives(
     vector(c, Func::GetDerivatives, derivatives, nx)
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetEventIndicators(
     c: Fmi2Component,
     event_indicators: *mut Fmi2Real,
@@ -929,7 +933,7 @@ pub extern "C" fn fmi2GetEventIndicators(
     vector(c, Func::GetEventIndicators, event_indicators, ni)
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetContinuousStates(
     c: Fmi2Component,
     x: *mut Fmi2Real,
@@ -938,7 +942,7 @@ pub extern "C" fn fmi2GetContinuousStates(
     vector(c, Func::GetContinuousStates, x, nx)
 }
 
-#[no_mangle]
+#[cfg_attr(feature = "fmi2", no_mangle)]
 pub extern "C" fn fmi2GetNominalsOfContinuousStates(
     c: Fmi2Component,
     x_nominal: *mut Fmi2Real,

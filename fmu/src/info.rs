@@ -1,5 +1,5 @@
 //! The immutable data of one variant, computed once: its table indexed by value reference,
-//! its model description and GUID.
+//! its model descriptions (FMI 2.0 and 3.0), GUID and instantiation token.
 
 use std::any::{Any, TypeId};
 use std::collections::HashMap;
@@ -15,6 +15,9 @@ pub struct Info<V: 'static> {
     by_vr: Vec<usize>,
     pub guid: String,
     pub model_description: String,
+    /// The FMI 3.0 `instantiationToken` and modelDescription.xml (`crate::xml3`).
+    pub instantiation_token: String,
+    pub model_description_fmi3: String,
 }
 
 impl<V: Variant> Info<V> {
@@ -34,11 +37,15 @@ impl<V: Variant> Info<V> {
             by_vr[v.value_reference as usize] = i;
         }
         let (guid, model_description) = crate::xml::model_description_and_guid::<V>();
+        let (instantiation_token, model_description_fmi3) =
+            crate::xml3::model_description_and_token::<V>();
         Info {
             variables,
             by_vr,
             guid,
             model_description,
+            instantiation_token,
+            model_description_fmi3,
         }
     }
 

@@ -11,6 +11,7 @@
 //!
 //! ```text
 //! abi          []                                         FMI 2.0 C types: status, callbacks
+//! abi3         [abi]                                      FMI 3.0 C types (the status is FMI 2.0's)
 //! units        []                                         the unit table, SI exponents
 //! variant      []                                         what a variant supplies: Variant, Variable
 //! snapshot     []                                         serialized FMU state: magic, version, GUID, checksum
@@ -18,20 +19,25 @@
 //! logging      [abi]                                      the importer's logger and the log categories
 //! state_table  []                                         FMI states, functions, which is allowed where
 //! xml          [logging text units variant]               modelDescription.xml, validation, documentation
-//! info         [variant xml]                              per-variant data: VR index, XML, GUID
+//! xml3         [text variant xml]                         the FMI 3.0 modelDescription.xml, from the same table
+//! info         [variant xml xml3]                         per-variant data: VR index, XML, GUID, FMI 3.0 XML and token
 //! component    [abi logging state_table]                  the object-safe instance interface an ABI calls
 //! instance     [abi component info logging snapshot state_table text variant]   Instance<V>
 //! registry     [component info instance logging snapshot state_table variant xml]   VariantEntry
 //! fmi2         [abi component logging registry snapshot state_table]   the exported fmi2* functions
+//! fmi3         [abi abi3 component fmi2 logging registry snapshot state_table xml3]   the exported fmi3* functions
 //! ```
 //!
-//! An fmi3 ABI would be a module beside `fmi2` (with its C types beside `abi`) over the same
-//! `component`, and the layer could move into a crate of its own as it is: no module of it
+//! The FMI 3.0 ABI, `fmi3` (with its C types in `abi3`), sits beside `fmi2` over the same
+//! `component`; the cargo features `fmi2` (default) and `fmi3` choose which of the two the
+//! library exports. The layer could move into a crate of its own as it is: no module of it
 //! names `variants` or a test variant.
 
 mod abi;
+mod abi3;
 mod component;
 mod fmi2;
+mod fmi3;
 mod info;
 mod instance;
 mod logging;
@@ -45,6 +51,7 @@ pub mod units;
 pub mod variant;
 pub mod variants;
 pub mod xml;
+mod xml3;
 
 pub use registry::{entry, VariableSummary, VariantEntry};
 
@@ -52,3 +59,4 @@ fmi2::export_variants! {
     exported: [variants::GimbalPlant, variants::GimbalController, variants::GimbalClosedLoop]
     test_only: [testing::Lag, testing::Foreign]
 }
+fmi3::export_instantiate!();

@@ -71,12 +71,17 @@ impl Category {
 #[cfg(test)]
 pub type Records = std::rc::Rc<std::cell::RefCell<Vec<(Fmi2Status, String, String)>>>;
 
+/// Another ABI's delivery of (status, category, message).
+pub type Deliver = Box<dyn Fn(Fmi2Status, &CStr, &str)>;
+
 /// Where delivered messages go.
 enum Sink {
     /// No logger given: messages are dropped.
     None,
     /// The importer's logger and its opaque environment pointer.
     C { logger: LoggerFn, env: *mut c_void },
+    /// Another ABI's logger (FMI 3): called with status, category and the message.
+    Callback(Deliver),
     /// Tests: a non-variadic seam that records (status, category, message).
     #[cfg(test)]
     Capture(Records),
@@ -111,6 +116,13 @@ impl Logger {
             instance_name: c_string(instance_name),
             enabled: [logging_on; Category::ALL.len()],
         }
+    }
+
+    /// A logger that hands every delivered message to `deliver` (another ABI's callback).
+    pub fn with_callback(deliver: Deliver, instance_name: &str, logging_on: bool) -> Self {
+        let mut logger = Logger::new(None, std::ptr::null_mut(), instance_name, logging_on);
+        logger.sink = Sink::Callback(deliver);
+        logger
     }
 
     #[cfg(test)]
@@ -184,6 +196,7 @@ impl Logger {
                     )
                 };
             }
+            Sink::Callback(deliver) => deliver(status, category, message),
             #[cfg(test)]
             Sink::Capture(records) => records.borrow_mut().push((
                 status,

@@ -24,6 +24,11 @@ pub struct VariantEntry {
     pub validate: fn() -> Result<(), Vec<String>>,
     /// Whether the variant has continuous states, so the FMU declares Model Exchange too.
     pub model_exchange: fn() -> bool,
+    /// The number of continuous states (`fmi3GetNumberOfContinuousStates`).
+    pub continuous_state_count: fn() -> usize,
+    /// The FMI 3.0 `instantiationToken`, derived from the FMI 3.0 model description.
+    pub instantiation_token: fn() -> &'static str,
+    pub model_description_fmi3: fn() -> String,
     pub(crate) instantiate: fn(Logger, Kind, OwnerOf) -> Box<dyn Component>,
 }
 
@@ -38,6 +43,9 @@ pub const fn entry<V: Variant>() -> VariantEntry {
         variables: summaries::<V>,
         validate: crate::xml::validate::<V>,
         model_exchange: model_exchange::<V>,
+        continuous_state_count: continuous_state_count::<V>,
+        instantiation_token: instantiation_token::<V>,
+        model_description_fmi3: model_description_fmi3::<V>,
         instantiate: instantiate::<V>,
     }
 }
@@ -48,6 +56,18 @@ fn guid<V: Variant>() -> &'static str {
 
 fn model_description<V: Variant>() -> String {
     info::of::<V>().model_description.clone()
+}
+
+fn instantiation_token<V: Variant>() -> &'static str {
+    &info::of::<V>().instantiation_token
+}
+
+fn model_description_fmi3<V: Variant>() -> String {
+    info::of::<V>().model_description_fmi3.clone()
+}
+
+fn continuous_state_count<V: Variant>() -> usize {
+    V::continuous_states().len()
 }
 
 fn documentation_html<V: Variant>() -> String {

@@ -16,7 +16,7 @@ use crate::text::{range_text, type_name};
 use crate::units;
 use crate::variant::{Accessor, Causality, Initial, Variability, Variable, Variant};
 
-const VERSION: &str = env!("CARGO_PKG_VERSION");
+pub(crate) const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// `initial` as FMI defines it when the attribute is absent (spec 2.2.7); `None` for inputs.
 pub fn effective_initial<V>(var: &Variable<V>) -> Option<Initial> {
@@ -28,7 +28,7 @@ pub fn effective_initial<V>(var: &Variable<V>) -> Option<Initial> {
 }
 
 /// The start value attribute, for inputs and variables with initial exact or approx.
-fn start_text<V: Variant>(var: &Variable<V>, default: &V) -> Option<String> {
+pub(crate) fn start_text<V: Variant>(var: &Variable<V>, default: &V) -> Option<String> {
     let has_start = var.causality == Causality::Input
         || matches!(
             effective_initial(var),
@@ -78,14 +78,14 @@ fn variability_name(v: Variability) -> &'static str {
     }
 }
 
-fn bound_text<V>(var: &Variable<V>, bound: Option<f64>) -> Option<String> {
+pub(crate) fn bound_text<V>(var: &Variable<V>, bound: Option<f64>) -> Option<String> {
     bound.map(|x| match var.access {
         Accessor::Integer { .. } => format!("{}", x as i64),
         _ => fmt_real(x),
     })
 }
 
-fn lower<T: std::fmt::Debug>(x: T) -> String {
+pub(crate) fn lower<T: std::fmt::Debug>(x: T) -> String {
     let text = format!("{x:?}");
     let mut chars = text.chars();
     chars
@@ -99,7 +99,7 @@ fn index_of<V>(vars: &[Variable<V>], name: &str) -> Option<usize> {
     vars.iter().position(|v| v.name == name).map(|i| i + 1)
 }
 
-fn element<'a>(
+pub(crate) fn element<'a>(
     w: &'a mut Writer<Vec<u8>>,
     name: &'a str,
     attrs: &[(&str, String)],
@@ -109,7 +109,7 @@ fn element<'a>(
 }
 
 /// The units used by `vars`, in [`units::UNITS`] order.
-fn used_units<V>(vars: &[Variable<V>]) -> Vec<&'static units::Unit> {
+pub(crate) fn used_units<V>(vars: &[Variable<V>]) -> Vec<&'static units::Unit> {
     let used: HashSet<&str> = vars.iter().filter_map(|v| v.unit).collect();
     for name in &used {
         assert!(
@@ -177,46 +177,7 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
             .with_attributes(cs)
             .write_empty()?;
 
-        let units = used_units(vars);
-        if !units.is_empty() {
-            w.create_element("UnitDefinitions")
-                .write_inner_content(|w| {
-                    for unit in units {
-                        element(w, "Unit", &[("name", unit.name.to_owned())]).write_inner_content(
-                            |w| {
-                                let mut attrs: Vec<(&str, String)> =
-                                    unit.exponents().map(|(k, e)| (k, e.to_string())).collect();
-                                if unit.factor != 1.0 {
-                                    attrs.push(("factor", fmt_real(unit.factor)));
-                                }
-                                element(w, "BaseUnit", &attrs).write_empty()?;
-                                Ok(())
-                            },
-                        )?;
-                    }
-                    Ok(())
-                })?;
-        }
-
-        w.create_element("LogCategories").write_inner_content(|w| {
-            for c in Category::ALL {
-                let attrs = [
-                    ("name", c.name().to_string_lossy().into_owned()),
-                    ("description", c.description().to_owned()),
-                ];
-                element(w, "Category", &attrs).write_empty()?;
-            }
-            Ok(())
-        })?;
-
-        let e = V::default_experiment();
-        let attrs = [
-            ("startTime", fmt_real(e.start_time)),
-            ("stopTime", fmt_real(e.stop_time)),
-            ("tolerance", fmt_real(e.tolerance)),
-            ("stepSize", fmt_real(e.step_size)),
-        ];
-        element(w, "DefaultExperiment", &attrs).write_empty()?;
+        write_units_categories_experiment::<V>(w)?;
 
         w.create_element("ModelVariables")
             .write_inner_content(|w| {
@@ -328,8 +289,56 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
     Ok(())
 }
 
+/// UnitDefinitions, LogCategories and DefaultExperiment: the same elements in FMI 2.0 and 3.0
+/// (`crate::xml3` writes them too).
+pub(crate) fn write_units_categories_experiment<V: Variant>(
+    w: &mut Writer<Vec<u8>>,
+) -> io::Result<()> {
+    let units = used_units(V::variables());
+    if !units.is_empty() {
+        w.create_element("UnitDefinitions")
+            .write_inner_content(|w| {
+                for unit in units {
+                    element(w, "Unit", &[("name", unit.name.to_owned())]).write_inner_content(
+                        |w| {
+                            let mut attrs: Vec<(&str, String)> =
+                                unit.exponents().map(|(k, e)| (k, e.to_string())).collect();
+                            if unit.factor != 1.0 {
+                                attrs.push(("factor", fmt_real(unit.factor)));
+                            }
+                            element(w, "BaseUnit", &attrs).write_empty()?;
+                            Ok(())
+                        },
+                    )?;
+                }
+                Ok(())
+            })?;
+    }
+
+    w.create_element("LogCategories").write_inner_content(|w| {
+        for c in Category::ALL {
+            let attrs = [
+                ("name", c.name().to_string_lossy().into_owned()),
+                ("description", c.description().to_owned()),
+            ];
+            element(w, "Category", &attrs).write_empty()?;
+        }
+        Ok(())
+    })?;
+
+    let e = V::default_experiment();
+    let attrs = [
+        ("startTime", fmt_real(e.start_time)),
+        ("stopTime", fmt_real(e.stop_time)),
+        ("tolerance", fmt_real(e.tolerance)),
+        ("stepSize", fmt_real(e.step_size)),
+    ];
+    element(w, "DefaultExperiment", &attrs).write_empty()?;
+    Ok(())
+}
+
 /// The state whose derivative is the variable `name`, if it is one.
-fn state_of<V: Variant>(name: &str) -> Option<&'static str> {
+pub(crate) fn state_of<V: Variant>(name: &str) -> Option<&'static str> {
     V::continuous_states()
         .iter()
         .find(|(_, der)| *der == name)
@@ -345,7 +354,7 @@ fn generate<V: Variant>(guid: &str) -> String {
 }
 
 /// A GUID derived from `text`: SHA-256 formatted as a version-8 UUID in braces.
-fn guid_of(text: &str) -> String {
+pub(crate) fn guid_of(text: &str) -> String {
     let mut b: [u8; 16] = Sha256::digest(text.as_bytes())[..16]
         .try_into()
         .expect("16 bytes");
