@@ -12,7 +12,8 @@ communication step (2000 steps each) plus their one feedforward-off reference.
 - where the time goes, per run: the run's own time on its worker (fmi2Reset .. ExitInitialization,
   the stepping loop, the metrics; measured inside the task) and the overhead,
   (workers x compute wall - sum of the runs' own times) / runs: scheduling, serialization,
-  results transfer, the client's bookkeeping, idle workers at the end. Cluster start (processes,
+  results transfer, the client's bookkeeping, idle workers at the end; of it, the CPU time of this
+  process (the client and the LocalCluster's scheduler, on the same 2 cores). Cluster start (processes,
   the FMU shipped and extracted, one instance per worker) is reported apart: it is paid once per
   study. Also: what a fresh extraction + instantiation per run would cost instead of reuse, and
   the stepping loop without its fmi2DoStep call (what Python and ctypes cost per step).
@@ -156,25 +157,30 @@ def main(argv=None) -> dict:
                          "compute_s": s["compute_s"], "runs_per_s": n / s["compute_s"],
                          "runs_per_s_with_start": n / s["wall_s"], "own_mean_s": own_mean,
                          "overhead_per_run_s": overhead, "overhead_share": overhead / own_mean,
+                         "client_cpu_per_run_s": s["client_cpu_s"] / n,
                          "init_mean_s": statistics.mean(x["init_s"] for x in rows),
                          "loop_mean_s": statistics.mean(x["loop_s"] for x in rows), "failed": s["failed"]})
             r = reps[-1]
             print(f"  dask batch {batch:3d}: {s['wall_s']:.2f} s in all (cluster start {s['cluster_start_s']:.2f} s, "
                   f"runs {s['compute_s']:.2f} s = {r['runs_per_s']:.0f} runs/s); own time per run "
-                  f"{own_mean * 1e3:.2f} ms, overhead {overhead * 1e3:.3f} ms = {r['overhead_share']:.1%} (load {la:.2f})")
+                  f"{own_mean * 1e3:.2f} ms, overhead {overhead * 1e3:.3f} ms = {r['overhead_share']:.1%}, of which "
+                  f"client + scheduler CPU {r['client_cpu_per_run_s'] * 1e3:.3f} ms (load {la:.2f})")
         dask[batch] = {"best": min(reps, key=lambda x: x["wall_s"]), "all": reps}
     result["dask"] = dask
 
     rows = [["serial FmuRunner (this process)", best["wall_s"], 0.0, n / best["wall_s"],
-             best["own_s"] / n * 1e3, 0.0, f"{best['load']:.2f}"]]
+             best["own_s"] / n * 1e3, 0.0, 0.0, 0.0, f"{best['load']:.2f}"]]
     for batch, d in dask.items():
         b = d["best"]
         rows.append([f"Dask LocalCluster, {args.workers} workers, batch {batch}", b["wall_s"], b["cluster_start_s"],
-                     b["runs_per_s"], b["own_mean_s"] * 1e3, b["overhead_share"], f"{b['load']:.2f}"])
+                     b["runs_per_s"], b["own_mean_s"] * 1e3, b["overhead_per_run_s"] * 1e3, b["overhead_share"],
+                     b["client_cpu_per_run_s"] * 1e3, f"{b['load']:.2f}"])
     text = c.write_table(out / "sweep_benchmark", ["run", "wall_s", "cluster_start_s", "runs_per_s", "own_ms_per_run",
-                                                   "overhead_share", "load"], rows,
+                                                   "overhead_ms_per_run", "overhead_share", "client_cpu_ms_per_run",
+                                                   "load"], rows,
                          fmt={"wall_s": "{:.2f}", "cluster_start_s": "{:.2f}", "runs_per_s": "{:.0f}",
-                              "own_ms_per_run": "{:.2f}", "overhead_share": "{:.1%}"},
+                              "own_ms_per_run": "{:.2f}", "overhead_ms_per_run": "{:.3f}", "overhead_share": "{:.1%}",
+                              "client_cpu_ms_per_run": "{:.3f}"},
                          title=f"{study.name}: {n} runs of {study.scenario['stop_time']:g} s at "
                                f"{study.scenario['step'] * 1e3:g} ms, best of {args.repeats}; machine: {mach}")
     extra = (f"serial run, mean: reset..init {best['init_s'] * 1e3:.3f} ms, loop {best['loop_s'] * 1e3:.2f} ms "

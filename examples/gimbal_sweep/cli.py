@@ -92,7 +92,7 @@ def main(argv=None) -> dict:
         results.write(path, results.table_rows(study, runs, sims, done), {**meta, "complete": complete})
 
     t0 = time.perf_counter()
-    timing = {"workers": 0, "cluster_start_s": 0.0, "compute_s": 0.0}
+    timing = {"workers": 0, "cluster_start_s": 0.0, "compute_s": 0.0, "client_cpu_s": 0.0}
     if todo:
         try:
             timing = _run(args, study, fmu_bytes, todo, done, write)
@@ -121,8 +121,10 @@ def main(argv=None) -> dict:
 
 
 def _run(args, study, fmu_bytes: bytes, todo: list, done: dict, write) -> dict:
-    """Run the missing simulations on the cluster; returns the number of workers and the time
-    to start the cluster and ship the FMU (cluster_start_s) and to run (compute_s)."""
+    """Run the missing simulations on the cluster; returns the number of workers, the time to
+    start the cluster and ship the FMU (cluster_start_s), the time to run (compute_s) and the CPU
+    time this process spent meanwhile (client_cpu_s: the client, and a LocalCluster's scheduler,
+    which runs in this process)."""
     t0 = time.perf_counter()
     client, cluster = cl.connect(args.scheduler, args.workers, args.threads)
     plugin = cl.FmuOnWorkers(cl.plugin_name(fmu_bytes), fmu_bytes, study.scenario)
@@ -146,12 +148,14 @@ def _run(args, study, fmu_bytes: bytes, todo: list, done: dict, write) -> dict:
                 write(complete=False)
                 last[0] = time.monotonic()
 
-        t1 = time.perf_counter()
+        t1, cpu1 = time.perf_counter(), time.process_time()
         try:
             cl.run_all(client, plugin, batches, on_rows, progress=not args.no_progress, total=len(todo))
-        finally:  # also on Ctrl-C: keep what finished
+        except BaseException:  # Ctrl-C, a lost scheduler: keep what finished
             write(complete=False)
-        return {"workers": n_workers, "cluster_start_s": t1 - t0, "compute_s": time.perf_counter() - t1}
+            raise
+        return {"workers": n_workers, "cluster_start_s": t1 - t0, "compute_s": time.perf_counter() - t1,
+                "client_cpu_s": time.process_time() - cpu1}
     finally:
         try:
             client.unregister_worker_plugin(plugin.name)
