@@ -188,6 +188,14 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
         n.fill(1.0);
     }
 
+    /// Model Exchange ModelStructure: the continuous states and Real inputs (by name) that the
+    /// output or state derivative `unknown` depends on, from the structure of the partial
+    /// derivatives [`Self::directional_derivative`] returns. `None`: only the output's
+    /// `depends_on` (inputs) is known.
+    fn dependencies(_unknown: &str) -> Option<Vec<&'static str>> {
+        None
+    }
+
     /// `fmi2GetDirectionalDerivative`: `dv_unknown = J dv_known` with J the partial derivatives
     /// of the variables `unknowns` (derivatives, outputs) w.r.t. `knowns` (states, inputs), by
     /// value reference. `Err`: a pair the variant has no partial derivative for.

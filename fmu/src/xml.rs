@@ -94,6 +94,21 @@ pub(crate) fn lower<T: std::fmt::Debug>(x: T) -> String {
         .unwrap_or_default()
 }
 
+/// `dependencies` and `dependenciesKind` of a ModelStructure unknown that depends on the
+/// variables `knowns`: their 1-based indices in ascending order, each "dependent".
+fn dependency_attrs<V>(vars: &[Variable<V>], knowns: &[&str]) -> [(&'static str, String); 2] {
+    let mut deps: Vec<usize> = knowns
+        .iter()
+        .map(|n| index_of(vars, n).expect("validated: a known"))
+        .collect();
+    deps.sort_unstable();
+    let text: Vec<String> = deps.iter().map(usize::to_string).collect();
+    [
+        ("dependencies", text.join(" ")),
+        ("dependenciesKind", vec!["dependent"; deps.len()].join(" ")),
+    ]
+}
+
 /// 1-based position in ModelVariables of the variable called `name`.
 fn index_of<V>(vars: &[Variable<V>], name: &str) -> Option<usize> {
     vars.iter().position(|v| v.name == name).map(|i| i + 1)
@@ -225,18 +240,11 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
                     w.create_element("Outputs").write_inner_content(|w| {
                         for &(index, var) in &outputs {
                             let mut attrs = vec![("index", index.to_string())];
-                            if let Some(inputs) = var.depends_on {
-                                let deps: Vec<String> = inputs
-                                    .iter()
-                                    .map(|n| {
-                                        index_of(vars, n).expect("validated: an input").to_string()
-                                    })
-                                    .collect();
-                                attrs.push(("dependencies", deps.join(" ")));
-                                attrs.push((
-                                    "dependenciesKind",
-                                    vec!["dependent"; deps.len()].join(" "),
-                                ));
+                            // Model Exchange: states and inputs; else the direct feedthrough.
+                            let knowns = V::dependencies(var.name)
+                                .or_else(|| var.depends_on.map(<[_]>::to_vec));
+                            if let Some(knowns) = knowns {
+                                attrs.extend(dependency_attrs(vars, &knowns));
                             }
                             element(w, "Unknown", &attrs).write_empty()?;
                         }
@@ -249,8 +257,12 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
                     .collect();
                 if !derivatives.is_empty() {
                     w.create_element("Derivatives").write_inner_content(|w| {
-                        for &index in &derivatives {
-                            element(w, "Unknown", &[("index", index.to_string())]).write_empty()?;
+                        for (&index, (_, der)) in derivatives.iter().zip(V::continuous_states()) {
+                            let mut attrs = vec![("index", index.to_string())];
+                            if let Some(knowns) = V::dependencies(der) {
+                                attrs.extend(dependency_attrs(vars, &knowns));
+                            }
+                            element(w, "Unknown", &attrs).write_empty()?;
                         }
                         Ok(())
                     })?;
@@ -510,6 +522,29 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
             }
             (C::Output, None) | (_, None) => {}
             (_, Some(_)) => err("only outputs have depends_on".into()),
+        }
+    }
+    // Model Exchange dependencies name states and inputs only, and agree with the outputs'
+    // direct feedthrough.
+    let is_state = |n: &str| V::continuous_states().iter().any(|(x, _)| *x == n);
+    let is_input = |n: &str| vars.iter().any(|v| v.name == n && v.causality == C::Input);
+    for var in vars {
+        let Some(knowns) = V::dependencies(var.name) else {
+            continue;
+        };
+        let name = var.name;
+        for k in &knowns {
+            if !is_state(k) && !is_input(k) {
+                errors.push(format!(
+                    "'{name}': dependency '{k}' is neither a continuous state nor an input"
+                ));
+            }
+        }
+        let inputs: HashSet<&str> = knowns.iter().copied().filter(|k| is_input(k)).collect();
+        if let Some(feedthrough) = var.depends_on {
+            if inputs != feedthrough.iter().copied().collect() {
+                errors.push(format!("'{name}': the Model Exchange dependencies on inputs {inputs:?} differ from depends_on {feedthrough:?}"));
+            }
         }
     }
     for (x, der) in V::continuous_states() {

@@ -62,7 +62,7 @@ const STATE_INFO: [(&str, &str, &str); N_STATES] = [
 ];
 const STATE_VR: u32 = 400;
 const DERIVATIVE_VR: u32 = 420;
-/// The inputs in the column order of [`GimbalPlant::jacobian`] after the states.
+/// The inputs in the column order of [`GimbalPlant::jacobians`] after the states.
 const INPUTS: [&str; 8] = [
     "u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z",
 ];
@@ -120,6 +120,118 @@ fn state_rows() -> Vec<Variable<GimbalPlant>> {
     rows
 }
 
+/// The Jacobian column of a known: a state (0..8) or a Real input (8..16, [`INPUTS`] order).
+fn column(name: &str) -> Option<usize> {
+    STATES
+        .iter()
+        .position(|(x, _)| *x == name)
+        .or_else(|| INPUTS.iter().position(|i| *i == name).map(|i| N_STATES + i))
+}
+
+/// The name of Jacobian column `c`.
+fn column_name(c: usize) -> &'static str {
+    if c < N_STATES {
+        STATES[c].0
+    } else {
+        INPUTS[c - N_STATES]
+    }
+}
+
+/// A Model Exchange unknown: a state derivative is row k of df/d[x, u]; an output that is a
+/// state k is the unit row e_k; a derived output is row k of the output Jacobian.
+enum Row {
+    Derivative(usize),
+    State(usize),
+    Output(usize),
+}
+
+impl Row {
+    fn of(name: &str) -> Option<Row> {
+        if let Some(k) = STATES.iter().position(|(_, d)| *d == name) {
+            return Some(Row::Derivative(k));
+        }
+        if let Some(k) = DERIVED_OUTPUTS.iter().position(|o| *o == name) {
+            return Some(Row::Output(k));
+        }
+        STATE_OUTPUTS
+            .iter()
+            .find(|(o, _)| *o == name)
+            .map(|&(_, k)| Row::State(k))
+    }
+}
+
+/// The partial derivatives of every unknown at one point.
+struct Jacobians {
+    f: [[f64; 16]; N_STATES],
+    outputs: [[f64; 16]; 6],
+}
+
+impl Jacobians {
+    fn row(&self, row: &Row) -> [f64; 16] {
+        match *row {
+            Row::Derivative(k) => self.f[k],
+            Row::Output(k) => self.outputs[k],
+            Row::State(k) => std::array::from_fn(|c| if c == k { 1.0 } else { 0.0 }),
+        }
+    }
+}
+
+/// ModelStructure of Model Exchange: for every output and state derivative, the states and
+/// inputs it depends on. It is the sparsity of the same Jacobians fmi2GetDirectionalDerivative
+/// evaluates, taken as the union of their nonzeros at generic points (every parameter,
+/// state and input away from the special values where a term vanishes).
+static STRUCTURE: LazyLock<Vec<(&'static str, Vec<&'static str>)>> = LazyLock::new(|| {
+    let unknowns: Vec<&'static str> = VARIABLES
+        .iter()
+        .filter(|v| v.causality == crate::variant::Causality::Output)
+        .map(|v| v.name)
+        .chain(STATES.iter().map(|(_, d)| *d))
+        .collect();
+    let points: Vec<Jacobians> = (0..4).map(|k| generic_point(k).jacobians()).collect();
+    unknowns
+        .into_iter()
+        .map(|u| {
+            let row = Row::of(u).expect("every output and derivative has a Jacobian row");
+            let deps = (0..16)
+                .filter(|&c| points.iter().any(|j| j.row(&row)[c] != 0.0))
+                .map(column_name)
+                .collect();
+            (u, deps)
+        })
+        .collect()
+});
+
+/// The plant at a generic point `k`: unbalance on both gimbals off every axis, passive
+/// friction damping on, states, inputs and carrier motion all nonzero.
+fn generic_point(k: usize) -> GimbalPlant {
+    let s = 1.0 + 0.37 * k as f64;
+    let mut m = GimbalPlant::default();
+    let p = &mut m.plant.params;
+    let (r_a, r_e) = (&mut p.unbalance.r_a, &mut p.unbalance.r_e);
+    (r_a.x, r_a.y, r_a.z) = (0.01 * s, -0.02 * s, 0.03 * s);
+    (r_e.x, r_e.y, r_e.z) = (1e-3 * s, 2e-4 * s, 2e-3 * s);
+    for a in [&mut p.az, &mut p.el] {
+        a.friction.velocity_dependent_damping = k % 2 == 1;
+    }
+    m.u = Voltages {
+        az: 1.3 * s,
+        el: -2.1 * s,
+    };
+    let (a, w) = (&mut m.carrier.a_b, &mut m.carrier.w_b);
+    (a.x, a.y, a.z) = (0.7 * s, -0.4 * s, 9.81 * s);
+    (w.x, w.y, w.z) = (0.03 * s, -0.05 * s, 0.02 * s);
+    let mut plant = Plant::new(*p, 0.0, &m.carrier);
+    let mut x =
+        State::from_fn(|i, _| (0.1 + 0.07 * i as f64) * s * if i % 2 == 0 { 1.0 } else { -1.0 });
+    // Bristle deflections inside their steady range (about T_c / sigma_0).
+    for (z, a) in [(index::Z_AZ, &p.az), (index::Z_EL, &p.el)] {
+        x[z] = 0.3 * s * a.friction.t_c / a.friction.sigma_0;
+    }
+    plant.set_state(0.0, x);
+    m.live = Some(plant);
+    m
+}
+
 impl GimbalPlant {
     /// The plant as it runs, or (before fmi2ExitInitializationMode) as it will start.
     fn with_plant<T>(&self, f: impl FnOnce(&Plant) -> T) -> T {
@@ -141,11 +253,11 @@ impl GimbalPlant {
         self.with_plant(|p| p.derivatives(self.u, &self.carrier))
     }
 
-    /// [df/dx | df/du | df/da_B | df/dw_B]: 8 rows, 8 + 8 columns.
-    fn jacobian(&self) -> [[f64; 16]; N_STATES] {
+    /// [df/dx | df/du | df/da_B | df/dw_B] (8 rows, 8 + 8 columns) and the output Jacobian.
+    fn jacobians(&self) -> Jacobians {
         let (dfdx, inputs) = self.with_plant(|p| p.jacobians(self.u, &self.carrier));
-        let mut j = [[0.0; 16]; N_STATES];
-        for (r, row) in j.iter_mut().enumerate() {
+        let mut f = [[0.0; 16]; N_STATES];
+        for (r, row) in f.iter_mut().enumerate() {
             for c in 0..N_STATES {
                 row[c] = dfdx[(r, c)];
             }
@@ -156,7 +268,9 @@ impl GimbalPlant {
                 row[13 + k] = inputs.dw_b[(r, k)];
             }
         }
-        j
+        let o = self.with_plant(|p| p.output_jacobian(&self.carrier));
+        let outputs = std::array::from_fn(|r| std::array::from_fn(|c| o[(r, c)]));
+        Jacobians { f, outputs }
     }
 }
 
@@ -308,59 +422,40 @@ impl Variant for GimbalPlant {
                 .iter()
                 .find(|v| v.value_reference == vr)
                 .map(|v| v.name)
+                .ok_or_else(|| format!("unknown value reference {vr}"))
         };
         let columns = knowns
             .iter()
             .map(|&vr| {
-                let n = name(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-                STATES
-                    .iter()
-                    .position(|(x, _)| *x == n)
-                    .or_else(|| INPUTS.iter().position(|i| *i == n).map(|i| N_STATES + i))
-                    .ok_or_else(|| format!("'{n}' (value reference {vr}) is not a state or a Real input: it cannot be a known"))
+                let n = name(vr)?;
+                column(n).ok_or_else(|| format!("'{n}' (value reference {vr}) is not a state or a Real input: it cannot be a known"))
             })
             .collect::<Result<Vec<usize>, String>>()?;
-        // Row r of the unknown: a derivative is row k of the Jacobian; an output that is a
-        // state k is the unit row e_k.
-        enum Row {
-            Derivative(usize),
-            State(usize),
-            Output(usize),
-        }
         let rows = unknowns
             .iter()
             .map(|&vr| {
-                let n = name(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-                if let Some(k) = STATES.iter().position(|(_, d)| *d == n) {
-                    return Ok(Row::Derivative(k));
-                }
-                if let Some(k) = DERIVED_OUTPUTS.iter().position(|o| *o == n) {
-                    return Ok(Row::Output(k));
-                }
-                STATE_OUTPUTS.iter().find(|(o, _)| *o == n).map(|&(_, k)| Row::State(k)).ok_or_else(|| {
+                let n = name(vr)?;
+                Row::of(n).ok_or_else(|| {
                     format!("'{n}' (value reference {vr}) is not an output or a state derivative: it cannot be an unknown")
                 })
             })
             .collect::<Result<Vec<Row>, String>>()?;
-        let jac = self.jacobian();
-        let out_jac = self.with_plant(|p| p.output_jacobian(&self.carrier));
+        let j = self.jacobians();
         for (out, row) in dv_unknown.iter_mut().zip(&rows) {
+            let r = j.row(row);
             *out = columns
                 .iter()
                 .zip(dv_known)
-                .map(|(&c, &dv)| match row {
-                    Row::Derivative(k) => jac[*k][c] * dv,
-                    Row::Output(k) => out_jac[(*k, c)] * dv,
-                    Row::State(k) => {
-                        if c == *k {
-                            dv
-                        } else {
-                            0.0
-                        }
-                    }
-                })
+                .map(|(&c, &dv)| r[c] * dv)
                 .sum();
         }
         Ok(())
+    }
+
+    fn dependencies(unknown: &str) -> Option<Vec<&'static str>> {
+        STRUCTURE
+            .iter()
+            .find(|(u, _)| *u == unknown)
+            .map(|(_, d)| d.clone())
     }
 }

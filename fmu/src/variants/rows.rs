@@ -230,7 +230,7 @@ macro_rules! plant_outputs {
             $crate::variants::rows::row!($V; output "omega_el", 105, continuous, "rad/s", .plant.outputs.omega_el, [], "Elevation inertial rate (the elevation gyro signal)"),
             $crate::variants::rows::row!($V; output "i_az", 106, continuous, "A", .plant.outputs.i_az, [], "Azimuth motor current"),
             $crate::variants::rows::row!($V; output "i_el", 107, continuous, "A", .plant.outputs.i_el, [], "Elevation motor current"),
-            $crate::variants::rows::row!($V; output "T_bal_az", 108, continuous, "N.m", .plant.outputs.t_bal_az, ["a_B_x", "a_B_y", "a_B_z"], "Azimuth unbalance torque T_Az (eq 7)"),
+            $crate::variants::rows::row!($V; output "T_bal_az", 108, continuous, "N.m", .plant.outputs.t_bal_az, ["a_B_x", "a_B_y"], "Azimuth unbalance torque T_Az (eq 7)"),
             $crate::variants::rows::row!($V; output "T_bal_el", 109, continuous, "N.m", .plant.outputs.t_bal_el, ["a_B_x", "a_B_y", "a_B_z"], "Elevation unbalance torque T_Ey (eq 6)"),
             $crate::variants::rows::row!($V; output "T_fric_az", 110, continuous, "N.m", .plant.outputs.t_fric_az, ["w_B_z"], "Azimuth LuGre friction torque (eq 12)"),
             $crate::variants::rows::row!($V; output "T_fric_el", 111, continuous, "N.m", .plant.outputs.t_fric_el, ["w_B_x", "w_B_y"], "Elevation LuGre friction torque (eq 12)"),

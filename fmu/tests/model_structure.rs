@@ -1,0 +1,254 @@
+//! ModelStructure against the FMU's own partial derivatives (issue 11 items 3 and 6), for
+//! every variant that declares Model Exchange: the `dependencies` of each output and state
+//! derivative in modelDescription.xml (knowns: the continuous states and the inputs) must be
+//! exactly the pairs whose fmi2GetDirectionalDerivative is nonzero at generic points, and
+//! every pair's directional derivative (zero for an unlisted one) must match central
+//! differences of the variables themselves, read through fmi2GetReal.
+
+mod common;
+
+use common::*;
+use gimbal_fmu::variants::VARIANTS;
+use std::collections::{BTreeMap, BTreeSet};
+use std::ffi::CString;
+
+extern "C" {
+    fn fmi2EnterContinuousTimeMode(c: Comp) -> i32;
+    fn fmi2SetContinuousStates(c: Comp, x: *const f64, n: usize) -> i32;
+    fn fmi2GetContinuousStates(c: Comp, x: *mut f64, n: usize) -> i32;
+}
+
+/// The value of attribute `name` in the tag text `tag`.
+fn attr<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let key = format!(" {name}=\"");
+    let at = tag.find(&key)? + key.len();
+    tag[at..].split('"').next()
+}
+
+struct Structure {
+    /// ModelVariables in order: (name, value reference, causality).
+    vars: Vec<(String, u32, String)>,
+    /// Model variable index (1-based) of each state, in derivative order.
+    states: Vec<usize>,
+    /// unknown index -> its dependencies (indices), for Outputs and Derivatives.
+    unknowns: BTreeMap<usize, BTreeSet<usize>>,
+}
+
+fn parse(xml: &str) -> Structure {
+    let mut vars = Vec::new();
+    let mut states = Vec::new();
+    for chunk in xml.split("<ScalarVariable").skip(1) {
+        let tag = &chunk[..chunk.find('>').unwrap()];
+        vars.push((
+            attr(tag, "name").unwrap().to_owned(),
+            attr(tag, "valueReference").unwrap().parse().unwrap(),
+            attr(tag, "causality").unwrap_or("local").to_owned(),
+        ));
+        let body = &chunk[..chunk.find("</ScalarVariable>").unwrap_or(chunk.len())];
+        if let Some(state) = body
+            .find("<Real")
+            .and_then(|i| attr(&body[i..], "derivative"))
+        {
+            states.push(state.parse().unwrap());
+        }
+    }
+    let mut unknowns = BTreeMap::new();
+    for section in ["Outputs", "Derivatives"] {
+        let Some(start) = xml.find(&format!("<{section}>")) else {
+            continue;
+        };
+        let end = xml.find(&format!("</{section}>")).unwrap();
+        for u in xml[start..end].split("<Unknown").skip(1) {
+            let deps = attr(u, "dependencies")
+                .unwrap_or_else(|| panic!("{section}: an Unknown without dependencies: {u}"));
+            unknowns.insert(
+                attr(u, "index").unwrap().parse().unwrap(),
+                deps.split_whitespace()
+                    .map(|d| d.parse().unwrap())
+                    .collect(),
+            );
+        }
+    }
+    Structure {
+        vars,
+        states,
+        unknowns,
+    }
+}
+
+/// A Model Exchange instance in Continuous-Time Mode at a generic point `k`.
+struct Me {
+    c: Comp,
+    _sink: Box<Sink>,
+}
+
+impl Drop for Me {
+    fn drop(&mut self) {
+        unsafe { fmi2FreeInstance(self.c) }
+    }
+}
+
+fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
+    let sink = Box::<Sink>::default();
+    let guid = CString::new((VARIANTS[variant].guid)()).unwrap();
+    let callbacks = Callbacks {
+        logger: Some(record_logger),
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: (&*sink as *const Sink).cast_mut().cast(),
+    };
+    let name = c"structure";
+    let c = unsafe {
+        fmi2Instantiate(
+            name.as_ptr(),
+            0,
+            guid.as_ptr(),
+            std::ptr::null(),
+            &callbacks,
+            0,
+            0,
+        )
+    };
+    assert!(!c.is_null(), "{:?}", sink.since(0));
+    let me = Me { c, _sink: sink };
+    let vr = |n: &str| s.vars.iter().find(|v| v.0 == n).map(|v| v.1);
+    let scale = 1.0 + 0.31 * k as f64;
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), OK);
+        // Unbalance off every axis of both gimbals, so no term vanishes by symmetry.
+        for (n, x) in [
+            ("r_A_x", 0.01),
+            ("r_A_y", -0.02),
+            ("r_A_z", 0.03),
+            ("r_E_y", 2e-4),
+        ] {
+            if let Some(vr) = vr(n) {
+                assert_eq!(fmi2SetReal(c, &vr, 1, &(x * scale)), OK, "{n}");
+            }
+        }
+        if k % 2 == 1 {
+            for n in ["az_sigma_1_decay", "el_sigma_1_decay"] {
+                if let Some(vr) = vr(n) {
+                    assert_eq!(fmi2SetBoolean(c, &vr, 1, &1), OK, "{n}");
+                }
+            }
+        }
+        assert_eq!(fmi2EnterInitializationMode(c), OK);
+        // Every Real input away from zero.
+        for (j, v) in s.vars.iter().filter(|v| v.2 == "input").enumerate() {
+            let x = scale * (0.2 + 0.13 * j as f64) * if j % 2 == 0 { 1.0 } else { -1.0 };
+            assert_eq!(fmi2SetReal(c, &v.1, 1, &x), OK, "{}", v.0);
+        }
+        assert_eq!(fmi2ExitInitializationMode(c), OK);
+        assert_eq!(fmi2EnterContinuousTimeMode(c), OK);
+        let n = s.states.len();
+        let mut x = vec![0.0; n];
+        assert_eq!(fmi2GetContinuousStates(c, x.as_mut_ptr(), n), OK);
+        for (i, xi) in x.iter_mut().enumerate() {
+            // Angles, rates, currents O(0.1-1); bristle deflections stay at their own scale.
+            let magnitude = if xi.abs() > 0.0 && xi.abs() < 1e-3 {
+                xi.abs()
+            } else {
+                0.1
+            };
+            *xi += magnitude * scale * (1.0 + 0.17 * i as f64);
+        }
+        assert_eq!(fmi2SetContinuousStates(c, x.as_ptr(), n), OK);
+    }
+    me
+}
+
+fn directional(me: &Me, unknown: u32, known: u32) -> f64 {
+    let mut out = f64::NAN;
+    let s = unsafe { fmi2GetDirectionalDerivative(me.c, &unknown, 1, &known, 1, &1.0, &mut out) };
+    assert_eq!(s, OK, "d {unknown} / d {known}");
+    out
+}
+
+fn read(me: &Me, vr: u32) -> f64 {
+    let mut x = f64::NAN;
+    assert_eq!(unsafe { fmi2GetReal(me.c, &vr, 1, &mut x) }, OK);
+    x
+}
+
+/// The known at model-variable index `known` moved by `dx` (a state or an input).
+fn shift(me: &Me, s: &Structure, known: usize, dx: f64) {
+    if let Some(p) = s.states.iter().position(|&i| i == known) {
+        let n = s.states.len();
+        let mut x = vec![0.0; n];
+        unsafe {
+            assert_eq!(fmi2GetContinuousStates(me.c, x.as_mut_ptr(), n), OK);
+            x[p] += dx;
+            assert_eq!(fmi2SetContinuousStates(me.c, x.as_ptr(), n), OK);
+        }
+    } else {
+        let vr = s.vars[known - 1].1;
+        let x = read(me, vr) + dx;
+        assert_eq!(unsafe { fmi2SetReal(me.c, &vr, 1, &x) }, OK);
+    }
+}
+
+#[test]
+fn model_exchange_dependencies_are_the_nonzero_partial_derivatives_and_match_differences() {
+    let mut checked = 0;
+    for variant in (0..VARIANTS.len()).filter(|&v| (VARIANTS[v].model_exchange)()) {
+        let id = VARIANTS[variant].model_identifier;
+        let s = parse(&(VARIANTS[variant].model_description)());
+        assert!(!s.states.is_empty() && !s.unknowns.is_empty(), "{id}");
+        let knowns: Vec<usize> = (1..=s.vars.len())
+            .filter(|i| s.states.contains(i) || s.vars[i - 1].2 == "input")
+            .collect();
+        let name = |i: usize| s.vars[i - 1].0.as_str();
+        let points: Vec<Me> = (0..3).map(|k| me_at(variant, &s, k)).collect();
+        let mut problems = Vec::new();
+        for (&u, listed) in &s.unknowns {
+            for &k in &knowns {
+                let (uvr, kvr) = (s.vars[u - 1].1, s.vars[k - 1].1);
+                let values: Vec<f64> = points.iter().map(|m| directional(m, uvr, kvr)).collect();
+                let nonzero = values.iter().any(|&d| d != 0.0);
+                if nonzero != listed.contains(&k) {
+                    problems.push(format!(
+                        "{} on {}: dependency {} but directional derivatives {values:?}",
+                        name(u),
+                        name(k),
+                        if listed.contains(&k) {
+                            "listed"
+                        } else {
+                            "missing"
+                        }
+                    ));
+                }
+                // Central differences on the variable itself (a fresh point per pair), for
+                // every pair: a listed one must match, an unlisted one must be zero.
+                let m = me_at(variant, &s, 0);
+                let d = directional(&m, uvr, kvr);
+                let x0 = if s.states.contains(&k) {
+                    let n = s.states.len();
+                    let mut x = vec![0.0; n];
+                    unsafe { fmi2GetContinuousStates(m.c, x.as_mut_ptr(), n) };
+                    x[s.states.iter().position(|&i| i == k).unwrap()]
+                } else {
+                    read(&m, kvr)
+                };
+                let h = 1e-6 * x0.abs().max(1e-3);
+                shift(&m, &s, k, h);
+                let up = read(&m, uvr);
+                shift(&m, &s, k, -2.0 * h);
+                let down = read(&m, uvr);
+                let fd = (up - down) / (2.0 * h);
+                if (fd - d).abs() > 1e-5 * d.abs().max(fd.abs()) + 1e-7 {
+                    problems.push(format!(
+                        "{} on {}: directional derivative {d:e}, central difference {fd:e}",
+                        name(u),
+                        name(k)
+                    ));
+                }
+                checked += 1;
+            }
+        }
+        assert!(problems.is_empty(), "{id}:\n  {}", problems.join("\n  "));
+    }
+    assert!(checked > 300, "only {checked} pairs checked");
+    eprintln!("model structure: {checked} (unknown, known) pairs: the dependencies listed are the nonzero directional derivatives, and each matches central differences");
+}
