@@ -1,9 +1,11 @@
 //! Real-time factor of the closed-loop double gimbal over 100 s of the paper's scenario
 //! (vertical chirp 0.1 to 10 Hz swept over the 100 s, continuous in the plant).
 //!
-//! `cargo bench -p model` prints, per feedforward mode and output grid, the best wall time of
-//! several runs, the real-time factor and the integrator's steps per controller sample.
+//! `cargo bench -p model` prints, per feedforward mode, adaptation (off, on) and output grid, the
+//! best wall time of several runs, the real-time factor and the integrator's steps per
+//! controller sample.
 
+use gimbal_model::adaptive::AdaptParams;
 use gimbal_model::carrier::CarrierMotion;
 use gimbal_model::closed_loop::ClosedLoop;
 use gimbal_model::controller::FeedforwardMode;
@@ -27,8 +29,9 @@ fn machine() -> String {
 }
 
 /// One run: returns (wall seconds, accepted steps, rejected steps).
-fn run(mode: FeedforwardMode, output_step: f64) -> (f64, u64, u64) {
-    let s = PaperScenario { ff_mode: mode, ..PaperScenario::paper(SIMULATED) };
+fn run(mode: FeedforwardMode, adapt: bool, output_step: f64) -> (f64, u64, u64) {
+    let adapt = AdaptParams { enabled: adapt, ..AdaptParams::default() };
+    let s = PaperScenario { ff_mode: mode, adapt, ..PaperScenario::paper(SIMULATED) };
     let motion = s.motion();
     let refs = s.references();
     let start = Instant::now();
@@ -45,20 +48,31 @@ fn run(mode: FeedforwardMode, output_step: f64) -> (f64, u64, u64) {
 
 fn main() {
     println!("closed-loop gimbal, {SIMULATED} s of the paper's scenario, best of {RUNS} runs; {}", machine());
-    println!("{:<8} {:>12} {:>10} {:>12} {:>16}", "ff_mode", "output step", "wall [ms]", "real-time x", "steps/sample");
-    for mode in [FeedforwardMode::Off, FeedforwardMode::Reduced, FeedforwardMode::Predictive] {
+    println!(
+        "{:<8} {:>6} {:>12} {:>10} {:>12} {:>16}",
+        "ff_mode", "adapt", "output step", "wall [ms]", "real-time x", "steps/sample"
+    );
+    let cases = [
+        (FeedforwardMode::Off, false),
+        (FeedforwardMode::Reduced, false),
+        (FeedforwardMode::Reduced, true),
+        (FeedforwardMode::Predictive, false),
+        (FeedforwardMode::Predictive, true),
+    ];
+    for (mode, adapt) in cases {
         for output_step in [0.005, 0.0005] {
             let mut best = (f64::INFINITY, 0, 0);
             for _ in 0..RUNS {
-                let r = run(mode, output_step);
+                let r = run(mode, adapt, output_step);
                 if r.0 < best.0 {
                     best = r;
                 }
             }
             let samples = SIMULATED / 0.005;
             println!(
-                "{:<8} {:>10} ms {:>10.1} {:>12.0} {:>10.2} (+{} rejected)",
+                "{:<8} {:>6} {:>10} ms {:>10.1} {:>12.0} {:>10.2} (+{} rejected)",
                 mode.code(),
+                adapt,
                 output_step * 1e3,
                 best.0 * 1e3,
                 SIMULATED / best.0,

@@ -35,9 +35,11 @@
 //! - the voltage was not saturated and the joint rate (from the encoder) stayed above
 //!   `v_min` (stick-slip: the linear path model fails) for the last [`HOLDOFF_S`].
 //!
-//! The estimates are projected onto the box start value +- `bound` [V] after every update,
-//! and the covariance's trace is kept at or below its start value (no wind-up in directions
-//! a fixed elevation angle does not excite).
+//! The estimates are projected onto the box start value +- `bound` [V] after every update, in
+//! the least squares' own metric (the inverse covariance): plain clamping would leave the
+//! covariance's correlations pushing the other coefficients the wrong way. The covariance's
+//! trace is kept at or below its start value (no wind-up in directions a fixed elevation
+//! angle does not excite).
 
 use crate::controller::PiGains;
 use crate::kinematics::{rot_base_to_azimuth, rot_base_to_elevation};
@@ -84,6 +86,28 @@ impl Default for AdaptParams {
     }
 }
 
+/// `Ok` if `x` lies in [lo, hi], else a message naming the parameter `name`.
+fn in_range(name: &str, x: f64, lo: f64, hi: f64, unit: &str) -> Result<(), String> {
+    if (lo..=hi).contains(&x) {
+        Ok(())
+    } else {
+        Err(format!("{name} = {x} {unit} is outside its range [{lo:e}, {hi:e}] {unit}; set it within the range"))
+    }
+}
+
+impl AdaptParams {
+    /// Whether every setting lies in its documented range; the message names the offending
+    /// one as the FMUs do (`ff_adapt_memory`, `ff_adapt_gain`, `ff_adapt_bound`,
+    /// `ff_adapt_a_min`, `ff_adapt_v_min`).
+    pub fn validate(&self) -> Result<(), String> {
+        in_range("ff_adapt_memory", self.memory, 1e-3, 1e6, "s")?;
+        in_range("ff_adapt_gain", self.gain, 1e-9, 1e6, "(dimensionless)")?;
+        in_range("ff_adapt_bound", self.bound, 0.0, 1e3, "V")?;
+        in_range("ff_adapt_a_min", self.a_min, 0.0, 1e3, "m/s2")?;
+        in_range("ff_adapt_v_min", self.v_min, 0.0, 1e3, "rad/s")
+    }
+}
+
 /// The controller's model of one drive for the adaptation's path: eqs 8-9 linearized in
 /// sliding with the armature neglected, K_J dOmega/dt + K_v Omega = u.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -95,6 +119,16 @@ pub struct DriveModel {
 }
 
 impl DriveModel {
+    /// Whether K_J lies in (0, 1e6] and K_v in [0, 1e6]; the message names the parameter of
+    /// `axis` (`el`, `az`) as the FMUs do (`el_adapt_K_J`, `el_adapt_K_v`).
+    pub fn validate(&self, axis: &str) -> Result<(), String> {
+        in_range(&format!("{axis}_adapt_K_J"), self.k_j, 0.0, 1e6, "V.s2/rad")?;
+        if self.k_j == 0.0 {
+            return Err(format!("{axis}_adapt_K_J must be positive: it is R J / k_t of the drive"));
+        }
+        in_range(&format!("{axis}_adapt_K_v"), self.k_v, 0.0, 1e6, "V.s/rad")
+    }
+
     /// The model of a drive with parameters `a`.
     pub fn of(a: &AxisParams) -> Self {
         let viscous = if a.friction.enabled { a.friction.sigma_2 } else { 0.0 };
@@ -185,6 +219,39 @@ fn path_coefficients(l: &AxisLoop) -> ([f64; 3], [f64; 3]) {
     } else {
         ([b, -b, 0.0], [b * kp - (1.0 + a), a + b * (kit - kp), 0.0])
     }
+}
+
+/// Sweeps of [`project`]'s coordinate descent: each halves the distance to the constrained
+/// minimum at least for the well-conditioned covariances the trace cap leaves; 16 reach
+/// rounding for 4 coefficients.
+const PROJECTION_SWEEPS: usize = 16;
+
+/// The point of the box `centre` +- `bound` nearest to `x` in the metric of the inverse
+/// covariance `p` (the least-squares cost's own metric, so that a coefficient held at the
+/// box's edge moves the others where the data want them, Goodwin and Sin's projection):
+/// cyclic coordinate descent on (z - x)^T p^-1 (z - x), started from `x` clamped. Plain
+/// clamping when `p` cannot be inverted.
+fn project<const N: usize>(
+    x: SVector<f64, N>,
+    centre: &SVector<f64, N>,
+    bound: f64,
+    p: &SMatrix<f64, N, N>,
+) -> SVector<f64, N> {
+    let clamp = |i: usize, v: f64| v.clamp(centre[i] - bound, centre[i] + bound);
+    let mut z = SVector::<f64, N>::from_fn(|i, _| clamp(i, x[i]));
+    if z == x {
+        return x;
+    }
+    let Some(h) = p.try_inverse() else { return z };
+    for _ in 0..PROJECTION_SWEEPS {
+        for i in 0..N {
+            if h[(i, i)] > 0.0 {
+                let gradient = h.row(i).transpose().dot(&(z - x));
+                z[i] = clamp(i, z[i] - gradient / h[(i, i)]);
+            }
+        }
+    }
+    z
 }
 
 /// A signal of `N` channels through G^, with its last three inputs and outputs.
@@ -309,9 +376,7 @@ impl<const N: usize> Estimator<N> {
             let cap = p.gain * N as f64;
             let trace = cov.trace();
             self.covariance = if trace > cap { cov * (cap / trace) } else { cov };
-            for (e, c) in self.estimate.iter_mut().zip(self.start.iter()) {
-                *e = e.clamp(c - p.bound, c + p.bound);
-            }
+            self.estimate = project(self.estimate, &self.start, p.bound, &self.covariance);
         }
         if p.enabled {
             self.estimate
@@ -441,6 +506,53 @@ mod tests {
         // Zero coefficients give +0, never -0.
         let zero = azimuth_feedforward(&AzimuthCoefficients::default(), 9.81, 0.5, 0.5, &Vector3::new(-1.0, -2.0, 9.0));
         assert_eq!(zero.to_bits(), 0.0f64.to_bits());
+    }
+
+    #[test]
+    fn settings_outside_their_ranges_are_named() {
+        assert_eq!(AdaptParams::default().validate(), Ok(()));
+        let plant = PlantParams::default();
+        assert_eq!(DriveModel::of(&plant.el).validate("el"), Ok(()));
+        for (p, name) in [
+            (AdaptParams { memory: 0.0, ..Default::default() }, "ff_adapt_memory"),
+            (AdaptParams { gain: f64::NAN, ..Default::default() }, "ff_adapt_gain"),
+            (AdaptParams { bound: -1.0, ..Default::default() }, "ff_adapt_bound"),
+            (AdaptParams { a_min: f64::INFINITY, ..Default::default() }, "ff_adapt_a_min"),
+            (AdaptParams { v_min: -0.1, ..Default::default() }, "ff_adapt_v_min"),
+        ] {
+            let e = p.validate().unwrap_err();
+            assert!(e.starts_with(name) && e.contains("range"), "{e}");
+        }
+        let e = DriveModel { k_j: 0.0, k_v: 1.0 }.validate("az").unwrap_err();
+        assert!(e.starts_with("az_adapt_K_J"), "{e}");
+        let e = DriveModel { k_j: 1.0, k_v: -1.0 }.validate("el").unwrap_err();
+        assert!(e.starts_with("el_adapt_K_v"), "{e}");
+    }
+
+    #[test]
+    fn projection_finds_the_nearest_point_of_the_box_in_the_covariance_metric() {
+        // Correlated covariance: the nearest box point is not the clamped one. Checked
+        // against a fine grid search of the box.
+        let p = nalgebra::Matrix2::new(1.0, -0.8, -0.8, 1.0);
+        let h = p.try_inverse().unwrap();
+        let centre = Vector2::new(1.0, 2.0);
+        for x in [Vector2::new(3.0, 2.5), Vector2::new(-1.0, 0.0), Vector2::new(1.2, 4.0), Vector2::new(1.1, 1.9)] {
+            let z = project(x, &centre, 0.5, &p);
+            let cost = |z: Vector2<f64>| (z - x).dot(&(h * (z - x)));
+            let mut best = (f64::INFINITY, centre);
+            for i in 0..=400 {
+                for j in 0..=400 {
+                    let g = centre + Vector2::new(-0.5 + i as f64 / 400.0, -0.5 + j as f64 / 400.0);
+                    if cost(g) < best.0 {
+                        best = (cost(g), g);
+                    }
+                }
+            }
+            assert!((z - centre).amax() <= 0.5, "{z} outside the box");
+            assert!(cost(z) <= best.0 + 1e-9, "{x}: {z} costs {} > grid {} at {}", cost(z), best.0, best.1);
+        }
+        // Inside the box: unchanged.
+        assert_eq!(project(Vector2::new(1.1, 1.9), &centre, 0.5, &p), Vector2::new(1.1, 1.9));
     }
 
     /// G^(e^jwT) from the filter's coefficients.

@@ -251,3 +251,47 @@ fn the_azimuth_feedforward_rejects_a_lateral_chirp_by_20_db_once_estimated_from_
         assert!((p_x(&est) - p_x(&truth)).abs() < 0.02 * truth.p_xs && (est.p_y / truth.p_y - 1.0).abs() < 0.02);
     }
 }
+
+#[test]
+fn setting_the_coefficients_restarts_the_estimates_from_them() {
+    let t = 0.005;
+    let m = |k: usize| Measurements {
+        omega_el: 0.2 + 0.01 * (2.0 * 2.7 * k as f64 * t).cos(),
+        theta: 0.3 + 0.2 * k as f64 * t,
+        a_b: Vector3::new(0.0, 0.0, 9.81 + 4.0 * (2.0 * 3.1 * k as f64 * t).sin()),
+        omega_el_ref: 0.2,
+        ..Default::default()
+    };
+    let params = ControllerParams { ff_mode: FeedforwardMode::Reduced, adapt: ADAPT, ..ControllerParams::default() };
+    let mut c = Controller::new(params);
+    for k in 0..1000 {
+        c.sample(&m(k));
+    }
+    assert_ne!(c.estimates().el_a, params.ff_el_a, "the estimates moved");
+    // New coefficients with adaptation off: the estimates are exactly them.
+    c.params.ff_el_a = 7.0;
+    c.params.adapt.enabled = false;
+    c.sample(&m(1000));
+    assert_eq!((c.estimates().el_a, c.estimates().el_b), (7.0, params.ff_el_b));
+    // Adaptation on again: it continues from there.
+    c.params.adapt.enabled = true;
+    c.sample(&m(1001));
+    assert!((c.estimates().el_a - 7.0).abs() < 0.5 && c.estimates().el_a != 7.0);
+}
+
+#[test]
+fn the_estimates_stay_in_their_box_and_still_help_at_its_edge() {
+    // Start 30 % too large, box of 0.2 V: the estimates cannot reach the plant's A, B; B^ (1.71 V
+    // true) stops at the box's edge, which is still better than the start.
+    let base =
+        PaperScenario { ff_mode: FeedforwardMode::Reduced, ff_coefficient_error: 0.3, ..PaperScenario::paper(5.0) };
+    let fixed = base.run().unwrap().rms_between(Axis::Elevation, 0.2, 3.0, 5.0);
+    let trace = PaperScenario { adapt: AdaptParams { bound: 0.2, ..ADAPT }, ..base }.run().unwrap();
+    let start = trace.estimates[0];
+    for e in &trace.estimates {
+        assert!((e.el_a - start.el_a).abs() <= 0.2 + 1e-12 && (e.el_b - start.el_b).abs() <= 0.2 + 1e-12, "{e:?}");
+    }
+    let end = trace.estimates.last().unwrap();
+    assert!(end.el_b - (start.el_b - 0.2) < 1e-12, "B^ rests on the box's lower edge: {end:?}");
+    assert!(trace.rms_between(Axis::Elevation, 0.2, 3.0, 5.0) < fixed);
+}
