@@ -196,6 +196,14 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
         None
     }
 
+    /// InitialUnknowns: the inputs (by name) that the output, state or state derivative
+    /// `unknown` depends on at initialization, whatever the parameters (which the XML lists
+    /// as knowns of every initial unknown). `None`: unknown, the attribute is omitted (FMI then
+    /// assumes every known, which makes importers see algebraic loops through connections).
+    fn initial_dependencies(_unknown: &str) -> Option<Vec<&'static str>> {
+        None
+    }
+
     /// `fmi2GetDirectionalDerivative`: `dv_unknown = J dv_known` with J the partial derivatives
     /// of the variables `unknowns` (derivatives, outputs) w.r.t. `knowns` (states, inputs), by
     /// value reference. `Err`: a pair the variant has no partial derivative for.

@@ -284,12 +284,24 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
                     })
                     .collect();
                 initial.sort_unstable();
+                // Their knowns at initialization: the parameters (all listed: their start
+                // values and the importer's settings enter), and the inputs the variant names.
+                let parameters: Vec<&str> = vars
+                    .iter()
+                    .filter(|v| v.causality == Causality::Parameter)
+                    .map(|v| v.name)
+                    .collect();
                 if !initial.is_empty() {
                     w.create_element("InitialUnknowns")
                         .write_inner_content(|w| {
                             for index in initial {
-                                element(w, "Unknown", &[("index", index.to_string())])
-                                    .write_empty()?;
+                                let mut attrs = vec![("index", index.to_string())];
+                                let name = vars[index - 1].name;
+                                if let Some(inputs) = V::initial_dependencies(name) {
+                                    let knowns = [&parameters[..], &inputs].concat();
+                                    attrs.extend(dependency_attrs(vars, &knowns));
+                                }
+                                element(w, "Unknown", &attrs).write_empty()?;
                             }
                             Ok(())
                         })?;
@@ -544,6 +556,16 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
         if let Some(feedthrough) = var.depends_on {
             if inputs != feedthrough.iter().copied().collect() {
                 errors.push(format!("'{name}': the Model Exchange dependencies on inputs {inputs:?} differ from depends_on {feedthrough:?}"));
+            }
+        }
+    }
+    for var in vars {
+        for k in V::initial_dependencies(var.name).unwrap_or_default() {
+            if !is_input(k) {
+                errors.push(format!(
+                    "'{}': initial dependency '{k}' is not an input",
+                    var.name
+                ));
             }
         }
     }

@@ -102,6 +102,21 @@ impl Variant for GimbalClosedLoop {
         }
     }
 
+    /// The plant's outputs as in `GimbalPlant`; the sample at t_0 reads the gyros and encoders
+    /// from the initial state (parameters), so its voltages depend on the references and, for
+    /// the elevation's feedforward, the accelerometer.
+    fn initial_dependencies(unknown: &str) -> Option<Vec<&'static str>> {
+        const A_B: [&str; 3] = ["a_B_x", "a_B_y", "a_B_z"];
+        Some(match unknown {
+            "u_az" | "u_fb_az" => vec!["omega_az_ref"],
+            "u_fb_el" => vec!["omega_el_ref"],
+            "u_ff_el" => A_B.to_vec(),
+            "u_el" => [&A_B[..], &["omega_el_ref"]].concat(),
+            "u_ff_az" => vec![],
+            _ => return super::GimbalPlant::initial_dependencies(unknown),
+        })
+    }
+
     fn check_step(&self, _t: f64, h: f64) -> Result<(), String> {
         check_samples(h, self.controller.params.t_sample)
     }

@@ -125,6 +125,20 @@ impl Variant for GimbalController {
         }
     }
 
+    /// The preview of the sample at t_0: each voltage from the gyro and reference of its axis,
+    /// the elevation's feedforward (any ff_mode) from the encoders and the accelerometer.
+    fn initial_dependencies(unknown: &str) -> Option<Vec<&'static str>> {
+        const FF: [&str; 5] = ["psi", "theta", "a_B_x", "a_B_y", "a_B_z"];
+        Some(match unknown {
+            "u_az" | "u_fb_az" => vec!["omega_az", "omega_az_ref"],
+            "u_fb_el" => vec!["omega_el", "omega_el_ref"],
+            "u_ff_el" => FF.to_vec(),
+            "u_el" => [&FF[..], &["omega_el", "omega_el_ref"]].concat(),
+            "u_ff_az" => vec![],
+            _ => return None,
+        })
+    }
+
     fn check_step(&self, _t: f64, h: f64) -> Result<(), String> {
         check_samples(h, self.controller.params.t_sample)
     }

@@ -458,4 +458,41 @@ impl Variant for GimbalPlant {
             .find(|(u, _)| *u == unknown)
             .map(|(_, d)| d.clone())
     }
+
+    /// The initial state comes from the parameters, except the bristle deflections z, which
+    /// start at their steady value for the initial joint rate, so depend on w_B (contract:
+    /// v_az = Omega_az - w_Bz, v_el = Omega_el - (R_B^A w_B)_y). An output or derivative
+    /// depends on its input dependencies and on those of the states it depends on.
+    fn initial_dependencies(unknown: &str) -> Option<Vec<&'static str>> {
+        fn of_state(x: &str) -> &'static [&'static str] {
+            match x {
+                "x_z_az" => &["w_B_z"],
+                "x_z_el" => &["w_B_x", "w_B_y"],
+                _ => &[],
+            }
+        }
+        // z starts in steady sliding, z = sgn(v) g(v), where dz/dt = v - |v| z / g(v) = 0
+        // whatever the joint rate: its derivative starts at 0 (to rounding) from any input.
+        if unknown == "der(x_z_az)" || unknown == "der(x_z_el)" {
+            return Some(vec![]);
+        }
+        let deps = match Self::dependencies(unknown) {
+            Some(deps) => deps,
+            None if STATES.iter().any(|(x, _)| *x == unknown) => vec![],
+            None => return None,
+        };
+        let inputs: std::collections::BTreeSet<&'static str> = deps
+            .iter()
+            .flat_map(|d| {
+                if INPUTS.contains(d) {
+                    std::slice::from_ref(d)
+                } else {
+                    of_state(d)
+                }
+            })
+            .chain(of_state(unknown))
+            .copied()
+            .collect();
+        Some(inputs.into_iter().collect())
+    }
 }

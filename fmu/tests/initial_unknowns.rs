@@ -1,0 +1,144 @@
+//! InitialUnknowns' dependencies (issue 11 item 6), for every variant: in Initialization Mode,
+//! moving an input that an initial unknown does not list leaves it unchanged (to rounding),
+//! and every listed input moves it at some generic point. Without the attribute FMI assumes every
+//! known, so importers saw an algebraic loop through plant and controller at initialization.
+
+mod common;
+
+use common::*;
+use gimbal_fmu::variants::VARIANTS;
+use std::collections::BTreeSet;
+
+fn attr<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let key = format!(" {name}=\"");
+    let at = tag.find(&key)? + key.len();
+    tag[at..].split('"').next()
+}
+
+/// (unknown name, names of the inputs among its listed dependencies), and the inputs' names.
+fn initial_unknowns(xml: &str) -> (Vec<(String, BTreeSet<String>)>, Vec<String>) {
+    let vars: Vec<(String, String)> = xml
+        .split("<ScalarVariable")
+        .skip(1)
+        .map(|c| {
+            let tag = &c[..c.find('>').unwrap()];
+            let causality = attr(tag, "causality").unwrap_or("local");
+            (attr(tag, "name").unwrap().to_owned(), causality.to_owned())
+        })
+        .collect();
+    let inputs: Vec<String> = vars
+        .iter()
+        .filter(|v| v.1 == "input")
+        .map(|v| v.0.clone())
+        .collect();
+    let start = xml.find("<InitialUnknowns>").expect("InitialUnknowns");
+    let end = xml.find("</InitialUnknowns>").unwrap();
+    let unknowns = xml[start..end]
+        .split("<Unknown")
+        .skip(1)
+        .map(|u| {
+            let index: usize = attr(u, "index").unwrap().parse().unwrap();
+            let deps = attr(u, "dependencies")
+                .unwrap_or_else(|| panic!("{}: no dependencies", vars[index - 1].0));
+            let listed: BTreeSet<String> = deps
+                .split_whitespace()
+                .map(|d| vars[d.parse::<usize>().unwrap() - 1].clone())
+                .filter(|v| v.1 == "input")
+                .map(|v| v.0)
+                .collect();
+            (vars[index - 1].0.clone(), listed)
+        })
+        .collect();
+    (unknowns, inputs)
+}
+
+/// An instance in Initialization Mode at generic point `k`: feedforward on, unbalance off
+/// every axis, every input away from zero and small enough that no voltage saturates.
+fn at_point(variant: usize, k: usize, table: &[Var]) -> Fmu {
+    let f = Fmu::of(variant, "initial");
+    assert_eq!(f.setup(None), OK);
+    if has(table, "ff_mode") {
+        assert_eq!(
+            f.set_integer(&[vr_of(table, "ff_mode")], &[1 + k as i32]),
+            OK
+        );
+    }
+    for (n, x) in [
+        ("r_A_x", 0.01),
+        ("r_A_y", -0.02),
+        ("r_E_y", 2e-4),
+        ("omega_el_0", 0.05),
+        ("theta_0", 0.3),
+        ("psi_0", -0.2),
+    ] {
+        if has(table, n) {
+            assert_eq!(f.set_real(&[vr_of(table, n)], &[x]), OK, "{n}");
+        }
+    }
+    assert_eq!(f.enter(), OK);
+    let inputs: Vec<&Var> = table
+        .iter()
+        .filter(|v| v.causality == gimbal_fmu::variant::Causality::Input)
+        .collect();
+    for (j, v) in inputs.iter().enumerate() {
+        // Two scales: small inputs keep every voltage off its limit, larger ones lift the
+        // derivatives of the (steady) bristle deflections above rounding.
+        let scale = if k == 0 { 1.0 } else { 10.0 };
+        let s = scale * if j % 2 == 0 { 1.0 } else { -1.0 };
+        let x = if v.name == "a_B_z" {
+            9.81
+        } else {
+            1e-3 * (1.0 + j as f64) * s
+        };
+        assert_eq!(f.set_real(&[v.vr], &[x]), OK, "{}", v.name);
+    }
+    f
+}
+
+fn read(f: &Fmu, vr: u32) -> f64 {
+    let (s, y) = f.get_real(&[vr]);
+    assert_eq!(s, OK, "{:?}", f.errors());
+    y[0]
+}
+
+#[test]
+fn initial_unknowns_depend_on_exactly_the_inputs_they_list() {
+    let tables = tables();
+    let mut pairs = 0;
+    for (variant, table) in tables.iter().enumerate() {
+        let id = VARIANTS[variant].model_identifier;
+        let (unknowns, inputs) = initial_unknowns(&(VARIANTS[variant].model_description)());
+        let mut problems = Vec::new();
+        for (unknown, listed) in &unknowns {
+            let uvr = vr_of(table, unknown);
+            for input in &inputs {
+                let ivr = vr_of(table, input);
+                let moved = (0..2).any(|k| {
+                    let f = at_point(variant, k, table);
+                    let before = read(&f, uvr);
+                    let x = read(&f, ivr);
+                    assert_eq!(f.set_real(&[ivr], &[x + 1e-3 + 0.1 * x.abs()]), OK);
+                    // Beyond rounding: a quantity that is 0 in exact arithmetic (the steady
+                    // bristles' dz/dt) may move by 1e-17 without depending on anything.
+                    let after = read(&f, uvr);
+                    (after - before).abs() > 1e-12 * (after.abs() + before.abs()) + 1e-15
+                });
+                if moved != listed.contains(input) {
+                    problems.push(format!(
+                        "{unknown} on {input}: {} but moving it {} the value",
+                        if listed.contains(input) {
+                            "listed"
+                        } else {
+                            "not listed"
+                        },
+                        if moved { "changes" } else { "does not change" }
+                    ));
+                }
+                pairs += 1;
+            }
+        }
+        assert!(problems.is_empty(), "{id}:\n  {}", problems.join("\n  "));
+    }
+    assert!(pairs > 200, "{pairs}");
+    eprintln!("initial unknowns: {pairs} (unknown, input) pairs in Initialization Mode match their dependencies");
+}
