@@ -1,8 +1,10 @@
 //! `cargo run --release -p build-fmu -- [--out DIR] [--variant NAME] [--platforms LIST] [--glibc V]`
 //!
 //! Builds the `fmu` cdylib with cargo for each platform (this machine's, and win64 whenever a
-//! Windows toolchain is found, see [`toolchain`]) and writes one FMI 2.0 FMU per variant that
-//! carries all of them: `modelDescription.xml` and `documentation/index.html` come from the
+//! Windows toolchain is found, see [`toolchain`]) and each FMI standard (the library exports
+//! either the fmi2* or the fmi3* functions, see [`Standard`]), and writes one FMI 2.0 FMU per
+//! variant to `<out>/` and one FMI 3.0 FMU per variant to `<out>/fmi3/`, each carrying all
+//! platforms: `modelDescription.xml` and `documentation/index.html` come from the
 //! `fmu` crate linked into this tool (never from loading the built library), so they always
 //! match the binaries built from the same source.
 
@@ -25,8 +27,8 @@ use zip::{CompressionMethod, DateTime, ZipWriter};
 const USAGE: &str = "\
 Usage: cargo run --release -p build-fmu -- [OPTIONS]
 
-Builds the gimbal FMI library and packages one FMI 2.0 FMU per variant, with a binary for each
-platform.
+Builds the gimbal FMI library and packages one FMI 2.0 FMU per variant (<out>/<id>.fmu) and
+one FMI 3.0 FMU per variant (<out>/fmi3/<id>.fmu), with a binary for each platform.
 
 Options:
   --out DIR         where to write <modelIdentifier>.fmu (default: <cargo target dir>/fmu)
@@ -37,6 +39,7 @@ Options:
                     apt-get install rustc-web cargo-web rust-web-src gcc-mingw-w64-x86-64).
                     Naming win64 makes a missing toolchain an error; `--platforms linux64`
                     builds linux64 only.
+  --fmi LIST        which standards to package: 2, 3 or 2,3 (default 2,3)
   --features LIST   cargo features of the fmu crate to build with (e.g. panic-probe, a test-only
                     fault injection; see fmu/Cargo.toml)
   --glibc VERSION   link the Linux binary against glibc VERSION (e.g. 2.28) so it loads on older
@@ -61,6 +64,106 @@ struct Args {
     platforms: Platforms,
     features: Option<String>,
     glibc: Option<String>,
+    /// `None`: both.
+    standards: Option<Vec<Standard>>,
+}
+
+/// The FMI standard of an FMU: which functions its library exports (cargo features `fmi2`, the
+/// default, and `fmi3` of the fmu crate), where it is written, how its platform folders and
+/// its identifier are named.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Standard {
+    Fmi2,
+    Fmi3,
+}
+
+impl Standard {
+    const ALL: [Standard; 2] = [Standard::Fmi2, Standard::Fmi3];
+
+    fn parse_list(list: &str) -> Result<Vec<Standard>, String> {
+        let mut standards = Vec::new();
+        for item in list.split(',').map(str::trim) {
+            let standard = match item {
+                "2" | "2.0" => Standard::Fmi2,
+                "3" | "3.0" => Standard::Fmi3,
+                _ => {
+                    return Err(format!(
+                        "--fmi: '{item}' is not an FMI version; choose 2, 3 or 2,3"
+                    ))
+                }
+            };
+            if !standards.contains(&standard) {
+                standards.push(standard);
+            }
+        }
+        Ok(standards)
+    }
+
+    fn version(self) -> &'static str {
+        match self {
+            Standard::Fmi2 => "2.0",
+            Standard::Fmi3 => "3.0",
+        }
+    }
+
+    /// The cargo arguments that select the exported functions, with the user's `--features`.
+    fn cargo_features(self, extra: Option<&str>) -> Vec<String> {
+        let join = |base: &str| match extra {
+            Some(extra) => format!("{base},{extra}"),
+            None => base.to_owned(),
+        };
+        match (self, extra) {
+            (Standard::Fmi2, None) => Vec::new(),
+            (Standard::Fmi2, Some(extra)) => vec!["--features".into(), extra.into()],
+            (Standard::Fmi3, _) => {
+                vec![
+                    "--no-default-features".into(),
+                    "--features".into(),
+                    join("fmi3"),
+                ]
+            }
+        }
+    }
+
+    /// The target dir of the nested cargo builds. FMI 3.0 gets its own: a cdylib's file name
+    /// carries no feature hash, so the two builds in one dir would overwrite each other's
+    /// library while cargo takes both as up to date.
+    fn target_dir(self, target_dir: &Path) -> PathBuf {
+        match self {
+            Standard::Fmi2 => target_dir.to_owned(),
+            Standard::Fmi3 => target_dir.join("fmi3"),
+        }
+    }
+
+    fn out_dir(self, out: &Path) -> PathBuf {
+        match self {
+            Standard::Fmi2 => out.to_owned(),
+            Standard::Fmi3 => out.join("fmi3"),
+        }
+    }
+
+    /// `binaries/<folder>/`: FMI 2.0's platform names or FMI 3.0's platform tuples.
+    fn binaries_folder(self, platform: &Platform) -> &'static str {
+        match self {
+            Standard::Fmi2 => platform.dir,
+            Standard::Fmi3 => platform.tuple,
+        }
+    }
+
+    fn model_description(self, entry: &VariantEntry) -> String {
+        match self {
+            Standard::Fmi2 => (entry.model_description)(),
+            Standard::Fmi3 => (entry.model_description_fmi3)(),
+        }
+    }
+
+    /// The GUID (FMI 2.0) or instantiationToken (FMI 3.0), as the summary line shows it.
+    fn token(self, entry: &VariantEntry) -> String {
+        match self {
+            Standard::Fmi2 => format!("GUID {}", (entry.guid)()),
+            Standard::Fmi3 => format!("instantiationToken {}", (entry.instantiation_token)()),
+        }
+    }
 }
 
 /// `Ok(None)`: `--help`.
@@ -80,6 +183,7 @@ fn parse_args(args: impl IntoIterator<Item = OsString>) -> Result<Option<Args>, 
             "--variant" => parsed.variant = Some(value("--variant")?),
             "--platforms" => parsed.platforms = parse_platforms(&value("--platforms")?)?,
             "--features" => parsed.features = Some(value("--features")?),
+            "--fmi" => parsed.standards = Some(Standard::parse_list(&value("--fmi")?)?),
             "--target" => {
                 return Err(format!(
                 "--target is replaced by --platforms (e.g. --platforms linux64,win64)\n\n{USAGE}"
@@ -121,8 +225,10 @@ fn parse_platforms(list: &str) -> Result<Platforms, String> {
 /// Where an FMU keeps the library for one platform (FMI 2.0 section 2.3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Platform {
-    /// `binaries/<dir>/`
+    /// `binaries/<dir>/` (FMI 2.0)
     dir: &'static str,
+    /// `binaries/<tuple>/` (FMI 3.0 platform tuple, e.g. `x86_64-linux`)
+    tuple: &'static str,
     /// File name prefix and extension of cargo's output, e.g. `lib` + `so`.
     prefix: &'static str,
     ext: &'static str,
@@ -131,19 +237,27 @@ struct Platform {
 fn platform(os: &str, arch: &str) -> Result<Platform, String> {
     let bits64 = matches!(arch, "x86_64" | "aarch64");
     let bits32 = matches!(arch, "x86" | "i686" | "i586");
-    let (dir, prefix, ext) = match (os, bits64, bits32) {
-        ("windows", true, _) => ("win64", "", "dll"),
-        ("windows", _, true) => ("win32", "", "dll"),
-        ("linux", true, _) if arch == "x86_64" => ("linux64", "lib", "so"),
-        ("linux", _, true) => ("linux32", "lib", "so"),
-        ("macos" | "darwin", true, _) => ("darwin64", "lib", "dylib"),
+    let (dir, tuple, prefix, ext) = match (os, bits64, bits32) {
+        ("windows", true, _) => ("win64", "x86_64-windows", "", "dll"),
+        ("windows", _, true) => ("win32", "x86-windows", "", "dll"),
+        ("linux", true, _) if arch == "x86_64" => ("linux64", "x86_64-linux", "lib", "so"),
+        ("linux", _, true) => ("linux32", "x86-linux", "lib", "so"),
+        ("macos" | "darwin", true, _) if arch == "aarch64" => {
+            ("darwin64", "aarch64-darwin", "lib", "dylib")
+        }
+        ("macos" | "darwin", true, _) => ("darwin64", "x86_64-darwin", "lib", "dylib"),
         _ => {
             return Err(format!(
                 "no FMI 2.0 platform folder for {arch} {os}: FMI 2.0 defines win32/win64, linux32/linux64 (x86) and darwin64"
             ))
         }
     };
-    Ok(Platform { dir, prefix, ext })
+    Ok(Platform {
+        dir,
+        tuple,
+        prefix,
+        ext,
+    })
 }
 
 /// This machine's platform: the one the host build produces.
@@ -191,7 +305,7 @@ fn build_host(
     root: &Path,
     target_dir: &Path,
     glibc: Option<&str>,
-    features: Option<&str>,
+    features: &[String],
 ) -> Result<PathBuf, String> {
     let cargo = env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut command = Command::new(&cargo);
@@ -204,9 +318,7 @@ fn build_host(
     if let Some(target) = &target {
         command.args(["--target", target]);
     }
-    if let Some(features) = features {
-        command.args(["--features", features]);
-    }
+    command.args(features);
     let shown = format!(
         "{} {}",
         cargo.to_string_lossy(),
@@ -236,12 +348,10 @@ fn build_windows(
     root: &Path,
     target_dir: &Path,
     toolchain: &WindowsToolchain,
-    features: Option<&str>,
+    features: &[String],
 ) -> Result<PathBuf, String> {
     let mut command = toolchain.command(root, target_dir);
-    if let Some(features) = features {
-        command.args(["--features", features]);
-    }
+    command.args(features);
     let shown = format!(
         "{} {}",
         command.get_program().to_string_lossy(),
@@ -268,17 +378,19 @@ const HOST_LINUX_TRIPLE: &str = "x86_64-unknown-linux-gnu";
 fn write_fmu(
     path: &Path,
     entry: &VariantEntry,
+    standard: Standard,
     binaries: &[(Platform, Vec<u8>)],
 ) -> io::Result<()> {
     let options = zip_options();
     let id = entry.model_identifier;
-    let (xml, html) = ((entry.model_description)(), (entry.documentation_html)());
+    let (xml, html) = (
+        standard.model_description(entry),
+        (entry.documentation_html)(),
+    );
     let mut files: Vec<(String, &[u8])> = vec![("modelDescription.xml".into(), xml.as_bytes())];
     for (platform, library) in binaries {
-        files.push((
-            format!("binaries/{}/{id}.{}", platform.dir, platform.ext),
-            library,
-        ));
+        let folder = standard.binaries_folder(platform);
+        files.push((format!("binaries/{folder}/{id}.{}", platform.ext), library));
     }
     files.push(("documentation/index.html".into(), html.as_bytes()));
     let mut zip = ZipWriter::new(File::create(path)?);
@@ -384,6 +496,39 @@ fn read_library(path: &Path) -> Result<Vec<u8>, String> {
     })
 }
 
+/// The library of every platform asked for, built with `features` into `target_dir`.
+fn build_libraries(
+    root: &Path,
+    target_dir: &Path,
+    host: &Platform,
+    windows: Option<&WindowsToolchain>,
+    platforms: &Platforms,
+    glibc: Option<&str>,
+    features: &[String],
+) -> Result<Vec<(Platform, Vec<u8>)>, String> {
+    let mut binaries = Vec::new();
+    let wants_host = match platforms {
+        Platforms::Auto => true,
+        Platforms::List(list) => list.iter().any(|p| p == host.dir),
+    };
+    if wants_host {
+        let path = build_host(root, target_dir, glibc, features)?;
+        binaries.push((*host, read_library(&path)?));
+    }
+    if let Some(toolchain) = windows {
+        let path = build_windows(root, target_dir, toolchain, features)?;
+        let win = platform("windows", "x86_64")?;
+        binaries.push((win, read_library(&path)?));
+    }
+    if binaries.is_empty() {
+        return Err(format!(
+            "--platforms names no platform this machine builds ({})",
+            host.dir
+        ));
+    }
+    Ok(binaries)
+}
+
 fn run(args: Args) -> Result<(), String> {
     let variants = select(args.variant.as_deref())?;
     for entry in &variants {
@@ -405,56 +550,50 @@ fn run(args: Args) -> Result<(), String> {
     let windows = windows_plan(&host, &args.platforms)?;
     let target_dir = toolchain::target_dir(root)?;
 
-    let mut binaries = Vec::new();
-    let wants_host = match &args.platforms {
-        Platforms::Auto => true,
-        Platforms::List(list) => list.iter().any(|p| p == host.dir),
-    };
-    if wants_host {
-        let path = build_host(
-            root,
-            &target_dir,
-            args.glibc.as_deref(),
-            args.features.as_deref(),
-        )?;
-        binaries.push((host, read_library(&path)?));
-    }
-    if let Some(toolchain) = &windows {
-        let path = build_windows(root, &target_dir, toolchain, args.features.as_deref())?;
-        let win = platform("windows", "x86_64")?;
-        binaries.push((win, read_library(&path)?));
-    }
-    if binaries.is_empty() {
-        return Err(format!(
-            "--platforms names no platform this machine builds ({})",
-            host.dir
-        ));
-    }
-
     let out = args.out.unwrap_or_else(|| target_dir.join("fmu"));
-    fs::create_dir_all(&out).map_err(|e| {
-        format!(
-            "cannot create the output folder {}: {e}. Choose another with --out DIR",
-            out.display()
-        )
-    })?;
-    for entry in &variants {
-        let path = out.join(format!("{}.fmu", entry.model_identifier));
-        write_atomically(&path, |partial| write_fmu(partial, entry, &binaries))?;
-        let size = fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
-        let dirs: Vec<&str> = binaries.iter().map(|(p, _)| p.dir).collect();
-        println!(
-            "{:<18} {}  {size} bytes  {} variables  {}  GUID {}",
-            entry.model_identifier,
-            path.display(),
-            (entry.variable_count)(),
-            dirs.join("+"),
-            (entry.guid)()
-        );
+    let standards = args.standards.unwrap_or_else(|| Standard::ALL.to_vec());
+    for &standard in &standards {
+        let binaries = build_libraries(
+            root,
+            &standard.target_dir(&target_dir),
+            &host,
+            windows.as_ref(),
+            &args.platforms,
+            args.glibc.as_deref(),
+            &standard.cargo_features(args.features.as_deref()),
+        )?;
+        let dir = standard.out_dir(&out);
+        fs::create_dir_all(&dir).map_err(|e| {
+            format!(
+                "cannot create the output folder {}: {e}. Choose another with --out DIR",
+                dir.display()
+            )
+        })?;
+        for entry in &variants {
+            let path = dir.join(format!("{}.fmu", entry.model_identifier));
+            write_atomically(&path, |partial| {
+                write_fmu(partial, entry, standard, &binaries)
+            })?;
+            let size = fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+            let dirs: Vec<&str> = binaries
+                .iter()
+                .map(|(p, _)| standard.binaries_folder(p))
+                .collect();
+            println!(
+                "{:<18} FMI {}  {}  {size} bytes  {} variables  {}  {}",
+                entry.model_identifier,
+                standard.version(),
+                path.display(),
+                (entry.variable_count)(),
+                dirs.join("+"),
+                standard.token(entry)
+            );
+        }
     }
-    // The system needs both FMUs of the loop.
+    // The system needs both FMUs of the loop, in FMI 2.0 (the SSP masters tested run FMI 2.0).
     let find = |id: &str| variants.iter().copied().find(|e| e.model_identifier == id);
-    if let (Some(plant), Some(controller)) = (find("GimbalPlant"), find("GimbalController")) {
+    let pair = (find("GimbalPlant"), find("GimbalController"));
+    if let (true, (Some(plant), Some(controller))) = (standards.contains(&Standard::Fmi2), pair) {
         let components = [
             ssp::Component::new("plant", plant),
             ssp::Component::new("controller", controller),
@@ -509,6 +648,18 @@ mod tests {
     #[test]
     fn arguments() {
         assert_eq!(args(&[]), Ok(Some(Args::default())));
+        let fmi = |list: &str| args(&["--fmi", list]).map(|a| a.unwrap().standards);
+        assert_eq!(fmi("3"), Ok(Some(vec![Standard::Fmi3])));
+        assert_eq!(
+            fmi("2, 3.0,2"),
+            Ok(Some(vec![Standard::Fmi2, Standard::Fmi3]))
+        );
+        assert!(fmi("4").unwrap_err().contains("'4' is not an FMI version"));
+        assert_eq!(
+            Standard::Fmi3.cargo_features(Some("panic-probe")),
+            ["--no-default-features", "--features", "fmi3,panic-probe"]
+        );
+        assert!(Standard::Fmi2.cargo_features(None).is_empty());
         assert_eq!(args(&["--help"]), Ok(None));
         let parsed = args(&[
             "--out",
@@ -573,6 +724,11 @@ mod tests {
     #[test]
     fn platforms() {
         assert_eq!(platform("linux", "x86_64").unwrap().dir, "linux64");
+        assert_eq!(platform("linux", "x86_64").unwrap().tuple, "x86_64-linux");
+        assert_eq!(
+            platform("windows", "x86_64").unwrap().tuple,
+            "x86_64-windows"
+        );
         let win = platform("windows", "x86_64").unwrap();
         assert_eq!((win.dir, win.prefix, win.ext), ("win64", "", "dll"));
         assert_eq!(platform("macos", "aarch64").unwrap().dir, "darwin64");

@@ -37,6 +37,20 @@ fn value_reference_of<V>(vars: &[Variable<V>], name: &str) -> u32 {
         .expect("validated: the name is in the table")
 }
 
+/// `dependencies` and `dependenciesKind` for the variables named `knowns`, by value reference
+/// in table order (FMI 2.0 lists their indices in the same order).
+fn dependency_attrs<V>(vars: &[Variable<V>], knowns: &[&str]) -> [(&'static str, String); 2] {
+    let vrs: Vec<String> = vars
+        .iter()
+        .filter(|v| knowns.contains(&v.name))
+        .map(|v| v.value_reference.to_string())
+        .collect();
+    [
+        ("dependencies", vrs.join(" ")),
+        ("dependenciesKind", vec!["dependent"; vrs.len()].join(" ")),
+    ]
+}
+
 fn write<V: Variant>(w: &mut Writer<Vec<u8>>, token: &str) -> io::Result<()> {
     let vars = V::variables();
     let default = V::default();
@@ -129,27 +143,21 @@ fn write<V: Variant>(w: &mut Writer<Vec<u8>>, token: &str) -> io::Result<()> {
                     .collect();
                 for var in &outputs {
                     let mut attrs = vec![("valueReference", var.value_reference.to_string())];
-                    if let Some(inputs) = var.depends_on {
-                        let deps: Vec<String> = inputs
-                            .iter()
-                            .map(|n| value_reference_of(vars, n).to_string())
-                            .collect();
-                        attrs.push(("dependencies", deps.join(" ")));
-                        attrs.push(("dependenciesKind", vec!["dependent"; deps.len()].join(" ")));
+                    // Model Exchange: states and inputs; else the direct feedthrough.
+                    let knowns =
+                        V::dependencies(var.name).or_else(|| var.depends_on.map(<[_]>::to_vec));
+                    if let Some(knowns) = knowns {
+                        attrs.extend(dependency_attrs(vars, &knowns));
                     }
                     element(w, "Output", &attrs).write_empty()?;
                 }
-                let derivatives: Vec<u32> = V::continuous_states()
-                    .iter()
-                    .map(|(_, der)| value_reference_of(vars, der))
-                    .collect();
-                for vr in &derivatives {
-                    element(
-                        w,
-                        "ContinuousStateDerivative",
-                        &[("valueReference", vr.to_string())],
-                    )
-                    .write_empty()?;
+                for (_, der) in V::continuous_states() {
+                    let vr = value_reference_of(vars, der);
+                    let mut attrs = vec![("valueReference", vr.to_string())];
+                    if let Some(knowns) = V::dependencies(der) {
+                        attrs.extend(dependency_attrs(vars, &knowns));
+                    }
+                    element(w, "ContinuousStateDerivative", &attrs).write_empty()?;
                 }
                 // Outputs, and (Model Exchange) states and derivatives, computed at initialization:
                 // the same set as the FMI 2.0 InitialUnknowns, in table order.
