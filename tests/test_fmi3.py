@@ -341,3 +341,16 @@ def test_plant_directional_and_adjoint_derivatives_match_central_differences(inf
         cs.init(stop=1.0)
         _assert_refused(cs, cs.call("fmi3GetAdjointDerivative", unknowns, 1, knowns, 1, (c_double * 1)(), 1,
                                     (c_double * 1)(), 1), "providesAdjointDerivatives")
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_ecos_runs_the_fmi3_fmus_like_the_fmi2_ones(name, infos3, all_infos):
+    """Ecos (ecospy, on fmi4c) loads FMI 3.0 FMUs: the same scenario as test_importers gives the
+    FMI 2.0 FMU's numbers bit for bit."""
+    from test_importers import _scenario, run_ecos
+    params, inputs, n = _scenario(name)
+    outputs = [v for v in all_infos[name].real_outputs]
+    ref = run_ecos(all_infos[name].path, params, inputs, n, outputs)
+    got = run_ecos(infos3[name].path, params, inputs, n, outputs)
+    assert np.ptp(ref, axis=0).max() > 1e-3, "the scenario moved nothing"
+    assert np.array_equal(got, ref), f"largest difference {np.max(np.abs(got - ref)):.3e}"

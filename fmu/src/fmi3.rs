@@ -1485,3 +1485,37 @@ pub extern "C" fn fmi3DoStep(
         status
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::fmi3_text;
+
+    #[test]
+    fn instance_messages_name_the_fmi3_functions() {
+        let panic = "fmi2DoStep: internal error (panic: x); only fmi2Reset, fmi2SetFMUstate and fmi2FreeInstance help";
+        assert_eq!(
+            fmi3_text("fmi3DoStep", panic),
+            "fmi3DoStep: internal error (panic: x); only fmi3Reset, fmi3SetFMUState and fmi3FreeInstance help"
+        );
+        // The leading name is the function called, whichever FMI 2.0 path served it.
+        assert_eq!(
+            fmi3_text("fmi3GetUInt8", "fmi2GetString: not allowed in state Instantiated (allowed in: InitializationMode, StepComplete, StepFailed)"),
+            "fmi3GetUInt8: not allowed in state Instantiated (allowed in: InitializationMode, StepMode, StepDiscarded)"
+        );
+        assert_eq!(
+            fmi3_text(
+                "fmi3GetInt32",
+                "fmi2GetInteger: value reference 3 is 'x', a Real variable, not a Integer"
+            ),
+            "fmi3GetInt32: value reference 3 is 'x', a Float64 variable, not an Int32"
+        );
+        assert_eq!(
+            fmi3_text(
+                "fmi3SerializeFMUState",
+                "x (fmi2SerializedFMUstateSize), fmi2LastSuccessfulTime"
+            ),
+            "x (fmi3SerializedFMUStateSize), lastSuccessfulTime"
+        );
+        assert_eq!(fmi3_text("fmi3Reset", "reset: 100% ok"), "reset: 100% ok");
+    }
+}
