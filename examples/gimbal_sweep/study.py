@@ -211,10 +211,11 @@ def load(path: Path, model_description) -> Study:
             if k == SCENARIO:
                 if not isinstance(v, dict):
                     raise StudyError(f"[{section}] scenario must be a table: write scenario.FIELD = ...")
+                fields = [x for x in scn if x not in ("kind", "csv_data", "csv_sha256")]
                 for f, fv in v.items():
-                    if f not in scn or f in ("kind", "csv_data", "csv_sha256"):
+                    if f not in fields:
                         raise StudyError(f"[{section}] scenario.{f}: the {scn['kind']!r} scenario has no such "
-                                         f"field; it has {', '.join(x for x in scn if x not in ('kind', 'csv_data', 'csv_sha256'))}")
+                                         f"field; it has {', '.join(fields)}")
                     out.append((f"{SCENARIO}.{f}", fv))
             else:
                 _check_name(k, variables, model_description, section)
