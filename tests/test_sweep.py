@@ -299,6 +299,29 @@ def test_ctrl_c_keeps_the_finished_runs(closed_loop_fmu, tmp_path, monkeypatch):
     assert len(rows_of(s)) == 8
 
 
+def test_runs_of_a_failed_task_are_lost_and_run_again(closed_loop_fmu, tmp_path, monkeypatch):
+    """A task that fails as a whole (here the runner raises; in real life a worker dies) records
+    its runs as "lost" with the reason, the study goes on, and the next start runs them again."""
+    from gimbal_sweep.runner import FmuRunner
+    run = FmuRunner.run
+
+    def broken(self, settings, scn):
+        if settings.get("ff_mode") == 2:
+            raise RuntimeError("worker on fire")
+        return run(self, settings, scn)
+
+    study = write_study(tmp_path, HEAD + "[grid]\nff_mode = [1, 2, 3]\n")
+    monkeypatch.setattr(FmuRunner, "run", broken)
+    s = sweep(closed_loop_fmu, study, tmp_path / "out", "--workers", "1", "--threads", "--batch", "1", "--no-figures")
+    rows = {r["ff_mode"]: r for r in rows_of(s)}
+    assert rows[2]["status"] == "lost" and "RuntimeError: worker on fire" in rows[2]["message"]
+    assert rows[1]["status"] == rows[3]["status"] == rows[0]["status"] == "ok"
+    monkeypatch.setattr(FmuRunner, "run", run)
+    again = sweep(closed_loop_fmu, study, tmp_path / "out", "--workers", "1", "--threads", "--no-figures")
+    assert (again["executed"], again["failed"]) == (1, 0)
+    assert {r["ff_mode"]: r["status"] for r in rows_of(again)} == {0: "ok", 1: "ok", 2: "ok", 3: "ok"}
+
+
 def test_plugin_removed_while_a_task_runs_frees_the_instance_after_it(closed_loop_fmu, tmp_path):
     """A cancelled study unregisters its plugin while a task may still run (the test above does):
     the busy instance must stay alive until its task returns it (it was freed under the running

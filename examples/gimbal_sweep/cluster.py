@@ -10,9 +10,9 @@
   only its runs' keys, settings and scenario changes, a few hundred bytes per run.
 - Runs go in batches (`run_batch`), so that the scheduler's cost per task (a millisecond or so)
   is shared by several runs; the benchmark in README measures it.
-- A run the FMU refuses comes back failed with the FMU's message (runner.py). A batch whose task
-  itself fails (a worker dies, a bug) comes back as failed runs with the exception's text: the
-  study goes on either way.
+- A run the FMU refuses comes back "failed" with the FMU's message (runner.py). A batch whose task
+  itself fails (a worker dies, a bug) comes back as "lost" runs with the exception's text, which
+  the next start of the study runs again: the study goes on either way.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from pathlib import Path
 
 from distributed import WorkerPlugin, get_worker
 
+from .results import LOST
 from .runner import FmuRunner
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -131,7 +132,7 @@ def run_all(client, plugin: FmuOnWorkers, batches: list[list[tuple[str, dict, di
             try:
                 rows = fut.result()
             except Exception as e:  # the task itself failed: its runs are recorded as failed
-                rows = [{"key": k, "status": "failed",
+                rows = [{"key": k, "status": LOST,
                          "message": f"the worker's task failed: {type(e).__name__}: {e}"}
                         for k, _, _ in futures[fut]]
             failed += sum(r["status"] != "ok" for r in rows)

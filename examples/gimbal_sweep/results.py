@@ -2,8 +2,9 @@
 
 Columns: run (position in the study; empty for a reference-only row), key (runs with equal
 settings and scenario share a key and one simulation, each keeps its row), role ("study" or
-"reference": a feedforward-off run that only serves attenuation), status ("ok" / "failed"),
-message (what the FMU said), attenuation_db, the metrics (metrics.py), reference (the key of its
+"reference": a feedforward-off run that only serves attenuation), status ("ok"; "failed": the
+FMU refused the run; "lost": its task failed, a worker died for instance), message (what the FMU
+or the failed task said), attenuation_db, the metrics (metrics.py), reference (the key of its
 feedforward-off run), the full parameter set (every parameter and constant input of the FMU, then
 `scenario.FIELD`), and timings on the worker: init_s (reset to ExitInitializationMode), loop_s
 (the stepping loop), metrics_s, plus worker and instantiations (instances that worker made).
@@ -15,7 +16,8 @@ polars, DuckDB or Spark read it as it is.
 A Parquet file is only valid once complete, so it cannot be appended to: the study rewrites the
 whole file (to a temporary name, then os.replace, atomically) every --checkpoint seconds and at the
 end, also when interrupted (Ctrl-C). A study killed outright loses at most the runs since the last
-checkpoint. Resume: the rows of an existing file whose key the study still has are taken as done.
+checkpoint. Resume: the rows of an existing file whose key the study still has are taken as done,
+except "lost" ones, which run again (a "failed" run would fail again: the FMU refused it).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from . import metrics as m
 
 RESULT_FIELDS = ("status", "message", *m.COLUMNS, "init_s", "loop_s", "metrics_s", "worker", "instantiations")
 META_KEY = b"gimbal_sweep"
+LOST = "lost"  # the task of the run failed (cluster.py): run again on resume
 
 
 def read(path: Path, fmu_sha256: str) -> dict[str, dict]:
@@ -47,7 +50,7 @@ def read(path: Path, fmu_sha256: str) -> dict[str, dict]:
         raise StudyError(f"{path} holds results of another FMU (SHA-256 {meta.get('fmu_sha256')}, this one "
                          f"{fmu_sha256}); pass --fresh to start over or --out elsewhere to keep them")
     rows = table.to_pylist()
-    return {r["key"]: {k: r.get(k) for k in RESULT_FIELDS} for r in rows}
+    return {r["key"]: {k: r.get(k) for k in RESULT_FIELDS} for r in rows if r.get("status") != LOST}
 
 
 def table_rows(study, runs: list, sims: dict, done: dict[str, dict]) -> list[dict]:
