@@ -163,6 +163,8 @@ el_K_p = {dist = "uniform", low = 110.0, high = 150.0}
         ref = refs[r["reference"]]
         assert (ref["ff_mode"], ref["m_E"], ref["el_K_p"]) == (0, r["m_E"], r["el_K_p"])
     worst = assert_equal_to_serial(closed_loop_fmu, md, rows, chirp, 2.0, 0.5)
+    assert [Path(f).name for f in s["figures"]] == ["study_histogram.png"]
+    assert Path(s["figures"][0]).read_bytes()[:4] == b"\x89PNG"
     report(f"sweep Monte Carlo: 20 runs + 20 references on 2 workers equal simulate_fmu (largest difference {worst:.1e})")
 
 
