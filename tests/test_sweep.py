@@ -324,6 +324,26 @@ def test_runs_of_a_failed_task_are_lost_and_run_again(closed_loop_fmu, tmp_path,
     assert {r["ff_mode"]: r["status"] for r in rows_of(again)} == {0: "ok", 1: "ok", 2: "ok", 3: "ok"}
 
 
+def test_progress_bar_counts_the_runs(closed_loop_fmu, tmp_path, capsys):
+    """The console shows a tqdm bar over the simulations (sweep.py asks for it on a terminal)."""
+    from gimbal_sweep import cluster as cl
+    from gimbal_sweep import scenario as sc
+    scn = sc.normalize({"kind": "chirp", "stop_time": 0.5, "settle": 0.0}, tmp_path)
+    client, cluster = cl.connect(None, 1, threads=True)
+    plugin = cl.FmuOnWorkers("progress", closed_loop_fmu.read_bytes(), scn)
+    try:
+        client.register_plugin(plugin, name=plugin.name)
+        got = []
+        batches = [[(f"k{i}", {"ff_mode": i % 4}, {}) for i in range(j, j + 3)] for j in (0, 3)]
+        cl.run_all(client, plugin, batches, got.extend, progress=True, total=6)
+    finally:
+        client.unregister_worker_plugin(plugin.name)
+        client.close()
+        cluster.close()
+    assert sorted(r["key"] for r in got) == [f"k{i}" for i in range(6)]
+    assert "6/6" in capsys.readouterr().err
+
+
 def test_plugin_removed_while_a_task_runs_frees_the_instance_after_it(closed_loop_fmu, tmp_path):
     """A cancelled study unregisters its plugin while a task may still run (the test above does):
     the busy instance must stay alive until its task returns it (it was freed under the running

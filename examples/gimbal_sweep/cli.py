@@ -17,6 +17,7 @@ import argparse
 import hashlib
 import math
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -53,7 +54,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint", type=float, default=10.0,
                    help="rewrite the results file at most this often while running [s] (default 10)")
     p.add_argument("--fresh", action="store_true", help="ignore an existing results file and run everything")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (there is none when stderr is no terminal)")
     p.add_argument("--no-figures", action="store_true", help="results file only")
     return p
 
@@ -150,7 +151,8 @@ def _run(args, study, fmu_bytes: bytes, todo: list, done: dict, write) -> dict:
 
         t1, cpu1 = time.perf_counter(), time.process_time()
         try:
-            cl.run_all(client, plugin, batches, on_rows, progress=not args.no_progress, total=len(todo))
+            cl.run_all(client, plugin, batches, on_rows, total=len(todo),
+                       progress=not args.no_progress and sys.stderr.isatty())
         except BaseException:  # Ctrl-C, a lost scheduler: keep what finished
             write(complete=False)
             raise

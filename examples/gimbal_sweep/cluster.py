@@ -125,7 +125,7 @@ def run_all(client, plugin: FmuOnWorkers, batches: list[list[tuple[str, dict, di
     from tqdm import tqdm
 
     futures = {client.submit(run_batch, plugin.name, b, pure=False): b for b in batches}
-    bar = tqdm(total=total, unit="run", disable=None if progress else True, smoothing=0.05, dynamic_ncols=True)
+    bar = tqdm(total=total, unit="run", disable=not progress, smoothing=0.05, dynamic_ncols=True)
     failed = 0
     try:
         for fut in as_completed(futures):
