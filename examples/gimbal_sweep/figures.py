@@ -27,6 +27,13 @@ def _fmt(v) -> str:
     return f"{v:.3g}" if isinstance(v, float) else str(v)
 
 
+def _ticks(set_ticks, values: list, max_labels: int = 12, **kw) -> None:
+    """A label on every cell, or on every k-th one when there are more than max_labels."""
+    every = math.ceil(len(values) / max_labels)
+    idx = list(range(0, len(values), every))
+    set_ticks(idx, [_fmt(values[i]) for i in idx], **kw)
+
+
 def heatmap(study, rows: list[dict], out: Path, plt, save) -> Path | None:
     fig_cfg = study.figures
     if "heatmap" not in fig_cfg:
@@ -56,8 +63,8 @@ def heatmap(study, rows: list[dict], out: Path, plt, save) -> Path | None:
     vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
     for ax, fv, z in zip(panels[0], facets, grids):
         im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis", vmin=vmin, vmax=vmax)
-        ax.set_xticks(range(len(xs)), [_fmt(v) for v in xs], rotation=45 if len(xs) > 6 else 0)
-        ax.set_yticks(range(len(ys)), [_fmt(v) for v in ys])
+        _ticks(ax.set_xticks, xs, rotation=45 if len(xs) > 6 else 0)
+        _ticks(ax.set_yticks, ys)
         ax.set_xlabel(axes[0])
         ax.grid(False)
         if len(xs) * len(ys) <= 100:
