@@ -49,8 +49,25 @@ pub struct Voltages {
     pub el: f64,
 }
 
-/// The outputs that are not states, in the row order of [`Plant::output_jacobian`].
-pub const DERIVED_OUTPUTS: [&str; 6] = ["psi_dot", "theta_dot", "T_bal_az", "T_bal_el", "T_fric_az", "T_fric_el"];
+/// The outputs that are not states, in the row order of [`Plant::output_jacobian`]
+/// (`as usize` is the row).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DerivedOutput {
+    /// Joint rates dpsi/dt, dtheta/dt.
+    PsiDot,
+    ThetaDot,
+    /// Unbalance torques (eqs 7, 6).
+    TBalAz,
+    TBalEl,
+    /// LuGre friction torques (eq 12).
+    TFricAz,
+    TFricEl,
+}
+
+impl DerivedOutput {
+    /// Every derived output, in row order.
+    pub const ALL: [Self; 6] = [Self::PsiDot, Self::ThetaDot, Self::TBalAz, Self::TBalEl, Self::TFricAz, Self::TFricEl];
+}
 
 /// Everything the contract's plant outputs show.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -427,7 +444,7 @@ impl Plant {
     }
 
     /// d(output)/d(x, u, a_B, w_B) of the outputs that are not states, in the order of
-    /// [`DERIVED_OUTPUTS`]; columns: the 8 states, u_az, u_el, a_B x y z, w_B x y z.
+    /// [`DerivedOutput`]; columns: the 8 states, u_az, u_el, a_B x y z, w_B x y z.
     pub fn output_jacobian(&self, carrier: &CarrierState) -> SMatrix<f64, 6, 16> {
         const A: usize = N_STATES + 2;
         const W: usize = N_STATES + 5;
@@ -745,8 +762,8 @@ mod tests {
                 let scale = fd.abs().max(j[(r, col)].abs()).max(1.0);
                 assert!(
                     (fd - j[(r, col)]).abs() < 1e-6 * scale,
-                    "d{}/dcol{col}: fd {fd} vs {}",
-                    DERIVED_OUTPUTS[r],
+                    "d{:?}/dcol{col}: fd {fd} vs {}",
+                    DerivedOutput::ALL[r],
                     j[(r, col)]
                 );
             }

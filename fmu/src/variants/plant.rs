@@ -4,7 +4,7 @@ use super::rows::{self, row, PlantPart};
 use super::{discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
-use gimbal_model::plant::{index, Plant, State, Voltages, DERIVED_OUTPUTS, N_STATES};
+use gimbal_model::plant::{index, DerivedOutput, Plant, State, Voltages, N_STATES};
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
 
@@ -65,6 +65,15 @@ const DERIVATIVE_VR: u32 = 420;
 /// The inputs in the column order of [`GimbalPlant::jacobians`] after the states.
 const INPUTS: [&str; 8] = [
     "u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z",
+];
+/// The outputs that are not states, by name.
+const DERIVED_OUTPUTS: [(&str, DerivedOutput); 6] = [
+    ("psi_dot", DerivedOutput::PsiDot),
+    ("theta_dot", DerivedOutput::ThetaDot),
+    ("T_bal_az", DerivedOutput::TBalAz),
+    ("T_bal_el", DerivedOutput::TBalEl),
+    ("T_fric_az", DerivedOutput::TFricAz),
+    ("T_fric_el", DerivedOutput::TFricEl),
 ];
 /// Outputs that are states: (output, state index).
 const STATE_OUTPUTS: [(&str, usize); 6] = [
@@ -150,8 +159,8 @@ impl Row {
         if let Some(k) = STATES.iter().position(|(_, d)| *d == name) {
             return Some(Row::Derivative(k));
         }
-        if let Some(k) = DERIVED_OUTPUTS.iter().position(|o| *o == name) {
-            return Some(Row::Output(k));
+        if let Some(&(_, o)) = DERIVED_OUTPUTS.iter().find(|(n, _)| *n == name) {
+            return Some(Row::Output(o as usize));
         }
         STATE_OUTPUTS
             .iter()
