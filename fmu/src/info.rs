@@ -13,8 +13,10 @@ pub struct Info<V: 'static> {
     /// Index into `variables` by value reference (`usize::MAX`: none); value references are
     /// small, dense numbers.
     by_vr: Vec<usize>,
+    /// The GUID, a hash of modelDescription.xml. The XML itself is not kept: statics are not
+    /// freed when an importer unloads the library, so every byte here is lost per load
+    /// (tests/test_memory.py); `crate::xml` writes it again on demand.
     pub guid: String,
-    pub model_description: String,
     /// The FMI 3.0 `instantiationToken` and modelDescription.xml (`crate::xml3`).
     pub instantiation_token: String,
     pub model_description_fmi3: String,
@@ -36,14 +38,13 @@ impl<V: Variant> Info<V> {
         for (i, v) in variables.iter().enumerate().filter(|(_, v)| indexable(v)) {
             by_vr[v.value_reference as usize] = i;
         }
-        let (guid, model_description) = crate::xml::model_description_and_guid::<V>();
+        let (guid, _) = crate::xml::model_description_and_guid::<V>();
         let (instantiation_token, model_description_fmi3) =
             crate::xml3::model_description_and_token::<V>();
         Info {
             variables,
             by_vr,
             guid,
-            model_description,
             instantiation_token,
             model_description_fmi3,
         }

@@ -55,7 +55,7 @@ fn guid<V: Variant>() -> &'static str {
 }
 
 fn model_description<V: Variant>() -> String {
-    info::of::<V>().model_description.clone()
+    crate::xml::model_description_and_guid::<V>().1
 }
 
 fn instantiation_token<V: Variant>() -> &'static str {

@@ -956,7 +956,7 @@ mod tests {
     #[test]
     fn model_description_matches_the_table() {
         let info = crate::info::of::<Lag>();
-        let xml = &info.model_description;
+        let xml = &crate::xml::model_description_and_guid::<Lag>().1;
         assert!(xml.starts_with("<?xml version=\"1.0\" encoding=\"UTF-8\"?>"));
         assert!(!xml.contains("generationDateAndTime"));
         let elements = parse(xml);
