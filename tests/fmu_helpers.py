@@ -43,7 +43,28 @@ except Exception as exc:  # pragma: no cover - fmpy always ships it for linux64
 REPO_ROOT = Path(__file__).resolve().parent.parent
 TESTS_DIR = Path(__file__).resolve().parent
 FMU_DIR = Path(os.environ.get("GIMBAL_FMU_DIR", REPO_ROOT / "target" / "fmu"))
-FMU_NAMES = ("GimbalPlant", "GimbalController", "GimbalClosedLoop")
+
+
+def _fmi2_fmus_in(folder: Path) -> tuple[str, ...]:
+    """The FMI 2.0 FMUs that build-fmu wrote into `folder`, by model name: the suite takes the
+    list from the built FMUs, so a new variant needs no edit here."""
+    import zipfile
+
+    found = []
+    for path in sorted(folder.glob("*.fmu")):
+        try:
+            with zipfile.ZipFile(path) as z:
+                head = z.read("modelDescription.xml")[:400]
+        except (OSError, KeyError, zipfile.BadZipFile):
+            continue
+        if b'fmiVersion="2.0"' in head:
+            found.append(path.stem)
+    return tuple(found)
+
+
+# Before the first build the three contract FMUs are expected (and their fixtures say how to
+# build them).
+FMU_NAMES = _fmi2_fmus_in(FMU_DIR) or ("GimbalPlant", "GimbalController", "GimbalClosedLoop")
 
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
 STATUS_NAMES = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}

@@ -223,3 +223,24 @@ def test_closed_loop_samples_at_t_k_whatever_the_communication_step(h, closed_lo
             assert y == pytest.approx(x, abs=1e-8), \
                 f"{name} at t={t:.3f}: {y!r} with h={h}, {x!r} with h=T_sample (tolerance 1e-10)"
     assert np.ptp(ref[:, outs.index("u_el")]) > 1.0, "the run should exercise the controller"
+
+
+def test_azimuth_voltages_are_pi_feedback_only(controller, new_sim):
+    """The azimuth axis has no feedforward (interface.md): u_ff_az is 0 whatever the
+    accelerometer and ff_mode, and u_az = u_fb_az = K_p e + k K_i T e after sample k."""
+    sim = new_sim(controller)
+    sim.setup(0.0, 10.0)
+    sim.set(ff_mode=1)
+    sim.enter_init()
+    K_p, K_i = sim.get("az_K_p", "az_K_i")
+    e = 0.01
+    sim.set(omega_az=0.1, omega_az_ref=0.1 + e, psi=0.4, theta=0.3, a_B_x=2.0, a_B_y=-1.5, a_B_z=9.81)
+    sim.exit_init()
+    for k in range(5):
+        sim.step(k * T_SAMPLE, T_SAMPLE)
+        u_ff_az, u_fb_az, u_az, u_ff_el = sim.get("u_ff_az", "u_fb_az", "u_az", "u_ff_el")
+        assert u_ff_az == 0.0, f"u_ff_az = {u_ff_az} after sample {k}: the azimuth has no feedforward"
+        assert u_ff_el != 0.0, "the accelerometer input should drive the elevation feedforward"
+        want = K_p * e + k * K_i * T_SAMPLE * e
+        assert u_fb_az == pytest.approx(want, rel=1e-12), f"u_fb_az after sample {k}: {u_fb_az} vs K_p e + k K_i T e = {want}"
+        assert u_az == u_fb_az, f"u_az {u_az} should be the feedback alone, u_fb_az {u_fb_az}"
