@@ -22,7 +22,8 @@
 //! xml3         [text variant xml]                         the FMI 3.0 modelDescription.xml, from the same table
 //! info         [variant xml xml3]                         per-variant data: VR index, XML, GUID, FMI 3.0 XML and token
 //! component    [abi logging state_table]                  the object-safe instance interface an ABI calls
-//! instance     [abi component info logging snapshot state_table text variant]   Instance<V>
+//! scalar       [state_table text variant]                 Real, Integer, Boolean: one get/set path
+//! instance     [abi component info logging scalar snapshot state_table text variant]   Instance<V>
 //! registry     [component info instance logging snapshot state_table variant xml]   VariantEntry
 //! fmi2         [abi component logging registry snapshot state_table]   the exported fmi2* functions
 //! fmi3         [abi abi3 component fmi2 logging registry snapshot state_table xml3]   the exported fmi3* functions
@@ -42,6 +43,7 @@ mod info;
 mod instance;
 mod logging;
 mod registry;
+mod scalar;
 mod snapshot;
 mod state_table;
 #[cfg(test)]
