@@ -295,3 +295,35 @@ fn the_estimates_stay_in_their_box_and_still_help_at_its_edge() {
     assert!(end.el_b - (start.el_b - 0.2) < 1e-12, "B^ rests on the box's lower edge: {end:?}");
     assert!(trace.rms_between(Axis::Elevation, 0.2, 3.0, 5.0) < fixed);
 }
+
+#[test]
+fn an_elevation_held_still_under_vibration_does_not_adapt() {
+    // The rate loop holds the elevation at rest (reference 0) while the carrier vibrates: the
+    // joint sticks and slips around zero rate, where friction is not the linear path the
+    // estimator models. Its estimates stay where they started, to the bit.
+    let s = PaperScenario {
+        ff_mode: FeedforwardMode::Reduced,
+        ff_coefficient_error: 0.3,
+        adapt: ADAPT,
+        omega_el_ref: 0.0,
+        ..PaperScenario::paper(4.0)
+    };
+    let trace = s.run().unwrap();
+    let rate = trace.outputs.iter().map(|o| o.theta_dot.abs()).fold(0.0, f64::max);
+    assert!(rate < ADAPT.v_min, "the joint stays below v_min: {rate}");
+    let (first, last) = (trace.estimates[0], *trace.estimates.last().unwrap());
+    assert_eq!(bits(&first), bits(&last), "{last:?}");
+}
+
+#[test]
+fn with_the_feedforward_off_the_estimates_still_learn_mode_1s_coefficients() {
+    // ff_mode 0 with adaptation: nothing is fed forward, the estimator learns from the rate
+    // error alone (mode 1's regressor), so switching the feedforward on later starts right.
+    let s = PaperScenario { ff_coefficient_error: -1.0, adapt: ADAPT, ..PaperScenario::paper(6.0) };
+    assert_eq!(s.ff_mode, FeedforwardMode::Off);
+    let trace = s.run().unwrap();
+    assert!(trace.commands.iter().all(|c| c.u_ff_el == 0.0 && c.u_ff_az == 0.0));
+    let est = trace.estimates.last().unwrap();
+    let (a, b) = true_coefficients();
+    assert!((est.el_a / a - 1.0).abs() < 0.03 && (est.el_b / b - 1.0).abs() < 0.03, "{est:?} vs {a}, {b}");
+}
