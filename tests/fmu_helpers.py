@@ -66,6 +66,29 @@ def _fmi2_fmus_in(folder: Path) -> tuple[str, ...]:
 # build them).
 FMU_NAMES = _fmi2_fmus_in(FMU_DIR) or ("GimbalPlant", "GimbalController", "GimbalClosedLoop")
 
+
+def _model_description(name: str) -> bytes:
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(fmu_path(name)) as z:
+            return z.read("modelDescription.xml")
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return b""
+
+
+def fmus_with(variable: str) -> list[str]:
+    """The built FMUs that have a variable called `variable`: a capability, e.g. "T_sample"
+    (the controller inside) or "omega_el_0" (the plant inside), for parametrizing tests."""
+    # An FMU not built yet is kept, so its test fails saying how to build it.
+    wanted = f'name="{variable}"'.encode()
+    return [n for n in FMU_NAMES if not (md := _model_description(n)) or wanted in md]
+
+
+def co_simulation_only_fmus() -> list[str]:
+    """The built FMUs that do not declare Model Exchange."""
+    return [n for n in FMU_NAMES if b"<ModelExchange" not in _model_description(n)]  # unbuilt: kept
+
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
 STATUS_NAMES = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
 

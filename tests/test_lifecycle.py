@@ -17,8 +17,8 @@ from ctypes import byref, c_char_p, c_double, c_int, c_uint
 import numpy as np
 import pytest
 
-from fmu_helpers import (ERROR, FMI2_LAST_SUCCESSFUL_TIME, FMI2_TERMINATED, OK, PAPER_PARAMS, STATUS_NAMES,
-                         UNROUTED, Sim, assert_logged, paper_a_B_z, run_isolated)
+from fmu_helpers import (ERROR, FMI2_LAST_SUCCESSFUL_TIME, FMI2_TERMINATED, FMU_NAMES, OK, PAPER_PARAMS,
+                         STATUS_NAMES, UNROUTED, Sim, assert_logged, fmus_with, paper_a_B_z, run_isolated)
 
 H = 0.001
 
@@ -116,7 +116,7 @@ def test_set_fixed_parameter_after_initialization_is_rejected(fmu, new_sim):
     assert sim.get1(name) == before, f"the rejected set changed {name}"
 
 
-@pytest.mark.parametrize("which", ["GimbalController", "GimbalClosedLoop"])
+@pytest.mark.parametrize("which", fmus_with("T_sample"))
 def test_set_tunable_parameter_between_steps_is_accepted(which, all_infos, new_sim):
     info = all_infos[which]
     name, value = TUNABLE[which]
@@ -393,7 +393,8 @@ def _corrupt(blob: bytes, how: str, other: bytes) -> bytes:
     return bytes(b)
 
 
-OTHER = {"GimbalPlant": "GimbalController", "GimbalController": "GimbalClosedLoop", "GimbalClosedLoop": "GimbalPlant"}
+# Each FMU's blob is offered to the next one built.
+OTHER = dict(zip(FMU_NAMES, FMU_NAMES[1:] + FMU_NAMES[:1]))
 
 
 @pytest.mark.parametrize("how", ["flip-first-byte", "flip-middle-byte", "flip-last-byte", "truncate-1",
@@ -516,7 +517,7 @@ def test_non_finite_input_is_rejected_and_changes_nothing(bad, fmu, new_sim):
                      f"run with a rejected {inp} = {bad} vs the same run without that call")
 
 
-@pytest.mark.parametrize("which", ["GimbalController", "GimbalClosedLoop"])
+@pytest.mark.parametrize("which", fmus_with("T_sample"))
 def test_non_finite_tunable_parameter_is_rejected(which, all_infos, new_sim):
     info = all_infos[which]
     sim = start(new_sim(info))
@@ -528,7 +529,7 @@ def test_non_finite_tunable_parameter_is_rejected(which, all_infos, new_sim):
     assert sim.get1("el_K_p") == before
 
 
-@pytest.mark.parametrize("which", ["GimbalController", "GimbalClosedLoop"])
+@pytest.mark.parametrize("which", fmus_with("T_sample"))
 def test_out_of_range_tunable_parameter_between_steps_changes_nothing(which, all_infos, new_sim):
     info = all_infos[which]
 
@@ -616,7 +617,7 @@ def _unbalance_torque_el(theta: float, g: float = 9.81) -> float:
     return m_E * (r_Ez * (-math.sin(theta) * g) - r_Ex * math.cos(theta) * g)
 
 
-@pytest.mark.parametrize("which", ["GimbalPlant", "GimbalClosedLoop"])
+@pytest.mark.parametrize("which", fmus_with("omega_el_0"))
 def test_plant_outputs_correct_in_initialization_mode_and_after_exit(which, all_infos, new_sim):
     info = all_infos[which]
     sim = new_sim(info)

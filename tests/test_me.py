@@ -18,7 +18,7 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.fmi2 import FMU2Model
 
-from fmu_helpers import ERROR, FMI2_CO_SIMULATION, Sim, paper_a_B_z, report
+from fmu_helpers import ERROR, FMI2_CO_SIMULATION, Sim, co_simulation_only_fmus, paper_a_B_z, report
 
 H = 0.005
 STOP = 2.0
@@ -186,7 +186,7 @@ def test_model_exchange_lifecycle_and_no_event_indicators(plant, model):
     model.enterEventMode()
 
 
-@pytest.mark.parametrize("name", ["GimbalController", "GimbalClosedLoop"])
+@pytest.mark.parametrize("name", co_simulation_only_fmus())
 def test_co_simulation_only_fmus_refuse_model_exchange(name, all_infos):
     info = all_infos[name]
     assert info.md.modelExchange is None, f"{name} should be Co-Simulation only"

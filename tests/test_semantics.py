@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from contract import default_ff_coefficients
+from fmu_helpers import fmus_with
 
 M_E, R_E = 3.0, (1e-3, 0.0, 2e-3)
 T_SAMPLE = 0.005
@@ -45,7 +46,7 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("which", ["GimbalPlant", "GimbalClosedLoop"])
+@pytest.mark.parametrize("which", fmus_with("omega_el_0"))
 @pytest.mark.parametrize("psi,theta,a_B", CASES)
 def test_unbalance_torques_follow_eqs_4_to_7(which, psi, theta, a_B, all_infos, new_sim):
     info = all_infos[which]
@@ -63,7 +64,7 @@ def test_unbalance_torques_follow_eqs_4_to_7(which, psi, theta, a_B, all_infos, 
         f"T_bal_az at psi={psi}, theta={theta}, a_B={a_B}: {got_az!r}, eq (7) gives {t_az!r}"
 
 
-@pytest.mark.parametrize("which", ["GimbalPlant", "GimbalClosedLoop"])
+@pytest.mark.parametrize("which", fmus_with("omega_el_0"))
 def test_joint_rates_and_initial_friction_with_base_rotation(which, all_infos, new_sim):
     """v_az = Omega_az - w_Bz, v_el = Omega_el - (R_B^A w_B)_y; friction starts in steady sliding."""
     info = all_infos[which]
