@@ -248,7 +248,9 @@ fn a_refused_integer_or_boolean_changes_nothing() {
         let f = Fmu::of(variant, "ints");
         assert_eq!(f.setup(None), OK);
         let ff = vr_of(&tables[variant], "ff_mode");
-        for x in [-1, 4, i32::MIN, i32::MAX] {
+        let row = tables[variant].iter().find(|v| v.vr == ff).unwrap();
+        let (min, max) = (row.min.unwrap() as i32, row.max.unwrap() as i32);
+        for x in [min - 1, max + 1, i32::MIN, i32::MAX] {
             let before = f.snapshot();
             assert_eq!(f.set_integer(&[ff], &[x]), ERROR);
             assert!(f.errors().last().unwrap().message.contains("ff_mode"));
