@@ -200,7 +200,9 @@ static STRUCTURE: LazyLock<Vec<(&'static str, Vec<&'static str>)>> = LazyLock::n
     unknowns
         .into_iter()
         .map(|u| {
-            let row = Row::of(u).expect("every output and derivative has a Jacobian row");
+            let row = Row::of(u).unwrap_or_else(|| {
+                panic!("output '{u}' has no row in the plant's Jacobians: give it its partial derivatives (a DerivedOutput row of Plant::output_jacobian, or a state) before declaring it, or Model Exchange's fmi2GetDirectionalDerivative would fail for it")
+            });
             let deps = (0..16)
                 .filter(|&c| points.iter().any(|j| j.row(&row)[c] != 0.0))
                 .map(column_name)
