@@ -296,6 +296,8 @@ pub struct Estimator<const N: usize> {
     /// Samples left before adaptation may resume after saturation or stick-slip.
     holdoff: u32,
     previous_angle: f64,
+    /// Whether the last sample updated the estimates.
+    adapting: bool,
 }
 
 impl<const N: usize> Default for Estimator<N> {
@@ -309,6 +311,7 @@ impl<const N: usize> Default for Estimator<N> {
             feedforward: Path::default(),
             holdoff: 0,
             previous_angle: 0.0,
+            adapting: false,
         }
     }
 }
@@ -363,7 +366,8 @@ impl<const N: usize> Estimator<N> {
         }
         let informative = self.holdoff == 0 && s.vibration > p.a_min;
         self.holdoff = self.holdoff.saturating_sub(1);
-        if p.enabled && informative {
+        self.adapting = p.enabled && informative;
+        if self.adapting {
             // Normalized by K_p: the rate error in volts of proportional action.
             let scale = l.gains.k_p.abs().max(f64::MIN_POSITIVE);
             let (psi, y) = (psi * scale, y * scale);
@@ -455,6 +459,12 @@ pub struct Sample {
 }
 
 impl Adaptation {
+    /// Whether the last sample updated the estimates of (az, el): adaptation on and none of
+    /// the freezing rules holding.
+    pub fn adapting(&self) -> [bool; 2] {
+        [self.az.adapting, self.el.adapting]
+    }
+
     pub fn estimates(&self) -> Estimates {
         let el = self.el.estimate();
         Estimates { el_a: el[0], el_b: el[1], az: AzimuthCoefficients::from_vector(&self.az.estimate()) }

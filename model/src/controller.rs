@@ -267,6 +267,11 @@ impl Controller {
         self.memory.adaptation.estimates()
     }
 
+    /// Whether the last sample updated the estimates of (az, el) (see [`crate::adaptive`]).
+    pub fn adapting(&self) -> [bool; 2] {
+        self.memory.adaptation.adapting()
+    }
+
     /// Executes one sample.
     pub fn sample(&mut self, m: &Measurements) -> Command {
         let p = self.params;

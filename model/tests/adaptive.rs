@@ -68,8 +68,9 @@ fn modes_2_and_3_converge_from_30_percent_and_from_zero() {
     converges(FeedforwardMode::Predictive);
 }
 
-/// A controller adapting from A, B 30 % off, fed `n` samples of `m(k)`; returns its estimates.
-fn sampled(m: impl Fn(usize) -> Measurements, n: usize) -> (Estimates, Estimates) {
+/// A controller adapting from A, B 30 % off, fed `n` samples of `m(k)`; returns its start
+/// and final estimates and how many samples adapted (az, el).
+fn sampled(m: impl Fn(usize) -> Measurements, n: usize) -> (Estimates, Estimates, [usize; 2]) {
     let d = ControllerParams::default();
     let params = ControllerParams {
         ff_mode: FeedforwardMode::Reduced,
@@ -81,10 +82,14 @@ fn sampled(m: impl Fn(usize) -> Measurements, n: usize) -> (Estimates, Estimates
     };
     let mut c = Controller::new(params);
     let start = Estimates { el_a: params.ff_el_a, el_b: params.ff_el_b, az: params.ff_az };
+    let mut adapted = [0, 0];
     for k in 0..n {
         c.sample(&m(k));
+        for (count, on) in adapted.iter_mut().zip(c.adapting()) {
+            *count += usize::from(on);
+        }
     }
-    (start, c.estimates())
+    (start, c.estimates(), adapted)
 }
 
 fn bits(e: &Estimates) -> [u64; 6] {
@@ -108,17 +113,21 @@ fn adaptation_freezes_at_rest_and_at_zero_joint_rate_and_moves_otherwise() {
     };
     // The carrier at rest, theta constant, and theta moving (gravity alone): frozen, to the bit.
     for rate in [0.0, 0.2] {
-        let (start, end) = sampled(|k| m(k, Vector3::new(0.0, 0.0, 9.81), rate), 2000);
+        let (start, end, adapted) = sampled(|k| m(k, Vector3::new(0.0, 0.0, 9.81), rate), 2000);
         assert_eq!(bits(&start), bits(&end), "carrier at rest, elevation rate {rate}");
+        assert_eq!(adapted, [0, 0]);
     }
     // Vibrating but the elevation at rest (stick-slip): the elevation freezes, the azimuth
     // (turning) adapts.
-    let (start, end) = sampled(|k| m(k, vibrating(k), 0.0), 2000);
+    let (start, end, adapted) = sampled(|k| m(k, vibrating(k), 0.0), 2000);
     assert_eq!(bits(&start)[..2], bits(&end)[..2], "elevation at zero joint rate");
+    assert_eq!(adapted[1], 0);
+    assert!(adapted[0] > 1500, "the azimuth adapts once the vibration level has built up: {adapted:?}");
     assert_ne!(bits(&start)[2..], bits(&end)[2..], "the azimuth turns and vibrates: it adapts");
     // Vibrating and turning: both adapt.
-    let (start, end) = sampled(|k| m(k, vibrating(k), 0.2), 2000);
+    let (start, end, adapted) = sampled(|k| m(k, vibrating(k), 0.2), 2000);
     assert_ne!(bits(&start)[..2], bits(&end)[..2]);
+    assert!(adapted[1] > 1500, "{adapted:?}");
 }
 
 #[test]
