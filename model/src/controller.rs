@@ -80,7 +80,8 @@ pub struct ControllerParams {
     pub az: PiGains,
     pub el: PiGains,
     pub ff_mode: FeedforwardMode,
-    /// Eq 17 coefficients A, B of the elevation axis [V].
+    /// Eq 17 coefficients A, B of the elevation axis [V]; with adaptation on, the estimates'
+    /// start values (and the centre of their box), taken anew whenever they change.
     pub ff_el_a: f64,
     pub ff_el_b: f64,
     /// Apply u_k from t_k+1 instead of t_k.
@@ -91,7 +92,8 @@ pub struct ControllerParams {
     pub ff_tau_e: f64,
     /// Cutoff of the derivative low-pass of mode 2 [Hz].
     pub ff_cutoff: f64,
-    /// Eq 7 coefficients of the azimuth axis [V] (default 0: no azimuth feedforward).
+    /// Eq 7 coefficients of the azimuth axis [V] (default 0: no azimuth feedforward); like
+    /// A, B the estimates' start values when adapting.
     pub ff_az: AzimuthCoefficients,
     /// Electrical time constant L/R of the azimuth drive assumed by modes 2 and 3 [s].
     pub ff_az_tau_e: f64,
