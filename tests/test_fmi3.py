@@ -85,7 +85,9 @@ def test_model_description_validates_and_matches_fmi2(name, infos3, all_infos):
     deps2 = [(u.variable.name, sorted(d.name for d in u.dependencies or [])) for u in md2.derivatives]
     deps3 = [(u.variable.name, sorted(d.name for d in u.dependencies or [])) for u in md3.derivatives]
     assert deps3 == deps2
-    assert sorted(u.variable.name for u in md3.initialUnknowns) == sorted(u.variable.name for u in md2.initialUnknowns)
+    init2 = sorted((u.variable.name, sorted(d.name for d in u.dependencies or [])) for u in md2.initialUnknowns)
+    init3 = sorted((u.variable.name, sorted(d.name for d in u.dependencies or [])) for u in md3.initialUnknowns)
+    assert init3 == init2
 
 
 @pytest.mark.parametrize("name", FMU_NAMES)
@@ -354,3 +356,74 @@ def test_ecos_runs_the_fmi3_fmus_like_the_fmi2_ones(name, infos3, all_infos):
     got = run_ecos(infos3[name].path, params, inputs, n, outputs)
     assert np.ptp(ref, axis=0).max() > 1e-3, "the scenario moved nothing"
     assert np.array_equal(got, ref), f"largest difference {np.max(np.abs(got - ref)):.3e}"
+
+
+def test_binaries_are_the_fmi3_platform_tuples_and_the_dll_exports_the_fmi3_functions(infos3, tmp_path):
+    """binaries/x86_64-linux and (the win64 build) binaries/x86_64-windows; the DLL exports the
+    same 75 functions as the .so and imports only system DLLs (as the FMI 2.0 DLL must)."""
+    import shutil
+    import zipfile
+
+    from test_windows import WINDOWS_SYSTEM_DLLS, unavailable
+    dlls = set()
+    for name, info in infos3.items():
+        id_ = info.model_identifier
+        names = sorted(n for n in zipfile.ZipFile(info.path).namelist() if n.startswith("binaries/"))
+        assert names in ([f"binaries/x86_64-linux/{id_}.so"],
+                         [f"binaries/x86_64-linux/{id_}.so", f"binaries/x86_64-windows/{id_}.dll"]), names
+        if len(names) == 2:
+            dlls.add(zipfile.ZipFile(info.path).read(names[1]))
+    if not dlls:
+        unavailable("the FMI 3.0 FMUs carry no binaries/x86_64-windows: build-fmu found no Windows toolchain")
+    assert len(dlls) == 1, "the three FMUs carry different DLLs"
+    dll = tmp_path / "gimbal.dll"
+    dll.write_bytes(dlls.pop())
+    objdump = shutil.which("x86_64-w64-mingw32-objdump") or shutil.which("objdump")
+    dump = subprocess.run([objdump, "-p", str(dll)], capture_output=True, text=True, check=True).stdout
+    table = dump.split("[Ordinal/Name Pointer] Table", 1)[-1].split("\n\n", 1)[0]
+    exported = set(re.findall(r"\]\s+(\w+)", table))
+    assert exported == _fmi3_functions(), exported ^ _fmi3_functions()
+    imports = {d.lower() for d in re.findall(r"DLL Name:\s*(\S+)", dump)}
+    foreign = {d for d in imports if d not in WINDOWS_SYSTEM_DLLS and not d.startswith("api-ms-win-")}
+    assert not foreign, f"the FMI 3.0 DLL imports non-system DLLs {sorted(foreign)}"
+
+
+def _fmi_sim():
+    import os
+    import shutil
+    path = os.environ.get("GIMBAL_FMI_SIM") or shutil.which("fmi-sim")
+    if not path:
+        pytest.skip("fmi-sim (rust-fmi's simulator) is not installed: `cargo install --locked fmi-sim@0.7.0` "
+                    "(needs libclang-dev), or set GIMBAL_FMI_SIM; tests/run installs it")
+    return path
+
+
+def test_fmi_sim_runs_the_paper_scenario_like_fmi2(infos3, closed_loop, tmp_path):
+    """rust-fmi's fmi-sim 0.7 (Co-Simulation, a_B_z from a CSV every 0.5 ms) against the FMI 2.0
+    closed loop stepped on the same grid. fmi-sim ignores fmi3 status codes, so its CSV is
+    checked row by row: every communication point is there and the numbers agree."""
+    exe = _fmi_sim()
+    n = 4000  # 2 s of the paper's run
+    t = np.arange(n + 1) * H
+    inputs = tmp_path / "in.csv"
+    with open(inputs, "w") as f:
+        f.write("time,a_B_z\n")
+        for ti, ai in zip(t, paper_a_B_z(t)):
+            f.write(f"{ti!r},{ai!r}\n")
+    out = tmp_path / "out.csv"
+    init = [f"{k}={v!r}" for k, v in dict(PAPER_PARAMS, ff_mode=1, omega_el_ref=0.2).items()]
+    cmd = [exe, "--model", str(infos3["GimbalClosedLoop"].path), "-i", str(inputs), "-o", str(out),
+           "co-simulation", "-s", "0", "-f", repr(n * H), "--output-interval", repr(H), "-n", "0",
+           *[a for kv in init for a in ("--init-values", kv)]]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, f"{cmd}\n{run.stdout}\n{run.stderr}"
+    assert "rror" not in run.stderr, run.stderr
+    rows = np.genfromtxt(out, delimiter=",", names=True)
+    assert len(rows) == n + 1, f"{len(rows)} rows for {n + 1} communication points:\n{run.stderr[-2000:]}"
+    a = paper_a_B_z(t)
+    with Sim(closed_loop) as sim:
+        sim.init(params=dict(PAPER_PARAMS, ff_mode=1), inputs=dict(PAPER_INPUTS, a_B_z=a[0]), stop=PAPER_STOP)
+        ref = sim.run(0.0, H, n, {"a_B_z": a}, ["omega_el"])[:, 0]
+    diff = np.max(np.abs(rows["omega_el"] - ref))
+    assert np.allclose(rows["time"], t, rtol=0, atol=1e-12)
+    assert diff <= 1e-12, f"fmi-sim differs from the FMI 2.0 run by {diff:.3e} rad/s"

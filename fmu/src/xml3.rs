@@ -164,6 +164,13 @@ fn write<V: Variant>(w: &mut Writer<Vec<u8>>, token: &str) -> io::Result<()> {
                 let states: Vec<&str> = V::continuous_states().iter().map(|(x, _)| *x).collect();
                 let derivative_names: Vec<&str> =
                     V::continuous_states().iter().map(|(_, d)| *d).collect();
+                // Their knowns at initialization, as in FMI 2.0: every parameter and the inputs
+                // the variant names.
+                let parameters: Vec<&str> = vars
+                    .iter()
+                    .filter(|v| v.causality == Causality::Parameter)
+                    .map(|v| v.name)
+                    .collect();
                 for var in vars {
                     let unknown = var.causality == Causality::Output
                         || states.contains(&var.name)
@@ -173,12 +180,12 @@ fn write<V: Variant>(w: &mut Writer<Vec<u8>>, token: &str) -> io::Result<()> {
                         Some(Initial::Approx | Initial::Calculated)
                     );
                     if unknown && computed {
-                        element(
-                            w,
-                            "InitialUnknown",
-                            &[("valueReference", var.value_reference.to_string())],
-                        )
-                        .write_empty()?;
+                        let mut attrs = vec![("valueReference", var.value_reference.to_string())];
+                        if let Some(inputs) = V::initial_dependencies(var.name) {
+                            let knowns = [&parameters[..], &inputs].concat();
+                            attrs.extend(dependency_attrs(vars, &knowns));
+                        }
+                        element(w, "InitialUnknown", &attrs).write_empty()?;
                     }
                 }
                 Ok(())
