@@ -34,7 +34,11 @@ fn true_coefficients() -> (f64, f64) {
 /// A, B (mode 1 settles about 1 % below them: the value that minimizes its rate error, whose
 /// feedforward lags by the hold and the armature).
 fn converges(mode: FeedforwardMode) {
-    let base = PaperScenario { ff_mode: mode, ..PaperScenario::paper(10.0) };
+    converges_in(&PaperScenario { ff_mode: mode, ..PaperScenario::paper(10.0) });
+}
+
+fn converges_in(base: &PaperScenario) {
+    let (base, mode) = (*base, base.ff_mode);
     let off = elevation_rms(&PaperScenario { ff_mode: FeedforwardMode::Off, ..base });
     let exact = db(off, elevation_rms(&base));
     let (a, b) = true_coefficients();
@@ -42,6 +46,8 @@ fn converges(mode: FeedforwardMode) {
         let s = PaperScenario { ff_coefficient_error: error, adapt: ADAPT, ..base };
         let trace = s.run().unwrap();
         let adapted = db(off, trace.rms_between(Axis::Elevation, 0.2, WINDOW.0, WINDOW.1));
+        // With the computation delay the optimum lies further from the plant's A, B.
+        let tolerance = if base.computation_delay { 0.08 } else { 0.02 };
         let fixed = db(off, elevation_rms(&PaperScenario { adapt: AdaptParams::default(), ..s }));
         let est = trace.estimates.last().unwrap();
         println!(
@@ -51,8 +57,8 @@ fn converges(mode: FeedforwardMode) {
             est.el_b
         );
         assert!(adapted >= exact - 1.0, "mode {mode:?} from {start}: {adapted:.2} dB vs exact {exact:.2} dB");
-        assert!(adapted > fixed + 5.0, "adaptation must recover what the start lost");
-        assert!((est.el_a / a - 1.0).abs() < 0.02 && (est.el_b / b - 1.0).abs() < 0.02, "{est:?}");
+        assert!(adapted - fixed > 0.5 * (exact - fixed), "adaptation must recover what the start lost");
+        assert!((est.el_a / a - 1.0).abs() < tolerance && (est.el_b / b - 1.0).abs() < tolerance, "{est:?}");
     }
 }
 
@@ -66,6 +72,22 @@ fn mode_1_converges_from_30_percent_and_from_zero() {
 fn modes_2_and_3_converge_from_30_percent_and_from_zero() {
     converges(FeedforwardMode::Proper);
     converges(FeedforwardMode::Predictive);
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "long: cargo test -p model --release --test adaptive")]
+fn convergence_holds_with_the_computation_delay_and_with_the_chirp_held_per_half_millisecond() {
+    // The delay changes the path (G^ carries it); holding a_B per 0.5 ms is what the
+    // closed-loop FMU sees from its importers.
+    for mode in [FeedforwardMode::Reduced, FeedforwardMode::Predictive] {
+        converges_in(&PaperScenario { ff_mode: mode, computation_delay: true, ..PaperScenario::paper(10.0) });
+        let held = PaperScenario {
+            vibration: gimbal_model::scenario::Vibration::Held,
+            output_step: 5e-4,
+            ..PaperScenario::paper(10.0)
+        };
+        converges_in(&PaperScenario { ff_mode: mode, ..held });
+    }
 }
 
 /// A controller adapting from A, B 30 % off, fed `n` samples of `m(k)`; returns its start
