@@ -398,6 +398,24 @@ def _fmi_sim():
     return path
 
 
+def _for_fmi_sim(path, tmp_path):
+    """A copy of the FMU that fmi-sim 0.7 can read. Its XML reader (fmi-schema 0.8) refuses two
+    things the FMI 3.0 XSD allows and this FMU uses: the `unit` attribute of Float64 variables
+    ("unknown field "unit" in element "FmiFloat64"") and the ampere exponent `A` of BaseUnit
+    (it expects `a`). The copy drops UnitDefinitions and the variables' units; everything else,
+    the binary included, is the FMU as built."""
+    import zipfile
+    copy = tmp_path / path.name
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(copy, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = re.sub(rb"\s*<UnitDefinitions>.*?</UnitDefinitions>", b"", data, flags=re.S)
+                data = re.sub(rb' unit="[^"]*"', b"", data)
+            dst.writestr(item, data)
+    return copy
+
+
 def test_fmi_sim_runs_the_paper_scenario_like_fmi2(infos3, closed_loop, tmp_path):
     """rust-fmi's fmi-sim 0.7 (Co-Simulation, a_B_z from a CSV every 0.5 ms) against the FMI 2.0
     closed loop stepped on the same grid. fmi-sim ignores fmi3 status codes, so its CSV is
@@ -409,10 +427,11 @@ def test_fmi_sim_runs_the_paper_scenario_like_fmi2(infos3, closed_loop, tmp_path
     with open(inputs, "w") as f:
         f.write("time,a_B_z\n")
         for ti, ai in zip(t, paper_a_B_z(t)):
-            f.write(f"{ti!r},{ai!r}\n")
+            f.write(f"{float(ti)!r},{float(ai)!r}\n")
     out = tmp_path / "out.csv"
     init = [f"{k}={v!r}" for k, v in dict(PAPER_PARAMS, ff_mode=1, omega_el_ref=0.2).items()]
-    cmd = [exe, "--model", str(infos3["GimbalClosedLoop"].path), "-i", str(inputs), "-o", str(out),
+    cmd = [exe, "--model", str(_for_fmi_sim(infos3["GimbalClosedLoop"].path, tmp_path)), "-i", str(inputs),
+           "-o", str(out),
            "co-simulation", "-s", "0", "-f", repr(n * H), "--output-interval", repr(H), "-n", "0",
            *[a for kv in init for a in ("--init-values", kv)]]
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
