@@ -421,7 +421,7 @@ def test_fmi_sim_runs_the_paper_scenario_like_fmi2(infos3, closed_loop, tmp_path
     closed loop stepped on the same grid. fmi-sim ignores fmi3 status codes, so its CSV is
     checked row by row: every communication point is there and the numbers agree."""
     exe = _fmi_sim()
-    n = 4000  # 2 s of the paper's run
+    n = N  # the paper's 10 s
     t = np.arange(n + 1) * H
     inputs = tmp_path / "in.csv"
     with open(inputs, "w") as f:
