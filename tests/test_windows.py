@@ -19,6 +19,7 @@ import re
 import shutil
 import struct
 import subprocess
+import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
@@ -26,7 +27,7 @@ import numpy as np
 import pytest
 
 from contract import FMI2_CS_FUNCTIONS
-from fmu_helpers import FMU_NAMES, PAPER_PARAMS, PAPER_STOP, TESTS_DIR, paper_a_B_z, report
+from fmu_helpers import PAPER_PARAMS, PAPER_STOP, REPO_ROOT, TESTS_DIR, paper_a_B_z, report
 from test_packaging import FMI2_ME_ONLY
 
 REQUIRED = os.environ.get("GIMBAL_REQUIRE_WIN64") == "1"
@@ -267,3 +268,38 @@ def test_fmu_state_taken_on_one_platform_restores_on_the_other(first, second, cl
     report(f"FMU state serialized on {first} at t = 5 s, restored on {second}, run to 10 s: "
            f"max |diff| vs a whole run on {second} = {worst:.1e}")
     assert worst <= TOL
+
+
+def test_a_panic_inside_the_dll_is_caught_under_wine(plant, dlls, masters, wine_env, tmp_path):
+    """A test-only build with the fmu crate's `panic-probe` feature: the debug-logging category
+    "gimbal-panic-probe" panics inside the FMI guard. On Windows the panic must unwind to the
+    guard (SEH unwinding of the panic_unwind runtime built with -Zbuild-std), become fmi2Error
+    with the instance in state Error, leave the process alive, and fmi2Reset must recover."""
+    build = ["cargo", "run", "--release", "-q", "-p", "build-fmu", "--", "--platforms", "win64", "--variant",
+             plant.name, "--features", "panic-probe", "--out", str(tmp_path)]
+    proc = subprocess.run(build, cwd=REPO_ROOT, capture_output=True, text=True, timeout=1800, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0, f"the panic-probe build failed:\n{proc.stderr[-3000:]}"
+    with zipfile.ZipFile(tmp_path / f"{plant.name}.fmu") as z:
+        probe = tmp_path / "probe.dll"
+        probe.write_bytes(z.read(f"binaries/win64/{plant.model_identifier}.dll"))
+        # The probe is built from the source as it is now; its GUID is that build's.
+        guid = ET.fromstring(z.read("modelDescription.xml")).get("guid")
+    assert probe.read_bytes() != dlls[plant.name].read_bytes(), "the probe build is the shipped DLL"
+    v = plant.vars
+    script = [f"instantiate 1 {guid} probe", f"setup {bits(0)} {bits(-1)}", "enter", "exit",
+              f"step {bits(0)} {bits(H)}", "debug gimbal-panic-probe", f"get {v['theta'].vr}",
+              f"step {bits(H)} {bits(H)}", "reset", "enter", "exit", f"step {bits(0)} {bits(H)}",
+              f"get {v['theta'].vr}", "free"]
+    run = subprocess.run(["wine", str(masters["windows"]), str(probe)], input="\n".join(script) + "\n",
+                         capture_output=True, text=True, env=wine_env, cwd=tmp_path, timeout=600)
+    assert run.returncode == 0, f"the process did not survive the panic (exit {run.returncode}):\n{run.stderr[-3000:]}"
+    st = [ln.split()[:2] for ln in run.stdout.splitlines()]
+    assert st[:5] == [["instantiate", "ok"], ["setup", "0"], ["enter", "0"], ["exit", "0"], ["step", "0"]], st
+    assert ["debug", "3"] in st, run.stdout
+    after = st[st.index(["debug", "3"]) + 1:]
+    # In state Error the getters still answer (FMI 2.0 allows them for diagnosis); stepping is refused.
+    assert after[0] == ["get", "0"] and after[1] == ["step", "3"], f"the instance is not in state Error: {after}"
+    assert after[2:7] == [["reset", "0"], ["enter", "0"], ["exit", "0"], ["step", "0"], ["get", "0"]], after
+    assert "panic: the panic probe was asked for" in run.stderr, run.stderr[-2000:]
+    report("win64 under Wine: a panic inside fmi2SetDebugLogging (panic-probe build) returns fmi2Error, "
+           "the instance refuses to step until fmi2Reset, which recovers it")

@@ -55,6 +55,12 @@ impl<V: Variant> Dynamic<V> {
     }
 }
 
+/// With the `panic-probe` feature (test builds only, never a shipped FMU), this debug-logging
+/// category makes fmi2SetDebugLogging / fmi3SetDebugLogging panic inside the FMI guard, so a test
+/// can show on each platform that a panic becomes an error status and not an abort.
+#[cfg(feature = "panic-probe")]
+pub const PANIC_PROBE: &str = "gimbal-panic-probe";
+
 /// One FMU instance of variant `V`.
 pub struct Instance<V: Variant> {
     info: &'static Info<V>,
@@ -288,6 +294,10 @@ impl<V: Variant> Component for Instance<V> {
     fn set_debug_logging(&mut self, on: bool, categories: &[&CStr]) -> Fmi2Status {
         if let Err(status) = self.check_state(Func::SetDebugLogging) {
             return status;
+        }
+        #[cfg(feature = "panic-probe")]
+        if categories.iter().any(|c| c.to_bytes() == PANIC_PROBE.as_bytes()) {
+            panic!("the panic probe was asked for");
         }
         match self.log.set_debug_logging(on, categories) {
             Ok(()) => Fmi2Status::OK,
