@@ -296,7 +296,10 @@ impl<V: Variant> Component for Instance<V> {
             return status;
         }
         #[cfg(feature = "panic-probe")]
-        if categories.iter().any(|c| c.to_bytes() == PANIC_PROBE.as_bytes()) {
+        if categories
+            .iter()
+            .any(|c| c.to_bytes() == PANIC_PROBE.as_bytes())
+        {
             panic!("the panic probe was asked for");
         }
         match self.log.set_debug_logging(on, categories) {
