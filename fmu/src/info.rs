@@ -1,5 +1,5 @@
 //! The immutable data of one variant, computed once: its table indexed by value reference,
-//! its model descriptions (FMI 2.0 and 3.0), GUID and instantiation token.
+//! its GUID and FMI 3.0 instantiation token.
 
 use std::any::{Any, TypeId};
 use std::collections::HashMap;
@@ -17,9 +17,9 @@ pub struct Info<V: 'static> {
     /// freed when an importer unloads the library, so every byte here is lost per load
     /// (tests/test_memory.py); `crate::xml` writes it again on demand.
     pub guid: String,
-    /// The FMI 3.0 `instantiationToken` and modelDescription.xml (`crate::xml3`).
+    /// The FMI 3.0 `instantiationToken`, a hash of the FMI 3.0 modelDescription.xml
+    /// (`crate::xml3`), which is not kept either.
     pub instantiation_token: String,
-    pub model_description_fmi3: String,
 }
 
 impl<V: Variant> Info<V> {
@@ -39,14 +39,12 @@ impl<V: Variant> Info<V> {
             by_vr[v.value_reference as usize] = i;
         }
         let (guid, _) = crate::xml::model_description_and_guid::<V>();
-        let (instantiation_token, model_description_fmi3) =
-            crate::xml3::model_description_and_token::<V>();
+        let (instantiation_token, _) = crate::xml3::model_description_and_token::<V>();
         Info {
             variables,
             by_vr,
             guid,
             instantiation_token,
-            model_description_fmi3,
         }
     }
 

@@ -63,7 +63,7 @@ fn instantiation_token<V: Variant>() -> &'static str {
 }
 
 fn model_description_fmi3<V: Variant>() -> String {
-    info::of::<V>().model_description_fmi3.clone()
+    crate::xml3::model_description_and_token::<V>().1
 }
 
 fn continuous_state_count<V: Variant>() -> usize {
