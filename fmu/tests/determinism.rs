@@ -46,9 +46,13 @@ fn paper_run(id: &str, seconds: f64) -> u64 {
             ("omega_az_ref", |t| 0.01 * t.sin()),
         ],
     };
+    // The outputs the pinned hashes were taken over: every Real output but the adaptive
+    // feedforward's estimates (issue 12), which equal the given coefficients here (checked in
+    // fmu/tests/adaptive.rs).
     let outputs: Vec<u32> = t
         .iter()
         .filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Output)
+        .filter(|v| !v.name.ends_with("_hat"))
         .map(|v| v.vr)
         .collect();
     let az = vr_of(t, "a_B_z");
@@ -84,5 +88,13 @@ fn the_same_run_twice_is_bit_identical_and_its_hash_is_printed() {
         let b = paper_run(id, seconds);
         assert_eq!(a, b, "{id}: two identical runs differ");
         eprintln!("determinism {profile}: {id} {seconds} s paper run output hash {a:016x}");
+        // The hashes of the paper's run before the adaptive feedforward (issue 12): its
+        // defaults must keep every result bit-identical.
+        let pinned = match id {
+            "GimbalPlant" => 0x54b4d984a25ccfe2,
+            "GimbalController" => 0xfac37580be3dd29f,
+            _ => 0xe487b0773019eedd,
+        };
+        assert_eq!(a, pinned, "{id}: the paper run's hash changed");
     }
 }

@@ -70,6 +70,11 @@ fn at_point(variant: usize, k: usize, table: &[Var]) -> Fmu {
         ("omega_el_0", 0.05),
         ("theta_0", 0.3),
         ("psi_0", -0.2),
+        // The azimuth feedforward (0 by default), so that u_ff_az depends on something.
+        ("ff_az_P_x0", 0.3),
+        ("ff_az_P_xc", -0.2),
+        ("ff_az_P_xs", 0.1),
+        ("ff_az_P_y", 0.4),
     ] {
         if has(table, n) {
             assert_eq!(f.set_real(&[vr_of(table, n)], &[x]), OK, "{n}");

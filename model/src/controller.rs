@@ -264,9 +264,15 @@ impl Controller {
         self.memory.samples
     }
 
-    /// The coefficients' estimates (the given coefficients until adaptation moves them).
+    /// The coefficients' estimates (the given coefficients until adaptation moves them, also
+    /// before the first sample).
     pub fn estimates(&self) -> Estimates {
-        self.memory.adaptation.estimates()
+        if self.memory.samples == 0 {
+            let p = &self.params;
+            Estimates { el_a: p.ff_el_a, el_b: p.ff_el_b, az: p.ff_az }
+        } else {
+            self.memory.adaptation.estimates()
+        }
     }
 
     /// Whether the last sample updated the estimates of (az, el) (see [`crate::adaptive`]).

@@ -88,7 +88,7 @@ impl Variant for GimbalClosedLoop {
         match &self.live {
             Some(live) => {
                 self.plant.outputs = live.plant().outputs(&self.carrier);
-                self.controller.command = *live.command();
+                self.controller.show(live.command(), live.controller());
             }
             None => {
                 // Initialization Mode: the initial state and the sample at t_0 that
@@ -96,23 +96,26 @@ impl Variant for GimbalClosedLoop {
                 let plant = Plant::new(self.plant.params, self.start_time, &self.carrier);
                 self.plant.outputs = plant.outputs(&self.carrier);
                 let m = measure(plant.state(), &self.carrier, &self.controller.refs);
-                self.controller.command =
-                    *SampledController::new(self.controller.params, self.start_time, &m).command();
+                let c = SampledController::new(self.controller.params, self.start_time, &m);
+                self.controller.show(c.command(), c.controller());
             }
         }
     }
 
     /// The plant's outputs as in `GimbalPlant`; the sample at t_0 reads the gyros and encoders
     /// from the initial state (parameters), so its voltages depend on the references and, for
-    /// the elevation's feedforward, the accelerometer.
+    /// the feedforwards, the accelerometer. The estimates are the given coefficients at t_0 (the
+    /// vibration level starts at zero, so the first sample never adapts).
     fn initial_dependencies(unknown: &str) -> Option<Vec<&'static str>> {
         const A_B: [&str; 3] = ["a_B_x", "a_B_y", "a_B_z"];
         Some(match unknown {
-            "u_az" | "u_fb_az" => vec!["omega_az_ref"],
+            "u_fb_az" => vec!["omega_az_ref"],
+            "u_az" => vec!["a_B_x", "a_B_y", "omega_az_ref"],
             "u_fb_el" => vec!["omega_el_ref"],
             "u_ff_el" => A_B.to_vec(),
             "u_el" => [&A_B[..], &["omega_el_ref"]].concat(),
-            "u_ff_az" => vec![],
+            "u_ff_az" => vec!["a_B_x", "a_B_y"],
+            n if n.ends_with("_hat") => vec![],
             _ => return super::GimbalPlant::initial_dependencies(unknown),
         })
     }

@@ -89,7 +89,7 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalController>>> = LazyLock::new(|| {
 impl Variant for GimbalController {
     const MODEL_IDENTIFIER: &'static str = "GimbalController";
     const DESCRIPTION: &'static str =
-        "Sampled inertial rate controller (PI per axis, anti-windup) with accelerometer feedforward of the elevation unbalance";
+        "Sampled inertial rate controller (PI per axis, anti-windup) with accelerometer feedforward of the unbalance of both axes, optionally adaptive";
 
     fn variables() -> &'static [Variable<Self>] {
         &VARIABLES
@@ -113,7 +113,7 @@ impl Variant for GimbalController {
     /// gets the same first sample as one that also sets them here.
     fn exit_initialization(&mut self) -> Result<(), String> {
         let c = self.preview();
-        self.controller.command = *c.command();
+        self.controller.show(c.command(), c.controller());
         self.live = Some(c);
         Ok(())
     }
@@ -121,20 +121,27 @@ impl Variant for GimbalController {
     fn refresh_outputs(&mut self) {
         if self.live.is_none() {
             // Initialization Mode: the preview of the sample at t_0 on the inputs as they are.
-            self.controller.command = *self.preview().command();
+            let c = self.preview();
+            self.controller.show(c.command(), c.controller());
         }
     }
 
     /// The preview of the sample at t_0: each voltage from the gyro and reference of its axis,
-    /// the elevation's feedforward (any ff_mode) from the encoders and the accelerometer.
+    /// each feedforward (any ff_mode) from the encoders and the accelerometer (the azimuth's from
+    /// its horizontal components); the estimates are the given coefficients until the first
+    /// sample executes.
     fn initial_dependencies(unknown: &str) -> Option<Vec<&'static str>> {
         const FF: [&str; 5] = ["psi", "theta", "a_B_x", "a_B_y", "a_B_z"];
+        // Eq 7: the azimuth's torque plane is horizontal, a_B_z makes no azimuth torque.
+        const FF_AZ: [&str; 4] = ["psi", "theta", "a_B_x", "a_B_y"];
         Some(match unknown {
-            "u_az" | "u_fb_az" => vec!["omega_az", "omega_az_ref"],
+            "u_fb_az" => vec!["omega_az", "omega_az_ref"],
+            "u_az" => [&FF_AZ[..], &["omega_az", "omega_az_ref"]].concat(),
             "u_fb_el" => vec!["omega_el", "omega_el_ref"],
             "u_ff_el" => FF.to_vec(),
             "u_el" => [&FF[..], &["omega_el", "omega_el_ref"]].concat(),
-            "u_ff_az" => vec![],
+            "u_ff_az" => FF_AZ.to_vec(),
+            n if n.ends_with("_hat") => vec![],
             _ => return None,
         })
     }
@@ -148,7 +155,7 @@ impl Variant for GimbalController {
         let c = self.live.as_mut().ok_or_else(not_initialized)?;
         c.controller_mut().params = self.controller.params;
         c.run_until(t + h, &m);
-        self.controller.command = *c.command();
+        self.controller.show(c.command(), c.controller());
         Ok(())
     }
 }

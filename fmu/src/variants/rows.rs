@@ -5,12 +5,15 @@
 //! and no accessor traits stand between a row and its field. Every variant keeps its data in
 //! the same fields: `plant: PlantPart`, `controller: ControllerPart`, `carrier: CarrierState`.
 //!
-//! Value references are the same for the same name in every FMU: inputs 1-29, plant outputs
-//! 100-111, plant parameters 200-299, controller parameters 300-399.
+//! Value references are the same for the same name in every FMU: inputs 1-29 (with the
+//! controller's voltages), the controller's coefficient estimates 30-39, plant outputs
+//! 100-111, plant parameters 200-299, controller parameters 300-399 (the azimuth feedforward
+//! 312-316, the adaptation 320-329).
 
 use crate::variant::{Accessor, Causality, Initial, Variability, Variable};
+use gimbal_model::adaptive::Estimates;
 use gimbal_model::closed_loop::References;
-use gimbal_model::controller::{Command, ControllerParams, FeedforwardMode};
+use gimbal_model::controller::{Command, Controller, ControllerParams, FeedforwardMode};
 use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{PlantOutputs, DEFAULT_RTOL};
 use serde::{Deserialize, Serialize};
@@ -47,6 +50,17 @@ pub struct ControllerPart {
     pub refs: References,
     /// The last sample's command (what the outputs show).
     pub command: Command,
+    /// The coefficients' estimates after the last sample (the `*_hat` outputs).
+    pub estimates: Estimates,
+}
+
+impl ControllerPart {
+    /// Shows `controller`'s last sample (or, before the first, its preview `command`) in the
+    /// outputs.
+    pub fn show(&mut self, command: &Command, controller: &Controller) {
+        self.command = *command;
+        self.estimates = controller.estimates();
+    }
 }
 
 /// An Integer variable backed by an enum: one list gives the codes (positions in the list),
@@ -246,10 +260,16 @@ macro_rules! controller_outputs {
         [
             $crate::variants::rows::row!($V; output "u_az", 1, discrete, "V", .controller.command.u_az, [], "Azimuth motor voltage (what the motor receives)"),
             $crate::variants::rows::row!($V; output "u_el", 2, discrete, "V", .controller.command.u_el, [], "Elevation motor voltage (what the motor receives)"),
-            $crate::variants::rows::row!($V; output "u_ff_az", 10, discrete, "V", .controller.command.u_ff_az, [], "Azimuth feedforward voltage (always 0: no azimuth feedforward)"),
+            $crate::variants::rows::row!($V; output "u_ff_az", 10, discrete, "V", .controller.command.u_ff_az, [], "Azimuth feedforward voltage of the last sample (eq 7; 0 while the ff_az_P_* coefficients and their estimates are 0)"),
             $crate::variants::rows::row!($V; output "u_ff_el", 11, discrete, "V", .controller.command.u_ff_el, [], "Elevation feedforward voltage of the last sample"),
             $crate::variants::rows::row!($V; output "u_fb_az", 12, discrete, "V", .controller.command.u_fb_az, [], "Azimuth PI feedback voltage of the last sample"),
             $crate::variants::rows::row!($V; output "u_fb_el", 13, discrete, "V", .controller.command.u_fb_el, [], "Elevation PI feedback voltage of the last sample"),
+            $crate::variants::rows::row!($V; output "ff_el_A_hat", 30, discrete, "V", .controller.estimates.el_a, [], "Estimate of ff_el_A after the last sample: starts at ff_el_A, restarts there whenever ff_el_A is set, moves only while ff_adapt is true"),
+            $crate::variants::rows::row!($V; output "ff_el_B_hat", 31, discrete, "V", .controller.estimates.el_b, [], "Estimate of ff_el_B after the last sample: starts at ff_el_B, restarts there whenever ff_el_B is set, moves only while ff_adapt is true"),
+            $crate::variants::rows::row!($V; output "ff_az_P_x0_hat", 32, discrete, "V", .controller.estimates.az.p_x0, [], "Estimate of ff_az_P_x0 after the last sample: starts at ff_az_P_x0, restarts there whenever ff_az_P_x0 is set, moves only while ff_adapt is true"),
+            $crate::variants::rows::row!($V; output "ff_az_P_xc_hat", 33, discrete, "V", .controller.estimates.az.p_xc, [], "Estimate of ff_az_P_xc after the last sample: starts at ff_az_P_xc, restarts there whenever ff_az_P_xc is set, moves only while ff_adapt is true"),
+            $crate::variants::rows::row!($V; output "ff_az_P_xs_hat", 34, discrete, "V", .controller.estimates.az.p_xs, [], "Estimate of ff_az_P_xs after the last sample: starts at ff_az_P_xs, restarts there whenever ff_az_P_xs is set, moves only while ff_adapt is true"),
+            $crate::variants::rows::row!($V; output "ff_az_P_y_hat", 35, discrete, "V", .controller.estimates.az.p_y, [], "Estimate of ff_az_P_y after the last sample: starts at ff_az_P_y, restarts there whenever ff_az_P_y is set, moves only while ff_adapt is true"),
         ]
     };
 }
@@ -318,12 +338,27 @@ macro_rules! controller_parameters {
             $crate::variants::rows::row!($V; parameter "az_K_i", 303, tunable, "V/rad", [0.0, 1e12], .controller.params.az.k_i, "Azimuth rate loop integral gain"),
             $crate::variants::rows::row!($V; parameter "el_K_p", 304, tunable, "V.s/rad", [0.0, 1e9], .controller.params.el.k_p, "Elevation rate loop proportional gain (default: 10 Hz crossover design)"),
             $crate::variants::rows::row!($V; parameter "el_K_i", 305, tunable, "V/rad", [0.0, 1e12], .controller.params.el.k_i, "Elevation rate loop integral gain"),
-            $crate::variants::rows::row!($V; integer "ff_mode", 306, tunable, gimbal_model::controller::FeedforwardMode, .controller.params.ff_mode, "Elevation feedforward: 0 off, 1 the paper's reduced feedforward (eq 21), 2 eq 20 with a low-passed derivative, 3 eq 21 on encoders and accelerometer extrapolated over the hold and armature delay"),
+            $crate::variants::rows::row!($V; integer "ff_mode", 306, tunable, gimbal_model::controller::FeedforwardMode, .controller.params.ff_mode, "Feedforward of both axes (the azimuth's with the ff_az_P_* coefficients): 0 off, 1 the paper's reduced feedforward (eq 21), 2 eq 20 with a low-passed derivative, 3 eq 21 on encoders and accelerometer extrapolated over the hold and armature delay"),
             $crate::variants::rows::row!($V; parameter "ff_el_A", 307, tunable, "V", [-1e6, 1e6], .controller.params.ff_el_a, "Eq 17 coefficient A = m_E g r_Ez R/k_t (default: the default plant's)"),
             $crate::variants::rows::row!($V; parameter "ff_el_B", 308, tunable, "V", [-1e6, 1e6], .controller.params.ff_el_b, "Eq 17 coefficient B = m_E g r_Ex R/k_t (default: the default plant's)"),
             $crate::variants::rows::row!($V; boolean "computation_delay", 309, tunable, .controller.params.computation_delay, "Apply u_k from t_k+1 instead of t_k (one-sample delay)"),
             $crate::variants::rows::row!($V; parameter "ff_tau_e", 310, tunable, "s", [0.0, 1e3], .controller.params.ff_tau_e, "Armature time constant L/R assumed by ff_mode 2 and 3"),
             $crate::variants::rows::row!($V; parameter "ff_cutoff", 311, tunable, "Hz", [1e-6, 1e9], .controller.params.ff_cutoff, "Cutoff of the derivative low-pass of ff_mode 2"),
+            $crate::variants::rows::row!($V; parameter "ff_az_P_x0", 312, tunable, "V", [-1e6, 1e6], .controller.params.ff_az.p_x0, "Azimuth feedforward (eq 7) coefficient P_x0 = g m_A r_Ax R/k_t of the azimuth drive (default 0: no azimuth feedforward; with ff_adapt, the estimate's start value)"),
+            $crate::variants::rows::row!($V; parameter "ff_az_P_xc", 313, tunable, "V", [-1e6, 1e6], .controller.params.ff_az.p_xc, "Azimuth feedforward coefficient P_xc = g m_E r_Ex R/k_t of the azimuth drive, multiplying cos(theta) (default 0)"),
+            $crate::variants::rows::row!($V; parameter "ff_az_P_xs", 314, tunable, "V", [-1e6, 1e6], .controller.params.ff_az.p_xs, "Azimuth feedforward coefficient P_xs = g m_E r_Ez R/k_t of the azimuth drive, multiplying sin(theta) (default 0)"),
+            $crate::variants::rows::row!($V; parameter "ff_az_P_y", 315, tunable, "V", [-1e6, 1e6], .controller.params.ff_az.p_y, "Azimuth feedforward coefficient P_y = g (m_A r_Ay + m_E r_Ey) R/k_t of the azimuth drive (default 0); u_ff_az = (P_y a_Ax - (P_x0 + P_xc cos(theta) + P_xs sin(theta)) a_Ay)/g"),
+            $crate::variants::rows::row!($V; parameter "ff_az_tau_e", 316, tunable, "s", [0.0, 1e3], .controller.params.ff_az_tau_e, "Armature time constant L/R of the azimuth drive assumed by ff_mode 2 and 3"),
+            $crate::variants::rows::row!($V; boolean "ff_adapt", 320, tunable, .controller.params.adapt.enabled, "Estimate the feedforward coefficients of both axes online (RLS on the rate error), starting from ff_el_A, ff_el_B, ff_az_P_*; restarts whenever those are set to new values. false: the given coefficients, bit-identical to no estimator"),
+            $crate::variants::rows::row!($V; parameter "ff_adapt_memory", 321, tunable, "s", [1e-3, 1e6], .controller.params.adapt.memory, "Forgetting time constant of the estimator: data older than this weigh 1/e"),
+            $crate::variants::rows::row!($V; parameter "ff_adapt_gain", 322, tunable, "1", [1e-9, 1e6], .controller.params.adapt.gain, "Initial and largest covariance per coefficient (coefficients normalized by the loop's K_p): larger converges faster from a poor start and trusts the start values less"),
+            $crate::variants::rows::row!($V; parameter "ff_adapt_bound", 323, tunable, "V", [0.0, 1e3], .controller.params.adapt.bound, "The estimates stay within the start values +- this bound"),
+            $crate::variants::rows::row!($V; parameter "ff_adapt_a_min", 324, tunable, "m/s2", [0.0, 1e3], .controller.params.adapt.a_min, "Vibration level (RMS of the high-passed accelerometer in the axis' torque plane) below which the axis' estimates freeze"),
+            $crate::variants::rows::row!($V; parameter "ff_adapt_v_min", 325, tunable, "rad/s", [0.0, 1e3], .controller.params.adapt.v_min, "Joint rate (from the encoder) below which the axis' estimates freeze for 0.25 s (stick-slip); a saturated voltage freezes them likewise"),
+            $crate::variants::rows::row!($V; parameter "el_adapt_K_J", 326, tunable, "V.s2/rad", [1e-9, 1e6], .controller.params.el_model.k_j, "Estimator's model of the elevation drive: K_J = R J/k_t (default: the default plant's)"),
+            $crate::variants::rows::row!($V; parameter "el_adapt_K_v", 327, tunable, "V.s/rad", [0.0, 1e6], .controller.params.el_model.k_v, "Estimator's model of the elevation drive: K_v = k_e + R sigma_2/k_t (default: the default plant's)"),
+            $crate::variants::rows::row!($V; parameter "az_adapt_K_J", 328, tunable, "V.s2/rad", [1e-9, 1e6], .controller.params.az_model.k_j, "Estimator's model of the azimuth drive: K_J = R J/k_t (default: the default plant's)"),
+            $crate::variants::rows::row!($V; parameter "az_adapt_K_v", 329, tunable, "V.s/rad", [0.0, 1e6], .controller.params.az_model.k_v, "Estimator's model of the azimuth drive: K_v = k_e + R sigma_2/k_t (default: the default plant's)"),
         ]
     };
 }
