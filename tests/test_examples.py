@@ -113,6 +113,28 @@ def test_cosimulation(tmp_path):
     pngs_ok(tmp_path, ["cosimulation.png"])
 
 
+def test_adaptive_feedforward(tmp_path):
+    r = example("adaptive_feedforward").main(["--out", str(tmp_path)])
+    report(f"adaptive_feedforward (0.5 ms hold): worst shortfall against the exact coefficients "
+           f"{r['el_worst_shortfall_db']:.2f} dB (modes 1-3, from +30 % and zero); azimuth from zero "
+           f">= {r['az_min_db']:.1f} dB")
+    # Every mode within 1 dB of its exact-coefficient rejection (the example checks it too), and
+    # the exact-coefficient figures of the FMU at 0.5 ms hold: 18.8, 20.1, 34.6 dB.
+    assert r["el_worst_shortfall_db"] < 1.0
+    for mode, exact in ((1, 18.8), (2, 20.1), (3, 34.6)):
+        assert r[f"el_mode{mode}_exact_db"] == pytest.approx(exact, abs=0.5)
+    # From zero, the estimates approach the plant's eq 17 coefficients (erratum: A = m_E g r_Ez R/k_t).
+    assert r["el_A_hat_zero_mode1"] == pytest.approx(r["el_A"], rel=0.03)
+    assert r["el_B_hat_zero_mode1"] == pytest.approx(r["el_B"], rel=0.03)
+    # Azimuth: >= 20 dB at every elevation angle; at a fixed angle the acting combinations of the
+    # eq 7 mass moments, p_x(theta) and P_y, come within 3 % of the plant's.
+    assert r["az_min_db"] >= 20.0
+    for theta in (-0.6, 0.0, 0.5, 1.2):
+        assert r[f"az_theta{theta}_p_x_error"] < 0.03 and r[f"az_theta{theta}_P_y_error"] < 0.03, theta
+    pngs_ok(tmp_path, ["adaptive_convergence.png", "adaptive_azimuth.png"])
+    assert (tmp_path / "adaptive_feedforward.txt").read_text().count("\n") == 2 + 9 + 4
+
+
 def test_benchmark_completes(tmp_path):
     r = example("benchmark").main(["--out", str(tmp_path), "--seconds", "10", "--repeats", "1", "--native-repeats", "2"])
     report(f"benchmark (10 s, 1 repeat, {r['machine']}): fmpy {r['fmpy_rtf']:.0f}x real time, native "
