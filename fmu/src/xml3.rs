@@ -18,7 +18,7 @@ use crate::xml::{
 };
 
 /// Value reference of the independent variable `time`, which only the FMI 3.0 description
-/// declares (no variable table uses 0: `xml3::tests` checks every variant's).
+/// declares (no variable table uses 0: `fmu/tests/fmi3_api.rs` checks every variant's).
 pub const TIME_VALUE_REFERENCE: u32 = 0;
 
 /// The FMI 3.0 element of a table type.

@@ -443,3 +443,18 @@ fn instantiation_refuses_wrong_tokens_interfaces_and_event_mode() {
         fmi3FreeInstance(c);
     }
 }
+
+#[test]
+fn no_variable_table_uses_the_value_reference_of_time() {
+    for (entry, table) in VARIANTS.iter().zip(tables()) {
+        assert!(
+            table.iter().all(|v| v.vr != 0),
+            "{}: value reference 0 is FMI 3.0's independent variable 'time' (xml3::TIME_VALUE_REFERENCE)",
+            entry.model_identifier
+        );
+        let xml = (entry.model_description_fmi3)();
+        let time = "<Float64 name=\"time\" valueReference=\"0\" description=\"Simulation time\" causality=\"independent\" variability=\"continuous\"/>";
+        assert!(xml.contains(time), "{}: {xml}", entry.model_identifier);
+        assert_eq!(xml.matches("valueReference=\"0\"").count(), 1);
+    }
+}
