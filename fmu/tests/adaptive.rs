@@ -1,7 +1,8 @@
 //! The adaptive feedforward through the C API (issue 12), in every variant with the
 //! controller: off, the estimates are the given coefficients and nothing else moves; on, they
-//! move under vibration, an FMU state taken mid-adaptation resumes bit-identically (in the
-//! same instance and, serialized, in another), and setting a coefficient restarts its estimate.
+//! move under vibration (also with ff_mode 0, feeding nothing forward) and freeze to the bit
+//! at rest, an FMU state taken mid-adaptation resumes bit-identically (in the same instance
+//! and, serialized, in another), and setting a coefficient restarts its estimate.
 //! The rejection it reaches is checked on the closed-loop FMU in tests/test_adaptive.py.
 
 mod common;
@@ -207,5 +208,42 @@ fn setting_a_coefficient_restarts_its_estimate_from_it() {
             step(&f, k);
             assert_eq!([read(&f, "ff_el_A_hat"), read(&f, "ff_el_B_hat")], frozen);
         }
+    }
+}
+
+#[test]
+fn at_rest_the_estimates_freeze_and_with_ff_mode_0_they_learn_feeding_nothing_forward() {
+    for variant in variants_with("ff_adapt") {
+        let t = &tables()[variant];
+        // The carrier at rest (gravity only): no information, the estimates keep their start.
+        let f = started(variant, true, &GIVEN);
+        for k in 0..100 {
+            let time = k as f64 * H;
+            assert_eq!(f.set_real(&[vr_of(t, "a_B_y")], &[0.0]), OK);
+            assert_eq!(f.set_real(&[vr_of(t, "a_B_z")], &[9.81]), OK);
+            assert_eq!(f.set_real(&[vr_of(t, "omega_el_ref")], &[0.2]), OK);
+            if has(t, "theta") && !has(t, "omega_el_0") {
+                assert_eq!(f.set_real(&[vr_of(t, "theta")], &[0.1 + 0.2 * time]), OK);
+            }
+            assert_eq!(f.step(time, H), OK, "{:?}", f.errors());
+            for (hat, given) in ESTIMATES {
+                let x = GIVEN.iter().find(|g| g.0 == given).unwrap().1;
+                assert_eq!(
+                    read(&f, hat).to_bits(),
+                    x.to_bits(),
+                    "{hat} at rest, step {k}"
+                );
+            }
+        }
+        // ff_mode 0: nothing fed forward, but the elevation's estimates learn from zero.
+        let f = started(variant, true, &[("ff_el_A", 0.0), ("ff_el_B", 0.0)]);
+        assert_eq!(f.set_integer(&[vr_of(t, "ff_mode")], &[0]), OK);
+        for k in 0..200 {
+            step(&f, k);
+            assert_eq!(read(&f, "u_ff_el"), 0.0);
+            assert_eq!(read(&f, "u_ff_az"), 0.0);
+        }
+        let a = read(&f, "ff_el_A_hat");
+        assert!(a > 0.1, "ff_el_A_hat = {a}: not learning with ff_mode 0");
     }
 }
