@@ -383,9 +383,15 @@ def test_feedforward_settings_leave_the_off_run_unchanged(closed_loop_fmu, md):
     from gimbal_sweep.study import FEEDFORWARD_ONLY
     base = {"el_K_p": 130.0, "el_K_i": 1600.0, "omega_el_0": 0.2, "omega_el_ref": 0.2, "ff_mode": 0,
             "u_max": 26.0, "omega_az_ref": 0.0}
+    names = {v.name for v in md.modelVariables}
+    assert {"ff_el_A", "ff_el_B", "ff_tau_e", "ff_cutoff"} <= names
+    values = {"ff_el_A": 1.0, "ff_el_B": -2.0, "ff_tau_e": 0.01, "ff_cutoff": 5.0, "ff_az_P_x0": 0.5,
+              "ff_az_P_xc": -0.4, "ff_az_P_xs": 0.3, "ff_az_P_y": 0.2, "ff_az_tau_e": 0.01}
+    assert set(values) == set(FEEDFORWARD_ONLY)
+    changed = dict(base, **{k: v for k, v in values.items() if k in names})
+    # the azimuth feedforward acts where the azimuth sees the carrier: tilt it so that it would
+    changed["a_B_x"] = base["a_B_x"] = 1.0
     plain = serial_metrics(closed_loop_fmu, md, base, chirp, 2.0, 0.5)
-    changed = dict(base, ff_el_A=1.0, ff_el_B=-2.0, ff_tau_e=0.01, ff_cutoff=5.0)
-    assert set(FEEDFORWARD_ONLY) <= set(changed)
     assert serial_metrics(closed_loop_fmu, md, changed, chirp, 2.0, 0.5) == plain
 
 

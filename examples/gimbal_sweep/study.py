@@ -43,8 +43,10 @@ from . import metrics as m
 from . import scenario as sc
 
 # Read by the controller only when ff_mode > 0 (interface.md, GimbalClosedLoop documentation):
-# eq 17's A, B for eq 21, and the armature lead and derivative filter of modes 2 and 3.
-FEEDFORWARD_ONLY = ("ff_el_A", "ff_el_B", "ff_tau_e", "ff_cutoff")
+# eq 17's A, B for eq 21, the armature lead and derivative filter of modes 2 and 3, and the
+# azimuth feedforward's eq 7 coefficients and armature lead (FMUs without them ignore the names).
+FEEDFORWARD_ONLY = ("ff_el_A", "ff_el_B", "ff_tau_e", "ff_cutoff",
+                    "ff_az_P_x0", "ff_az_P_xc", "ff_az_P_xs", "ff_az_P_y", "ff_az_tau_e")
 SCENARIO = "scenario"
 SECTIONS = {"study", "scenario", "parameters", "grid", "random", "figures"}
 DISTRIBUTIONS = {"normal": ("mean", "std"), "uniform": ("low", "high"),
