@@ -208,6 +208,25 @@ fn setting_a_coefficient_restarts_its_estimate_from_it() {
             step(&f, k);
             assert_eq!([read(&f, "ff_el_A_hat"), read(&f, "ff_el_B_hat")], frozen);
         }
+        // On again with the coefficients unchanged: from the frozen estimates, not restarted
+        // (a restart would put ff_el_B_hat back at its given 0 with a fresh covariance).
+        let on = 1;
+        assert_eq!(
+            unsafe { fmi2SetBoolean(f.c, &vr_of(t, "ff_adapt"), 1, &on) },
+            OK
+        );
+        step(&f, 240);
+        assert!(
+            frozen[1].abs() > 0.1,
+            "ff_el_B_hat = {} never moved",
+            frozen[1]
+        );
+        let b = read(&f, "ff_el_B_hat");
+        assert!(
+            (b - frozen[1]).abs() < 0.1 * frozen[1].abs(),
+            "ff_el_B_hat = {b}, frozen at {}",
+            frozen[1]
+        );
     }
 }
 
