@@ -7,6 +7,7 @@ use crate::controller::{Command, Controller, ControllerParams, Measurements};
 use crate::integrator::SolverError;
 use crate::params::PlantParams;
 use crate::plant::{index::*, Plant, State, Voltages};
+use crate::sensors::{Readings, SensorStates, SUBSTEPS};
 use serde::{Deserialize, Serialize};
 
 /// Rate references [rad/s].
@@ -31,12 +32,17 @@ pub fn measure(x: &State, carrier: &CarrierState, refs: &References) -> Measurem
 }
 
 /// The controller with its sample clock and last command: samples exactly at
-/// t_k = t_0 + k T, each held until the next.
+/// t_k = t_0 + k T, each held until the next. Its sensors ([`crate::sensors`]) add bias,
+/// noise and quantization at each sample; their bandwidth low-passes are integrated by the
+/// closed loop ([`ClosedLoop`]), which alone sees the signals between samples: a controller
+/// fed sampled inputs (the controller-only FMU) reads them without bandwidth.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SampledController {
     controller: Controller,
     clock: SampleClock,
     command: Command,
+    /// The bandwidth low-passes, when the closed loop integrates them.
+    lags: Option<SensorStates>,
 }
 
 impl SampledController {
@@ -46,6 +52,7 @@ impl SampledController {
             controller: Controller::new(params),
             clock: SampleClock::new(t0, params.t_sample),
             command: Command::default(),
+            lags: None,
         };
         s.sample(m);
         s
@@ -57,13 +64,27 @@ impl SampledController {
     /// integrator counts it once. This is the controller-only FMU's t_0 (interface contract:
     /// the preview shown after initialization, the sample executed by the first doStep).
     pub fn with_preview(params: ControllerParams, t0: f64, m: &Measurements) -> Self {
-        let controller = Controller::new(params);
-        Self { command: controller.clone().sample(m), controller, clock: SampleClock::new(t0, params.t_sample) }
+        let clock = SampleClock::new(t0, params.t_sample);
+        let mut s = Self { command: Command::default(), controller: Controller::new(params), clock, lags: None };
+        s.command = s.controller.clone().sample(&s.read(m));
+        s
     }
 
-    /// Executes the next sample on `m`.
+    /// What the controller reads of the true measurements `m` at its next sample: `m` itself
+    /// with ideal sensors, else [`crate::sensors::SensorParams::read`].
+    fn read(&self, m: &Measurements) -> Measurements {
+        let p = &self.controller.params.sensors;
+        if p.is_ideal() {
+            return *m;
+        }
+        let truth = Readings { omega_az: m.omega_az, omega_el: m.omega_el, psi: m.psi, theta: m.theta, a_b: m.a_b };
+        let r = p.read(self.clock.next, self.clock.period, &truth, self.lags.as_ref());
+        Measurements { omega_az: r.omega_az, omega_el: r.omega_el, psi: r.psi, theta: r.theta, a_b: r.a_b, ..*m }
+    }
+
+    /// Executes the next sample on the true measurements `m`, as its sensors read them.
     pub fn sample(&mut self, m: &Measurements) {
-        self.command = self.controller.sample(m);
+        self.command = self.controller.sample(&self.read(m));
         self.clock.next += 1;
     }
 
@@ -110,6 +131,8 @@ pub struct ClosedLoop {
     plant: Plant,
     controller: SampledController,
     max_steps_per_advance: u64,
+    /// Index j of the next point t_0 + j T / [`SUBSTEPS`] of the sensors' low-pass grid.
+    next_lag_point: u64,
 }
 
 impl ClosedLoop {
@@ -124,11 +147,48 @@ impl ClosedLoop {
     ) -> Self {
         let plant = Plant::new(plant, t0, carrier);
         let m = measure(plant.state(), carrier, refs);
-        Self {
-            plant,
-            controller: SampledController::new(controller, t0, &m),
-            max_steps_per_advance: DEFAULT_MAX_STEPS_PER_ADVANCE,
+        let lags = controller.sensors.has_bandwidth().then(|| SensorStates::settled(plant.state(), &carrier.a_b));
+        // The low-passes start settled: the sample at t0 reads the same with or without them.
+        let c = SampledController { lags, ..SampledController::new(controller, t0, &m) };
+        Self { plant, controller: c, max_steps_per_advance: DEFAULT_MAX_STEPS_PER_ADVANCE, next_lag_point: 1 }
+    }
+
+    /// Time [s] of point `j` of the low-pass grid, t_k + i T / SUBSTEPS with j = k SUBSTEPS + i
+    /// (so that every SUBSTEPS-th point is a sample instant exactly).
+    fn lag_point(&self, j: u64) -> f64 {
+        let clock = &self.controller.clock;
+        let n = SUBSTEPS as u64;
+        clock.time(j / n) + (j % n) as f64 * clock.period / SUBSTEPS as f64
+    }
+
+    /// Advances the plant to `t`; with sensor bandwidth on, through every point of the
+    /// low-pass grid up to `t` (within the clock's tolerance), integrating the low-passes on
+    /// the plant's rates and the carrier's acceleration there.
+    /// `first` is the work count at the start of the advance, for the budget of each part.
+    fn advance_plant<M: CarrierMotion>(&mut self, t: f64, motion: &M, first: u64) -> Result<(), (f64, SolverError)> {
+        let u = self.controller.voltages();
+        if self.controller.lags.is_some() {
+            let h = self.controller.clock.period / SUBSTEPS as f64;
+            let sensors = self.controller.controller.params.sensors;
+            let tol = self.controller.clock.tolerance();
+            loop {
+                let tj = self.lag_point(self.next_lag_point);
+                if tj > t + tol {
+                    break;
+                }
+                let x0 = *self.plant.state();
+                let a0 = motion.at(tj - h).0.a_b;
+                self.budget(first)?;
+                self.plant.advance(tj.min(t), u, motion)?;
+                let a1 = motion.at(tj.min(t)).0.a_b;
+                if let Some(lags) = self.controller.lags.as_mut() {
+                    lags.update(&sensors, h, (&x0, &a0), (self.plant.state(), &a1));
+                }
+                self.next_lag_point += 1;
+            }
         }
+        self.budget(first)?;
+        self.plant.advance(t, u, motion)
     }
 
     /// Bounds the integrator work of one [`ClosedLoop::advance`] (default
@@ -195,13 +255,11 @@ impl ClosedLoop {
     ) -> Result<(), (f64, SolverError)> {
         let first = self.work();
         while let Some(tk) = self.controller.next_sample_before(t1) {
-            self.budget(first)?;
-            self.plant.advance(tk, self.controller.voltages(), motion)?;
+            self.advance_plant(tk, motion, first)?;
             let carrier = motion.at(tk).0;
             self.controller.sample(&measure(self.plant.state(), &carrier, refs));
         }
-        self.budget(first)?;
-        self.plant.advance(t1, self.controller.voltages(), motion)
+        self.advance_plant(t1, motion, first)
     }
 }
 

@@ -21,6 +21,7 @@ use crate::adaptive::{
 use crate::design::design_pi;
 use crate::kinematics::rot_base_to_elevation;
 use crate::params::PlantParams;
+use crate::sensors::SensorParams;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::ops::{Add, Div, Mul, Sub};
@@ -102,6 +103,9 @@ pub struct ControllerParams {
     /// The drives as the estimator models them (defaults: the default plant's).
     pub el_model: DriveModel,
     pub az_model: DriveModel,
+    /// The gyros, encoders and accelerometer the controller reads (default: ideal); applied
+    /// by [`crate::closed_loop::SampledController`] at each sample.
+    pub sensors: SensorParams,
 }
 
 /// Crossover frequency of the default rate-loop design [Hz].
@@ -131,6 +135,7 @@ impl Default for ControllerParams {
             adapt: AdaptParams::default(),
             el_model: DriveModel::of(&plant.el),
             az_model: DriveModel::of(&plant.az),
+            sensors: SensorParams::default(),
         }
     }
 }

@@ -20,5 +20,6 @@ pub mod kinematics;
 pub mod params;
 pub mod plant;
 pub mod scenario;
+pub mod sensors;
 pub mod signals;
 pub mod stage_matrix;

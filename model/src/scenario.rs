@@ -16,6 +16,7 @@ use crate::controller::{Command, ControllerParams, FeedforwardMode, PiGains};
 use crate::integrator::SolverError;
 use crate::params::{PlantParams, UnbalanceParams};
 use crate::plant::PlantOutputs;
+use crate::sensors::SensorParams;
 use crate::signals::{Chirp, Signal, VerticalVibration};
 use nalgebra::Vector3;
 
@@ -83,6 +84,8 @@ pub struct PaperScenario {
     /// Output grid [s]; with [`Vibration::Held`] also the hold grid.
     pub output_step: f64,
     pub vibration: Vibration,
+    /// The sensors the controller reads (default: ideal).
+    pub sensors: SensorParams,
 }
 
 impl Default for PaperScenario {
@@ -110,6 +113,7 @@ impl PaperScenario {
             theta_0: 0.0,
             output_step: 5e-4,
             vibration: Vibration::Continuous,
+            sensors: SensorParams::default(),
         }
     }
 
@@ -151,6 +155,7 @@ impl PaperScenario {
             ff_el_b: d.ff_el_b * scale,
             ff_az: self.ff_az,
             adapt: self.adapt,
+            sensors: self.sensors,
             ..d
         }
     }
