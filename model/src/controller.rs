@@ -51,7 +51,9 @@ pub enum FeedforwardMode {
     /// 3: delay compensation: the encoders and the accelerometer are extrapolated
     /// (quadratically, from the last three samples) to the time the held voltage acts on
     /// average, t_k + T/2 + L/R (+ T with `computation_delay`), and eq 21 is evaluated there.
-    /// This cancels the phase lag of the zero-order hold and of the armature.
+    /// This cancels the phase lag of the zero-order hold and of the armature; with an
+    /// accelerometer bandwidth f_c ([`crate::sensors::SensorParams::acc_bandwidth`]) the
+    /// accelerometer is extrapolated 1/(2 pi f_c) further, its low-pass's group delay.
     Predictive,
 }
 
@@ -293,10 +295,18 @@ impl Controller {
         let now = Sampled { psi: m.psi, theta: m.theta, a_b: m.a_b };
         mem.history = if first { [now; 3] } else { [now, mem.history[0], mem.history[1]] };
         // Where the mode evaluates eqs 21 and 7: at the sample, or (mode 3) where the held
-        // voltage acts on average, t_k + T/2 + L/R (+ T with the computation delay).
+        // voltage acts on average, t_k + T/2 + L/R (+ T with the computation delay); the
+        // accelerometer further ahead by its low-pass's lag (its group delay 1/(2 pi f_c)).
+        let acc_lag = p.sensors.acc_lag();
         let at = |tau_e: f64| {
             let delay = if p.computation_delay { p.t_sample } else { 0.0 };
-            Sampled::extrapolated(&mem.history, (0.5 * p.t_sample + tau_e + delay) / p.t_sample)
+            let s = (0.5 * p.t_sample + tau_e + delay) / p.t_sample;
+            let x = Sampled::extrapolated(&mem.history, s);
+            if acc_lag == 0.0 {
+                x
+            } else {
+                Sampled { a_b: Sampled::extrapolated(&mem.history, s + acc_lag / p.t_sample).a_b, ..x }
+            }
         };
         let (at_el, at_az) =
             if p.ff_mode == FeedforwardMode::Predictive { (at(p.ff_tau_e), at(p.ff_az_tau_e)) } else { (now, now) };

@@ -89,6 +89,16 @@ impl SensorParams {
         self.gyro_bandwidth > 0.0 || self.acc_bandwidth > 0.0
     }
 
+    /// The accelerometer low-pass's group delay at low frequency, tau = 1/(2 pi f_c) [s]
+    /// (0 when ideal): what the predictive feedforward adds to its horizon.
+    pub fn acc_lag(&self) -> f64 {
+        if self.acc_bandwidth > 0.0 {
+            1.0 / (2.0 * PI * self.acc_bandwidth)
+        } else {
+            0.0
+        }
+    }
+
     /// Whether the sensors are all ideal (the measurements pass through untouched).
     pub fn is_ideal(&self) -> bool {
         *self == Self { seed: self.seed, ..Self::default() }

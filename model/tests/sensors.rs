@@ -4,7 +4,7 @@
 
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{ClosedLoop, References, SampledController};
-use gimbal_model::controller::{ControllerParams, FeedforwardMode, Measurements};
+use gimbal_model::controller::{Controller, ControllerParams, FeedforwardMode, Measurements};
 use gimbal_model::params::PlantParams;
 use gimbal_model::sensors::{arw_to_density, encoder_step, gaussian, quantize, Channel, Lag, Readings, SensorParams};
 use nalgebra::Vector3;
@@ -200,4 +200,30 @@ fn a_noisy_run_is_bit_identical_twice_and_whatever_the_step() {
         run(SensorParams { seed: 77, ..Default::default() }, 0.005).plant().state(),
         run(SensorParams::default(), 0.005).plant().state()
     );
+}
+
+#[test]
+fn the_predictive_mode_looks_ahead_by_the_accelerometer_lag_as_well() {
+    // a_Bz quadratic in time, theta = 0 held: mode 3 predicts the encoders at
+    // t_k + T/2 + tau_e and the accelerometer 1/(2 pi f_c) further, exactly for a quadratic;
+    // at theta = 0, eq 21 is B a_Ez / g with a_Ez = a_Bz.
+    let sensors = SensorParams { acc_bandwidth: 100.0, ..Default::default() };
+    let params = ControllerParams { ff_mode: FeedforwardMode::Predictive, sensors, ..Default::default() };
+    let mut c = Controller::new(params);
+    let t = params.t_sample;
+    let a_z = |time: f64| 9.81 + 3.0 * time + 40.0 * time * time;
+    let mut last = None;
+    for k in 0..4 {
+        let m = Measurements { a_b: Vector3::new(0.0, 0.0, a_z(k as f64 * t)), ..Default::default() };
+        last = Some(c.sample(&m));
+    }
+    let lag = 1.0 / (2.0 * PI * 100.0);
+    assert_eq!(sensors.acc_lag(), lag);
+    let ahead = 3.0 * t + 0.5 * t + params.ff_tau_e + lag;
+    let expected = params.ff_el_b * a_z(ahead) / params.g;
+    let u = last.unwrap().u_ff_el;
+    assert!((u - expected).abs() < 1e-12, "{u} vs {expected}");
+    // Without the lag the horizon is the plain one: a different voltage.
+    let plain = params.ff_el_b * a_z(ahead - lag) / params.g;
+    assert!((u - plain).abs() > 1e-4);
 }
