@@ -60,6 +60,9 @@ pub const UNITS: &[Unit] = &[
     si("V.s2/rad", 1, 2, -1, -1, -1),
     si("rad/s2", 0, 0, -2, 0, 1),
     si("A/s", 0, 0, -1, 1, 0),
+    // Noise power spectral densities (gyro: (rad/s)^2/Hz, accelerometer: (m/s2)^2/Hz).
+    si("rad2/s", 0, 0, -1, 0, 2),
+    si("m2/s3", 0, 2, -3, 0, 0),
 ];
 
 /// The unit called `name`, if the layer knows it.

@@ -42,6 +42,8 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalClosedLoop>>> = LazyLock::new(|| {
     v.extend(rows::controller_outputs!(L));
     v.extend(rows::plant_parameters!(L));
     v.extend(rows::controller_parameters!(L));
+    v.extend(rows::sensor_parameters!(L));
+    v.extend(rows::sensor_bandwidth_parameters!(L));
     // One g for the plant's gravity and the controller's accelerometer scaling.
     v.push(row!(L; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], get |v| v.plant.params.g, set |v, x| { v.plant.params.g = x; v.controller.params.g = x }, rows::G));
     v

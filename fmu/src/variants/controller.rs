@@ -82,6 +82,8 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalController>>> = LazyLock::new(|| {
     v.extend(rows::reference_inputs!(C));
     v.extend(rows::controller_outputs!(C));
     v.extend(rows::controller_parameters!(C));
+    // Noise, bias and quantization only: its inputs arrive sampled, so no bandwidth.
+    v.extend(rows::sensor_parameters!(C));
     v.push(row!(C; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], .controller.params.g, rows::G));
     v
 });

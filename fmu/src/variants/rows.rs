@@ -8,7 +8,7 @@
 //! Value references are the same for the same name in every FMU: inputs 1-29 (with the
 //! controller's voltages), the controller's coefficient estimates 30-39, plant outputs
 //! 100-111, plant parameters 200-299, controller parameters 300-399 (the azimuth feedforward
-//! 312-316, the adaptation 320-329).
+//! 312-316, the adaptation 320-329, the sensors 330-340).
 
 use crate::variant::{Accessor, Causality, Initial, Variability, Variable};
 use gimbal_model::adaptive::Estimates;
@@ -274,6 +274,43 @@ macro_rules! controller_outputs {
     };
 }
 pub(crate) use controller_outputs;
+
+/// Largest sensor seed: every integer up to 2^53 is a Real exactly.
+pub const MAX_SEED: f64 = 9_007_199_254_740_992.0;
+
+/// The sensors' noise, bias and encoder rows of every variant with the controller
+/// ([`gimbal_model::sensors`]; all 0 = ideal sensors). Noise is given as the one-sided power
+/// spectral density N^2, since FMI units take integer exponents and N's sqrt(Hz) has none: N
+/// [unit/sqrt(Hz)] is its square root, the per-sample standard deviation N / sqrt(T_sample).
+/// The seed and the encoder resolution are integers held in Real rows (rounded when set).
+macro_rules! sensor_parameters {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; parameter "sensor_seed", 330, fixed, "1", [0.0, $crate::variants::rows::MAX_SEED], get |v| v.controller.params.sensors.seed as f64, set |v, x| v.controller.params.sensors.seed = x.round() as u64, "Seed of the sensor noise (an integer, rounded): noise sample k of each channel is a function of (seed, k, channel) alone, so the same seed gives the same run whatever the communication step"),
+            $crate::variants::rows::row!($V; parameter "gyro_noise_psd", 331, fixed, "rad2/s", [0.0, 1e3], get |v| v.controller.params.sensors.gyro_noise_density.powi(2), set |v, x| v.controller.params.sensors.gyro_noise_density = x.sqrt(), "Power spectral density N^2 of both gyros' white rate noise (0: none); per-sample standard deviation N/sqrt(T_sample). Fibre-optic gyro preset: ARW 0.01 deg/sqrt(h), N = 2.909e-6 rad/s/sqrt(Hz), 8.46e-12 rad2/s"),
+            $crate::variants::rows::row!($V; parameter "gyro_bias_az", 332, fixed, "rad/s", [-1e3, 1e3], .controller.params.sensors.gyro_bias_az, "Azimuth gyro bias (added to the rate it reads)"),
+            $crate::variants::rows::row!($V; parameter "gyro_bias_el", 333, fixed, "rad/s", [-1e3, 1e3], .controller.params.sensors.gyro_bias_el, "Elevation gyro bias (added to the rate it reads)"),
+            $crate::variants::rows::row!($V; parameter "acc_noise_psd", 335, fixed, "m2/s3", [0.0, 1e6], get |v| v.controller.params.sensors.acc_noise_density.powi(2), set |v, x| v.controller.params.sensors.acc_noise_density = x.sqrt(), "Power spectral density N^2 of the accelerometer's white noise on each axis (0: none); per-sample standard deviation N/sqrt(T_sample). MEMS preset: 100 ug/sqrt(Hz), N = 9.807e-4 m/s2/sqrt(Hz), 9.62e-7 m2/s3"),
+            $crate::variants::rows::row!($V; parameter "acc_bias_x", 336, fixed, "m/s2", [-1e3, 1e3], get |v| v.controller.params.sensors.acc_bias[0], set |v, x| v.controller.params.sensors.acc_bias[0] = x, "Accelerometer bias on the base x axis"),
+            $crate::variants::rows::row!($V; parameter "acc_bias_y", 337, fixed, "m/s2", [-1e3, 1e3], get |v| v.controller.params.sensors.acc_bias[1], set |v, x| v.controller.params.sensors.acc_bias[1] = x, "Accelerometer bias on the base y axis"),
+            $crate::variants::rows::row!($V; parameter "acc_bias_z", 338, fixed, "m/s2", [-1e3, 1e3], get |v| v.controller.params.sensors.acc_bias[2], set |v, x| v.controller.params.sensors.acc_bias[2] = x, "Accelerometer bias on the base z axis"),
+            $crate::variants::rows::row!($V; parameter "encoder_bits", 340, fixed, "1", [0.0, 52.0], get |v| v.controller.params.sensors.encoder_bits as f64, set |v, x| v.controller.params.sensors.encoder_bits = x.round() as u32, "Encoder resolution in bits (an integer, rounded; 0: ideal): the encoders read round(angle/q) q, q = 2 pi/2^bits (preset 19 bits: q = 1.2e-5 rad)"),
+        ]
+    };
+}
+pub(crate) use sensor_parameters;
+
+/// The sensors' bandwidth rows, only where the signals between samples exist (the
+/// closed loop): a first-order low-pass per gyro and accelerometer axis before the sample.
+macro_rules! sensor_bandwidth_parameters {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; parameter "gyro_bandwidth", 334, fixed, "Hz", [0.0, 1e9], .controller.params.sensors.gyro_bandwidth, "Cutoff of both gyros' first-order low-pass before the sample (0: ideal)"),
+            $crate::variants::rows::row!($V; parameter "acc_bandwidth", 339, fixed, "Hz", [0.0, 1e9], .controller.params.sensors.acc_bandwidth, "Cutoff of the accelerometer's first-order low-pass on each axis before the sample (0: ideal; MEMS preset 400 Hz)"),
+        ]
+    };
+}
+pub(crate) use sensor_bandwidth_parameters;
 
 /// The rows of one drive axis, `$p` being "az_" or "el_" and `$a` the field `az` or `el`.
 /// T_c and T_s are positive: g(v) (eq 11) is at least min(T_c, T_s)/sigma_0, and LuGre divides
