@@ -1,6 +1,9 @@
-//! A seeded random-sequence fuzzer over the exported C API (runs on stable, no dependency).
+//! A seeded random-sequence fuzzer over the exported C APIs, FMI 2.0 and FMI 3.0 (runs on stable,
+//! no dependency). One generator, driver and set of checks, parametrized by [`Api`]: the FMU
+//! state functions, blobs, steps' arguments, value references and values are drawn and checked
+//! by the same code for both ABIs; only the calls that exist in one standard only differ.
 //!
-//! Random sequences of every fmi2 function with random arguments: NULL pointers, unknown value
+//! Random sequences of every fmi2 (and fmi3) function with random arguments: NULL pointers, unknown value
 //! references, wrong types, NaN/Inf/huge values, zero/negative/huge steps, out-of-order calls,
 //! FMU states and serialized blobs cut, flipped or from another variant, the three real GUIDs
 //! and wrong ones. Properties checked after every call:
@@ -10,9 +13,13 @@
 //!   instance as it was (serialized FMU state equal before and after), except the two calls
 //!   documented to move to state Error (ExitInitializationMode's cross-checks, a failed step);
 //! - after a call that returned fmi2OK, no Real variable reads NaN;
-//! - after fmi2Discard, fmi2LastSuccessfulTime and fmi2Terminated are answered.
+//! - after fmi2Discard, fmi2LastSuccessfulTime and fmi2Terminated are answered; after fmi3DoStep
+//!   returned fmi3OK or fmi3Discard, lastSuccessfulTime is finite, terminateSimulation says
+//!   whether it discarded, eventHandlingNeeded and earlyReturn are false;
+//! - fmi3's derivatives (directional, adjoint) are finite after fmi3OK with a finite seed;
+//! - freed instances and FMU states are never passed again (the driver forgets them).
 //!
-//! Environment: GIMBAL_FUZZ_SECONDS (total budget, default 20), GIMBAL_FUZZ_SEED (first seed,
+//! Environment: GIMBAL_FUZZ_SECONDS (total budget, default 20, half for each ABI), GIMBAL_FUZZ_SEED (first seed,
 //! default 1), GIMBAL_FUZZ_SEEDS (only that many seeds), GIMBAL_FUZZ_CALLS (calls per seed,
 //! default 3000), GIMBAL_FUZZ_TRACE=1 (print every call before making it: to replay a crash),
 //! GIMBAL_FUZZ_CALL_LIMIT (watchdog seconds per call, default 20, times PROFILE_SLOWDOWN in the
@@ -21,7 +28,7 @@
 mod common;
 
 use common::*;
-use std::ffi::{c_char, CString};
+use std::ffi::{c_char, c_void, CStr, CString};
 use std::ptr::{null, null_mut};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -32,6 +39,212 @@ fn env_u64(name: &str, default: u64) -> u64 {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(default)
+}
+
+type Log3 = unsafe extern "C" fn(*mut c_void, i32, *const c_char, *const c_char);
+
+// The fmi3 symbols (the dev-dependency enables the `fmi3` feature). Booleans are passed as u8 so
+// that values other than 0 and 1 can be tried; byte buffers as c_char, like fmi2's.
+extern "C" {
+    fn fmi3InstantiateCoSimulation(
+        name: *const c_char,
+        token: *const c_char,
+        resources: *const c_char,
+        visible: u8,
+        logging_on: u8,
+        event_mode_used: u8,
+        early_return_allowed: u8,
+        required: *const u32,
+        n_required: usize,
+        env: *mut c_void,
+        log: Option<Log3>,
+        intermediate: *const c_void,
+    ) -> Comp;
+    fn fmi3InstantiateModelExchange(
+        name: *const c_char,
+        token: *const c_char,
+        resources: *const c_char,
+        visible: u8,
+        logging_on: u8,
+        env: *mut c_void,
+        log: Option<Log3>,
+    ) -> Comp;
+    fn fmi3FreeInstance(c: Comp);
+    fn fmi3SetDebugLogging(c: Comp, on: u8, n: usize, categories: *const *const c_char) -> i32;
+    fn fmi3EnterInitializationMode(c: Comp, td: u8, tol: f64, t0: f64, sd: u8, stop: f64) -> i32;
+    fn fmi3ExitInitializationMode(c: Comp) -> i32;
+    fn fmi3EnterEventMode(c: Comp) -> i32;
+    fn fmi3EnterStepMode(c: Comp) -> i32;
+    fn fmi3EnterConfigurationMode(c: Comp) -> i32;
+    fn fmi3Terminate(c: Comp) -> i32;
+    fn fmi3Reset(c: Comp) -> i32;
+    fn fmi3GetFloat64(c: Comp, vr: *const u32, n: usize, v: *mut f64, nv: usize) -> i32;
+    fn fmi3SetFloat64(c: Comp, vr: *const u32, n: usize, v: *const f64, nv: usize) -> i32;
+    fn fmi3GetInt32(c: Comp, vr: *const u32, n: usize, v: *mut i32, nv: usize) -> i32;
+    fn fmi3SetInt32(c: Comp, vr: *const u32, n: usize, v: *const i32, nv: usize) -> i32;
+    fn fmi3GetBoolean(c: Comp, vr: *const u32, n: usize, v: *mut u8, nv: usize) -> i32;
+    fn fmi3SetBoolean(c: Comp, vr: *const u32, n: usize, v: *const u8, nv: usize) -> i32;
+    fn fmi3GetUInt64(c: Comp, vr: *const u32, n: usize, v: *mut u64, nv: usize) -> i32;
+    fn fmi3SetString(c: Comp, vr: *const u32, n: usize, v: *const *const c_char, nv: usize) -> i32;
+    fn fmi3GetFMUState(c: Comp, s: *mut State) -> i32;
+    fn fmi3SetFMUState(c: Comp, s: State) -> i32;
+    fn fmi3FreeFMUState(c: Comp, s: *mut State) -> i32;
+    fn fmi3SerializedFMUStateSize(c: Comp, s: State, size: *mut usize) -> i32;
+    fn fmi3SerializeFMUState(c: Comp, s: State, bytes: *mut c_char, size: usize) -> i32;
+    fn fmi3DeserializeFMUState(c: Comp, bytes: *const c_char, size: usize, s: *mut State) -> i32;
+    fn fmi3GetDirectionalDerivative(
+        c: Comp,
+        unknowns: *const u32,
+        n_unknowns: usize,
+        knowns: *const u32,
+        n_knowns: usize,
+        seed: *const f64,
+        n_seed: usize,
+        sensitivity: *mut f64,
+        n_sensitivity: usize,
+    ) -> i32;
+    fn fmi3GetAdjointDerivative(
+        c: Comp,
+        unknowns: *const u32,
+        n_unknowns: usize,
+        knowns: *const u32,
+        n_knowns: usize,
+        seed: *const f64,
+        n_seed: usize,
+        sensitivity: *mut f64,
+        n_sensitivity: usize,
+    ) -> i32;
+    fn fmi3UpdateDiscreteStates(
+        c: Comp,
+        need_update: *mut u8,
+        terminate: *mut u8,
+        nominals_changed: *mut u8,
+        values_changed: *mut u8,
+        next_defined: *mut u8,
+        next_time: *mut f64,
+    ) -> i32;
+    fn fmi3EnterContinuousTimeMode(c: Comp) -> i32;
+    fn fmi3CompletedIntegratorStep(c: Comp, no_set: u8, event: *mut u8, terminate: *mut u8) -> i32;
+    fn fmi3SetTime(c: Comp, t: f64) -> i32;
+    fn fmi3SetContinuousStates(c: Comp, x: *const f64, n: usize) -> i32;
+    fn fmi3GetContinuousStates(c: Comp, x: *mut f64, n: usize) -> i32;
+    fn fmi3GetContinuousStateDerivatives(c: Comp, dx: *mut f64, n: usize) -> i32;
+    fn fmi3GetNumberOfContinuousStates(c: Comp, n: *mut usize) -> i32;
+    fn fmi3DoStep(
+        c: Comp,
+        t: f64,
+        h: f64,
+        no_set_prior: u8,
+        event: *mut u8,
+        terminate: *mut u8,
+        early: *mut u8,
+        last: *mut f64,
+    ) -> i32;
+}
+
+/// The fmi3 logger: files the message in the instance's [`Sink`] like [`record_logger`].
+unsafe extern "C" fn record_logger3(
+    env: *mut c_void,
+    status: i32,
+    category: *const c_char,
+    message: *const c_char,
+) {
+    assert!(
+        !env.is_null(),
+        "logger called with a NULL instanceEnvironment"
+    );
+    assert!(
+        !category.is_null() && !message.is_null(),
+        "NULL category or message"
+    );
+    let text = |p: *const c_char| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned();
+    let record = Record {
+        instance: String::new(),
+        status,
+        category: text(category),
+        message: text(message),
+    };
+    let sink = unsafe { &*env.cast::<Sink>() };
+    sink.records.lock().unwrap().push(record);
+}
+
+/// Which ABI a fuzz run drives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Abi {
+    Fmi2,
+    Fmi3,
+}
+
+/// The functions both ABIs share with the same C signature, so that the FMU-state, blob and
+/// free paths of the fuzzer are one piece of code.
+struct Api {
+    abi: Abi,
+    get_state: unsafe extern "C" fn(Comp, *mut State) -> i32,
+    set_state: unsafe extern "C" fn(Comp, State) -> i32,
+    free_state: unsafe extern "C" fn(Comp, *mut State) -> i32,
+    state_size: unsafe extern "C" fn(Comp, State, *mut usize) -> i32,
+    serialize: unsafe extern "C" fn(Comp, State, *mut c_char, usize) -> i32,
+    deserialize: unsafe extern "C" fn(Comp, *const c_char, usize, *mut State) -> i32,
+    free_instance: unsafe extern "C" fn(Comp),
+}
+
+const FMI2: Api = Api {
+    abi: Abi::Fmi2,
+    get_state: fmi2GetFMUstate,
+    set_state: fmi2SetFMUstate,
+    free_state: fmi2FreeFMUstate,
+    state_size: fmi2SerializedFMUstateSize,
+    serialize: fmi2SerializeFMUstate,
+    deserialize: fmi2DeSerializeFMUstate,
+    free_instance: fmi2FreeInstance,
+};
+
+const FMI3: Api = Api {
+    abi: Abi::Fmi3,
+    get_state: fmi3GetFMUState,
+    set_state: fmi3SetFMUState,
+    free_state: fmi3FreeFMUState,
+    state_size: fmi3SerializedFMUStateSize,
+    serialize: fmi3SerializeFMUState,
+    deserialize: fmi3DeserializeFMUState,
+    free_instance: fmi3FreeInstance,
+};
+
+impl Api {
+    /// The function's name in this ABI.
+    fn name(&self, fmi2: &'static str, fmi3: &'static str) -> &'static str {
+        match self.abi {
+            Abi::Fmi2 => fmi2,
+            Abi::Fmi3 => fmi3,
+        }
+    }
+
+    /// The instance's serialized FMU state (allowed in every state), for before/after checks.
+    fn snapshot(&self, c: Comp) -> Vec<u8> {
+        unsafe {
+            let mut s: State = null_mut();
+            assert_eq!((self.get_state)(c, &mut s), OK);
+            let mut n = 0usize;
+            assert_eq!((self.state_size)(c, s, &mut n), OK);
+            let mut buf = vec![0u8; n];
+            assert_eq!((self.serialize)(c, s, buf.as_mut_ptr().cast(), n), OK);
+            assert_eq!((self.free_state)(c, &mut s), OK);
+            assert!(s.is_null());
+            buf
+        }
+    }
+
+    /// Read Real / Float64 variables.
+    fn get_reals(&self, c: Comp, vrs: &[u32], out: &mut [f64]) -> i32 {
+        unsafe {
+            match self.abi {
+                Abi::Fmi2 => fmi2GetReal(c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()),
+                Abi::Fmi3 => {
+                    fmi3GetFloat64(c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr(), out.len())
+                }
+            }
+        }
+    }
 }
 
 /// What the watchdog prints if a call never returns.
@@ -47,11 +260,17 @@ struct Inst {
     c: Comp,
     sink: Option<Box<Sink>>,
     variant: usize,
+    /// fmi3: a Model Exchange instance (fmi2 instances are all Co-Simulation here).
+    me: bool,
+    /// fmi3: the instance's time as its last fmi3DoStep or fmi3EnterInitializationMode said.
+    now: f64,
 }
 
 struct World<'a> {
+    api: &'static Api,
     rng: Rng,
     tables: &'a [Vec<Var>],
+    /// fmi2: the GUIDs; fmi3: the instantiation tokens.
     guids: &'a [(&'static str, CString)],
     insts: Vec<Inst>,
     /// FMU states with the variant of the instance that made them.
@@ -239,7 +458,13 @@ impl World<'_> {
             if !good {
                 self.fail("fmi2Instantiate accepted a wrong GUID or type".into());
             }
-            self.insts.push(Inst { c, sink, variant });
+            self.insts.push(Inst {
+                c,
+                sink,
+                variant,
+                me: false,
+                now: 0.0,
+            });
         }
     }
 
@@ -263,25 +488,38 @@ impl World<'_> {
     fn act(&mut self) {
         let roll = self.rng.below(100);
         if roll < 4 || self.insts.is_empty() && roll < 60 {
-            return self.instantiate();
+            return match self.api.abi {
+                Abi::Fmi2 => self.instantiate(),
+                Abi::Fmi3 => self.instantiate3(),
+            };
         }
         if roll < 6 {
             return self.free_instance();
         }
-        if roll < 7 {
+        if roll < 7 && self.api.abi == Abi::Fmi2 {
             let p = self.guarded(|| unsafe { (fmi2GetTypesPlatform(), fmi2GetVersion()) });
             assert!(!p.0.is_null() && !p.1.is_null());
             return;
         }
         let Some(i) = self.target() else {
-            return self.null_call();
+            return match self.api.abi {
+                Abi::Fmi2 => self.null_call(),
+                Abi::Fmi3 => self.null_call3(),
+            };
         };
         // A quarter of the time, a well-ordered burst (reset, setup, init, set, exit, steps) so
         // the deep states are reached as often as the illegal orders.
         let script: &[usize] = if self.rng.chance(0.25) {
-            &[
-                17, 3, 8, 18, 18, 12, 42, 42, 42, 42, 42, 42, 18, 42, 42, 66, 42,
-            ]
+            match self.api.abi {
+                Abi::Fmi2 => &[
+                    17, 3, 8, 18, 18, 12, 42, 42, 42, 42, 42, 42, 18, 42, 42, 66, 42,
+                ],
+                // Reset, enter (with the experiment), set, exit, then steps (or, for Model
+                // Exchange, the mode changes and continuous-time calls the same numbers map to).
+                Abi::Fmi3 => &[
+                    17, 8, 18, 18, 12, 42, 42, 42, 42, 42, 42, 18, 42, 92, 42, 66, 42,
+                ],
+            }
         } else {
             &[100]
         };
@@ -296,9 +534,12 @@ impl World<'_> {
     fn checked_call(&mut self, i: usize, forced: Option<usize>) {
         let c = self.insts[i].c;
         let variant = self.insts[i].variant;
-        let before = snapshot(c);
+        let before = self.api.snapshot(c);
         let logged = self.insts[i].sink.as_ref().map(|s| s.len());
-        let (name, status) = self.call_on(i, variant, forced);
+        let (name, status) = match self.api.abi {
+            Abi::Fmi2 => self.call_on(i, variant, forced),
+            Abi::Fmi3 => self.call_on3(i, variant, forced),
+        };
         if !(0..=4).contains(&status) {
             self.fail(format!("{name} returned {status}, not an fmi2Status"));
         }
@@ -324,10 +565,15 @@ impl World<'_> {
                     "{name} returned fmi2Error without logging an error"
                 ));
             }
-            let state_change_documented =
-                matches!(name, "fmi2ExitInitializationMode" | "fmi2DoStep")
-                    && (!has_sink || new.iter().any(|r| r.message.contains("now in state Error")));
-            if !state_change_documented && snapshot(c) != before {
+            let state_change_documented = matches!(
+                name,
+                "fmi2ExitInitializationMode"
+                    | "fmi2DoStep"
+                    | "fmi3ExitInitializationMode"
+                    | "fmi3DoStep"
+            ) && (!has_sink
+                || new.iter().any(|r| r.message.contains("now in state Error")));
+            if !state_change_documented && self.api.snapshot(c) != before {
                 self.fail(format!(
                     "{name} returned fmi2Error but changed the instance: {new:?}"
                 ));
@@ -369,8 +615,8 @@ impl World<'_> {
             .map(|v| v.vr)
             .collect();
         let mut out = vec![0.0; vrs.len()];
-        let s =
-            self.guarded(|| unsafe { fmi2GetReal(c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) });
+        let api = self.api;
+        let s = self.guarded(|| api.get_reals(c, &vrs, &mut out));
         if s == OK {
             if let Some(k) = out.iter().position(|x| x.is_nan()) {
                 let var = &self.tables[self.insts[i].variant]
@@ -378,21 +624,25 @@ impl World<'_> {
                     .find(|v| v.vr == vrs[k])
                     .unwrap()
                     .name;
-                self.fail(format!("after {after} returned fmi2OK, '{var}' reads NaN"));
+                self.fail(format!("after {after} returned OK, '{var}' reads NaN"));
             }
         }
     }
 
     fn free_instance(&mut self) {
+        let (name, free) = (
+            self.api.name("fmi2FreeInstance", "fmi3FreeInstance"),
+            self.api.free_instance,
+        );
         if self.insts.is_empty() || self.rng.chance(0.1) {
-            self.note("fmi2FreeInstance(NULL)".into());
-            self.guarded(|| unsafe { fmi2FreeInstance(null_mut()) });
+            self.note(format!("{name}(NULL)"));
+            self.guarded(|| unsafe { free(null_mut()) });
             return;
         }
         let k = self.rng.below(self.insts.len());
         let inst = self.insts.swap_remove(k);
-        self.note(format!("fmi2FreeInstance(#{k})"));
-        self.guarded(|| unsafe { fmi2FreeInstance(inst.c) });
+        self.note(format!("{name}(#{k})"));
+        self.guarded(|| unsafe { free(inst.c) });
         drop(inst.sink);
     }
 
@@ -637,74 +887,7 @@ impl World<'_> {
                 }
             }
             42..=65 => self.do_step(i),
-            66..=71 => {
-                // fmi2GetFMUstate into a new slot, an existing one, or NULL.
-                let k = self.rng.below(10);
-                if k == 0 {
-                    go!("fmi2GetFMUstate", "NULL", fmi2GetFMUstate(c, null_mut()))
-                } else if k < 4 && !self.states.is_empty() {
-                    let j = self.rng.below(self.states.len());
-                    let slot: *mut State = &mut self.states[j].0;
-                    let out = go!(
-                        "fmi2GetFMUstate",
-                        format!("reuse state {j}"),
-                        fmi2GetFMUstate(c, slot)
-                    );
-                    if out.1 == OK {
-                        self.states[j].1 = variant;
-                    }
-                    out
-                } else {
-                    let mut s: State = null_mut();
-                    let out = go!("fmi2GetFMUstate", "new", fmi2GetFMUstate(c, &mut s));
-                    if out.1 == OK {
-                        assert!(!s.is_null());
-                        self.states.push((s, variant));
-                    } else {
-                        assert!(s.is_null());
-                    }
-                    out
-                }
-            }
-            72..=75 => {
-                if self.states.is_empty() || self.rng.chance(0.1) {
-                    go!("fmi2SetFMUstate", "NULL", fmi2SetFMUstate(c, null_mut()))
-                } else {
-                    let j = self.rng.below(self.states.len());
-                    let s = self.states[j];
-                    go!(
-                        "fmi2SetFMUstate",
-                        format!("state {j} of variant {}", s.1),
-                        fmi2SetFMUstate(c, s.0)
-                    )
-                }
-            }
-            76..=77 => {
-                if self.states.is_empty() || self.rng.chance(0.2) {
-                    let mut s: State = null_mut();
-                    if self.rng.chance(0.5) {
-                        go!("fmi2FreeFMUstate", "NULL", fmi2FreeFMUstate(c, null_mut()))
-                    } else {
-                        go!(
-                            "fmi2FreeFMUstate",
-                            "slot holding NULL",
-                            fmi2FreeFMUstate(c, &mut s)
-                        )
-                    }
-                } else {
-                    let j = self.rng.below(self.states.len());
-                    let mut s = self.states.swap_remove(j).0;
-                    let out = go!(
-                        "fmi2FreeFMUstate",
-                        format!("state {j}"),
-                        fmi2FreeFMUstate(c, &mut s)
-                    );
-                    assert!(s.is_null(), "fmi2FreeFMUstate left the slot non-NULL");
-                    out
-                }
-            }
-            78..=85 => self.serialize(i, variant),
-            86..=91 => self.deserialize(i),
+            66..=91 => self.state_call(i, variant, r),
             _ => {
                 let k = self.rng.below(12);
                 let kind = *self.rng.pick(&[0, 1, 2, 3, -1, 4, 1000]);
@@ -783,6 +966,82 @@ impl World<'_> {
         }
     }
 
+    /// A random FMU-state call (get, set, free, serialize, deserialize) in either ABI.
+    fn state_call(&mut self, i: usize, variant: usize, r: usize) -> (&'static str, i32) {
+        let c = self.insts[i].c;
+        let api = self.api;
+        let get = api.name("fmi2GetFMUstate", "fmi3GetFMUState");
+        let set = api.name("fmi2SetFMUstate", "fmi3SetFMUState");
+        let free = api.name("fmi2FreeFMUstate", "fmi3FreeFMUState");
+        macro_rules! go {
+            ($name:expr, $desc:expr, $body:expr) => {{
+                let (name, d) = ($name, $desc);
+                self.note(format!("#{i} {name}({d})"));
+                let s = self.guarded(|| unsafe { $body });
+                (name, s)
+            }};
+        }
+        match r {
+            66..=71 => {
+                // GetFMUstate into a new slot, an existing one, or NULL.
+                let k = self.rng.below(10);
+                if k == 0 {
+                    go!(get, "NULL", (api.get_state)(c, null_mut()))
+                } else if k < 4 && !self.states.is_empty() {
+                    let j = self.rng.below(self.states.len());
+                    let slot: *mut State = &mut self.states[j].0;
+                    let out = go!(get, format!("reuse state {j}"), (api.get_state)(c, slot));
+                    if out.1 == OK {
+                        self.states[j].1 = variant;
+                    }
+                    out
+                } else {
+                    let mut s: State = null_mut();
+                    let out = go!(get, "new", (api.get_state)(c, &mut s));
+                    if out.1 == OK {
+                        assert!(!s.is_null());
+                        self.states.push((s, variant));
+                    } else {
+                        assert!(s.is_null());
+                    }
+                    out
+                }
+            }
+            72..=75 => {
+                if self.states.is_empty() || self.rng.chance(0.1) {
+                    go!(set, "NULL", (api.set_state)(c, null_mut()))
+                } else {
+                    let j = self.rng.below(self.states.len());
+                    let s = self.states[j];
+                    go!(
+                        set,
+                        format!("state {j} of variant {}", s.1),
+                        (api.set_state)(c, s.0)
+                    )
+                }
+            }
+            76..=77 => {
+                if self.states.is_empty() || self.rng.chance(0.2) {
+                    let mut s: State = null_mut();
+                    if self.rng.chance(0.5) {
+                        go!(free, "NULL", (api.free_state)(c, null_mut()))
+                    } else {
+                        go!(free, "slot holding NULL", (api.free_state)(c, &mut s))
+                    }
+                } else {
+                    let j = self.rng.below(self.states.len());
+                    let mut s = self.states.swap_remove(j).0;
+                    let out = go!(free, format!("state {j}"), (api.free_state)(c, &mut s));
+                    assert!(s.is_null(), "FreeFMUstate left the slot non-NULL");
+                    out
+                }
+            }
+            78..=85 => self.serialize(i, variant),
+            86..=91 => self.deserialize(i),
+            _ => unreachable!("state_call({r})"),
+        }
+    }
+
     fn do_step(&mut self, i: usize) -> (&'static str, i32) {
         let c = self.insts[i].c;
         // Mostly at the FMU's own time (asked through fmi2LastSuccessfulTime, allowed in
@@ -795,6 +1054,15 @@ impl World<'_> {
         if s != OK {
             now = 0.0;
         }
+        let (t, h, no_set) = self.step_args(now);
+        self.note(format!("#{i} fmi2DoStep({t}, {h}, {no_set}) [now {now}]"));
+        let s = self.guarded(|| unsafe { fmi2DoStep(c, t, h, no_set) });
+        ("fmi2DoStep", s)
+    }
+
+    /// A step's (currentCommunicationPoint, communicationStepSize, noSetFMUStatePrior...):
+    /// mostly from `now` with a usual size, sometimes anything.
+    fn step_args(&mut self, now: f64) -> (f64, f64, i32) {
         let r = &mut self.rng;
         let t = match r.below(20) {
             0 => f64::NAN,
@@ -820,14 +1088,13 @@ impl World<'_> {
             21..=25 => 1e-3,
             _ => (r.range(1e-6f64.ln(), 0.2f64.ln())).exp(),
         };
-        let no_set = r.below(2) as i32;
-        self.note(format!("#{i} fmi2DoStep({t}, {h}, {no_set}) [now {now}]"));
-        let s = self.guarded(|| unsafe { fmi2DoStep(c, t, h, no_set) });
-        ("fmi2DoStep", s)
+        (t, h, r.below(2) as i32)
     }
 
     fn serialize(&mut self, i: usize, variant: usize) -> (&'static str, i32) {
         let c = self.insts[i].c;
+        let api = self.api;
+        let size_name = api.name("fmi2SerializedFMUstateSize", "fmi3SerializedFMUStateSize");
         let state = if self.states.is_empty() || self.rng.chance(0.05) {
             (null_mut(), variant)
         } else {
@@ -837,14 +1104,14 @@ impl World<'_> {
         if self.rng.chance(0.3) {
             let null_size = self.rng.chance(0.1);
             self.note(format!(
-                "#{i} fmi2SerializedFMUstateSize(state of {}, null size {null_size})",
+                "#{i} {size_name}(state of {}, null size {null_size})",
                 state.1
             ));
             let p: *mut usize = if null_size { null_mut() } else { &mut size };
-            let s = self.guarded(|| unsafe { fmi2SerializedFMUstateSize(c, state.0, p) });
-            return ("fmi2SerializedFMUstateSize", s);
+            let s = self.guarded(|| unsafe { (api.state_size)(c, state.0, p) });
+            return (size_name, s);
         }
-        let s0 = self.guarded(|| unsafe { fmi2SerializedFMUstateSize(c, state.0, &mut size) });
+        let s0 = self.guarded(|| unsafe { (api.state_size)(c, state.0, &mut size) });
         if s0 != OK {
             size = 64;
         }
@@ -862,10 +1129,10 @@ impl World<'_> {
             buf.as_mut_ptr().cast()
         };
         self.note(format!(
-            "#{i} fmi2SerializeFMUstate(state of {}, len {len} of {size}, null {null_buf})",
+            "#{i} SerializeFMUstate(state of {}, len {len} of {size}, null {null_buf})",
             state.1
         ));
-        let s = self.guarded(|| unsafe { fmi2SerializeFMUstate(c, state.0, p, len) });
+        let s = self.guarded(|| unsafe { (api.serialize)(c, state.0, p, len) });
         if s == OK && len >= size && s0 == OK {
             buf.truncate(size);
             self.blobs.push((buf, state.1));
@@ -873,11 +1140,16 @@ impl World<'_> {
                 self.blobs.remove(0);
             }
         }
-        ("fmi2SerializeFMUstate", s)
+        (
+            api.name("fmi2SerializeFMUstate", "fmi3SerializeFMUState"),
+            s,
+        )
     }
 
     fn deserialize(&mut self, i: usize) -> (&'static str, i32) {
         let c = self.insts[i].c;
+        let api = self.api;
+        let name = api.name("fmi2DeSerializeFMUstate", "fmi3DeserializeFMUState");
         let (mut blob, from) = if self.blobs.is_empty() || self.rng.chance(0.05) {
             let n = self.rng.below(200);
             ((0..n).map(|_| self.rng.u64() as u8).collect(), 9)
@@ -909,20 +1181,23 @@ impl World<'_> {
             blob.as_ptr().cast()
         };
         let into_existing = !self.states.is_empty() && self.rng.chance(0.3);
-        self.note(format!("#{i} fmi2DeSerializeFMUstate(blob of {from}, {} bytes, mutation {how}, existing {into_existing})", blob.len()));
+        self.note(format!(
+            "#{i} {name}(blob of {from}, {} bytes, mutation {how}, existing {into_existing})",
+            blob.len()
+        ));
         if into_existing {
             let j = self.rng.below(self.states.len());
             let slot: *mut State = &mut self.states[j].0;
-            let s = self.guarded(|| unsafe { fmi2DeSerializeFMUstate(c, p, blob.len(), slot) });
+            let s = self.guarded(|| unsafe { (api.deserialize)(c, p, blob.len(), slot) });
             if s == OK {
                 self.states[j].1 = self.insts[i].variant;
             }
-            ("fmi2DeSerializeFMUstate", s)
+            (name, s)
         } else {
             let mut st: State = null_mut();
             let null_slot = self.rng.chance(0.03);
             let slot: *mut State = if null_slot { null_mut() } else { &mut st };
-            let s = self.guarded(|| unsafe { fmi2DeSerializeFMUstate(c, p, blob.len(), slot) });
+            let s = self.guarded(|| unsafe { (api.deserialize)(c, p, blob.len(), slot) });
             if !st.is_null() {
                 self.states.push((st, self.insts[i].variant));
             }
@@ -932,20 +1207,593 @@ impl World<'_> {
                     self.insts[i].variant
                 ));
             }
-            ("fmi2DeSerializeFMUstate", s)
+            (name, s)
         }
     }
 
     /// Free every state and instance.
     fn clear(&mut self) {
-        let tmp = Fmu::of(0, "cleanup");
+        let tmp = match self.api.abi {
+            Abi::Fmi2 => unsafe {
+                fmi2Instantiate(
+                    c"cleanup".as_ptr(),
+                    1,
+                    self.guids[0].1.as_ptr(),
+                    null(),
+                    null(),
+                    0,
+                    0,
+                )
+            },
+            Abi::Fmi3 => instantiate3_cs(&self.guids[0].1),
+        };
         for (mut s, _) in std::mem::take(&mut self.states) {
-            assert_eq!(unsafe { fmi2FreeFMUstate(tmp.c, &mut s) }, OK);
+            assert_eq!(unsafe { (self.api.free_state)(tmp, &mut s) }, OK);
         }
         for inst in std::mem::take(&mut self.insts) {
-            unsafe { fmi2FreeInstance(inst.c) };
+            unsafe { (self.api.free_instance)(inst.c) };
         }
+        unsafe { (self.api.free_instance)(tmp) };
         self.blobs.clear();
+    }
+}
+
+/// A Co-Simulation instance without logger (the fuzzer's own, to free states at the end).
+fn instantiate3_cs(token: &CString) -> Comp {
+    unsafe {
+        fmi3InstantiateCoSimulation(
+            c"cleanup".as_ptr(),
+            token.as_ptr(),
+            null(),
+            0,
+            0,
+            0,
+            0,
+            null(),
+            0,
+            null_mut(),
+            None,
+            null(),
+        )
+    }
+}
+
+/// The FMI 3.0 calls: the same draws and checks as the fmi2 ones above, in fmi3's signatures.
+impl World<'_> {
+    fn instantiate3(&mut self) {
+        let r = &mut self.rng;
+        let variant = r.below(self.tables.len());
+        let token: Option<CString> = match r.below(10) {
+            0 => None,
+            1 => Some(CString::new("{00000000-0000-0000-0000-000000000000}").unwrap()),
+            2 => Some(CString::new("").unwrap()),
+            3 => {
+                let mut g = self.guids[variant].1.as_bytes().to_vec();
+                let i = r.below(g.len());
+                g[i] = b'x';
+                Some(CString::new(g).unwrap())
+            }
+            _ => Some(self.guids[variant].1.clone()),
+        };
+        let me = r.chance(0.3);
+        let name = match r.below(6) {
+            0 => None,
+            1 => Some(CString::new("").unwrap()),
+            2 => Some(CString::new("50% %s %n name").unwrap()),
+            _ => Some(CString::new(format!("i{}", self.calls)).unwrap()),
+        };
+        let resources = r
+            .chance(0.5)
+            .then(|| CString::new("/nonexistent dir/").unwrap());
+        let with_logger = r.below(10) >= 2;
+        let logging = *r.pick(&[0u8, 1, 2]);
+        let event_mode_used = *r.pick(&[0u8, 0, 0, 1, 7]);
+        let early_return = r.below(2) as u8;
+        let required = [1u32, 2, 3];
+        let n_required = *r.pick(&[0usize, 0, 0, 0, 1, 3]);
+        let sink = with_logger.then(Box::<Sink>::default);
+        let env: *mut c_void = sink
+            .as_ref()
+            .map_or(null_mut(), |s| (&**s as *const Sink).cast_mut().cast());
+        let log = sink.as_ref().map(|_| record_logger3 as Log3);
+        let cs = |s: &Option<CString>| s.as_ref().map_or(null(), |s| s.as_ptr());
+        let func = if me {
+            "fmi3InstantiateModelExchange"
+        } else {
+            "fmi3InstantiateCoSimulation"
+        };
+        self.note(format!(
+            "{func}(name={name:?}, token={token:?}, logger={with_logger}, logging={logging}, eventModeUsed={event_mode_used}, nRequired={n_required}) [variant {variant}]"
+        ));
+        let c = self.guarded(|| unsafe {
+            if me {
+                fmi3InstantiateModelExchange(
+                    cs(&name),
+                    cs(&token),
+                    cs(&resources),
+                    0,
+                    logging,
+                    env,
+                    log,
+                )
+            } else {
+                fmi3InstantiateCoSimulation(
+                    cs(&name),
+                    cs(&token),
+                    cs(&resources),
+                    0,
+                    logging,
+                    event_mode_used,
+                    early_return,
+                    required.as_ptr(),
+                    n_required,
+                    env,
+                    log,
+                    null(),
+                )
+            }
+        });
+        let kind_ok = if me {
+            (gimbal_fmu::variants::VARIANTS[variant].model_exchange)()
+        } else {
+            // No Event Mode and no intermediate variables in Co-Simulation.
+            event_mode_used == 0 && n_required == 0
+        };
+        let good = kind_ok && token.as_ref() == Some(&self.guids[variant].1);
+        if c.is_null() {
+            if good {
+                self.fail(format!("{func} with the real token returned NULL"));
+            }
+            if let Some(sink) = &sink {
+                if !sink.since(0).iter().any(|r| r.status == ERROR) {
+                    self.fail(format!("a refused {func} logged no error"));
+                }
+            }
+        } else {
+            if !good {
+                self.fail(format!("{func} accepted a wrong token or interface option"));
+            }
+            self.insts.push(Inst {
+                c,
+                sink,
+                variant,
+                me,
+                now: 0.0,
+            });
+        }
+    }
+
+    /// Every fmi3 instance function with a NULL instance must return fmi3Error.
+    fn null_call3(&mut self) {
+        let c = null_mut();
+        let mut x = [0.0f64; 2];
+        let mut b = [0u8; 4];
+        let mut s: State = null_mut();
+        let mut n = 0usize;
+        let k = self.rng.below(14);
+        self.note(format!("fmi3 null-instance call {k}"));
+        let status = self.guarded(|| unsafe {
+            let [b0, b1, b2, b3] = &mut b;
+            match k {
+                0 => fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 0, 0.0),
+                1 => fmi3ExitInitializationMode(c),
+                2 => fmi3DoStep(c, 0.0, 1e-3, 1, b0, b1, b2, &mut x[0]),
+                3 => fmi3GetFloat64(c, null(), 0, x.as_mut_ptr(), 0),
+                4 => fmi3SetInt32(c, null(), 0, null(), 0),
+                5 => fmi3GetFMUState(c, &mut s),
+                6 => fmi3Reset(c),
+                7 => fmi3Terminate(c),
+                8 => fmi3EnterEventMode(c),
+                9 => fmi3UpdateDiscreteStates(c, b0, b1, b2, b3, &mut b[0], &mut x[0]),
+                10 => fmi3SetDebugLogging(c, 1, 0, null()),
+                11 => fmi3GetNumberOfContinuousStates(c, &mut n),
+                12 => fmi3SerializedFMUStateSize(c, null_mut(), &mut n),
+                _ => fmi3SetTime(c, 0.0),
+            }
+        });
+        if status != ERROR {
+            self.fail(format!("fmi3 null-instance call {k} returned {status}"));
+        }
+    }
+
+    /// A random fmi3 call on instance `i`; returns its name and status. The numbers map to
+    /// the fmi2 calls of the same kind in [`World::call_on`] (so scripts read alike).
+    fn call_on3(&mut self, i: usize, variant: usize, forced: Option<usize>) -> (&'static str, i32) {
+        let c = self.insts[i].c;
+        let r = forced.unwrap_or_else(|| self.rng.below(100));
+        macro_rules! go {
+            ($name:literal, $desc:expr, $body:expr) => {{
+                let d = $desc;
+                self.note(format!("#{i} {}({})", $name, d));
+                let s = self.guarded(|| unsafe { $body });
+                ($name, s)
+            }};
+        }
+        match r {
+            0..=2 => {
+                let on = *self.rng.pick(&[0u8, 1, 2]);
+                let n = self.rng.below(4);
+                let names: Vec<CString> = (0..n)
+                    .map(|_| CString::new(*self.rng.pick(&CATEGORIES)).unwrap())
+                    .collect();
+                let mut ptrs: Vec<*const c_char> = names.iter().map(|s| s.as_ptr()).collect();
+                if n > 0 && self.rng.chance(0.2) {
+                    ptrs[0] = null();
+                }
+                let p = if n > 0 && self.rng.chance(0.1) {
+                    null()
+                } else {
+                    ptrs.as_ptr()
+                };
+                go!(
+                    "fmi3SetDebugLogging",
+                    format!("{on}, {names:?}, null={}", p.is_null()),
+                    fmi3SetDebugLogging(c, on, n, p)
+                )
+            }
+            3..=11 => {
+                let tol_def = *self.rng.pick(&[0u8, 1, 3]);
+                let tol =
+                    *self
+                        .rng
+                        .pick(&[1e-6, 1e-4, 0.0, -1.0, f64::NAN, 1e-20, 0.5, f64::INFINITY]);
+                let start = if self.rng.chance(0.6) {
+                    0.0
+                } else {
+                    *self
+                        .rng
+                        .pick(&[1.5, -3.0, 1e6, 1e20, -1e300, f64::NAN, f64::INFINITY, 1e9])
+                };
+                let stop_def = self.rng.below(2) as u8;
+                let stop =
+                    *self
+                        .rng
+                        .pick(&[1.0, 10.0, 0.0, -1.0, f64::NAN, 1e300, start, start + 0.05]);
+                let out = go!(
+                    "fmi3EnterInitializationMode",
+                    format!("{tol_def}, {tol}, {start}, {stop_def}, {stop}"),
+                    fmi3EnterInitializationMode(c, tol_def, tol, start, stop_def, stop)
+                );
+                if out.1 == OK {
+                    self.insts[i].now = start;
+                }
+                out
+            }
+            12..=15 => go!(
+                "fmi3ExitInitializationMode",
+                "",
+                fmi3ExitInitializationMode(c)
+            ),
+            16 => go!("fmi3Terminate", "", fmi3Terminate(c)),
+            17 => {
+                self.insts[i].now = 0.0;
+                go!("fmi3Reset", "", fmi3Reset(c))
+            }
+            18..=33 => {
+                let own = self.rng.chance(0.9).then_some(variant);
+                let vrs = self.vrs(own);
+                let vr: Vec<u32> = vrs.iter().map(|x| x.0).collect();
+                let null_vr = !vr.is_empty() && self.rng.chance(0.03);
+                let null_val = !vr.is_empty() && self.rng.chance(0.03);
+                let vp = if null_vr { null() } else { vr.as_ptr() };
+                // nValues: mostly right, sometimes one off (the FMU must refuse it).
+                let nv = vr.len() + usize::from(self.rng.chance(0.05));
+                match self.rng.below(8) {
+                    0..=4 => {
+                        let mut vals: Vec<f64> = vrs
+                            .iter()
+                            .map(|(_, v)| self.real_value(v.as_ref()))
+                            .collect();
+                        vals.resize(nv, 0.0);
+                        let p = if null_val { null() } else { vals.as_ptr() };
+                        go!(
+                            "fmi3SetFloat64",
+                            format!("{vr:?}, {vals:?}, nulls {null_vr}/{null_val}"),
+                            fmi3SetFloat64(c, vp, vr.len(), p, nv)
+                        )
+                    }
+                    5 => {
+                        let vals: Vec<i32> = (0..nv)
+                            .map(|_| {
+                                let any = self.rng.u64() as i32;
+                                *self.rng.pick(&[0, 1, 2, 3, 4, -1, i32::MIN, i32::MAX, any])
+                            })
+                            .collect();
+                        let p = if null_val { null() } else { vals.as_ptr() };
+                        go!(
+                            "fmi3SetInt32",
+                            format!("{vr:?}, {vals:?}"),
+                            fmi3SetInt32(c, vp, vr.len(), p, nv)
+                        )
+                    }
+                    6 => {
+                        let vals: Vec<u8> =
+                            (0..nv).map(|_| *self.rng.pick(&[0u8, 1, 2, 255])).collect();
+                        let p = if null_val { null() } else { vals.as_ptr() };
+                        go!(
+                            "fmi3SetBoolean",
+                            format!("{vr:?}, {vals:?}"),
+                            fmi3SetBoolean(c, vp, vr.len(), p, nv)
+                        )
+                    }
+                    _ => {
+                        let x = CString::new("x").unwrap();
+                        let vals = vec![x.as_ptr(); nv];
+                        let p = if null_val { null() } else { vals.as_ptr() };
+                        go!(
+                            "fmi3SetString",
+                            format!("{vr:?}"),
+                            fmi3SetString(c, vp, vr.len(), p, nv)
+                        )
+                    }
+                }
+            }
+            34..=41 => {
+                let own = self.rng.chance(0.9).then_some(variant);
+                let vrs = self.vrs(own);
+                let vr: Vec<u32> = vrs.iter().map(|x| x.0).collect();
+                let n = vr.len();
+                let nv = n + usize::from(self.rng.chance(0.05));
+                let null_val = n > 0 && self.rng.chance(0.05);
+                match self.rng.below(5) {
+                    0 | 1 => {
+                        let mut out = vec![0.0f64; nv];
+                        let p = if null_val {
+                            null_mut()
+                        } else {
+                            out.as_mut_ptr()
+                        };
+                        go!(
+                            "fmi3GetFloat64",
+                            format!("{vr:?}"),
+                            fmi3GetFloat64(c, vr.as_ptr(), n, p, nv)
+                        )
+                    }
+                    2 => {
+                        let mut out = vec![0i32; nv];
+                        let p = if null_val {
+                            null_mut()
+                        } else {
+                            out.as_mut_ptr()
+                        };
+                        go!(
+                            "fmi3GetInt32",
+                            format!("{vr:?}"),
+                            fmi3GetInt32(c, vr.as_ptr(), n, p, nv)
+                        )
+                    }
+                    3 => {
+                        let mut out = vec![0u8; nv];
+                        let p = if null_val {
+                            null_mut()
+                        } else {
+                            out.as_mut_ptr()
+                        };
+                        go!(
+                            "fmi3GetBoolean",
+                            format!("{vr:?}"),
+                            fmi3GetBoolean(c, vr.as_ptr(), n, p, nv)
+                        )
+                    }
+                    _ => {
+                        let mut out = vec![0u64; nv];
+                        go!(
+                            "fmi3GetUInt64",
+                            format!("{vr:?}"),
+                            fmi3GetUInt64(c, vr.as_ptr(), n, out.as_mut_ptr(), nv)
+                        )
+                    }
+                }
+            }
+            42..=65 if !self.insts[i].me || self.rng.chance(0.1) => self.do_step3(i),
+            42..=65 | 92..=95 => self.model_exchange_call(i),
+            66..=91 => self.state_call(i, variant, r),
+            _ => {
+                let k = self.rng.below(6);
+                match k {
+                    0 => go!("fmi3EnterEventMode", "", fmi3EnterEventMode(c)),
+                    1 => go!("fmi3EnterStepMode", "", fmi3EnterStepMode(c)),
+                    2 => go!(
+                        "fmi3EnterConfigurationMode",
+                        "",
+                        fmi3EnterConfigurationMode(c)
+                    ),
+                    3 => {
+                        let mut b = [9u8; 5];
+                        let mut t = f64::NAN;
+                        let [b0, b1, b2, b3, b4] = &mut b;
+                        go!(
+                            "fmi3UpdateDiscreteStates",
+                            "",
+                            fmi3UpdateDiscreteStates(c, b0, b1, b2, b3, b4, &mut t)
+                        )
+                    }
+                    _ => self.derivative(i, variant),
+                }
+            }
+        }
+    }
+
+    /// fmi3GetDirectionalDerivative / fmi3GetAdjointDerivative with random unknowns, knowns,
+    /// seeds and array lengths; a finite seed answered with fmi3OK gives a finite result.
+    fn derivative(&mut self, i: usize, variant: usize) -> (&'static str, i32) {
+        let c = self.insts[i].c;
+        let unknowns: Vec<u32> = self.vrs(Some(variant)).iter().map(|x| x.0).collect();
+        let knowns: Vec<u32> = self.vrs(Some(variant)).iter().map(|x| x.0).collect();
+        let adjoint = self.rng.chance(0.5);
+        let (n_seed, n_out) = if adjoint {
+            (unknowns.len(), knowns.len())
+        } else {
+            (knowns.len(), unknowns.len())
+        };
+        let n_seed = n_seed + usize::from(self.rng.chance(0.05));
+        let seed: Vec<f64> = (0..n_seed)
+            .map(|_| {
+                *self
+                    .rng
+                    .pick(&[1.0, -1.0, 0.5, 0.0, 1e3, f64::NAN, f64::INFINITY])
+            })
+            .collect();
+        let mut out = vec![f64::NAN; n_out];
+        let null_out = n_out > 0 && self.rng.chance(0.05);
+        let p = if null_out {
+            null_mut()
+        } else {
+            out.as_mut_ptr()
+        };
+        let name = if adjoint {
+            "fmi3GetAdjointDerivative"
+        } else {
+            "fmi3GetDirectionalDerivative"
+        };
+        self.note(format!(
+            "#{i} {name}({unknowns:?}, {knowns:?}, seed {seed:?}, null out {null_out})"
+        ));
+        let f = if adjoint {
+            fmi3GetAdjointDerivative
+        } else {
+            fmi3GetDirectionalDerivative
+        };
+        let s = self.guarded(|| unsafe {
+            f(
+                c,
+                unknowns.as_ptr(),
+                unknowns.len(),
+                knowns.as_ptr(),
+                knowns.len(),
+                seed.as_ptr(),
+                seed.len(),
+                p,
+                n_out,
+            )
+        });
+        if s == OK && seed.iter().all(|x| x.is_finite()) && !out.iter().all(|x| x.is_finite()) {
+            self.fail(format!(
+                "{name} returned OK with a non-finite result {out:?}"
+            ));
+        }
+        (name, s)
+    }
+
+    /// The Model Exchange calls: mode changes, time, states, derivatives, integrator steps.
+    fn model_exchange_call(&mut self, i: usize) -> (&'static str, i32) {
+        let c = self.insts[i].c;
+        macro_rules! go {
+            ($name:literal, $desc:expr, $body:expr) => {{
+                let d = $desc;
+                self.note(format!("#{i} {}({})", $name, d));
+                let s = self.guarded(|| unsafe { $body });
+                ($name, s)
+            }};
+        }
+        let nx = *self.rng.pick(&[8usize, 8, 8, 8, 0, 7, 9]);
+        let mut x = vec![0.0f64; nx];
+        match self.rng.below(9) {
+            0 => go!(
+                "fmi3EnterContinuousTimeMode",
+                "",
+                fmi3EnterContinuousTimeMode(c)
+            ),
+            1 => go!("fmi3EnterEventMode", "", fmi3EnterEventMode(c)),
+            2 => {
+                let now = self.insts[i].now;
+                let t = *self
+                    .rng
+                    .pick(&[now + 1e-3, now + 1e-3, now, now - 1.0, f64::NAN, 1e300]);
+                let out = go!("fmi3SetTime", t, fmi3SetTime(c, t));
+                if out.1 == OK {
+                    self.insts[i].now = t;
+                }
+                out
+            }
+            3 => go!(
+                "fmi3GetContinuousStates",
+                nx,
+                fmi3GetContinuousStates(c, x.as_mut_ptr(), nx)
+            ),
+            4 => {
+                let s0 = self.guarded(|| unsafe { fmi3GetContinuousStates(c, x.as_mut_ptr(), nx) });
+                for v in x.iter_mut() {
+                    if s0 != OK || self.rng.chance(0.1) {
+                        *v = self.real_value(None);
+                    } else {
+                        *v += self.rng.range(-1e-3, 1e-3);
+                    }
+                }
+                go!(
+                    "fmi3SetContinuousStates",
+                    format!("{x:?}"),
+                    fmi3SetContinuousStates(c, x.as_ptr(), nx)
+                )
+            }
+            5 | 6 => {
+                let out = go!(
+                    "fmi3GetContinuousStateDerivatives",
+                    nx,
+                    fmi3GetContinuousStateDerivatives(c, x.as_mut_ptr(), nx)
+                );
+                if out.1 == OK && x.iter().any(|v| v.is_nan()) {
+                    self.fail(format!(
+                        "fmi3GetContinuousStateDerivatives OK with NaN: {x:?}"
+                    ));
+                }
+                out
+            }
+            7 => {
+                let mut n = 99usize;
+                let out = go!(
+                    "fmi3GetNumberOfContinuousStates",
+                    "",
+                    fmi3GetNumberOfContinuousStates(c, &mut n)
+                );
+                if out.1 == OK && n != 8 {
+                    self.fail(format!("the plant has 8 continuous states, not {n}"));
+                }
+                out
+            }
+            _ => {
+                let (mut event, mut term) = (9u8, 9u8);
+                go!(
+                    "fmi3CompletedIntegratorStep",
+                    "",
+                    fmi3CompletedIntegratorStep(c, 1, &mut event, &mut term)
+                )
+            }
+        }
+    }
+
+    fn do_step3(&mut self, i: usize) -> (&'static str, i32) {
+        let c = self.insts[i].c;
+        let now = self.insts[i].now;
+        let (t, h, no_set) = self.step_args(now);
+        let null_out = self.rng.chance(0.03);
+        let (mut event, mut term, mut early, mut last) = (9u8, 9u8, 9u8, f64::NAN);
+        self.note(format!(
+            "#{i} fmi3DoStep({t}, {h}, {no_set}, null outputs {null_out}) [now {now}]"
+        ));
+        let s = self.guarded(|| unsafe {
+            let e: *mut u8 = if null_out { null_mut() } else { &mut event };
+            fmi3DoStep(c, t, h, no_set as u8, e, &mut term, &mut early, &mut last)
+        });
+        if s == OK || s == DISCARD {
+            if !last.is_finite() || event != 0 || early != 0 || term != u8::from(s == DISCARD) {
+                self.fail(format!(
+                    "fmi3DoStep -> {s}: lastSuccessfulTime {last}, eventHandlingNeeded {event}, earlyReturn {early}, terminateSimulation {term}"
+                ));
+            }
+            self.insts[i].now = last;
+        }
+        if s == DISCARD {
+            let has_sink = self.insts[i].sink.is_some();
+            let logged = self.insts[i]
+                .sink
+                .as_ref()
+                .is_some_and(|k| k.since(0).iter().any(|r| r.status == DISCARD));
+            if has_sink && !logged {
+                self.fail("fmi3DoStep returned fmi3Discard without a log line".into());
+            }
+        }
+        ("fmi3DoStep", s)
     }
 }
 
@@ -954,10 +1802,25 @@ fn now_ms() -> u64 {
     START.get_or_init(Instant::now).elapsed().as_millis() as u64
 }
 
-/// Run seeds from `first` until `budget` is spent (or `max_seeds` seeds ran).
-fn run(first: u64, max_seeds: u64, calls_per_seed: u64, budget: Duration) -> (u64, u64, [u64; 5]) {
+/// Run seeds from `first` through `api` until `budget` is spent (or `max_seeds` seeds ran).
+fn run(
+    api: &'static Api,
+    first: u64,
+    max_seeds: u64,
+    calls_per_seed: u64,
+    budget: Duration,
+) -> (u64, u64, [u64; 5]) {
     let tables = tables();
-    let guids = guids();
+    let guids = match api.abi {
+        Abi::Fmi2 => guids(),
+        Abi::Fmi3 => gimbal_fmu::variants::VARIANTS
+            .iter()
+            .map(|e| {
+                let token = CString::new((e.instantiation_token)()).unwrap();
+                (e.model_identifier, token)
+            })
+            .collect(),
+    };
     let watch = Arc::new(Watch {
         busy: AtomicBool::new(false),
         started_ms: AtomicU64::new(0),
@@ -988,6 +1851,7 @@ fn run(first: u64, max_seeds: u64, calls_per_seed: u64, budget: Duration) -> (u6
     let mut seed = first;
     while seeds < max_seeds && (seeds == 0 || start.elapsed() < budget) {
         let mut w = World {
+            api,
             rng: Rng::new(seed),
             tables: &tables,
             guids: &guids,
@@ -1013,13 +1877,17 @@ fn run(first: u64, max_seeds: u64, calls_per_seed: u64, budget: Duration) -> (u6
         seed += 1;
         if seeds % 50 == 0 {
             eprintln!(
-                "fuzz: {seeds} seeds, {calls} calls, {:.0} s, statuses {statuses:?}",
+                "fuzz {:?}: {seeds} seeds, {calls} calls, {:.0} s, statuses {statuses:?}",
+                api.abi,
                 start.elapsed().as_secs_f64()
             );
         }
     }
     let slowest = watch.slowest.lock().unwrap();
-    eprintln!("fuzz: slowest call {:.3} s: {}", slowest.0, slowest.1);
+    eprintln!(
+        "fuzz {:?}: slowest call {:.3} s: {}",
+        api.abi, slowest.0, slowest.1
+    );
     (seeds, calls, statuses)
 }
 
@@ -1038,13 +1906,17 @@ fn random_call_sequences_never_crash_corrupt_or_hang() {
     let first = env_u64("GIMBAL_FUZZ_SEED", 1);
     let max_seeds = env_u64("GIMBAL_FUZZ_SEEDS", u64::MAX);
     let per_seed = env_u64("GIMBAL_FUZZ_CALLS", 3000);
-    let t0 = Instant::now();
-    let (seeds, calls, statuses) = run(first, max_seeds, per_seed, budget);
-    eprintln!(
-        "fuzz_api: {seeds} seeds from {first}, {calls} calls in {:.1} s; statuses OK/Warning/Discard/Error/Fatal = {statuses:?}",
-        t0.elapsed().as_secs_f64()
-    );
-    assert!(calls > 0);
+    // The budget is shared: half for each ABI, the same seeds through both.
+    for api in [&FMI2, &FMI3] {
+        let t0 = Instant::now();
+        let (seeds, calls, statuses) = run(api, first, max_seeds, per_seed, budget / 2);
+        eprintln!(
+            "fuzz_api {:?}: {seeds} seeds from {first}, {calls} calls in {:.1} s; statuses OK/Warning/Discard/Error/Fatal = {statuses:?}",
+            api.abi,
+            t0.elapsed().as_secs_f64()
+        );
+        assert!(calls > 0);
+    }
 }
 
 /// All Real variables of `f` (panics unless fmi2GetReal says OK).
