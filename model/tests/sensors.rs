@@ -227,3 +227,29 @@ fn the_predictive_mode_looks_ahead_by_the_accelerometer_lag_as_well() {
     let plain = params.ff_el_b * a_z(ahead - lag) / params.g;
     assert!((u - plain).abs() > 1e-4);
 }
+
+/// Attenuation [dB] over [5, 10] s of the paper's chirp with `sensors`, mode `mode` against
+/// mode 0 with the same sensors.
+fn paper_attenuation(sensors: SensorParams, mode: FeedforwardMode) -> f64 {
+    use gimbal_model::scenario::{Axis, PaperScenario};
+    let rms = |ff_mode| {
+        let s = PaperScenario { sensors, ff_mode, ..PaperScenario::paper(10.0) };
+        s.run().unwrap().rms_between(Axis::Elevation, 0.2, 5.0, 10.0)
+    };
+    20.0 * (rms(FeedforwardMode::Off) / rms(mode)).log10()
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "long: cargo test -p model --release --test sensors")]
+fn with_the_presets_every_mode_keeps_its_rejection_within_the_accelerometer_lag() {
+    // The presets cost the feedforward what the accelerometer's 400 Hz lag costs (about
+    // 1 dB in every mode, measured), not more: the noise lies far below the residual.
+    let typical = SensorParams { seed: 1, ..SensorParams::typical() };
+    for (mode, ideal_floor) in [(FeedforwardMode::Reduced, 17.5), (FeedforwardMode::Predictive, 41.5)] {
+        let ideal = paper_attenuation(SensorParams::default(), mode);
+        let real = paper_attenuation(typical, mode);
+        println!("mode {}: {ideal:.1} dB ideal, {real:.1} dB with the presets", mode.code());
+        assert!(ideal > ideal_floor, "mode {mode:?} ideal {ideal}");
+        assert!(real < ideal && real > ideal - 2.0, "mode {mode:?}: {real:.2} dB vs ideal {ideal:.2} dB");
+    }
+}
