@@ -35,16 +35,16 @@ fn main() {
         (
             "noise x10 (1 mg/sqrt(Hz), 0.1 deg/sqrt(h))",
             SensorParams {
-                acc_noise_density: 10.0 * d.mems_accelerometer().acc_noise_density,
-                gyro_noise_density: 10.0 * d.fibre_optic_gyro().gyro_noise_density,
+                acc_noise_psd: 100.0 * d.mems_accelerometer().acc_noise_psd,
+                gyro_noise_psd: 100.0 * d.fibre_optic_gyro().gyro_noise_psd,
                 ..d
             },
         ),
         (
             "noise x30",
             SensorParams {
-                acc_noise_density: 30.0 * d.mems_accelerometer().acc_noise_density,
-                gyro_noise_density: 30.0 * d.fibre_optic_gyro().gyro_noise_density,
+                acc_noise_psd: 900.0 * d.mems_accelerometer().acc_noise_psd,
+                gyro_noise_psd: 900.0 * d.fibre_optic_gyro().gyro_noise_psd,
                 ..d
             },
         ),
@@ -67,8 +67,8 @@ fn main() {
     println!("noise only, carrier at rest: RMS rate error [rad/s] over [5, 10] s, modes 0-3");
     for (name, n) in [("presets' noise", 1.0), ("noise x10", 10.0)] {
         let sensors = SensorParams {
-            acc_noise_density: n * d.mems_accelerometer().acc_noise_density,
-            gyro_noise_density: n * d.fibre_optic_gyro().gyro_noise_density,
+            acc_noise_psd: n * n * d.mems_accelerometer().acc_noise_psd,
+            gyro_noise_psd: n * n * d.fibre_optic_gyro().gyro_noise_psd,
             ..d
         };
         let mut row = name.to_string();

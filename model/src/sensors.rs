@@ -36,15 +36,17 @@ pub const SUBSTEPS: u32 = 20;
 pub struct SensorParams {
     /// Seed of the noise (the same seed, the same noise).
     pub seed: u64,
-    /// Rate noise density of both gyros [rad/s/sqrt(Hz)] (0: none).
-    pub gyro_noise_density: f64,
+    /// One-sided power spectral density N^2 of both gyros' rate noise [rad2/s] (0: none);
+    /// the density N [rad/s/sqrt(Hz)] is its square root ([`Self::gyro_noise_density`]).
+    /// Kept as N^2, the form the FMUs take (FMI units have integer exponents).
+    pub gyro_noise_psd: f64,
     /// Gyro biases [rad/s].
     pub gyro_bias_az: f64,
     pub gyro_bias_el: f64,
     /// Gyro bandwidth (first-order cutoff) [Hz] (0: ideal).
     pub gyro_bandwidth: f64,
-    /// Accelerometer noise density, each axis [m/s2/sqrt(Hz)] (0: none).
-    pub acc_noise_density: f64,
+    /// Power spectral density N^2 of the accelerometer's noise, each axis [m2/s3] (0: none).
+    pub acc_noise_psd: f64,
     /// Accelerometer biases on the base axes x, y, z [m/s2].
     pub acc_bias: [f64; 3],
     /// Accelerometer bandwidth (first-order cutoff) [Hz] (0: ideal).
@@ -65,13 +67,13 @@ pub fn arw_to_density(arw: f64) -> f64 {
 impl SensorParams {
     /// MEMS accelerometer preset: 100 ug/sqrt(Hz) noise density, 400 Hz bandwidth.
     pub fn mems_accelerometer(self) -> Self {
-        Self { acc_noise_density: 100e-6 * G0, acc_bandwidth: 400.0, ..self }
+        Self { acc_noise_psd: (100e-6 * G0).powi(2), acc_bandwidth: 400.0, ..self }
     }
 
     /// Fibre-optic gyro preset: 0.01 deg/sqrt(h) angle random walk (2.9e-6 rad/s/sqrt(Hz));
     /// its bandwidth (kHz) is far above the loop's and stays ideal.
     pub fn fibre_optic_gyro(self) -> Self {
-        Self { gyro_noise_density: arw_to_density(0.01), ..self }
+        Self { gyro_noise_psd: arw_to_density(0.01).powi(2), ..self }
     }
 
     /// 19-bit encoder preset: q = 2 pi / 2^19 = 1.2e-5 rad.
@@ -82,6 +84,16 @@ impl SensorParams {
     /// The three presets together: a realistic platform.
     pub fn typical() -> Self {
         Self::default().mems_accelerometer().fibre_optic_gyro().encoders_19_bit()
+    }
+
+    /// Gyro rate noise density N [rad/s/sqrt(Hz)].
+    pub fn gyro_noise_density(&self) -> f64 {
+        self.gyro_noise_psd.sqrt()
+    }
+
+    /// Accelerometer noise density N [m/s2/sqrt(Hz)].
+    pub fn acc_noise_density(&self) -> f64 {
+        self.acc_noise_psd.sqrt()
     }
 
     /// Whether any low-pass is on (the closed loop then integrates on the sub-sample grid).
@@ -242,11 +254,11 @@ impl SensorParams {
             Some(l) if self.acc_bandwidth > 0.0 => Vector3::new(l.acc[0].y, l.acc[1].y, l.acc[2].y),
             _ => truth.a_b,
         };
-        let nd = self.acc_noise_density;
+        let nd = self.acc_noise_density();
         let q = encoder_step(self.encoder_bits);
         Readings {
-            omega_az: omega_az + self.gyro_bias_az + noise(self.gyro_noise_density, Channel::GyroAz),
-            omega_el: omega_el + self.gyro_bias_el + noise(self.gyro_noise_density, Channel::GyroEl),
+            omega_az: omega_az + self.gyro_bias_az + noise(self.gyro_noise_density(), Channel::GyroAz),
+            omega_el: omega_el + self.gyro_bias_el + noise(self.gyro_noise_density(), Channel::GyroEl),
             psi: quantize(truth.psi, q),
             theta: quantize(truth.theta, q),
             a_b: Vector3::new(
@@ -265,8 +277,8 @@ mod tests {
     #[test]
     fn presets_have_the_documented_values() {
         let p = SensorParams::typical();
-        assert!((p.gyro_noise_density - 2.9089e-6).abs() < 1e-10);
-        assert!((p.acc_noise_density - 9.80665e-4).abs() < 1e-15);
+        assert!((p.gyro_noise_density() - 2.9089e-6).abs() < 1e-10);
+        assert!((p.acc_noise_density() - 9.80665e-4).abs() < 1e-15);
         assert_eq!((p.acc_bandwidth, p.encoder_bits, p.gyro_bandwidth), (400.0, 19, 0.0));
         assert!(SensorParams::default().is_ideal() && !p.is_ideal());
         assert!(SensorParams { seed: 7, ..Default::default() }.is_ideal());

@@ -44,9 +44,9 @@ fn a_sampled_white_noise_density_gives_n_over_sqrt_t_per_sample_and_the_bias_its
     let t = 0.005;
     let p = SensorParams {
         seed: 3,
-        gyro_noise_density: 1e-4,
+        gyro_noise_psd: 1e-8,
         gyro_bias_el: 2e-3,
-        acc_noise_density: 1e-3,
+        acc_noise_psd: 1e-6,
         acc_bias: [0.0, 0.0, -0.05],
         ..Default::default()
     };
@@ -73,14 +73,14 @@ fn a_sampled_white_noise_density_gives_n_over_sqrt_t_per_sample_and_the_bias_its
     check(sa, sa2, -0.05, 1e-3 / t.sqrt());
     // The FOG preset's angle random walk 0.01 deg/sqrt(h) is 0.01 pi/180 / 60 rad/s/sqrt(Hz).
     assert!((arw_to_density(0.01) - 0.01 * PI / 180.0 / 60.0).abs() < 1e-20);
-    assert!((SensorParams::typical().gyro_noise_density - 2.908882e-6).abs() < 1e-12);
+    assert!((SensorParams::typical().gyro_noise_density() - 2.908882e-6).abs() < 1e-12);
 }
 
 #[test]
 fn the_controller_reads_through_its_sensors_at_each_sample() {
     // Rate reference 0 and a true rate 0: at the first sample (I_0 = 0) the feedback voltage
     // is -K_p times the gyro reading, which is the bias plus the noise of sample 0.
-    let sensors = SensorParams { seed: 9, gyro_noise_density: 1e-4, gyro_bias_el: 1e-3, ..Default::default() };
+    let sensors = SensorParams { seed: 9, gyro_noise_psd: 1e-8, gyro_bias_el: 1e-3, ..Default::default() };
     let params = ControllerParams { sensors, ..Default::default() };
     let m = Measurements { a_b: Vector3::new(0.0, 0.0, 9.81), ..Default::default() };
     let c = SampledController::new(params, 0.0, &m);
