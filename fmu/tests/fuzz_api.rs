@@ -28,6 +28,8 @@
 mod common;
 
 use common::*;
+use gimbal_fmu::variant::Causality;
+use std::collections::BTreeMap;
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::ptr::{null, null_mut};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -280,6 +282,8 @@ struct World<'a> {
     print: bool,
     calls: u64,
     statuses: [u64; 5],
+    /// Statuses per function (checked calls only): which paths the run reached.
+    by_name: BTreeMap<&'static str, [u64; 5]>,
     watch: Arc<Watch>,
     seed: u64,
 }
@@ -511,6 +515,11 @@ impl World<'_> {
         // the deep states are reached as often as the illegal orders.
         let script: &[usize] = if self.rng.chance(0.25) {
             match self.api.abi {
+                // Model Exchange: reset, enter, set, exit (into Event Mode), update the
+                // discrete states, continuous-time mode, then time, states, derivatives.
+                Abi::Fmi3 if self.insts[i].me => &[
+                    17, 8, 18, 12, 96, 97, 93, 93, 98, 93, 93, 98, 66, 93, 93, 98,
+                ],
                 Abi::Fmi2 => &[
                     17, 3, 8, 18, 18, 12, 42, 42, 42, 42, 42, 42, 18, 42, 42, 66, 42,
                 ],
@@ -544,6 +553,7 @@ impl World<'_> {
             self.fail(format!("{name} returned {status}, not an fmi2Status"));
         }
         self.statuses[status as usize] += 1;
+        self.by_name.entry(name).or_default()[status as usize] += 1;
         let new: Vec<Record> = match (&self.insts[i].sink, logged) {
             (Some(s), Some(n)) => s.since(n),
             _ => vec![],
@@ -1588,6 +1598,22 @@ impl World<'_> {
             42..=65 if !self.insts[i].me || self.rng.chance(0.1) => self.do_step3(i),
             42..=65 | 92..=95 => self.model_exchange_call(i),
             66..=91 => self.state_call(i, variant, r),
+            96 => {
+                let mut b = [9u8; 5];
+                let mut t = f64::NAN;
+                let [b0, b1, b2, b3, b4] = &mut b;
+                go!(
+                    "fmi3UpdateDiscreteStates",
+                    "",
+                    fmi3UpdateDiscreteStates(c, b0, b1, b2, b3, b4, &mut t)
+                )
+            }
+            97 => go!(
+                "fmi3EnterContinuousTimeMode",
+                "",
+                fmi3EnterContinuousTimeMode(c)
+            ),
+            98 => self.derivative(i, variant),
             _ => {
                 let k = self.rng.below(6);
                 match k {
@@ -1618,8 +1644,27 @@ impl World<'_> {
     /// seeds and array lengths; a finite seed answered with fmi3OK gives a finite result.
     fn derivative(&mut self, i: usize, variant: usize) -> (&'static str, i32) {
         let c = self.insts[i].c;
-        let unknowns: Vec<u32> = self.vrs(Some(variant)).iter().map(|x| x.0).collect();
-        let knowns: Vec<u32> = self.vrs(Some(variant)).iter().map(|x| x.0).collect();
+        // Mostly well-formed (Real outputs and locals by Real inputs and locals, as the
+        // plant's Jacobian has them), sometimes anything.
+        let mut pick = |wanted: Causality| -> Vec<u32> {
+            if self.rng.chance(0.15) {
+                return self.vrs(Some(variant)).iter().map(|x| x.0).collect();
+            }
+            let rows: Vec<u32> = self.tables[variant]
+                .iter()
+                .filter(|v| {
+                    v.ty == Ty::Real && (v.causality == wanted || v.causality == Causality::Local)
+                })
+                .map(|v| v.vr)
+                .collect();
+            let n = *self.rng.pick(&[1usize, 1, 2, 3, 8]);
+            if rows.is_empty() {
+                return vec![];
+            }
+            (0..n).map(|_| *self.rng.pick(&rows)).collect()
+        };
+        let unknowns = pick(Causality::Output);
+        let knowns = pick(Causality::Input);
         let adjoint = self.rng.chance(0.5);
         let (n_seed, n_out) = if adjoint {
             (unknowns.len(), knowns.len())
@@ -1848,6 +1893,7 @@ fn run(
     let start = Instant::now();
     let (mut calls, mut seeds) = (0u64, 0u64);
     let mut statuses = [0u64; 5];
+    let mut by_name: BTreeMap<&'static str, [u64; 5]> = BTreeMap::new();
     let mut seed = first;
     while seeds < max_seeds && (seeds == 0 || start.elapsed() < budget) {
         let mut w = World {
@@ -1862,6 +1908,7 @@ fn run(
             print,
             calls: 0,
             statuses: [0; 5],
+            by_name: BTreeMap::new(),
             watch: watch.clone(),
             seed,
         };
@@ -1873,6 +1920,11 @@ fn run(
         for (total, n) in statuses.iter_mut().zip(w.statuses) {
             *total += n;
         }
+        for (name, counts) in &w.by_name {
+            for (total, n) in by_name.entry(*name).or_default().iter_mut().zip(counts) {
+                *total += n;
+            }
+        }
         seeds += 1;
         seed += 1;
         if seeds % 50 == 0 {
@@ -1882,6 +1934,12 @@ fn run(
                 start.elapsed().as_secs_f64()
             );
         }
+    }
+    for (name, counts) in &by_name {
+        eprintln!(
+            "fuzz {:?}: {name:<36} OK/Warning/Discard/Error/Fatal {counts:?}",
+            api.abi
+        );
     }
     let slowest = watch.slowest.lock().unwrap();
     eprintln!(
