@@ -3,27 +3,34 @@
 //! state functions, blobs, steps' arguments, value references and values are drawn and checked
 //! by the same code for both ABIs; only the calls that exist in one standard only differ.
 //!
-//! Random sequences of every fmi2 (and fmi3) function with random arguments: NULL pointers, unknown value
-//! references, wrong types, NaN/Inf/huge values, zero/negative/huge steps, out-of-order calls,
-//! FMU states and serialized blobs cut, flipped or from another variant, the three real GUIDs
-//! and wrong ones. Properties checked after every call:
+//! Random sequences of every fmi2 function, and of the fmi3 ones the FMUs implement or refuse
+//! (Instantiate{CoSimulation,ModelExchange}, Enter/ExitInitializationMode, Float64/Int32/
+//! Boolean/UInt64/String get/set, DoStep, Enter{Event,Step,Configuration,ContinuousTime}Mode,
+//! UpdateDiscreteStates, SetTime, continuous states and derivatives, CompletedIntegratorStep,
+//! directional and adjoint derivatives, FMU states, Reset, Terminate, FreeInstance), with random
+//! arguments: NULL pointers, unknown value references, wrong types, wrong nValues, NaN/Inf/huge
+//! values, zero/negative/huge steps, out-of-order calls, FMU states and serialized blobs cut,
+//! flipped or from another variant, the three real GUIDs / instantiation tokens and wrong ones.
+//! Properties checked after every call:
 //! - the process does not crash or abort, and no call runs longer than the watchdog limit;
-//! - every call returns a valid fmi2Status (0..=4), and no panic reached the boundary;
-//! - a call that returned fmi2Error logged an error (instances with a logger), and left the
+//! - every call returns a valid status (0..=4), and no panic reached the boundary;
+//! - a call that returned Error logged an error (instances with a logger), and left the
 //!   instance as it was (serialized FMU state equal before and after), except the two calls
 //!   documented to move to state Error (ExitInitializationMode's cross-checks, a failed step);
-//! - after a call that returned fmi2OK, no Real variable reads NaN;
+//! - after a call that returned OK, no Real / Float64 variable reads NaN;
 //! - after fmi2Discard, fmi2LastSuccessfulTime and fmi2Terminated are answered; after fmi3DoStep
 //!   returned fmi3OK or fmi3Discard, lastSuccessfulTime is finite, terminateSimulation says
 //!   whether it discarded, eventHandlingNeeded and earlyReturn are false;
 //! - fmi3's derivatives (directional, adjoint) are finite after fmi3OK with a finite seed;
 //! - freed instances and FMU states are never passed again (the driver forgets them).
 //!
-//! Environment: GIMBAL_FUZZ_SECONDS (total budget, default 20, half for each ABI), GIMBAL_FUZZ_SEED (first seed,
-//! default 1), GIMBAL_FUZZ_SEEDS (only that many seeds), GIMBAL_FUZZ_CALLS (calls per seed,
-//! default 3000), GIMBAL_FUZZ_TRACE=1 (print every call before making it: to replay a crash),
-//! GIMBAL_FUZZ_CALL_LIMIT (watchdog seconds per call, default 20, times PROFILE_SLOWDOWN in the
-//! debug profile).
+//! A run prints the statuses per function, to show which paths it reached.
+//!
+//! Environment: GIMBAL_FUZZ_SECONDS (total budget, default 20, half for each ABI),
+//! GIMBAL_FUZZ_SEED (first seed, default 1, the same seeds for both ABIs), GIMBAL_FUZZ_SEEDS
+//! (only that many seeds), GIMBAL_FUZZ_CALLS (calls per seed, default 3000), GIMBAL_FUZZ_TRACE=1
+//! (print every call before making it: to replay a crash), GIMBAL_FUZZ_CALL_LIMIT (watchdog
+//! seconds per call, default 20, times PROFILE_SLOWDOWN in the debug profile).
 
 mod common;
 
