@@ -5,24 +5,8 @@ use gimbal_model::carrier::CarrierMotion;
 use gimbal_model::closed_loop::ClosedLoop;
 use gimbal_model::controller::FeedforwardMode;
 use gimbal_model::scenario::PaperScenario;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+mod counting;
+use counting::allocations;
 
 #[test]
 fn adapting_allocates_nothing() {
@@ -38,11 +22,11 @@ fn adapting_allocates_nothing() {
         let motion = s.motion();
         let refs = s.references();
         let mut cl = ClosedLoop::new(s.plant_params(), s.controller_params(), 0.0, &refs, &motion.at(0.0).0);
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations();
         for k in 1..=400 {
             cl.advance(k as f64 * 0.0025, &refs, &motion).unwrap();
         }
-        assert_eq!(ALLOCATIONS.load(Ordering::SeqCst) - before, 0, "mode {mode:?} allocated");
+        assert_eq!(allocations() - before, 0, "mode {mode:?} allocated");
         assert_ne!(cl.controller().estimates().el_a, 0.0, "the estimator ran");
     }
 }

@@ -4,24 +4,8 @@ use gimbal_model::carrier::{CarrierMotion, Held};
 use gimbal_model::closed_loop::ClosedLoop;
 use gimbal_model::controller::FeedforwardMode;
 use gimbal_model::scenario::PaperScenario;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+mod counting;
+use counting::allocations;
 
 #[test]
 fn advancing_the_closed_loop_allocates_nothing() {
@@ -30,12 +14,12 @@ fn advancing_the_closed_loop_allocates_nothing() {
         let motion = s.motion();
         let refs = s.references();
         let mut cl = ClosedLoop::new(s.plant_params(), s.controller_params(), 0.0, &refs, &motion.at(0.0).0);
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations();
         for k in 1..=2000 {
             let t = k as f64 * 0.0005;
             cl.advance(t, &refs, &motion).unwrap();
             cl.advance(t + 0.0005, &refs, &Held(motion.at(t).0)).unwrap();
         }
-        assert_eq!(ALLOCATIONS.load(Ordering::SeqCst) - before, 0, "mode {mode:?} allocated");
+        assert_eq!(allocations() - before, 0, "mode {mode:?} allocated");
     }
 }
