@@ -1,7 +1,9 @@
 """Shared helpers of the paper-reproduction examples (not an example itself).
 
 Every example has `main(argv=None) -> dict` (its key numbers) and raises ExampleError with a
-clear message on failure; run as a script, `run_main` turns that into exit code 1.
+clear message on failure; run as a script, `run_main` turns that into exit code 1. The paper's
+experiment, where the FMUs are and the error type come from the gimbal_sweep package beside
+this file (`pip install examples/`; tests/run installs it into .venv).
 """
 
 from __future__ import annotations
@@ -15,30 +17,21 @@ from pathlib import Path
 
 import numpy as np
 
+try:
+    from gimbal_sweep import ExampleError, fmus, run_main  # noqa: F401
+    from gimbal_sweep.figures import pyplot, save  # noqa: F401
+    from gimbal_sweep.scenario import PAPER_OMEGA_EL_REF as OMEGA_EL_REF  # noqa: F401
+    from gimbal_sweep.scenario import PAPER_PARAMS, chirp, chirp_frequency  # noqa: F401
+except ImportError as e:  # pragma: no cover - the message is the point
+    sys.exit(f"error: the gimbal_sweep package is not installed ({e}): `.venv/bin/pip install "
+             "--no-deps -e examples/` from the repository root (tests/run does it)")
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
-# Where build-fmu wrote the FMUs: GIMBAL_FMU_DIR if set (tests/run sets it from `cargo metadata`),
-# else <CARGO_TARGET_DIR or target>/fmu, as build-fmu's default.
-DEFAULT_FMU_DIR = Path(os.environ.get("GIMBAL_FMU_DIR")
-                       or Path(os.environ.get("CARGO_TARGET_DIR") or REPO_ROOT / "target") / "fmu")
+# Where build-fmu wrote the FMUs (gimbal_sweep.fmus: GIMBAL_FMU_DIR, else cargo's target dir).
+DEFAULT_FMU_DIR = fmus.fmu_dir()
 DEFAULT_OUT = REPO_ROOT / "target" / "examples"
 
-# The paper's Sec. IV scenario (interface.md, GimbalClosedLoop documentation).
-PAPER_PARAMS = {"el_K_p": 130.0, "el_K_i": 1600.0, "omega_el_0": 0.2}
-OMEGA_EL_REF = 0.2
-
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-
-
-class ExampleError(Exception):
-    """A failed check or a missing prerequisite; the message says what to do."""
-
-
-def run_main(main) -> None:
-    """Script entry point: exit 1 with the message of an ExampleError."""
-    try:
-        main()
-    except ExampleError as e:
-        sys.exit(f"error: {e}")
 
 
 def check(condition: bool, message: str) -> None:
@@ -63,40 +56,7 @@ def out_dir(args) -> Path:
 
 
 def fmu_file(args, name: str) -> str:
-    path = Path(args.fmu_dir) / f"{name}.fmu"
-    if not path.is_file():
-        raise ExampleError(f"{path} not found. Build the FMUs first: `cargo run --release -p build-fmu` "
-                           "(from the repository root).")
-    return str(path)
-
-
-def pyplot():
-    """matplotlib.pyplot on the Agg backend (no display needed)."""
-    try:
-        import matplotlib
-    except ImportError as e:
-        raise ExampleError("matplotlib is missing: `.venv/bin/pip install -r tests/requirements.txt`") from e
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    plt.rcParams.update({"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9,
-                         "axes.grid": True, "grid.alpha": 0.3})
-    return plt
-
-
-def save(fig, path: Path) -> Path:
-    """Save as PNG, reduced to a 64-colour palette (figures stay small enough to check in)."""
-    fig.savefig(path, bbox_inches="tight")
-    import matplotlib.pyplot as plt
-    plt.close(fig)
-    try:
-        from PIL import Image
-        with Image.open(path) as im:
-            small = im.convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT)
-        small.save(path, optimize=True)
-    except ImportError:  # pillow comes with matplotlib; without it the full-colour PNG stays
-        pass
-    print(f"wrote {path} ({Path(path).stat().st_size // 1024} kB)")
-    return path
+    return str(fmus.fmu_file(args.fmu_dir, name))
 
 
 def start_values(model_description) -> dict:
@@ -124,17 +84,6 @@ def true_unbalance(sv: dict) -> tuple[float, float]:
     """Eq 17 coefficients of the plant (erratum of eqs 18-19): A = m_E g r_Ez R/k_t, B = m_E g r_Ex R/k_t."""
     s = sv["m_E"] * sv["g"] * sv["el_R"] / sv["el_k_t"]
     return s * sv["r_E_z"], s * sv["r_E_x"]
-
-
-def chirp_a_B_z(t, duration: float = 10.0):
-    """a_B_z(t) = 9.81 + 8 sin(2 pi (0.1 t + (10 - 0.1) t^2 / (2 duration))): 0.1 -> 10 Hz over `duration`."""
-    t = np.asarray(t, dtype=float)
-    return 9.81 + 8.0 * np.sin(2.0 * np.pi * (0.1 * t + (10.0 - 0.1) * t ** 2 / (2.0 * duration)))
-
-
-def chirp_frequency(t, duration: float = 10.0):
-    """Instantaneous frequency [Hz] of chirp_a_B_z."""
-    return 0.1 + (10.0 - 0.1) * np.asarray(t, dtype=float) / duration
 
 
 def input_signals(model_description, t, **signals) -> np.ndarray:

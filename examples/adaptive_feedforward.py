@@ -64,7 +64,7 @@ def main(argv=None) -> dict:
     a, b = sv["ff_el_A"], sv["ff_el_B"]
     n = int(round(STOP / H))
     t = np.arange(n + 1) * H
-    chirp = c.chirp_a_B_z(t, STOP) - 9.81
+    chirp = c.chirp(t, STOP, offset=0.0)
 
     def run(axis: str, start: dict):
         if axis == "el":

@@ -79,7 +79,7 @@ def main(argv=None) -> dict:
         params = dict(c.PAPER_PARAMS, ff_mode=1)
         n = round(T / H)
         t = np.arange(n + 1) * H
-        signals = c.input_signals(md, t, a_B_z=c.chirp_a_B_z(t, T), omega_el_ref=c.OMEGA_EL_REF)
+        signals = c.input_signals(md, t, a_B_z=c.chirp(t, T), omega_el_ref=c.OMEGA_EL_REF)
 
         def fmpy_run(instance=None):
             return simulate_fmu(unzip, stop_time=T, output_interval=H, input=signals, start_values=params,

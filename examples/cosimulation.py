@@ -145,7 +145,7 @@ def closed_loop(fmu: str, md, h: float, params: dict, stop: float = STOP) -> dic
     from fmpy import simulate_fmu
     n = int(round(stop / h))
     t = np.arange(n + 1) * h
-    sig = c.input_signals(md, t, a_B_z=c.chirp_a_B_z(t, STOP), omega_el_ref=c.OMEGA_EL_REF)
+    sig = c.input_signals(md, t, a_B_z=c.chirp(t, STOP), omega_el_ref=c.OMEGA_EL_REF)
     res = simulate_fmu(fmu, stop_time=stop, output_interval=h, input=sig, start_values=params, output=RECORD)
     return {"time": res["time"], **{r: res[r] for r in RECORD}}
 
@@ -169,7 +169,7 @@ def main(argv=None) -> dict:
     params = dict(c.PAPER_PARAMS, ff_mode=1)
 
     def external(t):  # carrier and references; a_B_z held over the step from t
-        return {"a_B_x": 0.0, "a_B_y": 0.0, "a_B_z": float(c.chirp_a_B_z(t, STOP)), "w_B_x": 0.0, "w_B_y": 0.0,
+        return {"a_B_x": 0.0, "a_B_y": 0.0, "a_B_z": float(c.chirp(t, STOP)), "w_B_x": 0.0, "w_B_y": 0.0,
                 "w_B_z": 0.0, "omega_az_ref": 0.0, "omega_el_ref": c.OMEGA_EL_REF}
 
     tmp = tempfile.mkdtemp(prefix="gimbal-cosim-")
@@ -196,7 +196,7 @@ def main(argv=None) -> dict:
     rms_ref5 = rms_after(ref5)
     rows = [["closed-loop FMU", 5.0, "-", 0.0, rms_ref5, 0.0]]
     for h in sorted(refs)[1:]:
-        rows.append([f"closed-loop FMU", h * 1e3, "-", 0.0, rms_after(refs[h]), 20 * np.log10(rms_after(refs[h]) / rms_ref5)])
+        rows.append(["closed-loop FMU", h * 1e3, "-", 0.0, rms_after(refs[h]), 20 * np.log10(rms_after(refs[h]) / rms_ref5)])
     for label, h, order, res in runs:
         d = float(np.max(np.abs(res["omega_el"] - refs[h]["omega_el"])))
         r = rms_after(res)
@@ -226,7 +226,7 @@ def main(argv=None) -> dict:
     z = (ref5["time"] >= stop - 1.0)
     a0.plot(ref5["time"][z], (ref5["omega_el"][z] - 0.2) * 1e3, "k-", lw=2.2, alpha=0.35, label="closed-loop FMU, h = 5 ms")
     styles = ["C0--", "C1-", "C2-", "C3-"]
-    for (label, h, order, res), st in zip(runs, styles):
+    for (_, h, order, res), st in zip(runs, styles):
         zz = res["time"] >= stop - 1.0
         a0.plot(res["time"][zz], (res["omega_el"][zz] - 0.2) * 1e3, st, lw=0.9,
                 label=f"plant + controller, {order}, h = {h * 1e3:g} ms")
@@ -234,7 +234,7 @@ def main(argv=None) -> dict:
     a0.set_ylabel("ω_el − 0.2 [mrad/s]")
     a0.set_title("Paper scenario with ff_mode 1: two FMUs wired by name vs the closed-loop FMU", fontsize=10)
     a0.legend(fontsize=7, loc="upper left", ncol=2)
-    for (label, h, order, res), st in zip(runs, styles):
+    for (_, h, order, res), st in zip(runs, styles):
         d = np.abs(res["omega_el"] - refs[h]["omega_el"])
         a1.semilogy(res["time"], np.maximum(d, 1e-17), st[:2], lw=0.8,
                     label=f"{order}, h = {h * 1e3:g} ms: max {d.max():.1e}")

@@ -3,15 +3,14 @@
 
     .venv/bin/python examples/sweep.py examples/studies/unbalance_vs_frequency.toml [--scheduler ADDRESS] ...
 
-The tool lives in examples/gimbal_sweep/ (study file format: gimbal_sweep/study.py; options:
-`sweep.py --help`). Writes target/sweeps/NAME/NAME.parquet (one row per run, the full parameter
-set) and the figures beside it.
+The same as the `gimbal-sweep` command (the package examples/gimbal_sweep/, installed by
+`pip install examples/`; study file format: gimbal_sweep/study.py; options: `--help`). Writes
+target/sweeps/NAME/NAME.parquet (one row per run, the full parameter set) and the figures beside it.
 """
 
 from __future__ import annotations
 
-import _common as c
-from gimbal_sweep.cli import main
+from gimbal_sweep.cli import console
 
 if __name__ == "__main__":
-    c.run_main(main)
+    console()

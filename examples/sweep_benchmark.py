@@ -47,10 +47,13 @@ def _set_get_loop(runner, steps: int) -> float:
     """Seconds per step of the runner's loop with the fmi2DoStep call left out."""
     import numpy as np
     from ctypes import c_uint
-    vr_in = (c_uint * 1)(runner.vars["a_B_z"].valueReference)
+    from gimbal_sweep.metrics import TRACE
+    inst = runner.instance
+    vr_in = (c_uint * 1)(runner.vars["a_B_z"].vr)
+    vr_out = (c_uint * len(TRACE))(*[runner.vars[n].vr for n in TRACE])
     inputs = np.full((steps, 1), 9.81)
     trace = np.empty((steps + 1, 4))
-    c, put, get, vr_out = runner.c, runner._set_real, runner._get_real, runner._trace_vr
+    c, put, get = runner.c, inst.set_real_raw, inst.get_real_raw
     in0, out0 = inputs.ctypes.data, trace.ctypes.data
     t0 = time.perf_counter()
     for k in range(steps):

@@ -57,7 +57,7 @@ def main(argv=None) -> dict:
     h = args.comm_step
     n = int(round(STOP / h))
     t = np.arange(n + 1) * h
-    signals = c.input_signals(md, t, a_B_z=c.chirp_a_B_z(t, STOP), omega_el_ref=c.OMEGA_EL_REF)
+    signals = c.input_signals(md, t, a_B_z=c.chirp(t, STOP), omega_el_ref=c.OMEGA_EL_REF)
     note = (f"a_B_z is given every {h * 1e3:g} ms and the FMU sees it held over each communication step; "
             "the continuous-vibration figures come from `cargo run --release -q -p model --example paper`.")
     print(f"paper scenario, ff_el_A = {a0:.6f} V, ff_el_B = {b0:.6f} V from {source}")

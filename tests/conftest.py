@@ -23,11 +23,6 @@ def plant_fmu() -> Path:
 
 
 @pytest.fixture(scope="session")
-def controller_fmu() -> Path:
-    return _require("GimbalController")
-
-
-@pytest.fixture(scope="session")
 def closed_loop_fmu() -> Path:
     return _require("GimbalClosedLoop")
 

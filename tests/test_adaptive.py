@@ -17,12 +17,13 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
+from fmu_helpers import PAPER_PARAMS, paper_a_B_z
+
 H = 0.0005
 STOP = 10.0
 WINDOW = 5.0  # s: the rejection is measured over [5, 10] s
-PAPER = {"el_K_p": 130.0, "el_K_i": 1600.0, "omega_el_0": 0.2}
 T = np.arange(int(round(STOP / H)) + 1) * H
-CHIRP = 8.0 * np.sin(2.0 * np.pi * (0.1 * T + (10.0 - 0.1) * T ** 2 / (2.0 * STOP)))
+CHIRP = paper_a_B_z(T, STOP, offset=0.0)  # the paper's vibration without gravity
 HATS = ["ff_el_A_hat", "ff_el_B_hat", "ff_az_P_x0_hat", "ff_az_P_xc_hat", "ff_az_P_xs_hat", "ff_az_P_y_hat"]
 
 
@@ -45,7 +46,7 @@ def _run(fmu, axis: str, **start):
     path, md = fmu
     if axis == "el":
         signals, ref = _inputs(md, 0.0, 9.81 + CHIRP, 0.0, 0.2), 0.2
-        sv = dict(PAPER, **start)
+        sv = dict(PAPER_PARAMS, **start)
     else:
         signals, ref = _inputs(md, CHIRP, 9.81, 0.2, 0.0), 0.2
         sv = dict({"omega_az_0": 0.2, "r_E_y": 1e-3}, **start)

@@ -20,13 +20,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fmu_helpers import first_mismatch, report
+from fmu_helpers import PAPER_PARAMS, first_mismatch, report
 
 H = 0.005  # = T_sample
 N = 400  # 2 s
 TOL = 1e-12
 
-PARAMS = {"el_K_p": 130.0, "el_K_i": 1600.0, "omega_el_0": 0.2, "ff_mode": 1}
+PARAMS = dict(PAPER_PARAMS, ff_mode=1)
 CARRIER = {"a_B_x": 0.8, "a_B_y": 0.0, "a_B_z": 9.81, "w_B_x": 0.02, "w_B_y": -0.03, "w_B_z": 0.05}
 REFS = {"omega_az_ref": 0.0, "omega_el_ref": 0.2}
 FEEDBACK = ["omega_az", "omega_el", "psi", "theta"]

@@ -17,6 +17,7 @@ SCRIPT = textwrap.dedent(
     import hashlib, math, struct, sys
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
+    from gimbal_sweep.scenario import PAPER_PARAMS, chirp
 
     def run(path, seconds=2.0, h=0.005):
         md = read_model_description(path)
@@ -28,11 +29,11 @@ SCRIPT = textwrap.dedent(
         fmu.instantiate()
         fmu.setupExperiment(startTime=0.0, stopTime=seconds)
         fmu.enterInitializationMode()
-        for name, x in {"el_K_p": 130.0, "el_K_i": 1600.0, "omega_el_0": 0.2}.items():
+        for name, x in PAPER_PARAMS.items():
             if name in vr:
                 fmu.setReal([vr[name]], [x])
         def inputs(t):
-            u = {"a_B_z": 9.81 + 8.0 * math.sin(2 * math.pi * (0.1 * t + 9.9 * t * t / 20.0)),
+            u = {"a_B_z": float(chirp(t)),
                  "omega_el_ref": 0.2, "u_el": 1.5 + 2.0 * math.sin(7.0 * t), "omega_el": 0.2 + 0.01 * math.sin(40 * t),
                  "theta": 0.1 + 0.2 * t}
             return {k: x for k, x in u.items() if k in ins}

@@ -8,12 +8,14 @@ the one check of the paper's 10 s chirp against the model crate's attenuations.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from gimbal_sweep.scenario import PAPER_OMEGA_EL_REF, PAPER_PARAMS, chirp
 
 from fmu_helpers import report
 
@@ -29,11 +31,8 @@ step = 0.005
 settle = 0.5
 
 [parameters]
-el_K_p = 130.0
-el_K_i = 1600.0
-omega_el_0 = 0.2
-omega_el_ref = 0.2
-"""
+""" + "".join(f"{k} = {v!r}\n" for k, v in dict(PAPER_PARAMS, omega_el_ref=PAPER_OMEGA_EL_REF).items())
+CHIRP_2S = functools.partial(chirp, duration=2.0)  # the studies' a_B_z: the paper's chirp over 2 s
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -66,11 +65,6 @@ def rows_of(summary: dict) -> list[dict]:
 
 
 # --------------------------------------------------------------------------- the serial reference
-
-def chirp(t, stop=2.0):
-    """The paper's chirp stretched to `stop`: 9.81 + 8 sin(2 pi (0.1 t + 9.9 t^2 / (2 stop)))."""
-    return 9.81 + 8.0 * np.sin(2 * np.pi * (0.1 * t + 9.9 * t ** 2 / (2 * stop)))
-
 
 def serial_metrics(fmu: Path, md, row: dict, a_B_z, stop: float, settle: float, h: float = 0.005) -> dict:
     """The row's run through fmpy's simulate_fmu, metrics computed here from its result."""
@@ -129,7 +123,7 @@ heatmap = ["m_E", "ff_mode"]
     assert [(r["ff_mode"], r["m_E"]) for r in rows] == [(f, m) for f in (0, 1, 2, 3) for m in (2.7, 3.0, 3.3)]
     assert len({r["worker"] for r in rows}) == 2, "both worker processes ran (the FMU bytes reached both)"
     assert {r["instantiations"] for r in rows} == {1}, "each worker reused its one instance"
-    worst = assert_equal_to_serial(closed_loop_fmu, md, rows, chirp, 2.0, 0.5)
+    worst = assert_equal_to_serial(closed_loop_fmu, md, rows, CHIRP_2S, 2.0, 0.5)
     assert all(r["attenuation_db"] == 0.0 for r in rows if r["ff_mode"] == 0)
     assert all(r["attenuation_db"] > 10 for r in rows if r["ff_mode"] > 0)
     png = Path(s["figures"][0])
@@ -162,7 +156,7 @@ el_K_p = {dist = "uniform", low = 110.0, high = 150.0}
     for r in study_rows:
         ref = refs[r["reference"]]
         assert (ref["ff_mode"], ref["m_E"], ref["el_K_p"]) == (0, r["m_E"], r["el_K_p"])
-    worst = assert_equal_to_serial(closed_loop_fmu, md, rows, chirp, 2.0, 0.5)
+    worst = assert_equal_to_serial(closed_loop_fmu, md, rows, CHIRP_2S, 2.0, 0.5)
     assert [Path(f).name for f in s["figures"]] == ["study_histogram.png"]
     assert Path(s["figures"][0]).read_bytes()[:4] == b"\x89PNG"
     report(f"sweep Monte Carlo: 20 runs + 20 references on 2 workers equal simulate_fmu (largest difference {worst:.1e})")
@@ -224,7 +218,7 @@ ff_mode = [1]
     assert [(r["el_T_s"], r["m_E"]) for r in ok] == [(0.0664, 3.0)] * 2
     # the instance that went through the errors (one worker, one batch) still runs exactly
     for o in ok:
-        ser = serial_metrics(closed_loop_fmu, md, o, chirp, 2.0, 0.5)
+        ser = serial_metrics(closed_loop_fmu, md, o, CHIRP_2S, 2.0, 0.5)
         assert o["rms_err_el"] == pytest.approx(ser["rms_err_el"], rel=1e-12)
     # a step the FMU cannot finish: a bristle stiffness of 1e12 N.m/rad on a 1e-9 kg.m2 axis, undamped,
     # at rtol 1e-12, drives the integrator's step below its minimum: fmi2Discard
@@ -381,8 +375,7 @@ def test_feedforward_settings_leave_the_off_run_unchanged(closed_loop_fmu, md):
     """study.py runs one reference per configuration with the feedforward settings removed:
     with ff_mode 0 the FMU must not read them."""
     from gimbal_sweep.study import FEEDFORWARD_ONLY
-    base = {"el_K_p": 130.0, "el_K_i": 1600.0, "omega_el_0": 0.2, "omega_el_ref": 0.2, "ff_mode": 0,
-            "u_max": 26.0, "omega_az_ref": 0.0}
+    base = dict(PAPER_PARAMS, omega_el_ref=PAPER_OMEGA_EL_REF, ff_mode=0, u_max=26.0, omega_az_ref=0.0)
     names = {v.name for v in md.modelVariables}
     assert {"ff_el_A", "ff_el_B", "ff_tau_e", "ff_cutoff"} <= names
     values = {"ff_el_A": 1.0, "ff_el_B": -2.0, "ff_tau_e": 0.01, "ff_cutoff": 5.0, "ff_az_P_x0": 0.5,
@@ -391,8 +384,8 @@ def test_feedforward_settings_leave_the_off_run_unchanged(closed_loop_fmu, md):
     changed = dict(base, **{k: v for k, v in values.items() if k in names})
     # the azimuth feedforward acts where the azimuth sees the carrier: tilt it so that it would
     changed["a_B_x"] = base["a_B_x"] = 1.0
-    plain = serial_metrics(closed_loop_fmu, md, base, chirp, 2.0, 0.5)
-    assert serial_metrics(closed_loop_fmu, md, changed, chirp, 2.0, 0.5) == plain
+    plain = serial_metrics(closed_loop_fmu, md, base, CHIRP_2S, 2.0, 0.5)
+    assert serial_metrics(closed_loop_fmu, md, changed, CHIRP_2S, 2.0, 0.5) == plain
 
 
 def test_csv_scenario_equals_the_same_signal_given_as_a_sine(closed_loop_fmu, tmp_path):

@@ -1,6 +1,6 @@
-"""`examples/sweep.py STUDY.toml`: run a design study of GimbalClosedLoop.fmu on Dask.
+"""`gimbal-sweep STUDY.toml`: run a design study of GimbalClosedLoop.fmu on Dask.
 
-    .venv/bin/python examples/sweep.py examples/studies/unbalance_vs_frequency.toml
+    .venv/bin/gimbal-sweep examples/studies/unbalance_vs_frequency.toml
         [--out DIR] [--fmu FILE | --fmu-dir DIR] [--scheduler ADDRESS] [--workers N] [--threads]
         [--batch N] [--checkpoint SECONDS] [--fresh] [--no-progress] [--no-figures]
 
@@ -22,27 +22,23 @@ import tempfile
 import time
 from pathlib import Path
 
-import _common as c
-
-from . import StudyError
+from . import ExampleError, StudyError, fmus, figures, results, run_main
 from . import cluster as cl
-from . import figures
-from . import results
 from . import study as st
 
 MAX_BATCH = 32
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sweep.py", description=__doc__.splitlines()[0],
+    p = argparse.ArgumentParser(prog="gimbal-sweep", description=__doc__.splitlines()[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="Study files: examples/studies/*.toml; format in examples/gimbal_sweep/study.py.")
     p.add_argument("study", type=Path, help="the study file (TOML)")
     p.add_argument("--out", type=Path, default=None, help="folder for NAME.parquet and the figures "
                    "(default: target/sweeps/NAME/)")
     p.add_argument("--fmu", type=Path, default=None, help="the closed-loop FMU (default: FMU-DIR/GimbalClosedLoop.fmu)")
-    p.add_argument("--fmu-dir", type=Path, default=c.DEFAULT_FMU_DIR,
-                   help=f"folder of the FMUs (default: {c.DEFAULT_FMU_DIR}/)")
+    p.add_argument("--fmu-dir", type=Path, default=None,
+                   help=f"folder of the FMUs (default: {fmus.fmu_dir()}/, GIMBAL_FMU_DIR or cargo's target dir)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="address of an existing Dask scheduler (default: a LocalCluster on this machine)")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
@@ -62,10 +58,10 @@ def parser() -> argparse.ArgumentParser:
 def main(argv=None) -> dict:
     args = parser().parse_args(argv)
     if args.workers < 1 or (args.batch is not None and args.batch < 1) or args.checkpoint < 0:
-        raise c.ExampleError("--workers and --batch must be >= 1, --checkpoint >= 0")
-    fmu = Path(args.fmu) if args.fmu else Path(c.fmu_file(args, "GimbalClosedLoop"))
+        raise ExampleError("--workers and --batch must be >= 1, --checkpoint >= 0")
+    fmu = Path(args.fmu) if args.fmu else fmus.fmu_file(args.fmu_dir or fmus.fmu_dir(), "GimbalClosedLoop")
     if not fmu.is_file():
-        raise c.ExampleError(f"{fmu} not found. Build the FMUs first: `cargo run --release -p build-fmu`")
+        raise ExampleError(fmus.missing_fmu_message(fmu))
     from fmpy import read_model_description
     fmu_bytes = fmu.read_bytes()
     fmu_sha = hashlib.sha256(fmu_bytes).hexdigest()
@@ -73,12 +69,12 @@ def main(argv=None) -> dict:
         study = st.load(args.study, read_model_description(str(fmu)))
         runs = study.runs()
         sims = study.simulations(runs)
-        out = Path(args.out) if args.out else c.REPO_ROOT / "target" / "sweeps" / study.name
+        out = Path(args.out) if args.out else fmus.repository() / "target" / "sweeps" / study.name
         out.mkdir(parents=True, exist_ok=True)
         path = out / f"{study.name}.parquet"
         earlier = {} if args.fresh else results.read(path, fmu_sha)
     except StudyError as e:
-        raise c.ExampleError(str(e)) from e
+        raise ExampleError(str(e)) from e
     done = {k: v for k, v in earlier.items() if k in sims}
     todo = [r for r in sims.values() if r.key not in done]
     n_study = len(runs)
@@ -98,16 +94,16 @@ def main(argv=None) -> dict:
         try:
             timing = _run(args, study, fmu_bytes, todo, done, write)
         except KeyboardInterrupt:
-            raise c.ExampleError(f"interrupted: {len(done)} of {len(sims)} simulations are in {path}; "
+            raise ExampleError(f"interrupted: {len(done)} of {len(sims)} simulations are in {path}; "
                                  "the same command resumes the study") from None
     wall = time.perf_counter() - t0
     write(complete=True)
     rows = results.table_rows(study, runs, sims, done)
     figs = []
     if not args.no_figures:
-        plt = c.pyplot()
-        figs = [p for p in (figures.heatmap(study, rows, out, plt, c.save),
-                            figures.histogram(study, rows, out, plt, c.save)) if p]
+        plt = figures.pyplot()
+        figs = [p for p in (figures.heatmap(study, rows, out, plt, figures.save),
+                            figures.histogram(study, rows, out, plt, figures.save)) if p]
     failed = [r for r in rows if r["status"] != "ok"]
     summary = {"study": study.name, "results": str(path), "figures": [str(p) for p in figs],
                "runs": n_study, "references": n_refs, "simulations": len(sims), "executed": len(todo),
@@ -135,7 +131,7 @@ def _run(args, study, fmu_bytes: bytes, todo: list, done: dict, write) -> dict:
                 client.upload_file(str(cl.package_zip(Path(tmp))))
         n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
         if n_workers == 0:
-            raise c.ExampleError(f"the cluster at {args.scheduler} has no workers")
+            raise ExampleError(f"the cluster at {args.scheduler} has no workers")
         client.register_plugin(plugin, name=plugin.name)
         batch = args.batch or max(1, min(MAX_BATCH, math.ceil(len(todo) / (8 * n_workers))))
         specs = [(r.key, r.settings, r.scenario) for r in todo]
@@ -166,3 +162,8 @@ def _run(args, study, fmu_bytes: bytes, todo: list, done: dict, write) -> dict:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def console() -> None:
+    """The `gimbal-sweep` command: main() with an error message and exit code 1 instead of a traceback."""
+    run_main(main)

@@ -13,10 +13,41 @@ from pathlib import Path
 
 import numpy as np
 
+from . import ExampleError
+
 LABELS = {"attenuation_db": "attenuation against feedforward off [dB]",
           "rms_err_el": "RMS elevation rate error after the transient [rad/s]",
           "peak_err_el": "peak elevation rate error after the transient [rad/s]",
           "peak_u_el": "peak elevation voltage [V]", "sat_time_el": "elevation time at the voltage limit [s]"}
+
+
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (no display needed)."""
+    try:
+        import matplotlib
+    except ImportError as e:
+        raise ExampleError("matplotlib is missing: `.venv/bin/pip install -r tests/requirements.txt`") from e
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    plt.rcParams.update({"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9,
+                         "axes.grid": True, "grid.alpha": 0.3})
+    return plt
+
+
+def save(fig, path: Path) -> Path:
+    """Save as PNG, reduced to a 64-colour palette (figures stay small enough to check in)."""
+    fig.savefig(path, bbox_inches="tight")
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+    try:
+        from PIL import Image
+        with Image.open(path) as im:
+            small = im.convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+        small.save(path, optimize=True)
+    except ImportError:  # pillow comes with matplotlib; without it the full-colour PNG stays
+        pass
+    print(f"wrote {path} ({Path(path).stat().st_size // 1024} kB)")
+    return path
 
 
 def _label(name: str) -> str:

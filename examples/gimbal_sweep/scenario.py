@@ -1,4 +1,5 @@
-"""The carrier motion of a run: which inputs of the closed-loop FMU vary with time, and how.
+"""The carrier motion of a run: which inputs of the closed-loop FMU vary with time, and how; and
+the paper's Sec. IV experiment, which the examples and the tests run too (`PAPER_*`, `chirp`).
 
 A scenario is a plain dict (the study file's [scenario] table with its defaults filled in), so a
 grid axis or a distribution can change any of its fields (`scenario.frequency = [...]`). Kinds:
@@ -32,9 +33,34 @@ from . import StudyError
 CARRIER_INPUTS = ("a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z")
 GRAVITY = 9.81
 
-COMMON = {"stop_time": 10.0, "step": 0.005, "settle": 1.0}
+# The paper's Sec. IV experiment: the elevation turning at a constant 0.2 rad/s from the start
+# (omega_el_0 = omega_el_ref = 0.2 rad/s) under the PI gains 130 V.s/rad, 1600 V/rad, the carrier
+# vibrating vertically with the chirp below (8 m/s2, 0.1 -> 10 Hz over the 10 s run), sampled at 5 ms.
+PAPER_PARAMS = {"el_K_p": 130.0, "el_K_i": 1600.0, "omega_el_0": 0.2}
+PAPER_OMEGA_EL_REF = 0.2
+PAPER_INPUTS = {"omega_el_ref": PAPER_OMEGA_EL_REF, "omega_az_ref": 0.0, "a_B_x": 0.0, "a_B_y": 0.0,
+                "w_B_x": 0.0, "w_B_y": 0.0, "w_B_z": 0.0}
+PAPER_STOP = 10.0
+PAPER_STEP = 0.005
+PAPER_CHIRP = {"amplitude": 8.0, "f0": 0.1, "f1": 10.0}
+
+
+def chirp(t, duration: float = PAPER_STOP, offset: float = GRAVITY, amplitude: float = PAPER_CHIRP["amplitude"],
+          f0: float = PAPER_CHIRP["f0"], f1: float = PAPER_CHIRP["f1"]):
+    """offset + amplitude sin(2 pi (f0 t + (f1 - f0) t^2 / (2 duration))): f0 -> f1 over `duration`.
+    With the defaults, the paper's a_B_z(t) = 9.81 + 8 sin(2 pi (0.1 t + 9.9 t^2 / 20))."""
+    t = np.asarray(t, dtype=float)
+    return offset + amplitude * np.sin(2.0 * np.pi * (f0 * t + (f1 - f0) * t ** 2 / (2.0 * duration)))
+
+
+def chirp_frequency(t, duration: float = PAPER_STOP, f0: float = PAPER_CHIRP["f0"], f1: float = PAPER_CHIRP["f1"]):
+    """The instantaneous frequency [Hz] of `chirp` at t."""
+    return f0 + (f1 - f0) * np.asarray(t, dtype=float) / duration
+
+
+COMMON = {"stop_time": PAPER_STOP, "step": PAPER_STEP, "settle": 1.0}
 KINDS = {
-    "chirp": {"input": "a_B_z", "offset": None, "amplitude": 8.0, "f0": 0.1, "f1": 10.0, "duration": None},
+    "chirp": {"input": "a_B_z", "offset": None, **PAPER_CHIRP, "duration": None},
     "sine": {"input": "a_B_z", "offset": None, "amplitude": 8.0, "frequency": 1.0, "phase": 0.0},
     "csv": {"path": None, "time_column": "time", "scale": 1.0},
 }
@@ -133,10 +159,8 @@ def signals(scn: dict, t: np.ndarray) -> dict[str, np.ndarray]:
         data = scn["csv_data"]
         tt = np.asarray(data[scn["time_column"]])
         return {n: scn["scale"] * np.interp(t, tt, np.asarray(v)) for n, v in data.items() if n in CARRIER_INPUTS}
-    offset = scn["offset"]
     if kind == "chirp":
-        duration = scn["duration"] or scn["stop_time"]
-        phase = 2.0 * np.pi * (scn["f0"] * t + (scn["f1"] - scn["f0"]) * t ** 2 / (2.0 * duration))
-    else:
-        phase = 2.0 * np.pi * scn["frequency"] * t + scn["phase"]
-    return {scn["input"]: offset + scn["amplitude"] * np.sin(phase)}
+        return {scn["input"]: chirp(t, scn["duration"] or scn["stop_time"], scn["offset"], scn["amplitude"],
+                                    scn["f0"], scn["f1"])}
+    phase = 2.0 * np.pi * scn["frequency"] * t + scn["phase"]
+    return {scn["input"]: scn["offset"] + scn["amplitude"] * np.sin(phase)}
