@@ -25,7 +25,7 @@ from ctypes import byref, c_double, c_float, c_int32, c_size_t, c_uint32
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import simulate_fmu
 
 from fmi3_helpers import DISCARD, ERROR, OK, Fmu3Info, Sim3, fmi3Boolean, fmu3_path
 from fmu_helpers import FMU_NAMES, PAPER_INPUTS, PAPER_PARAMS, PAPER_STOP, Sim, paper_a_B_z
@@ -366,7 +366,7 @@ def test_binaries_are_the_fmi3_platform_tuples_and_the_dll_exports_the_fmi3_func
 
     from test_windows import WINDOWS_SYSTEM_DLLS, unavailable
     dlls = set()
-    for name, info in infos3.items():
+    for info in infos3.values():
         id_ = info.model_identifier
         names = sorted(n for n in zipfile.ZipFile(info.path).namelist() if n.startswith("binaries/"))
         assert names in ([f"binaries/x86_64-linux/{id_}.so"],

@@ -14,7 +14,6 @@ integer clock, so these last-bit differences in the step length only move the pl
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -318,7 +318,10 @@ def test_jacobi_system_is_the_closed_loop_with_computation_delay(plant, controll
     plain = closed_loop_run(closed_loop, new_sim)
     j = COMPARED.index("omega_el")
     diff = float(np.max(np.abs(jac[:, j] - plain[:, j])))
-    rms = lambda y: float(np.sqrt(np.mean((y - OMEGA_EL_REF) ** 2)))
+
+    def rms(y):
+        return float(np.sqrt(np.mean((y - OMEGA_EL_REF) ** 2)))
+
     report(f"SSP Jacobi system vs closed-loop FMU with computation_delay=true: max |diff| = {same:.1e}; "
            f"vs the default closed loop: max |omega_el diff| = {diff:.2e} rad/s "
            f"(rms rate error {rms(jac[:, j]):.3e} vs {rms(plain[:, j]):.3e} rad/s)")

@@ -74,7 +74,7 @@ def dlls(tmp_path_factory, all_infos) -> dict[str, Path]:
 
 
 def test_every_fmu_carries_linux64_and_win64(all_infos, dlls):
-    for name, info in all_infos.items():
+    for info in all_infos.values():
         names = zipfile.ZipFile(info.path).namelist()
         binaries = sorted(n for n in names if n.startswith("binaries/"))
         assert binaries == [f"binaries/linux64/{info.model_identifier}.so",
