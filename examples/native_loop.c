@@ -8,6 +8,7 @@
  * Prints one line per repeat: "loop_s=<wall of the stepping loop> total_s=<with instantiation and init>"
  * and the RMS of the first output minus 0.2 for t >= 1 s and its final value, so the caller can check
  * the run against fmpy's. No FMI headers needed: the few types are declared here (FMI 2.0 ABI).
+ * The chirp is gimbal_sweep.scenario.chirp written in C (tests/test_examples.py checks they agree).
  */
 #define _POSIX_C_SOURCE 199309L
 #include <dlfcn.h>
@@ -68,6 +69,11 @@ static void *sym(void *lib, const char *name) {
         exit(2);
     }
     return p;
+}
+
+/* The paper's vertical vibration (Sec. IV) over `duration`: gimbal_sweep.scenario.chirp's defaults. */
+static double paper_chirp(double t, double duration) {
+    return 9.81 + 8.0 * sin(2.0 * M_PI * (0.1 * t + (10.0 - 0.1) * t * t / (2.0 * duration)));
 }
 
 static double now(void) {
@@ -158,7 +164,7 @@ int main(int argc, char **argv) {
         long count = 0;
         for (long k = 0; k < n; k++) {
             double t = k * h;
-            fmi2Real a = 9.81 + 8.0 * sin(2.0 * M_PI * (0.1 * t + (10.0 - 0.1) * t * t / (2.0 * chirp)));
+            fmi2Real a = paper_chirp(t, chirp);
             CHECK(set_real(c, &vr_a, 1, &a));
             CHECK(do_step(c, t, h, 1));
             CHECK(get_real(c, vr_out, n_out, out));

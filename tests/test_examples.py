@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fmu_helpers import FMU_DIR, report
@@ -147,6 +148,28 @@ def test_benchmark_completes(tmp_path):
     text = (tmp_path / "benchmark.txt").read_text()
     assert "real_time_factor" in text and "share of fmpy's wall time" in text
     pngs_ok(tmp_path, ["benchmark.png"])
+
+
+def test_native_loop_chirp_is_the_scenario_chirp(tmp_path):
+    """examples/native_loop.c stays free of dependencies, so it has the paper's chirp in C: its
+    paper_chirp() gives gimbal_sweep.scenario.chirp's values (to rounding: t^2 is t * t in C)."""
+    import shutil
+
+    from gimbal_sweep.scenario import chirp
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler (Debian: apt-get install gcc)")
+    probe = tmp_path / "chirp_probe.c"
+    probe.write_text(f'#define main native_loop_main\n#include "{EXAMPLES / "native_loop.c"}"\n#undef main\n'
+                     "int main(void) { for (int k = 0; k <= 4000; k++) printf(\"%a\\n\", paper_chirp(k * 0.0025, 7.5));"
+                     " return 0; }\n")
+    exe = tmp_path / "chirp_probe"
+    subprocess.run([cc, "-O2", "-o", str(exe), str(probe), "-lm", "-ldl"], check=True, capture_output=True, text=True)
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
+    got = np.array([float.fromhex(x) for x in out])
+    want = chirp(np.arange(4001) * 0.0025, 7.5)
+    assert len(got) == 4001
+    assert np.max(np.abs(got - want)) <= 1e-12, f"C and Python chirps differ by up to {np.max(np.abs(got - want)):.2e}"
 
 
 def test_missing_fmu_message(tmp_path):
