@@ -1,6 +1,6 @@
 """Plant FMU + controller FMU in a Gauss-Seidel master at h = T_sample reproduce the closed-loop FMU.
 
-interface.md: "Driven at h = T_sample with the controller stepped before the plant (Gauss-Seidel),
+fmu/CONTRACT.md: "Driven at h = T_sample with the controller stepped before the plant (Gauss-Seidel),
 plant FMU + controller FMU reproduce the closed-loop FMU." Master at t:
   controller inputs <- plant outputs (omega_az, omega_el, psi, theta), a_B, omega refs
   controller.doStep(t, h); plant.u_az, u_el <- controller outputs; plant a_B, w_B; plant.doStep(t, h)

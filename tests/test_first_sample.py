@@ -1,4 +1,4 @@
-"""The controller FMU's first sample (issue 10 item 3, interface.md "Controller-only FMU").
+"""The controller FMU's first sample (fmu/CONTRACT.md "Sampled controller semantics", controller-only FMU).
 
 fmi2ExitInitializationMode shows a *preview* of the sample at t_0 computed from the inputs of
 Initialization Mode; the first doStep executes the sample at t_0 on the inputs as set just before

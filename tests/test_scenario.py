@@ -1,6 +1,6 @@
 """The paper's experiment on the closed-loop FMU, against the model crate's own reference runs.
 
-Scenario (interface.md, paper section IV): el_K_p = 130, el_K_i = 1600, start in steady rotation
+Scenario (fmu/CONTRACT.md, paper section IV): el_K_p = 130, el_K_i = 1600, start in steady rotation
 omega_el_0 = 0.2 with omega_el_ref = 0.2, vertical chirp a_B_z(t) = 9.81 + 8 sin(...) from 0.1 to
 10 Hz over 10 s, other accelerations and base rates zero; ff_mode 0 (off), 1 (paper eq 21),
 3 (best enhanced mode).

@@ -1,4 +1,4 @@
-"""What the contract's names mean (interface.md "Frames and signs", "Sampled controller
+"""What the contract's names mean (fmu/CONTRACT.md "Frames and signs", "Sampled controller
 semantics"), checked on the FMUs with values computed here from the documented formulas."""
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ def R_AE(theta):
 
 
 def unbalance(psi, theta, a_B, m_A=5.0, r_A=(0.0, 0.0, 0.0)):
-    """(T_bal_az, T_bal_el) by eqs (4)-(7) as interface.md states them."""
+    """(T_bal_az, T_bal_el) by eqs (4)-(7) as fmu/CONTRACT.md states them."""
     a_B = np.asarray(a_B, dtype=float)
     a_A = R_BA(psi) @ a_B
     a_E = R_AE(theta) @ a_A
@@ -227,7 +227,7 @@ def test_closed_loop_samples_at_t_k_whatever_the_communication_step(h, closed_lo
 
 
 def test_azimuth_voltages_are_pi_feedback_only(controller, new_sim):
-    """The azimuth axis has no feedforward (interface.md): u_ff_az is 0 whatever the
+    """By default the azimuth has no feedforward (its ff_az_P_* coefficients are 0): u_ff_az is 0 whatever the
     accelerometer and ff_mode, and u_az = u_fb_az = K_p e + k K_i T e after sample k."""
     sim = new_sim(controller)
     sim.setup(0.0, 10.0)

@@ -42,7 +42,7 @@ from . import StudyError
 from . import metrics as m
 from . import scenario as sc
 
-# Read by the controller only when ff_mode > 0 (interface.md, GimbalClosedLoop documentation):
+# Read by the controller only when ff_mode > 0 (fmu/CONTRACT.md, GimbalClosedLoop documentation):
 # eq 17's A, B for eq 21, the armature lead and derivative filter of modes 2 and 3, and the
 # azimuth feedforward's eq 7 coefficients and armature lead (FMUs without them ignore the names).
 FEEDFORWARD_ONLY = ("ff_el_A", "ff_el_B", "ff_tau_e", "ff_cutoff",
