@@ -22,48 +22,83 @@ from fmu_helpers import (ERROR, FMI2_LAST_SUCCESSFUL_TIME, FMI2_TERMINATED, FMU_
 
 H = 0.001
 
-# Per FMU: parameters for a non-trivial run, a function giving the inputs over a time grid,
-# a fixed parameter (with a legal new value), out-of-range parameter values, an input to poison.
-PARAMS = {
-    "GimbalPlant": {"omega_el_0": 0.2, "theta_0": 0.1},
-    "GimbalController": {"el_K_p": 130.0, "el_K_i": 1600.0, "ff_mode": 1},
-    "GimbalClosedLoop": dict(PAPER_PARAMS, ff_mode=1),
+# What each test sets, derived from the FMU's own modelDescription (a new variant needs no edit):
+# parameters for a non-trivial run and the inputs over a time grid, among those the FMU has;
+# a fixed and a tunable parameter with a legal new value; values outside each declared range;
+# an input to poison.
+RUN_SETTINGS = dict(PAPER_PARAMS, theta_0=0.1, ff_mode=1)
+SIGNALS = {  # input name -> its values over t
+    "u_el": lambda t: 1.5 + 2.0 * np.sin(7.0 * t), "u_az": lambda t: 0.5 * np.cos(3.0 * t),
+    "a_B_z": paper_a_B_z, "w_B_z": lambda t: 0.01 * np.sin(2.0 * t),
+    "omega_el": lambda t: 0.2 + 0.01 * np.sin(40.0 * t), "theta": lambda t: 0.1 + 0.2 * t,
+    "psi": lambda t: 0.05 * t, "omega_az": lambda t: 0.002 * np.cos(5.0 * t),
+    "omega_el_ref": lambda t: np.full_like(t, 0.2), "omega_az_ref": lambda t: 0.01 * np.sin(t),
 }
-FIXED = {"GimbalPlant": ("el_J", 0.05), "GimbalController": ("T_sample", 0.01), "GimbalClosedLoop": ("el_J", 0.05)}
-TUNABLE = {"GimbalController": ("el_K_p", 100.0), "GimbalClosedLoop": ("el_K_p", 100.0)}
-OUT_OF_RANGE = {
-    "GimbalPlant": [("el_R", 0.0), ("el_J", -1.0), ("el_L", 0.0), ("el_T_c", 0.0), ("az_T_s", 0.0)],
-    "GimbalController": [("T_sample", 0.0), ("T_sample", -0.005), ("u_max", 0.0), ("ff_mode", 4), ("ff_mode", -1)],
-    "GimbalClosedLoop": [("el_R", 0.0), ("el_J", -1.0), ("T_sample", 0.0), ("ff_mode", 4)],
-}
-POISONED_INPUT = {"GimbalPlant": "a_B_z", "GimbalController": "omega_el", "GimbalClosedLoop": "a_B_z"}
 
 
-def scenario_inputs(name: str, t: np.ndarray) -> dict[str, np.ndarray]:
+def run_params(info) -> dict:
+    """The settings of RUN_SETTINGS that the FMU has."""
+    return {n: v for n, v in RUN_SETTINGS.items() if n in info.vars}
+
+
+def _new_legal_value(v):
+    """A value other than the start value inside the declared range (None if there is none)."""
+    if v.type != "Real" or v.start is None or float(v.start) == 0.0:
+        return None
+    x = 1.1 * float(v.start)
+    if (v.min is not None and x < float(v.min)) or (v.max is not None and x > float(v.max)):
+        return None
+    return x
+
+
+def changeable(info, variability: str) -> tuple[str, float]:
+    """The FMU's first Real parameter of this variability with a legal new value, and that value."""
+    for v in info.vars.values():
+        if v.causality == "parameter" and v.variability == variability and (x := _new_legal_value(v)) is not None:
+            return v.name, x
+    raise AssertionError(f"{info.name} has no {variability} Real parameter with a nonzero start inside its range")
+
+
+def out_of_range(info) -> list[tuple[str, float]]:
+    """For every parameter with a declared min or max, a value below the min (0 for a positive
+    min: a zero resistance, inductance, period ...) and one above the max."""
+    out = []
+    for v in info.vars.values():
+        if v.causality != "parameter" or v.type not in ("Real", "Integer"):
+            continue
+        whole = v.type == "Integer"
+        if v.min is not None:
+            lo = float(v.min)
+            out.append((v.name, lo - 1 if whole else (0.0 if lo > 0 else lo - max(1.0, abs(lo)))))
+        if v.max is not None:
+            hi = float(v.max)
+            out.append((v.name, hi + 1 if whole else (2.0 * hi if hi > 0 else hi + 1.0)))
+    return [(n, int(x) if info.vars[n].type == "Integer" else x) for n, x in out]
+
+
+def poisoned_input(info) -> str:
+    """The input a non-finite value is tried on: the FMU's first Real input."""
+    return next(n for n in info.inputs if info.vars[n].type == "Real")
+
+
+def scenario_inputs(info, t: np.ndarray) -> dict[str, np.ndarray]:
     t = np.asarray(t, dtype=float)
-    if name == "GimbalPlant":
-        return {"u_el": 1.5 + 2.0 * np.sin(7.0 * t), "u_az": 0.5 * np.cos(3.0 * t), "a_B_z": paper_a_B_z(t),
-                "w_B_z": 0.01 * np.sin(2.0 * t)}
-    if name == "GimbalController":
-        return {"omega_el": 0.2 + 0.01 * np.sin(40.0 * t), "theta": 0.1 + 0.2 * t, "psi": 0.05 * t,
-                "omega_az": 0.002 * np.cos(5.0 * t), "a_B_z": paper_a_B_z(t), "omega_el_ref": np.full_like(t, 0.2)}
-    return {"a_B_z": paper_a_B_z(t), "omega_el_ref": np.full_like(t, 0.2), "omega_az_ref": 0.01 * np.sin(t)}
+    return {n: SIGNALS[n](t) for n in info.inputs if n in SIGNALS}
 
 
-def first_inputs(name: str, t0: float = 0.0) -> dict:
-    return {k: float(v[0]) for k, v in scenario_inputs(name, np.array([t0])).items()}
+def first_inputs(info, t0: float = 0.0) -> dict:
+    return {k: float(v[0]) for k, v in scenario_inputs(info, np.array([t0])).items()}
 
 
 def start(sim: Sim, params: dict | None = None, stop: float | None = 10.0) -> Sim:
-    name = sim.info.name
-    return sim.init(params=PARAMS[name] if params is None else params, inputs=first_inputs(name), stop=stop)
+    return sim.init(params=run_params(sim.info) if params is None else params, inputs=first_inputs(sim.info),
+                    stop=stop)
 
 
 def drive(sim: Sim, k0: int, n: int, h: float = H) -> np.ndarray:
     """n steps from t = k0 h with the scenario inputs; rows = outputs after each step (row 0 before)."""
-    name = sim.info.name
     t = (k0 + np.arange(n)) * h
-    return sim.run(0.0, h, n, scenario_inputs(name, t), sim.info.real_outputs, k0=k0)
+    return sim.run(0.0, h, n, scenario_inputs(sim.info, t), sim.info.real_outputs, k0=k0)
 
 
 def blob_of(sim: Sim) -> bytes:
@@ -107,7 +142,7 @@ def test_do_step_before_initialization_is_rejected(fmu, new_sim):
 
 
 def test_set_fixed_parameter_after_initialization_is_rejected(fmu, new_sim):
-    name, value = FIXED[fmu.name]
+    name, value = changeable(fmu, "fixed")
     sim = start(new_sim(fmu))
     before = sim.get1(name)
     mark = len(sim.log)
@@ -119,7 +154,7 @@ def test_set_fixed_parameter_after_initialization_is_rejected(fmu, new_sim):
 @pytest.mark.parametrize("which", fmus_with("T_sample"))
 def test_set_tunable_parameter_between_steps_is_accepted(which, all_infos, new_sim):
     info = all_infos[which]
-    name, value = TUNABLE[which]
+    name, value = changeable(info, "tunable")
     sim = start(new_sim(info))
     drive(sim, 0, 10)
     sim.set({name: value, "ff_mode": 0})
@@ -363,7 +398,7 @@ def test_serialized_state_restores_in_a_new_process(fmu, new_sim, tmp_path):
     blob = blob_of(a)
     (tmp_path / "state.bin").write_bytes(blob)
     t = (150 + np.arange(100)) * H
-    inputs = {k: v.tolist() for k, v in scenario_inputs(fmu.name, t).items()}
+    inputs = {k: v.tolist() for k, v in scenario_inputs(fmu, t).items()}
     (tmp_path / "inputs.json").write_text(json.dumps(inputs))
     want = drive(a, 150, 100)
     res = run_isolated("restore_state", fmu.path, tmp_path / "state.bin", 150, repr(H), 100,
@@ -430,8 +465,8 @@ def test_reset_after_terminate_restores_all_start_values(fmu, new_sim):
     want = fresh_run(new_sim, fmu, 300)
     sim = new_sim(fmu)
     # A run with other parameters and inputs, then terminate and reset.
-    other = dict(PARAMS[fmu.name])
-    fixed, value = FIXED[fmu.name]
+    other = run_params(fmu)
+    fixed, value = changeable(fmu, "fixed")
     other[fixed] = value
     start(sim, params=other)
     drive(sim, 0, 120)
@@ -443,13 +478,13 @@ def test_reset_after_terminate_restores_all_start_values(fmu, new_sim):
     want_default = fresh_run(new_sim, fmu, 100, params={})
     sim.terminate()
     sim.reset()
-    sim.init(inputs=first_inputs(fmu.name), stop=10.0)
+    sim.init(inputs=first_inputs(fmu), stop=10.0)
     assert_identical(want_default, drive(sim, 0, 100), fmu.real_outputs,
                      "defaults after fmi2Reset (a parameter set before the reset must not survive it)")
 
 
 def test_two_instances_stepped_alternately_equal_separate_runs(fmu, new_sim):
-    p1 = PARAMS[fmu.name]
+    p1 = run_params(fmu)
     p2 = dict(p1)
     if "ff_mode" in fmu.vars:
         p2["ff_mode"] = 0
@@ -495,7 +530,7 @@ def test_instances_on_two_threads_equal_separate_runs(fmu, new_sim):
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf], ids=["nan", "inf", "-inf"])
 def test_non_finite_input_is_rejected_and_changes_nothing(bad, fmu, new_sim):
-    inp = POISONED_INPUT[fmu.name]
+    inp = poisoned_input(fmu)
     outs = fmu.real_outputs
 
     def sequence(poison: bool):
@@ -540,7 +575,7 @@ def test_out_of_range_tunable_parameter_between_steps_changes_nothing(which, all
             mark = len(sim.log)
             expect_error(sim, sim.try_set({"ff_mode": 4}), "ff_mode = 4 (max 3) between steps")
             assert_logged(sim, mark, "ff_mode = 4 between steps", must_contain=["ff_mode"])
-            assert sim.get1("ff_mode") == PARAMS[which]["ff_mode"], "the rejected ff_mode was kept"
+            assert sim.get1("ff_mode") == run_params(info)["ff_mode"], "the rejected ff_mode was kept"
         return drive(sim, 20, 30)
 
     assert_identical(sequence(False), sequence(True), info.real_outputs,
@@ -568,7 +603,7 @@ def test_only_binaries_extracted_is_enough(fmu, new_sim, tmp_path):
 
 
 def test_out_of_range_parameters_are_rejected_naming_the_variable(fmu, new_sim):
-    for name, value in OUT_OF_RANGE[fmu.name]:
+    for name, value in out_of_range(fmu):
         sim = new_sim(fmu)
         sim.setup(0.0)
         mark = len(sim.log)
@@ -586,7 +621,7 @@ def test_out_of_range_parameters_are_rejected_naming_the_variable(fmu, new_sim):
 # --------------------------------------------------------------------------- setup, init, stepping
 
 def test_setters_work_before_and_after_setup_experiment(fmu, new_sim):
-    params = PARAMS[fmu.name]
+    params = run_params(fmu)
     names = list(params)
     early, late = names[: len(names) // 2 or 1], names[len(names) // 2 or 1:]
     want = fresh_run(new_sim, fmu, 200)  # parameters set after setup (fmpy's order)
@@ -598,7 +633,7 @@ def test_setters_work_before_and_after_setup_experiment(fmu, new_sim):
     sim.enter_init()
     got_params = sim.get(*names)
     assert got_params == [params[n] for n in names], f"parameters in Initialization Mode: {got_params}"
-    sim.set(first_inputs(fmu.name))
+    sim.set(first_inputs(fmu))
     sim.exit_init()
     assert_identical(want, drive(sim, 0, 200), fmu.real_outputs,
                      "parameters set before/after fmi2SetupExperiment vs all after")
@@ -606,7 +641,7 @@ def test_setters_work_before_and_after_setup_experiment(fmu, new_sim):
     sim2 = new_sim(fmu)                               # all set in Initialization Mode
     sim2.setup(0.0, 10.0)
     sim2.enter_init()
-    sim2.set(dict(params, **first_inputs(fmu.name)))
+    sim2.set(dict(params, **first_inputs(fmu)))
     sim2.exit_init()
     assert_identical(want, drive(sim2, 0, 200), fmu.real_outputs, "parameters set in Initialization Mode")
 
@@ -680,11 +715,11 @@ def test_controller_voltages_at_start_are_the_t0_sample(controller, new_sim):
 
 
 def test_stop_time_and_tolerance_undefined(fmu, new_sim):
-    a = new_sim(fmu).init(params=PARAMS[fmu.name], inputs=first_inputs(fmu.name), stop=None, tolerance=None)
-    b = new_sim(fmu).init(params=PARAMS[fmu.name], inputs=first_inputs(fmu.name), stop=10.0, tolerance=None)
+    a = new_sim(fmu).init(params=run_params(fmu), inputs=first_inputs(fmu), stop=None, tolerance=None)
+    b = new_sim(fmu).init(params=run_params(fmu), inputs=first_inputs(fmu), stop=10.0, tolerance=None)
     assert_identical(drive(a, 0, 300), drive(b, 0, 300), fmu.real_outputs,
                      "stopTimeDefined = false vs stopTime = 10")
-    c = new_sim(fmu).init(params=PARAMS[fmu.name], inputs=first_inputs(fmu.name), stop=None, tolerance=1e-6)
+    c = new_sim(fmu).init(params=run_params(fmu), inputs=first_inputs(fmu), stop=None, tolerance=1e-6)
     drive(c, 0, 50)
 
 
@@ -719,7 +754,7 @@ def test_final_partial_step(fmu, new_sim):
 @pytest.mark.parametrize("noise", ["accumulated", "nanoseconds"])
 def test_communication_points_with_float_noise_are_accepted(noise, fmu, new_sim):
     h, n = 0.001, 1000
-    inputs = first_inputs(fmu.name)
+    inputs = first_inputs(fmu)
     exact = start(new_sim(fmu))
     noisy = start(new_sim(fmu))
     exact.set(inputs)
@@ -775,7 +810,7 @@ def test_every_call_of_a_normal_run_returns_ok(fmu, new_sim):
     s.instantiate()
     s.setupExperiment(startTime=0.0, stopTime=1.0)
     vr = {n: fmu.var(n).vr for n in fmu.vars}
-    for name, value in PARAMS[fmu.name].items():
+    for name, value in run_params(fmu).items():
         if fmu.var(name).type == "Real":
             s.setReal([vr[name]], [value])
         elif fmu.var(name).type == "Integer":

@@ -72,8 +72,12 @@ def test_exports_exactly_the_fmi2_functions(fmu):
     extra = sorted(exported - expected)
     assert not missing, f"{fmu.binary.name} does not export {missing}"
     assert not extra, f"{fmu.binary.name} exports symbols beyond the FMI 2.0 CS + ME API: {extra[:30]}"
+    # Model Exchange exactly where there are continuous states (ModelStructure/Derivatives) and
+    # no sampled controller inside (T_sample: its samples would be time events).
     has_me = fmu.md.modelExchange is not None
-    assert has_me == (fmu.name == "GimbalPlant"), f"{fmu.name}: ModelExchange declared = {has_me}"
+    has_states = _md_root(fmu).find("ModelStructure/Derivatives") is not None
+    assert has_me == (has_states and "T_sample" not in fmu.vars), \
+        f"{fmu.name}: ModelExchange declared = {has_me}, continuous states = {has_states}"
 
 
 def test_needed_libraries_are_only_the_c_runtime(fmu):
