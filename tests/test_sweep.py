@@ -439,6 +439,9 @@ def test_existing_scheduler_gets_the_package_and_the_fmu(closed_loop_fmu, tmp_pa
         with Client(address, timeout="30s") as client:
             plugins = next(iter(client.run(lambda dask_worker: list(dask_worker.plugins)).values()))
             assert not [n for n in plugins if n.startswith("gimbal-sweep-")]
+            # the package the worker ran is the uploaded one, not the copy installed in the venv
+            where = next(iter(client.run(lambda: __import__("gimbal_sweep").__file__).values()))
+            assert "gimbal_sweep.zip" in where, where
     finally:
         for p in reversed(procs):
             p.terminate()

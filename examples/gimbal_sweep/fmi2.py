@@ -182,7 +182,7 @@ class Instance:
     """One FMI 2.0 Co-Simulation instance of an Fmu, driven call by call."""
 
     log_tail = 20  # how many of the latest log records an error message quotes
-    log_separator = "\n    "
+    log_separator = "\n    "  # between them (the study tool's messages stay on one line: " | ")
 
     def __init__(self, fmu: Fmu, instance_name: str | None = None, logging_on: bool = False,
                  with_logger: bool = True, with_env: bool = True, instantiate: bool = True,
@@ -227,8 +227,7 @@ class Instance:
             self.c = None
         c = self.instantiate_raw(logging_on=logging_on)
         if not c:
-            raise self.error(f"fmi2Instantiate of {self.fmu.name} returned NULL; log:{self.log_separator}"
-                             f"{self.log_text()}")
+            raise self.error(f"fmi2Instantiate of {self.fmu.name} returned NULL; log: {self.log_text()}")
         self.c = self.slave.component = c
 
     def call(self, fname: str, *args) -> int:
@@ -242,8 +241,9 @@ class Instance:
     def check(self, status: int, what: str):
         if status > self.accept:
             expected = ", expected fmi2OK" if self.accept == OK else ""
+            lead = self.log_separator if "\n" in self.log_separator else " "
             raise self.error(f"{self.fmu.name}: {what} returned {status_name(status)}{expected}. "
-                             f"Log:{self.log_separator}{self.log_text()}")
+                             f"Log:{lead}{self.log_text()}")
 
     # -- lifecycle
     def setup(self, start: float = 0.0, stop: float | None = None, tolerance: float | None = None):
