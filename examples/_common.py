@@ -21,7 +21,7 @@ try:
     from gimbal_sweep import ExampleError, fmus, run_main  # noqa: F401
     from gimbal_sweep.figures import pyplot, save  # noqa: F401
     from gimbal_sweep.scenario import PAPER_OMEGA_EL_REF as OMEGA_EL_REF  # noqa: F401
-    from gimbal_sweep.scenario import PAPER_PARAMS, chirp, chirp_frequency  # noqa: F401
+    from gimbal_sweep.scenario import PAPER_PARAMS, chirp, chirp_frequency, chirp_time  # noqa: F401
 except ImportError as e:  # pragma: no cover - the message is the point
     sys.exit(f"error: the gimbal_sweep package is not installed ({e}): `.venv/bin/pip install "
              "--no-deps -e examples/` from the repository root (tests/run does it)")

@@ -104,7 +104,7 @@ def main(argv=None) -> dict:
                      + ("" if mode == 0 else f", {exact[mode][3]:.1f} dB below off"), fontsize=9)
     axes[-1].set_xlabel("time t [s]  (vibration 0.1 Hz at t = 0 → 10 Hz at t = 10 s)")
     top = axes[0].secondary_xaxis("top", functions=(lambda x: c.chirp_frequency(x, STOP),
-                                                    lambda f: (f - 0.1) * STOP / 9.9))
+                                                    lambda f: c.chirp_time(f, STOP)))
     top.set_xlabel("instantaneous vibration frequency [Hz]")
     fig.suptitle(f"Fig. 10: gyro rate error under 8 m/s² vertical chirp vibration (FMU, a_B_z held per {h * 1e3:g} ms)\n"
                  "y axes scaled to t ≥ 1 s: the start transient (currents start at 0) runs off scale", fontsize=10)

@@ -26,28 +26,31 @@ TOL = 1e-9
 
 # --------------------------------------------------------------------------- scenarios
 
-def _scenario(name: str):
-    """(parameters, inputs held per step as arrays, number of steps) for each FMU."""
-    if name == "GimbalClosedLoop":  # the paper's experiment, 10 s
+# Open-loop signals (2 s) for an FMU without both plant and controller inside, by input name.
+OPEN_LOOP_SIGNALS = {
+    "u_el": lambda t: 4.0 * np.sin(2 * np.pi * 1.5 * t), "u_az": lambda t: 2.0 * np.cos(2 * np.pi * 0.7 * t),
+    "a_B_z": paper_a_B_z, "w_B_z": lambda t: 0.05 * np.sin(2 * np.pi * t),
+    "omega_el": lambda t: 0.2 + 0.05 * np.sin(2 * np.pi * 3 * t), "theta": lambda t: 0.2 * t,
+    "omega_az": lambda t: 0.02 * np.sin(2 * np.pi * t), "psi": lambda t: 0.01 * t,
+    "omega_el_ref": lambda t: np.full_like(t, 0.2),
+}
+
+
+def _scenario(info):
+    """(parameters, inputs held per step as arrays, number of steps), from what the FMU has: with
+    the plant (omega_el_0) and the controller (T_sample) inside, the paper's experiment over 10 s;
+    otherwise the open-loop signals of its inputs over 2 s (the plant under sine voltages and the
+    chirp, the controller fed with synthetic sensor signals)."""
+    names = info.vars
+    if "omega_el_0" in names and "T_sample" in names:
         n = 2000
-        t = np.arange(n) * H
-        inputs = {k: np.full(n, v) for k, v in PAPER_INPUTS.items()}
-        inputs["a_B_z"] = paper_a_B_z(t)
-        return dict(PAPER_PARAMS), inputs, n
-    if name == "GimbalPlant":  # open loop: a sine voltage on both axes under the chirp, 2 s
-        n = 400
-        t = np.arange(n) * H
-        inputs = {"u_el": 4.0 * np.sin(2 * np.pi * 1.5 * t), "u_az": 2.0 * np.cos(2 * np.pi * 0.7 * t),
-                  "a_B_z": paper_a_B_z(t), "w_B_z": 0.05 * np.sin(2 * np.pi * t)}
-        return {"omega_el_0": 0.2}, inputs, n
-    if name == "GimbalController":  # fed with synthetic sensor signals, 2 s
-        n = 400
-        t = np.arange(n) * H
-        inputs = {"omega_el": 0.2 + 0.05 * np.sin(2 * np.pi * 3 * t), "theta": 0.2 * t,
-                  "omega_az": 0.02 * np.sin(2 * np.pi * t), "psi": 0.01 * t,
-                  "a_B_z": paper_a_B_z(t), "omega_el_ref": np.full(n, 0.2)}
-        return {"el_K_p": 130.0, "el_K_i": 1600.0}, inputs, n
-    raise AssertionError(name)
+        inputs = {k: np.full(n, v) for k, v in PAPER_INPUTS.items() if k in names}
+        inputs["a_B_z"] = paper_a_B_z(np.arange(n) * H)
+        return {k: v for k, v in PAPER_PARAMS.items() if k in names}, inputs, n
+    n = 400
+    t = np.arange(n) * H
+    inputs = {k: f(t) for k, f in OPEN_LOOP_SIGNALS.items() if k in info.inputs}
+    return {k: v for k, v in PAPER_PARAMS.items() if k in names}, inputs, n
 
 
 # --------------------------------------------------------------------------- masters
@@ -161,7 +164,7 @@ def _assert_order_matters(info, new_sim, params, inputs, n, outputs, ref, got, i
 # --------------------------------------------------------------------------- tests
 
 def test_libcosim_runs_every_fmu_like_fmpy(fmu, new_sim):
-    params, inputs, n = _scenario(fmu.name)
+    params, inputs, n = _scenario(fmu)
     outputs = fmu.real_outputs
     ref = run_fmpy(fmu, new_sim, params, inputs, n, outputs)
     got = run_libcosim(fmu.path, params, inputs, n, outputs)
@@ -171,7 +174,7 @@ def test_libcosim_runs_every_fmu_like_fmpy(fmu, new_sim):
 
 
 def test_ecos_runs_every_fmu_like_fmpy(fmu, new_sim):
-    params, inputs, n = _scenario(fmu.name)
+    params, inputs, n = _scenario(fmu)
     outputs = fmu.real_outputs
     ref = run_fmpy(fmu, new_sim, params, inputs, n, outputs)
     got = run_ecos(fmu.path, params, inputs, n, outputs)

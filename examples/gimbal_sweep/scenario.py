@@ -58,6 +58,11 @@ def chirp_frequency(t, duration: float = PAPER_STOP, f0: float = PAPER_CHIRP["f0
     return f0 + (f1 - f0) * np.asarray(t, dtype=float) / duration
 
 
+def chirp_time(f, duration: float = PAPER_STOP, f0: float = PAPER_CHIRP["f0"], f1: float = PAPER_CHIRP["f1"]):
+    """When `chirp` passes the frequency f [Hz] (the inverse of chirp_frequency)."""
+    return (np.asarray(f, dtype=float) - f0) * duration / (f1 - f0)
+
+
 COMMON = {"stop_time": PAPER_STOP, "step": PAPER_STEP, "settle": 1.0}
 KINDS = {
     "chirp": {"input": "a_B_z", "offset": None, **PAPER_CHIRP, "duration": None},
