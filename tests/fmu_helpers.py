@@ -20,7 +20,12 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
-from gimbal_sweep import fmi2
+
+try:
+    from gimbal_sweep import fmi2
+except ImportError as e:  # pragma: no cover - the message is the point
+    raise ImportError(f"{e}: the suite drives the FMUs through the examples' package gimbal_sweep; install it "
+                      "with `.venv/bin/pip install --no-deps --no-build-isolation -e examples/` (tests/run does)") from e
 from gimbal_sweep.fmi2 import (  # noqa: F401 (re-exported for the tests)
     DISCARD,
     ERROR,
