@@ -172,6 +172,26 @@ def test_native_loop_chirp_is_the_scenario_chirp(tmp_path):
     assert np.max(np.abs(got - want)) <= 1e-12, f"C and Python chirps differ by up to {np.max(np.abs(got - want)):.2e}"
 
 
+def test_one_rule_finds_the_fmus(tmp_path):
+    """gimbal_sweep.fmus.fmu_dir (the examples', the study tool's and the suite's): GIMBAL_FMU_DIR,
+    else CARGO_TARGET_DIR/fmu, else the target directory `cargo metadata` names, asked in the
+    repository whatever the working directory."""
+    repo = EXAMPLES.parent
+
+    def rule(cwd, **env):
+        base = {k: v for k, v in __import__("os").environ.items() if k not in ("GIMBAL_FMU_DIR", "CARGO_TARGET_DIR")}
+        r = subprocess.run([sys.executable, "-c", "from gimbal_sweep.fmus import fmu_dir; print(fmu_dir())"],
+                           capture_output=True, text=True, timeout=120, cwd=cwd, env={**base, **env}, check=True)
+        return Path(r.stdout.strip())
+
+    assert rule(tmp_path, GIMBAL_FMU_DIR=str(tmp_path / "a"), CARGO_TARGET_DIR=str(tmp_path / "b")) == tmp_path / "a"
+    assert rule(tmp_path, CARGO_TARGET_DIR=str(tmp_path / "b")) == tmp_path / "b" / "fmu"
+    meta = subprocess.run(["cargo", "metadata", "--format-version", "1", "--no-deps", "--offline"], cwd=repo,
+                          capture_output=True, text=True, timeout=120, check=True).stdout
+    # asked in the repository the package belongs to, wherever the command runs
+    assert rule(tmp_path) == Path(json.loads(meta)["target_directory"]) / "fmu"
+
+
 def test_missing_fmu_message(tmp_path):
     r = subprocess.run([sys.executable, str(EXAMPLES / "friction_curve.py"), "--fmu-dir", str(tmp_path),
                         "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
