@@ -48,8 +48,7 @@ def main(argv=None) -> dict:
     rows, measured, rate_err = [], [], []
     for v in rates:
         res = simulate_fmu(fmu, stop_time=args.seconds, output_interval=h,
-                           start_values={"omega_el_0": v, "omega_el_ref": v, "m_E": 0.0, "m_A": 0.0,
-                                         "el_K_p": 130.0, "el_K_i": 1600.0},
+                           start_values=dict(c.PAPER_PARAMS, omega_el_0=v, omega_el_ref=v, m_E=0.0, m_A=0.0),
                            output=["omega_el", "T_fric_el"])
         last = res["time"] >= args.seconds - 1.0  # the last second: settled
         t_fmu = float(np.mean(res["T_fric_el"][last]))

@@ -350,7 +350,7 @@ def test_ecos_runs_the_fmi3_fmus_like_the_fmi2_ones(name, infos3, all_infos):
     """Ecos (ecospy, on fmi4c) loads FMI 3.0 FMUs: the same scenario as test_importers gives the
     FMI 2.0 FMU's numbers bit for bit."""
     from test_importers import _scenario, run_ecos
-    params, inputs, n = _scenario(name)
+    params, inputs, n = _scenario(all_infos[name])
     outputs = [v for v in all_infos[name].real_outputs]
     ref = run_ecos(all_infos[name].path, params, inputs, n, outputs)
     got = run_ecos(infos3[name].path, params, inputs, n, outputs)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from contract import default_ff_coefficients
-from fmu_helpers import fmus_with
+from fmu_helpers import PAPER_PARAMS, fmus_with
 
 M_E, R_E = 3.0, (1e-3, 0.0, 2e-3)
 T_SAMPLE = 0.005
@@ -204,7 +204,7 @@ def test_closed_loop_samples_at_t_k_whatever_the_communication_step(h, closed_lo
     tolerance (fmi2SetupExperiment) everything, the sampled voltages included, agrees to 1e-8.
     A sample taken at the wrong time would show as volts in u_el (K_p = 130 V.s/rad)."""
     inputs = {"omega_el_ref": 0.5, "omega_az_ref": -0.1, "a_B_z": 11.0, "a_B_x": 1.0}
-    params = {"omega_el_0": 0.2, "el_K_p": 130.0, "el_K_i": 1600.0, "ff_mode": 1}
+    params = dict(PAPER_PARAMS, ff_mode=1)
     stop = 0.6
     outs = closed_loop.real_outputs
 
