@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fmu_helpers import FMU_DIR, report
@@ -147,6 +148,48 @@ def test_benchmark_completes(tmp_path):
     text = (tmp_path / "benchmark.txt").read_text()
     assert "real_time_factor" in text and "share of fmpy's wall time" in text
     pngs_ok(tmp_path, ["benchmark.png"])
+
+
+def test_native_loop_chirp_is_the_scenario_chirp(tmp_path):
+    """examples/native_loop.c stays free of dependencies, so it has the paper's chirp in C: its
+    paper_chirp() gives gimbal_sweep.scenario.chirp's values (to rounding: t^2 is t * t in C)."""
+    import shutil
+
+    from gimbal_sweep.scenario import chirp
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler (Debian: apt-get install gcc)")
+    probe = tmp_path / "chirp_probe.c"
+    probe.write_text(f'#define main native_loop_main\n#include "{EXAMPLES / "native_loop.c"}"\n#undef main\n'
+                     "int main(void) { for (int k = 0; k <= 4000; k++) printf(\"%a\\n\", paper_chirp(k * 0.0025, 7.5));"
+                     " return 0; }\n")
+    exe = tmp_path / "chirp_probe"
+    subprocess.run([cc, "-O2", "-o", str(exe), str(probe), "-lm", "-ldl"], check=True, capture_output=True, text=True)
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
+    got = np.array([float.fromhex(x) for x in out])
+    want = chirp(np.arange(4001) * 0.0025, 7.5)
+    assert len(got) == 4001
+    assert np.max(np.abs(got - want)) <= 1e-12, f"C and Python chirps differ by up to {np.max(np.abs(got - want)):.2e}"
+
+
+def test_one_rule_finds_the_fmus(tmp_path):
+    """gimbal_sweep.fmus.fmu_dir (the examples', the study tool's and the suite's): GIMBAL_FMU_DIR,
+    else CARGO_TARGET_DIR/fmu, else the target directory `cargo metadata` names, asked in the
+    repository whatever the working directory."""
+    repo = EXAMPLES.parent
+
+    def rule(cwd, **env):
+        base = {k: v for k, v in __import__("os").environ.items() if k not in ("GIMBAL_FMU_DIR", "CARGO_TARGET_DIR")}
+        r = subprocess.run([sys.executable, "-c", "from gimbal_sweep.fmus import fmu_dir; print(fmu_dir())"],
+                           capture_output=True, text=True, timeout=120, cwd=cwd, env={**base, **env}, check=True)
+        return Path(r.stdout.strip())
+
+    assert rule(tmp_path, GIMBAL_FMU_DIR=str(tmp_path / "a"), CARGO_TARGET_DIR=str(tmp_path / "b")) == tmp_path / "a"
+    assert rule(tmp_path, CARGO_TARGET_DIR=str(tmp_path / "b")) == tmp_path / "b" / "fmu"
+    meta = subprocess.run(["cargo", "metadata", "--format-version", "1", "--no-deps", "--offline"], cwd=repo,
+                          capture_output=True, text=True, timeout=120, check=True).stdout
+    # asked in the repository the package belongs to, wherever the command runs
+    assert rule(tmp_path) == Path(json.loads(meta)["target_directory"]) / "fmu"
 
 
 def test_missing_fmu_message(tmp_path):

@@ -25,7 +25,7 @@ from ctypes import byref, c_double, c_float, c_int32, c_size_t, c_uint32
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import simulate_fmu
 
 from fmi3_helpers import DISCARD, ERROR, OK, Fmu3Info, Sim3, fmi3Boolean, fmu3_path
 from fmu_helpers import FMU_NAMES, PAPER_INPUTS, PAPER_PARAMS, PAPER_STOP, Sim, paper_a_B_z
@@ -350,7 +350,7 @@ def test_ecos_runs_the_fmi3_fmus_like_the_fmi2_ones(name, infos3, all_infos):
     """Ecos (ecospy, on fmi4c) loads FMI 3.0 FMUs: the same scenario as test_importers gives the
     FMI 2.0 FMU's numbers bit for bit."""
     from test_importers import _scenario, run_ecos
-    params, inputs, n = _scenario(name)
+    params, inputs, n = _scenario(all_infos[name])
     outputs = [v for v in all_infos[name].real_outputs]
     ref = run_ecos(all_infos[name].path, params, inputs, n, outputs)
     got = run_ecos(infos3[name].path, params, inputs, n, outputs)
@@ -366,7 +366,7 @@ def test_binaries_are_the_fmi3_platform_tuples_and_the_dll_exports_the_fmi3_func
 
     from test_windows import WINDOWS_SYSTEM_DLLS, unavailable
     dlls = set()
-    for name, info in infos3.items():
+    for info in infos3.values():
         id_ = info.model_identifier
         names = sorted(n for n in zipfile.ZipFile(info.path).namelist() if n.startswith("binaries/"))
         assert names in ([f"binaries/x86_64-linux/{id_}.so"],
