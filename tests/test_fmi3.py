@@ -215,7 +215,10 @@ def test_lifecycle_and_refused_calls(infos3):
         _assert_refused(sim, sim.call("fmi3GetInt32", vr, 1, (c_int32 * 1)(), 1),
                         "fmi3GetInt32: value reference", "a Float64 variable, not an Int32")
         sim.log.clear()
-        _assert_refused(sim, sim.call("fmi3GetFloat64", (c_uint32 * 1)(0), 1, (c_double * 1)(), 1),
+        time = (c_double * 1)(-1.0)
+        assert sim.call("fmi3GetFloat64", (c_uint32 * 1)(0), 1, time, 1) == OK, sim.log_text()
+        assert time[0] == 0.0, "time reads the start time after initialization"
+        _assert_refused(sim, sim.call("fmi3SetFloat64", (c_uint32 * 1)(0), 1, (c_double * 1)(1.0), 1),
                         "independent variable 'time'")
         sim.log.clear()
         _assert_refused(sim, sim.call("fmi3EnterEventMode"), "fmi3EnterEventMode", "no Event Mode")

@@ -52,6 +52,10 @@ pub trait Component {
     /// `fmi2CompletedIntegratorStep`: mode changes of Model Exchange (there are no events).
     fn model_exchange_mode(&mut self, func: Func) -> Fmi2Status;
     fn set_time(&mut self, t: f64) -> Fmi2Status;
+    /// The value of the independent variable, read where a Real may be read: the start time
+    /// in Initialization Mode, the last `fmi2SetTime` under Model Exchange, the end of the
+    /// last successful step under Co-Simulation.
+    fn time(&mut self) -> Result<f64, Fmi2Status>;
     fn set_continuous_states(&mut self, x: &[f64]) -> Fmi2Status;
     /// `fmi2GetDerivatives`, `fmi2GetContinuousStates`, `fmi2GetNominalsOfContinuousStates`,
     /// `fmi2GetEventIndicators`: a vector of the given length.

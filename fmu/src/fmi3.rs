@@ -532,15 +532,59 @@ fn scalar_count(inst: &Instance3, nvr: usize, n_values: usize) -> Result<(), Fmi
     }
 }
 
-/// The independent variable is the importer's, not the instance's.
+/// How a typed get/set treats the independent variable `time` (value reference 0).
+#[derive(Clone, Copy, PartialEq)]
+enum Time {
+    /// fmi3GetFloat64: its value, as the standard allows ("the actual value can be inquired
+    /// with fmi3Get{VariableType}").
+    Read,
+    /// Every set, and the gets of other types: refused.
+    Refused,
+}
+
+/// The independent variable in a call that may not touch it: refused, with what to do instead.
 fn refuse_time(inst: &Instance3, vr: &[u32]) -> Result<(), Fmi3Status> {
-    if vr.contains(&TIME_VALUE_REFERENCE) {
-        Err(inst.refuse(&format!(
-            "value reference {TIME_VALUE_REFERENCE} is the independent variable 'time': the importer sets it (fmi3DoStep, fmi3SetTime) and knows its value"
-        )))
-    } else {
-        Ok(())
+    if !vr.contains(&TIME_VALUE_REFERENCE) {
+        return Ok(());
     }
+    let what = if inst.current.get().starts_with("fmi3Set") {
+        "it is set only by the importer's time arguments (fmi3EnterInitializationMode's startTime, fmi3SetTime, fmi3DoStep)"
+    } else {
+        "a Float64 variable: read it with fmi3GetFloat64"
+    };
+    Err(inst.refuse(&format!(
+        "value reference {TIME_VALUE_REFERENCE} is the independent variable 'time', {what}"
+    )))
+}
+
+/// fmi3GetFloat64: the variables of the table through the instance, `time` from its clock.
+fn get_float64(comp: &mut dyn Component, vr: &[u32], out: &mut [f64]) -> Fmi3Status {
+    if !vr.contains(&TIME_VALUE_REFERENCE) {
+        return comp.get_real(vr, out);
+    }
+    let time = match comp.time() {
+        Ok(time) => time,
+        Err(status) => return status,
+    };
+    let others: Vec<u32> = vr
+        .iter()
+        .copied()
+        .filter(|&r| r != TIME_VALUE_REFERENCE)
+        .collect();
+    let mut values = vec![0.0; others.len()];
+    let status = comp.get_real(&others, &mut values);
+    if status != Fmi2Status::OK {
+        return status;
+    }
+    let mut values = values.into_iter();
+    for (slot, &r) in out.iter_mut().zip(vr) {
+        *slot = if r == TIME_VALUE_REFERENCE {
+            time
+        } else {
+            values.next().expect("one value per other reference")
+        };
+    }
+    Fmi2Status::OK
 }
 
 /// The boundary of the typed get/set functions this FMU has variables for.
@@ -553,6 +597,7 @@ fn access<T, P: Copy>(
     nvr: usize,
     value: P,
     n_values: usize,
+    time: Time,
     to_slice: unsafe fn(P, usize) -> Option<T>,
     body: impl FnOnce(&mut dyn Component, &[u32], T) -> Fmi3Status,
 ) -> Fmi3Status {
@@ -563,10 +608,14 @@ fn access<T, P: Copy>(
         }
         // SAFETY: FMI: `vr` and `value` point to `nvr` elements.
         match unsafe { (slice(vr, nvr), to_slice(value, nvr)) } {
-            (Some(vr), Some(value)) => match refuse_time(inst, vr) {
-                Ok(()) => body(inst.comp.as_mut(), vr, value),
-                Err(status) => status,
-            },
+            (Some(vr), Some(value)) => {
+                if time == Time::Refused {
+                    if let Err(status) = refuse_time(inst, vr) {
+                        return status;
+                    }
+                }
+                body(inst.comp.as_mut(), vr, value)
+            }
             _ => inst.refuse(&format!(
                 "valueReferences or values is NULL with nValueReferences = {nvr}"
             )),
@@ -591,8 +640,9 @@ pub extern "C" fn fmi3GetFloat64(
         nvr,
         values,
         n_values,
+        Time::Read,
         slice_mut,
-        |comp, vr, v| comp.get_real(vr, v),
+        get_float64,
     )
 }
 
@@ -613,6 +663,7 @@ pub extern "C" fn fmi3SetFloat64(
         nvr,
         values,
         n_values,
+        Time::Refused,
         slice,
         |comp, vr, v| comp.set_real(vr, v),
     )
@@ -635,6 +686,7 @@ pub extern "C" fn fmi3GetInt32(
         nvr,
         values,
         n_values,
+        Time::Refused,
         slice_mut,
         |comp, vr, v| comp.get_integer(vr, v),
     )
@@ -657,6 +709,7 @@ pub extern "C" fn fmi3SetInt32(
         nvr,
         values,
         n_values,
+        Time::Refused,
         slice,
         |comp, vr, v| comp.set_integer(vr, v),
     )
@@ -680,6 +733,7 @@ pub extern "C" fn fmi3GetBoolean(
         nvr,
         values,
         n_values,
+        Time::Refused,
         slice_mut,
         |comp, vr, out| {
             let mut ints = vec![0; vr.len()];
@@ -711,6 +765,7 @@ pub extern "C" fn fmi3SetBoolean(
         nvr,
         values,
         n_values,
+        Time::Refused,
         slice,
         |comp, vr, v| {
             let ints: Vec<i32> = v.iter().map(|&b| i32::from(b != 0)).collect();

@@ -687,6 +687,11 @@ impl<V: Variant> Component for Instance<V> {
         Fmi2Status::OK
     }
 
+    fn time(&mut self) -> Result<f64, Fmi2Status> {
+        self.check_state(Func::GetReal)?;
+        Ok(self.d.time)
+    }
+
     fn set_continuous_states(&mut self, x: &[f64]) -> Fmi2Status {
         let func = Func::SetContinuousStates;
         if let Err(status) = self.check_state(func) {

@@ -303,7 +303,8 @@ fn illegal_calls_are_refused_in_fmi3_terms() {
         ("fmi3GetUInt64: this FMU has no UInt64 variables", Box::new(|| unsafe { fmi3GetUInt64(c, &ff, 1, u, 1) })),
         ("fmi3SetString: this FMU has no String variables", Box::new(|| unsafe { fmi3SetString(c, &ff, 1, &s, 1) })),
         ("fmi3GetFloat64: unknown value reference 9999", Box::new(|| unsafe { fmi3GetFloat64(c, &9999, 1, x, 1) })),
-        ("fmi3GetFloat64: value reference 0 is the independent variable", Box::new(|| unsafe { fmi3GetFloat64(c, &0, 1, x, 1) })),
+        ("fmi3SetFloat64: value reference 0 is the independent variable 'time', it is set only by", Box::new(|| unsafe { fmi3SetFloat64(c, &0, 1, &1.0, 1) })),
+        ("fmi3GetInt32: value reference 0 is the independent variable 'time', a Float64 variable", Box::new(|| unsafe { fmi3GetInt32(c, &0, 1, i, 1) })),
         ("fmi3EnterEventMode: this FMU's Co-Simulation interface has no Event Mode", Box::new(|| unsafe { fmi3EnterEventMode(c) })),
         ("fmi3UpdateDiscreteStates: this FMU's Co-Simulation interface has no Event Mode", Box::new(|| unsafe { fmi3UpdateDiscreteStates(c, flag(0), flag(1), flag(2), flag(3), flag(4), t) })),
         ("fmi3EnterContinuousTimeMode: a Model Exchange function", Box::new(|| unsafe { fmi3EnterContinuousTimeMode(c) })),
@@ -457,4 +458,90 @@ fn no_variable_table_uses_the_value_reference_of_time() {
         assert!(xml.contains(time), "{}: {xml}", entry.model_identifier);
         assert_eq!(xml.matches("valueReference=\"0\"").count(), 1);
     }
+}
+
+/// `time` (value reference 0) read alone and among other variables, with `x` read beside it.
+fn read_time(c: Inst, other: u32) -> (f64, f64) {
+    let (mut alone, mut both) = (f64::NAN, [f64::NAN; 3]);
+    unsafe {
+        assert_eq!(fmi3GetFloat64(c, &0, 1, &mut alone, 1), OK);
+        assert_eq!(
+            fmi3GetFloat64(c, [other, 0, other].as_ptr(), 3, both.as_mut_ptr(), 3),
+            OK
+        );
+    }
+    assert_eq!(both[1], alone, "time read alone and among other variables");
+    assert_eq!(both[0], both[2]);
+    (alone, both[0])
+}
+
+/// FMI 3.0 forbids setting the independent variable, not reading it: fmi3GetFloat64 of value
+/// reference 0 is the start time in Initialization Mode, the end of the last successful step
+/// under Co-Simulation and the last fmi3SetTime under Model Exchange.
+#[test]
+fn the_independent_variable_reads_the_instance_time() {
+    let env = new_env();
+    let c = cs("GimbalClosedLoop", env);
+    let omega = vr("GimbalClosedLoop", "omega_el");
+    unsafe {
+        assert_eq!(
+            fmi3EnterInitializationMode(c, false, 0.0, 0.25, false, 0.0),
+            OK
+        );
+        assert_eq!(read_time(c, omega).0, 0.25);
+        assert_eq!(fmi3ExitInitializationMode(c), OK);
+        assert_eq!(read_time(c, omega).0, 0.25);
+        let (status, .., last) = do_step(c, 0.25, 0.125);
+        assert_eq!((status, last), (OK, 0.375));
+        assert_eq!(read_time(c, omega).0, 0.375);
+        assert_eq!(
+            fmi3SetFloat64(c, &0, 1, &1.0, 1),
+            ERROR,
+            "time is never set"
+        );
+        assert_eq!(read_time(c, omega).0, 0.375);
+        fmi3FreeInstance(c);
+    }
+    let token = token("GimbalPlant");
+    let c = unsafe {
+        fmi3InstantiateModelExchange(
+            c"me".as_ptr(),
+            token.as_ptr(),
+            null(),
+            false,
+            false,
+            env,
+            Some(log3),
+        )
+    };
+    let psi = vr("GimbalPlant", "psi");
+    let mut flags = [false; 5];
+    let mut next = 0.0;
+    unsafe {
+        assert_eq!(
+            fmi3EnterInitializationMode(c, false, 0.0, -1.5, false, 0.0),
+            OK
+        );
+        assert_eq!(read_time(c, psi).0, -1.5);
+        assert_eq!(fmi3ExitInitializationMode(c), OK);
+        let [a, b, d, e, f] = &mut flags;
+        assert_eq!(fmi3UpdateDiscreteStates(c, a, b, d, e, f, &mut next), OK);
+        assert_eq!(fmi3EnterContinuousTimeMode(c), OK);
+        for t in [-1.25, 0.5, 2.0] {
+            assert_eq!(fmi3SetTime(c, t), OK);
+            assert_eq!(read_time(c, psi).0, t);
+        }
+        fmi3FreeInstance(c);
+    }
+    let refused: Vec<String> = messages(env)
+        .into_iter()
+        .filter(|(status, ..)| *status == ERROR)
+        .map(|(.., m)| m)
+        .collect();
+    assert_eq!(refused.len(), 1, "{refused:?}");
+    assert!(
+        refused[0]
+            .starts_with("fmi3SetFloat64: value reference 0 is the independent variable 'time'"),
+        "{refused:?}"
+    );
 }
