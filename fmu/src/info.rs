@@ -5,7 +5,10 @@ use std::any::{Any, TypeId};
 use std::collections::HashMap;
 use std::sync::{LazyLock, Mutex, PoisonError};
 
-use crate::variant::{Variable, Variant};
+use crate::variant::{Accessor, Causality, Variable, Variant};
+
+/// A Real variable's name and getter.
+pub type RealGetter<V> = (&'static str, fn(&V) -> f64);
 
 /// Immutable data of variant `V`, computed on first use.
 pub struct Info<V: 'static> {
@@ -13,6 +16,8 @@ pub struct Info<V: 'static> {
     /// Index into `variables` by value reference (`usize::MAX`: none); value references are
     /// small, dense numbers.
     by_vr: Vec<usize>,
+    /// The Real outputs' names and getters, checked after fmi2SetContinuousStates.
+    real_outputs: Vec<RealGetter<V>>,
     /// The GUID, a hash of modelDescription.xml. The XML itself is not kept: statics are not
     /// freed when an importer unloads the library, so every byte here is lost per load
     /// (tests/test_memory.py); `crate::xml` writes it again on demand.
@@ -38,14 +43,28 @@ impl<V: Variant> Info<V> {
         for (i, v) in variables.iter().enumerate().filter(|(_, v)| indexable(v)) {
             by_vr[v.value_reference as usize] = i;
         }
+        let real_outputs = variables
+            .iter()
+            .filter(|v| v.causality == Causality::Output)
+            .filter_map(|v| match v.access {
+                Accessor::Real { get, .. } => Some((v.name, get)),
+                _ => None,
+            })
+            .collect();
         let (guid, _) = crate::xml::model_description_and_guid::<V>();
         let (instantiation_token, _) = crate::xml3::model_description_and_token::<V>();
         Info {
             variables,
             by_vr,
+            real_outputs,
             guid,
             instantiation_token,
         }
+    }
+
+    /// Every Real output: its name and getter.
+    pub fn outputs(&self) -> impl Iterator<Item = RealGetter<V>> + '_ {
+        self.real_outputs.iter().copied()
     }
 
     pub fn find(&self, vr: u32) -> Option<&'static Variable<V>> {

@@ -69,6 +69,8 @@ pub struct Instance<V: Variant> {
     owner_of: OwnerOf,
     /// What fmi2GetFMUstate captures, with the interface the instance was instantiated for.
     d: Dynamic<V>,
+    /// Room for the derivatives while fmi2SetContinuousStates checks a state vector.
+    scratch: Vec<f64>,
 }
 
 impl<V: Variant> Instance<V> {
@@ -78,6 +80,7 @@ impl<V: Variant> Instance<V> {
             log,
             owner_of,
             d: Dynamic::fresh(kind),
+            scratch: Vec::new(),
         }
     }
 
@@ -703,8 +706,21 @@ impl<V: Variant> Component for Instance<V> {
         if let Some(bad) = x.iter().find(|v| !v.is_finite()) {
             return self.fail(func, &format!("state value {bad} is not finite"));
         }
-        self.d.model.set_states(x);
-        self.d.outputs_stale = true;
+        // The states are tried on a copy, so a refused vector leaves the instance as it was
+        // (outputs, integrator and all).
+        let mut candidate = self.d.model.clone();
+        candidate.set_states(x);
+        candidate.refresh_outputs();
+        let mut dx = std::mem::take(&mut self.scratch);
+        dx.resize(x.len(), 0.0);
+        candidate.get_derivatives(&mut dx);
+        let problem = self.non_finite_values(&candidate, x, &dx);
+        self.scratch = dx;
+        if let Some(message) = problem {
+            return self.fail(func, &message);
+        }
+        self.d.model = candidate;
+        self.d.outputs_stale = false;
         Fmi2Status::OK
     }
 
@@ -760,6 +776,39 @@ impl<V: Variant> Component for Instance<V> {
 }
 
 impl<V: Variant> Instance<V> {
+    /// FMI requires finite values of every variable: a finite state vector (such as f64::MIN
+    /// in a LuGre bristle deflection) can still overflow the model to inf - inf. The message
+    /// names the states `x` and the state derivatives (`dx`) and outputs of `model` that are
+    /// not finite.
+    fn non_finite_values(&self, model: &V, x: &[f64], dx: &[f64]) -> Option<String> {
+        let states = V::continuous_states();
+        let finite = dx.iter().all(|v| v.is_finite())
+            && self.info.outputs().all(|(_, get)| get(model).is_finite());
+        if finite {
+            return None;
+        }
+        let derivatives = states
+            .iter()
+            .zip(dx)
+            .map(|(&(_, name), &value)| (name, value));
+        let outputs = self.info.outputs().map(|(name, get)| (name, get(model)));
+        let bad: Vec<String> = derivatives
+            .chain(outputs)
+            .filter(|(_, value)| !value.is_finite())
+            .map(|(name, value)| format!("{name} = {value}"))
+            .collect();
+        let x: Vec<String> = states
+            .iter()
+            .zip(x)
+            .map(|(&(name, _), &value)| format!("{name} = {}", fmt_real(value)))
+            .collect();
+        Some(format!(
+            "the continuous states {} give {}: refused, the states keep their previous values (set states within the model's physical range)",
+            x.join(", "),
+            bad.join(", ")
+        ))
+    }
+
     /// A state vector of `n` elements is what the variant has.
     fn check_length(&self, n: usize) -> Result<(), String> {
         let want = V::continuous_states().len();

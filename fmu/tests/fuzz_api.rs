@@ -1768,11 +1768,10 @@ impl World<'_> {
                 let s0 = self.guarded(|| unsafe { fmi3GetContinuousStates(c, x.as_mut_ptr(), nx) });
                 for v in x.iter_mut() {
                     if s0 != OK || self.rng.chance(0.1) {
-                        // Finite values beyond 1e6 are left out until the open finding of
-                        // regression_a_huge_continuous_state_is_refused_or_keeps_outputs_finite
-                        // is fixed (NaN/Inf must and do get refused).
-                        let r = self.real_value(None);
-                        *v = if r.is_finite() { r.clamp(-1e6, 1e6) } else { r };
+                        // Any value: NaN/Inf and finite states that make a derivative or an
+                        // output non-finite are refused (see
+                        // regression_a_huge_continuous_state_is_refused_or_keeps_outputs_finite).
+                        *v = self.real_value(None);
                     } else {
                         *v += self.rng.range(-1e-3, 1e-3);
                     }
@@ -2096,12 +2095,11 @@ fn regression_a_step_far_from_zero_with_collapsed_sample_times_returns() {
 }
 
 /// Found by seed 2022 of the FMI 3.0 run (fmi3, but the path is the shared instance's
-/// SetContinuousStates, fmi2's too): a finite but absurd state such as f64::MIN is accepted with
-/// OK, and then the friction torque T_fric_el reads NaN (the LuGre terms overflow to inf - inf).
-/// Not fixed here: the remedy (refuse a state vector whose derivatives or outputs are not finite,
-/// with a message naming the state) belongs to the instance's Model Exchange path in fmu/src.
+/// SetContinuousStates, fmi2's too): a finite but absurd state such as f64::MIN was accepted
+/// with OK, and then the friction torque T_fric_el read NaN (the LuGre terms overflow to
+/// inf - inf). Such a state vector is now refused with a message naming the states and the
+/// values that are not finite, and the instance keeps its previous states.
 #[test]
-#[ignore = "open finding: SetContinuousStates accepts a finite state that makes outputs NaN"]
 fn regression_a_huge_continuous_state_is_refused_or_keeps_outputs_finite() {
     let plant = variant("GimbalPlant");
     let token =
@@ -2145,6 +2143,27 @@ fn regression_a_huge_continuous_state_is_refused_or_keeps_outputs_finite() {
             let mut x = [1e-3; 8];
             x[k] = f64::MIN;
             cases.push(x);
+        }
+        let mut before = [0.0; 8];
+        assert_eq!(fmi3GetContinuousStates(c, before.as_mut_ptr(), 8), OK);
+        assert_eq!(fmi3SetContinuousStates(c, found.as_ptr(), 8), ERROR);
+        let mut after = [0.0; 8];
+        assert_eq!(fmi3GetContinuousStates(c, after.as_mut_ptr(), 8), OK);
+        assert_eq!(before, after, "a refused state vector changes nothing");
+        let refusal = sink
+            .records
+            .lock()
+            .unwrap()
+            .iter()
+            .rfind(|r| r.status == ERROR)
+            .map(|r| r.message.clone())
+            .expect("the refusal is logged");
+        for part in [
+            "fmi3SetContinuousStates: the continuous states",
+            "x_z_el = -1.797",
+            "T_fric_el = NaN",
+        ] {
+            assert!(refusal.contains(part), "{part:?} in {refusal}");
         }
         for x in cases {
             let s = fmi3SetContinuousStates(c, x.as_ptr(), 8);

@@ -1,4 +1,4 @@
-//! ModelStructure against the FMU's own partial derivatives (issue 11 items 3 and 6), for
+//! ModelStructure against the FMU's own partial derivatives (FMI 2.0 section 2.2.8), for
 //! every variant that declares Model Exchange: the `dependencies` of each output and state
 //! derivative in modelDescription.xml (knowns: the continuous states and the inputs) must be
 //! exactly the pairs whose fmi2GetDirectionalDerivative is nonzero at generic points, and
@@ -16,6 +16,7 @@ extern "C" {
     fn fmi2EnterContinuousTimeMode(c: Comp) -> i32;
     fn fmi2SetContinuousStates(c: Comp, x: *const f64, n: usize) -> i32;
     fn fmi2GetContinuousStates(c: Comp, x: *mut f64, n: usize) -> i32;
+    fn fmi2GetDerivatives(c: Comp, dx: *mut f64, n: usize) -> i32;
 }
 
 /// The value of attribute `name` in the tag text `tag`.
@@ -79,7 +80,7 @@ fn parse(xml: &str) -> Structure {
 /// A Model Exchange instance in Continuous-Time Mode at a generic point `k`.
 struct Me {
     c: Comp,
-    _sink: Box<Sink>,
+    sink: Box<Sink>,
 }
 
 impl Drop for Me {
@@ -111,7 +112,7 @@ fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
         )
     };
     assert!(!c.is_null(), "{:?}", sink.since(0));
-    let me = Me { c, _sink: sink };
+    let me = Me { c, sink };
     let vr = |n: &str| s.vars.iter().find(|v| v.0 == n).map(|v| v.1);
     let scale = 1.0 + 0.31 * k as f64;
     unsafe {
@@ -251,4 +252,65 @@ fn model_exchange_dependencies_are_the_nonzero_partial_derivatives_and_match_dif
     }
     assert!(checked > 300, "only {checked} pairs checked");
     eprintln!("model structure: {checked} (unknown, known) pairs: the dependencies listed are the nonzero directional derivatives, and each matches central differences");
+}
+
+/// fmi2SetContinuousStates refuses a finite state vector that makes a state derivative or an
+/// output non-finite (each state in turn at f64::MIN), names the states in its message and
+/// keeps the previous states; whatever it accepts reads finite everywhere.
+#[test]
+fn model_exchange_refuses_states_that_give_non_finite_values() {
+    for variant in (0..VARIANTS.len()).filter(|&v| (VARIANTS[v].model_exchange)()) {
+        let id = VARIANTS[variant].model_identifier;
+        let s = parse(&(VARIANTS[variant].model_description)());
+        let me = me_at(variant, &s, 0);
+        let n = s.states.len();
+        let reals: Vec<u32> = s
+            .vars
+            .iter()
+            .filter(|v| v.2 == "output")
+            .map(|v| v.1)
+            .collect();
+        let mut refused = 0;
+        for k in 0..n {
+            let mut before = vec![0.0; n];
+            let mut x = vec![0.0; n];
+            unsafe {
+                assert_eq!(fmi2GetContinuousStates(me.c, before.as_mut_ptr(), n), OK);
+                x.copy_from_slice(&before);
+                x[k] = f64::MIN;
+                let mark = me.sink.len();
+                match fmi2SetContinuousStates(me.c, x.as_ptr(), n) {
+                    OK => {
+                        let mut dx = vec![0.0; n];
+                        assert_eq!(fmi2GetDerivatives(me.c, dx.as_mut_ptr(), n), OK);
+                        let mut out = vec![0.0; reals.len()];
+                        assert_eq!(
+                            fmi2GetReal(me.c, reals.as_ptr(), reals.len(), out.as_mut_ptr()),
+                            OK
+                        );
+                        assert!(
+                            dx.iter().chain(&out).all(|v| v.is_finite()),
+                            "{id}: {x:?} accepted: {dx:?} {out:?}"
+                        );
+                        assert_eq!(fmi2SetContinuousStates(me.c, before.as_ptr(), n), OK);
+                    }
+                    status => {
+                        assert_eq!(status, ERROR, "{id}");
+                        refused += 1;
+                        let mut after = vec![0.0; n];
+                        assert_eq!(fmi2GetContinuousStates(me.c, after.as_mut_ptr(), n), OK);
+                        assert_eq!(before, after, "{id}: a refused vector changes nothing");
+                        let message = &me.sink.since(mark)[0].message;
+                        let state = &s.vars[s.states[k] - 1].0;
+                        assert!(
+                            message.starts_with("fmi2SetContinuousStates: the continuous states")
+                                && message.contains(&format!("{state} = -1.797")),
+                            "{id}: {message}"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(refused > 0, "{id}: no state at f64::MIN was refused");
+    }
 }
