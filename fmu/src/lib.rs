@@ -24,7 +24,7 @@
 //! component    [abi logging state_table]                  the object-safe instance interface an ABI calls
 //! scalar       [state_table text variant]                 Real, Integer, Boolean: one get/set path
 //! instance     [abi component info logging scalar snapshot state_table text variant]   Instance<V>
-//! registry     [component info instance logging snapshot state_table variant xml xml3]   VariantEntry
+//! registry     [component info instance logging snapshot state_table text variant xml xml3]   VariantEntry, VariableSummary
 //! fmi2         [abi component logging registry snapshot state_table]   the exported fmi2* functions
 //! fmi3         [abi abi3 component fmi2 logging registry snapshot state_table xml3]   the exported fmi3* functions
 //! ```

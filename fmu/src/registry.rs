@@ -7,7 +7,8 @@ use crate::instance::Instance;
 use crate::logging::Logger;
 use crate::snapshot::OwnerOf;
 use crate::state_table::Kind;
-use crate::variant::Variant;
+use crate::text::type_name;
+use crate::variant::{Causality, Variability, Variant};
 
 /// One variant as the exported functions and `build-fmu` see it. Build it with [`entry`].
 pub struct VariantEntry {
@@ -96,8 +97,41 @@ pub struct VariableSummary {
     pub max: Option<f64>,
 }
 
+/// The type-erased view of `V`'s table.
 fn summaries<V: Variant>() -> Vec<VariableSummary> {
-    crate::xml::summaries::<V>()
+    let default = V::default();
+    V::variables()
+        .iter()
+        .map(|var| VariableSummary {
+            name: var.name,
+            value_reference: var.value_reference,
+            causality: causality_name(var.causality),
+            variability: variability_name(var.variability),
+            type_name: type_name(&var.access),
+            unit: var.unit,
+            start: crate::xml::start_text(var, &default),
+            min: var.min,
+            max: var.max,
+        })
+        .collect()
+}
+
+fn causality_name(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => "parameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+        Causality::Local => "local",
+    }
+}
+
+fn variability_name(v: Variability) -> &'static str {
+    match v {
+        Variability::Fixed => "fixed",
+        Variability::Tunable => "tunable",
+        Variability::Discrete => "discrete",
+        Variability::Continuous => "continuous",
+    }
 }
 
 fn model_exchange<V: Variant>() -> bool {

@@ -41,43 +41,6 @@ pub(crate) fn start_text<V: Variant>(var: &Variable<V>, default: &V) -> Option<S
     })
 }
 
-/// The type-erased view of `V`'s table (see [`crate::VariableSummary`]).
-pub(crate) fn summaries<V: Variant>() -> Vec<crate::VariableSummary> {
-    let default = V::default();
-    V::variables()
-        .iter()
-        .map(|var| crate::VariableSummary {
-            name: var.name,
-            value_reference: var.value_reference,
-            causality: causality_name(var.causality),
-            variability: variability_name(var.variability),
-            type_name: type_name(&var.access),
-            unit: var.unit,
-            start: start_text(var, &default),
-            min: var.min,
-            max: var.max,
-        })
-        .collect()
-}
-
-fn causality_name(c: Causality) -> &'static str {
-    match c {
-        Causality::Parameter => "parameter",
-        Causality::Input => "input",
-        Causality::Output => "output",
-        Causality::Local => "local",
-    }
-}
-
-fn variability_name(v: Variability) -> &'static str {
-    match v {
-        Variability::Fixed => "fixed",
-        Variability::Tunable => "tunable",
-        Variability::Discrete => "discrete",
-        Variability::Continuous => "continuous",
-    }
-}
-
 pub(crate) fn bound_text<V>(var: &Variable<V>, bound: Option<f64>) -> Option<String> {
     bound.map(|x| match var.access {
         Accessor::Integer { .. } => format!("{}", x as i64),

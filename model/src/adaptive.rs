@@ -1,4 +1,4 @@
-//! Online estimation of the unbalance feedforward coefficients (issue 12): the coefficients
+//! Online estimation of the unbalance feedforward coefficients: the coefficients
 //! eq 21 multiplies, and their azimuth counterparts from eq 7, estimated while the carrier
 //! vibrates, from what the controller samples anyway (gyro rate, encoders, accelerometer and
 //! its own feedforward voltage).
@@ -41,7 +41,7 @@
 //! trace is kept at or below its start value (no wind-up in directions a fixed elevation
 //! angle does not excite).
 
-use crate::controller::PiGains;
+use crate::design::PiGains;
 use crate::kinematics::{rot_base_to_azimuth, rot_base_to_elevation};
 use crate::params::{AxisParams, PlantParams};
 use nalgebra::{SMatrix, SVector, Vector2, Vector3, Vector4};

@@ -29,7 +29,7 @@
 
 use crate::integrator::OdeSystem;
 use crate::params::{AxisParams, PlantParams};
-use crate::plant::{index::*, State, Voltages, N_STATES};
+use crate::state::{index::*, State, Voltages, N_STATES};
 use nalgebra::SMatrix;
 
 /// One axis' transient: the fast mode c e^(lambda s) (1, w) of (current, rate).

@@ -6,8 +6,9 @@ use crate::clock::SampleClock;
 use crate::controller::{Command, Controller, ControllerParams, Measurements};
 use crate::integrator::SolverError;
 use crate::params::PlantParams;
-use crate::plant::{index::*, Plant, State, Voltages};
+use crate::plant::Plant;
 use crate::sensors::{Readings, SensorStates, SUBSTEPS};
+use crate::state::{index::*, State, Voltages};
 use serde::{Deserialize, Serialize};
 
 /// Rate references [rad/s].

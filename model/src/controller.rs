@@ -18,22 +18,13 @@ use crate::adaptive::{
     azimuth_feedforward, azimuth_regressor, elevation_regressor, AdaptParams, Adaptation, AxisLoop,
     AzimuthCoefficients, DriveModel, Estimates, Sample,
 };
-use crate::design::design_pi;
+use crate::design::{design_pi, PiGains};
 use crate::kinematics::rot_base_to_elevation;
 use crate::params::PlantParams;
 use crate::sensors::SensorParams;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::ops::{Add, Div, Mul, Sub};
-
-/// PI gains of one rate loop.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PiGains {
-    /// Proportional gain K_p [V.s/rad].
-    pub k_p: f64,
-    /// Integral gain K_i [V/rad].
-    pub k_i: f64,
-}
 
 /// Which feedforward both axes get.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -14,10 +14,19 @@
 //! 10 Hz and 200 Hz this gives K_p of about 169 V.s/rad and a phase margin near 70 degrees
 //! (the hold costs 9 degrees at 10 Hz, the PI zero 11); [`loop_margins`] evaluates any gains.
 
-use crate::controller::PiGains;
 use crate::params::AxisParams;
 use nalgebra::Complex;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// PI gains of one rate loop: u_k = K_p e_k + I_k, I_k+1 = I_k + K_i T e_k.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PiGains {
+    /// Proportional gain K_p [V.s/rad].
+    pub k_p: f64,
+    /// Integral gain K_i [V/rad].
+    pub k_i: f64,
+}
 
 /// Crossover over PI zero frequency.
 pub const ZERO_RATIO: f64 = 5.0;

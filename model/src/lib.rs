@@ -2,6 +2,31 @@
 //! double gimbal with LuGre friction and accelerometer feedforward, after the paper
 //! "Vibration rejection for inertially stabilized double gimbal platform using acceleration
 //! feedforward". Pure Rust: no FFI, no I/O.
+//!
+//! The modules depend only downward. In reading order, each with the modules it uses (its
+//! unit tests may use any module; `fmu/tests/module_graph.rs` checks this list against the
+//! code and fails on an edge that points up or sideways):
+//!
+//! ```text
+//! params          []                                   Table I: axis, LuGre, unbalance parameters
+//! state           []                                   the plant state vector, its index, the voltages
+//! carrier         []                                   the carrier's motion: acceleration and rate of the base
+//! clock           []                                   sample instants t_k = t_0 + k T as integers
+//! signals         [carrier]                            references and the paper's chirp vibration
+//! integrator      []                                   Rodas ODE solver with error control
+//! identification  []                                   least squares for the unbalance (eq 17)
+//! kinematics      [params]                             frames and the unbalance torques (eqs 4-7)
+//! friction        [params]                             LuGre friction (eqs 10-12)
+//! armature        [integrator params state]            the armature's exact transient over a step
+//! stage_matrix    [integrator state]                   the Rodas stage matrix of the plant, factored
+//! plant           [armature carrier friction integrator kinematics params stage_matrix state]   the double gimbal (eqs 8-9)
+//! sensors         [state]                              gyros, accelerometers, encoders: bandwidth, noise, bias
+//! design          [params]                             the PI gains and their design from the loop's response
+//! adaptive        [design kinematics params]           the feedforward coefficients' estimator
+//! controller      [adaptive design kinematics params sensors]   the sampled PI + feedforward (eqs 17-21)
+//! closed_loop     [carrier clock controller integrator params plant sensors state]   plant and controller, sampled exactly
+//! scenario        [adaptive carrier closed_loop controller design integrator params plant sensors signals]   the paper's runs
+//! ```
 
 // Units are written in brackets, "[s]", "[rad/s]": rustdoc would take them for links.
 #![allow(rustdoc::broken_intra_doc_links)]
@@ -23,3 +48,4 @@ pub mod scenario;
 pub mod sensors;
 pub mod signals;
 pub mod stage_matrix;
+pub mod state;

@@ -2,7 +2,7 @@
 //! 0.2 rad/s under the rate loop while the carrier vibrates vertically with 8 m/s2, the
 //! frequency swept from 0.1 to 10 Hz; 200 Hz controller, K_p = 130 V.s/rad, K_i = 1600 V/rad.
 //!
-//! The same scenario also runs the azimuth case of issue 12: the vibration lateral (a_B_y)
+//! The same scenario also runs the azimuth case of the adaptive feedforward: the vibration lateral (a_B_y)
 //! instead of vertical, the azimuth turning, the elevation held at an angle.
 //!
 //! The vibration can reach the plant continuously (as in the paper's Simulink model: the
@@ -12,7 +12,8 @@
 use crate::adaptive::{AdaptParams, AzimuthCoefficients, Estimates};
 use crate::carrier::{CarrierMotion, CarrierState, Held};
 use crate::closed_loop::{ClosedLoop, References};
-use crate::controller::{Command, ControllerParams, FeedforwardMode, PiGains};
+use crate::controller::{Command, ControllerParams, FeedforwardMode};
+use crate::design::PiGains;
 use crate::integrator::SolverError;
 use crate::params::{PlantParams, UnbalanceParams};
 use crate::plant::PlantOutputs;
@@ -117,7 +118,7 @@ impl PaperScenario {
         }
     }
 
-    /// The azimuth case of issue 12 over `duration` [s]: the paper's chirp lateral (a_B_y),
+    /// The azimuth feedforward's case over `duration` [s]: the paper's chirp lateral (a_B_y),
     /// the azimuth turning at 0.2 rad/s, the elevation held at `theta_0` [rad], and an
     /// elevation gimbal whose centre of mass is off in all three directions (r_E =
     /// (1, 1, 2) mm), so that T_bal_az (eq 7) depends on every azimuth coefficient.

@@ -1,5 +1,5 @@
 //! The gyros, the accelerometer and the encoders as a real platform has them: bandwidth,
-//! white noise, bias and quantization (issue 12 item 3). Everything is off by default
+//! white noise, bias and quantization. Everything is off by default
 //! ([`SensorParams::default`]: ideal sensors), so that the paper's results stay bit-identical.
 //!
 //! Each effect sits where its physics is:
@@ -23,7 +23,7 @@
 //!   same run twice is bit-identical.
 //! - encoders read round(angle / q) q with q = 2 pi / 2^bits.
 
-use crate::plant::{index::*, State};
+use crate::state::{index::*, State};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;

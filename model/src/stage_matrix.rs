@@ -10,7 +10,7 @@
 //! time, by some fifty flops per solve.
 
 use crate::integrator::StageFactor;
-use crate::plant::{index::*, N_STATES};
+use crate::state::{index::*, N_STATES};
 use nalgebra::{SMatrix, SVector};
 
 type Jacobian = SMatrix<f64, N_STATES, N_STATES>;
@@ -141,7 +141,8 @@ mod tests {
     use crate::carrier::{CarrierState, Held};
     use crate::integrator::{DenseLu, OdeSystem};
     use crate::params::{PlantParams, UnbalanceParams};
-    use crate::plant::{PlantOde, Voltages};
+    use crate::plant::PlantOde;
+    use crate::state::Voltages;
     use nalgebra::Vector3;
 
     /// A small deterministic generator (xorshift), uniform in [-1, 1).

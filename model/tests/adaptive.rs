@@ -1,4 +1,4 @@
-//! Adaptive unbalance feedforward (issue 12): convergence on the paper's chirp, freezing
+//! Adaptive unbalance feedforward: convergence on the paper's chirp, freezing
 //! where the data carry no information, bounds, and the azimuth feedforward.
 //!
 //! The long runs are release-only (ignored in debug builds):
@@ -239,7 +239,7 @@ fn upside_down(params: ControllerParams) -> (f64, Estimates) {
         plant.advance(t, controller.voltages(), &motion).unwrap();
         controller.sample(&measure(plant.state(), &flipped(motion.at(t).0), &refs));
         if t >= WINDOW.0 {
-            sum += (plant.state()[gimbal_model::plant::index::OMEGA_EL] - 0.2f64).powi(2);
+            sum += (plant.state()[gimbal_model::state::index::OMEGA_EL] - 0.2f64).powi(2);
             n += 1;
         }
     }

@@ -5,8 +5,9 @@ use gimbal_model::carrier::{CarrierMotion, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop};
 use gimbal_model::controller::{Controller, FeedforwardMode};
 use gimbal_model::integrator::OdeSystem;
-use gimbal_model::plant::{index::*, Plant, PlantOde, State, Voltages};
+use gimbal_model::plant::{Plant, PlantOde};
 use gimbal_model::scenario::PaperScenario;
+use gimbal_model::state::{index::*, State, Voltages};
 use nalgebra::Vector3;
 
 const SAMPLES: usize = 2000; // 10 s at 200 Hz

@@ -1,4 +1,4 @@
-//! Physics checks of issue 2 against the paper's equations and analytic results.
+//! Physics checks against the paper's equations (4-12) and analytic results.
 
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{ClosedLoop, References};
@@ -6,7 +6,8 @@ use gimbal_model::controller::{ControllerParams, FeedforwardMode};
 use gimbal_model::identification::fit_unbalance;
 use gimbal_model::integrator::{DenseLu, OdeSystem, Rodas, Tolerance};
 use gimbal_model::params::{LuGreParams, PlantParams};
-use gimbal_model::plant::{index::*, PlantOde, Voltages, N_STATES};
+use gimbal_model::plant::PlantOde;
+use gimbal_model::state::{index::*, Voltages, N_STATES};
 use nalgebra::{SMatrix, SVector, Vector1};
 
 /// The bristle state alone at a prescribed constant joint rate: dz/dt = v - |v| z / g(v).

@@ -4,7 +4,8 @@ use super::rows::{self, row, PlantPart};
 use super::{discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
-use gimbal_model::plant::{index, DerivedOutput, Plant, State, Voltages, N_STATES};
+use gimbal_model::plant::{DerivedOutput, Plant};
+use gimbal_model::state::{index, State, Voltages, N_STATES};
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
 
@@ -38,7 +39,7 @@ impl Default for GimbalPlant {
 }
 
 /// Model Exchange: (state, derivative) names in the model's state-vector order
-/// (`gimbal_model::plant::index`).
+/// (`gimbal_model::state::index`).
 const STATES: [(&str, &str); N_STATES] = [
     ("x_psi", "der(x_psi)"),
     ("x_omega_az", "der(x_omega_az)"),
