@@ -523,6 +523,7 @@ pub extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut Fmi2FMUstate) -
         // is NULL or a state from this library; it is freed once and set to NULL.
         if let Some(slot) = unsafe { state.as_mut() } {
             if !slot.is_null() {
+                // SAFETY: a non-NULL state is a StateBox this library boxed.
                 drop(unsafe { Box::from_raw(slot.cast::<StateBox>()) });
                 *slot = ptr::null_mut();
             }

@@ -1020,6 +1020,7 @@ pub extern "C" fn fmi3FreeFMUState(instance: Fmi3Instance, state: *mut Fmi3FMUSt
             // is NULL or a state from this library; it is freed once and set to NULL.
             if let Some(slot) = unsafe { state.as_mut() } {
                 if !slot.is_null() {
+                    // SAFETY: a non-NULL state is a StateBox this library boxed.
                     drop(unsafe { Box::from_raw(slot.cast::<StateBox>()) });
                     *slot = ptr::null_mut();
                 }
@@ -1130,7 +1131,7 @@ fn derivative_call(
     n_seed: usize,
     sensitivity: *mut Fmi3Float64,
     n_sensitivity: usize,
-    body: impl FnOnce(&mut dyn Component, DerivativeArrays) -> Fmi3Status,
+    body: impl FnOnce(&mut dyn Component, DerivativeArrays<'_>) -> Fmi3Status,
 ) -> Fmi3Status {
     let args = || {
         format!("nUnknowns={n_unknowns}, nKnowns={n_knowns}, nSeed={n_seed}, nSensitivity={n_sensitivity}")

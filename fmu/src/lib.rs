@@ -34,6 +34,9 @@
 //! library exports. The layer could move into a crate of its own as it is: no module of it
 //! names `variants` or a test variant.
 
+// The FMI boundary is the only unsafe code of the workspace: every block says why it is sound.
+#![warn(clippy::undocumented_unsafe_blocks)]
+
 mod abi;
 mod abi3;
 mod component;

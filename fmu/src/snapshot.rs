@@ -12,9 +12,9 @@ use sha2::{Digest, Sha256};
 
 const MAGIC: &[u8; 8] = b"GIMBALFS";
 /// 2: the state records the interface (Co-Simulation or Model Exchange) it was taken in.
-/// 3: the controller's state carries the adaptive feedforward's estimators (issue 12) and the
+/// 3: the controller's state carries the adaptive feedforward's estimators and the
 /// estimates shown as outputs.
-/// 4: the controller's parameters carry its sensors' and its state their low-passes (issue 12).
+/// 4: the controller's parameters carry its sensors' and its state their low-passes.
 const FORMAT_VERSION: u16 = 4;
 const CHECKSUM_LEN: usize = 8;
 const HEADER_LEN: usize = MAGIC.len() + 2 + 2;

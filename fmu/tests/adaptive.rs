@@ -1,4 +1,4 @@
-//! The adaptive feedforward through the C API (issue 12), in every variant with the
+//! The adaptive feedforward through the C API, in every variant with the
 //! controller: off, the estimates are the given coefficients and nothing else moves; on, they
 //! move under vibration (also with ff_mode 0, feeding nothing forward) and freeze to the bit
 //! at rest, an FMU state taken mid-adaptation resumes bit-identically (in the same instance

@@ -47,7 +47,7 @@ fn paper_run(id: &str, seconds: f64) -> u64 {
         ],
     };
     // The outputs the pinned hashes were taken over: every Real output but the adaptive
-    // feedforward's estimates (issue 12), which equal the given coefficients here (checked in
+    // feedforward's estimates, which equal the given coefficients here (checked in
     // fmu/tests/adaptive.rs).
     let outputs: Vec<u32> = t
         .iter()
@@ -88,7 +88,7 @@ fn the_same_run_twice_is_bit_identical_and_its_hash_is_printed() {
         let b = paper_run(id, seconds);
         assert_eq!(a, b, "{id}: two identical runs differ");
         eprintln!("determinism {profile}: {id} {seconds} s paper run output hash {a:016x}");
-        // The hashes of the paper's run before the adaptive feedforward (issue 12): its
+        // The hashes of the paper's run before the adaptive feedforward: its
         // defaults must keep every result bit-identical.
         let pinned = match id {
             "GimbalPlant" => 0x54b4d984a25ccfe2,

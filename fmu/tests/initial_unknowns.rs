@@ -1,4 +1,4 @@
-//! InitialUnknowns' dependencies (issue 11 item 6), for every variant: in Initialization Mode,
+//! InitialUnknowns' dependencies (FMI 2.0 section 2.2.8), for every variant: in Initialization Mode,
 //! moving an input that an initial unknown does not list leaves it unchanged (to rounding),
 //! and every listed input moves it at some generic point. Without the attribute FMI assumes every
 //! known, so importers saw an algebraic loop through plant and controller at initialization.

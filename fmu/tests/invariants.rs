@@ -1,4 +1,4 @@
-//! Invariants over every variant table (issue 11 item 3), so the next variable cannot slip:
+//! Invariants over every variant table, so the next variable cannot slip:
 //! - every Integer code in [min, max] round-trips through fmi2SetInteger / fmi2GetInteger and
 //!   changes what the FMU computes (no in-range code is silently ignored);
 //! - a name shared by several FMUs has the same value reference, type and unit in each, and

@@ -164,7 +164,8 @@ fn out_of_range_and_non_finite_values_are_logged_errors_naming_variable_and_rang
 
 #[test]
 fn non_positive_physical_parameters_are_refused_by_name() {
-    // The list of the issue, explicitly (the generic test above covers every parameter).
+    // The physical parameters that must be positive, by name (the generic test above covers
+    // every parameter).
     const PLANT: &str = "GimbalPlant";
     const CONTROLLER: &str = "GimbalController";
     const CLOSED_LOOP: &str = "GimbalClosedLoop";

@@ -1,4 +1,4 @@
-//! The sensors' parameters through the C API (issue 12 item 3): off by default, the same
+//! The sensors' parameters through the C API: off by default, the same
 //! noisy run twice bit-identical and the same at h = 5 ms and h = 1 ms communication steps
 //! (the noise is keyed by the sample index, not by the steps), a gyro bias showing up as
 //! K_p times its offset in the feedback voltage, and bandwidth only where the signals

@@ -1,4 +1,4 @@
-//! Adaptive unbalance feedforward (issue 12) on the paper's chirp (Sec. IV) and on the
+//! Adaptive unbalance feedforward on the paper's chirp (Sec. IV) and on the
 //! azimuth case, on the model crate alone.
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! The paper's chirp with real sensors (issue 12 item 3): RMS elevation rate error over
+//! The paper's chirp with real sensors: RMS elevation rate error over
 //! [5, 10] s and its attenuation against feedforward off with the same sensors, for every
 //! feedforward mode, with the given (exact) A, B and adapting from A, B 30 % too large.
 //!

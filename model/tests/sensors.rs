@@ -1,4 +1,4 @@
-//! Sensors as a real platform has them (issue 12 item 3): noise statistics, determinism and
+//! Sensors as a real platform has them: noise statistics, determinism and
 //! step independence, the low-pass against its analytic step response, bias and quantization,
 //! each checked against what the physics says, not against the code's own output.
 

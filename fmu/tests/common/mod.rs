@@ -6,9 +6,7 @@
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::sync::Mutex;
 
-// Link the library: the `fmi2*` symbols below are defined in gimbal_fmu's rlib.
-extern crate gimbal_fmu;
-
+// The `fmi2*` symbols below are defined in gimbal_fmu's rlib, which the use below links.
 use gimbal_fmu::variant::{Causality, Variability};
 use gimbal_fmu::variants::VARIANTS;
 
