@@ -25,14 +25,16 @@
 //! scalar       [state_table text variant]                 Real, Integer, Boolean: one get/set path
 //! instance     [abi component info logging scalar snapshot state_table text variant]   Instance<V>
 //! registry     [component info instance logging snapshot state_table text variant xml xml3]   VariantEntry, VariableSummary
-//! fmi2         [abi component logging registry snapshot state_table]   the exported fmi2* functions
-//! fmi3         [abi abi3 component fmi2 logging registry snapshot state_table xml3]   the exported fmi3* functions
+//! ffi          [abi]                                      pointers, C strings, FMU-state boxes, the panic guard
+//! fmi2         [abi component ffi logging registry snapshot state_table]   the exported fmi2* functions (a folder)
+//! fmi3         [abi abi3 component ffi logging registry snapshot state_table xml3]   the exported fmi3* functions (a folder)
+//! export       [fmi2 fmi3 registry]                       VARIANTS and both ABIs' instantiate functions, from the variant list
 //! ```
 //!
 //! The FMI 3.0 ABI, `fmi3` (with its C types in `abi3`), sits beside `fmi2` over the same
-//! `component`; the cargo features `fmi2` (default) and `fmi3` choose which of the two the
-//! library exports. The layer could move into a crate of its own as it is: no module of it
-//! names `variants` or a test variant.
+//! `component` and `ffi`; the cargo features `fmi2` (default) and `fmi3` choose which of the
+//! two the library exports. The layer could move into a crate of its own as it
+//! is: no module of it names `variants` or a test variant.
 
 // The FMI boundary is the only unsafe code of the workspace: every block says why it is sound.
 #![warn(clippy::undocumented_unsafe_blocks)]
@@ -40,6 +42,8 @@
 mod abi;
 mod abi3;
 mod component;
+mod export;
+mod ffi;
 mod fmi2;
 mod fmi3;
 mod info;
@@ -60,8 +64,7 @@ mod xml3;
 
 pub use registry::{entry, VariableSummary, VariantEntry};
 
-fmi2::export_variants! {
+export::export_variants! {
     exported: [variants::GimbalPlant, variants::GimbalController, variants::GimbalClosedLoop]
     test_only: [testing::Lag, testing::Foreign]
 }
-fmi3::export_instantiate!();

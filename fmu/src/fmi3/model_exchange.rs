@@ -1,0 +1,260 @@
+//! The functions of Model Exchange: Event Mode, continuous time, states and their counts.
+
+use super::*;
+use crate::ffi::{slice, slice_mut};
+
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3EnterEventMode(instance: Fmi3Instance) -> Fmi3Status {
+    call(
+        instance,
+        "fmi3EnterEventMode",
+        Func::EnterEventMode,
+        String::new,
+        |inst| match inst.event_mode_only() {
+            Ok(()) => inst.comp.model_exchange_mode(Func::EnterEventMode),
+            Err(status) => status,
+        },
+    )
+}
+
+/// Model Exchange: the event iteration ends at once (no discrete states, no time events).
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3UpdateDiscreteStates(
+    instance: Fmi3Instance,
+    discrete_states_need_update: *mut Fmi3Boolean,
+    terminate_simulation: *mut Fmi3Boolean,
+    nominals_changed: *mut Fmi3Boolean,
+    values_changed: *mut Fmi3Boolean,
+    next_event_time_defined: *mut Fmi3Boolean,
+    next_event_time: *mut Fmi3Float64,
+) -> Fmi3Status {
+    let func = Func::NewDiscreteStates;
+    call(
+        instance,
+        "fmi3UpdateDiscreteStates",
+        func,
+        String::new,
+        |inst| {
+            if let Err(status) = inst.event_mode_only() {
+                return status;
+            }
+            // SAFETY: FMI: each points to one of the importer's variables.
+            let outputs = unsafe {
+                (
+                    discrete_states_need_update.as_mut(),
+                    terminate_simulation.as_mut(),
+                    nominals_changed.as_mut(),
+                    values_changed.as_mut(),
+                    next_event_time_defined.as_mut(),
+                    next_event_time.as_mut(),
+                )
+            };
+            let (Some(a), Some(b), Some(c), Some(d), Some(e), Some(t)) = outputs else {
+                return inst.null("an output argument");
+            };
+            let status = inst.comp.model_exchange_mode(func);
+            if status == Fmi2Status::OK {
+                (*a, *b, *c, *d, *e, *t) = (0, 0, 0, 0, 0, 0.0);
+            }
+            status
+        },
+    )
+}
+
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3EnterContinuousTimeMode(instance: Fmi3Instance) -> Fmi3Status {
+    let func = Func::EnterContinuousTimeMode;
+    call(
+        instance,
+        "fmi3EnterContinuousTimeMode",
+        func,
+        String::new,
+        |inst| match inst.model_exchange_only() {
+            Ok(()) => inst.comp.model_exchange_mode(func),
+            Err(status) => status,
+        },
+    )
+}
+
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3CompletedIntegratorStep(
+    instance: Fmi3Instance,
+    _no_set_fmu_state_prior_to_current_point: Fmi3Boolean,
+    enter_event_mode: *mut Fmi3Boolean,
+    terminate_simulation: *mut Fmi3Boolean,
+) -> Fmi3Status {
+    let func = Func::CompletedIntegratorStep;
+    call(
+        instance,
+        "fmi3CompletedIntegratorStep",
+        func,
+        String::new,
+        |inst| {
+            if let Err(status) = inst.model_exchange_only() {
+                return status;
+            }
+            // SAFETY: FMI: both point to the importer's fmi3Boolean variables.
+            let (Some(enter), Some(terminate)) =
+                (unsafe { (enter_event_mode.as_mut(), terminate_simulation.as_mut()) })
+            else {
+                return inst.null("enterEventMode or terminateSimulation");
+            };
+            let status = inst.comp.model_exchange_mode(func);
+            if status == Fmi2Status::OK {
+                (*enter, *terminate) = (0, 0);
+            }
+            status
+        },
+    )
+}
+
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3SetTime(instance: Fmi3Instance, time: Fmi3Float64) -> Fmi3Status {
+    let args = || format!("time={time}");
+    call(
+        instance,
+        "fmi3SetTime",
+        Func::SetTime,
+        args,
+        |inst| match inst.model_exchange_only() {
+            Ok(()) => inst.comp.set_time(time),
+            Err(status) => status,
+        },
+    )
+}
+
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3SetContinuousStates(
+    instance: Fmi3Instance,
+    x: *const Fmi3Float64,
+    nx: usize,
+) -> Fmi3Status {
+    let func = Func::SetContinuousStates;
+    let args = || format!("nContinuousStates={nx}");
+    call(instance, "fmi3SetContinuousStates", func, args, |inst| {
+        if let Err(status) = inst.model_exchange_only() {
+            return status;
+        }
+        // SAFETY: FMI: `x` holds `nx` values.
+        match unsafe { slice(x, nx) } {
+            Some(x) => inst.comp.set_continuous_states(x),
+            None => inst.null("continuousStates"),
+        }
+    })
+}
+
+/// The boundary of the four functions that fill a vector of `n` reals.
+fn vector(
+    instance: Fmi3Instance,
+    name: &'static str,
+    func: Func,
+    out: *mut Fmi3Float64,
+    n: usize,
+) -> Fmi3Status {
+    call(
+        instance,
+        name,
+        func,
+        || format!("n={n}"),
+        |inst| {
+            if let Err(status) = inst.model_exchange_only() {
+                return status;
+            }
+            // SAFETY: FMI: `out` has room for `n` values.
+            match unsafe { slice_mut(out, n) } {
+                Some(out) => inst.comp.get_vector(func, out),
+                None => inst.null("the output array"),
+            }
+        },
+    )
+}
+
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3GetContinuousStateDerivatives(
+    instance: Fmi3Instance,
+    derivatives: *mut Fmi3Float64,
+    nx: usize,
+) -> Fmi3Status {
+    let name = "fmi3GetContinuousStateDerivatives";
+    vector(instance, name, Func::GetDerivatives, derivatives, nx)
+}
+
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3GetEventIndicators(
+    instance: Fmi3Instance,
+    indicators: *mut Fmi3Float64,
+    ni: usize,
+) -> Fmi3Status {
+    let name = "fmi3GetEventIndicators";
+    vector(instance, name, Func::GetEventIndicators, indicators, ni)
+}
+
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3GetContinuousStates(
+    instance: Fmi3Instance,
+    x: *mut Fmi3Float64,
+    nx: usize,
+) -> Fmi3Status {
+    vector(
+        instance,
+        "fmi3GetContinuousStates",
+        Func::GetContinuousStates,
+        x,
+        nx,
+    )
+}
+
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3GetNominalsOfContinuousStates(
+    instance: Fmi3Instance,
+    nominals: *mut Fmi3Float64,
+    nx: usize,
+) -> Fmi3Status {
+    let name = "fmi3GetNominalsOfContinuousStates";
+    vector(
+        instance,
+        name,
+        Func::GetNominalsOfContinuousStates,
+        nominals,
+        nx,
+    )
+}
+
+/// The two counts of Model Exchange, known from instantiation on.
+fn count(instance: Fmi3Instance, name: &'static str, out: *mut usize, states: bool) -> Fmi3Status {
+    call(
+        instance,
+        name,
+        Func::GetNominalsOfContinuousStates,
+        String::new,
+        |inst| {
+            if let Err(status) = inst.model_exchange_only() {
+                return status;
+            }
+            // SAFETY: FMI: `out` points to the importer's size_t.
+            match unsafe { out.as_mut() } {
+                Some(out) => {
+                    *out = if states { inst.continuous_states } else { 0 };
+                    Fmi2Status::OK
+                }
+                None => inst.null("the count"),
+            }
+        },
+    )
+}
+
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3GetNumberOfEventIndicators(
+    instance: Fmi3Instance,
+    n: *mut usize,
+) -> Fmi3Status {
+    count(instance, "fmi3GetNumberOfEventIndicators", n, false)
+}
+
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3GetNumberOfContinuousStates(
+    instance: Fmi3Instance,
+    n: *mut usize,
+) -> Fmi3Status {
+    count(instance, "fmi3GetNumberOfContinuousStates", n, true)
+}
