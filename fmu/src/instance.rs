@@ -622,7 +622,7 @@ impl<V: Variant> Component for Instance<V> {
         values: &[f64],
     ) -> Fmi2Status {
         let func = Func::SetRealInputDerivatives;
-        if !V::can_interpolate_inputs() {
+        if !V::CAN_INTERPOLATE_INPUTS {
             return self.unsupported(
                 func,
                 "canInterpolateInputs=\"false\": inputs are held over a step",
@@ -781,7 +781,7 @@ impl<V: Variant> Instance<V> {
     /// names the states `x` and the state derivatives (`dx`) and outputs of `model` that are
     /// not finite.
     fn non_finite_values(&self, model: &V, x: &[f64], dx: &[f64]) -> Option<String> {
-        let states = V::continuous_states();
+        let states = V::CONTINUOUS_STATES;
         let finite = dx.iter().all(|v| v.is_finite())
             && self.info.outputs().all(|(_, get)| get(model).is_finite());
         if finite {
@@ -811,7 +811,7 @@ impl<V: Variant> Instance<V> {
 
     /// A state vector of `n` elements is what the variant has.
     fn check_length(&self, n: usize) -> Result<(), String> {
-        let want = V::continuous_states().len();
+        let want = V::CONTINUOUS_STATES.len();
         if n == want {
             Ok(())
         } else {

@@ -68,7 +68,7 @@ fn model_description_fmi3<V: Variant>() -> String {
 }
 
 fn continuous_state_count<V: Variant>() -> usize {
-    V::continuous_states().len()
+    V::CONTINUOUS_STATES.len()
 }
 
 fn documentation_html<V: Variant>() -> String {
@@ -135,7 +135,7 @@ fn variability_name(v: Variability) -> &'static str {
 }
 
 fn model_exchange<V: Variant>() -> bool {
-    !V::continuous_states().is_empty()
+    !V::CONTINUOUS_STATES.is_empty()
 }
 
 fn instantiate<V: Variant>(log: Logger, kind: Kind, owner_of: OwnerOf) -> Box<dyn Component> {

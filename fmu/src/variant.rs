@@ -110,12 +110,13 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
     /// The variable table, ordered as it appears in ModelVariables.
     fn variables() -> &'static [Variable<Self>];
 
-    fn default_experiment() -> DefaultExperiment;
+    /// The DefaultExperiment of modelDescription.xml.
+    const DEFAULT_EXPERIMENT: DefaultExperiment;
 
     /// An HTML fragment (paragraphs, no `<html>`/`<body>`) describing what the variant models
     /// and how to use it; the layer wraps it with the generated variables table into
     /// `documentation/index.html`.
-    fn documentation_html() -> &'static str;
+    const DOCUMENTATION_HTML: &'static str;
 
     /// `fmi2SetupExperiment`: the start time and, when the importer gives one, the relative
     /// tolerance. Called in Instantiated; nothing may be latched here that a later setter
@@ -153,9 +154,7 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
     /// Co-Simulation `canInterpolateInputs`: the variant accepts first-order derivatives of its
     /// continuous Real inputs (fmi2SetRealInputDerivatives) and treats each input as the ramp
     /// value + derivative (t - t_set) over the following steps, until either is set again.
-    fn can_interpolate_inputs() -> bool {
-        false
-    }
+    const CAN_INTERPOLATE_INPUTS: bool = false;
 
     /// The first time derivative of the continuous Real input `name` (checked by the layer).
     fn set_input_derivative(&mut self, _name: &str, _value: f64) -> Result<(), String> {
@@ -167,9 +166,7 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
 
     /// `(state, derivative)` variable names, in state-vector order. Empty (the default): the
     /// variant is Co-Simulation only and the other methods below are never called.
-    fn continuous_states() -> &'static [(&'static str, &'static str)] {
-        &[]
-    }
+    const CONTINUOUS_STATES: &'static [(&'static str, &'static str)] = &[];
 
     /// `fmi2SetTime` (Model Exchange).
     fn set_time(&mut self, _t: f64) {}

@@ -122,7 +122,7 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
             ("canHandleVariableCommunicationStepSize", "true"),
             (
                 "canInterpolateInputs",
-                if V::can_interpolate_inputs() {
+                if V::CAN_INTERPOLATE_INPUTS {
                     "true"
                 } else {
                     "false"
@@ -136,7 +136,7 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
             ("canSerializeFMUstate", "true"),
             ("providesDirectionalDerivative", "false"),
         ];
-        if !V::continuous_states().is_empty() {
+        if !V::CONTINUOUS_STATES.is_empty() {
             let me = [
                 ("modelIdentifier", V::MODEL_IDENTIFIER),
                 ("needsExecutionTool", "false"),
@@ -214,13 +214,13 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
                         Ok(())
                     })?;
                 }
-                let derivatives: Vec<usize> = V::continuous_states()
+                let derivatives: Vec<usize> = V::CONTINUOUS_STATES
                     .iter()
                     .map(|(_, der)| index_of(vars, der).expect("validated: a derivative"))
                     .collect();
                 if !derivatives.is_empty() {
                     w.create_element("Derivatives").write_inner_content(|w| {
-                        for (&index, (_, der)) in derivatives.iter().zip(V::continuous_states()) {
+                        for (&index, (_, der)) in derivatives.iter().zip(V::CONTINUOUS_STATES) {
                             let mut attrs = vec![("index", index.to_string())];
                             if let Some(knowns) = V::dependencies(der) {
                                 attrs.extend(dependency_attrs(vars, &knowns));
@@ -231,7 +231,7 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
                     })?;
                 }
                 // Outputs, and (Model Exchange) states and derivatives, computed at initialization.
-                let states = V::continuous_states()
+                let states = V::CONTINUOUS_STATES
                     .iter()
                     .map(|(x, _)| index_of(vars, x).expect("validated: a state"));
                 let mut initial: Vec<usize> = outputs
@@ -313,7 +313,7 @@ pub(crate) fn write_units_categories_experiment<V: Variant>(
         Ok(())
     })?;
 
-    let e = V::default_experiment();
+    let e = V::DEFAULT_EXPERIMENT;
     let attrs = [
         ("startTime", fmt_real(e.start_time)),
         ("stopTime", fmt_real(e.stop_time)),
@@ -326,7 +326,7 @@ pub(crate) fn write_units_categories_experiment<V: Variant>(
 
 /// The state whose derivative is the variable `name`, if it is one.
 pub(crate) fn state_of<V: Variant>(name: &str) -> Option<&'static str> {
-    V::continuous_states()
+    V::CONTINUOUS_STATES
         .iter()
         .find(|(_, der)| *der == name)
         .map(|(x, _)| *x)
@@ -501,7 +501,7 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
     }
     // Model Exchange dependencies name states and inputs only, and agree with the outputs'
     // direct feedthrough.
-    let is_state = |n: &str| V::continuous_states().iter().any(|(x, _)| *x == n);
+    let is_state = |n: &str| V::CONTINUOUS_STATES.iter().any(|(x, _)| *x == n);
     let is_input = |n: &str| vars.iter().any(|v| v.name == n && v.causality == C::Input);
     for var in vars {
         let Some(knowns) = V::dependencies(var.name) else {
@@ -532,7 +532,7 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
             }
         }
     }
-    for (x, der) in V::continuous_states() {
+    for (x, der) in V::CONTINUOUS_STATES {
         for (name, what) in [(x, "state"), (der, "derivative")] {
             let ok = vars.iter().any(|v| {
                 v.name == *name
@@ -547,7 +547,7 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
             }
         }
     }
-    let e = V::default_experiment();
+    let e = V::DEFAULT_EXPERIMENT;
     if !(e.start_time.is_finite()
         && e.stop_time > e.start_time
         && e.tolerance > 0.0
@@ -637,6 +637,6 @@ th {{ background: #eee; }}
 </html>
 "#,
         description = escape(V::DESCRIPTION),
-        fragment = V::documentation_html(),
+        fragment = V::DOCUMENTATION_HTML,
     )
 }

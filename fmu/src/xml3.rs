@@ -54,7 +54,7 @@ fn dependency_attrs<V>(vars: &[Variable<V>], knowns: &[&str]) -> [(&'static str,
 fn write<V: Variant>(w: &mut Writer<Vec<u8>>, token: &str) -> io::Result<()> {
     let vars = V::variables();
     let default = V::default();
-    let me = !V::continuous_states().is_empty();
+    let me = !V::CONTINUOUS_STATES.is_empty();
     w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))?;
     let root = [
         ("fmiVersion", "3.0".to_owned()),
@@ -151,7 +151,7 @@ fn write<V: Variant>(w: &mut Writer<Vec<u8>>, token: &str) -> io::Result<()> {
                     }
                     element(w, "Output", &attrs).write_empty()?;
                 }
-                for (_, der) in V::continuous_states() {
+                for (_, der) in V::CONTINUOUS_STATES {
                     let vr = value_reference_of(vars, der);
                     let mut attrs = vec![("valueReference", vr.to_string())];
                     if let Some(knowns) = V::dependencies(der) {
@@ -161,9 +161,9 @@ fn write<V: Variant>(w: &mut Writer<Vec<u8>>, token: &str) -> io::Result<()> {
                 }
                 // Outputs, and (Model Exchange) states and derivatives, computed at initialization:
                 // the same set as the FMI 2.0 InitialUnknowns, in table order.
-                let states: Vec<&str> = V::continuous_states().iter().map(|(x, _)| *x).collect();
+                let states: Vec<&str> = V::CONTINUOUS_STATES.iter().map(|(x, _)| *x).collect();
                 let derivative_names: Vec<&str> =
-                    V::continuous_states().iter().map(|(_, d)| *d).collect();
+                    V::CONTINUOUS_STATES.iter().map(|(_, d)| *d).collect();
                 // Their knowns at initialization, as in FMI 2.0: every parameter and the inputs
                 // the variant names.
                 let parameters: Vec<&str> = vars

@@ -13,7 +13,7 @@ use crate::integrator::{OdeSystem, Rodas, SolverError, Tolerance};
 use crate::kinematics::{Anchor, Pose};
 use crate::params::{AxisParams, PlantParams};
 use crate::stage_matrix::PlantFactor;
-use crate::state::{index::*, State, Voltages, N_STATES};
+use crate::state::{column, index::*, State, Voltages, N_KNOWNS, N_STATES};
 use nalgebra::{RowVector3, SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -32,9 +32,13 @@ pub enum DerivedOutput {
     TFricEl,
 }
 
+/// Number of [`DerivedOutput`]s: the rows of [`Plant::output_jacobian`].
+pub const N_DERIVED: usize = 6;
+
 impl DerivedOutput {
     /// Every derived output, in row order.
-    pub const ALL: [Self; 6] = [Self::PsiDot, Self::ThetaDot, Self::TBalAz, Self::TBalEl, Self::TFricAz, Self::TFricEl];
+    pub const ALL: [Self; N_DERIVED] =
+        [Self::PsiDot, Self::ThetaDot, Self::TBalAz, Self::TBalEl, Self::TFricAz, Self::TFricEl];
 }
 
 /// Everything the contract's plant outputs show.
@@ -413,9 +417,9 @@ impl Plant {
 
     /// d(output)/d(x, u, a_B, w_B) of the outputs that are not states, in the order of
     /// [`DerivedOutput`]; columns: the 8 states, u_az, u_el, a_B x y z, w_B x y z.
-    pub fn output_jacobian(&self, carrier: &CarrierState) -> SMatrix<f64, 6, 16> {
-        const A: usize = N_STATES + 2;
-        const W: usize = N_STATES + 5;
+    pub fn output_jacobian(&self, carrier: &CarrierState) -> SMatrix<f64, N_DERIVED, N_KNOWNS> {
+        const A: usize = column::A_B;
+        const W: usize = column::W_B;
         let x = &self.state;
         let p = &self.params;
         let pose = Pose::new(x[PSI], x[THETA]);
@@ -423,7 +427,7 @@ impl Plant {
         let tb = p.unbalance.torques_at(&pose, &carrier.a_b);
         let f_az = p.az.friction.evaluate(jr.v_az, x[Z_AZ]);
         let f_el = p.el.friction.evaluate(jr.v_el, x[Z_EL]);
-        let mut j = SMatrix::<f64, 6, 16>::zeros();
+        let mut j = SMatrix::<f64, N_DERIVED, N_KNOWNS>::zeros();
         // psi_dot = Omega_az - w_Bz; theta_dot = Omega_el - (R_B^A(psi) w_B)_y.
         j[(0, OMEGA_AZ)] = 1.0;
         j[(0, W + 2)] = -1.0;
@@ -718,7 +722,7 @@ mod tests {
                 let (mut pl, mut c) = (plant.clone(), carrier);
                 match col {
                     0..=7 => pl.state[col] += d,
-                    8 | 9 => return [0.0; 6], // the voltages reach no output directly
+                    8 | 9 => return [0.0; N_DERIVED], // the voltages reach no output directly
                     10..=12 => c.a_b[col - 10] += d,
                     _ => c.w_b[col - 13] += d,
                 }

@@ -37,3 +37,20 @@ pub struct Voltages {
     pub az: f64,
     pub el: f64,
 }
+
+/// Number of the plant's Real inputs: u_az, u_el, a_B (x, y, z), w_B (x, y, z).
+pub const N_INPUTS: usize = 8;
+/// The knowns of the plant's Jacobians: the states, then the inputs.
+pub const N_KNOWNS: usize = N_STATES + N_INPUTS;
+
+/// Columns of the plant's Jacobians after the states ([`N_KNOWNS`] in all).
+pub mod column {
+    use super::N_STATES;
+    /// The azimuth and elevation voltages.
+    pub const U_AZ: usize = N_STATES;
+    pub const U_EL: usize = N_STATES + 1;
+    /// a_B x, y, z.
+    pub const A_B: usize = N_STATES + 2;
+    /// w_B x, y, z.
+    pub const W_B: usize = N_STATES + 5;
+}

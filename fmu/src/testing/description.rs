@@ -246,17 +246,13 @@ impl Variant for Bad {
     fn variables() -> &'static [Variable<Self>] {
         &BAD_VARIABLES
     }
-    fn default_experiment() -> DefaultExperiment {
-        DefaultExperiment {
-            start_time: 0.0,
-            stop_time: 0.0,
-            tolerance: 1e-6,
-            step_size: 0.1,
-        }
-    }
-    fn documentation_html() -> &'static str {
-        ""
-    }
+    const DEFAULT_EXPERIMENT: DefaultExperiment = DefaultExperiment {
+        start_time: 0.0,
+        stop_time: 0.0,
+        tolerance: 1e-6,
+        step_size: 0.1,
+    };
+    const DOCUMENTATION_HTML: &'static str = "";
     fn setup_experiment(&mut self, _: f64, _: Option<f64>) {}
     fn exit_initialization(&mut self) -> Result<(), String> {
         Ok(())

@@ -137,18 +137,14 @@ impl Variant for Lag {
         &LAG_VARIABLES
     }
 
-    fn default_experiment() -> DefaultExperiment {
-        DefaultExperiment {
-            start_time: 0.0,
-            stop_time: 10.0,
-            tolerance: 1e-6,
-            step_size: 0.005,
-        }
-    }
+    const DEFAULT_EXPERIMENT: DefaultExperiment = DefaultExperiment {
+        start_time: 0.0,
+        stop_time: 10.0,
+        tolerance: 1e-6,
+        step_size: 0.005,
+    };
 
-    fn documentation_html() -> &'static str {
-        "<p>A lag for tests.</p>"
-    }
+    const DOCUMENTATION_HTML: &'static str = "<p>A lag for tests.</p>";
 
     fn setup_experiment(&mut self, _start_time: f64, _tolerance: Option<f64>) {}
 
@@ -224,12 +220,8 @@ impl Variant for Foreign {
     fn variables() -> &'static [Variable<Self>] {
         &FOREIGN_VARIABLES
     }
-    fn default_experiment() -> DefaultExperiment {
-        Lag::default_experiment()
-    }
-    fn documentation_html() -> &'static str {
-        ""
-    }
+    const DEFAULT_EXPERIMENT: DefaultExperiment = Lag::DEFAULT_EXPERIMENT;
+    const DOCUMENTATION_HTML: &'static str = "";
     fn setup_experiment(&mut self, _: f64, _: Option<f64>) {}
     fn exit_initialization(&mut self) -> Result<(), String> {
         Ok(())

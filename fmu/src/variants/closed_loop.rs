@@ -58,13 +58,9 @@ impl Variant for GimbalClosedLoop {
         &VARIABLES
     }
 
-    fn default_experiment() -> DefaultExperiment {
-        DEFAULT_EXPERIMENT
-    }
+    const DEFAULT_EXPERIMENT: DefaultExperiment = DEFAULT_EXPERIMENT;
 
-    fn documentation_html() -> &'static str {
-        include_str!("doc/closed_loop.html")
-    }
+    const DOCUMENTATION_HTML: &'static str = include_str!("doc/closed_loop.html");
 
     fn setup_experiment(&mut self, start_time: f64, tolerance: Option<f64>) {
         self.start_time = start_time;

@@ -97,13 +97,9 @@ impl Variant for GimbalController {
         &VARIABLES
     }
 
-    fn default_experiment() -> DefaultExperiment {
-        DEFAULT_EXPERIMENT
-    }
+    const DEFAULT_EXPERIMENT: DefaultExperiment = DEFAULT_EXPERIMENT;
 
-    fn documentation_html() -> &'static str {
-        include_str!("doc/controller.html")
-    }
+    const DOCUMENTATION_HTML: &'static str = include_str!("doc/controller.html");
 
     fn setup_experiment(&mut self, start_time: f64, _tolerance: Option<f64>) {
         self.start_time = start_time;

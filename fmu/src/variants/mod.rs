@@ -6,6 +6,7 @@ mod closed_loop;
 mod controller;
 mod plant;
 mod rows;
+mod state_space;
 
 pub use closed_loop::GimbalClosedLoop;
 pub use controller::GimbalController;

@@ -1,11 +1,12 @@
 //! `GimbalPlant`: the double gimbal alone, driven by motor voltages and the carrier's motion.
 
 use super::rows::{self, row, PlantPart};
+use super::state_space::{self, Jacobians, Layout, StateSpace};
 use super::{discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
-use gimbal_model::plant::{DerivedOutput, Plant};
-use gimbal_model::state::{index, State, Voltages, N_STATES};
+use gimbal_model::plant::{Plant, N_DERIVED};
+use gimbal_model::state::{column, index, State, Voltages, N_INPUTS, N_KNOWNS, N_STATES};
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
 
@@ -61,187 +62,103 @@ const STATE_INFO: [(&str, &str, &str); N_STATES] = [
     ("A", "A/s", "elevation current"),
     ("rad", "rad/s", "elevation LuGre bristle deflection z"),
 ];
-const STATE_VR: u32 = 400;
-const DERIVATIVE_VR: u32 = 420;
-/// The inputs in the column order of [`GimbalPlant::jacobians`] after the states.
-const INPUTS: [&str; 8] = [
+/// The inputs in the column order of the plant's Jacobians after the states
+/// (`gimbal_model::state::column`).
+const INPUTS: [&str; N_INPUTS] = [
     "u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z",
 ];
-/// The outputs that are not states, by name.
-const DERIVED_OUTPUTS: [(&str, DerivedOutput); 6] = [
-    ("psi_dot", DerivedOutput::PsiDot),
-    ("theta_dot", DerivedOutput::ThetaDot),
-    ("T_bal_az", DerivedOutput::TBalAz),
-    ("T_bal_el", DerivedOutput::TBalEl),
-    ("T_fric_az", DerivedOutput::TFricAz),
-    ("T_fric_el", DerivedOutput::TFricEl),
-];
-/// Outputs that are states: (output, state index).
-const STATE_OUTPUTS: [(&str, usize); 6] = [
-    ("psi", index::PSI),
-    ("theta", index::THETA),
-    ("omega_az", index::OMEGA_AZ),
-    ("omega_el", index::OMEGA_EL),
-    ("i_az", index::I_AZ),
-    ("i_el", index::I_EL),
-];
 
-fn state_k<const K: usize>(m: &GimbalPlant) -> f64 {
-    m.state()[K]
-}
-
-fn derivative_k<const K: usize>(m: &GimbalPlant) -> f64 {
-    m.derivatives()[K]
-}
-
-fn state_rows() -> Vec<Variable<GimbalPlant>> {
-    let states: [fn(&GimbalPlant) -> f64; N_STATES] = [
-        state_k::<0>,
-        state_k::<1>,
-        state_k::<2>,
-        state_k::<3>,
-        state_k::<4>,
-        state_k::<5>,
-        state_k::<6>,
-        state_k::<7>,
-    ];
-    let derivatives: [fn(&GimbalPlant) -> f64; N_STATES] = [
-        derivative_k::<0>,
-        derivative_k::<1>,
-        derivative_k::<2>,
-        derivative_k::<3>,
-        derivative_k::<4>,
-        derivative_k::<5>,
-        derivative_k::<6>,
-        derivative_k::<7>,
-    ];
-    let mut rows = Vec::new();
-    for k in 0..N_STATES {
-        let ((x, der), (unit, der_unit, what)) = (STATES[k], STATE_INFO[k]);
-        let d_state: &'static str =
-            Box::leak(format!("Continuous state (Model Exchange): {what}").into_boxed_str());
-        let d_der: &'static str = Box::leak(format!("Time derivative of {x}").into_boxed_str());
-        let n = k as u32;
-        rows.push(row!(GimbalPlant; local x, STATE_VR + n, unit, get states[k], d_state));
-        rows.push(
-            row!(GimbalPlant; local der, DERIVATIVE_VR + n, der_unit, get derivatives[k], d_der),
-        );
-    }
-    rows
-}
-
-/// The Jacobian column of a known: a state (0..8) or a Real input (8..16, [`INPUTS`] order).
-fn column(name: &str) -> Option<usize> {
-    STATES
-        .iter()
-        .position(|(x, _)| *x == name)
-        .or_else(|| INPUTS.iter().position(|i| *i == name).map(|i| N_STATES + i))
-}
-
-/// The name of Jacobian column `c`.
-fn column_name(c: usize) -> &'static str {
-    if c < N_STATES {
-        STATES[c].0
-    } else {
-        INPUTS[c - N_STATES]
-    }
-}
-
-/// A Model Exchange unknown: a state derivative is row k of df/d[x, u]; an output that is a
-/// state k is the unit row e_k; a derived output is row k of the output Jacobian.
-enum Row {
-    Derivative(usize),
-    State(usize),
-    Output(usize),
-}
-
-impl Row {
-    fn of(name: &str) -> Option<Row> {
-        if let Some(k) = STATES.iter().position(|(_, d)| *d == name) {
-            return Some(Row::Derivative(k));
-        }
-        if let Some(&(_, o)) = DERIVED_OUTPUTS.iter().find(|(n, _)| *n == name) {
-            return Some(Row::Output(o as usize));
-        }
-        STATE_OUTPUTS
-            .iter()
-            .find(|(o, _)| *o == name)
-            .map(|&(_, k)| Row::State(k))
-    }
-}
-
-/// The partial derivatives of every unknown at one point.
-struct Jacobians {
-    f: [[f64; 16]; N_STATES],
-    outputs: [[f64; 16]; 6],
-}
-
-impl Jacobians {
-    fn row(&self, row: &Row) -> [f64; 16] {
-        match *row {
-            Row::Derivative(k) => self.f[k],
-            Row::Output(k) => self.outputs[k],
-            Row::State(k) => std::array::from_fn(|c| if c == k { 1.0 } else { 0.0 }),
-        }
-    }
-}
-
-/// ModelStructure of Model Exchange: for every output and state derivative, the states and
-/// inputs it depends on. It is the sparsity of the same Jacobians fmi2GetDirectionalDerivative
-/// evaluates, taken as the union of their nonzeros at generic points (every parameter,
-/// state and input away from the special values where a term vanishes).
-static STRUCTURE: LazyLock<Vec<(&'static str, Vec<&'static str>)>> = LazyLock::new(|| {
-    let unknowns: Vec<&'static str> = VARIABLES
-        .iter()
-        .filter(|v| v.causality == crate::variant::Causality::Output)
-        .map(|v| v.name)
-        .chain(STATES.iter().map(|(_, d)| *d))
-        .collect();
-    let points: Vec<Jacobians> = (0..4).map(|k| generic_point(k).jacobians()).collect();
-    unknowns
-        .into_iter()
-        .map(|u| {
-            let row = Row::of(u).unwrap_or_else(|| {
-                panic!("output '{u}' has no row in the plant's Jacobians: give it its partial derivatives (a DerivedOutput row of Plant::output_jacobian, or a state) before declaring it, or Model Exchange's fmi2GetDirectionalDerivative would fail for it")
-            });
-            let deps = (0..16)
-                .filter(|&c| points.iter().any(|j| j.row(&row)[c] != 0.0))
-                .map(column_name)
-                .collect();
-            (u, deps)
-        })
-        .collect()
-});
-
-/// The plant at a generic point `k`: unbalance on both gimbals off every axis, passive
-/// friction damping on, states, inputs and carrier motion all nonzero.
-fn generic_point(k: usize) -> GimbalPlant {
-    let s = 1.0 + 0.37 * k as f64;
-    let mut m = GimbalPlant::default();
-    let p = &mut m.plant.params;
-    let (r_a, r_e) = (&mut p.unbalance.r_a, &mut p.unbalance.r_e);
-    (r_a.x, r_a.y, r_a.z) = (0.01 * s, -0.02 * s, 0.03 * s);
-    (r_e.x, r_e.y, r_e.z) = (1e-3 * s, 2e-4 * s, 2e-3 * s);
-    for a in [&mut p.az, &mut p.el] {
-        a.friction.velocity_dependent_damping = k % 2 == 1;
-    }
-    m.u = Voltages {
-        az: 1.3 * s,
-        el: -2.1 * s,
+impl StateSpace for GimbalPlant {
+    const LAYOUT: Layout = Layout {
+        states: &STATES,
+        info: &STATE_INFO,
+        state_vr: 400,
+        derivative_vr: 420,
+        inputs: &INPUTS,
+        // The rows of `Plant::output_jacobian`, in `DerivedOutput` order.
+        derived_outputs: &[
+            "psi_dot",
+            "theta_dot",
+            "T_bal_az",
+            "T_bal_el",
+            "T_fric_az",
+            "T_fric_el",
+        ],
+        state_outputs: &[
+            ("psi", index::PSI),
+            ("theta", index::THETA),
+            ("omega_az", index::OMEGA_AZ),
+            ("omega_el", index::OMEGA_EL),
+            ("i_az", index::I_AZ),
+            ("i_el", index::I_EL),
+        ],
     };
-    let (a, w) = (&mut m.carrier.a_b, &mut m.carrier.w_b);
-    (a.x, a.y, a.z) = (0.7 * s, -0.4 * s, 9.81 * s);
-    (w.x, w.y, w.z) = (0.03 * s, -0.05 * s, 0.02 * s);
-    let mut plant = Plant::new(*p, 0.0, &m.carrier);
-    let mut x =
-        State::from_fn(|i, _| (0.1 + 0.07 * i as f64) * s * if i % 2 == 0 { 1.0 } else { -1.0 });
-    // Bristle deflections inside their steady range (about T_c / sigma_0).
-    for (z, a) in [(index::Z_AZ, &p.az), (index::Z_EL, &p.el)] {
-        x[z] = 0.3 * s * a.friction.t_c / a.friction.sigma_0;
+
+    fn state(&self, k: usize) -> f64 {
+        self.state_vector()[k]
     }
-    plant.set_state(0.0, x);
-    m.live = Some(plant);
-    m
+
+    fn derivative(&self, k: usize) -> f64 {
+        self.derivative_vector()[k]
+    }
+
+    /// [df/dx | df/du | df/da_B | df/dw_B] and the output Jacobian, over
+    /// `gimbal_model::state::column`'s knowns.
+    fn jacobians(&self) -> Jacobians {
+        let (dfdx, inputs) = self.with_plant(|p| p.jacobians(self.u, &self.carrier));
+        let f = (0..N_STATES)
+            .map(|r| {
+                let mut row = vec![0.0; N_KNOWNS];
+                for c in 0..N_STATES {
+                    row[c] = dfdx[(r, c)];
+                }
+                row[column::U_AZ] = inputs.du[(r, 0)];
+                row[column::U_EL] = inputs.du[(r, 1)];
+                for k in 0..3 {
+                    row[column::A_B + k] = inputs.da_b[(r, k)];
+                    row[column::W_B + k] = inputs.dw_b[(r, k)];
+                }
+                row
+            })
+            .collect();
+        let o = self.with_plant(|p| p.output_jacobian(&self.carrier));
+        let outputs = (0..N_DERIVED)
+            .map(|r| (0..N_KNOWNS).map(|c| o[(r, c)]).collect())
+            .collect();
+        Jacobians { f, outputs }
+    }
+
+    /// The plant at a generic point `k`: unbalance on both gimbals off every axis, passive
+    /// friction damping on, states, inputs and carrier motion all nonzero.
+    fn generic_point(k: usize) -> GimbalPlant {
+        let s = 1.0 + 0.37 * k as f64;
+        let mut m = GimbalPlant::default();
+        let p = &mut m.plant.params;
+        let (r_a, r_e) = (&mut p.unbalance.r_a, &mut p.unbalance.r_e);
+        (r_a.x, r_a.y, r_a.z) = (0.01 * s, -0.02 * s, 0.03 * s);
+        (r_e.x, r_e.y, r_e.z) = (1e-3 * s, 2e-4 * s, 2e-3 * s);
+        for a in [&mut p.az, &mut p.el] {
+            a.friction.velocity_dependent_damping = k % 2 == 1;
+        }
+        m.u = Voltages {
+            az: 1.3 * s,
+            el: -2.1 * s,
+        };
+        let (a, w) = (&mut m.carrier.a_b, &mut m.carrier.w_b);
+        (a.x, a.y, a.z) = (0.7 * s, -0.4 * s, 9.81 * s);
+        (w.x, w.y, w.z) = (0.03 * s, -0.05 * s, 0.02 * s);
+        let mut plant = Plant::new(*p, 0.0, &m.carrier);
+        let mut x = State::from_fn(|i, _| {
+            (0.1 + 0.07 * i as f64) * s * if i % 2 == 0 { 1.0 } else { -1.0 }
+        });
+        // Bristle deflections inside their steady range (about T_c / sigma_0).
+        for (z, a) in [(index::Z_AZ, &p.az), (index::Z_EL, &p.el)] {
+            x[z] = 0.3 * s * a.friction.t_c / a.friction.sigma_0;
+        }
+        plant.set_state(0.0, x);
+        m.live = Some(plant);
+        m
+    }
 }
 
 impl GimbalPlant {
@@ -257,34 +174,18 @@ impl GimbalPlant {
         }
     }
 
-    fn state(&self) -> State {
+    fn state_vector(&self) -> State {
         self.with_plant(|p| *p.state())
     }
 
-    fn derivatives(&self) -> State {
+    fn derivative_vector(&self) -> State {
         self.with_plant(|p| p.derivatives(self.u, &self.carrier))
     }
-
-    /// [df/dx | df/du | df/da_B | df/dw_B] (8 rows, 8 + 8 columns) and the output Jacobian.
-    fn jacobians(&self) -> Jacobians {
-        let (dfdx, inputs) = self.with_plant(|p| p.jacobians(self.u, &self.carrier));
-        let mut f = [[0.0; 16]; N_STATES];
-        for (r, row) in f.iter_mut().enumerate() {
-            for c in 0..N_STATES {
-                row[c] = dfdx[(r, c)];
-            }
-            row[8] = inputs.du[(r, 0)];
-            row[9] = inputs.du[(r, 1)];
-            for k in 0..3 {
-                row[10 + k] = inputs.da_b[(r, k)];
-                row[13 + k] = inputs.dw_b[(r, k)];
-            }
-        }
-        let o = self.with_plant(|p| p.output_jacobian(&self.carrier));
-        let outputs = std::array::from_fn(|r| std::array::from_fn(|c| o[(r, c)]));
-        Jacobians { f, outputs }
-    }
 }
+
+/// ModelStructure of Model Exchange, from the Jacobians' sparsity at generic points.
+static STRUCTURE: LazyLock<Vec<(&'static str, Vec<&'static str>)>> =
+    LazyLock::new(|| state_space::structure::<GimbalPlant>(&VARIABLES));
 
 static VARIABLES: LazyLock<Vec<Variable<GimbalPlant>>> = LazyLock::new(|| {
     type P = GimbalPlant;
@@ -297,7 +198,7 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalPlant>>> = LazyLock::new(|| {
     v.extend(rows::plant_outputs!(P));
     v.extend(rows::plant_parameters!(P));
     v.push(row!(P; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], .plant.params.g, rows::G));
-    v.extend(state_rows());
+    v.extend(state_space::rows::<P>());
     v
 });
 
@@ -310,13 +211,9 @@ impl Variant for GimbalPlant {
         &VARIABLES
     }
 
-    fn default_experiment() -> DefaultExperiment {
-        DEFAULT_EXPERIMENT
-    }
+    const DEFAULT_EXPERIMENT: DefaultExperiment = DEFAULT_EXPERIMENT;
 
-    fn documentation_html() -> &'static str {
-        include_str!("doc/plant.html")
-    }
+    const DOCUMENTATION_HTML: &'static str = include_str!("doc/plant.html");
 
     fn setup_experiment(&mut self, start_time: f64, tolerance: Option<f64>) {
         self.start_time = start_time;
@@ -366,9 +263,7 @@ impl Variant for GimbalPlant {
         result.map_err(discard)
     }
 
-    fn can_interpolate_inputs() -> bool {
-        true
-    }
+    const CAN_INTERPOLATE_INPUTS: bool = true;
 
     fn set_input_derivative(&mut self, name: &str, value: f64) -> Result<(), String> {
         let slot = match name {
@@ -386,9 +281,7 @@ impl Variant for GimbalPlant {
         Ok(())
     }
 
-    fn continuous_states() -> &'static [(&'static str, &'static str)] {
-        &STATES
-    }
+    const CONTINUOUS_STATES: &'static [(&'static str, &'static str)] = &STATES;
 
     fn set_time(&mut self, t: f64) {
         if let Some(p) = &mut self.live {
@@ -397,7 +290,7 @@ impl Variant for GimbalPlant {
     }
 
     fn get_states(&self, x: &mut [f64]) {
-        x.copy_from_slice(self.state().as_slice());
+        x.copy_from_slice(self.state_vector().as_slice());
     }
 
     fn set_states(&mut self, x: &[f64]) {
@@ -407,7 +300,7 @@ impl Variant for GimbalPlant {
     }
 
     fn get_derivatives(&self, dx: &mut [f64]) {
-        dx.copy_from_slice(self.derivatives().as_slice());
+        dx.copy_from_slice(self.derivative_vector().as_slice());
     }
 
     fn nominals(&self, n: &mut [f64]) {
@@ -429,46 +322,13 @@ impl Variant for GimbalPlant {
         dv_known: &[f64],
         dv_unknown: &mut [f64],
     ) -> Result<(), String> {
-        let name = |vr: u32| {
-            VARIABLES
-                .iter()
-                .find(|v| v.value_reference == vr)
-                .map(|v| v.name)
-                .ok_or_else(|| format!("unknown value reference {vr}"))
-        };
-        let columns = knowns
-            .iter()
-            .map(|&vr| {
-                let n = name(vr)?;
-                column(n).ok_or_else(|| format!("'{n}' (value reference {vr}) is not a state or a Real input: it cannot be a known"))
-            })
-            .collect::<Result<Vec<usize>, String>>()?;
-        let rows = unknowns
-            .iter()
-            .map(|&vr| {
-                let n = name(vr)?;
-                Row::of(n).ok_or_else(|| {
-                    format!("'{n}' (value reference {vr}) is not an output or a state derivative: it cannot be an unknown")
-                })
-            })
-            .collect::<Result<Vec<Row>, String>>()?;
-        let j = self.jacobians();
-        for (out, row) in dv_unknown.iter_mut().zip(&rows) {
-            let r = j.row(row);
-            *out = columns
-                .iter()
-                .zip(dv_known)
-                .map(|(&c, &dv)| r[c] * dv)
-                .sum();
-        }
-        Ok(())
+        state_space::directional_derivative(
+            self, &VARIABLES, unknowns, knowns, dv_known, dv_unknown,
+        )
     }
 
     fn dependencies(unknown: &str) -> Option<Vec<&'static str>> {
-        STRUCTURE
-            .iter()
-            .find(|(u, _)| *u == unknown)
-            .map(|(_, d)| d.clone())
+        state_space::dependencies(&STRUCTURE, unknown)
     }
 
     /// The initial state comes from the parameters, except the bristle deflections z, which
