@@ -99,57 +99,24 @@ fn status_of<T>(
     )
 }
 
-#[cfg_attr(feature = "fmi2", no_mangle)]
-pub extern "C" fn fmi2GetStatus(
-    c: Fmi2Component,
-    kind: Fmi2StatusKind,
-    value: *mut Fmi2Status,
-) -> Fmi2Status {
-    status_of(c, Func::GetStatus, kind, value, |comp| {
-        Err(comp.no_status(Func::GetStatus, kind))
-    })
+/// The five status getters, one line each: C name(value type) state-table entry => what the
+/// instance reports.
+macro_rules! status_getters {
+    ($($c:ident($t:ty) $func:ident => |$comp:ident, $kind:ident| $body:expr;)*) => {$(
+        #[cfg_attr(feature = "fmi2", no_mangle)]
+        pub extern "C" fn $c(c: Fmi2Component, kind: Fmi2StatusKind, value: *mut $t) -> Fmi2Status {
+            status_of(c, Func::$func, kind, value, |$comp| {
+                let $kind = kind;
+                $body
+            })
+        }
+    )*};
 }
 
-#[cfg_attr(feature = "fmi2", no_mangle)]
-pub extern "C" fn fmi2GetRealStatus(
-    c: Fmi2Component,
-    kind: Fmi2StatusKind,
-    value: *mut Fmi2Real,
-) -> Fmi2Status {
-    status_of(c, Func::GetRealStatus, kind, value, |comp| {
-        comp.real_status(kind)
-    })
-}
-
-#[cfg_attr(feature = "fmi2", no_mangle)]
-pub extern "C" fn fmi2GetIntegerStatus(
-    c: Fmi2Component,
-    kind: Fmi2StatusKind,
-    value: *mut Fmi2Integer,
-) -> Fmi2Status {
-    status_of(c, Func::GetIntegerStatus, kind, value, |comp| {
-        Err(comp.no_status(Func::GetIntegerStatus, kind))
-    })
-}
-
-#[cfg_attr(feature = "fmi2", no_mangle)]
-pub extern "C" fn fmi2GetBooleanStatus(
-    c: Fmi2Component,
-    kind: Fmi2StatusKind,
-    value: *mut Fmi2Boolean,
-) -> Fmi2Status {
-    status_of(c, Func::GetBooleanStatus, kind, value, |comp| {
-        comp.boolean_status(kind).map(i32::from)
-    })
-}
-
-#[cfg_attr(feature = "fmi2", no_mangle)]
-pub extern "C" fn fmi2GetStringStatus(
-    c: Fmi2Component,
-    kind: Fmi2StatusKind,
-    value: *mut Fmi2String,
-) -> Fmi2Status {
-    status_of(c, Func::GetStringStatus, kind, value, |comp| {
-        Err(comp.no_status(Func::GetStringStatus, kind))
-    })
+status_getters! {
+    fmi2GetStatus(Fmi2Status) GetStatus => |comp, kind| Err(comp.no_status(Func::GetStatus, kind));
+    fmi2GetRealStatus(Fmi2Real) GetRealStatus => |comp, kind| comp.real_status(kind);
+    fmi2GetIntegerStatus(Fmi2Integer) GetIntegerStatus => |comp, kind| Err(comp.no_status(Func::GetIntegerStatus, kind));
+    fmi2GetBooleanStatus(Fmi2Boolean) GetBooleanStatus => |comp, kind| comp.boolean_status(kind).map(i32::from);
+    fmi2GetStringStatus(Fmi2String) GetStringStatus => |comp, kind| Err(comp.no_status(Func::GetStringStatus, kind));
 }

@@ -126,38 +126,19 @@ fn vector(c: Fmi2Component, func: Func, out: *mut Fmi2Real, n: usize) -> Fmi2Sta
     )
 }
 
-#[cfg_attr(feature = "fmi2", no_mangle)]
-pub extern "C" fn fmi2GetDerivatives(
-    c: Fmi2Component,
-    derivatives: *mut Fmi2Real,
-    nx: usize,
-) -> Fmi2Status {
-    vector(c, Func::GetDerivatives, derivatives, nx)
+/// The four functions that fill a vector, one line each: C name => state-table entry.
+macro_rules! vectors {
+    ($($c:ident => $func:ident;)*) => {$(
+        #[cfg_attr(feature = "fmi2", no_mangle)]
+        pub extern "C" fn $c(c: Fmi2Component, out: *mut Fmi2Real, n: usize) -> Fmi2Status {
+            vector(c, Func::$func, out, n)
+        }
+    )*};
 }
 
-#[cfg_attr(feature = "fmi2", no_mangle)]
-pub extern "C" fn fmi2GetEventIndicators(
-    c: Fmi2Component,
-    event_indicators: *mut Fmi2Real,
-    ni: usize,
-) -> Fmi2Status {
-    vector(c, Func::GetEventIndicators, event_indicators, ni)
-}
-
-#[cfg_attr(feature = "fmi2", no_mangle)]
-pub extern "C" fn fmi2GetContinuousStates(
-    c: Fmi2Component,
-    x: *mut Fmi2Real,
-    nx: usize,
-) -> Fmi2Status {
-    vector(c, Func::GetContinuousStates, x, nx)
-}
-
-#[cfg_attr(feature = "fmi2", no_mangle)]
-pub extern "C" fn fmi2GetNominalsOfContinuousStates(
-    c: Fmi2Component,
-    x_nominal: *mut Fmi2Real,
-    nx: usize,
-) -> Fmi2Status {
-    vector(c, Func::GetNominalsOfContinuousStates, x_nominal, nx)
+vectors! {
+    fmi2GetDerivatives => GetDerivatives;
+    fmi2GetEventIndicators => GetEventIndicators;
+    fmi2GetContinuousStates => GetContinuousStates;
+    fmi2GetNominalsOfContinuousStates => GetNominalsOfContinuousStates;
 }

@@ -71,77 +71,62 @@ fn derivative_call(
     })
 }
 
-/// `sensitivity = J seed`, J = d unknowns / d knowns: the plant's analytic Jacobian.
-#[cfg_attr(feature = "fmi3", no_mangle)]
-#[allow(clippy::too_many_arguments)]
-pub extern "C" fn fmi3GetDirectionalDerivative(
-    instance: Fmi3Instance,
-    unknowns: *const Fmi3ValueReference,
-    n_unknowns: usize,
-    knowns: *const Fmi3ValueReference,
-    n_knowns: usize,
-    seed: *const Fmi3Float64,
-    n_seed: usize,
-    sensitivity: *mut Fmi3Float64,
-    n_sensitivity: usize,
-) -> Fmi3Status {
-    let name = "fmi3GetDirectionalDerivative";
-    derivative_call(
-        instance,
-        name,
-        false,
-        unknowns,
-        n_unknowns,
-        knowns,
-        n_knowns,
-        seed,
-        n_seed,
-        sensitivity,
-        n_sensitivity,
-        |comp, a| comp.get_directional_derivative(a.unknowns, a.knowns, a.seed, a.sensitivity),
-    )
+/// `sensitivity = J seed`, J = d unknowns / d knowns: the variant's exact Jacobian.
+fn directional(comp: &mut dyn Component, a: DerivativeArrays<'_>) -> Fmi3Status {
+    comp.get_directional_derivative(a.unknowns, a.knowns, a.seed, a.sensitivity)
 }
 
 /// `sensitivity = J^T seed`, from the same exact Jacobian: column j of J is the directional
 /// derivative along known j, so each sensitivity is that column's dot product with the seed.
-#[cfg_attr(feature = "fmi3", no_mangle)]
-#[allow(clippy::too_many_arguments)]
-pub extern "C" fn fmi3GetAdjointDerivative(
-    instance: Fmi3Instance,
-    unknowns: *const Fmi3ValueReference,
-    n_unknowns: usize,
-    knowns: *const Fmi3ValueReference,
-    n_knowns: usize,
-    seed: *const Fmi3Float64,
-    n_seed: usize,
-    sensitivity: *mut Fmi3Float64,
-    n_sensitivity: usize,
-) -> Fmi3Status {
-    let name = "fmi3GetAdjointDerivative";
-    derivative_call(
-        instance,
-        name,
-        true,
-        unknowns,
-        n_unknowns,
-        knowns,
-        n_knowns,
-        seed,
-        n_seed,
-        sensitivity,
-        n_sensitivity,
-        |comp, a| {
-            let mut column = vec![0.0; a.unknowns.len()];
-            for (out, known) in a.sensitivity.iter_mut().zip(a.knowns) {
-                let known = std::slice::from_ref(known);
-                let status =
-                    comp.get_directional_derivative(a.unknowns, known, &[1.0], &mut column);
-                if status != Fmi2Status::OK {
-                    return status;
-                }
-                *out = column.iter().zip(a.seed).map(|(j, s)| j * s).sum();
-            }
-            Fmi2Status::OK
-        },
-    )
+fn adjoint(comp: &mut dyn Component, a: DerivativeArrays<'_>) -> Fmi3Status {
+    let mut column = vec![0.0; a.unknowns.len()];
+    for (out, known) in a.sensitivity.iter_mut().zip(a.knowns) {
+        let known = std::slice::from_ref(known);
+        let status = comp.get_directional_derivative(a.unknowns, known, &[1.0], &mut column);
+        if status != Fmi2Status::OK {
+            return status;
+        }
+        *out = column.iter().zip(a.seed).map(|(j, s)| j * s).sum();
+    }
+    Fmi2Status::OK
+}
+
+/// The two derivative functions (same C signature): C name, adjoint or not, the body.
+macro_rules! derivative_functions {
+    ($($c:ident($adjoint:literal) => $body:ident;)*) => {$(
+        #[doc = concat!("`", stringify!($c), "`: see [`", stringify!($body), "`].")]
+        #[cfg_attr(feature = "fmi3", no_mangle)]
+        #[allow(clippy::too_many_arguments)]
+        pub extern "C" fn $c(
+            instance: Fmi3Instance,
+            unknowns: *const Fmi3ValueReference,
+            n_unknowns: usize,
+            knowns: *const Fmi3ValueReference,
+            n_knowns: usize,
+            seed: *const Fmi3Float64,
+            n_seed: usize,
+            sensitivity: *mut Fmi3Float64,
+            n_sensitivity: usize,
+        ) -> Fmi3Status {
+            derivative_call(
+                instance,
+                stringify!($c),
+                $adjoint,
+                unknowns,
+                n_unknowns,
+                knowns,
+                n_knowns,
+                seed,
+                n_seed,
+                sensitivity,
+                n_sensitivity,
+                $body,
+            )
+        }
+    )*};
+}
+
+derivative_functions! {
+    fmi3GetDirectionalDerivative(false) => directional;
+    fmi3GetAdjointDerivative(true) => adjoint;
 }

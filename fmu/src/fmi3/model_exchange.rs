@@ -169,55 +169,21 @@ fn vector(
     )
 }
 
-#[cfg_attr(feature = "fmi3", no_mangle)]
-pub extern "C" fn fmi3GetContinuousStateDerivatives(
-    instance: Fmi3Instance,
-    derivatives: *mut Fmi3Float64,
-    nx: usize,
-) -> Fmi3Status {
-    let name = "fmi3GetContinuousStateDerivatives";
-    vector(instance, name, Func::GetDerivatives, derivatives, nx)
+/// The four functions that fill a vector, one line each: C name => state-table entry.
+macro_rules! vectors {
+    ($($c:ident => $func:ident;)*) => {$(
+        #[cfg_attr(feature = "fmi3", no_mangle)]
+        pub extern "C" fn $c(instance: Fmi3Instance, out: *mut Fmi3Float64, n: usize) -> Fmi3Status {
+            vector(instance, stringify!($c), Func::$func, out, n)
+        }
+    )*};
 }
 
-#[cfg_attr(feature = "fmi3", no_mangle)]
-pub extern "C" fn fmi3GetEventIndicators(
-    instance: Fmi3Instance,
-    indicators: *mut Fmi3Float64,
-    ni: usize,
-) -> Fmi3Status {
-    let name = "fmi3GetEventIndicators";
-    vector(instance, name, Func::GetEventIndicators, indicators, ni)
-}
-
-#[cfg_attr(feature = "fmi3", no_mangle)]
-pub extern "C" fn fmi3GetContinuousStates(
-    instance: Fmi3Instance,
-    x: *mut Fmi3Float64,
-    nx: usize,
-) -> Fmi3Status {
-    vector(
-        instance,
-        "fmi3GetContinuousStates",
-        Func::GetContinuousStates,
-        x,
-        nx,
-    )
-}
-
-#[cfg_attr(feature = "fmi3", no_mangle)]
-pub extern "C" fn fmi3GetNominalsOfContinuousStates(
-    instance: Fmi3Instance,
-    nominals: *mut Fmi3Float64,
-    nx: usize,
-) -> Fmi3Status {
-    let name = "fmi3GetNominalsOfContinuousStates";
-    vector(
-        instance,
-        name,
-        Func::GetNominalsOfContinuousStates,
-        nominals,
-        nx,
-    )
+vectors! {
+    fmi3GetContinuousStateDerivatives => GetDerivatives;
+    fmi3GetEventIndicators => GetEventIndicators;
+    fmi3GetContinuousStates => GetContinuousStates;
+    fmi3GetNominalsOfContinuousStates => GetNominalsOfContinuousStates;
 }
 
 /// The two counts of Model Exchange, known from instantiation on.
