@@ -12,6 +12,7 @@ Modules, in the order a run passes through them:
             paper's Sec. IV experiment (gains, initial rate, chirp)
 - fmus:     where the FMUs are (GIMBAL_FMU_DIR, else cargo's target directory)
 - fmi2:     the FMI 2.0 Co-Simulation driver: ctypes calls, the FMU's log, the stepping loop
+- stepping: that loop, compiled by numba (no interpreter between the FMI calls)
 - runner:   the worker side: the FMU extracted once, one instance reset per run
 - metrics:  what a run reports (rate error after the transient, voltage, saturation)
 - cluster:  Dask: the FMU shipped to every worker, batches of runs, progress, checkpoints
@@ -19,7 +20,8 @@ Modules, in the order a run passes through them:
 - figures:  heatmap over two axes, histogram of a Monte Carlo study
 - cli:      the `gimbal-sweep` command (main(argv) -> summary dict)
 
-The worker side (runner, fmi2, scenario, metrics and this file) needs only numpy and fmpy.
+The worker side (runner, fmi2, stepping, scenario, metrics and this file) needs only numpy, numba
+and fmpy.
 """
 
 

@@ -6,7 +6,7 @@
 
 Without --scheduler a LocalCluster with one single-thread worker process per core runs the
 study; with it, the cluster at ADDRESS (e.g. tcp://10.0.0.5:8786) does, unchanged otherwise (its
-workers need numpy, fmpy and dask.distributed; this package is uploaded to them). Writes
+workers need numpy, numba, fmpy and dask.distributed; this package is uploaded to them). Writes
 DIR/NAME.parquet (default DIR: target/sweeps/NAME/) and the figures beside it. An existing results
 file is resumed: runs it holds are not run again (--fresh starts over).
 """

@@ -402,38 +402,34 @@ class Instance:
 
         values is an (n, len(inputs)) array (read in place when it is C-contiguous float64). Returns an
         (n // read_every + 1, len(outputs)) array: row 0 read before the first step, row r after step
-        r * read_every. The calls go through ctypes with raw addresses into the arrays.
+        r * read_every. The loop is machine code (stepping.py, numba) calling the FMU's FMI functions
+        straight into the arrays; a status worse than `accept` raises `error` as every call does.
         """
+        from . import stepping
+
         n = len(times)
         assert len(steps) == n and n % read_every == 0, "one step size per time; n a multiple of read_every"
         n_in, n_out = len(inputs), len(outputs)
-        values = np.ascontiguousarray(values, dtype=np.float64).reshape(-1, n_in) if n_in else None
+        values = np.ascontiguousarray(values, dtype=np.float64).reshape(-1, n_in) if n_in else np.empty((n, 0))
         assert not n_in or len(values) >= n, f"{len(values)} rows of input values for {n} steps"
         trace = np.empty((n // read_every + 1, n_out))
-        vr_in = (c_uint * n_in)(*[self.fmu.var(x).vr for x in inputs])
-        vr_out = (c_uint * n_out)(*[self.fmu.var(x).vr for x in outputs])
-        c, accept = self.c, self.accept
-        get, put, step = self.get_real_raw, self.set_real_raw, self.do_step_raw
-        in0, in_stride = (values.ctypes.data if n_in else 0), 8 * n_in
-        out0, out_stride = trace.ctypes.data, 8 * n_out
-        ts, hs = list(map(float, times)), list(map(float, steps))
-        self.check(get(c, vr_out, n_out, out0), "fmi2GetReal before the first step")
-        for k in range(n):
-            tk, hk = ts[k], hs[k]
-            if n_in:
-                st = put(c, vr_in, n_in, in0 + k * in_stride)
-                if st > accept:
-                    self.check(st, f"fmi2SetReal of {list(inputs)} at t = {tk!r}")
-            st = step(c, tk, hk, 1)
-            if st > accept:
-                last = c_double(math.nan)
-                self.fn["fmi2GetRealStatus"](c, FMI2_LAST_SUCCESSFUL_TIME, byref(last))
-                self.check(st, f"fmi2DoStep(t = {tk!r}, h = {hk!r}) (last successful time {last.value!r})")
-            if (k + 1) % read_every:
-                continue
-            st = get(c, vr_out, n_out, out0 + (k + 1) // read_every * out_stride)
-            if st > accept:
-                self.check(st, f"fmi2GetReal after the step from t = {tk!r}")
+        vr_in = np.array([self.fmu.var(x).vr for x in inputs], dtype=np.uint32)
+        vr_out = np.array([self.fmu.var(x).vr for x in outputs], dtype=np.uint32)
+        ts = np.ascontiguousarray(times, dtype=np.float64)
+        k, where, st = stepping.run(self.set_real_raw, self.do_step_raw, self.get_real_raw, self.c, ts,
+                                    np.ascontiguousarray(steps, dtype=np.float64), vr_in, values, vr_out,
+                                    trace, read_every, self.accept)
+        if where == stepping.GET_FIRST:
+            self.check(st, "fmi2GetReal before the first step")
+        elif where == stepping.SET:
+            self.check(st, f"fmi2SetReal of {list(inputs)} at t = {float(ts[k])!r}")
+        elif where == stepping.STEP:
+            last = c_double(math.nan)
+            self.fn["fmi2GetRealStatus"](self.c, FMI2_LAST_SUCCESSFUL_TIME, byref(last))
+            self.check(st, f"fmi2DoStep(t = {float(ts[k])!r}, h = {float(steps[k])!r}) "
+                           f"(last successful time {last.value!r})")
+        elif where == stepping.GET:
+            self.check(st, f"fmi2GetReal after the step from t = {float(ts[k])!r}")
         return trace
 
     def __enter__(self):
