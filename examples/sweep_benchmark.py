@@ -5,8 +5,10 @@ The study: examples/studies/ab_error_grid.toml, 1000 runs of the paper's 10 s ch
 communication step (2000 steps each) plus their one feedforward-off reference.
 
 - serial: the same runs in this process, one after the other, through gimbal_sweep's FmuRunner
-  (one extracted FMU, one instance reset per run: fmpy's FMU2Slave functions in a tight loop);
-  and, for comparison, fmpy's simulate_fmu on --simulate-fmu-runs of them.
+  (one extracted FMU, one instance reset per run, the stepping loop compiled by numba), and
+  alternating with them the same runs with the same FMI calls made from the interpreter through
+  ctypes (the loop the study tool had before: what the compiled loop saves, measured in the same
+  process under the same load); for comparison, fmpy's simulate_fmu on --simulate-fmu-runs of them.
 - Dask: `examples/sweep.py` end to end (LocalCluster, one worker process per core, results file,
   no figures), for each --batch size, --repeats times; best of the repeats.
 - where the time goes, per run: the run's own time on its worker (fmi2Reset .. ExitInitialization,
@@ -16,7 +18,7 @@ communication step (2000 steps each) plus their one feedforward-off reference.
   process (the client and the LocalCluster's scheduler, on the same 2 cores). Cluster start (processes,
   the FMU shipped and extracted, one instance per worker) is reported apart: it is paid once per
   study. Also: what a fresh extraction + instantiation per run would cost instead of reuse, and
-  the stepping loop without its fmi2DoStep call (what Python and ctypes cost per step).
+  the interpreter's loop without its fmi2DoStep call (what Python and ctypes cost per step there).
 
     .venv/bin/python examples/sweep_benchmark.py [--out DIR] [--repeats N] [--batches 1,8,32]
 
@@ -43,23 +45,61 @@ def load() -> float:
     return os.getloadavg()[0]
 
 
-def _set_get_loop(runner, steps: int) -> float:
-    """Seconds per step of the runner's loop with the fmi2DoStep call left out."""
+def _interpreted_trace(inst, times, steps, inputs, values, outputs, do_step: bool = True):
+    """fmi2.Instance.trace's calls made from the interpreter through ctypes, with raw addresses into
+    the arrays (the study tool's loop before it was compiled); do_step=False leaves fmi2DoStep out."""
     import numpy as np
     from ctypes import c_uint
+    vr_in = (c_uint * len(inputs))(*[inst.fmu.var(x).vr for x in inputs])
+    vr_out = (c_uint * len(outputs))(*[inst.fmu.var(x).vr for x in outputs])
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    trace = np.empty((len(times) + 1, len(outputs)))
+    c, accept, n_in, n_out = inst.c, inst.accept, len(inputs), len(outputs)
+    put, step, get = inst.set_real_raw, inst.do_step_raw, inst.get_real_raw
+    in0, in_stride, out0, out_stride = values.ctypes.data, 8 * n_in, trace.ctypes.data, 8 * n_out
+    inst.check(get(c, vr_out, n_out, out0), "fmi2GetReal before the first step")
+    for k, (tk, hk) in enumerate(zip(map(float, times), map(float, steps))):
+        st = put(c, vr_in, n_in, in0 + k * in_stride)
+        if st > accept:
+            inst.check(st, f"fmi2SetReal at t = {tk!r}")
+        if do_step:
+            st = step(c, tk, hk, 1)
+            if st > accept:
+                inst.check(st, f"fmi2DoStep(t = {tk!r}, h = {hk!r})")
+        st = get(c, vr_out, n_out, out0 + (k + 1) * out_stride)
+        if st > accept:
+            inst.check(st, f"fmi2GetReal after the step from t = {tk!r}")
+    return trace
+
+
+def _set_get_loop(runner, steps: int) -> float:
+    """Seconds per step of the interpreter's loop with the fmi2DoStep call left out."""
+    import numpy as np
     from gimbal_sweep.metrics import TRACE
-    inst = runner.instance
-    vr_in = (c_uint * 1)(runner.vars["a_B_z"].vr)
-    vr_out = (c_uint * len(TRACE))(*[runner.vars[n].vr for n in TRACE])
-    inputs = np.full((steps, 1), 9.81)
-    trace = np.empty((steps + 1, 4))
-    c, put, get = runner.c, inst.set_real_raw, inst.get_real_raw
-    in0, out0 = inputs.ctypes.data, trace.ctypes.data
     t0 = time.perf_counter()
-    for k in range(steps):
-        put(c, vr_in, 1, in0 + k * 8)
-        get(c, vr_out, 4, out0 + (k + 1) * 32)
+    _interpreted_trace(runner.instance, np.zeros(steps), np.zeros(steps), ["a_B_z"], np.full((steps, 1), 9.81),
+                       TRACE, do_step=False)
     return (time.perf_counter() - t0) / steps
+
+
+def _serial(runner, sims, scenario, interpreted: bool) -> dict:
+    """The runs one after the other on runner, through the compiled loop or the interpreter's."""
+    inst = runner.instance
+    if interpreted:
+        inst.trace = lambda *a: _interpreted_trace(inst, *a)
+    la = load()
+    t0 = time.perf_counter()
+    try:
+        own = [runner.run(r.settings, {**scenario, **r.scenario}) for r in sims]
+    finally:
+        inst.__dict__.pop("trace", None)
+    wall = time.perf_counter() - t0
+    assert all(x["status"] == "ok" for x in own), [x["message"] for x in own if x["status"] != "ok"][:1]
+    return {"wall_s": wall, "load": la, "runs_per_s": len(sims) / wall,
+            "own_s": sum(x["init_s"] + x["loop_s"] + x["metrics_s"] for x in own),
+            "init_s": statistics.mean(x["init_s"] for x in own),
+            "loop_s": statistics.mean(x["loop_s"] for x in own),
+            "metrics_s": statistics.mean(x["metrics_s"] for x in own)}
 
 
 def main(argv=None) -> dict:
@@ -93,31 +133,21 @@ def main(argv=None) -> dict:
     fmu_bytes = fmu.read_bytes()
     result = {"machine": mach, "study": study.name, "simulations": n, "steps_per_run": steps}
 
-    # -- serial: the runner in this process
-    serial = []
-    for _ in range(args.repeats):
-        la = load()
-        runner = FmuRunner(fmu_bytes)
-        t0 = time.perf_counter()
-        own = [runner.run(r.settings, {**study.scenario, **r.scenario}) for r in sims]
-        wall = time.perf_counter() - t0
-        runner.close()
-        serial.append({"wall_s": wall, "load": la, "own_s": sum(x["init_s"] + x["loop_s"] + x["metrics_s"] for x in own),
-                       "init_s": statistics.mean(x["init_s"] for x in own),
-                       "loop_s": statistics.mean(x["loop_s"] for x in own),
-                       "metrics_s": statistics.mean(x["metrics_s"] for x in own)})
-        print(f"  serial FmuRunner: {wall:.2f} s, {n / wall:.0f} runs/s (load {la:.2f})")
-    best = min(serial, key=lambda x: x["wall_s"])
-    result["serial"] = {**best, "runs_per_s": n / best["wall_s"], "all": serial}
-
-    # -- the loop without fmi2DoStep: what fmi2SetReal + fmi2GetReal through ctypes and Python cost
+    # -- serial: the runner in this process, compiled loop and interpreter's loop alternating
     runner = FmuRunner(fmu_bytes)
-    runner.run(sims[0].settings, {**study.scenario, **sims[0].scenario})
-    calls = []
-    for _ in range(5):
-        calls.append(_set_get_loop(runner, steps))
+    serial, interpreted = [], []
+    for _ in range(args.repeats):
+        for loop, into in (("compiled", serial), ("interpreted", interpreted)):
+            into.append(_serial(runner, sims, study.scenario, interpreted=loop == "interpreted"))
+            print(f"  serial FmuRunner, {loop} loop: {into[-1]['wall_s']:.2f} s, {into[-1]['runs_per_s']:.0f} runs/s "
+                  f"(load {into[-1]['load']:.2f})")
+    result["set_get_per_step_s"] = min(_set_get_loop(runner, steps) for _ in range(5))
     runner.close()
-    result["set_get_per_step_s"] = min(calls)
+    best = min(serial, key=lambda x: x["wall_s"])
+    best_interpreted = min(interpreted, key=lambda x: x["wall_s"])
+    result["serial"] = {**best, "all": serial}
+    result["serial_interpreted"] = {**best_interpreted, "all": interpreted}
+    result["compiled_speedup"] = best_interpreted["wall_s"] / best["wall_s"]
 
     # -- a fresh extraction + instance per run instead of reuse
     fresh = []
@@ -171,8 +201,8 @@ def main(argv=None) -> dict:
         dask[batch] = {"best": min(reps, key=lambda x: x["wall_s"]), "all": reps}
     result["dask"] = dask
 
-    rows = [["serial FmuRunner (this process)", best["wall_s"], 0.0, n / best["wall_s"],
-             best["own_s"] / n * 1e3, 0.0, 0.0, 0.0, f"{best['load']:.2f}"]]
+    rows = [[f"serial FmuRunner (this process), {loop} loop", b["wall_s"], 0.0, n / b["wall_s"], b["own_s"] / n * 1e3,
+             0.0, 0.0, 0.0, f"{b['load']:.2f}"] for loop, b in (("compiled", best), ("interpreted", best_interpreted))]
     for batch, d in dask.items():
         b = d["best"]
         rows.append([f"Dask LocalCluster, {args.workers} workers, batch {batch}", b["wall_s"], b["cluster_start_s"],
@@ -187,8 +217,10 @@ def main(argv=None) -> dict:
                          title=f"{study.name}: {n} runs of {study.scenario['stop_time']:g} s at "
                                f"{study.scenario['step'] * 1e3:g} ms, best of {args.repeats}; machine: {mach}")
     extra = (f"serial run, mean: reset..init {best['init_s'] * 1e3:.3f} ms, loop {best['loop_s'] * 1e3:.2f} ms "
-             f"({best['loop_s'] / steps * 1e6:.2f} us per step, of which {result['set_get_per_step_s'] * 1e6:.2f} us "
-             f"the loop without fmi2DoStep), metrics {best['metrics_s'] * 1e3:.3f} ms; "
+             f"({best['loop_s'] / steps * 1e6:.2f} us per step compiled, {best_interpreted['loop_s'] / steps * 1e6:.2f} us "
+             f"in the interpreter, {result['set_get_per_step_s'] * 1e6:.2f} us of it the interpreter's loop without "
+             f"fmi2DoStep), metrics {best['metrics_s'] * 1e3:.3f} ms; compiled / interpreted runs per second: "
+             f"{result['compiled_speedup']:.2f}x; "
              f"simulate_fmu {result['simulate_fmu_s']['best'] * 1e3:.1f} ms per run (best); a fresh extraction + "
              f"instance would add {result['fresh_instance_s'] * 1e3:.1f} ms per run\n")
     Path(out / "sweep_benchmark.txt").write_text(text + extra)

@@ -462,8 +462,64 @@ def test_benchmark_reports_where_the_time_goes(closed_loop_fmu, tmp_path):
     assert b["failed"] == 0 and b["compute_s"] > 0 and b["own_mean_s"] > 0
     assert b["runs_per_s"] == pytest.approx(7 / b["compute_s"])
     text = (tmp_path / "bench" / "sweep_benchmark.txt").read_text()
-    assert "Dask LocalCluster, 2 workers, batch 4" in text and "the loop without fmi2DoStep" in text
-    assert 0 < r["set_get_per_step_s"] < s["loop_s"] / 400
+    assert "Dask LocalCluster, 2 workers, batch 4" in text and "interpreted loop" in text
+    assert "the interpreter's loop without fmi2DoStep" in text
+    interpreted = r["serial_interpreted"]
+    assert 0 < r["set_get_per_step_s"] < interpreted["loop_s"] / 400
+    assert r["compiled_speedup"] == pytest.approx(interpreted["wall_s"] / s["wall_s"])
+
+
+def test_compiled_loop_equals_simulate_fmu_to_the_bit(closed_loop_fmu, monkeypatch):
+    """The runner's stepping loop (numba-compiled, stepping.py) makes simulate_fmu's calls in its
+    order: the trace it hands to the metrics is simulate_fmu's result, bit for bit; and it runs the
+    one signature compiled when the runner was made."""
+    from fmpy import simulate_fmu
+    from gimbal_sweep import runner as rn
+    from gimbal_sweep import scenario as sc
+    from gimbal_sweep import stepping
+    traces = []
+    metrics = rn.m.run_metrics
+    monkeypatch.setattr(rn.m, "run_metrics", lambda t, trace, *a: traces.append(trace) or metrics(t, trace, *a))
+    scn = sc.normalize({"kind": "chirp", "stop_time": 2.0, "duration": 2.0, "settle": 0.5}, Path("."))
+    runner = rn.FmuRunner(closed_loop_fmu.read_bytes())
+    try:
+        compiled = list(stepping.run.signatures)
+        settings = dict(PAPER_PARAMS, omega_el_ref=PAPER_OMEGA_EL_REF, ff_mode=2, m_E=3.2)
+        for _ in range(2):  # the second run on the reset instance too
+            assert runner.run(settings, scn)["status"] == "ok"
+        assert stepping.run.signatures == compiled and len(compiled) == 1, stepping.run.signatures
+    finally:
+        runner.close()
+    t = sc.times(scn)
+    signals = np.array(list(zip(t, CHIRP_2S(t))), dtype=[("time", float), ("a_B_z", float)])
+    res = simulate_fmu(str(closed_loop_fmu), stop_time=2.0, output_interval=0.005, input=signals,
+                       start_values=settings, output=TRACE)
+    want = np.column_stack([res[n] for n in TRACE])
+    for got in traces:
+        assert got.shape == want.shape == (401, 4) and np.array_equal(got, want), np.abs(got - want).max()
+
+
+def test_compiled_loop_stops_at_a_refused_input_with_the_fmus_message(closed_loop_fmu):
+    """A non-finite input in the middle of a run: the compiled loop stops at that fmi2SetReal and the
+    run fails with the call, the time and what the FMU logged; the next run on the instance is fine."""
+    from gimbal_sweep import fmi2
+    from gimbal_sweep import scenario as sc
+    from gimbal_sweep.runner import FmuRunner, RunFailed
+    scn = sc.normalize({"kind": "sine", "stop_time": 0.5, "settle": 0.0}, Path("."))
+    runner = FmuRunner(closed_loop_fmu.read_bytes())
+    try:
+        inst, runner.fresh = runner.instance, False  # used here by hand: the next run resets it
+        inst.init(inputs={"a_B_z": 9.81}, stop=0.5)
+        a = np.full((100, 1), 9.81)
+        a[7] = math.nan
+        with pytest.raises(RunFailed, match=r"fmi2SetReal of \['a_B_z'\] at t = 0\.035 returned fmi2Error") as e:
+            inst.trace(np.arange(100) * 0.005, np.full(100, 0.005), ["a_B_z"], a, TRACE)
+        assert "a_B_z" in str(e.value).split("Log:")[1], e.value
+        # the steps before it were taken: the instance stands at t = 0.035
+        assert inst.call("fmi2DoStep", 0.035, 0.005, 1) == fmi2.OK
+        assert runner.run({"ff_mode": 1}, scn)["status"] == "ok"
+    finally:
+        runner.close()
 
 
 def test_study_files_are_checked_against_the_fmu(md, tmp_path):

@@ -395,6 +395,11 @@ class Instance:
         return state
 
     # -- the stepping loop
+    def compile_trace(self) -> None:
+        """Compile trace's loop now (or load it from numba's cache) rather than in the first trace."""
+        from . import stepping
+        stepping.compile_for(self.set_real_raw, self.do_step_raw, self.get_real_raw)
+
     def trace(self, times: Sequence[float], steps: Sequence[float], inputs: Sequence[str], values: np.ndarray,
               outputs: Sequence[str], read_every: int = 1) -> np.ndarray:
         """For k = 0 .. len(times) - 1: fmi2SetReal(inputs = values[k]); fmi2DoStep(times[k], steps[k]);

@@ -62,6 +62,7 @@ class FmuRunner:
             self.instance = fmi2.Instance(self.fmu, "gimbal_sweep", accept=fmi2.WARNING, error=RunFailed)
             self.instance.log_tail, self.instance.log_separator = 5, " | "
             self.instantiations = 1
+            self.instance.compile_trace()  # on a worker: while the cluster starts, not in the first run
         except BaseException:
             self.close()
             raise

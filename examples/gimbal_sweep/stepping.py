@@ -67,3 +67,13 @@ def run(set_real, do_step, get_real, component, times, steps, vr_in, values, vr_
             if st > accept:
                 return k, GET, st
     return times.size, DONE, 0
+
+
+def compile_for(set_real, do_step, get_real) -> None:
+    """Compile the loop (or load it from the cache) for these prototypes ahead of the first run:
+    the study's workers do it while the cluster starts. The signature is the one fmi2.Instance.trace
+    calls with, so that call finds it compiled."""
+    vector, matrix = types.float64[::1], types.float64[:, ::1]
+    refs, integer = types.uint32[::1], numba.typeof(0)
+    run.compile((numba.typeof(set_real), numba.typeof(do_step), numba.typeof(get_real), integer, vector, vector,
+                 refs, matrix, refs, matrix, integer, integer))
