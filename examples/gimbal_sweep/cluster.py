@@ -104,17 +104,35 @@ def plugin_name(fmu_bytes: bytes) -> str:
     return f"gimbal-sweep-{hashlib.sha256(fmu_bytes).hexdigest()[:12]}-{os.getpid()}-{time.time_ns()}"
 
 
+# What a LocalCluster's worker processes import before they start: forked from one process that
+# imported them once (and compiled the stepping loop), instead of each importing them anew.
+WORKER_PRELOAD = ["distributed", "fmpy", "fmpy.fmi2", "gimbal_sweep.runner", "gimbal_sweep.stepping"]
+
+
 def connect(scheduler: str | None, workers: int, threads: bool):
     """(client, cluster): the cluster at `scheduler`, or a LocalCluster of `workers` single-thread
     workers (processes, or threads of this process with threads=True). cluster is None for an
-    existing one (it is not ours to close)."""
-    import logging
+    existing one (it is not ours to close).
 
+    The worker processes are forked from multiprocessing's forkserver where the platform has one,
+    with WORKER_PRELOAD imported there first (distributed's default, spawn, has each import
+    distributed, numpy, fmpy and numba on its own: about a second of CPU each)."""
+    import logging
+    import multiprocessing
+
+    import dask
     from distributed import Client, LocalCluster
     if scheduler:
         return Client(scheduler, timeout="30s"), None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=not threads,
-                           dashboard_address=None, silence_logs=logging.WARNING)
+    forkserver = not threads and "forkserver" in multiprocessing.get_all_start_methods()
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"} if forkserver else {}):
+        if forkserver:
+            from distributed.utils import get_mp_context
+            # distributed sets its own preload once per process; ours replaces it until the
+            # forkserver starts (from then on it stays as it is for this process)
+            get_mp_context().set_forkserver_preload(WORKER_PRELOAD)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=not threads,
+                               dashboard_address=None, silence_logs=logging.WARNING)
     return Client(cluster), cluster
 
 

@@ -19,6 +19,7 @@ and what the FMU logged.
 
 from __future__ import annotations
 
+import ctypes
 import itertools
 import math
 from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p, create_string_buffer
@@ -396,9 +397,9 @@ class Instance:
 
     # -- the stepping loop
     def compile_trace(self) -> None:
-        """Compile trace's loop now (or load it from numba's cache) rather than in the first trace."""
-        from . import stepping
-        stepping.compile_for(self.set_real_raw, self.do_step_raw, self.get_real_raw)
+        """Have trace's loop ready now rather than in the first trace (stepping.py compiles it, or
+        loads it from numba's cache, when it is imported)."""
+        from . import stepping  # noqa: F401
 
     def trace(self, times: Sequence[float], steps: Sequence[float], inputs: Sequence[str], values: np.ndarray,
               outputs: Sequence[str], read_every: int = 1) -> np.ndarray:
@@ -421,7 +422,8 @@ class Instance:
         vr_in = np.array([self.fmu.var(x).vr for x in inputs], dtype=np.uint32)
         vr_out = np.array([self.fmu.var(x).vr for x in outputs], dtype=np.uint32)
         ts = np.ascontiguousarray(times, dtype=np.float64)
-        k, where, st = stepping.run(self.set_real_raw, self.do_step_raw, self.get_real_raw, self.c, ts,
+        address = [ctypes.cast(f, c_void_p).value for f in (self.set_real_raw, self.do_step_raw, self.get_real_raw)]
+        k, where, st = stepping.run(*address, self.c, ts,
                                     np.ascontiguousarray(steps, dtype=np.float64), vr_in, values, vr_out,
                                     trace, read_every, self.accept)
         if where == stepping.GET_FIRST:
