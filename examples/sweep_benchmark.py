@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the study tool: runs per second, serial fmpy loop vs the Dask LocalCluster.
+"""Benchmark of the study tool: runs per second, serial vs the Dask LocalCluster, compiled loop vs interpreter.
 
 The study: examples/studies/ab_error_grid.toml, 1000 runs of the paper's 10 s chirp at a 5 ms
 communication step (2000 steps each) plus their one feedforward-off reference.
@@ -17,8 +17,11 @@ communication step (2000 steps each) plus their one feedforward-off reference.
   results transfer, the client's bookkeeping, idle workers at the end; of it, the CPU time of this
   process (the client and the LocalCluster's scheduler, on the same 2 cores). Cluster start (processes,
   the FMU shipped and extracted, one instance per worker) is reported apart: it is paid once per
-  study. Also: what a fresh extraction + instantiation per run would cost instead of reuse, and
-  the interpreter's loop without its fmi2DoStep call (what Python and ctypes cost per step there).
+  study; the first study of a process also starts the forkserver the worker processes are forked
+  from (cluster.py), which imports distributed, fmpy and the compiled loop: that first start is
+  reported on its own ("first cluster start"), the table's are the later ones. Also: what a fresh
+  extraction + instantiation per run would cost instead of reuse, and the interpreter's loop
+  without its fmi2DoStep call (what Python and ctypes cost per step there).
 
     .venv/bin/python examples/sweep_benchmark.py [--out DIR] [--repeats N] [--batches 1,8,32]
 
@@ -29,6 +32,7 @@ average seen before each measurement (the machine is shared).
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import statistics
@@ -194,6 +198,7 @@ def main(argv=None) -> dict:
                          "init_mean_s": statistics.mean(x["init_s"] for x in rows),
                          "loop_mean_s": statistics.mean(x["loop_s"] for x in rows), "failed": s["failed"]})
             r = reps[-1]
+            result.setdefault("first_cluster_start_s", s["cluster_start_s"])
             print(f"  dask batch {batch:3d}: {s['wall_s']:.2f} s in all (cluster start {s['cluster_start_s']:.2f} s, "
                   f"runs {s['compute_s']:.2f} s = {r['runs_per_s']:.0f} runs/s); own time per run "
                   f"{own_mean * 1e3:.2f} ms, overhead {overhead * 1e3:.3f} ms = {r['overhead_share']:.1%}, of which "
@@ -222,7 +227,8 @@ def main(argv=None) -> dict:
              f"fmi2DoStep), metrics {best['metrics_s'] * 1e3:.3f} ms; compiled / interpreted runs per second: "
              f"{result['compiled_speedup']:.2f}x; "
              f"simulate_fmu {result['simulate_fmu_s']['best'] * 1e3:.1f} ms per run (best); a fresh extraction + "
-             f"instance would add {result['fresh_instance_s'] * 1e3:.1f} ms per run\n")
+             f"instance would add {result['fresh_instance_s'] * 1e3:.1f} ms per run; first cluster start "
+             f"(with the forkserver) {result.get('first_cluster_start_s', math.nan):.2f} s\n")
     Path(out / "sweep_benchmark.txt").write_text(text + extra)
     Path(out / "sweep_benchmark.json").write_text(json.dumps(result, indent=1))
     print(text + extra, end="")

@@ -522,6 +522,27 @@ def test_compiled_loop_stops_at_a_refused_input_with_the_fmus_message(closed_loo
         runner.close()
 
 
+def test_local_worker_processes_start_with_the_compiled_loop():
+    """A LocalCluster's worker processes are forked from the forkserver that imported the package
+    and compiled the stepping loop once (cluster.py): a worker has it before any task ran."""
+    import multiprocessing
+    from gimbal_sweep import cluster as cl
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        pytest.skip("this platform has no forkserver: the workers are spawned and import the loop themselves")
+
+    def imported():
+        import sys
+        return sorted({"numba", "gimbal_sweep.stepping"} & set(sys.modules))
+
+    client, cluster = cl.connect(None, 2, threads=False)
+    try:
+        got = client.run(imported)
+    finally:
+        client.close()
+        cluster.close()
+    assert list(got.values()) == [["gimbal_sweep.stepping", "numba"]] * 2, got
+
+
 def test_study_files_are_checked_against_the_fmu(md, tmp_path):
     from gimbal_sweep import StudyError, study as st
     for text, message in [
