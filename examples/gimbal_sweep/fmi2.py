@@ -1,12 +1,12 @@
-"""FMI 2.0 Co-Simulation through ctypes: one FMU, its instances, and a stepping loop that calls
-the library straight into numpy arrays. The study tool's workers (runner.py) and the test suite
+"""FMI 2.0 Co-Simulation through ctypes: one FMU, its instances, and a stepping loop compiled by
+numba (stepping.py) that calls the library straight into numpy arrays. The study tool's workers (runner.py) and the test suite
 (tests/fmu_helpers.py) drive the FMUs through it.
 
 - `Fmu`: an extracted FMU: its modelDescription (read with fmpy) and a name -> `Var` table.
 - `Instance`: one instance of it, made with our own callbacks: what the FMU logs is filed under
   the instance (routed by componentEnvironment), every call returns or checks the raw fmi2Status
   (fmpy's wrappers raise only for status > fmi2Warning), name-based setters and getters, the
-  FMU state, and `trace`, the loop fmpy's simulate_fmu runs, without a Python object per value.
+  FMU state, and `trace`, the loop fmpy's simulate_fmu runs, as machine code.
 
 fmpy's native logger proxy formats the FMU's printf-style message before it reaches Python. The
 proxy keeps ONE target per process; every callbacks struct made here points it at the same
@@ -170,6 +170,18 @@ def make_callbacks(with_logger: bool = True, with_env: bool = True):
 
 
 # --------------------------------------------------------------------------- one instance
+
+def _stepping():
+    """stepping.py, imported on the first use (it imports numba and compiles the loop)."""
+    try:
+        from . import stepping
+    except ModuleNotFoundError as e:
+        if e.name not in ("numba", "llvmlite"):
+            raise
+        raise ModuleNotFoundError(f"gimbal_sweep's stepping loop needs numba ({e}): pip install numba==0.68.1 "
+                                  "(pinned in tests/requirements.txt)", name=e.name) from e
+    return stepping
+
 
 def _raw(dll, name: str, *argtypes):
     """A private ctypes prototype of an FMI function taking raw addresses (fmpy's stay untouched)."""
@@ -399,7 +411,7 @@ class Instance:
     def compile_trace(self) -> None:
         """Have trace's loop ready now rather than in the first trace (stepping.py compiles it, or
         loads it from numba's cache, when it is imported)."""
-        from . import stepping  # noqa: F401
+        _stepping()
 
     def trace(self, times: Sequence[float], steps: Sequence[float], inputs: Sequence[str], values: np.ndarray,
               outputs: Sequence[str], read_every: int = 1) -> np.ndarray:
@@ -411,8 +423,7 @@ class Instance:
         r * read_every. The loop is machine code (stepping.py, numba) calling the FMU's FMI functions
         straight into the arrays; a status worse than `accept` raises `error` as every call does.
         """
-        from . import stepping
-
+        stepping = _stepping()
         n = len(times)
         assert len(steps) == n and n % read_every == 0, "one step size per time; n a multiple of read_every"
         n_in, n_out = len(inputs), len(outputs)

@@ -10,8 +10,9 @@ FMU2Slave) and instantiates it once. `run(settings, scenario)` then does, per ru
     for k: fmi2SetReal(carrier inputs at t_k); fmi2DoStep(t_k, t_k+1 - t_k); fmi2GetReal(TRACE)
 
 (fmpy's simulate_fmu makes the same calls in the same order, so a run equals a simulate_fmu run).
-The calls go through fmi2.Instance, whose loop passes raw addresses into numpy arrays: no Python
-object per value, and fmpy's exception wrapper is bypassed for speed (each status is checked).
+The calls go through fmi2.Instance; its stepping loop is compiled by numba (stepping.py) and calls
+the FMU's FMI functions straight into numpy arrays, with no interpreter between two calls (each
+status is checked).
 
 A run that the FMU refuses (fmi2Error from a setter or at ExitInitializationMode, fmi2Discard
 from a step, ...) comes back as {"status": "failed", "message": ...} with what the FMU logged;
