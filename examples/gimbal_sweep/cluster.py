@@ -116,7 +116,9 @@ def connect(scheduler: str | None, workers: int, threads: bool):
 
     The worker processes are forked from multiprocessing's forkserver where the platform has one,
     with WORKER_PRELOAD imported there first (distributed's default, spawn, has each import
-    distributed, numpy, fmpy and numba on its own: about a second of CPU each)."""
+    distributed, numpy, fmpy and numba on its own: about a second of CPU each). Forked workers do
+    not get distributed's pre-spawn environment (OMP_NUM_THREADS=1 and the like, which matter to
+    threaded numeric libraries; a run uses none)."""
     import logging
     import multiprocessing
 
