@@ -3,8 +3,9 @@ fmi2SetReal(inputs), fmi2DoStep, fmi2GetReal(outputs), called from machine code 
 exported FMI functions, so that no Python object is made and no bytecode runs between two calls.
 
 The loop receives the functions' addresses (and the instance's) as integers and calls them as C
-functions of the standard's prototypes (fmi2FunctionTypes.h), so one compiled loop serves every
-FMU and every instance. It is compiled when this module is imported, for the one signature
+functions of the standard's prototypes (fmi2FunctionTypes.h; pointers and size_t as 64-bit
+integers, as on the platforms the FMUs are built for), so one compiled loop serves every FMU and
+every instance. It is compiled when this module is imported, for the one signature
 fmi2.Instance.trace calls it with (about half a second), and cached beside this file (numba's
 cache=True; not when the package runs from a zip, as on the workers of an existing cluster: there
 each process compiles it once). fmi2.py imports this module on the first trace, so a process that
