@@ -1,12 +1,12 @@
-"""FMI 2.0 Co-Simulation through ctypes: one FMU, its instances, and a stepping loop that calls
-the library straight into numpy arrays. The study tool's workers (runner.py) and the test suite
+"""FMI 2.0 Co-Simulation through ctypes: one FMU, its instances, and a stepping loop compiled by
+numba (stepping.py) that calls the library straight into numpy arrays. The study tool's workers (runner.py) and the test suite
 (tests/fmu_helpers.py) drive the FMUs through it.
 
 - `Fmu`: an extracted FMU: its modelDescription (read with fmpy) and a name -> `Var` table.
 - `Instance`: one instance of it, made with our own callbacks: what the FMU logs is filed under
   the instance (routed by componentEnvironment), every call returns or checks the raw fmi2Status
   (fmpy's wrappers raise only for status > fmi2Warning), name-based setters and getters, the
-  FMU state, and `trace`, the loop fmpy's simulate_fmu runs, without a Python object per value.
+  FMU state, and `trace`, the loop fmpy's simulate_fmu runs, as machine code.
 
 fmpy's native logger proxy formats the FMU's printf-style message before it reaches Python. The
 proxy keeps ONE target per process; every callbacks struct made here points it at the same
@@ -19,6 +19,7 @@ and what the FMU logged.
 
 from __future__ import annotations
 
+import ctypes
 import itertools
 import math
 from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p, create_string_buffer
@@ -169,6 +170,18 @@ def make_callbacks(with_logger: bool = True, with_env: bool = True):
 
 
 # --------------------------------------------------------------------------- one instance
+
+def _stepping():
+    """stepping.py, imported on the first use (it imports numba and compiles the loop)."""
+    try:
+        from . import stepping
+    except ModuleNotFoundError as e:
+        if e.name not in ("numba", "llvmlite"):
+            raise
+        raise ModuleNotFoundError(f"gimbal_sweep's stepping loop needs numba ({e}): pip install numba==0.68.1 "
+                                  "(pinned in tests/requirements.txt)", name=e.name) from e
+    return stepping
+
 
 def _raw(dll, name: str, *argtypes):
     """A private ctypes prototype of an FMI function taking raw addresses (fmpy's stay untouched)."""
@@ -395,6 +408,11 @@ class Instance:
         return state
 
     # -- the stepping loop
+    def compile_trace(self) -> None:
+        """Have trace's loop ready now rather than in the first trace (stepping.py compiles it, or
+        loads it from numba's cache, when it is imported)."""
+        _stepping()
+
     def trace(self, times: Sequence[float], steps: Sequence[float], inputs: Sequence[str], values: np.ndarray,
               outputs: Sequence[str], read_every: int = 1) -> np.ndarray:
         """For k = 0 .. len(times) - 1: fmi2SetReal(inputs = values[k]); fmi2DoStep(times[k], steps[k]);
@@ -402,38 +420,34 @@ class Instance:
 
         values is an (n, len(inputs)) array (read in place when it is C-contiguous float64). Returns an
         (n // read_every + 1, len(outputs)) array: row 0 read before the first step, row r after step
-        r * read_every. The calls go through ctypes with raw addresses into the arrays.
+        r * read_every. The loop is machine code (stepping.py, numba) calling the FMU's FMI functions
+        straight into the arrays; a status worse than `accept` raises `error` as every call does.
         """
+        stepping = _stepping()
         n = len(times)
         assert len(steps) == n and n % read_every == 0, "one step size per time; n a multiple of read_every"
         n_in, n_out = len(inputs), len(outputs)
-        values = np.ascontiguousarray(values, dtype=np.float64).reshape(-1, n_in) if n_in else None
+        values = np.ascontiguousarray(values, dtype=np.float64).reshape(-1, n_in) if n_in else np.empty((n, 0))
         assert not n_in or len(values) >= n, f"{len(values)} rows of input values for {n} steps"
         trace = np.empty((n // read_every + 1, n_out))
-        vr_in = (c_uint * n_in)(*[self.fmu.var(x).vr for x in inputs])
-        vr_out = (c_uint * n_out)(*[self.fmu.var(x).vr for x in outputs])
-        c, accept = self.c, self.accept
-        get, put, step = self.get_real_raw, self.set_real_raw, self.do_step_raw
-        in0, in_stride = (values.ctypes.data if n_in else 0), 8 * n_in
-        out0, out_stride = trace.ctypes.data, 8 * n_out
-        ts, hs = list(map(float, times)), list(map(float, steps))
-        self.check(get(c, vr_out, n_out, out0), "fmi2GetReal before the first step")
-        for k in range(n):
-            tk, hk = ts[k], hs[k]
-            if n_in:
-                st = put(c, vr_in, n_in, in0 + k * in_stride)
-                if st > accept:
-                    self.check(st, f"fmi2SetReal of {list(inputs)} at t = {tk!r}")
-            st = step(c, tk, hk, 1)
-            if st > accept:
-                last = c_double(math.nan)
-                self.fn["fmi2GetRealStatus"](c, FMI2_LAST_SUCCESSFUL_TIME, byref(last))
-                self.check(st, f"fmi2DoStep(t = {tk!r}, h = {hk!r}) (last successful time {last.value!r})")
-            if (k + 1) % read_every:
-                continue
-            st = get(c, vr_out, n_out, out0 + (k + 1) // read_every * out_stride)
-            if st > accept:
-                self.check(st, f"fmi2GetReal after the step from t = {tk!r}")
+        vr_in = np.array([self.fmu.var(x).vr for x in inputs], dtype=np.uint32)
+        vr_out = np.array([self.fmu.var(x).vr for x in outputs], dtype=np.uint32)
+        ts = np.ascontiguousarray(times, dtype=np.float64)
+        address = [ctypes.cast(f, c_void_p).value for f in (self.set_real_raw, self.do_step_raw, self.get_real_raw)]
+        k, where, st = stepping.run(*address, self.c, ts,
+                                    np.ascontiguousarray(steps, dtype=np.float64), vr_in, values, vr_out,
+                                    trace, read_every, self.accept)
+        if where == stepping.GET_FIRST:
+            self.check(st, "fmi2GetReal before the first step")
+        elif where == stepping.SET:
+            self.check(st, f"fmi2SetReal of {list(inputs)} at t = {float(ts[k])!r}")
+        elif where == stepping.STEP:
+            last = c_double(math.nan)
+            self.fn["fmi2GetRealStatus"](self.c, FMI2_LAST_SUCCESSFUL_TIME, byref(last))
+            self.check(st, f"fmi2DoStep(t = {float(ts[k])!r}, h = {float(steps[k])!r}) "
+                           f"(last successful time {last.value!r})")
+        elif where == stepping.GET:
+            self.check(st, f"fmi2GetReal after the step from t = {float(ts[k])!r}")
         return trace
 
     def __enter__(self):
