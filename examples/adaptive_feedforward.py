@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Issue 12: the adaptive unbalance feedforward and the azimuth feedforward, through the FMU.
+"""The adaptive unbalance feedforward and the azimuth feedforward, through the FMU.
 
 Elevation: the paper's Sec. IV scenario on the closed-loop FMU (el_K_p = 130, el_K_i = 1600,
 omega_el_ref = 0.2, vertical chirp 8 m/s2 0.1 -> 10 Hz, a_B_z given every 0.5 ms) for ff_mode

@@ -149,7 +149,7 @@ class Sim(fmi2.Instance):
 
 
 def assert_logged(sim: Sim, mark: int, what: str, must_contain: Iterable[str] = (), status_at_least: int = ERROR):
-    """At least one record since mark, none with NULL category/instanceName (checklist 27)."""
+    """At least one record since mark, none with a NULL category or instanceName (importers' loggers dereference both)."""
     recs = sim.log[mark:]
     assert recs, (f"{sim.info.name}: {what}: expected a log message explaining the error, got none "
                   f"(unrouted records, e.g. from a wrong componentEnvironment: "

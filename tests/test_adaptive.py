@@ -1,4 +1,4 @@
-"""The adaptive feedforward through the closed-loop FMU (issue 12), in fmpy with the carrier's
+"""The adaptive feedforward through the closed-loop FMU, in fmpy with the carrier's
 acceleration given every 0.5 ms as the examples give it:
 
 - elevation, the paper's chirp: from A, B 30 % too large and from A = B = 0, with ff_adapt on,

@@ -1,8 +1,8 @@
-"""The FMI 2.0 Co-Simulation lifecycle as importers drive it (fmi-checklist items 6, 16-33),
+"""The FMI 2.0 Co-Simulation lifecycle as importers drive it,
 call by call with fmpy's FMU2Slave functions and raw ctypes, for each of the three FMUs.
 
-Every successful call is checked for fmi2OK exactly (never fmi2Warning, checklist 21); every
-rejected call for fmi2Error and a log message that reaches our logger with our
+Every successful call is checked for fmi2OK exactly (never fmi2Warning, which Ecos takes for
+a failure); every rejected call for fmi2Error and a log message that reaches our logger with our
 componentEnvironment, a non-NULL category and our instanceName.
 """
 
@@ -255,7 +255,7 @@ def test_fmu_state_calls_with_null_pointers_are_rejected(fmu, new_sim):
 
 
 def test_unused_functions_return_error_with_a_log_line(fmu, new_sim):
-    """Checklist 2: exported but unsupported functions return fmi2Error and log."""
+    """Exported but unsupported functions return fmi2Error and log."""
     sim = start(new_sim(fmu))
     vr = (c_uint * 1)(fmu.var(fmu.real_outputs[0]).vr)
     order = (c_int * 1)(1)
@@ -492,7 +492,7 @@ def test_two_instances_stepped_alternately_equal_separate_runs(fmu, new_sim):
         p2["omega_el_0"] = -0.1
     want1 = fresh_run(new_sim, fmu, 200, p1)
     want2 = fresh_run(new_sim, fmu, 200, p2)
-    # Same instanceName on purpose: it need not be unique (checklist 29).
+    # Same instanceName on purpose: FMI 2.0 does not require it to be unique.
     s1 = start(new_sim(fmu, instance_name="twin"), p1)
     s2 = start(new_sim(fmu, instance_name="twin"), p2)
     got1, got2 = [drive(s1, 0, 0)], [drive(s2, 0, 0)]
@@ -504,7 +504,7 @@ def test_two_instances_stepped_alternately_equal_separate_runs(fmu, new_sim):
 
 
 def test_instances_on_two_threads_equal_separate_runs(fmu, new_sim):
-    """Checklist 32: no per-instance state in statics (importers step instances on pool threads)."""
+    """No per-instance state in statics (importers step instances on pool threads)."""
     want = fresh_run(new_sim, fmu, 400)
     sims = [start(new_sim(fmu)) for _ in range(2)]
     results: dict[int, object] = {}
@@ -583,7 +583,7 @@ def test_out_of_range_tunable_parameter_between_steps_changes_nothing(which, all
 
 
 def test_only_binaries_extracted_is_enough(fmu, new_sim, tmp_path):
-    """Checklist 5: some importers extract only binaries/ and resources/."""
+    """Some importers extract only binaries/ and resources/."""
     import fmpy
     from fmpy.fmi2 import FMU2Slave
 
@@ -801,7 +801,7 @@ def test_status_queries_after_a_step(fmu, new_sim):
 
 
 def test_every_call_of_a_normal_run_returns_ok(fmu, new_sim):
-    """Checklist 21, with fmpy's own call logger on its high-level API (fmpy ignores fmi2Warning)."""
+    """Success is fmi2OK, never fmi2Warning, with fmpy's own call logger on its high-level API (fmpy ignores fmi2Warning)."""
     from fmpy.fmi2 import FMU2Slave
 
     calls: list[str] = []

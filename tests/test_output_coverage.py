@@ -1,4 +1,4 @@
-"""Every output of every built FMU is read by name in some test (issue 11 item 3): a new output
+"""Every output of every built FMU is read by name in some test: a new output
 without a test that looks at it fails here. The FMU list and the outputs come from the FMUs."""
 
 from __future__ import annotations

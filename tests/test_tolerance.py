@@ -1,4 +1,4 @@
-"""One integrator tolerance (issue 10 item 4), under fmpy's simulate_fmu.
+"""One integrator tolerance, under fmpy's simulate_fmu.
 
 Documented rule (rtol's description, documentation/index.html): an explicitly set `rtol` is
 used whatever tolerance fmi2SetupExperiment gives; if rtol is never set, the experiment's
