@@ -4,8 +4,8 @@
 //!
 //! Connections are made by name, as the interface contract promises ("names shared by two FMUs
 //! mean the same signal"): every input of one component that is an output of the other is
-//! connected to it. The remaining inputs (the carrier's `a_B_*`, `w_B_*` and the rate
-//! references) are left open: they are not listed as connectors, so every master keeps the
+//! connected to it. The remaining inputs (the carrier's `a_B_*`, `w_B_*`, the aircraft's
+//! `ac_*`, `mount_f_*` and the rate references) are left open: they are not listed as connectors, so every master keeps the
 //! FMUs' start values, the carrier at rest with gravity (`a_B_z` = 9.81 m/s2) and zero
 //! references. A system-level connector would not do: fmpy starts every connector at 0 and
 //! drives the component inputs from it, and Ecos and libcosim refuse connections that start at
@@ -367,6 +367,14 @@ mod tests {
         }
         for w in ["w_B_x", "w_B_y", "w_B_z"] {
             want.push(("plant", w));
+        }
+        // The aircraft's motion (read in carrier_frame 1), an input of both.
+        for axis in ["x", "y", "z"] {
+            for a in ["ac_f_", "ac_w_", "ac_dw_", "mount_f_"] {
+                let name: &'static str = Box::leak(format!("{a}{axis}").into_boxed_str());
+                want.push(("plant", name));
+                want.push(("controller", name));
+            }
         }
         want.push(("controller", "omega_az_ref"));
         want.push(("controller", "omega_el_ref"));

@@ -15,7 +15,8 @@ const MAGIC: &[u8; 8] = b"GIMBALFS";
 /// 3: the controller's state carries the adaptive feedforward's estimators and the
 /// estimates shown as outputs.
 /// 4: the controller's parameters carry its sensors' and its state their low-passes.
-const FORMAT_VERSION: u16 = 4;
+/// 5: every variant carries the aircraft boundary (carrier frame, mount, aircraft motion).
+const FORMAT_VERSION: u16 = 5;
 const CHECKSUM_LEN: usize = 8;
 const HEADER_LEN: usize = MAGIC.len() + 2 + 2;
 

@@ -52,14 +52,15 @@ fn initial_unknowns(xml: &str) -> (Vec<(String, BTreeSet<String>)>, Vec<String>)
     (unknowns, inputs)
 }
 
-/// An instance in Initialization Mode at generic point `k`: feedforward on, unbalance off
-/// every axis, every input away from zero and small enough that no voltage saturates.
+/// An instance in Initialization Mode at generic point `k` (0, 1 in the base frame, 2 in the
+/// aircraft frame): feedforward on, unbalance off every axis, every input away from zero; at
+/// 0 and 2 small enough that no voltage saturates.
 fn at_point(variant: usize, k: usize, table: &[Var]) -> Fmu {
     let f = Fmu::of(variant, "initial");
     assert_eq!(f.setup(None), OK);
     if has(table, "ff_mode") {
         assert_eq!(
-            f.set_integer(&[vr_of(table, "ff_mode")], &[1 + k as i32]),
+            f.set_integer(&[vr_of(table, "ff_mode")], &[1 + (k % 2) as i32]),
             OK
         );
     }
@@ -80,15 +81,38 @@ fn at_point(variant: usize, k: usize, table: &[Var]) -> Fmu {
             assert_eq!(f.set_real(&[vr_of(table, n)], &[x]), OK, "{n}");
         }
     }
+    // The third point in the aircraft frame, the mount off every axis and turned about
+    // every axis, so that the aircraft's inputs are read (at the small scale).
+    if k == 2 && has(table, "carrier_frame") {
+        assert_eq!(f.set_integer(&[vr_of(table, "carrier_frame")], &[1]), OK);
+        for (n, x) in [
+            ("mount_x", 2.5),
+            ("mount_y", -0.3),
+            ("mount_z", 0.8),
+            ("mount_roll", 0.2),
+            ("mount_pitch", -0.3),
+            ("mount_yaw", 0.4),
+        ] {
+            assert_eq!(f.set_real(&[vr_of(table, n)], &[x]), OK, "{n}");
+        }
+    }
     assert_eq!(f.enter(), OK);
+    // The aircraft's inputs (ac_*, mount_f_*) numbered apart, so that the others keep their
+    // values whatever the table's order.
+    let aircraft = |v: &Var| v.name.starts_with("ac_") || v.name.starts_with("mount_f_");
     let inputs: Vec<&Var> = table
         .iter()
         .filter(|v| v.causality == gimbal_fmu::variant::Causality::Input)
         .collect();
-    for (j, v) in inputs.iter().enumerate() {
+    let numbered = inputs
+        .iter()
+        .filter(|v| !aircraft(v))
+        .enumerate()
+        .chain(inputs.iter().filter(|v| aircraft(v)).enumerate());
+    for (j, v) in numbered {
         // Two scales: small inputs keep every voltage off its limit, larger ones lift the
         // derivatives of the (steady) bristle deflections above rounding.
-        let scale = if k == 0 { 1.0 } else { 10.0 };
+        let scale = if k == 1 { 10.0 } else { 1.0 };
         let s = scale * if j % 2 == 0 { 1.0 } else { -1.0 };
         let x = if v.name == "a_B_z" {
             9.81
@@ -118,7 +142,7 @@ fn initial_unknowns_depend_on_exactly_the_inputs_they_list() {
             let uvr = vr_of(table, unknown);
             for input in &inputs {
                 let ivr = vr_of(table, input);
-                let moved = (0..2).any(|k| {
+                let moved = (0..3).any(|k| {
                     let f = at_point(variant, k, table);
                     let before = read(&f, uvr);
                     let x = read(&f, ivr);

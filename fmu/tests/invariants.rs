@@ -72,7 +72,14 @@ fn every_integer_code_round_trips_and_changes_the_result() {
                 assert_eq!(f.enter(), OK);
                 assert_eq!(unsafe { fmi2GetInteger(f.c, &v.vr, 1, &mut back) }, OK);
                 assert_eq!(back, code, "{id}: {} set to {code} reads {back}", v.name);
-                let set = |f: &Fmu| assert_eq!(f.set_integer(&[v.vr], &[code]), OK);
+                // The feedforward on while another code is checked: the controller reads the
+                // accelerometer (whose frame carrier_frame picks) only for the feedforward.
+                let set = |f: &Fmu| {
+                    if v.name != "ff_mode" && has(table, "ff_mode") {
+                        assert_eq!(f.set_integer(&[vr_of(table, "ff_mode")], &[1]), OK);
+                    }
+                    assert_eq!(f.set_integer(&[v.vr], &[code]), OK)
+                };
                 let t = trace(variant, table, set, 40);
                 if let Some((other, _)) = traces.iter().find(|(_, u)| *u == t) {
                     panic!(

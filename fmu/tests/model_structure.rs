@@ -134,6 +134,15 @@ fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
                     assert_eq!(fmi2SetBoolean(c, &vr, 1, &1), OK, "{n}");
                 }
             }
+            // In the aircraft frame, the mount off every axis: the aircraft inputs are read.
+            if let Some(vr) = vr("carrier_frame") {
+                assert_eq!(fmi2SetInteger(c, &vr, 1, &1), OK, "carrier_frame");
+            }
+            for (n, x) in AIRCRAFT_MOUNT {
+                if let Some(vr) = vr(n) {
+                    assert_eq!(fmi2SetReal(c, &vr, 1, &(x * scale)), OK, "{n}");
+                }
+            }
         }
         assert_eq!(fmi2EnterInitializationMode(c), OK);
         // Every Real input away from zero.
@@ -158,6 +167,21 @@ fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
         assert_eq!(fmi2SetContinuousStates(c, x.as_ptr(), n), OK);
     }
     me
+}
+
+/// A mount away from the reference point on every axis and turned about every axis.
+const AIRCRAFT_MOUNT: [(&str, f64); 6] = [
+    ("mount_x", 2.5),
+    ("mount_y", -0.3),
+    ("mount_z", 0.8),
+    ("mount_roll", 0.2),
+    ("mount_pitch", -0.3),
+    ("mount_yaw", 0.4),
+];
+
+/// The aircraft's inputs, read only in the aircraft frame (odd points).
+fn aircraft_input(name: &str) -> bool {
+    name.starts_with("ac_") || name.starts_with("mount_f_")
 }
 
 fn directional(me: &Me, unknown: u32, known: u32) -> f64 {
@@ -220,9 +244,10 @@ fn model_exchange_dependencies_are_the_nonzero_partial_derivatives_and_match_dif
                         }
                     ));
                 }
-                // Central differences on the variable itself (a fresh point per pair), for
-                // every pair: a listed one must match, an unlisted one must be zero.
-                let m = me_at(variant, &s, 0);
+                // Central differences on the variable itself (a fresh point per pair, in the
+                // frame that reads the known), for every pair: a listed one must match, an
+                // unlisted one must be zero.
+                let m = me_at(variant, &s, usize::from(aircraft_input(name(k))));
                 let d = directional(&m, uvr, kvr);
                 let x0 = if s.states.contains(&k) {
                     let n = s.states.len();

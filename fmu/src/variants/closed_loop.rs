@@ -1,7 +1,7 @@
 //! `GimbalClosedLoop`: plant and controller in one FMU, the controller sampled exactly at
 //! t_k whatever communication step the importer takes.
 
-use super::rows::{self, row, ControllerPart, PlantPart};
+use super::rows::{self, row, AircraftPart, ControllerPart, PlantPart};
 use super::{check_samples, discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
@@ -16,6 +16,7 @@ pub struct GimbalClosedLoop {
     controller: ControllerPart,
     start_time: f64,
     carrier: CarrierState,
+    aircraft: AircraftPart,
     /// The running loop, from fmi2ExitInitializationMode on.
     live: Option<ClosedLoop>,
 }
@@ -25,6 +26,7 @@ impl Default for GimbalClosedLoop {
         let plant = PlantPart::default();
         Self {
             carrier: CarrierState::at_rest(plant.params.g),
+            aircraft: AircraftPart::at_rest(plant.params.g),
             plant,
             controller: ControllerPart::default(),
             start_time: 0.0,
@@ -38,12 +40,14 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalClosedLoop>>> = LazyLock::new(|| {
     let mut v = Vec::from(rows::reference_inputs!(L));
     v.extend(rows::acceleration_inputs!(L));
     v.extend(rows::rotation_inputs!(L));
+    v.extend(rows::aircraft_inputs!(L));
     v.extend(rows::plant_outputs!(L));
     v.extend(rows::controller_outputs!(L));
     v.extend(rows::plant_parameters!(L));
     v.extend(rows::controller_parameters!(L));
     v.extend(rows::sensor_parameters!(L));
     v.extend(rows::sensor_bandwidth_parameters!(L));
+    v.extend(rows::mount_parameters!(L));
     // One g for the plant's gravity and the controller's accelerometer scaling.
     v.push(row!(L; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], get |v| v.plant.params.g, set |v, x| { v.plant.params.g = x; v.controller.params.g = x }, rows::G));
     v
@@ -60,7 +64,10 @@ impl Variant for GimbalClosedLoop {
 
     const DEFAULT_EXPERIMENT: DefaultExperiment = DEFAULT_EXPERIMENT;
 
-    const DOCUMENTATION_HTML: &'static str = include_str!("doc/closed_loop.html");
+    const DOCUMENTATION_HTML: &'static str = concat!(
+        include_str!("doc/closed_loop.html"),
+        include_str!("doc/aircraft.html")
+    );
 
     fn setup_experiment(&mut self, start_time: f64, tolerance: Option<f64>) {
         self.start_time = start_time;
@@ -74,7 +81,7 @@ impl Variant for GimbalClosedLoop {
             self.controller.params,
             self.start_time,
             &self.controller.refs,
-            &self.carrier,
+            &self.aircraft.base(&self.carrier),
         );
         live.plant_mut().set_rtol(self.plant.effective_rtol());
         self.live = Some(live);
@@ -83,17 +90,18 @@ impl Variant for GimbalClosedLoop {
     }
 
     fn refresh_outputs(&mut self) {
+        let carrier = self.aircraft.base(&self.carrier);
         match &self.live {
             Some(live) => {
-                self.plant.outputs = live.plant().outputs(&self.carrier);
+                self.plant.outputs = live.plant().outputs(&carrier);
                 self.controller.show(live.command(), live.controller());
             }
             None => {
                 // Initialization Mode: the initial state and the sample at t_0 that
                 // ExitInitializationMode will execute.
-                let plant = Plant::new(self.plant.params, self.start_time, &self.carrier);
-                self.plant.outputs = plant.outputs(&self.carrier);
-                let m = measure(plant.state(), &self.carrier, &self.controller.refs);
+                let plant = Plant::new(self.plant.params, self.start_time, &carrier);
+                self.plant.outputs = plant.outputs(&carrier);
+                let m = measure(plant.state(), &carrier, &self.controller.refs);
                 let c = SampledController::new(self.controller.params, self.start_time, &m);
                 self.controller.show(c.command(), c.controller());
             }
@@ -105,14 +113,14 @@ impl Variant for GimbalClosedLoop {
     /// the feedforwards, the accelerometer. The estimates are the given coefficients at t_0 (the
     /// vibration level starts at zero, so the first sample never adapts).
     fn initial_dependencies(unknown: &str) -> Option<Vec<&'static str>> {
-        const A_B: [&str; 3] = ["a_B_x", "a_B_y", "a_B_z"];
+        use rows::{ACCELEROMETER_AZ as A_AZ, ACCELEROMETER_EL as A_EL};
         Some(match unknown {
             "u_fb_az" => vec!["omega_az_ref"],
-            "u_az" => vec!["a_B_x", "a_B_y", "omega_az_ref"],
+            "u_az" => [&A_AZ[..], &["omega_az_ref"]].concat(),
             "u_fb_el" => vec!["omega_el_ref"],
-            "u_ff_el" => A_B.to_vec(),
-            "u_el" => [&A_B[..], &["omega_el_ref"]].concat(),
-            "u_ff_az" => vec!["a_B_x", "a_B_y"],
+            "u_ff_el" => A_EL.to_vec(),
+            "u_el" => [&A_EL[..], &["omega_el_ref"]].concat(),
+            "u_ff_az" => A_AZ.to_vec(),
             n if n.ends_with("_hat") => vec![],
             _ => return super::GimbalPlant::initial_dependencies(unknown),
         })
@@ -127,7 +135,8 @@ impl Variant for GimbalClosedLoop {
         live.controller_mut().params = self.controller.params;
         // Bounded work: ClosedLoop::advance stops after DEFAULT_MAX_STEPS_PER_ADVANCE
         // integrator steps over all the samples of the step.
-        let result = live.advance(t + h, &self.controller.refs, &Held(self.carrier));
+        let carrier = self.aircraft.base(&self.carrier);
+        let result = live.advance(t + h, &self.controller.refs, &Held(carrier));
         self.refresh_outputs();
         result.map_err(discard)
     }

@@ -2,7 +2,7 @@
 //! In doStep(t, h) it executes every sample t_k in [t, t+h) on the inputs as set, the sample at
 //! t_0 included (fmi2ExitInitializationMode only previews it).
 
-use super::rows::{self, row, ControllerPart};
+use super::rows::{self, row, AircraftPart, ControllerPart};
 use super::{check_samples, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::CarrierState;
@@ -27,6 +27,8 @@ pub struct GimbalController {
     sensors: Sensors,
     /// Only a_B is an input of the controller; w_B stays zero.
     carrier: CarrierState,
+    /// The accelerometer reads the base's motion as the plant sees it.
+    aircraft: AircraftPart,
     /// The running controller, from fmi2ExitInitializationMode on.
     live: Option<SampledController>,
 }
@@ -36,6 +38,7 @@ impl Default for GimbalController {
         let controller = ControllerPart::default();
         Self {
             carrier: CarrierState::at_rest(controller.params.g),
+            aircraft: AircraftPart::at_rest(controller.params.g),
             controller,
             start_time: 0.0,
             sensors: Sensors::default(),
@@ -52,7 +55,7 @@ impl GimbalController {
             omega_el: s.omega_el,
             psi: s.psi,
             theta: s.theta,
-            a_b: self.carrier.a_b,
+            a_b: self.aircraft.base(&self.carrier).a_b,
             omega_az_ref: self.controller.refs.omega_az,
             omega_el_ref: self.controller.refs.omega_el,
         }
@@ -79,12 +82,14 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalController>>> = LazyLock::new(|| {
         row!(C; input "theta", 101, "rad", .sensors.theta, "Elevation encoder"),
     ];
     v.extend(rows::acceleration_inputs!(C));
+    v.extend(rows::aircraft_inputs!(C));
     v.extend(rows::reference_inputs!(C));
     v.extend(rows::controller_outputs!(C));
     v.extend(rows::controller_parameters!(C));
     // Noise, bias and quantization only: its inputs arrive sampled, so no bandwidth.
     v.extend(rows::sensor_parameters!(C));
     v.push(row!(C; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], .controller.params.g, rows::G));
+    v.extend(rows::mount_parameters!(C));
     v
 });
 
@@ -99,7 +104,10 @@ impl Variant for GimbalController {
 
     const DEFAULT_EXPERIMENT: DefaultExperiment = DEFAULT_EXPERIMENT;
 
-    const DOCUMENTATION_HTML: &'static str = include_str!("doc/controller.html");
+    const DOCUMENTATION_HTML: &'static str = concat!(
+        include_str!("doc/controller.html"),
+        include_str!("doc/aircraft.html")
+    );
 
     fn setup_experiment(&mut self, start_time: f64, _tolerance: Option<f64>) {
         self.start_time = start_time;
@@ -129,16 +137,16 @@ impl Variant for GimbalController {
     /// its horizontal components); the estimates are the given coefficients until the first
     /// sample executes.
     fn initial_dependencies(unknown: &str) -> Option<Vec<&'static str>> {
-        const FF: [&str; 5] = ["psi", "theta", "a_B_x", "a_B_y", "a_B_z"];
+        let ff = [&["psi", "theta"][..], &rows::ACCELEROMETER_EL].concat();
         // Eq 7: the azimuth's torque plane is horizontal, a_B_z makes no azimuth torque.
-        const FF_AZ: [&str; 4] = ["psi", "theta", "a_B_x", "a_B_y"];
+        let ff_az = [&["psi", "theta"][..], &rows::ACCELEROMETER_AZ].concat();
         Some(match unknown {
             "u_fb_az" => vec!["omega_az", "omega_az_ref"],
-            "u_az" => [&FF_AZ[..], &["omega_az", "omega_az_ref"]].concat(),
+            "u_az" => [&ff_az[..], &["omega_az", "omega_az_ref"]].concat(),
             "u_fb_el" => vec!["omega_el", "omega_el_ref"],
-            "u_ff_el" => FF.to_vec(),
-            "u_el" => [&FF[..], &["omega_el", "omega_el_ref"]].concat(),
-            "u_ff_az" => FF_AZ.to_vec(),
+            "u_ff_el" => ff,
+            "u_el" => [&ff[..], &["omega_el", "omega_el_ref"]].concat(),
+            "u_ff_az" => ff_az,
             n if n.ends_with("_hat") => vec![],
             _ => return None,
         })

@@ -1,12 +1,14 @@
 //! `GimbalPlant`: the double gimbal alone, driven by motor voltages and the carrier's motion.
 
-use super::rows::{self, row, PlantPart};
+use super::rows::{self, row, AircraftPart, PlantPart};
 use super::state_space::{self, Jacobians, Layout, StateSpace};
 use super::{discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
+use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount, N_AIRCRAFT};
 use gimbal_model::plant::{Plant, N_DERIVED};
 use gimbal_model::state::{column, index, State, Voltages, N_INPUTS, N_KNOWNS, N_STATES};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
 
@@ -20,6 +22,9 @@ pub struct GimbalPlant {
     /// input is the ramp value + rate (t - t_step).
     u_rate: Voltages,
     carrier_rate: CarrierState,
+    aircraft: AircraftPart,
+    /// The aircraft inputs' first time derivatives, as `carrier_rate`.
+    aircraft_rate: AircraftMotion,
     /// The running plant, from fmi2ExitInitializationMode on.
     live: Option<Plant>,
 }
@@ -29,6 +34,8 @@ impl Default for GimbalPlant {
         let plant = PlantPart::default();
         Self {
             carrier: CarrierState::at_rest(plant.params.g),
+            aircraft: AircraftPart::at_rest(plant.params.g),
+            aircraft_rate: AircraftMotion::zero(),
             plant,
             start_time: 0.0,
             u: Voltages::default(),
@@ -62,10 +69,29 @@ const STATE_INFO: [(&str, &str, &str); N_STATES] = [
     ("A", "A/s", "elevation current"),
     ("rad", "rad/s", "elevation LuGre bristle deflection z"),
 ];
-/// The inputs in the column order of the plant's Jacobians after the states
-/// (`gimbal_model::state::column`).
-const INPUTS: [&str; N_INPUTS] = [
-    "u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z",
+/// The inputs in the column order of the Jacobians after the states: the plant's
+/// (`gimbal_model::state::column`), then the aircraft's in `gimbal_model::mount`'s order.
+const INPUTS: [&str; N_INPUTS + N_AIRCRAFT] = [
+    "u_az",
+    "u_el",
+    "a_B_x",
+    "a_B_y",
+    "a_B_z",
+    "w_B_x",
+    "w_B_y",
+    "w_B_z",
+    "ac_f_x",
+    "ac_f_y",
+    "ac_f_z",
+    "ac_w_x",
+    "ac_w_y",
+    "ac_w_z",
+    "ac_dw_x",
+    "ac_dw_y",
+    "ac_dw_z",
+    "mount_f_x",
+    "mount_f_y",
+    "mount_f_z",
 ];
 
 impl StateSpace for GimbalPlant {
@@ -102,10 +128,12 @@ impl StateSpace for GimbalPlant {
         self.derivative_vector()[k]
     }
 
-    /// [df/dx | df/du | df/da_B | df/dw_B] and the output Jacobian, over
-    /// `gimbal_model::state::column`'s knowns.
+    /// [df/dx | df/du | df/da_B | df/dw_B | df/d(aircraft)] and the output Jacobian, over
+    /// the plant's knowns (`gimbal_model::state::column`) and the aircraft's inputs: in the
+    /// aircraft frame a_B and w_B are not read, and their columns go through the mount's.
     fn jacobians(&self) -> Jacobians {
-        let (dfdx, inputs) = self.with_plant(|p| p.jacobians(self.u, &self.carrier));
+        let carrier = self.base();
+        let (dfdx, inputs) = self.with_plant(|p| p.jacobians(self.u, &carrier));
         let f = (0..N_STATES)
             .map(|r| {
                 let mut row = vec![0.0; N_KNOWNS];
@@ -118,12 +146,12 @@ impl StateSpace for GimbalPlant {
                     row[column::A_B + k] = inputs.da_b[(r, k)];
                     row[column::W_B + k] = inputs.dw_b[(r, k)];
                 }
-                row
+                self.through_mount(row)
             })
             .collect();
-        let o = self.with_plant(|p| p.output_jacobian(&self.carrier));
+        let o = self.with_plant(|p| p.output_jacobian(&carrier));
         let outputs = (0..N_DERIVED)
-            .map(|r| (0..N_KNOWNS).map(|c| o[(r, c)]).collect())
+            .map(|r| self.through_mount((0..N_KNOWNS).map(|c| o[(r, c)]).collect()))
             .collect();
         Jacobians { f, outputs }
     }
@@ -147,11 +175,28 @@ impl StateSpace for GimbalPlant {
         let (a, w) = (&mut m.carrier.a_b, &mut m.carrier.w_b);
         (a.x, a.y, a.z) = (0.7 * s, -0.4 * s, 9.81 * s);
         (w.x, w.y, w.z) = (0.03 * s, -0.05 * s, 0.02 * s);
-        let mut plant = Plant::new(*p, 0.0, &m.carrier);
+        // Every other point in the aircraft frame, the mount off every axis.
+        if k % 2 == 1 {
+            m.aircraft.frame = CarrierFrame::Aircraft;
+            m.aircraft.mount = Mount {
+                r: Vector3::new(2.5 * s, -0.3 * s, 0.8 * s),
+                roll: 0.2 * s,
+                pitch: -0.3 * s,
+                yaw: 0.4 * s,
+            };
+            m.aircraft.motion = AircraftMotion {
+                f: Vector3::new(0.5 * s, -0.3 * s, -9.81 * s),
+                w: Vector3::new(0.04 * s, -0.03 * s, 0.05 * s),
+                dw: Vector3::new(0.2 * s, 0.1 * s, -0.3 * s),
+                f_mount: Vector3::new(0.1 * s, -0.2 * s, 0.3 * s),
+            };
+        }
+        let mut plant = Plant::new(m.plant.params, 0.0, &m.base());
         let mut x = State::from_fn(|i, _| {
             (0.1 + 0.07 * i as f64) * s * if i % 2 == 0 { 1.0 } else { -1.0 }
         });
         // Bristle deflections inside their steady range (about T_c / sigma_0).
+        let p = &m.plant.params;
         for (z, a) in [(index::Z_AZ, &p.az), (index::Z_EL, &p.el)] {
             x[z] = 0.3 * s * a.friction.t_c / a.friction.sigma_0;
         }
@@ -162,6 +207,32 @@ impl StateSpace for GimbalPlant {
 }
 
 impl GimbalPlant {
+    /// The base's motion the plant sees.
+    fn base(&self) -> CarrierState {
+        self.aircraft.base(&self.carrier)
+    }
+
+    /// A Jacobian row over the plant's knowns, extended by the aircraft's columns: zero in
+    /// the base frame; in the aircraft frame df/da_B da_B/d(aircraft) + df/dw_B dw_B/d(aircraft),
+    /// a_B and w_B themselves unread.
+    fn through_mount(&self, mut row: Vec<f64>) -> Vec<f64> {
+        let mut aircraft = [0.0; N_AIRCRAFT];
+        if self.aircraft.frame == CarrierFrame::Aircraft {
+            let j = self.aircraft.mount.jacobian(&self.aircraft.motion);
+            for (c, d) in aircraft.iter_mut().enumerate() {
+                *d = (0..3)
+                    .map(|k| {
+                        row[column::A_B + k] * j.da_b[(k, c)]
+                            + row[column::W_B + k] * j.dw_b[(k, c)]
+                    })
+                    .sum();
+            }
+            row[column::A_B..column::W_B + 3].fill(0.0);
+        }
+        row.extend(aircraft);
+        row
+    }
+
     /// The plant as it runs, or (before fmi2ExitInitializationMode) as it will start.
     fn with_plant<T>(&self, f: impl FnOnce(&Plant) -> T) -> T {
         match &self.live {
@@ -169,7 +240,7 @@ impl GimbalPlant {
             None => f(&Plant::new(
                 self.plant.params,
                 self.start_time,
-                &self.carrier,
+                &self.base(),
             )),
         }
     }
@@ -179,7 +250,7 @@ impl GimbalPlant {
     }
 
     fn derivative_vector(&self) -> State {
-        self.with_plant(|p| p.derivatives(self.u, &self.carrier))
+        self.with_plant(|p| p.derivatives(self.u, &self.base()))
     }
 }
 
@@ -195,9 +266,11 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalPlant>>> = LazyLock::new(|| {
     ];
     v.extend(rows::acceleration_inputs!(P));
     v.extend(rows::rotation_inputs!(P));
+    v.extend(rows::aircraft_inputs!(P));
     v.extend(rows::plant_outputs!(P));
     v.extend(rows::plant_parameters!(P));
     v.push(row!(P; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], .plant.params.g, rows::G));
+    v.extend(rows::mount_parameters!(P));
     v.extend(state_space::rows::<P>());
     v
 });
@@ -213,7 +286,10 @@ impl Variant for GimbalPlant {
 
     const DEFAULT_EXPERIMENT: DefaultExperiment = DEFAULT_EXPERIMENT;
 
-    const DOCUMENTATION_HTML: &'static str = include_str!("doc/plant.html");
+    const DOCUMENTATION_HTML: &'static str = concat!(
+        include_str!("doc/plant.html"),
+        include_str!("doc/aircraft.html")
+    );
 
     fn setup_experiment(&mut self, start_time: f64, tolerance: Option<f64>) {
         self.start_time = start_time;
@@ -222,7 +298,7 @@ impl Variant for GimbalPlant {
 
     fn exit_initialization(&mut self) -> Result<(), String> {
         self.plant.params.validate()?;
-        let mut plant = Plant::new(self.plant.params, self.start_time, &self.carrier);
+        let mut plant = Plant::new(self.plant.params, self.start_time, &self.base());
         plant.set_rtol(self.plant.effective_rtol());
         self.live = Some(plant);
         self.refresh_outputs();
@@ -230,33 +306,49 @@ impl Variant for GimbalPlant {
     }
 
     fn refresh_outputs(&mut self) {
+        let carrier = self.base();
         self.plant.outputs = match &self.live {
-            Some(p) => p.outputs(&self.carrier),
+            Some(p) => p.outputs(&carrier),
             // Initialization Mode: the state the plant will start from.
-            None => {
-                Plant::new(self.plant.params, self.start_time, &self.carrier).outputs(&self.carrier)
-            }
+            None => Plant::new(self.plant.params, self.start_time, &carrier).outputs(&carrier),
         };
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
+        // The base's motion and its rate: in the aircraft frame, the mount's transform and its
+        // first-order change under the aircraft inputs' derivatives.
+        let (value, rate) = match self.aircraft.frame {
+            CarrierFrame::Base => (self.carrier, self.carrier_rate),
+            CarrierFrame::Aircraft => (
+                self.base(),
+                (self.aircraft.mount).base_rate(&self.aircraft.motion, &self.aircraft_rate),
+            ),
+        };
         let plant = self.live.as_mut().ok_or_else(not_initialized)?;
-        let held =
-            self.u_rate == Voltages::default() && self.carrier_rate == CarrierState::default();
+        let held = self.u_rate == Voltages::default() && rate == CarrierState::default();
         let result = if held {
-            plant.advance(t + h, self.u, &Held(self.carrier))
+            plant.advance(t + h, self.u, &Held(value))
         } else {
-            let motion = Linear {
-                value: self.carrier,
-                rate: self.carrier_rate,
-                t0: t,
-            };
+            let motion = Linear { value, rate, t0: t };
             let result = plant.advance_with_voltage_rate(t + h, self.u, self.u_rate, &motion);
             // The inputs continue as ramps: they now show their value where the plant is.
             let dt = plant.time() - t;
             self.u.az += self.u_rate.az * dt;
             self.u.el += self.u_rate.el * dt;
-            self.carrier = motion.at(plant.time()).0;
+            match self.aircraft.frame {
+                CarrierFrame::Base => self.carrier = motion.at(plant.time()).0,
+                CarrierFrame::Aircraft => {
+                    let (m, r) = (&mut self.aircraft.motion, &self.aircraft_rate);
+                    for (x, dx) in [
+                        (&mut m.f, r.f),
+                        (&mut m.w, r.w),
+                        (&mut m.dw, r.dw),
+                        (&mut m.f_mount, r.f_mount),
+                    ] {
+                        *x += dx * dt;
+                    }
+                }
+            }
             result
         };
         self.refresh_outputs();
@@ -275,6 +367,18 @@ impl Variant for GimbalPlant {
             "w_B_x" => &mut self.carrier_rate.w_b.x,
             "w_B_y" => &mut self.carrier_rate.w_b.y,
             "w_B_z" => &mut self.carrier_rate.w_b.z,
+            "ac_f_x" => &mut self.aircraft_rate.f.x,
+            "ac_f_y" => &mut self.aircraft_rate.f.y,
+            "ac_f_z" => &mut self.aircraft_rate.f.z,
+            "ac_w_x" => &mut self.aircraft_rate.w.x,
+            "ac_w_y" => &mut self.aircraft_rate.w.y,
+            "ac_w_z" => &mut self.aircraft_rate.w.z,
+            "ac_dw_x" => &mut self.aircraft_rate.dw.x,
+            "ac_dw_y" => &mut self.aircraft_rate.dw.y,
+            "ac_dw_z" => &mut self.aircraft_rate.dw.z,
+            "mount_f_x" => &mut self.aircraft_rate.f_mount.x,
+            "mount_f_y" => &mut self.aircraft_rate.f_mount.y,
+            "mount_f_z" => &mut self.aircraft_rate.f_mount.z,
             _ => return Err(format!("'{name}' has no input derivative")),
         };
         *slot = value;
@@ -333,13 +437,14 @@ impl Variant for GimbalPlant {
 
     /// The initial state comes from the parameters, except the bristle deflections z, which
     /// start at their steady value for the initial joint rate, so depend on w_B (contract:
-    /// v_az = Omega_az - w_Bz, v_el = Omega_el - (R_B^A w_B)_y). An output or derivative
+    /// v_az = Omega_az - w_Bz, v_el = Omega_el - (R_B^A w_B)_y), in the aircraft frame on the
+    /// body rates (w_B = C w). An output or derivative
     /// depends on its input dependencies and on those of the states it depends on.
     fn initial_dependencies(unknown: &str) -> Option<Vec<&'static str>> {
         fn of_state(x: &str) -> &'static [&'static str] {
             match x {
-                "x_z_az" => &["w_B_z"],
-                "x_z_el" => &["w_B_x", "w_B_y"],
+                "x_z_az" => &["w_B_z", "ac_w_x", "ac_w_y", "ac_w_z"],
+                "x_z_el" => &["w_B_x", "w_B_y", "ac_w_x", "ac_w_y", "ac_w_z"],
                 _ => &[],
             }
         }

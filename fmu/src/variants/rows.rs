@@ -8,12 +8,15 @@
 //! Value references are the same for the same name in every FMU: inputs 1-29 (with the
 //! controller's voltages), the controller's coefficient estimates 30-39, plant outputs
 //! 100-111, plant parameters 200-299, controller parameters 300-399 (the azimuth feedforward
-//! 312-316, the adaptation 320-329, the sensors 330-340).
+//! 312-316, the adaptation 320-329, the sensors 330-340), the aircraft boundary 500-529
+//! (`carrier_frame` and the mount 500-506, the aircraft's inputs 510-521).
 
 use crate::variant::{Accessor, Causality, Initial, Variability, Variable};
 use gimbal_model::adaptive::Estimates;
+use gimbal_model::carrier::CarrierState;
 use gimbal_model::closed_loop::References;
 use gimbal_model::controller::{Command, Controller, ControllerParams, FeedforwardMode};
+use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount};
 use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{PlantOutputs, DEFAULT_RTOL};
 use serde::{Deserialize, Serialize};
@@ -63,6 +66,35 @@ impl ControllerPart {
     }
 }
 
+/// The aircraft boundary of every variant: which frame the carrier inputs are in, the mount
+/// and the aircraft's motion (interface contract, "The aircraft boundary").
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AircraftPart {
+    pub frame: CarrierFrame,
+    pub mount: Mount,
+    pub motion: AircraftMotion,
+}
+
+impl AircraftPart {
+    /// Base frame, the mount at the reference point, the aircraft at rest and level.
+    pub fn at_rest(g: f64) -> Self {
+        Self {
+            frame: CarrierFrame::Base,
+            mount: Mount::default(),
+            motion: AircraftMotion::at_rest(g),
+        }
+    }
+
+    /// The base's motion: `given` (the a_B, w_B inputs) in the base frame, else the aircraft's
+    /// motion through the mount.
+    pub fn base(&self, given: &CarrierState) -> CarrierState {
+        match self.frame {
+            CarrierFrame::Base => *given,
+            CarrierFrame::Aircraft => self.mount.base_motion(&self.motion),
+        }
+    }
+}
+
 /// An Integer variable backed by an enum: one list gives the codes (positions in the list),
 /// their decoding and the row's range, so every code in [min, max] means a value.
 pub trait IntegerEnum: Copy + PartialEq + 'static {
@@ -85,6 +117,10 @@ pub trait IntegerEnum: Copy + PartialEq + 'static {
 
 impl IntegerEnum for FeedforwardMode {
     const ALL: &'static [Self] = &FeedforwardMode::ALL;
+}
+
+impl IntegerEnum for CarrierFrame {
+    const ALL: &'static [Self] = &CarrierFrame::ALL;
 }
 
 /// A row with the attributes the macro computes: outputs get initial calculated, a unit ""
@@ -221,6 +257,89 @@ macro_rules! rotation_inputs {
 }
 pub(crate) use rotation_inputs;
 
+/// Description of the aircraft's specific force, rates, angular acceleration, mount vibration.
+pub const AC_F: &str = "Aircraft specific force at its reference point in body axes (x forward, y right, z down), what an accelerometer there reads: (0, 0, -g) at rest and level; read when carrier_frame = 1";
+pub const AC_W: &str = "Aircraft body rates (p, q, r) in body axes; read when carrier_frame = 1";
+pub const AC_DW: &str = "Aircraft body angular acceleration (dp/dt, dq/dt, dr/dt) in body axes; read when carrier_frame = 1";
+pub const MOUNT_F: &str = "Structural vibration at the mount as extra specific force, in base axes; read when carrier_frame = 1";
+pub const MOUNT_R: &str =
+    "Gimbal origin (where its axes meet) relative to the aircraft reference point, in body axes";
+pub const MOUNT_ANGLE: &str = "Base frame relative to the body axes, Z-Y-X order: C = R_x(mount_roll) R_y(mount_pitch) R_z(mount_yaw) maps body into base coordinates";
+
+/// The inputs the accelerometer reading a_B depends on, in either frame: all of a_B (the
+/// elevation's feedforward, eq 21) and its x, y (the azimuth's, eq 7), the aircraft's motion
+/// through the lever arm, and the mount's vibration in base axes.
+pub const ACCELEROMETER_EL: [&str; 15] = [
+    "a_B_x",
+    "a_B_y",
+    "a_B_z",
+    "ac_f_x",
+    "ac_f_y",
+    "ac_f_z",
+    "ac_w_x",
+    "ac_w_y",
+    "ac_w_z",
+    "ac_dw_x",
+    "ac_dw_y",
+    "ac_dw_z",
+    "mount_f_x",
+    "mount_f_y",
+    "mount_f_z",
+];
+pub const ACCELEROMETER_AZ: [&str; 13] = [
+    "a_B_x",
+    "a_B_y",
+    "ac_f_x",
+    "ac_f_y",
+    "ac_f_z",
+    "ac_w_x",
+    "ac_w_y",
+    "ac_w_z",
+    "ac_dw_x",
+    "ac_dw_y",
+    "ac_dw_z",
+    "mount_f_x",
+    "mount_f_y",
+];
+
+/// carrier_frame and the mount (every variant: the controller's accelerometer reads the same
+/// base motion as the plant).
+macro_rules! mount_parameters {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; integer "carrier_frame", 500, fixed, gimbal_model::mount::CarrierFrame, .aircraft.frame, "Frame of the carrier inputs: 0 the base's motion a_B_*, w_B_*; 1 the aircraft's motion ac_f_*, ac_w_*, ac_dw_*, mount_f_* through the mount (a_B_*, w_B_* not read): a_B = -(C (f + dw x r + w x (w x r)) + mount_f), w_B = C w"),
+            $crate::variants::rows::row!($V; parameter "mount_x", 501, fixed, "m", [-1e3, 1e3], .aircraft.mount.r.x, $crate::variants::rows::MOUNT_R),
+            $crate::variants::rows::row!($V; parameter "mount_y", 502, fixed, "m", [-1e3, 1e3], .aircraft.mount.r.y, $crate::variants::rows::MOUNT_R),
+            $crate::variants::rows::row!($V; parameter "mount_z", 503, fixed, "m", [-1e3, 1e3], .aircraft.mount.r.z, $crate::variants::rows::MOUNT_R),
+            $crate::variants::rows::row!($V; parameter "mount_roll", 504, fixed, "rad", [-10.0, 10.0], .aircraft.mount.roll, $crate::variants::rows::MOUNT_ANGLE),
+            $crate::variants::rows::row!($V; parameter "mount_pitch", 505, fixed, "rad", [-10.0, 10.0], .aircraft.mount.pitch, $crate::variants::rows::MOUNT_ANGLE),
+            $crate::variants::rows::row!($V; parameter "mount_yaw", 506, fixed, "rad", [-10.0, 10.0], .aircraft.mount.yaw, $crate::variants::rows::MOUNT_ANGLE),
+        ]
+    };
+}
+pub(crate) use mount_parameters;
+
+/// The aircraft's motion inputs (every variant).
+macro_rules! aircraft_inputs {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; input "ac_f_x", 510, "m/s2", .aircraft.motion.f.x, $crate::variants::rows::AC_F),
+            $crate::variants::rows::row!($V; input "ac_f_y", 511, "m/s2", .aircraft.motion.f.y, $crate::variants::rows::AC_F),
+            $crate::variants::rows::row!($V; input "ac_f_z", 512, "m/s2", .aircraft.motion.f.z, $crate::variants::rows::AC_F),
+            $crate::variants::rows::row!($V; input "ac_w_x", 513, "rad/s", .aircraft.motion.w.x, $crate::variants::rows::AC_W),
+            $crate::variants::rows::row!($V; input "ac_w_y", 514, "rad/s", .aircraft.motion.w.y, $crate::variants::rows::AC_W),
+            $crate::variants::rows::row!($V; input "ac_w_z", 515, "rad/s", .aircraft.motion.w.z, $crate::variants::rows::AC_W),
+            $crate::variants::rows::row!($V; input "ac_dw_x", 516, "rad/s2", .aircraft.motion.dw.x, $crate::variants::rows::AC_DW),
+            $crate::variants::rows::row!($V; input "ac_dw_y", 517, "rad/s2", .aircraft.motion.dw.y, $crate::variants::rows::AC_DW),
+            $crate::variants::rows::row!($V; input "ac_dw_z", 518, "rad/s2", .aircraft.motion.dw.z, $crate::variants::rows::AC_DW),
+            $crate::variants::rows::row!($V; input "mount_f_x", 519, "m/s2", .aircraft.motion.f_mount.x, $crate::variants::rows::MOUNT_F),
+            $crate::variants::rows::row!($V; input "mount_f_y", 520, "m/s2", .aircraft.motion.f_mount.y, $crate::variants::rows::MOUNT_F),
+            $crate::variants::rows::row!($V; input "mount_f_z", 521, "m/s2", .aircraft.motion.f_mount.z, $crate::variants::rows::MOUNT_F),
+        ]
+    };
+}
+pub(crate) use aircraft_inputs;
+
 /// omega_az_ref, omega_el_ref.
 macro_rules! reference_inputs {
     ($V:ty) => {
@@ -238,16 +357,16 @@ macro_rules! plant_outputs {
         [
             $crate::variants::rows::row!($V; output "psi", 100, continuous, "rad", .plant.outputs.psi, [], "Azimuth joint angle psi"),
             $crate::variants::rows::row!($V; output "theta", 101, continuous, "rad", .plant.outputs.theta, [], "Elevation joint angle theta"),
-            $crate::variants::rows::row!($V; output "psi_dot", 102, continuous, "rad/s", .plant.outputs.psi_dot, ["w_B_z"], "Azimuth joint rate dpsi/dt = omega_az - w_Bz"),
-            $crate::variants::rows::row!($V; output "theta_dot", 103, continuous, "rad/s", .plant.outputs.theta_dot, ["w_B_x", "w_B_y"], "Elevation joint rate dtheta/dt = omega_el - (R_B^A w_B)_y"),
+            $crate::variants::rows::row!($V; output "psi_dot", 102, continuous, "rad/s", .plant.outputs.psi_dot, ["w_B_z", "ac_w_x", "ac_w_y", "ac_w_z"], "Azimuth joint rate dpsi/dt = omega_az - w_Bz"),
+            $crate::variants::rows::row!($V; output "theta_dot", 103, continuous, "rad/s", .plant.outputs.theta_dot, ["w_B_x", "w_B_y", "ac_w_x", "ac_w_y", "ac_w_z"], "Elevation joint rate dtheta/dt = omega_el - (R_B^A w_B)_y"),
             $crate::variants::rows::row!($V; output "omega_az", 104, continuous, "rad/s", .plant.outputs.omega_az, [], "Azimuth inertial rate (the azimuth gyro signal)"),
             $crate::variants::rows::row!($V; output "omega_el", 105, continuous, "rad/s", .plant.outputs.omega_el, [], "Elevation inertial rate (the elevation gyro signal)"),
             $crate::variants::rows::row!($V; output "i_az", 106, continuous, "A", .plant.outputs.i_az, [], "Azimuth motor current"),
             $crate::variants::rows::row!($V; output "i_el", 107, continuous, "A", .plant.outputs.i_el, [], "Elevation motor current"),
-            $crate::variants::rows::row!($V; output "T_bal_az", 108, continuous, "N.m", .plant.outputs.t_bal_az, ["a_B_x", "a_B_y"], "Azimuth unbalance torque T_Az (eq 7)"),
-            $crate::variants::rows::row!($V; output "T_bal_el", 109, continuous, "N.m", .plant.outputs.t_bal_el, ["a_B_x", "a_B_y", "a_B_z"], "Elevation unbalance torque T_Ey (eq 6)"),
-            $crate::variants::rows::row!($V; output "T_fric_az", 110, continuous, "N.m", .plant.outputs.t_fric_az, ["w_B_z"], "Azimuth LuGre friction torque (eq 12)"),
-            $crate::variants::rows::row!($V; output "T_fric_el", 111, continuous, "N.m", .plant.outputs.t_fric_el, ["w_B_x", "w_B_y"], "Elevation LuGre friction torque (eq 12)"),
+            $crate::variants::rows::row!($V; output "T_bal_az", 108, continuous, "N.m", .plant.outputs.t_bal_az, ["a_B_x", "a_B_y", "ac_f_x", "ac_f_y", "ac_f_z", "ac_w_x", "ac_w_y", "ac_w_z", "ac_dw_x", "ac_dw_y", "ac_dw_z", "mount_f_x", "mount_f_y"], "Azimuth unbalance torque T_Az (eq 7)"),
+            $crate::variants::rows::row!($V; output "T_bal_el", 109, continuous, "N.m", .plant.outputs.t_bal_el, ["a_B_x", "a_B_y", "a_B_z", "ac_f_x", "ac_f_y", "ac_f_z", "ac_w_x", "ac_w_y", "ac_w_z", "ac_dw_x", "ac_dw_y", "ac_dw_z", "mount_f_x", "mount_f_y", "mount_f_z"], "Elevation unbalance torque T_Ey (eq 6)"),
+            $crate::variants::rows::row!($V; output "T_fric_az", 110, continuous, "N.m", .plant.outputs.t_fric_az, ["w_B_z", "ac_w_x", "ac_w_y", "ac_w_z"], "Azimuth LuGre friction torque (eq 12)"),
+            $crate::variants::rows::row!($V; output "T_fric_el", 111, continuous, "N.m", .plant.outputs.t_fric_el, ["w_B_x", "w_B_y", "ac_w_x", "ac_w_y", "ac_w_z"], "Elevation LuGre friction torque (eq 12)"),
         ]
     };
 }
