@@ -80,13 +80,32 @@ fn present(table: &[Var], names: &[&str], values: &[f64]) -> (Vec<u32>, Vec<f64>
         .unzip()
 }
 
-/// Every Real output of `table`.
+/// The line of sight's direction, relative to the body axes in the aircraft frame and to the
+/// base axes in the base frame, so the two instances differ there by the mount's C.
+const DIRECTION: [&str; 2] = ["los_az", "los_el"];
+
+/// Every Real output of `table` but the line of sight's direction.
 fn outputs(table: &[Var]) -> Vec<u32> {
     table
         .iter()
         .filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Output)
+        .filter(|v| !DIRECTION.contains(&v.name))
         .map(|v| v.vr)
         .collect()
+}
+
+/// (los_az, los_el) of `f` if it has them.
+fn direction(t: &[Var], f: &Fmu) -> Option<(f64, f64)> {
+    has(t, "los_az").then(|| {
+        let (s, y) = f.get_real(&[vr_of(t, "los_az"), vr_of(t, "los_el")]);
+        assert_eq!(s, OK);
+        (y[0], y[1])
+    })
+}
+
+/// The unit vector at azimuth `az` and elevation `el` (positive up), z down.
+fn unit(az: f64, el: f64) -> Vector3<f64> {
+    Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), -el.sin())
 }
 
 /// An instance in Initialization Mode, in the aircraft frame or not, the feedforward on.
@@ -187,6 +206,15 @@ fn every_fmu_in_the_aircraft_frame_equals_it_driven_by_the_transformed_base_moti
                 bits(&b),
                 "{id} at t = {time}: aircraft {a:?} base {b:?}"
             );
+            // The same line of sight, in body axes (aircraft) and in base axes: l = C^T l_B.
+            if let (Some((az, el)), Some((az_b, el_b))) = (direction(t, &air), direction(t, &base))
+            {
+                let l = mount().body_to_base().transpose() * unit(az_b, el_b);
+                assert!(
+                    (unit(az, el) - l).norm() < 1e-14,
+                    "{id} at t = {time}: ({az}, {el}) vs {l:?}"
+                );
+            }
             let first = first.get_or_insert(a.clone());
             moved = moved.max(
                 a.iter()
@@ -272,7 +300,65 @@ fn the_plants_aircraft_input_ramps_are_the_base_ramps_they_transform_to() {
         assert_eq!(base.set_real(&vr, &x), OK);
         let (_, a) = air.get_real(&y);
         let (_, b) = base.get_real(&y);
+        let (az, el) = direction(t, &air).unwrap();
+        let (az_b, el_b) = direction(t, &base).unwrap();
+        let l = mount().body_to_base().transpose() * unit(az_b, el_b);
+        assert!((unit(az, el) - l).norm() < 1e-14, "t = {time}");
         let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&a), bits(&b), "t = {time}: aircraft {a:?} base {b:?}");
+    }
+}
+
+#[test]
+fn the_line_of_sight_outputs_follow_the_contracts_formulas() {
+    for id in ["GimbalPlant", "GimbalClosedLoop"] {
+        let t = &tables()[variant(id)];
+        let air = instance(id, true);
+        let read = |n: &str| {
+            let (s, y) = air.get_real(&[vr_of(t, n)]);
+            assert_eq!(s, OK);
+            y[0]
+        };
+        let c = mount().body_to_base();
+        for k in 0..200 {
+            let time = k as f64 * H;
+            for (n, x) in own_inputs(id, time) {
+                assert_eq!(air.set_real(&[vr_of(t, n)], &[x]), OK, "{n}");
+            }
+            let m = aircraft_at(time);
+            let (vr, x) = present(t, &AIRCRAFT, m.as_vector().as_slice());
+            assert_eq!(air.set_real(&vr, &x), OK);
+            if k == 0 {
+                assert_eq!(air.exit(), OK);
+            }
+            assert_eq!(air.step(time, H), OK, "{:?}", air.errors());
+            let (psi, theta) = (read("psi"), read("theta"));
+            let w_b = c * m.w;
+            // x_E in base axes is the first row of R_B^E (eq 3), then into body axes.
+            let l = c.transpose()
+                * Vector3::new(
+                    psi.cos() * theta.cos(),
+                    psi.sin() * theta.cos(),
+                    -theta.sin(),
+                );
+            let az = l.y.atan2(l.x);
+            let el = (-l.z).atan2(l.x.hypot(l.y));
+            let xel = theta.sin() * (psi.cos() * w_b.x + psi.sin() * w_b.y)
+                + theta.cos() * read("omega_az");
+            for (n, want) in [
+                ("los_az", az),
+                ("los_el", el),
+                ("omega_los_el", read("omega_el")),
+                ("omega_los_xel", xel),
+            ] {
+                let got = read(n);
+                assert!(
+                    (got - want).abs() < 1e-14,
+                    "{id} {n} at t = {time}: {got} vs {want}"
+                );
+            }
+        }
+        // The sight moves: the run is not trivial.
+        assert!(read("omega_los_xel").abs() > 1e-4, "{id}");
     }
 }

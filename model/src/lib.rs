@@ -16,6 +16,7 @@
 //! integrator      []                                   Rodas ODE solver with error control
 //! identification  []                                   least squares for the unbalance (eq 17)
 //! kinematics      [params]                             frames and the unbalance torques (eqs 4-7)
+//! line_of_sight   []                                   where the line of sight points, its inertial rates
 //! mount           [carrier kinematics]                 the base's motion from the aircraft's: lever arm, orientation
 //! friction        [params]                             LuGre friction (eqs 10-12)
 //! armature        [integrator params state]            the armature's exact transient over a step
@@ -43,6 +44,7 @@ pub mod friction;
 pub mod identification;
 pub mod integrator;
 pub mod kinematics;
+pub mod line_of_sight;
 pub mod mount;
 pub mod params;
 pub mod plant;

@@ -106,6 +106,7 @@ impl Variant for GimbalClosedLoop {
                 self.controller.show(c.command(), c.controller());
             }
         }
+        self.plant.show_line_of_sight(&carrier, &self.aircraft);
     }
 
     /// The plant's outputs as in `GimbalPlant`; the sample at t_0 reads the gyros and encoders

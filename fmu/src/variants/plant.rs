@@ -5,6 +5,7 @@ use super::state_space::{self, Jacobians, Layout, StateSpace};
 use super::{discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
+use gimbal_model::line_of_sight::{LineOfSight, Pointing};
 use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount, N_AIRCRAFT};
 use gimbal_model::plant::{Plant, N_DERIVED};
 use gimbal_model::state::{column, index, State, Voltages, N_INPUTS, N_KNOWNS, N_STATES};
@@ -109,6 +110,11 @@ impl StateSpace for GimbalPlant {
             "T_bal_el",
             "T_fric_az",
             "T_fric_el",
+            // Then the rows of `LineOfSight::partials`.
+            "los_az",
+            "los_el",
+            "omega_los_el",
+            "omega_los_xel",
         ],
         state_outputs: &[
             ("psi", index::PSI),
@@ -150,9 +156,35 @@ impl StateSpace for GimbalPlant {
             })
             .collect();
         let o = self.with_plant(|p| p.output_jacobian(&carrier));
-        let outputs = (0..N_DERIVED)
+        let mut outputs: Vec<Vec<f64>> = (0..N_DERIVED)
             .map(|r| self.through_mount((0..N_KNOWNS).map(|c| o[(r, c)]).collect()))
             .collect();
+        let x = self.state_vector();
+        let pointing = Pointing {
+            psi: x[index::PSI],
+            theta: x[index::THETA],
+            omega_az: x[index::OMEGA_AZ],
+            omega_el: x[index::OMEGA_EL],
+            w_b: carrier.w_b,
+        };
+        let los = LineOfSight::partials(&pointing, &self.aircraft.reference_to_base());
+        // The columns of Pointing's arguments.
+        let columns = [
+            index::PSI,
+            index::THETA,
+            index::OMEGA_AZ,
+            index::OMEGA_EL,
+            column::W_B,
+            column::W_B + 1,
+            column::W_B + 2,
+        ];
+        outputs.extend(los.iter().map(|partials| {
+            let mut row = vec![0.0; N_KNOWNS];
+            for (&c, &d) in columns.iter().zip(partials) {
+                row[c] = d;
+            }
+            self.through_mount(row)
+        }));
         Jacobians { f, outputs }
     }
 
@@ -312,6 +344,7 @@ impl Variant for GimbalPlant {
             // Initialization Mode: the state the plant will start from.
             None => Plant::new(self.plant.params, self.start_time, &carrier).outputs(&carrier),
         };
+        self.plant.show_line_of_sight(&carrier, &self.aircraft);
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {

@@ -9,16 +9,19 @@
 //! controller's voltages), the controller's coefficient estimates 30-39, plant outputs
 //! 100-111, plant parameters 200-299, controller parameters 300-399 (the azimuth feedforward
 //! 312-316, the adaptation 320-329, the sensors 330-340), the aircraft boundary 500-529
-//! (`carrier_frame` and the mount 500-506, the aircraft's inputs 510-521).
+//! (`carrier_frame` and the mount 500-506, the aircraft's inputs 510-521, the line of sight
+//! 530-533).
 
 use crate::variant::{Accessor, Causality, Initial, Variability, Variable};
 use gimbal_model::adaptive::Estimates;
 use gimbal_model::carrier::CarrierState;
 use gimbal_model::closed_loop::References;
 use gimbal_model::controller::{Command, Controller, ControllerParams, FeedforwardMode};
+use gimbal_model::line_of_sight::{LineOfSight, Pointing};
 use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount};
 use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{PlantOutputs, DEFAULT_RTOL};
+use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
 /// The plant's share of a variant's data.
@@ -30,9 +33,28 @@ pub struct PlantPart {
     /// The tolerance given to fmi2SetupExperiment, if any.
     pub setup_tolerance: Option<f64>,
     pub outputs: PlantOutputs,
+    /// The line of sight at the outputs' state.
+    pub los: LineOfSight,
 }
 
 impl PlantPart {
+    /// The gimbal's pointing at the outputs' state under the base rate `carrier.w_b`.
+    pub fn pointing(&self, carrier: &CarrierState) -> Pointing {
+        let o = &self.outputs;
+        Pointing {
+            psi: o.psi,
+            theta: o.theta,
+            omega_az: o.omega_az,
+            omega_el: o.omega_el,
+            w_b: carrier.w_b,
+        }
+    }
+
+    /// Sets the line of sight from the outputs (after they are set).
+    pub fn show_line_of_sight(&mut self, carrier: &CarrierState, aircraft: &AircraftPart) {
+        self.los = LineOfSight::of(&self.pointing(carrier), &aircraft.reference_to_base());
+    }
+
     /// The integrator tolerance, one documented source: the `rtol` parameter if the importer
     /// set it, else the tolerance given to fmi2SetupExperiment (clamped to `rtol`'s range),
     /// else `rtol`'s start value. Masters that pass the DefaultExperiment's tolerance whenever
@@ -82,6 +104,15 @@ impl AircraftPart {
             frame: CarrierFrame::Base,
             mount: Mount::default(),
             motion: AircraftMotion::at_rest(g),
+        }
+    }
+
+    /// The matrix mapping the axes the line of sight is given in into base coordinates: the
+    /// base's own (identity) in the base frame, the body axes' (C) in the aircraft frame.
+    pub fn reference_to_base(&self) -> Matrix3<f64> {
+        match self.frame {
+            CarrierFrame::Base => Matrix3::identity(),
+            CarrierFrame::Aircraft => self.mount.body_to_base(),
         }
     }
 
@@ -367,6 +398,10 @@ macro_rules! plant_outputs {
             $crate::variants::rows::row!($V; output "T_bal_el", 109, continuous, "N.m", .plant.outputs.t_bal_el, ["a_B_x", "a_B_y", "a_B_z", "ac_f_x", "ac_f_y", "ac_f_z", "ac_w_x", "ac_w_y", "ac_w_z", "ac_dw_x", "ac_dw_y", "ac_dw_z", "mount_f_x", "mount_f_y", "mount_f_z"], "Elevation unbalance torque T_Ey (eq 6)"),
             $crate::variants::rows::row!($V; output "T_fric_az", 110, continuous, "N.m", .plant.outputs.t_fric_az, ["w_B_z", "ac_w_x", "ac_w_y", "ac_w_z"], "Azimuth LuGre friction torque (eq 12)"),
             $crate::variants::rows::row!($V; output "T_fric_el", 111, continuous, "N.m", .plant.outputs.t_fric_el, ["w_B_x", "w_B_y", "ac_w_x", "ac_w_y", "ac_w_z"], "Elevation LuGre friction torque (eq 12)"),
+            $crate::variants::rows::row!($V; output "los_az", 530, continuous, "rad", .plant.los.az, [], "Line of sight (x_E) azimuth relative to the body axes (the base axes when carrier_frame = 0): l = C^T (R_B^E)^T (1, 0, 0), los_az = atan2(l_y, l_x)"),
+            $crate::variants::rows::row!($V; output "los_el", 531, continuous, "rad", .plant.los.el, [], "Line of sight elevation relative to the body axes (the base axes when carrier_frame = 0), positive up: atan2(-l_z, hypot(l_x, l_y))"),
+            $crate::variants::rows::row!($V; output "omega_los_el", 532, continuous, "rad/s", .plant.los.omega_el, [], "Inertial rate of the line of sight about y_E (what smears an image): omega_el"),
+            $crate::variants::rows::row!($V; output "omega_los_xel", 533, continuous, "rad/s", .plant.los.omega_xel, ["w_B_x", "w_B_y", "ac_w_x", "ac_w_y", "ac_w_z"], "Inertial rate of the line of sight about z_E, cross-elevation (what smears an image): sin(theta) (R_B^A w_B)_x + cos(theta) omega_az"),
         ]
     };
 }
