@@ -77,6 +77,9 @@ def _system_inputs(t):
     inputs = {k: np.zeros(n) for k in ["a_B_x", "a_B_y", "w_B_x", "w_B_y", "w_B_z", "omega_az_ref"]}
     inputs["a_B_z"] = paper_a_B_z(t)
     inputs["omega_el_ref"] = np.full(n, OMEGA_EL_REF)
+    # The aircraft's motion, open too, at its start values (carrier_frame 0 does not read it).
+    inputs.update({f"{a}{x}": np.zeros(n) for a in ["ac_f_", "ac_w_", "ac_dw_", "mount_f_"] for x in "xyz"})
+    inputs["ac_f_z"] = np.full(n, -9.81)
     return inputs
 
 
