@@ -2,8 +2,11 @@
 //! the aircraft frame (`carrier_frame` = 1, the aircraft's motion and a mount off every axis)
 //! equals, to the bit, the same FMU driven in the base frame by the base's motion the mount's
 //! transform gives (`gimbal_model::mount`, itself checked against hand-derived cases), while
-//! the a_B_*, w_B_* inputs it no longer reads carry nonsense. The plant's input derivatives
-//! are checked the same way: aircraft ramps against the base ramps they transform to.
+//! the a_B_*, w_B_* inputs it no longer reads carry nonsense, but for the line of sight's
+//! direction, which is relative to the body axes in one and to the base axes in the other
+//! (l = C^T l_B). The plant's input derivatives are checked the same way: aircraft ramps
+//! against the base ramps they transform to. The line of sight against the contract's
+//! formulas; a serialized FMU state carries the frame, the mount and the aircraft inputs.
 
 mod common;
 
@@ -360,5 +363,60 @@ fn the_line_of_sight_outputs_follow_the_contracts_formulas() {
         }
         // The sight moves: the run is not trivial.
         assert!(read("omega_los_xel").abs() > 1e-4, "{id}");
+    }
+}
+
+/// A serialized FMU state carries the frame, the mount and the aircraft inputs: restored into an
+/// instance initialized in the base frame with no mount, the run continues to the bit as the
+/// original's.
+#[test]
+fn a_serialized_state_carries_the_aircraft_frame_and_mount() {
+    for (id, _) in guids() {
+        let t = &tables()[variant(id)];
+        let y = outputs(t);
+        let drive = |f: &Fmu, k: usize, exit: bool| {
+            let time = k as f64 * H;
+            for (n, x) in own_inputs(id, time) {
+                assert_eq!(f.set_real(&[vr_of(t, n)], &[x]), OK, "{n}");
+            }
+            let (vr, x) = present(t, &AIRCRAFT, aircraft_at(time).as_vector().as_slice());
+            assert_eq!(f.set_real(&vr, &x), OK);
+            if exit {
+                assert_eq!(f.exit(), OK);
+            }
+            assert_eq!(f.step(time, H), OK, "{id}: {:?}", f.errors());
+            let (s, out) = f.get_real(&y);
+            assert_eq!(s, OK);
+            out.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        };
+        let air = instance(id, true);
+        for k in 0..50 {
+            drive(&air, k, k == 0);
+        }
+        let blob = air.snapshot();
+        let fresh = instance(id, false);
+        drive(&fresh, 0, true);
+        unsafe {
+            let mut s: State = std::ptr::null_mut();
+            assert_eq!(
+                fmi2DeSerializeFMUstate(fresh.c, blob.as_ptr().cast(), blob.len(), &mut s),
+                OK,
+                "{id}: {:?}",
+                fresh.errors()
+            );
+            assert_eq!(fmi2SetFMUstate(fresh.c, s), OK);
+            assert_eq!(fmi2FreeFMUstate(fresh.c, &mut s), OK);
+        }
+        let frame = vr_of(t, "carrier_frame");
+        let mut back = 0;
+        assert_eq!(unsafe { fmi2GetInteger(fresh.c, &frame, 1, &mut back) }, OK);
+        assert_eq!(back, 1, "{id}");
+        for k in 50..100 {
+            assert_eq!(
+                drive(&air, k, false),
+                drive(&fresh, k, false),
+                "{id} step {k}"
+            );
+        }
     }
 }
