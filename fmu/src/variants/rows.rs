@@ -8,14 +8,20 @@
 //! Value references are the same for the same name in every FMU: inputs 1-29 (with the
 //! controller's voltages), the controller's coefficient estimates 30-39, plant outputs
 //! 100-111, plant parameters 200-299, controller parameters 300-399 (the azimuth feedforward
-//! 312-316, the adaptation 320-329, the sensors 330-340).
+//! 312-316, the adaptation 320-329, the sensors 330-340), the aircraft boundary 500-529
+//! (`carrier_frame` and the mount 500-506, the aircraft's inputs 510-521, the line of sight
+//! 530-533).
 
 use crate::variant::{Accessor, Causality, Initial, Variability, Variable};
 use gimbal_model::adaptive::Estimates;
+use gimbal_model::carrier::CarrierState;
 use gimbal_model::closed_loop::References;
 use gimbal_model::controller::{Command, Controller, ControllerParams, FeedforwardMode};
+use gimbal_model::line_of_sight::{LineOfSight, Pointing};
+use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount};
 use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{PlantOutputs, DEFAULT_RTOL};
+use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
 /// The plant's share of a variant's data.
@@ -27,9 +33,28 @@ pub struct PlantPart {
     /// The tolerance given to fmi2SetupExperiment, if any.
     pub setup_tolerance: Option<f64>,
     pub outputs: PlantOutputs,
+    /// The line of sight at the outputs' state.
+    pub los: LineOfSight,
 }
 
 impl PlantPart {
+    /// The gimbal's pointing at the outputs' state under the base rate `carrier.w_b`.
+    pub fn pointing(&self, carrier: &CarrierState) -> Pointing {
+        let o = &self.outputs;
+        Pointing {
+            psi: o.psi,
+            theta: o.theta,
+            omega_az: o.omega_az,
+            omega_el: o.omega_el,
+            w_b: carrier.w_b,
+        }
+    }
+
+    /// Sets the line of sight from the outputs (after they are set).
+    pub fn show_line_of_sight(&mut self, carrier: &CarrierState, aircraft: &AircraftPart) {
+        self.los = LineOfSight::of(&self.pointing(carrier), &aircraft.reference_to_base());
+    }
+
     /// The integrator tolerance, one documented source: the `rtol` parameter if the importer
     /// set it, else the tolerance given to fmi2SetupExperiment (clamped to `rtol`'s range),
     /// else `rtol`'s start value. Masters that pass the DefaultExperiment's tolerance whenever
@@ -63,6 +88,44 @@ impl ControllerPart {
     }
 }
 
+/// The aircraft boundary of every variant: which frame the carrier inputs are in, the mount
+/// and the aircraft's motion (interface contract, "The aircraft boundary").
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AircraftPart {
+    pub frame: CarrierFrame,
+    pub mount: Mount,
+    pub motion: AircraftMotion,
+}
+
+impl AircraftPart {
+    /// Base frame, the mount at the reference point, the aircraft at rest and level.
+    pub fn at_rest(g: f64) -> Self {
+        Self {
+            frame: CarrierFrame::Base,
+            mount: Mount::default(),
+            motion: AircraftMotion::at_rest(g),
+        }
+    }
+
+    /// The matrix mapping the axes the line of sight is given in into base coordinates: the
+    /// base's own (identity) in the base frame, the body axes' (C) in the aircraft frame.
+    pub fn reference_to_base(&self) -> Matrix3<f64> {
+        match self.frame {
+            CarrierFrame::Base => Matrix3::identity(),
+            CarrierFrame::Aircraft => self.mount.body_to_base(),
+        }
+    }
+
+    /// The base's motion: `given` (the a_B, w_B inputs) in the base frame, else the aircraft's
+    /// motion through the mount.
+    pub fn base(&self, given: &CarrierState) -> CarrierState {
+        match self.frame {
+            CarrierFrame::Base => *given,
+            CarrierFrame::Aircraft => self.mount.base_motion(&self.motion),
+        }
+    }
+}
+
 /// An Integer variable backed by an enum: one list gives the codes (positions in the list),
 /// their decoding and the row's range, so every code in [min, max] means a value.
 pub trait IntegerEnum: Copy + PartialEq + 'static {
@@ -85,6 +148,10 @@ pub trait IntegerEnum: Copy + PartialEq + 'static {
 
 impl IntegerEnum for FeedforwardMode {
     const ALL: &'static [Self] = &FeedforwardMode::ALL;
+}
+
+impl IntegerEnum for CarrierFrame {
+    const ALL: &'static [Self] = &CarrierFrame::ALL;
 }
 
 /// A row with the attributes the macro computes: outputs get initial calculated, a unit ""
@@ -221,6 +288,89 @@ macro_rules! rotation_inputs {
 }
 pub(crate) use rotation_inputs;
 
+/// Description of the aircraft's specific force, rates, angular acceleration, mount vibration.
+pub const AC_F: &str = "Aircraft specific force at its reference point in body axes (x forward, y right, z down), what an accelerometer there reads: (0, 0, -g) at rest and level; read when carrier_frame = 1";
+pub const AC_W: &str = "Aircraft body rates (p, q, r) in body axes; read when carrier_frame = 1";
+pub const AC_DW: &str = "Aircraft body angular acceleration (dp/dt, dq/dt, dr/dt) in body axes; read when carrier_frame = 1";
+pub const MOUNT_F: &str = "Structural vibration at the mount as extra specific force, in base axes; read when carrier_frame = 1";
+pub const MOUNT_R: &str =
+    "Gimbal origin (where its axes meet) relative to the aircraft reference point, in body axes";
+pub const MOUNT_ANGLE: &str = "Base frame relative to the body axes, Z-Y-X order: C = R_x(mount_roll) R_y(mount_pitch) R_z(mount_yaw) maps body into base coordinates";
+
+/// The inputs the accelerometer reading a_B depends on, in either frame: all of a_B (the
+/// elevation's feedforward, eq 21) and its x, y (the azimuth's, eq 7), the aircraft's motion
+/// through the lever arm, and the mount's vibration in base axes.
+pub const ACCELEROMETER_EL: [&str; 15] = [
+    "a_B_x",
+    "a_B_y",
+    "a_B_z",
+    "ac_f_x",
+    "ac_f_y",
+    "ac_f_z",
+    "ac_w_x",
+    "ac_w_y",
+    "ac_w_z",
+    "ac_dw_x",
+    "ac_dw_y",
+    "ac_dw_z",
+    "mount_f_x",
+    "mount_f_y",
+    "mount_f_z",
+];
+pub const ACCELEROMETER_AZ: [&str; 13] = [
+    "a_B_x",
+    "a_B_y",
+    "ac_f_x",
+    "ac_f_y",
+    "ac_f_z",
+    "ac_w_x",
+    "ac_w_y",
+    "ac_w_z",
+    "ac_dw_x",
+    "ac_dw_y",
+    "ac_dw_z",
+    "mount_f_x",
+    "mount_f_y",
+];
+
+/// carrier_frame and the mount (every variant: the controller's accelerometer reads the same
+/// base motion as the plant).
+macro_rules! mount_parameters {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; integer "carrier_frame", 500, fixed, gimbal_model::mount::CarrierFrame, .aircraft.frame, "Frame of the carrier inputs: 0 the base's motion a_B_*, w_B_*; 1 the aircraft's motion ac_f_*, ac_w_*, ac_dw_*, mount_f_* through the mount (a_B_*, w_B_* not read): a_B = -(C (f + dw x r + w x (w x r)) + mount_f), w_B = C w"),
+            $crate::variants::rows::row!($V; parameter "mount_x", 501, fixed, "m", [-1e3, 1e3], .aircraft.mount.r.x, $crate::variants::rows::MOUNT_R),
+            $crate::variants::rows::row!($V; parameter "mount_y", 502, fixed, "m", [-1e3, 1e3], .aircraft.mount.r.y, $crate::variants::rows::MOUNT_R),
+            $crate::variants::rows::row!($V; parameter "mount_z", 503, fixed, "m", [-1e3, 1e3], .aircraft.mount.r.z, $crate::variants::rows::MOUNT_R),
+            $crate::variants::rows::row!($V; parameter "mount_roll", 504, fixed, "rad", [-10.0, 10.0], .aircraft.mount.roll, $crate::variants::rows::MOUNT_ANGLE),
+            $crate::variants::rows::row!($V; parameter "mount_pitch", 505, fixed, "rad", [-10.0, 10.0], .aircraft.mount.pitch, $crate::variants::rows::MOUNT_ANGLE),
+            $crate::variants::rows::row!($V; parameter "mount_yaw", 506, fixed, "rad", [-10.0, 10.0], .aircraft.mount.yaw, $crate::variants::rows::MOUNT_ANGLE),
+        ]
+    };
+}
+pub(crate) use mount_parameters;
+
+/// The aircraft's motion inputs (every variant).
+macro_rules! aircraft_inputs {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; input "ac_f_x", 510, "m/s2", .aircraft.motion.f.x, $crate::variants::rows::AC_F),
+            $crate::variants::rows::row!($V; input "ac_f_y", 511, "m/s2", .aircraft.motion.f.y, $crate::variants::rows::AC_F),
+            $crate::variants::rows::row!($V; input "ac_f_z", 512, "m/s2", .aircraft.motion.f.z, $crate::variants::rows::AC_F),
+            $crate::variants::rows::row!($V; input "ac_w_x", 513, "rad/s", .aircraft.motion.w.x, $crate::variants::rows::AC_W),
+            $crate::variants::rows::row!($V; input "ac_w_y", 514, "rad/s", .aircraft.motion.w.y, $crate::variants::rows::AC_W),
+            $crate::variants::rows::row!($V; input "ac_w_z", 515, "rad/s", .aircraft.motion.w.z, $crate::variants::rows::AC_W),
+            $crate::variants::rows::row!($V; input "ac_dw_x", 516, "rad/s2", .aircraft.motion.dw.x, $crate::variants::rows::AC_DW),
+            $crate::variants::rows::row!($V; input "ac_dw_y", 517, "rad/s2", .aircraft.motion.dw.y, $crate::variants::rows::AC_DW),
+            $crate::variants::rows::row!($V; input "ac_dw_z", 518, "rad/s2", .aircraft.motion.dw.z, $crate::variants::rows::AC_DW),
+            $crate::variants::rows::row!($V; input "mount_f_x", 519, "m/s2", .aircraft.motion.f_mount.x, $crate::variants::rows::MOUNT_F),
+            $crate::variants::rows::row!($V; input "mount_f_y", 520, "m/s2", .aircraft.motion.f_mount.y, $crate::variants::rows::MOUNT_F),
+            $crate::variants::rows::row!($V; input "mount_f_z", 521, "m/s2", .aircraft.motion.f_mount.z, $crate::variants::rows::MOUNT_F),
+        ]
+    };
+}
+pub(crate) use aircraft_inputs;
+
 /// omega_az_ref, omega_el_ref.
 macro_rules! reference_inputs {
     ($V:ty) => {
@@ -238,16 +388,20 @@ macro_rules! plant_outputs {
         [
             $crate::variants::rows::row!($V; output "psi", 100, continuous, "rad", .plant.outputs.psi, [], "Azimuth joint angle psi"),
             $crate::variants::rows::row!($V; output "theta", 101, continuous, "rad", .plant.outputs.theta, [], "Elevation joint angle theta"),
-            $crate::variants::rows::row!($V; output "psi_dot", 102, continuous, "rad/s", .plant.outputs.psi_dot, ["w_B_z"], "Azimuth joint rate dpsi/dt = omega_az - w_Bz"),
-            $crate::variants::rows::row!($V; output "theta_dot", 103, continuous, "rad/s", .plant.outputs.theta_dot, ["w_B_x", "w_B_y"], "Elevation joint rate dtheta/dt = omega_el - (R_B^A w_B)_y"),
+            $crate::variants::rows::row!($V; output "psi_dot", 102, continuous, "rad/s", .plant.outputs.psi_dot, ["w_B_z", "ac_w_x", "ac_w_y", "ac_w_z"], "Azimuth joint rate dpsi/dt = omega_az - w_Bz"),
+            $crate::variants::rows::row!($V; output "theta_dot", 103, continuous, "rad/s", .plant.outputs.theta_dot, ["w_B_x", "w_B_y", "ac_w_x", "ac_w_y", "ac_w_z"], "Elevation joint rate dtheta/dt = omega_el - (R_B^A w_B)_y"),
             $crate::variants::rows::row!($V; output "omega_az", 104, continuous, "rad/s", .plant.outputs.omega_az, [], "Azimuth inertial rate (the azimuth gyro signal)"),
             $crate::variants::rows::row!($V; output "omega_el", 105, continuous, "rad/s", .plant.outputs.omega_el, [], "Elevation inertial rate (the elevation gyro signal)"),
             $crate::variants::rows::row!($V; output "i_az", 106, continuous, "A", .plant.outputs.i_az, [], "Azimuth motor current"),
             $crate::variants::rows::row!($V; output "i_el", 107, continuous, "A", .plant.outputs.i_el, [], "Elevation motor current"),
-            $crate::variants::rows::row!($V; output "T_bal_az", 108, continuous, "N.m", .plant.outputs.t_bal_az, ["a_B_x", "a_B_y"], "Azimuth unbalance torque T_Az (eq 7)"),
-            $crate::variants::rows::row!($V; output "T_bal_el", 109, continuous, "N.m", .plant.outputs.t_bal_el, ["a_B_x", "a_B_y", "a_B_z"], "Elevation unbalance torque T_Ey (eq 6)"),
-            $crate::variants::rows::row!($V; output "T_fric_az", 110, continuous, "N.m", .plant.outputs.t_fric_az, ["w_B_z"], "Azimuth LuGre friction torque (eq 12)"),
-            $crate::variants::rows::row!($V; output "T_fric_el", 111, continuous, "N.m", .plant.outputs.t_fric_el, ["w_B_x", "w_B_y"], "Elevation LuGre friction torque (eq 12)"),
+            $crate::variants::rows::row!($V; output "T_bal_az", 108, continuous, "N.m", .plant.outputs.t_bal_az, ["a_B_x", "a_B_y", "ac_f_x", "ac_f_y", "ac_f_z", "ac_w_x", "ac_w_y", "ac_w_z", "ac_dw_x", "ac_dw_y", "ac_dw_z", "mount_f_x", "mount_f_y"], "Azimuth unbalance torque T_Az (eq 7)"),
+            $crate::variants::rows::row!($V; output "T_bal_el", 109, continuous, "N.m", .plant.outputs.t_bal_el, ["a_B_x", "a_B_y", "a_B_z", "ac_f_x", "ac_f_y", "ac_f_z", "ac_w_x", "ac_w_y", "ac_w_z", "ac_dw_x", "ac_dw_y", "ac_dw_z", "mount_f_x", "mount_f_y", "mount_f_z"], "Elevation unbalance torque T_Ey (eq 6)"),
+            $crate::variants::rows::row!($V; output "T_fric_az", 110, continuous, "N.m", .plant.outputs.t_fric_az, ["w_B_z", "ac_w_x", "ac_w_y", "ac_w_z"], "Azimuth LuGre friction torque (eq 12)"),
+            $crate::variants::rows::row!($V; output "T_fric_el", 111, continuous, "N.m", .plant.outputs.t_fric_el, ["w_B_x", "w_B_y", "ac_w_x", "ac_w_y", "ac_w_z"], "Elevation LuGre friction torque (eq 12)"),
+            $crate::variants::rows::row!($V; output "los_az", 530, continuous, "rad", .plant.los.az, [], "Line of sight (x_E) azimuth relative to the body axes (the base axes when carrier_frame = 0): l = C^T (R_B^E)^T (1, 0, 0), los_az = atan2(l_y, l_x)"),
+            $crate::variants::rows::row!($V; output "los_el", 531, continuous, "rad", .plant.los.el, [], "Line of sight elevation relative to the body axes (the base axes when carrier_frame = 0), positive up: atan2(-l_z, hypot(l_x, l_y))"),
+            $crate::variants::rows::row!($V; output "omega_los_el", 532, continuous, "rad/s", .plant.los.omega_el, [], "Inertial rate of the line of sight about y_E (what smears an image): omega_el"),
+            $crate::variants::rows::row!($V; output "omega_los_xel", 533, continuous, "rad/s", .plant.los.omega_xel, ["w_B_x", "w_B_y", "ac_w_x", "ac_w_y", "ac_w_z"], "Inertial rate of the line of sight about z_E, cross-elevation (what smears an image): sin(theta) (R_B^A w_B)_x + cos(theta) omega_az"),
         ]
     };
 }
