@@ -61,10 +61,10 @@ def test_line_of_sight_in_the_aircraft_frame_follows_the_contract(which, request
     names = ["psi", "theta", "omega_az", "omega_el", *LOS]
     y = sim.run(0.0, H, N, inputs, names)
     psi, theta, omega_az, omega_el, los_az, los_el, omega_los_el, omega_los_xel = y.T
-    l = C.T @ np.array([np.cos(psi) * np.cos(theta), np.sin(psi) * np.cos(theta), -np.sin(theta)])
+    sight = C.T @ np.array([np.cos(psi) * np.cos(theta), np.sin(psi) * np.cos(theta), -np.sin(theta)])
     w_b = C @ np.array([BODY_RATES["ac_w_x"], BODY_RATES["ac_w_y"], BODY_RATES["ac_w_z"]])
-    np.testing.assert_allclose(los_az, np.arctan2(l[1], l[0]), rtol=0, atol=1e-13)
-    np.testing.assert_allclose(los_el, np.arctan2(-l[2], np.hypot(l[0], l[1])), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(los_az, np.arctan2(sight[1], sight[0]), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(los_el, np.arctan2(-sight[2], np.hypot(sight[0], sight[1])), rtol=0, atol=1e-13)
     np.testing.assert_array_equal(omega_los_el, omega_el)
     xel = np.sin(theta) * (np.cos(psi) * w_b[0] + np.sin(psi) * w_b[1]) + np.cos(theta) * omega_az
     np.testing.assert_allclose(omega_los_xel, xel, rtol=0, atol=1e-13)
