@@ -22,6 +22,9 @@ use gimbal_fmu::{VariableSummary, VariantEntry};
 use quick_xml::events::{BytesDecl, Event};
 use quick_xml::Writer;
 
+/// The system's components, (instance name, modelIdentifier): the loop's plant and controller.
+pub const COMPONENTS: [(&str, &str); 2] =
+    [("plant", "GimbalPlant"), ("controller", "GimbalController")];
 /// SSP name of the system and of the archive.
 pub const SYSTEM_NAME: &str = "GimbalSystem";
 /// The parameter set every component binds.

@@ -1,0 +1,513 @@
+//! The toolchain that builds each platform's library, and the cargo command for it.
+//!
+//! Two things are looked up per platform of [`crate::platform::PLATFORMS`]:
+//! - **Rust**: the compiler that runs build-fmu when its sysroot has the target's standard
+//!   library (rustup's `rustup target add`), else Debian's own Rust (`apt-get install rustc-web
+//!   cargo-web rust-web-src`): `/usr/bin/cargo` with `/usr/bin/rustc` pinned, which rebuilds the
+//!   standard library from its source (`-Zbuild-std`, enabled by `RUSTC_BOOTSTRAP=1` on this
+//!   stable compiler). No rustup download is needed, so this works on a machine that reaches
+//!   only the package registries.
+//! - **the linker** of the platform's [`Linker`]: zig through cargo-zigbuild (Linux against an
+//!   old glibc, macOS against zig's libSystem stubs), or a C compiler on PATH.
+//!
+//! Both standards' libraries of one target build into one target directory, so the target's
+//! standard library and dependencies are built once.
+
+use std::env;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use crate::platform::{Linker, Platform};
+use crate::standard::Standard;
+
+/// The glibc the Linux libraries link against when zig is found: manylinux_2_28, i.e. RHEL 8,
+/// Debian 10, Ubuntu 20.04 and newer.
+pub const GLIBC_BASELINE: &str = "2.28";
+/// Debian's Rust toolchain (packages rustc-web, cargo-web, rust-web-src).
+const DEBIAN_RUSTC: &str = "/usr/bin/rustc";
+const DEBIAN_CARGO: &str = "/usr/bin/cargo";
+const DEBIAN_RUST: &str = "apt-get install rustc-web cargo-web rust-web-src";
+const ZIG_MISSING: &str =
+    "zig is not found (`pip install ziglang`, or CARGO_ZIGBUILD_ZIG_PATH=/path/to/zig)";
+
+/// What is on this machine, looked up once for all platforms.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tools {
+    /// The compiler of the cargo that runs build-fmu (`$RUSTC` or `rustc`) and its sysroot.
+    rustc: OsString,
+    sysroot: Option<PathBuf>,
+    /// Debian's Rust version, or why it cannot be used.
+    debian: Result<String, String>,
+    /// cargo-zigbuild and zig, or why they cannot be used.
+    zig: Result<Zig, String>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Zig {
+    zigbuild: PathBuf,
+    version: String,
+}
+
+impl Tools {
+    pub fn find() -> Tools {
+        let rustc = env::var_os("RUSTC").unwrap_or_else(|| "rustc".into());
+        Tools {
+            sysroot: sysroot(&rustc),
+            rustc,
+            debian: debian_rust(),
+            zig: find_zig(),
+        }
+    }
+}
+
+/// Where the standard library of a build comes from.
+#[derive(Clone, Debug, PartialEq)]
+enum Rust {
+    /// Installed in the sysroot of this compiler.
+    Installed { rustc: OsString },
+    /// Debian's, rebuilt from its source with `-Zbuild-std`.
+    Debian { version: String },
+}
+
+/// How the library is linked.
+#[derive(Clone, Debug, PartialEq)]
+enum Link {
+    /// cargo-zigbuild; on Linux against `glibc`.
+    Zig {
+        zigbuild: PathBuf,
+        version: String,
+        glibc: Option<String>,
+    },
+    /// This C compiler, as cargo's linker for the target.
+    CCompiler(&'static str),
+    /// cargo's default linker for the machine's own platform.
+    Native,
+}
+
+/// How one platform's libraries are built.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    pub platform: &'static Platform,
+    rust: Rust,
+    link: Link,
+}
+
+/// The plan for `platform`, or why it cannot be built here. `glibc`: the user's `--glibc`,
+/// which makes a missing zig an error.
+pub fn plan(
+    platform: &'static Platform,
+    tools: &Tools,
+    glibc: Option<&str>,
+    is_host: bool,
+) -> Result<Plan, String> {
+    let rust = if tools
+        .sysroot
+        .as_deref()
+        .is_some_and(|s| has_target(s, platform.rust_target))
+    {
+        Rust::Installed {
+            rustc: tools.rustc.clone(),
+        }
+    } else {
+        match &tools.debian {
+            Ok(version) => Rust::Debian {
+                version: version.clone(),
+            },
+            Err(why) => {
+                return Err(format!(
+                    "{} has no standard library for {} (`rustup target add {}` needs rustup's \
+                     servers), and {why}",
+                    tools.rustc.to_string_lossy(),
+                    platform.rust_target,
+                    platform.rust_target
+                ))
+            }
+        }
+    };
+    let zig = |glibc: Option<String>| {
+        tools.zig.as_ref().map(|z| Link::Zig {
+            zigbuild: z.zigbuild.clone(),
+            version: z.version.clone(),
+            glibc,
+        })
+    };
+    let link = match (&platform.linker, glibc) {
+        (Linker::Glibc { .. }, Some(v)) => {
+            zig(Some(v.to_owned())).map_err(|why| format!("--glibc {v} needs zig: {why}"))?
+        }
+        (Linker::Glibc { c_compiler }, None) => match zig(Some(GLIBC_BASELINE.to_owned())) {
+            Ok(link) => link,
+            Err(_) if is_host => Link::Native,
+            Err(why) if on_path(c_compiler).is_some() => {
+                eprintln!(
+                    "build-fmu: {}: no zig ({why}): linking with {c_compiler}, against its \
+                     sysroot's glibc",
+                    platform.tuple
+                );
+                Link::CCompiler(c_compiler)
+            }
+            Err(why) => {
+                return Err(format!(
+                    "neither zig ({why}) nor the C compiler {c_compiler} is found \
+                     (Debian: apt-get install {})",
+                    debian_package(c_compiler)
+                ))
+            }
+        },
+        (_, Some(_)) if platform.os() != "linux" => {
+            return Err("--glibc applies to the Linux libraries only".into())
+        }
+        (Linker::Mingw { .. }, _) if is_host => Link::Native,
+        (Linker::Mingw { c_compiler }, _) => {
+            if on_path(c_compiler).is_none() {
+                return Err(format!(
+                    "the linker {c_compiler} is not on PATH (Debian: apt-get install {})",
+                    debian_package(c_compiler)
+                ));
+            }
+            Link::CCompiler(c_compiler)
+        }
+        (Linker::MachO { .. }, _) => match zig(None) {
+            Ok(link) => link,
+            Err(_) if is_host => Link::Native,
+            Err(why) => return Err(format!("the Mach-O link needs zig: {why}")),
+        },
+    };
+    Ok(Plan {
+        platform,
+        rust,
+        link,
+    })
+}
+
+impl Plan {
+    /// One line for the user: which toolchain builds the platform.
+    pub fn describe(&self) -> String {
+        let rust = match &self.rust {
+            Rust::Installed { rustc } => format!("{}", rustc.to_string_lossy()),
+            Rust::Debian { version } => {
+                format!("Debian's {version} ({DEBIAN_CARGO}, std rebuilt with -Zbuild-std)")
+            }
+        };
+        let link = match &self.link {
+            Link::Zig {
+                version,
+                glibc: Some(glibc),
+                ..
+            } => format!("zig {version} (cargo-zigbuild) against glibc {glibc}"),
+            Link::Zig { version, .. } => match self.platform.linker {
+                Linker::MachO { minimum } => {
+                    format!("zig {version} (cargo-zigbuild), macOS {minimum} and newer")
+                }
+                _ => format!("zig {version} (cargo-zigbuild)"),
+            },
+            Link::CCompiler(cc) => (*cc).to_owned(),
+            Link::Native => "cargo's default linker".to_owned(),
+        };
+        format!("{rust}, linked by {link}")
+    }
+
+    /// The cargo command that builds `standard`'s library for the platform into `target_dir`.
+    pub fn command(&self, root: &Path, target_dir: &Path, features: &[String]) -> Command {
+        let cargo = match &self.rust {
+            Rust::Installed { .. } => env::var_os("CARGO").unwrap_or_else(|| "cargo".into()),
+            Rust::Debian { .. } => DEBIAN_CARGO.into(),
+        };
+        let mut command = match &self.link {
+            Link::Zig { zigbuild, .. } => {
+                let mut c = Command::new(zigbuild);
+                // cargo-zigbuild runs $CARGO.
+                c.env("CARGO", &cargo).arg("zigbuild");
+                c
+            }
+            _ => {
+                let mut c = Command::new(&cargo);
+                c.arg("build");
+                c
+            }
+        };
+        let target = match &self.link {
+            Link::Zig {
+                glibc: Some(glibc), ..
+            } => format!("{}.{glibc}", self.platform.rust_target),
+            _ => self.platform.rust_target.to_owned(),
+        };
+        command
+            .current_dir(root)
+            .env("CARGO_TARGET_DIR", target_dir)
+            .env_remove("RUSTC_WRAPPER")
+            .env_remove("RUSTC_WORKSPACE_WRAPPER")
+            .args(["--release", "--locked", "--target", &target]);
+        match &self.rust {
+            Rust::Installed { rustc } => {
+                command.env("RUSTC", rustc);
+            }
+            Rust::Debian { .. } => {
+                // Pinned: with ~/.cargo/bin first on PATH, a bare `rustc` would be rustup's.
+                command
+                    .env("RUSTC", DEBIAN_RUSTC)
+                    .env("RUSTC_BOOTSTRAP", "1")
+                    .env_remove("RUSTDOC")
+                    .env_remove("RUSTUP_TOOLCHAIN")
+                    .arg("-Zbuild-std=std,panic_unwind");
+            }
+        }
+        if let Link::CCompiler(cc) = self.link {
+            let triple = self.platform.rust_target.to_uppercase().replace('-', "_");
+            command.env(format!("CARGO_TARGET_{triple}_LINKER"), cc);
+        }
+        if let Linker::MachO { minimum } = self.platform.linker {
+            command.env("MACOSX_DEPLOYMENT_TARGET", minimum);
+        }
+        command.args(features);
+        command
+    }
+
+    /// Where [`Plan::command`] leaves `standard`'s library.
+    pub fn library(&self, target_dir: &Path, standard: Standard) -> PathBuf {
+        target_dir
+            .join(self.platform.rust_target)
+            .join("release")
+            .join(self.platform.library_file(standard.lib_name()))
+    }
+
+    /// What to tell a user whose build of this plan failed.
+    pub fn hint(&self) -> String {
+        format!(
+            " The {} libraries need that toolchain working; `--platforms` without {} skips them.",
+            self.platform.tuple, self.platform.tuple
+        )
+    }
+}
+
+/// The Debian package that provides `program`.
+fn debian_package(program: &str) -> &'static str {
+    match program {
+        "x86_64-w64-mingw32-gcc" => "gcc-mingw-w64-x86-64",
+        "aarch64-linux-gnu-gcc" => "gcc-aarch64-linux-gnu libc6-dev-arm64-cross",
+        _ => "gcc",
+    }
+}
+
+fn on_path(program: &str) -> Option<PathBuf> {
+    let paths = env::var_os("PATH")?;
+    env::split_paths(&paths)
+        .map(|dir| dir.join(program))
+        .find(|p| p.is_file())
+}
+
+fn sysroot(rustc: &OsString) -> Option<PathBuf> {
+    let out = Command::new(rustc)
+        .args(["--print", "sysroot"])
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()))
+}
+
+/// The standard library of `triple` is installed in `sysroot` (rustup's layout).
+fn has_target(sysroot: &Path, triple: &str) -> bool {
+    sysroot
+        .join("lib")
+        .join("rustlib")
+        .join(triple)
+        .join("lib")
+        .is_dir()
+}
+
+/// Debian's rustc version, if rustc, cargo and the standard library's source are installed.
+fn debian_rust() -> Result<String, String> {
+    if !Path::new(DEBIAN_RUSTC).is_file() || !Path::new(DEBIAN_CARGO).is_file() {
+        return Err(format!(
+            "Debian's Rust is not installed ({DEBIAN_RUSTC}, {DEBIAN_CARGO}: {DEBIAN_RUST})"
+        ));
+    }
+    let sysroot = sysroot(&DEBIAN_RUSTC.into())
+        .ok_or_else(|| format!("{DEBIAN_RUSTC} --print sysroot failed"))?;
+    let source = sysroot.join("lib/rustlib/src/rust/library/Cargo.lock");
+    if !source.is_file() {
+        return Err(format!(
+            "the standard library's source is missing ({}: apt-get install rust-web-src)",
+            source.display()
+        ));
+    }
+    let out = Command::new(DEBIAN_RUSTC)
+        .arg("--version")
+        .output()
+        .map_err(|e| format!("cannot run {DEBIAN_RUSTC}: {e}"))?;
+    let version = String::from_utf8_lossy(&out.stdout);
+    // "rustc 1.96.0 (ac68faa20 2026-05-25) (built from a source tarball)" -> "Rust 1.96.0"
+    let number = version.split_whitespace().nth(1).unwrap_or("?");
+    Ok(format!("Rust {number}"))
+}
+
+/// cargo-zigbuild on PATH and the zig it will run: `$CARGO_ZIGBUILD_ZIG_PATH`, `zig` on PATH,
+/// or the ziglang wheel (`python3 -m ziglang`), the order cargo-zigbuild looks in.
+fn find_zig() -> Result<Zig, String> {
+    let zigbuild = on_path("cargo-zigbuild")
+        .ok_or("cargo-zigbuild is not on PATH (`cargo install --locked cargo-zigbuild@0.24.1`)")?;
+    let mut candidates: Vec<Command> = Vec::new();
+    if let Some(path) = env::var_os("CARGO_ZIGBUILD_ZIG_PATH") {
+        candidates.push(Command::new(path));
+    }
+    candidates.push(Command::new("zig"));
+    let mut python = Command::new("python3");
+    python.args(["-m", "ziglang"]);
+    candidates.push(python);
+    for mut zig in candidates {
+        if let Ok(out) = zig.arg("version").output() {
+            if out.status.success() {
+                let version = String::from_utf8_lossy(&out.stdout).trim().to_owned();
+                return Ok(Zig { zigbuild, version });
+            }
+        }
+    }
+    Err(ZIG_MISSING.into())
+}
+
+/// The target directory cargo uses for the workspace at `root` (`cargo metadata`), so that
+/// `CARGO_TARGET_DIR` and `build.target-dir` in a cargo config are honoured.
+pub fn target_dir(root: &Path) -> Result<PathBuf, String> {
+    target_dir_of(metadata_command(root))
+}
+
+/// `cargo metadata` for the workspace at `root`.
+pub fn metadata_command(root: &Path) -> Command {
+    let mut command = Command::new(env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
+    command.current_dir(root).args([
+        "metadata",
+        "--format-version",
+        "1",
+        "--no-deps",
+        "--offline",
+    ]);
+    command
+}
+
+/// The `target_directory` that a `cargo metadata` command prints.
+pub fn target_dir_of(mut metadata: Command) -> Result<PathBuf, String> {
+    let out = metadata
+        .output()
+        .map_err(|e| format!("cannot run 'cargo metadata': {e}"))?;
+    if !out.status.success() {
+        return Err(format!(
+            "'cargo metadata' failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        ));
+    }
+    let metadata: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .map_err(|e| format!("'cargo metadata' printed no JSON: {e}"))?;
+    metadata["target_directory"]
+        .as_str()
+        .map(PathBuf::from)
+        .ok_or_else(|| "'cargo metadata' names no target_directory".to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::platform::named;
+
+    /// A compiler with the standard library of x86_64 Linux only, Debian's Rust and zig or not.
+    fn tools(zig: bool, debian: bool) -> Tools {
+        let sysroot = env::temp_dir().join("gimbal-build-fmu-sysroot");
+        std::fs::create_dir_all(sysroot.join("lib/rustlib/x86_64-unknown-linux-gnu/lib")).unwrap();
+        Tools {
+            rustc: "rustc".into(),
+            sysroot: Some(sysroot),
+            debian: if debian {
+                Ok("Rust 1.96.0".into())
+            } else {
+                Err(format!("Debian's Rust is not installed ({DEBIAN_RUST})"))
+            },
+            zig: if zig {
+                Ok(Zig {
+                    zigbuild: "cargo-zigbuild".into(),
+                    version: "0.17.1".into(),
+                })
+            } else {
+                Err(ZIG_MISSING.into())
+            },
+        }
+    }
+
+    fn args(command: &Command) -> Vec<String> {
+        command
+            .get_args()
+            .map(|a| a.to_string_lossy().into_owned())
+            .collect()
+    }
+
+    #[test]
+    fn linux_links_against_the_glibc_baseline_whenever_zig_is_found() {
+        let arm = named("aarch64-linux")[0];
+        let p = plan(arm, &tools(true, true), None, false).unwrap();
+        let c = p.command(Path::new("."), Path::new("t"), &[]);
+        let a = args(&c);
+        assert_eq!(c.get_program(), "cargo-zigbuild");
+        assert!(
+            a.contains(&"aarch64-unknown-linux-gnu.2.28".to_owned()),
+            "{a:?}"
+        );
+        assert!(
+            a.contains(&"-Zbuild-std=std,panic_unwind".to_owned()),
+            "{a:?}"
+        );
+        assert!(
+            p.describe().contains("against glibc 2.28"),
+            "{}",
+            p.describe()
+        );
+        assert_eq!(
+            p.library(Path::new("t"), Standard::Fmi3),
+            Path::new("t/aarch64-unknown-linux-gnu/release/libgimbal_fmi3.so")
+        );
+        // Without zig the host builds natively; an explicit --glibc needs zig.
+        let host = named("x86_64-linux")[0];
+        let native = plan(host, &tools(false, false), None, true).unwrap();
+        assert_eq!(native.link, Link::Native);
+        let err = plan(host, &tools(false, false), Some("2.17"), true).unwrap_err();
+        assert!(err.contains("--glibc 2.17 needs zig"), "{err}");
+    }
+
+    #[test]
+    fn a_missing_toolchain_says_what_to_install() {
+        let mac = named("aarch64-darwin")[0];
+        let err = plan(mac, &tools(false, true), None, false).unwrap_err();
+        assert!(
+            err.contains("needs zig") && err.contains("pip install ziglang"),
+            "{err}"
+        );
+        let err = plan(mac, &tools(true, false), None, false).unwrap_err();
+        assert!(
+            err.contains("rustup target add") && err.contains(DEBIAN_RUST),
+            "{err}"
+        );
+        let win = named("win64")[0];
+        let err = plan(win, &tools(true, true), Some("2.28"), false).unwrap_err();
+        assert!(err.contains("Linux libraries only"), "{err}");
+        let p = plan(mac, &tools(true, true), None, false).unwrap();
+        let c = p.command(Path::new("."), Path::new("t"), &[]);
+        let deployment = c
+            .get_envs()
+            .find(|(k, _)| *k == "MACOSX_DEPLOYMENT_TARGET")
+            .and_then(|(_, v)| v);
+        assert_eq!(deployment, Some("11.0".as_ref()));
+    }
+
+    #[test]
+    fn the_target_dir_is_cargos() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        let dir = target_dir(root).unwrap();
+        let expected =
+            env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
+        assert_eq!(dir, expected);
+        // A shared target directory, as people who set CARGO_TARGET_DIR have.
+        let shared = env::temp_dir().join("gimbal-shared-target");
+        let mut metadata = metadata_command(root);
+        metadata.env("CARGO_TARGET_DIR", &shared);
+        assert_eq!(target_dir_of(metadata), Ok(shared));
+    }
+}

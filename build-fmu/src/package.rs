@@ -1,0 +1,189 @@
+//! Writing the archives: one `.fmu` per variant and standard (FMI 2.0 section 2.3, FMI 3.0
+//! section 2.5: `modelDescription.xml`, `binaries/<folder>/<id>.<ext>`, `documentation/`), and
+//! the SSP of the loop. Every archive is reproducible (fixed timestamps and permissions) and
+//! written through a temporary file, so a failure leaves nothing broken.
+
+use std::fs::{self, File};
+use std::io::{self, Write};
+use std::path::Path;
+
+use gimbal_fmu::VariantEntry;
+use zip::write::SimpleFileOptions;
+use zip::{CompressionMethod, DateTime, ZipWriter};
+
+use crate::platform::Platform;
+use crate::ssp;
+use crate::standard::Standard;
+
+/// One platform's library of one standard, as built.
+pub struct Library {
+    pub platform: &'static Platform,
+    pub bytes: Vec<u8>,
+}
+
+/// `binaries/<folder>/` and the library file it holds (without the model identifier).
+pub struct Binary {
+    pub folder: &'static str,
+    pub extension: &'static str,
+    pub bytes: Vec<u8>,
+}
+
+/// The binaries of `standard`'s FMUs: one per folder. Platforms that share an FMI 2.0
+/// folder are merged into one file (darwin64: a universal Mach-O of both CPUs).
+pub fn binaries(standard: Standard, libraries: &[Library]) -> Result<Vec<Binary>, String> {
+    let mut binaries: Vec<Binary> = Vec::new();
+    for library in libraries {
+        let folder = standard.folder(library.platform);
+        if binaries.iter().any(|b| b.folder == folder) {
+            return Err(format!(
+                "binaries/{folder}/ would hold two libraries and build-fmu knows no way to \
+                 merge them"
+            ));
+        }
+        binaries.push(Binary {
+            folder,
+            extension: library.platform.extension(),
+            bytes: library.bytes.clone(),
+        });
+    }
+    Ok(binaries)
+}
+
+pub fn write_fmu(
+    path: &Path,
+    entry: &VariantEntry,
+    standard: Standard,
+    binaries: &[Binary],
+) -> io::Result<()> {
+    let id = entry.model_identifier;
+    let (xml, html) = (
+        standard.model_description(entry),
+        (entry.documentation_html)(),
+    );
+    let mut files: Vec<(String, &[u8])> = vec![("modelDescription.xml".into(), xml.as_bytes())];
+    for binary in binaries {
+        let name = format!("binaries/{}/{id}.{}", binary.folder, binary.extension);
+        files.push((name, &binary.bytes));
+    }
+    files.push(("documentation/index.html".into(), html.as_bytes()));
+    write_zip(path, files)
+}
+
+/// `GimbalSystem.ssp`: SystemStructure.ssd, OspSystemStructure.xml, the FMUs and their
+/// default parameter sets under resources/.
+pub fn write_ssp(path: &Path, components: &[ssp::Component], fmus: &[Vec<u8>]) -> io::Result<()> {
+    let ssd = ssp::system_structure(components);
+    let osp = ssp::osp_system_structure(components);
+    let parameters: Vec<String> = components.iter().map(ssp::parameter_values).collect();
+    let mut files: Vec<(String, &[u8])> = vec![
+        ("SystemStructure.ssd".into(), ssd.as_bytes()),
+        ("OspSystemStructure.xml".into(), osp.as_bytes()),
+    ];
+    for ((c, fmu), values) in components.iter().zip(fmus).zip(&parameters) {
+        files.push((c.source(), fmu));
+        files.push((c.parameter_file(), values.as_bytes()));
+    }
+    write_zip(path, files)
+}
+
+fn write_zip(path: &Path, files: Vec<(String, &[u8])>) -> io::Result<()> {
+    let mut zip = ZipWriter::new(File::create(path)?);
+    for (name, data) in files {
+        zip.start_file(name, zip_options())?;
+        zip.write_all(data)?;
+    }
+    zip.finish()?.sync_all()
+}
+
+/// Deflated, fixed timestamp and permissions: the same input gives the same archive bytes.
+fn zip_options() -> SimpleFileOptions {
+    SimpleFileOptions::default()
+        .compression_method(CompressionMethod::Deflated)
+        .last_modified_time(DateTime::default())
+        .unix_permissions(0o644)
+}
+
+/// Write `final_path` through a temporary file beside it, so a failure leaves nothing broken.
+pub fn write_atomically(
+    final_path: &Path,
+    write: impl FnOnce(&Path) -> io::Result<()>,
+) -> Result<(), String> {
+    let name = final_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let partial = final_path.with_file_name(format!(".{name}.partial"));
+    let written = write(&partial).and_then(|()| fs::rename(&partial, final_path));
+    written.map_err(|e| {
+        let _ = fs::remove_file(&partial);
+        format!(
+            "cannot write {}: {e}. Choose another folder with --out DIR",
+            final_path.display()
+        )
+    })
+}
+
+pub fn read_library(path: &Path) -> Result<Vec<u8>, String> {
+    fs::read(path).map_err(|e| {
+        format!(
+            "cannot read the built library {}: {e}. Did cargo build it somewhere else?",
+            path.display()
+        )
+    })
+}
+
+/// The newest `GLIBC_x.y` symbol version an ELF library names (its version needs sit in
+/// `.dynstr`), i.e. the oldest glibc it loads with.
+pub fn glibc_needed(elf: &[u8]) -> Option<(u32, u32)> {
+    const TAG: &[u8] = b"GLIBC_";
+    let mut newest = None;
+    for i in 0..elf.len().saturating_sub(TAG.len()) {
+        if &elf[i..i + TAG.len()] != TAG {
+            continue;
+        }
+        let rest = &elf[i + TAG.len()..];
+        let digits = |s: &[u8]| s.iter().take_while(|b| b.is_ascii_digit()).count();
+        let major_len = digits(rest);
+        if major_len == 0 || rest.get(major_len) != Some(&b'.') {
+            continue;
+        }
+        let minor_len = digits(&rest[major_len + 1..]);
+        let number = |s: &[u8]| std::str::from_utf8(s).ok()?.parse::<u32>().ok();
+        if let (Some(major), Some(minor)) = (
+            number(&rest[..major_len]),
+            number(&rest[major_len + 1..major_len + 1 + minor_len]),
+        ) {
+            newest = newest.max(Some((major, minor)));
+        }
+    }
+    newest
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::platform::named;
+
+    #[test]
+    fn one_binary_per_folder() {
+        let lib = |name: &str| Library {
+            platform: named(name)[0],
+            bytes: name.as_bytes().to_vec(),
+        };
+        let libraries = [lib("x86_64-linux"), lib("aarch64-linux"), lib("win64")];
+        let fmi2 = binaries(Standard::Fmi2, &libraries).unwrap();
+        let folders: Vec<&str> = fmi2.iter().map(|b| b.folder).collect();
+        assert_eq!(folders, ["linux64", "aarch64-linux", "win64"]);
+        assert_eq!(fmi2[2].extension, "dll");
+        let fmi3 = binaries(Standard::Fmi3, &libraries).unwrap();
+        assert_eq!(fmi3[0].folder, "x86_64-linux");
+        assert_eq!(fmi3[1].bytes, b"aarch64-linux");
+    }
+
+    #[test]
+    fn glibc_needed_reads_the_newest_version() {
+        let dynstr = b"\0libc.so.6\0GLIBC_2.2.5\0GLIBC_2.17\0GLIBC_2.3\0GLIBC_PRIVATE\0";
+        assert_eq!(glibc_needed(dynstr), Some((2, 17)));
+        assert_eq!(glibc_needed(b"no versions"), None);
+    }
+}
