@@ -1,8 +1,16 @@
-/* A scripted FMI 2.0 master that builds for Linux (dlopen) and Windows (LoadLibrary), so that the
- * same calls can be made on the linux64 .so natively and on the win64 .dll under Wine, and the
- * two transcripts compared.
+/* A scripted FMI 2.0 / FMI 3.0 master that builds for Linux (dlopen) and Windows (LoadLibrary)
+ * and for any CPU, so that the same calls can be made on the x86_64 Linux library natively, on
+ * the Windows DLL under Wine and on the aarch64 Linux library under qemu-aarch64, and the
+ * transcripts compared.
  *
- *   fmu_script LIBRARY < SCRIPT > TRANSCRIPT
+ *   fmu_script [--fmi3] LIBRARY < SCRIPT > TRANSCRIPT
+ *
+ * --fmi3 drives the FMI 3.0 functions with the same commands: instantiate calls
+ * fmi3InstantiateCoSimulation / ModelExchange (GUID is then the instantiationToken), setup
+ * only records its arguments and prints status 0 (FMI 3.0 passes them to
+ * fmi3EnterInitializationMode, called by enter), set/get use Float64, seti Int32, and
+ * last_successful_time prints the lastSuccessfulTime of the last fmi3DoStep. Status numbers are
+ * the same in both standards (OK 0 ... Error 3, Fatal 4).
  *
  * Each line of SCRIPT is one command; each command prints one line "<command> <status> ...".
  * Reals travel as the 16 hex digits of their IEEE-754 bits, both ways, so that neither
@@ -10,7 +18,7 @@
  * from the library alone.
  *
  *   instantiate TYPE GUID NAME      TYPE 0 = Model Exchange, 1 = Co-Simulation; prints ok/null
- *   instantiate_null_guid           fmi2Instantiate with a NULL GUID (refused: null)
+ *   instantiate_null_guid           instantiation with a NULL GUID / token (refused: null)
  *   setup START STOP                (stop < 0: stopTimeDefined = false); no tolerance
  *   setup_tol TOL START STOP
  *   enter | exit | terminate | reset | free
@@ -48,10 +56,11 @@ static void *lib_sym(Lib lib, const char *name) { return dlsym(lib, name); }
 #endif
 
 #include "fmi2_api.h"
+#include "fmi3_api.h"
 
 static int errors = 0;
 
-static void logger(void *env, const char *name, int status, const char *category, const char *fmt, ...) {
+static void logger2(void *env, const char *name, int status, const char *category, const char *fmt, ...) {
     char buf[4096];
     va_list ap;
     (void)env;
@@ -60,6 +69,13 @@ static void logger(void *env, const char *name, int status, const char *category
     va_end(ap);
     if (status >= 3) errors++;
     fprintf(stderr, "[%s] %d %s: %s\n", name ? name : "(NULL name)", status, category ? category : "(NULL category)", buf);
+}
+
+static void logger3(void *env, int status, const char *category, const char *message) {
+    (void)env;
+    if (status >= 3) errors++;
+    fprintf(stderr, "[fmi3] %d %s: %s\n", status, category ? category : "(NULL category)",
+            message ? message : "(NULL message)");
 }
 
 static void die(const char *what, const char *detail) {
@@ -73,10 +89,112 @@ static void *sym(void *lib, const char *name) {
     return p;
 }
 
-static void load(const char *path) {
+/* The calls a command makes, in one standard or the other. */
+typedef struct {
+    void *(*instantiate)(int type, const char *token, const char *name);
+    int (*setup)(void *c, int tol_defined, double tol, double start, int stop_defined, double stop);
+    int (*enter)(void *c), (*exit)(void *c), (*terminate)(void *c), (*reset)(void *c);
+    void (*free_instance)(void *c);
+    int (*set_real)(void *c, unsigned vr, double x);
+    int (*set_int)(void *c, unsigned vr, int x);
+    int (*set_bool)(void *c, unsigned vr, int x);
+    int (*get_real)(void *c, const unsigned *vrs, size_t n, double *ys);
+    int (*step)(void *c, double t, double h);
+    int (*last_successful_time)(void *c, double *t);
+    int (*get_state)(void *c, void **s), (*set_state)(void *c, void *s), (*free_state)(void *c, void **s);
+    int (*state_size)(void *c, void *s, size_t *n);
+    int (*serialize)(void *c, void *s, char *buf, size_t n);
+    int (*deserialize)(void *c, const char *buf, size_t n, void **s);
+    int (*debug)(void *c, const char *category);
+} Api;
+
+/* ---- FMI 2.0 */
+static Callbacks callbacks2 = {logger2, calloc, free, NULL, NULL};
+static void *i2(int type, const char *guid, const char *name) {
+    return Instantiate(name, type, guid, "file:///nonexistent/resources", &callbacks2, 0, 1);
+}
+static int setup2(void *c, int td, double tol, double start, int sd, double stop) {
+    return SetupExperiment(c, td, tol, start, sd, stop);
+}
+static int set_real2(void *c, unsigned vr, double x) { return SetReal(c, &vr, 1, &x); }
+static int set_int2(void *c, unsigned vr, int x) { return SetInteger(c, &vr, 1, &x); }
+static int set_bool2(void *c, unsigned vr, int x) { return SetBoolean(c, &vr, 1, &x); }
+static int get_real2(void *c, const unsigned *vrs, size_t n, double *ys) { return GetReal(c, vrs, n, ys); }
+static int step2(void *c, double t, double h) { return DoStep(c, t, h, 1); }
+static int last2(void *c, double *t) { return GetRealStatus(c, 2 /* fmi2LastSuccessfulTime */, t); }
+static int serialize2(void *c, void *s, char *buf, size_t n) { return Serialize(c, s, buf, n); }
+static int debug2(void *c, const char *category) { return SetDebugLogging(c, 1, 1, &category); }
+
+static Api fmi2(void) {
+    Api a = {i2, setup2, EnterInit, ExitInit, Terminate, Reset, FreeInstance, set_real2, set_int2, set_bool2,
+             get_real2, step2, last2, GetFMUstate, SetFMUstate, FreeFMUstate, SerializedSize, serialize2,
+             DeSerialize, debug2};
+    return a;
+}
+
+/* ---- FMI 3.0 */
+static struct { bool tol_defined, stop_defined; double tol, start, stop, last_successful; } exp3;
+static void *i3(int type, const char *token, const char *name) {
+    if (type == 0) return Fmi3InstantiateME(name, token, "/nonexistent/resources/", false, true, NULL, logger3);
+    return Fmi3InstantiateCS(name, token, "/nonexistent/resources/", false, true, false, false, NULL, 0, NULL,
+                             logger3, NULL);
+}
+static int setup3(void *c, int td, double tol, double start, int sd, double stop) {
+    (void)c;
+    exp3.tol_defined = td;
+    exp3.tol = tol;
+    exp3.start = start;
+    exp3.stop_defined = sd;
+    exp3.stop = stop;
+    return 0;
+}
+static int enter3(void *c) {
+    return Fmi3EnterInit(c, exp3.tol_defined, exp3.tol, exp3.start, exp3.stop_defined, exp3.stop);
+}
+static int set_real3(void *c, unsigned vr, double x) { return Fmi3SetFloat64(c, &vr, 1, &x, 1); }
+static int set_int3(void *c, unsigned vr, int x) {
+    int32_t v = x;
+    return Fmi3SetInt32(c, &vr, 1, &v, 1);
+}
+static int set_bool3(void *c, unsigned vr, int x) {
+    bool v = x != 0;
+    return Fmi3SetBoolean(c, &vr, 1, &v, 1);
+}
+static int get_real3(void *c, const unsigned *vrs, size_t n, double *ys) { return Fmi3GetFloat64(c, vrs, n, ys, n); }
+static int step3(void *c, double t, double h) {
+    bool event = false, terminate = false, early = false;
+    return Fmi3DoStep(c, t, h, true, &event, &terminate, &early, &exp3.last_successful);
+}
+static int last3(void *c, double *t) {
+    (void)c;
+    *t = exp3.last_successful;
+    return 0;
+}
+static int serialize3(void *c, void *s, char *buf, size_t n) { return Fmi3Serialize(c, s, (uint8_t *)buf, n); }
+static int deserialize3(void *c, const char *buf, size_t n, void **s) {
+    return Fmi3Deserialize(c, (const uint8_t *)buf, n, s);
+}
+static int debug3(void *c, const char *category) { return Fmi3SetDebugLogging(c, true, 1, &category); }
+
+static Api fmi3(void) {
+    Api a = {i3, setup3, enter3, Fmi3ExitInit, Fmi3Terminate, Fmi3Reset, Fmi3FreeInstance, set_real3, set_int3,
+             set_bool3, get_real3, step3, last3, Fmi3GetFMUState, Fmi3SetFMUState, Fmi3FreeFMUState,
+             Fmi3SerializedSize, serialize3, deserialize3, debug3};
+    return a;
+}
+
+static Api api;
+
+static void load(const char *path, int fmi3_abi) {
     Lib lib = open_lib(path);
     if (!lib) die("cannot load", path);
-    bind_fmi2((void *)lib, sym);
+    if (fmi3_abi) {
+        bind_fmi3((void *)lib, sym);
+        api = fmi3();
+    } else {
+        bind_fmi2((void *)lib, sym);
+        api = fmi2();
+    }
 }
 
 static double from_bits(const char *hex) {
@@ -99,42 +217,42 @@ static char *next(char **rest) {
     return tok;
 }
 
-static void save(C c, const char *file) {
-    S s = NULL;
+static void save(void *c, const char *file) {
+    void *s = NULL;
     size_t n = 0;
-    St st = GetFMUstate(c, &s);
-    if (st == 0) st = SerializedSize(c, s, &n);
+    int st = api.get_state(c, &s);
+    if (st == 0) st = api.state_size(c, s, &n);
     char *buf = st == 0 ? malloc(n) : NULL;
-    if (st == 0) st = Serialize(c, s, buf, n);
+    if (st == 0) st = api.serialize(c, s, buf, n);
     if (st == 0) {
         FILE *f = fopen(file, "wb");
         if (!f || fwrite(buf, 1, n, f) != n) die("cannot write", file);
         fclose(f);
     }
-    if (s) FreeFMUstate(c, &s);
+    if (s) api.free_state(c, &s);
     free(buf);
     printf("save %d %zu\n", st, n);
 }
 
-static void restore(C c, const char *file, int corrupt) {
+static void restore(void *c, const char *file, int corrupt) {
     FILE *f = fopen(file, "rb");
     if (!f) die("cannot read", file);
     char buf[1 << 16];
     size_t n = fread(buf, 1, sizeof buf, f);
     fclose(f);
     if (corrupt && n > 20) buf[n / 2] ^= 0x5a;
-    S s = NULL;
-    St st = DeSerialize(c, buf, n, &s);
-    if (st == 0) st = SetFMUstate(c, s);
-    if (s) FreeFMUstate(c, &s);
+    void *s = NULL;
+    int st = api.deserialize(c, buf, n, &s);
+    if (st == 0) st = api.set_state(c, s);
+    if (s) api.free_state(c, &s);
     printf("%s %d\n", corrupt ? "load_corrupted" : "load", st);
 }
 
 int main(int argc, char **argv) {
-    if (argc != 2) die("usage: fmu_script LIBRARY < SCRIPT", NULL);
-    load(argv[1]);
-    Callbacks cb = {logger, calloc, free, NULL, NULL};
-    C c = NULL;
+    int fmi3_abi = argc == 3 && !strcmp(argv[1], "--fmi3");
+    if (argc != 2 && !fmi3_abi) die("usage: fmu_script [--fmi3] LIBRARY < SCRIPT", NULL);
+    load(argv[argc - 1], fmi3_abi);
+    void *c = NULL;
     char line[8192];
     while (fgets(line, sizeof line, stdin)) {
         char *rest = line;
@@ -145,56 +263,56 @@ int main(int argc, char **argv) {
             int type = atoi(next(&rest));
             char *guid = next(&rest);
             char *name = next(&rest);
-            c = Instantiate(name, type, guid, "file:///nonexistent/resources", &cb, 0, 1);
+            c = api.instantiate(type, guid, name);
             printf("instantiate %s\n", c ? "ok" : "null");
         } else if (!strcmp(cmd, "instantiate_null_guid")) {
-            C bad = Instantiate("bad", 1, NULL, NULL, &cb, 0, 1);
+            void *bad = api.instantiate(1, NULL, "bad");
             printf("instantiate_null_guid %s\n", bad ? "ok" : "null");
-            if (bad) FreeInstance(bad);
+            if (bad) api.free_instance(bad);
         } else if (!strcmp(cmd, "setup") || !strcmp(cmd, "setup_tol")) {
             int tol_defined = !strcmp(cmd, "setup_tol");
             double tol = tol_defined ? from_bits(next(&rest)) : 0.0;
             double start = from_bits(next(&rest));
             double stop = from_bits(next(&rest));
-            printf("%s %d\n", cmd, SetupExperiment(c, tol_defined, tol, start, stop >= 0.0, stop));
+            printf("%s %d\n", cmd, api.setup(c, tol_defined, tol, start, stop >= 0.0, stop));
         } else if (!strcmp(cmd, "enter")) {
-            printf("enter %d\n", EnterInit(c));
+            printf("enter %d\n", api.enter(c));
         } else if (!strcmp(cmd, "exit")) {
-            printf("exit %d\n", ExitInit(c));
+            printf("exit %d\n", api.exit(c));
         } else if (!strcmp(cmd, "terminate")) {
-            printf("terminate %d\n", Terminate(c));
+            printf("terminate %d\n", api.terminate(c));
         } else if (!strcmp(cmd, "reset")) {
-            printf("reset %d\n", Reset(c));
+            printf("reset %d\n", api.reset(c));
         } else if (!strcmp(cmd, "free")) {
-            FreeInstance(c);
+            api.free_instance(c);
             c = NULL;
             printf("free 0\n");
         } else if (!strcmp(cmd, "set")) {
-            VR vr = (VR)strtoul(next(&rest), NULL, 10);
+            unsigned vr = (unsigned)strtoul(next(&rest), NULL, 10);
             double x = from_bits(next(&rest));
-            printf("set %d\n", SetReal(c, &vr, 1, &x));
+            printf("set %d\n", api.set_real(c, vr, x));
         } else if (!strcmp(cmd, "seti") || !strcmp(cmd, "setb")) {
-            VR vr = (VR)strtoul(next(&rest), NULL, 10);
+            unsigned vr = (unsigned)strtoul(next(&rest), NULL, 10);
             int v = atoi(next(&rest));
-            St st = cmd[3] == 'i' ? SetInteger(c, &vr, 1, &v) : SetBoolean(c, &vr, 1, &v);
+            int st = cmd[3] == 'i' ? api.set_int(c, vr, v) : api.set_bool(c, vr, v);
             printf("%s %d\n", cmd, st);
         } else if (!strcmp(cmd, "get")) {
-            VR vrs[256];
+            unsigned vrs[256];
             double ys[256];
             size_t n = 0;
             char *tok;
-            while (n < 256 && (tok = strtok(NULL, " \t\r\n"))) vrs[n++] = (VR)strtoul(tok, NULL, 10);
-            St st = GetReal(c, vrs, n, ys);
+            while (n < 256 && (tok = strtok(NULL, " \t\r\n"))) vrs[n++] = (unsigned)strtoul(tok, NULL, 10);
+            int st = api.get_real(c, vrs, n, ys);
             printf("get %d", st);
             for (size_t i = 0; st == 0 && i < n; i++) print_bits(ys[i]);
             printf("\n");
         } else if (!strcmp(cmd, "step")) {
             double t = from_bits(next(&rest));
             double h = from_bits(next(&rest));
-            printf("step %d\n", DoStep(c, t, h, 1));
+            printf("step %d\n", api.step(c, t, h));
         } else if (!strcmp(cmd, "last_successful_time")) {
             double t = -1.0;
-            St st = GetRealStatus(c, 2 /* fmi2LastSuccessfulTime */, &t);
+            int st = api.last_successful_time(c, &t);
             printf("last_successful_time %d", st);
             print_bits(t);
             printf("\n");
@@ -206,13 +324,13 @@ int main(int argc, char **argv) {
             restore(c, next(&rest), 1);
         } else if (!strcmp(cmd, "debug")) {
             const char *cat = next(&rest);
-            printf("debug %d\n", SetDebugLogging(c, 1, 1, &cat));
+            printf("debug %d\n", api.debug(c, cat));
         } else if (!strcmp(cmd, "step_null")) {
-            printf("step_null %d\n", DoStep(NULL, 0.0, 0.005, 1));
+            printf("step_null %d\n", api.step(NULL, 0.0, 0.005));
         } else if (!strcmp(cmd, "get_bad_vr")) {
-            VR vr = 4000000000u;
+            unsigned vr = 4000000000u;
             double y = 0.0;
-            printf("get_bad_vr %d\n", GetReal(c, &vr, 1, &y));
+            printf("get_bad_vr %d\n", api.get_real(c, &vr, 1, &y));
         } else {
             die("unknown command", cmd);
         }
