@@ -369,10 +369,9 @@ def test_binaries_are_the_fmi3_platform_tuples_and_the_dll_exports_the_fmi3_func
     for name, info in infos3.items():
         id_ = info.model_identifier
         names = sorted(n for n in zipfile.ZipFile(info.path).namelist() if n.startswith("binaries/"))
-        assert names in ([f"binaries/x86_64-linux/{id_}.so"],
-                         [f"binaries/x86_64-linux/{id_}.so", f"binaries/x86_64-windows/{id_}.dll"]), names
-        if len(names) == 2:
-            dlls.add(zipfile.ZipFile(info.path).read(names[1]))
+        assert f"binaries/x86_64-linux/{id_}.so" in names, names  # every other tuple: test_platforms.py
+        if f"binaries/x86_64-windows/{id_}.dll" in names:
+            dlls.add(zipfile.ZipFile(info.path).read(f"binaries/x86_64-windows/{id_}.dll"))
     if not dlls:
         unavailable("the FMI 3.0 FMUs carry no binaries/x86_64-windows: build-fmu found no Windows toolchain")
     assert len(dlls) == 1, "the three FMUs carry different DLLs"

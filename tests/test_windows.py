@@ -74,11 +74,12 @@ def dlls(tmp_path_factory, all_infos) -> dict[str, Path]:
 
 
 def test_every_fmu_carries_linux64_and_win64(all_infos, dlls):
+    """The other platforms' folders: test_platforms.py."""
     for name, info in all_infos.items():
         names = zipfile.ZipFile(info.path).namelist()
         binaries = sorted(n for n in names if n.startswith("binaries/"))
-        assert binaries == [f"binaries/linux64/{info.model_identifier}.so",
-                            f"binaries/win64/{info.model_identifier}.dll"], binaries
+        for expected in (f"binaries/linux64/{info.model_identifier}.so", f"binaries/win64/{info.model_identifier}.dll"):
+            assert expected in binaries, binaries
 
 
 def test_one_library_serves_all_fmus_on_each_platform(dlls):

@@ -15,6 +15,7 @@
 
 use std::env;
 use std::ffi::OsString;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -27,6 +28,8 @@ pub const GLIBC_BASELINE: &str = "2.28";
 /// Debian's Rust toolchain (packages rustc-web, cargo-web, rust-web-src).
 const DEBIAN_RUSTC: &str = "/usr/bin/rustc";
 const DEBIAN_CARGO: &str = "/usr/bin/cargo";
+/// The source of Debian's standard library (package rust-web-src).
+const DEBIAN_RUST_SOURCE: &str = "/usr/lib/rustlib/src/rust";
 const DEBIAN_RUST: &str = "apt-get install rustc-web cargo-web rust-web-src";
 const ZIG_MISSING: &str =
     "zig is not found (`pip install ziglang`, or CARGO_ZIGBUILD_ZIG_PATH=/path/to/zig)";
@@ -272,6 +275,60 @@ impl Plan {
             .join(self.platform.library_file(standard.lib_name()))
     }
 
+    /// The notice files of the standard library this plan links, (name in the FMU's
+    /// `documentation/licenses/rust/`, file).
+    pub fn rust_notices(&self) -> Vec<(String, PathBuf)> {
+        match &self.rust {
+            Rust::Installed { rustc } => {
+                let doc = sysroot(rustc).map(|s| s.join("share/doc/rust"));
+                doc.into_iter()
+                    .flat_map(|d| [d.join("COPYRIGHT-library.html"), d.join("COPYRIGHT")])
+                    .find(|p| p.is_file())
+                    .map(|p| {
+                        let name = p.file_name().unwrap_or_default().to_string_lossy();
+                        (format!("installed/{name}"), p)
+                    })
+                    .into_iter()
+                    .collect()
+            }
+            Rust::Debian { .. } => vec![(
+                "debian/COPYRIGHT".to_owned(),
+                Path::new(DEBIAN_RUST_SOURCE).join("COPYRIGHT"),
+            )],
+        }
+    }
+
+    /// `cargo metadata` of the standard library's source this plan builds, resolved for the
+    /// target with all features; `None` when std is prebuilt and its source not installed.
+    pub fn std_metadata(&self) -> Option<Command> {
+        let (cargo, rustc, source) = match &self.rust {
+            Rust::Debian { .. } => (
+                OsString::from(DEBIAN_CARGO),
+                OsString::from(DEBIAN_RUSTC),
+                PathBuf::from(DEBIAN_RUST_SOURCE),
+            ),
+            Rust::Installed { rustc } => (
+                env::var_os("CARGO").unwrap_or_else(|| "cargo".into()),
+                rustc.clone(),
+                sysroot(rustc)?.join("lib/rustlib/src/rust"),
+            ),
+        };
+        let manifest = source.join("library/Cargo.toml");
+        if !manifest.is_file() {
+            return None;
+        }
+        let mut command = Command::new(cargo);
+        command
+            .env("RUSTC", rustc)
+            .env("RUSTC_BOOTSTRAP", "1")
+            .arg("metadata")
+            .args(["--format-version", "1", "--locked", "--all-features"])
+            .args(["--filter-platform", self.platform.rust_target])
+            .arg("--manifest-path")
+            .arg(manifest);
+        Some(command)
+    }
+
     /// What to tell a user whose build of this plan failed.
     pub fn hint(&self) -> String {
         format!(
@@ -386,9 +443,23 @@ pub fn metadata_command(root: &Path) -> Command {
     command
 }
 
-/// The `target_directory` that a `cargo metadata` command prints.
-pub fn target_dir_of(mut metadata: Command) -> Result<PathBuf, String> {
-    let out = metadata
+/// `cargo metadata` of the workspace at `root` with its dependencies, resolved for `target`
+/// (the crates a library for that target links).
+pub fn metadata_with_deps(root: &Path, target: &str) -> Result<serde_json::Value, String> {
+    let mut command = Command::new(env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
+    command.current_dir(root).args([
+        "metadata",
+        "--format-version",
+        "1",
+        "--locked",
+        "--filter-platform",
+        target,
+    ]);
+    json_of(command)
+}
+
+pub fn json_of(mut command: Command) -> Result<serde_json::Value, String> {
+    let out = command
         .output()
         .map_err(|e| format!("cannot run 'cargo metadata': {e}"))?;
     if !out.status.success() {
@@ -397,9 +468,13 @@ pub fn target_dir_of(mut metadata: Command) -> Result<PathBuf, String> {
             String::from_utf8_lossy(&out.stderr).trim()
         ));
     }
-    let metadata: serde_json::Value = serde_json::from_slice(&out.stdout)
-        .map_err(|e| format!("'cargo metadata' printed no JSON: {e}"))?;
-    metadata["target_directory"]
+    serde_json::from_slice(&out.stdout)
+        .map_err(|e| format!("'cargo metadata' printed no JSON: {e}"))
+}
+
+/// The `target_directory` that a `cargo metadata` command prints.
+pub fn target_dir_of(metadata: Command) -> Result<PathBuf, String> {
+    json_of(metadata)?["target_directory"]
         .as_str()
         .map(PathBuf::from)
         .ok_or_else(|| "'cargo metadata' names no target_directory".to_string())

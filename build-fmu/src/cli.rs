@@ -82,10 +82,12 @@ pub fn parse_args(args: impl IntoIterator<Item = OsString>) -> Result<Option<Arg
             "--platforms" => parsed.platforms = parse_platforms(&value("--platforms")?)?,
             "--features" => parsed.features = Some(value("--features")?),
             "--fmi" => parsed.standards = Some(Standard::parse_list(&value("--fmi")?)?),
-            "--target" => return Err(format!(
+            "--target" => {
+                return Err(format!(
                 "--target is replaced by --platforms (e.g. --platforms x86_64-linux,win64)\n\n{}",
                 usage()
-            )),
+            ))
+            }
             "--glibc" => parsed.glibc = Some(parse_glibc(&value("--glibc")?)?),
             other => return Err(format!("unknown argument '{other}'\n\n{}", usage())),
         }

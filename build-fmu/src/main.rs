@@ -3,7 +3,8 @@
 //! Builds the FMUs' library (the cdylib of each standard, see [`standard`]) for every platform
 //! of the table in [`platform`] whose toolchain is found ([`cargo`]), and writes one FMI 2.0
 //! FMU per variant to `<out>/` and one FMI 3.0 FMU per variant to `<out>/fmi3/`, each carrying
-//! all platforms ([`package`]), plus the SSP of the loop ([`ssp`]). `modelDescription.xml` and
+//! all platforms ([`package`]) and the notices of everything they link ([`licenses`]), plus the
+//! SSP of the loop ([`ssp`]). `modelDescription.xml` and
 //! `documentation/index.html` come from the `fmu` crate linked into this tool (never from
 //! loading the built library), so they always match the binaries built from the same source.
 
@@ -14,6 +15,7 @@ use std::process::{Command, ExitCode};
 
 mod cargo;
 mod cli;
+mod licenses;
 mod package;
 mod platform;
 mod ssp;
@@ -157,6 +159,7 @@ fn run(args: Args) -> Result<(), String> {
     for &standard in &standards {
         let libraries = build_libraries(root, &target_dir, &plans, standard, &features)?;
         let binaries = package::binaries(standard, &libraries)?;
+        let licenses = licenses::documents(root, standard, &plans)?;
         let dir = standard.out_dir(&out);
         fs::create_dir_all(&dir).map_err(|e| {
             format!(
@@ -167,7 +170,7 @@ fn run(args: Args) -> Result<(), String> {
         for entry in &variants {
             let path = dir.join(format!("{}.fmu", entry.model_identifier));
             package::write_atomically(&path, |partial| {
-                package::write_fmu(partial, entry, standard, &binaries)
+                package::write_fmu(partial, entry, standard, &binaries, &licenses)
             })?;
             let size = fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
             let folders: Vec<&str> = binaries.iter().map(|b| b.folder).collect();

@@ -11,6 +11,7 @@ use gimbal_fmu::VariantEntry;
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, DateTime, ZipWriter};
 
+use crate::licenses::Document;
 use crate::platform::Platform;
 use crate::ssp;
 use crate::standard::Standard;
@@ -54,6 +55,7 @@ pub fn write_fmu(
     entry: &VariantEntry,
     standard: Standard,
     binaries: &[Binary],
+    licenses: &[Document],
 ) -> io::Result<()> {
     let id = entry.model_identifier;
     let (xml, html) = (
@@ -66,6 +68,9 @@ pub fn write_fmu(
         files.push((name, &binary.bytes));
     }
     files.push(("documentation/index.html".into(), html.as_bytes()));
+    for (name, bytes) in licenses {
+        files.push((format!("documentation/licenses/{name}"), bytes));
+    }
     write_zip(path, files)
 }
 

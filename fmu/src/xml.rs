@@ -17,6 +17,22 @@ use crate::units;
 use crate::variant::{Accessor, Causality, Initial, Variability, Variable, Variant};
 
 pub(crate) const VERSION: &str = env!("CARGO_PKG_VERSION");
+/// The modelDescription's `author`, `copyright` and `license` (FMI 2.0 section 2.2.1, FMI 3.0
+/// section 2.4.1), from the Cargo package metadata, as LICENSE-MIT and LICENSE-APACHE state them.
+pub(crate) const LEGAL: [(&str, &str); 3] = [
+    ("author", env!("CARGO_PKG_AUTHORS")),
+    (
+        "copyright",
+        concat!("Copyright (c) 2026 ", env!("CARGO_PKG_AUTHORS")),
+    ),
+    (
+        "license",
+        concat!(
+            env!("CARGO_PKG_LICENSE"),
+            " (documentation/licenses/license.txt)"
+        ),
+    ),
+];
 
 /// `initial` as FMI defines it when the attribute is absent (spec 2.2.7); `None` for inputs.
 pub fn effective_initial<V>(var: &Variable<V>) -> Option<Initial> {
@@ -152,6 +168,10 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
         ("variableNamingConvention", "flat".to_owned()),
         ("numberOfEventIndicators", "0".to_owned()),
     ];
+    let root: Vec<_> = root
+        .into_iter()
+        .chain(LEGAL.map(|(k, v)| (k, v.to_owned())))
+        .collect();
     element(w, "fmiModelDescription", &root).write_inner_content(|w| {
         let cs = [
             ("modelIdentifier", V::MODEL_IDENTIFIER),

@@ -14,7 +14,7 @@ use crate::text::type_name;
 use crate::variant::{Causality, Initial, Variable, Variant};
 use crate::xml::{
     bound_text, effective_initial, element, guid_of, lower, start_text, state_of,
-    write_units_categories_experiment, VERSION,
+    write_units_categories_experiment, LEGAL, VERSION,
 };
 
 /// Value reference of the independent variable `time`, which only the FMI 3.0 description
@@ -65,6 +65,10 @@ fn write<V: Variant>(w: &mut Writer<Vec<u8>>, token: &str) -> io::Result<()> {
         ("version", VERSION.to_owned()),
         ("variableNamingConvention", "flat".to_owned()),
     ];
+    let root: Vec<_> = root
+        .into_iter()
+        .chain(LEGAL.map(|(k, v)| (k, v.to_owned())))
+        .collect();
     element(w, "fmiModelDescription", &root).write_inner_content(|w| {
         let common = [
             ("modelIdentifier", V::MODEL_IDENTIFIER),
