@@ -224,3 +224,136 @@ def test_fmu_state_taken_on_one_cpu_resumes_on_the_other(standard, first, second
     report(f"FMI {standard} FMU state serialized on {first} at t = 5 s, restored on {second}, run to 10 s: "
            f"max |diff| vs a whole run on {second} = {worst:.1e}")
     assert worst <= TOL
+
+
+# --------------------------------------------------------------------------- macOS, statically
+
+# The oldest macOS each CPU's library must load on (build-fmu/src/platform.rs): Rust's own
+# minimum for x86_64 (10.12 Sierra) and the first macOS on Apple silicon (11 Big Sur). Every
+# current release is newer.
+MACOS_MINIMUM = {"x86_64": (10, 12), "arm64": (11, 0)}
+CPU_OF_TUPLE = {"x86_64-darwin": "x86_64", "aarch64-darwin": "arm64"}
+# The two symbols zig's Mach-O linker defines and exports in every dylib (the image's own header
+# and the C++ ABI's DSO handle; Apple's ld64 keeps them local). They are data, not functions, and
+# no FMI importer looks them up; every other export must be an FMI function.
+ZIG_HEADER_SYMBOLS = {"___dso_handle", "__mh_dylib_header"}
+# Code signing (Apple's <kern/cs_blobs.h>): the embedded signature SuperBlob, its CodeDirectory,
+# the ad-hoc flag (no certificate: what macOS requires of arm64 code at the least).
+CSMAGIC_EMBEDDED_SIGNATURE, CSMAGIC_CODEDIRECTORY, CS_ADHOC = 0xFADE0CC0, 0xFADE0C02, 0x2
+HASHES = {1: "sha1", 2: "sha256"}
+
+
+def llvm_tool(name: str) -> str:
+    """`name`, or the newest versioned `name-N` (Debian's llvm packages install both)."""
+    found = shutil.which(name)
+    if found:
+        return found
+    versioned = sorted(Path("/usr/bin").glob(f"{name}-[0-9]*"), key=lambda p: int(p.name.rsplit("-", 1)[1]))
+    if not versioned:
+        unavailable(f"{name} not found (apt-get install llvm)")
+    return str(versioned[-1])
+
+
+def slices(library: Path, tmp_path: Path) -> dict[str, Path]:
+    """The thin Mach-O file of each CPU of `library` (llvm-lipo)."""
+    lipo = llvm_tool("llvm-lipo")
+    archs = subprocess.run([lipo, "-archs", str(library)], capture_output=True, text=True, check=True).stdout.split()
+    if len(archs) == 1:
+        return {archs[0]: library}
+    out = {}
+    for arch in archs:
+        out[arch] = tmp_path / f"{library.stem}-{arch}.dylib"
+        subprocess.run([lipo, str(library), "-thin", arch, "-output", str(out[arch])], check=True)
+    return out
+
+
+def load_commands(thin: Path) -> str:
+    return subprocess.run([llvm_tool("llvm-objdump"), "--macho", "--private-headers", str(thin)],
+                          capture_output=True, text=True, check=True).stdout
+
+
+def command_fields(dump: str, cmd: str) -> list[dict[str, str]]:
+    """The `key value` lines of every load command `cmd` in llvm-objdump's listing."""
+    blocks = re.split(r"\nLoad command \d+\n", dump)[1:]
+    out = []
+    for block in blocks:
+        lines = [ln.split(None, 1) for ln in block.strip().splitlines() if ln.strip()]
+        fields = {kv[0]: kv[1].strip() if len(kv) > 1 else "" for kv in lines}
+        if fields.get("cmd") == cmd:
+            out.append(fields)
+    return out
+
+
+def check_ad_hoc_signature(thin: Path, dump: str) -> str:
+    """The arm64 slice's embedded signature is ad hoc and its page hashes match the file."""
+    sig = command_fields(dump, "LC_CODE_SIGNATURE")
+    assert sig, f"{thin.name}: no LC_CODE_SIGNATURE: macOS kills unsigned arm64 code"
+    data = thin.read_bytes()
+    off, size = int(sig[0]["dataoff"]), int(sig[0]["datasize"])
+    blob = data[off:off + size]
+    be = lambda at: int.from_bytes(blob[at:at + 4], "big")  # noqa: E731
+    assert be(0) == CSMAGIC_EMBEDDED_SIGNATURE, f"{thin.name}: no embedded signature at {off}"
+    directories = [be(12 + 8 * i + 4) for i in range(be(8)) if be(12 + 8 * i) == 0]  # slot 0: CodeDirectory
+    assert directories, f"{thin.name}: the signature has no CodeDirectory"
+    cd = directories[0]
+    assert be(cd) == CSMAGIC_CODEDIRECTORY
+    flags, hash_offset, n_code = be(cd + 12), be(cd + 16), be(cd + 28)
+    code_limit, hash_size, hash_type, page_log2 = be(cd + 32), blob[cd + 36], blob[cd + 37], blob[cd + 39]
+    assert flags & CS_ADHOC, f"{thin.name}: the signature is not ad hoc (flags {flags:#x})"
+    assert code_limit == off, f"{thin.name}: the signature covers {code_limit} bytes, the code ends at {off}"
+    import hashlib
+    page = 1 << page_log2
+    for i in range(n_code):
+        digest = hashlib.new(HASHES[hash_type], data[i * page:min((i + 1) * page, code_limit)]).digest()[:hash_size]
+        stored = blob[cd + hash_offset + i * hash_size:cd + hash_offset + (i + 1) * hash_size]
+        assert digest == stored, f"{thin.name}: page {i} does not match its code signature hash"
+    return f"ad-hoc signature, {n_code} page hashes ({HASHES[hash_type]}) match"
+
+
+def darwin_libraries(standard: str, name: str, tmp_path: Path) -> dict[str, Path]:
+    """The macOS libraries of one FMU: FMI 3.0's two tuples, or FMI 2.0's universal darwin64."""
+    if standard == "2.0":
+        return {"darwin64": binary(standard, name, "darwin64", "dylib", tmp_path)}
+    return {t: binary(standard, name, t, "dylib", tmp_path) for t in CPU_OF_TUPLE}
+
+
+@pytest.mark.parametrize("standard", STANDARDS)
+def test_macos_libraries_pass_every_check_short_of_running(standard, tmp_path):
+    """Mach-O dylib of the right CPU (FMI 2.0's darwin64: both slices of one universal file),
+    exactly the fmi2* / fmi3* functions exported with Mach-O's leading underscore (besides zig's
+    two header symbols, ZIG_HEADER_SYMBOLS), only /usr/lib
+    dependencies, an install name without a build path, the minimum macOS of MACOS_MINIMUM, and
+    on arm64 a valid ad-hoc code signature."""
+    prefix = "_fmi2" if standard == "2.0" else "_fmi3"
+    count = 44 if standard == "2.0" else 75
+    seen = {}
+    for name in FMU_NAMES:
+        for folder, library in darwin_libraries(standard, name, tmp_path).items():
+            parts = slices(library, tmp_path)
+            want_cpus = ["x86_64", "arm64"] if folder == "darwin64" else [CPU_OF_TUPLE[folder]]
+            assert sorted(parts) == sorted(want_cpus), f"{library.name}: CPUs {sorted(parts)}, want {want_cpus}"
+            for cpu, thin in parts.items():
+                dump = load_commands(thin)
+                header = dump.split("Load command", 1)[0]
+                assert "DYLIB" in header and ("X86_64" if cpu == "x86_64" else "ARM64") in header, header
+                symbols = subprocess.run([llvm_tool("llvm-nm"), "--extern-only", "--defined-only", "--just-symbol-name",
+                                          str(thin)], capture_output=True, text=True, check=True).stdout.split()
+                extra = sorted(set(s for s in symbols if not s.startswith(prefix)) - ZIG_HEADER_SYMBOLS)
+                assert not extra, f"{folder} {cpu}: exports beyond {prefix}*: {extra[:20]}"
+                symbols = [s for s in symbols if s.startswith(prefix)]
+                assert len(set(symbols)) == count, f"{folder} {cpu}: {len(set(symbols))} exports, want {count}"
+                if standard == "2.0":
+                    assert {s[1:] for s in symbols} == FMI2_FUNCTIONS
+                (ident,) = [f["name"].split(" (offset")[0] for f in command_fields(dump, "LC_ID_DYLIB")]
+                assert ident.startswith("@rpath/") and "/target/" not in ident, f"install name {ident}"
+                deps = [f["name"].split(" (offset")[0] for f in command_fields(dump, "LC_LOAD_DYLIB")]
+                assert deps and all(d.startswith("/usr/lib/") for d in deps), f"{folder} {cpu}: depends on {deps}"
+                assert "/usr/lib/libSystem.B.dylib" in deps, deps
+                build = command_fields(dump, "LC_BUILD_VERSION") or command_fields(dump, "LC_VERSION_MIN_MACOSX")
+                assert build, f"{folder} {cpu}: no minimum macOS version"
+                minos = build[0].get("minos") or build[0].get("version")
+                assert tuple(int(x) for x in minos.split(".")[:2]) <= MACOS_MINIMUM[cpu], \
+                    f"{folder} {cpu}: needs macOS {minos}, want {MACOS_MINIMUM[cpu]} or older"
+                signature = check_ad_hoc_signature(thin, dump) if cpu == "arm64" else "no signature needed"
+                seen[f"{folder} {cpu}"] = f"macOS {minos}+, {len(deps)} /usr/lib deps, {signature}"
+    report(f"macOS FMI {standard}: " + "; ".join(f"{k}: {v}" for k, v in seen.items()))

@@ -25,6 +25,9 @@ use crate::standard::Standard;
 /// The glibc the Linux libraries link against when zig is found: manylinux_2_28, i.e. RHEL 8,
 /// Debian 10, Ubuntu 20.04 and newer.
 pub const GLIBC_BASELINE: &str = "2.28";
+/// The install name of the macOS libraries (`LC_ID_DYLIB`): no build path. Importers load the
+/// library by its path in the unzipped FMU, so the name only has to be neutral.
+const INSTALL_NAME: &str = "@rpath/gimbal_fmu.dylib";
 /// Debian's Rust toolchain (packages rustc-web, cargo-web, rust-web-src).
 const DEBIAN_RUSTC: &str = "/usr/bin/rustc";
 const DEBIAN_CARGO: &str = "/usr/bin/cargo";
@@ -262,6 +265,19 @@ impl Plan {
         }
         if let Linker::MachO { minimum } = self.platform.linker {
             command.env("MACOSX_DEPLOYMENT_TARGET", minimum);
+            if matches!(self.link, Link::Zig { .. }) {
+                // zig's Mach-O linker ignores rustc's -exported_symbols_list, so the exports are
+                // limited at compile time: every symbol hidden but the C ABI's (#[no_mangle]).
+                // The install name is the same for both standards, so that their builds share
+                // one standard library (RUSTFLAGS are part of every unit's hash).
+                let triple = self.platform.rust_target.to_uppercase().replace('-', "_");
+                command.env("RUSTC_BOOTSTRAP", "1").env(
+                    format!("CARGO_TARGET_{triple}_RUSTFLAGS"),
+                    format!(
+                        "-Zdefault-visibility=hidden -Clink-arg=-Wl,-install_name,{INSTALL_NAME}"
+                    ),
+                );
+            }
         }
         command.args(features);
         command

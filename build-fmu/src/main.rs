@@ -16,6 +16,7 @@ use std::process::{Command, ExitCode};
 mod cargo;
 mod cli;
 mod licenses;
+mod macho;
 mod package;
 mod platform;
 mod ssp;

@@ -12,6 +12,7 @@ use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, DateTime, ZipWriter};
 
 use crate::licenses::Document;
+use crate::macho;
 use crate::platform::Platform;
 use crate::ssp;
 use crate::standard::Standard;
@@ -32,22 +33,39 @@ pub struct Binary {
 /// The binaries of `standard`'s FMUs: one per folder. Platforms that share an FMI 2.0
 /// folder are merged into one file (darwin64: a universal Mach-O of both CPUs).
 pub fn binaries(standard: Standard, libraries: &[Library]) -> Result<Vec<Binary>, String> {
-    let mut binaries: Vec<Binary> = Vec::new();
+    let mut binaries: Vec<(Binary, Vec<&[u8]>)> = Vec::new();
     for library in libraries {
         let folder = standard.folder(library.platform);
-        if binaries.iter().any(|b| b.folder == folder) {
-            return Err(format!(
-                "binaries/{folder}/ would hold two libraries and build-fmu knows no way to \
-                 merge them"
-            ));
+        match binaries.iter_mut().find(|(b, _)| b.folder == folder) {
+            Some((_, slices)) => slices.push(&library.bytes),
+            None => binaries.push((
+                Binary {
+                    folder,
+                    extension: library.platform.extension(),
+                    bytes: Vec::new(),
+                },
+                vec![&library.bytes],
+            )),
         }
-        binaries.push(Binary {
-            folder,
-            extension: library.platform.extension(),
-            bytes: library.bytes.clone(),
-        });
     }
-    Ok(binaries)
+    binaries
+        .into_iter()
+        .map(|(mut binary, slices)| {
+            binary.bytes = match slices[..] {
+                [one] => one.to_vec(),
+                _ if binary.extension == "dylib" => macho::universal(&slices)?,
+                _ => {
+                    return Err(format!(
+                        "binaries/{}/ would hold {} libraries and build-fmu knows no way to \
+                         merge them",
+                        binary.folder,
+                        slices.len()
+                    ))
+                }
+            };
+            Ok(binary)
+        })
+        .collect()
 }
 
 pub fn write_fmu(
