@@ -12,6 +12,7 @@ use std::env;
 use std::fs;
 use std::path::Path;
 use std::process::{Command, ExitCode};
+use std::time::Instant;
 
 mod cargo;
 mod cli;
@@ -117,19 +118,20 @@ fn build_libraries(
     for plan in plans {
         let mut command = plan.command(root, target_dir, features);
         command.args(["-p", standard.package()]);
+        let started = Instant::now();
         run_build(command, &plan.hint())?;
         let bytes = package::read_library(&plan.library(target_dir, standard))?;
-        if plan.platform.os() == "linux" {
-            let needs = package::glibc_needed(&bytes)
-                .map_or("no versioned glibc symbol".into(), |(a, b)| {
-                    format!("glibc {a}.{b} or newer")
-                });
-            eprintln!(
-                "build-fmu: {} FMI {} library needs {needs}",
-                plan.platform.tuple,
-                standard.version()
-            );
-        }
+        let needs = match package::glibc_needed(&bytes) {
+            Some((a, b)) => format!(", needs glibc {a}.{b} or newer"),
+            None if plan.platform.os() == "linux" => ", names no versioned glibc symbol".into(),
+            None => String::new(),
+        };
+        eprintln!(
+            "build-fmu: {} FMI {} library built in {:.0} s{needs}",
+            plan.platform.tuple,
+            standard.version(),
+            started.elapsed().as_secs_f64()
+        );
         libraries.push(Library {
             platform: plan.platform,
             bytes,
