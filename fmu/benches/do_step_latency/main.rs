@@ -1,0 +1,227 @@
+//! The distribution of GimbalClosedLoop's doStep wall time, for real-time use: each scenario of
+//! `scenarios.rs` (the paper's, and hostile but legal ones) through the exported C functions of
+//! FMI 2.0 and of FMI 3.0, `--steps` communication steps of 5 ms per pass (default one million)
+//! and `--passes` passes (default 3). Only the doStep call is timed (inputs are set and checked
+//! outside the timer).
+//!
+//! `cargo bench -p fmu --bench do_step_latency [-- --steps N --passes P --scenario NAME]`
+//!
+//! On a shared machine the max and p99.9 of single steps measure preemption as much as the
+//! FMU; two figures that are not: the distribution of each step's minimum over the passes
+//! (the same inputs every pass, so the same work), and the integrator work per doStep, which
+//! the model crate's mirror of each scenario counts (`Mirror`). The work bound the code
+//! enforces is printed in steps and, at this machine's measured cost per integrator step, in
+//! time.
+
+mod scenarios;
+
+use std::time::Instant;
+
+use gimbal_fmu::variants::MAX_SAMPLES_PER_DO_STEP;
+use gimbal_model::closed_loop::DEFAULT_MAX_STEPS_PER_ADVANCE;
+use gimbal_model::integrator::Rodas;
+use scenarios::{check, Instance, Mirror, Scenario, Standard, Work, H, SCENARIOS};
+
+struct Options {
+    steps: usize,
+    passes: usize,
+    only: Option<String>,
+}
+
+fn options() -> Options {
+    let mut o = Options {
+        steps: 1_000_000,
+        passes: 3,
+        only: None,
+    };
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut value = |what: &str| args.next().unwrap_or_else(|| panic!("{a} needs {what}"));
+        match a.as_str() {
+            "--steps" => o.steps = value("a number of steps").parse().expect("--steps N"),
+            "--passes" => o.passes = value("a number of passes").parse().expect("--passes P"),
+            "--scenario" => o.only = Some(value("a scenario name")),
+            "--bench" => {} // what cargo bench adds
+            other => panic!(
+                "unknown argument {other}: use --steps N, --passes P or --scenario NAME (one of {})",
+                SCENARIOS.iter().map(|s| s.name).collect::<Vec<_>>().join(", ")
+            ),
+        }
+    }
+    assert!(
+        o.steps > 0 && o.passes > 0,
+        "--steps and --passes must be positive"
+    );
+    o
+}
+
+/// The 1-, 5- and 15-minute load averages.
+fn load() -> String {
+    let text = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    text.split_whitespace()
+        .take(3)
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn cpu() -> String {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let model = info
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("model name")
+                .map(|r| r.trim_start_matches([' ', '\t', ':']))
+        })
+        .unwrap_or("unknown CPU")
+        .to_owned();
+    let cores = info.lines().filter(|l| l.starts_with("processor")).count();
+    format!("{model}, {cores} cores")
+}
+
+/// The value at quantile `q` of sorted `xs` (nearest rank).
+fn quantile<T: Copy>(sorted: &[T], q: f64) -> T {
+    let i = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1;
+    sorted[i]
+}
+
+/// "median p99 p99.9 max" of `xs` (ns), in us.
+fn distribution(mut xs: Vec<u64>) -> String {
+    xs.sort_unstable();
+    let us = |q: f64| quantile(&xs, q) as f64 * 1e-3;
+    format!(
+        "{:7.2} {:7.2} {:8.2} {:9.1}",
+        us(0.5),
+        us(0.99),
+        us(0.999),
+        *xs.last().unwrap() as f64 * 1e-3
+    )
+}
+
+/// The smallest interval two successive clock reads show, in ns: the timer's own cost.
+fn timer_resolution() -> u64 {
+    (0..10_000)
+        .map(|_| {
+            let a = Instant::now();
+            a.elapsed().as_nanos() as u64
+        })
+        .min()
+        .unwrap()
+}
+
+/// Per step and pass, the wall time [ns] of each doStep of `passes` runs of `steps` steps.
+fn time_passes(standard: Standard, scenario: &Scenario, o: &Options) -> Vec<Vec<u64>> {
+    (0..o.passes)
+        .map(|_| {
+            let f = Instance::start(standard, scenario);
+            (0..o.steps)
+                .map(|k| {
+                    let t = k as f64 * H;
+                    f.set_inputs(&(scenario.inputs)(t));
+                    let start = Instant::now();
+                    let status = f.do_step(t);
+                    let ns = start.elapsed().as_nanos() as u64;
+                    check(status, "doStep");
+                    ns
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The mirror's work per step, and its wall time per integrator step tried [ns] (everything
+/// of the step included: an upper estimate of one RODAS step's cost).
+fn work(scenario: &Scenario, steps: usize) -> (Vec<Work>, f64) {
+    let mut m = Mirror::new(scenario);
+    let start = Instant::now();
+    let work: Vec<Work> = (0..steps as u64).map(|k| m.step(k)).collect();
+    let wall = start.elapsed().as_nanos() as f64;
+    let attempts: u64 = work.iter().map(|w| u64::from(w.attempts)).sum();
+    (work, wall / attempts as f64)
+}
+
+fn main() {
+    let o = options();
+    println!(
+        "GimbalClosedLoop doStep (h = 5 ms), {} steps x {} passes per scenario and standard",
+        o.steps, o.passes
+    );
+    println!(
+        "{}; clock read {} ns; load {}",
+        cpu(),
+        timer_resolution(),
+        load()
+    );
+    println!();
+    println!(
+        "wall time per doStep [us]: all steps of all passes | each step's minimum over the passes"
+    );
+    println!(
+        "{:<11} {:<5} {:>7} {:>7} {:>8} {:>9} | {:>7} {:>7} {:>8} {:>9}  load",
+        "scenario", "std", "median", "p99", "p99.9", "max", "median", "p99", "p99.9", "max"
+    );
+    let mut work_rows = Vec::new();
+    let mut worst_cost: f64 = 0.0;
+    for s in SCENARIOS
+        .iter()
+        .filter(|s| o.only.as_deref().is_none_or(|n| n == s.name))
+    {
+        for standard in [Standard::Fmi2, Standard::Fmi3] {
+            let load = load();
+            let passes = time_passes(standard, s, &o);
+            let minima: Vec<u64> = (0..o.steps)
+                .map(|k| passes.iter().map(|p| p[k]).min().unwrap())
+                .collect();
+            let all: Vec<u64> = passes.into_iter().flatten().collect();
+            let name = match standard {
+                Standard::Fmi2 => "fmi2",
+                Standard::Fmi3 => "fmi3",
+            };
+            println!(
+                "{:<11} {name:<5} {} | {}  {load}",
+                s.name,
+                distribution(all),
+                distribution(minima)
+            );
+        }
+        let (w, cost) = work(s, o.steps);
+        worst_cost = worst_cost.max(cost);
+        work_rows.push((s, w, cost));
+    }
+    println!();
+    println!("integrator work per doStep (the model crate's mirror of each scenario, same steps):");
+    println!("RODAS steps tried (each: 1 f+Jacobian, 1 stage factorization, 5 f, 6 solves), rejected, samples");
+    println!(
+        "{:<11} {:>6} {:>6} {:>6} {:>5} | {:>9} {:>5} | {:>7} | {:>9}  scenario",
+        "scenario", "mean", "p99.9", "max", "", "rej mean", "max", "samples", "ns/step"
+    );
+    for (s, w, cost) in &work_rows {
+        let mut a: Vec<u32> = w.iter().map(|w| w.attempts).collect();
+        a.sort_unstable();
+        let n = w.len() as f64;
+        let mean = a.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
+        let rej = w.iter().map(|w| f64::from(w.rejected)).sum::<f64>() / n;
+        let rej_max = w.iter().map(|w| w.rejected).max().unwrap();
+        let samples = w.iter().map(|w| w.samples).max().unwrap();
+        println!(
+            "{:<11} {mean:6.2} {:6} {:6} {:>5} | {rej:9.4} {rej_max:5} | {samples:7} | {cost:9.0}  {}",
+            s.name,
+            quantile(&a, 0.999),
+            a.last().unwrap(),
+            "",
+            s.what
+        );
+    }
+    let plant_bound = Rodas::default().max_steps;
+    println!();
+    println!("work bounds in the code, and in time at the dearest ns per RODAS step above ({worst_cost:.0} ns):");
+    println!(
+        "  GimbalClosedLoop: {DEFAULT_MAX_STEPS_PER_ADVANCE} RODAS steps per doStep (ClosedLoop::advance), any h: {:.2} s",
+        DEFAULT_MAX_STEPS_PER_ADVANCE as f64 * worst_cost * 1e-9
+    );
+    println!("  and at most {MAX_SAMPLES_PER_DO_STEP:e} controller samples per doStep (1 at h = T_sample = 5 ms)");
+    println!(
+        "  GimbalPlant: {plant_bound} RODAS steps per doStep (Rodas::max_steps): {:.3} s",
+        f64::from(plant_bound) * worst_cost * 1e-9
+    );
+    println!("load at the end {}", load());
+}

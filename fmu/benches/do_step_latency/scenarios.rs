@@ -1,0 +1,542 @@
+//! The closed loop's scenarios of the doStep latency bench, each driven through the FMU's
+//! exported C functions in FMI 2.0 or FMI 3.0 ([`Instance`]), and the same scenario on the
+//! model crate ([`Mirror`]), which shows the integrator work of every doStep that the FMI
+//! functions do not report. Shared by the bench (`main.rs`) and by
+//! `fmu/tests/bench_scenarios.rs`, which checks that each scenario is what its name claims and
+//! that the mirror steps bit for bit as the FMU does.
+// Each includer uses a part: the bench the timing, the test the checks.
+#![allow(dead_code)]
+
+use std::f64::consts::PI;
+use std::ffi::{c_char, c_void, CString};
+use std::ptr::null;
+
+use gimbal_fmu::variants::VARIANTS;
+use gimbal_model::carrier::{CarrierState, Held};
+use gimbal_model::closed_loop::{ClosedLoop, References};
+use gimbal_model::controller::{ControllerParams, FeedforwardMode};
+use gimbal_model::integrator::Stats;
+use gimbal_model::params::PlantParams;
+use gimbal_model::plant::DEFAULT_RTOL;
+
+/// The communication step, the controller's period (the paper's 200 Hz).
+pub const H: f64 = 5e-3;
+/// Gravity, the FMU's default `g`.
+pub const G: f64 = 9.81;
+
+/// What the master sets before each doStep.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inputs {
+    pub omega_az_ref: f64,
+    pub omega_el_ref: f64,
+    pub a_b: [f64; 3],
+}
+
+/// A closed-loop run: parameters set before initialization, inputs at each step's start.
+pub struct Scenario {
+    pub name: &'static str,
+    pub what: &'static str,
+    /// Real parameters by FMI name (see [`Mirror::new`] for the names it knows).
+    pub reals: &'static [(&'static str, f64)],
+    pub ff_mode: i32,
+    pub ff_adapt: bool,
+    /// The inputs at communication point t.
+    pub inputs: fn(f64) -> Inputs,
+}
+
+/// The paper's vertical chirp (Sec. IV): 8 m/s2, 0.1 to 10 Hz over 10 s, repeated every 10 s
+/// (its phase ends on a whole number of cycles, so the repetition is continuous).
+pub fn chirp(t: f64) -> f64 {
+    let t = t % 10.0;
+    8.0 * (2.0 * PI * (0.1 * t + (10.0 - 0.1) * t * t / 20.0)).sin()
+}
+
+/// The paper's inputs: elevation turning at 0.2 rad/s, the carrier vibrating vertically.
+fn paper(t: f64) -> Inputs {
+    Inputs {
+        omega_az_ref: 0.0,
+        omega_el_ref: 0.2,
+        a_b: [0.0, 0.0, G + chirp(t)],
+    }
+}
+
+/// Start of each shock: one per second, on a communication point.
+pub const SHOCK_PERIOD: f64 = 1.0;
+/// Duration of the half-sine shock pulse: two communication steps, so the master's sample at
+/// its middle is its 50 g peak.
+pub const SHOCK_DURATION: f64 = 2.0 * H;
+/// The shock's peak above gravity [m/s2].
+pub const SHOCK_PEAK: f64 = 50.0 * G;
+
+/// A 50 g half-sine vertical shock once a second while the elevation turns (no vibration).
+fn shock(t: f64) -> Inputs {
+    let tau = t % SHOCK_PERIOD;
+    let pulse = if tau < SHOCK_DURATION {
+        SHOCK_PEAK * (PI * tau / SHOCK_DURATION).sin()
+    } else {
+        0.0
+    };
+    Inputs {
+        omega_az_ref: 0.0,
+        omega_el_ref: 0.2,
+        a_b: [0.0, 0.0, G + pulse],
+    }
+}
+
+/// Amplitude [rad/s] of the stick-slip scenario's rate reference: a fifth of the Stribeck
+/// velocity, so the drives cross zero rate where LuGre friction sticks.
+pub const CREEP_AMPLITUDE: f64 = 0.01;
+
+/// Both axes' rates swinging through zero at 0.5 Hz, the carrier at rest.
+fn stick_slip(t: f64) -> Inputs {
+    let r = CREEP_AMPLITUDE * (PI * t).sin();
+    Inputs {
+        omega_az_ref: r,
+        omega_el_ref: r,
+        a_b: [0.0, 0.0, G],
+    }
+}
+
+/// Rate reference of the saturation scenario [rad/s]: K_p times it is far beyond u_max.
+pub const SLEW_RATE: f64 = 3.0;
+
+/// Both axes ordered to slew at +-3 rad/s, reversing every 0.25 s, under the chirp.
+fn saturation(t: f64) -> Inputs {
+    let r = if ((t / 0.25) as u64).is_multiple_of(2) {
+        SLEW_RATE
+    } else {
+        -SLEW_RATE
+    };
+    Inputs {
+        omega_az_ref: r,
+        omega_el_ref: r,
+        a_b: [0.0, 0.0, G + chirp(t)],
+    }
+}
+
+/// The paper's gains and initial rate.
+const PAPER: [(&str, f64); 3] = [("el_K_p", 130.0), ("el_K_i", 1600.0), ("omega_el_0", 0.2)];
+
+/// The paper's run with the sensor presets (MEMS accelerometer with its 400 Hz bandwidth,
+/// fibre-optic gyro, 19-bit encoders; as `fmu/tests/sensors.rs` sets them).
+const NOISY: [(&str, f64); 8] = [
+    PAPER[0],
+    PAPER[1],
+    PAPER[2],
+    ("sensor_seed", 11.0),
+    ("gyro_noise_psd", 8.46e-12),
+    ("acc_noise_psd", 9.62e-7),
+    ("acc_bandwidth", 400.0),
+    ("encoder_bits", 19.0),
+];
+
+/// The paper's run with the estimator starting from no feedforward at all.
+const ADAPTING: [(&str, f64); 5] = [
+    PAPER[0],
+    PAPER[1],
+    PAPER[2],
+    ("ff_el_A", 0.0),
+    ("ff_el_B", 0.0),
+];
+
+pub const SCENARIOS: &[Scenario] = &[
+    Scenario {
+        name: "paper",
+        what: "Sec. IV: elevation at 0.2 rad/s, vertical chirp, ff_mode 1",
+        reals: &PAPER,
+        ff_mode: 1,
+        ff_adapt: false,
+        inputs: paper,
+    },
+    Scenario {
+        name: "stick-slip",
+        what: "both rates 0.01 sin(pi t) rad/s through zero, carrier at rest",
+        reals: &[],
+        ff_mode: 0,
+        ff_adapt: false,
+        inputs: stick_slip,
+    },
+    Scenario {
+        name: "saturation",
+        what: "both axes ordered +-3 rad/s every 0.25 s, chirp: u at +-u_max",
+        reals: &PAPER,
+        ff_mode: 1,
+        ff_adapt: false,
+        inputs: saturation,
+    },
+    Scenario {
+        name: "shock",
+        what: "paper turn, a 50 g vertical half-sine (10 ms) every second",
+        reals: &PAPER,
+        ff_mode: 1,
+        ff_adapt: false,
+        inputs: shock,
+    },
+    Scenario {
+        name: "sensors",
+        what: "paper run with the sensor presets (noise, 400 Hz accelerometer)",
+        reals: &NOISY,
+        ff_mode: 1,
+        ff_adapt: false,
+        inputs: paper,
+    },
+    Scenario {
+        name: "adaptation",
+        what: "paper run, ff_adapt on from ff_el_A = ff_el_B = 0",
+        reals: &ADAPTING,
+        ff_mode: 1,
+        ff_adapt: true,
+        inputs: paper,
+    },
+];
+
+/// The FMI standard an [`Instance`] is driven through.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Standard {
+    Fmi2,
+    Fmi3,
+}
+
+pub type Comp = *mut c_void;
+
+extern "C" {
+    fn fmi2Instantiate(
+        name: *const c_char,
+        fmu_type: i32,
+        guid: *const c_char,
+        resources: *const c_char,
+        functions: *const c_void,
+        visible: i32,
+        logging_on: i32,
+    ) -> Comp;
+    fn fmi2FreeInstance(c: Comp);
+    fn fmi2SetupExperiment(c: Comp, td: i32, tol: f64, t0: f64, sd: i32, stop: f64) -> i32;
+    fn fmi2EnterInitializationMode(c: Comp) -> i32;
+    fn fmi2ExitInitializationMode(c: Comp) -> i32;
+    fn fmi2SetReal(c: Comp, vr: *const u32, n: usize, v: *const f64) -> i32;
+    fn fmi2GetReal(c: Comp, vr: *const u32, n: usize, v: *mut f64) -> i32;
+    fn fmi2SetInteger(c: Comp, vr: *const u32, n: usize, v: *const i32) -> i32;
+    fn fmi2SetBoolean(c: Comp, vr: *const u32, n: usize, v: *const i32) -> i32;
+    fn fmi2DoStep(c: Comp, t: f64, h: f64, no_set_prior: i32) -> i32;
+
+    fn fmi3InstantiateCoSimulation(
+        name: *const c_char,
+        token: *const c_char,
+        resources: *const c_char,
+        visible: bool,
+        logging_on: bool,
+        event_mode_used: bool,
+        early_return_allowed: bool,
+        required: *const u32,
+        n_required: usize,
+        env: *mut c_void,
+        log: *const c_void,
+        intermediate: *const c_void,
+    ) -> Comp;
+    fn fmi3FreeInstance(c: Comp);
+    fn fmi3EnterInitializationMode(
+        c: Comp,
+        td: bool,
+        tol: f64,
+        t0: f64,
+        sd: bool,
+        stop: f64,
+    ) -> i32;
+    fn fmi3ExitInitializationMode(c: Comp) -> i32;
+    fn fmi3SetFloat64(c: Comp, vr: *const u32, n: usize, v: *const f64, nv: usize) -> i32;
+    fn fmi3GetFloat64(c: Comp, vr: *const u32, n: usize, v: *mut f64, nv: usize) -> i32;
+    fn fmi3SetInt32(c: Comp, vr: *const u32, n: usize, v: *const i32, nv: usize) -> i32;
+    fn fmi3SetBoolean(c: Comp, vr: *const u32, n: usize, v: *const bool, nv: usize) -> i32;
+    #[allow(clippy::too_many_arguments)]
+    fn fmi3DoStep(
+        c: Comp,
+        t: f64,
+        h: f64,
+        no_set_prior: bool,
+        event: *mut bool,
+        terminate: *mut bool,
+        early: *mut bool,
+        last: *mut f64,
+    ) -> i32;
+}
+
+/// The value reference of the closed loop's variable `name`.
+pub fn vr(name: &str) -> u32 {
+    let entry = VARIANTS
+        .iter()
+        .find(|e| e.model_identifier == "GimbalClosedLoop")
+        .expect("exported");
+    (entry.variables)()
+        .into_iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("GimbalClosedLoop has no variable {name}"))
+        .value_reference
+}
+
+/// The inputs' value references, in the order [`Instance::set_inputs`] sets them.
+fn input_vrs() -> [u32; 5] {
+    ["omega_az_ref", "omega_el_ref", "a_B_x", "a_B_y", "a_B_z"].map(vr)
+}
+
+/// A GimbalClosedLoop Co-Simulation instance in one standard, in Step Mode after
+/// [`Instance::start`]. Every call's status is checked: the bench measures successful steps.
+pub struct Instance {
+    c: Comp,
+    standard: Standard,
+    inputs: [u32; 5],
+}
+
+impl Instance {
+    /// Instantiated with `scenario`'s parameters, initialized with its inputs at t = 0.
+    pub fn start(standard: Standard, scenario: &Scenario) -> Self {
+        let entry = VARIANTS
+            .iter()
+            .find(|e| e.model_identifier == "GimbalClosedLoop")
+            .expect("exported");
+        let name = c"bench".as_ptr();
+        let c = unsafe {
+            match standard {
+                Standard::Fmi2 => {
+                    let guid = CString::new((entry.guid)()).unwrap();
+                    fmi2Instantiate(name, 1, guid.as_ptr(), null(), null(), 0, 0)
+                }
+                Standard::Fmi3 => {
+                    let token = CString::new((entry.instantiation_token)()).unwrap();
+                    let n = std::ptr::null_mut();
+                    fmi3InstantiateCoSimulation(
+                        name,
+                        token.as_ptr(),
+                        null(),
+                        false,
+                        false,
+                        false,
+                        false,
+                        null(),
+                        0,
+                        n,
+                        null(),
+                        null(),
+                    )
+                }
+            }
+        };
+        assert!(!c.is_null(), "{standard:?}: instantiation failed");
+        let f = Self {
+            c,
+            standard,
+            inputs: input_vrs(),
+        };
+        for &(name, x) in scenario.reals {
+            f.set_reals(&[vr(name)], &[x]);
+        }
+        let (mode, adapt) = (vr("ff_mode"), vr("ff_adapt"));
+        unsafe {
+            match standard {
+                Standard::Fmi2 => {
+                    check(
+                        fmi2SetInteger(c, &mode, 1, &scenario.ff_mode),
+                        "fmi2SetInteger",
+                    );
+                    check(
+                        fmi2SetBoolean(c, &adapt, 1, &i32::from(scenario.ff_adapt)),
+                        "fmi2SetBoolean",
+                    );
+                    check(
+                        fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0),
+                        "fmi2SetupExperiment",
+                    );
+                    check(
+                        fmi2EnterInitializationMode(c),
+                        "fmi2EnterInitializationMode",
+                    );
+                }
+                Standard::Fmi3 => {
+                    check(
+                        fmi3SetInt32(c, &mode, 1, &scenario.ff_mode, 1),
+                        "fmi3SetInt32",
+                    );
+                    check(
+                        fmi3SetBoolean(c, &adapt, 1, &scenario.ff_adapt, 1),
+                        "fmi3SetBoolean",
+                    );
+                    check(
+                        fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0),
+                        "fmi3EnterInitializationMode",
+                    );
+                }
+            }
+        }
+        f.set_inputs(&(scenario.inputs)(0.0));
+        unsafe {
+            match standard {
+                Standard::Fmi2 => {
+                    check(fmi2ExitInitializationMode(c), "fmi2ExitInitializationMode")
+                }
+                Standard::Fmi3 => {
+                    check(fmi3ExitInitializationMode(c), "fmi3ExitInitializationMode")
+                }
+            }
+        }
+        f
+    }
+
+    pub fn set_reals(&self, vrs: &[u32], x: &[f64]) {
+        let n = vrs.len();
+        unsafe {
+            match self.standard {
+                Standard::Fmi2 => check(
+                    fmi2SetReal(self.c, vrs.as_ptr(), n, x.as_ptr()),
+                    "fmi2SetReal",
+                ),
+                Standard::Fmi3 => check(
+                    fmi3SetFloat64(self.c, vrs.as_ptr(), n, x.as_ptr(), n),
+                    "fmi3SetFloat64",
+                ),
+            }
+        }
+    }
+
+    pub fn get_reals(&self, vrs: &[u32], x: &mut [f64]) {
+        let n = vrs.len();
+        unsafe {
+            match self.standard {
+                Standard::Fmi2 => check(
+                    fmi2GetReal(self.c, vrs.as_ptr(), n, x.as_mut_ptr()),
+                    "fmi2GetReal",
+                ),
+                Standard::Fmi3 => check(
+                    fmi3GetFloat64(self.c, vrs.as_ptr(), n, x.as_mut_ptr(), n),
+                    "fmi3GetFloat64",
+                ),
+            }
+        }
+    }
+
+    pub fn set_inputs(&self, u: &Inputs) {
+        let [x, y, z] = u.a_b;
+        self.set_reals(&self.inputs, &[u.omega_az_ref, u.omega_el_ref, x, y, z]);
+    }
+
+    /// One communication step from `t`; its status checked outside the caller's timing.
+    pub fn do_step(&self, t: f64) -> i32 {
+        unsafe {
+            match self.standard {
+                Standard::Fmi2 => fmi2DoStep(self.c, t, H, 1),
+                Standard::Fmi3 => {
+                    let (mut event, mut terminate, mut early, mut last) =
+                        (false, false, false, 0.0);
+                    fmi3DoStep(
+                        self.c,
+                        t,
+                        H,
+                        true,
+                        &mut event,
+                        &mut terminate,
+                        &mut early,
+                        &mut last,
+                    )
+                }
+            }
+        }
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        unsafe {
+            match self.standard {
+                Standard::Fmi2 => fmi2FreeInstance(self.c),
+                Standard::Fmi3 => fmi3FreeInstance(self.c),
+            }
+        }
+    }
+}
+
+/// Panics with the function's name unless `status` is OK (0 in both standards).
+pub fn check(status: i32, function: &str) {
+    assert_eq!(status, 0, "{function} returned status {status}");
+}
+
+/// The scenario on the model crate, stepped as the FMU's doStep steps (`ClosedLoop::advance`
+/// over each communication step with the carrier held), to read the work of each step.
+pub struct Mirror {
+    pub cl: ClosedLoop,
+    inputs: fn(f64) -> Inputs,
+}
+
+/// The work of one doStep.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Work {
+    /// RODAS steps tried (accepted plus rejected): each one f-and-Jacobian evaluation, one
+    /// stage-matrix factorization, five more f evaluations and six stage solves.
+    pub attempts: u32,
+    pub rejected: u32,
+    /// Controller samples executed.
+    pub samples: u32,
+}
+
+fn references(u: &Inputs) -> References {
+    References {
+        omega_az: u.omega_az_ref,
+        omega_el: u.omega_el_ref,
+    }
+}
+
+/// The carrier the inputs describe: accelerating, not rotating.
+fn carrier(u: &Inputs) -> CarrierState {
+    let mut c = CarrierState::at_rest(G);
+    (c.a_b.x, c.a_b.y, c.a_b.z) = (u.a_b[0], u.a_b[1], u.a_b[2]);
+    c
+}
+
+impl Mirror {
+    /// The scenario's parameters as the FMU's rows set them (the names the scenarios use).
+    pub fn new(scenario: &Scenario) -> Self {
+        let mut plant = PlantParams::default();
+        let mut c = ControllerParams::default();
+        for &(name, x) in scenario.reals {
+            match name {
+                "el_K_p" => c.el.k_p = x,
+                "el_K_i" => c.el.k_i = x,
+                "omega_el_0" => plant.initial.omega_el = x,
+                "ff_el_A" => c.ff_el_a = x,
+                "ff_el_B" => c.ff_el_b = x,
+                "sensor_seed" => c.sensors.seed = x.round() as u64,
+                "gyro_noise_psd" => c.sensors.gyro_noise_psd = x,
+                "acc_noise_psd" => c.sensors.acc_noise_psd = x,
+                "acc_bandwidth" => c.sensors.acc_bandwidth = x,
+                "encoder_bits" => c.sensors.encoder_bits = x as u32,
+                other => panic!("the mirror does not know the parameter {other}"),
+            }
+        }
+        c.ff_mode = FeedforwardMode::from_code(scenario.ff_mode).expect("a mode 0-3");
+        c.adapt.enabled = scenario.ff_adapt;
+        let u = (scenario.inputs)(0.0);
+        let mut cl = ClosedLoop::new(plant, c, 0.0, &references(&u), &carrier(&u));
+        cl.plant_mut().set_rtol(DEFAULT_RTOL);
+        Self {
+            cl,
+            inputs: scenario.inputs,
+        }
+    }
+
+    /// Step `k` (from t = k H) and its work.
+    pub fn step(&mut self, k: u64) -> Work {
+        let t = k as f64 * H;
+        let u = (self.inputs)(t);
+        let (before, samples) = (
+            self.cl.plant().solver_stats(),
+            self.cl.controller().samples(),
+        );
+        self.cl
+            .advance(t + H, &references(&u), &Held(carrier(&u)))
+            .expect("the mirror steps");
+        let after: Stats = self.cl.plant().solver_stats();
+        let attempts = (after.accepted + after.rejected) - (before.accepted + before.rejected);
+        Work {
+            attempts: attempts as u32,
+            rejected: (after.rejected - before.rejected) as u32,
+            samples: (self.cl.controller().samples() - samples) as u32,
+        }
+    }
+}

@@ -1,0 +1,172 @@
+//! The scenarios of the doStep latency bench (`fmu/benches/do_step_latency`) are what their
+//! names claim, so that the bench keeps measuring what README says it measures: the voltage
+//! saturates, stick-slip reverses the rates, the shock reaches 50 g in the plant, the sensors
+//! add noise, the estimator moves; and the model crate's mirror, which counts the bench's
+//! integrator work, steps bit for bit as the FMU does in both standards. A few hundred steps
+//! each: quick in the debug profile. Nothing here is timed.
+
+#[path = "../benches/do_step_latency/scenarios.rs"]
+mod scenarios;
+
+use gimbal_model::state::index::{I_AZ, I_EL, OMEGA_AZ, OMEGA_EL, PSI, THETA};
+use scenarios::*;
+
+fn scenario(name: &str) -> &'static Scenario {
+    SCENARIOS.iter().find(|s| s.name == name).unwrap()
+}
+
+/// `steps` steps of `s` through `standard`; after each, the outputs `names`.
+fn run(s: &Scenario, standard: Standard, steps: u64, names: &[&str]) -> Vec<Vec<f64>> {
+    let f = Instance::start(standard, s);
+    let vrs: Vec<u32> = names.iter().map(|n| vr(n)).collect();
+    (0..steps)
+        .map(|k| {
+            let t = k as f64 * H;
+            f.set_inputs(&(s.inputs)(t));
+            check(f.do_step(t), "doStep");
+            let mut y = vec![f64::NAN; vrs.len()];
+            f.get_reals(&vrs, &mut y);
+            y
+        })
+        .collect()
+}
+
+/// Sign changes of a sequence, zeros skipped.
+fn reversals(xs: impl Iterator<Item = f64>) -> usize {
+    let signs: Vec<bool> = xs.filter(|x| *x != 0.0).map(|x| x > 0.0).collect();
+    signs.windows(2).filter(|w| w[0] != w[1]).count()
+}
+
+#[test]
+fn the_mirror_steps_bit_for_bit_as_the_fmu_in_both_standards() {
+    let names = [
+        "psi", "theta", "omega_az", "omega_el", "i_az", "i_el", "u_az", "u_el",
+    ];
+    for s in SCENARIOS {
+        let steps = 300;
+        let fmi2 = run(s, Standard::Fmi2, steps, &names);
+        assert_eq!(
+            fmi2,
+            run(s, Standard::Fmi3, steps, &names),
+            "{}: FMI 3.0 differs",
+            s.name
+        );
+        let mut m = Mirror::new(s);
+        for (k, y) in fmi2.iter().enumerate() {
+            let work = m.step(k as u64);
+            // The sample at t_0 runs in initialization, each later one at its step's start.
+            assert_eq!(work.samples, u32::from(k > 0), "{}: step {k}", s.name);
+            assert!(work.attempts >= 1, "{}: a step integrates", s.name);
+            let x = m.cl.plant().state();
+            let c = m.cl.command();
+            let mirror = [
+                x[PSI],
+                x[THETA],
+                x[OMEGA_AZ],
+                x[OMEGA_EL],
+                x[I_AZ],
+                x[I_EL],
+                c.u_az,
+                c.u_el,
+            ];
+            assert_eq!(y[..], mirror, "{}: step {k}: FMU vs mirror", s.name);
+        }
+    }
+}
+
+#[test]
+fn the_saturation_scenario_holds_both_voltages_at_u_max_of_either_sign() {
+    let y = run(
+        scenario("saturation"),
+        Standard::Fmi2,
+        200,
+        &["u_az", "u_el", "u_max"],
+    );
+    let u_max = y[0][2];
+    for (axis, name) in [(0, "u_az"), (1, "u_el")] {
+        let high = y.iter().filter(|r| r[axis] == u_max).count();
+        let low = y.iter().filter(|r| r[axis] == -u_max).count();
+        assert!(
+            high > 20 && low > 20,
+            "{name}: {high} steps at +u_max, {low} at -u_max of 200"
+        );
+    }
+}
+
+#[test]
+fn the_stick_slip_scenario_reverses_both_rates_below_the_stribeck_velocity() {
+    // 3 s: the reference crosses zero at 1 s and 2 s, the rates a little later (friction
+    // holds them near zero first).
+    let y = run(
+        scenario("stick-slip"),
+        Standard::Fmi2,
+        600,
+        &["psi_dot", "theta_dot", "el_omega_s"],
+    );
+    let omega_s = y[0][2];
+    for (axis, name) in [(0, "psi_dot"), (1, "theta_dot")] {
+        let n = reversals(y.iter().map(|r| r[axis]));
+        let peak = y.iter().map(|r| r[axis].abs()).fold(0.0, f64::max);
+        assert!(n >= 2, "{name} reverses {n} times");
+        assert!(
+            peak < omega_s,
+            "{name} peaks at {peak} rad/s, above omega_s {omega_s}"
+        );
+        assert!(
+            peak > 0.5 * CREEP_AMPLITUDE,
+            "{name} barely moves: {peak} rad/s"
+        );
+    }
+}
+
+#[test]
+fn the_shock_reaches_the_plant_at_50_g() {
+    let s = scenario("shock");
+    let peak = (s.inputs)(H).a_b[2] - G;
+    assert!(
+        (peak - 50.0 * G).abs() < 1e-9 * peak,
+        "the master's peak sample {peak} m/s2"
+    );
+    // The unbalance torque scales with the carrier's acceleration: 51 g against 1 g.
+    let y = run(s, Standard::Fmi2, 3, &["T_bal_el"]);
+    let ratio = y[1][0] / y[0][0];
+    assert!(
+        (45.0..57.0).contains(&ratio),
+        "T_bal_el grows {ratio} times in the shock"
+    );
+}
+
+#[test]
+fn the_sensor_scenario_adds_noise_and_integrates_the_low_pass_grid() {
+    let names = ["u_fb_el"];
+    let ideal = run(scenario("paper"), Standard::Fmi2, 100, &names);
+    let noisy = run(scenario("sensors"), Standard::Fmi2, 100, &names);
+    let diff = ideal
+        .iter()
+        .zip(&noisy)
+        .map(|(a, b)| (a[0] - b[0]).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        diff > 1e-4,
+        "the sensors change the feedback by {diff} V only"
+    );
+    // The 400 Hz accelerometer low-pass puts 20 grid points into each sample period.
+    let mut m = Mirror::new(scenario("sensors"));
+    assert!((0..10).all(|k| m.step(k).attempts >= 20));
+}
+
+#[test]
+fn the_adaptation_scenario_moves_the_estimates_from_zero() {
+    let y = run(
+        scenario("adaptation"),
+        Standard::Fmi2,
+        1000,
+        &["ff_el_A_hat", "ff_el_B_hat"],
+    );
+    assert_eq!(y[0], [0.0, 0.0], "the estimates start at the given 0");
+    let last = y.last().unwrap();
+    assert!(
+        last[0] != 0.0 || last[1] != 0.0,
+        "after 5 s the estimates still read {last:?}"
+    );
+}
