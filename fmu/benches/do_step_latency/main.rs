@@ -128,15 +128,29 @@ fn time_passes(standard: Standard, scenario: &Scenario, o: &Options) -> Vec<Vec<
         .collect()
 }
 
-/// The mirror's work per step, and its wall time per integrator step tried [ns] (everything
-/// of the step included: an upper estimate of one RODAS step's cost).
-fn work(scenario: &Scenario, steps: usize) -> (Vec<Work>, f64) {
+/// The mirror's work in each of `steps` steps.
+fn work(scenario: &Scenario, steps: usize) -> Vec<Work> {
     let mut m = Mirror::new(scenario);
-    let start = Instant::now();
-    let work: Vec<Work> = (0..steps as u64).map(|k| m.step(k)).collect();
-    let wall = start.elapsed().as_nanos() as f64;
-    let attempts: u64 = work.iter().map(|w| u64::from(w.attempts)).sum();
-    (work, wall / attempts as f64)
+    (0..steps as u64).map(|k| m.step(k)).collect()
+}
+
+/// Least squares t = a + b n of each step's time `t` [ns] on its RODAS steps `n`: the fixed
+/// cost of a doStep and the cost of one RODAS step [ns], or `None` when n hardly varies.
+fn cost_fit(t: &[u64], work: &[Work]) -> Option<(f64, f64)> {
+    let n: Vec<f64> = work.iter().map(|w| f64::from(w.attempts)).collect();
+    let len = n.len() as f64;
+    let (mn, mt) = (
+        n.iter().sum::<f64>() / len,
+        t.iter().sum::<u64>() as f64 / len,
+    );
+    let snn: f64 = n.iter().map(|x| (x - mn).powi(2)).sum();
+    let snt: f64 = n
+        .iter()
+        .zip(t)
+        .map(|(x, &y)| (x - mn) * (y as f64 - mt))
+        .sum();
+    // At least a few percent of the steps with other work than the mean.
+    (snn / len > 0.05).then(|| (mt - snt / snn * mn, snt / snn))
 }
 
 fn main() {
@@ -156,45 +170,59 @@ fn main() {
         "wall time per doStep [us]: all steps of all passes | each step's minimum over the passes"
     );
     println!(
-        "{:<11} {:<5} {:>7} {:>7} {:>8} {:>9} | {:>7} {:>7} {:>8} {:>9}  load",
-        "scenario", "std", "median", "p99", "p99.9", "max", "median", "p99", "p99.9", "max"
+        "{:<11} {:<5} {:>7} {:>7} {:>8} {:>9} | {:>7} {:>7} {:>8} {:>9} {:>8}  load",
+        "scenario",
+        "std",
+        "median",
+        "p99",
+        "p99.9",
+        "max",
+        "median",
+        "p99",
+        "p99.9",
+        "max",
+        "at step"
     );
     let mut work_rows = Vec::new();
-    let mut worst_cost: f64 = 0.0;
     for s in SCENARIOS
         .iter()
         .filter(|s| o.only.as_deref().is_none_or(|n| n == s.name))
     {
+        let w = work(s, o.steps);
+        let mut fit = None;
         for standard in [Standard::Fmi2, Standard::Fmi3] {
             let load = load();
             let passes = time_passes(standard, s, &o);
             let minima: Vec<u64> = (0..o.steps)
                 .map(|k| passes.iter().map(|p| p[k]).min().unwrap())
                 .collect();
+            if standard == Standard::Fmi2 {
+                fit = cost_fit(&minima, &w);
+            }
+            let worst = (0..o.steps).max_by_key(|&k| minima[k]).unwrap();
             let all: Vec<u64> = passes.into_iter().flatten().collect();
             let name = match standard {
                 Standard::Fmi2 => "fmi2",
                 Standard::Fmi3 => "fmi3",
             };
             println!(
-                "{:<11} {name:<5} {} | {}  {load}",
+                "{:<11} {name:<5} {} | {} {worst:>8}  {load}",
                 s.name,
                 distribution(all),
                 distribution(minima)
             );
         }
-        let (w, cost) = work(s, o.steps);
-        worst_cost = worst_cost.max(cost);
-        work_rows.push((s, w, cost));
+        work_rows.push((s, w, fit));
     }
     println!();
     println!("integrator work per doStep (the model crate's mirror of each scenario, same steps):");
-    println!("RODAS steps tried (each: 1 f+Jacobian, 1 stage factorization, 5 f, 6 solves), rejected, samples");
+    println!("RODAS steps tried n (each: 1 f+Jacobian, 1 stage factorization, 5 f, 6 solves), rejected, samples;");
+    println!("fit: each step's minimum time (fmi2) = a + b n, least squares");
     println!(
-        "{:<11} {:>6} {:>6} {:>6} {:>5} | {:>9} {:>5} | {:>7} | {:>9}  scenario",
-        "scenario", "mean", "p99.9", "max", "", "rej mean", "max", "samples", "ns/step"
+        "{:<11} {:>6} {:>6} {:>6} {:>5} | {:>9} {:>5} | {:>7} | {:>14}  scenario",
+        "scenario", "mean", "p99.9", "max", "", "rej mean", "max", "samples", "fit [ns]"
     );
-    for (s, w, cost) in &work_rows {
+    for (s, w, fit) in &work_rows {
         let mut a: Vec<u32> = w.iter().map(|w| w.attempts).collect();
         a.sort_unstable();
         let n = w.len() as f64;
@@ -202,8 +230,11 @@ fn main() {
         let rej = w.iter().map(|w| f64::from(w.rejected)).sum::<f64>() / n;
         let rej_max = w.iter().map(|w| w.rejected).max().unwrap();
         let samples = w.iter().map(|w| w.samples).max().unwrap();
+        let fit = fit.map_or("n constant".to_owned(), |(a, b)| {
+            format!("{a:.0} + {b:.0} n")
+        });
         println!(
-            "{:<11} {mean:6.2} {:6} {:6} {:>5} | {rej:9.4} {rej_max:5} | {samples:7} | {cost:9.0}  {}",
+            "{:<11} {mean:6.2} {:6} {:6} {:>5} | {rej:9.4} {rej_max:5} | {samples:7} | {fit:>14}  {}",
             s.name,
             quantile(&a, 0.999),
             a.last().unwrap(),
@@ -211,17 +242,26 @@ fn main() {
             s.what
         );
     }
-    let plant_bound = Rodas::default().max_steps;
+    // The dearest RODAS step and doStep overhead that any scenario's fit shows.
+    let (fixed, per_step) = work_rows
+        .iter()
+        .filter_map(|r| r.2)
+        .fold((0.0, 0.0), |(a, b), (x, y)| {
+            (f64::max(a, x), f64::max(b, y))
+        });
     println!();
-    println!("work bounds in the code, and in time at the dearest ns per RODAS step above ({worst_cost:.0} ns):");
+    let seconds = |steps: f64| (fixed + steps * per_step) * 1e-9;
+    let closed = DEFAULT_MAX_STEPS_PER_ADVANCE as f64;
+    let plant = f64::from(Rodas::default().max_steps);
+    println!("work bounds in the code, in time at the dearest fit above ({fixed:.0} + {per_step:.0} n ns):");
+    if per_step == 0.0 {
+        println!("  (not in time: no scenario run here has a work that varies enough for a fit)");
+    }
+    println!("  GimbalClosedLoop: {closed:e} RODAS steps per doStep, any h (ClosedLoop::advance): {:.2} s", seconds(closed));
+    println!("  and at most {MAX_SAMPLES_PER_DO_STEP:e} controller samples per doStep (1 at h = T_sample)");
     println!(
-        "  GimbalClosedLoop: {DEFAULT_MAX_STEPS_PER_ADVANCE} RODAS steps per doStep (ClosedLoop::advance), any h: {:.2} s",
-        DEFAULT_MAX_STEPS_PER_ADVANCE as f64 * worst_cost * 1e-9
-    );
-    println!("  and at most {MAX_SAMPLES_PER_DO_STEP:e} controller samples per doStep (1 at h = T_sample = 5 ms)");
-    println!(
-        "  GimbalPlant: {plant_bound} RODAS steps per doStep (Rodas::max_steps): {:.3} s",
-        f64::from(plant_bound) * worst_cost * 1e-9
+        "  GimbalPlant: {plant:e} RODAS steps per doStep (Rodas::max_steps): {:.3} s",
+        seconds(plant)
     );
     println!("load at the end {}", load());
 }
