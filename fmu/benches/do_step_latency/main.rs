@@ -4,7 +4,8 @@
 //! and `--passes` passes (default 3). Only the doStep call is timed (inputs are set and checked
 //! outside the timer).
 //!
-//! `cargo bench -p fmu --bench do_step_latency [-- --steps N --passes P --scenario NAME]`
+//! `cargo bench -p fmu --bench do_step_latency [-- --steps N --passes P --scenario NAME
+//! --standard fmi2|fmi3]`
 //!
 //! On a shared machine the max and p99.9 of single steps measure preemption as much as the
 //! FMU; two figures that are not: the distribution of each step's minimum over the passes
@@ -26,6 +27,7 @@ struct Options {
     steps: usize,
     passes: usize,
     only: Option<String>,
+    standards: Vec<Standard>,
 }
 
 fn options() -> Options {
@@ -33,6 +35,7 @@ fn options() -> Options {
         steps: 1_000_000,
         passes: 3,
         only: None,
+        standards: vec![Standard::Fmi2, Standard::Fmi3],
     };
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -41,9 +44,16 @@ fn options() -> Options {
             "--steps" => o.steps = value("a number of steps").parse().expect("--steps N"),
             "--passes" => o.passes = value("a number of passes").parse().expect("--passes P"),
             "--scenario" => o.only = Some(value("a scenario name")),
+            "--standard" => {
+                o.standards = match value("fmi2 or fmi3").as_str() {
+                    "fmi2" => vec![Standard::Fmi2],
+                    "fmi3" => vec![Standard::Fmi3],
+                    other => panic!("--standard {other}: use fmi2 or fmi3"),
+                }
+            }
             "--bench" => {} // what cargo bench adds
             other => panic!(
-                "unknown argument {other}: use --steps N, --passes P or --scenario NAME (one of {})",
+                "unknown argument {other}: use --steps N, --passes P, --standard fmi2|fmi3 or --scenario NAME (one of {})",
                 SCENARIOS.iter().map(|s| s.name).collect::<Vec<_>>().join(", ")
             ),
         }
@@ -190,13 +200,13 @@ fn main() {
     {
         let w = work(s, o.steps);
         let mut fit = None;
-        for standard in [Standard::Fmi2, Standard::Fmi3] {
+        for &standard in &o.standards {
             let load = load();
             let passes = time_passes(standard, s, &o);
             let minima: Vec<u64> = (0..o.steps)
                 .map(|k| passes.iter().map(|p| p[k]).min().unwrap())
                 .collect();
-            if standard == Standard::Fmi2 {
+            if fit.is_none() {
                 fit = cost_fit(&minima, &w);
             }
             let worst = (0..o.steps).max_by_key(|&k| minima[k]).unwrap();
@@ -217,7 +227,7 @@ fn main() {
     println!();
     println!("integrator work per doStep (the model crate's mirror of each scenario, same steps):");
     println!("RODAS steps tried n (each: 1 f+Jacobian, 1 stage factorization, 5 f, 6 solves), rejected, samples;");
-    println!("fit: each step's minimum time (fmi2) = a + b n, least squares");
+    println!("fit: each step's minimum time (the first standard) = a + b n, least squares");
     println!(
         "{:<11} {:>6} {:>6} {:>6} {:>5} | {:>9} {:>5} | {:>7} | {:>14}  scenario",
         "scenario", "mean", "p99.9", "max", "", "rej mean", "max", "samples", "fit [ns]"
