@@ -80,7 +80,7 @@ def test_every_linked_crate_has_its_notice(standard):
         want = set().union(*(linked(RUST_TARGETS[t], PACKAGE[standard]) for t in tuples))
         assert len(want) > 20, f"cargo metadata found only {sorted(want)}"
 
-        def has_notice(crate: str, version: str) -> bool:
+        def has_notice(crate: str, version: str, index: str = index, names: set[str] = names) -> bool:
             folder = f"{LICENSES}crates/{crate}-{version}/"
             listed = re.search(rf"^\s+{re.escape(crate)}\s+{re.escape(version)}\s", index, re.M)
             return bool(listed) and any(n.startswith(folder) and not n.endswith("/") for n in names)
