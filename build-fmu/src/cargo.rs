@@ -8,7 +8,8 @@
 //!   stable compiler). No rustup download is needed, so this works on a machine that reaches
 //!   only the package registries.
 //! - **the linker** of the platform's [`Linker`]: zig through cargo-zigbuild (Linux against an
-//!   old glibc, macOS against zig's libSystem stubs), or a C compiler on PATH.
+//!   old glibc), LLD's Mach-O linker (macOS, against [`LIBSYSTEM_STUB`]), or a C compiler on
+//!   PATH.
 //!
 //! Both standards' libraries of one target build into one target directory, so the target's
 //! standard library and dependencies are built once.
@@ -36,6 +37,25 @@ const DEBIAN_RUST_SOURCE: &str = "/usr/lib/rustlib/src/rust";
 const DEBIAN_RUST: &str = "apt-get install rustc-web cargo-web rust-web-src";
 const ZIG_MISSING: &str =
     "zig is not found (`pip install ziglang`, or CARGO_ZIGBUILD_ZIG_PATH=/path/to/zig)";
+const LLD_MISSING: &str = "no LLD that links Mach-O is found (rust-lld beside the rustc that runs \
+     build-fmu, /usr/bin/rust-lld of Debian's Rust with `apt-get install lld-22`, or ld64.lld on \
+     PATH)";
+/// The text stub (Apple's TAPI `.tbd`, version 4) of macOS's `/usr/lib/libSystem.B.dylib`
+/// that the macOS libraries link against in place of an Apple SDK: the functions they import
+/// (`llvm-nm -u` of both standards' libraries), for both CPUs. zig's bundled stub cannot be used: it names its arm64 slices `arm64e` and
+/// `arm64e.x1`, which LLD does not read. A function missing here fails the link with LLD's
+/// "undefined symbol" and belongs in this file.
+const LIBSYSTEM_STUB: &str = include_str!("libSystem.tbd");
+/// The stub of `/usr/lib/libiconv.2.dylib`, which the `libc` crate links (`-liconv`) and the
+/// libraries use nothing of (the link drops it: `-dead_strip_dylibs`).
+const LIBICONV_STUB: &str = "--- !tapi-tbd
+tbd-version: 4
+targets: [ x86_64-macos, arm64-macos ]
+install-name: '/usr/lib/libiconv.2.dylib'
+current-version: 7
+compatibility-version: 7
+...
+";
 
 /// What is on this machine, looked up once for all platforms.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,6 +67,14 @@ pub struct Tools {
     debian: Result<String, String>,
     /// cargo-zigbuild and zig, or why they cannot be used.
     zig: Result<Zig, String>,
+    /// An LLD that links Mach-O, or why none is found.
+    lld: Result<Lld, String>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Lld {
+    path: PathBuf,
+    version: String,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -58,8 +86,10 @@ struct Zig {
 impl Tools {
     pub fn find() -> Tools {
         let rustc = env::var_os("RUSTC").unwrap_or_else(|| "rustc".into());
+        let sysroot = sysroot(&rustc);
         Tools {
-            sysroot: sysroot(&rustc),
+            lld: find_lld(sysroot.as_deref()),
+            sysroot,
             rustc,
             debian: debian_rust(),
             zig: find_zig(),
@@ -79,14 +109,16 @@ enum Rust {
 /// How the library is linked.
 #[derive(Clone, Debug, PartialEq)]
 enum Link {
-    /// cargo-zigbuild; on Linux against `glibc`.
+    /// cargo-zigbuild, against `glibc`.
     Zig {
         zigbuild: PathBuf,
         version: String,
-        glibc: Option<String>,
+        glibc: String,
     },
     /// This C compiler, as cargo's linker for the target.
     CCompiler(&'static str),
+    /// LLD's Mach-O linker, against [`LIBSYSTEM_STUB`].
+    Lld(Lld),
     /// cargo's default linker for the machine's own platform.
     Native,
 }
@@ -131,7 +163,7 @@ pub fn plan(
             }
         }
     };
-    let zig = |glibc: Option<String>| {
+    let zig = |glibc: String| {
         tools.zig.as_ref().map(|z| Link::Zig {
             zigbuild: z.zigbuild.clone(),
             version: z.version.clone(),
@@ -140,9 +172,9 @@ pub fn plan(
     };
     let link = match (&platform.linker, glibc) {
         (Linker::Glibc { .. }, Some(v)) => {
-            zig(Some(v.to_owned())).map_err(|why| format!("--glibc {v} needs zig: {why}"))?
+            zig(v.to_owned()).map_err(|why| format!("--glibc {v} needs zig: {why}"))?
         }
-        (Linker::Glibc { c_compiler }, None) => match zig(Some(GLIBC_BASELINE.to_owned())) {
+        (Linker::Glibc { c_compiler }, None) => match zig(GLIBC_BASELINE.to_owned()) {
             Ok(link) => link,
             Err(_) if is_host => Link::Native,
             Err(why) if on_path(c_compiler).is_some() => {
@@ -174,10 +206,10 @@ pub fn plan(
             }
             Link::CCompiler(c_compiler)
         }
-        (Linker::MachO { .. }, _) => match zig(None) {
-            Ok(link) => link,
+        (Linker::MachO { .. }, _) => match &tools.lld {
+            Ok(lld) => Link::Lld(lld.clone()),
             Err(_) if is_host => Link::Native,
-            Err(why) => return Err(format!("the Mach-O link needs zig: {why}")),
+            Err(why) => return Err(format!("the Mach-O link needs LLD: {why}")),
         },
     };
     Ok(Plan {
@@ -196,21 +228,19 @@ impl Plan {
                 format!("Debian's {version} ({DEBIAN_CARGO}, std rebuilt with -Zbuild-std)")
             }
         };
-        let link = match &self.link {
-            Link::Zig {
-                version,
-                glibc: Some(glibc),
-                ..
-            } => format!("zig {version} (cargo-zigbuild) against glibc {glibc}"),
-            Link::Zig { version, .. } => match self.platform.linker {
-                Linker::MachO { minimum } => {
-                    format!("zig {version} (cargo-zigbuild), macOS {minimum} and newer")
-                }
-                _ => format!("zig {version} (cargo-zigbuild)"),
-            },
+        let mut link = match &self.link {
+            Link::Zig { version, glibc, .. } => {
+                format!("zig {version} (cargo-zigbuild) against glibc {glibc}")
+            }
+            Link::Lld(Lld { version, .. }) => {
+                format!("{version} (ld64.lld) against build-fmu's libSystem stub")
+            }
             Link::CCompiler(cc) => (*cc).to_owned(),
             Link::Native => "cargo's default linker".to_owned(),
         };
+        if let Linker::MachO { minimum } = self.platform.linker {
+            link.push_str(&format!(", macOS {minimum} and newer"));
+        }
         format!("{rust}, linked by {link}")
     }
 
@@ -234,9 +264,7 @@ impl Plan {
             }
         };
         let target = match &self.link {
-            Link::Zig {
-                glibc: Some(glibc), ..
-            } => format!("{}.{glibc}", self.platform.rust_target),
+            Link::Zig { glibc, .. } => format!("{}.{glibc}", self.platform.rust_target),
             _ => self.platform.rust_target.to_owned(),
         };
         command
@@ -259,28 +287,58 @@ impl Plan {
                     .arg("-Zbuild-std=std,panic_unwind");
             }
         }
-        if let Link::CCompiler(cc) = self.link {
-            let triple = self.platform.rust_target.to_uppercase().replace('-', "_");
-            command.env(format!("CARGO_TARGET_{triple}_LINKER"), cc);
+        let triple = self.platform.rust_target.to_uppercase().replace('-', "_");
+        match &self.link {
+            Link::CCompiler(cc) => {
+                command.env(format!("CARGO_TARGET_{triple}_LINKER"), cc);
+            }
+            Link::Lld(lld) => {
+                // rustc hands LLD the list of the cdylib's exports (-exported_symbols_list), so
+                // the library exports the C ABI's functions only. The install name is the same
+                // for both standards, so that their builds share one standard library
+                // (RUSTFLAGS are part of every unit's hash).
+                command
+                    .env(format!("CARGO_TARGET_{triple}_LINKER"), &lld.path)
+                    .env(
+                        format!("CARGO_TARGET_{triple}_RUSTFLAGS"),
+                        format!(
+                            "-Clinker-flavor=ld64.lld -Clink-arg=-install_name \
+                             -Clink-arg={INSTALL_NAME} -Clink-arg=-dead_strip_dylibs"
+                        ),
+                    )
+                    .env("SDKROOT", sdk_root(target_dir));
+            }
+            _ => {}
         }
         if let Linker::MachO { minimum } = self.platform.linker {
             command.env("MACOSX_DEPLOYMENT_TARGET", minimum);
-            if matches!(self.link, Link::Zig { .. }) {
-                // zig's Mach-O linker ignores rustc's -exported_symbols_list, so the exports are
-                // limited at compile time: every symbol hidden but the C ABI's (#[no_mangle]).
-                // The install name is the same for both standards, so that their builds share
-                // one standard library (RUSTFLAGS are part of every unit's hash).
-                let triple = self.platform.rust_target.to_uppercase().replace('-', "_");
-                command.env("RUSTC_BOOTSTRAP", "1").env(
-                    format!("CARGO_TARGET_{triple}_RUSTFLAGS"),
-                    format!(
-                        "-Zdefault-visibility=hidden -Clink-arg=-Wl,-install_name,{INSTALL_NAME}"
-                    ),
-                );
-            }
         }
         command.args(features);
         command
+    }
+
+    /// Writes what [`Plan::command`] needs in `target_dir` besides the sources: for the Mach-O
+    /// link, the stub SDK of [`sdk_root`].
+    pub fn prepare(&self, target_dir: &Path) -> Result<(), String> {
+        if !matches!(self.link, Link::Lld(_)) {
+            return Ok(());
+        }
+        let lib = sdk_root(target_dir).join("usr/lib");
+        std::fs::create_dir_all(&lib)
+            .map_err(|e| format!("cannot create {}: {e}", lib.display()))?;
+        // As in Apple's SDKs, libc and libm are libSystem (rustc's std links -lc -lm -lSystem).
+        let stubs = [
+            ("libSystem.tbd", LIBSYSTEM_STUB),
+            ("libc.tbd", LIBSYSTEM_STUB),
+            ("libm.tbd", LIBSYSTEM_STUB),
+            ("libiconv.tbd", LIBICONV_STUB),
+        ];
+        for (name, text) in stubs {
+            let path = lib.join(name);
+            std::fs::write(&path, text)
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        }
+        Ok(())
     }
 
     /// Where [`Plan::command`] leaves `standard`'s library.
@@ -416,6 +474,45 @@ fn debian_rust() -> Result<String, String> {
     Ok(format!("Rust {number}"))
 }
 
+/// The stub SDK the Mach-O link reads its system libraries from (rustc's `SDKROOT`, LLD's
+/// `-syslibroot`): `usr/lib/*.tbd` only, written by [`Plan::prepare`].
+fn sdk_root(target_dir: &Path) -> PathBuf {
+    target_dir.join("macos-sdk")
+}
+
+/// The first LLD that links Mach-O (`-flavor darwin`): rust-lld beside the compiler that runs
+/// build-fmu (rustup's), Debian's `/usr/bin/rust-lld` (a link to package lld-22's), or
+/// `ld64.lld` on PATH.
+fn find_lld(sysroot: Option<&Path>) -> Result<Lld, String> {
+    let rustup = sysroot
+        .and_then(|s| std::fs::read_dir(s.join("lib/rustlib")).ok())
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|host| host.path().join("bin/rust-lld"));
+    let candidates = rustup
+        .chain([PathBuf::from("/usr/bin/rust-lld")])
+        .chain(on_path("ld64.lld"));
+    for path in candidates.filter(|p| p.is_file()) {
+        let Ok(out) = Command::new(&path)
+            .args(["-flavor", "darwin", "--version"])
+            .output()
+        else {
+            continue;
+        };
+        // "LLD 22.1.2 (/checkout/src/llvm-project/llvm 1cb4e38...)" -> "LLD 22.1.2"
+        let text = String::from_utf8_lossy(&out.stdout);
+        let version: Vec<&str> = text.split_whitespace().take(2).collect();
+        if out.status.success() && version.first() == Some(&"LLD") {
+            return Ok(Lld {
+                path,
+                version: version.join(" "),
+            });
+        }
+    }
+    Err(LLD_MISSING.into())
+}
+
 /// cargo-zigbuild on PATH and the zig it will run: `$CARGO_ZIGBUILD_ZIG_PATH`, `zig` on PATH,
 /// or the ziglang wheel (`python3 -m ziglang`), the order cargo-zigbuild looks in.
 fn find_zig() -> Result<Zig, String> {
@@ -501,7 +598,8 @@ mod tests {
     use super::*;
     use crate::platform::named;
 
-    /// A compiler with the standard library of x86_64 Linux only, Debian's Rust and zig or not.
+    /// A compiler with the standard library of x86_64 Linux only, Debian's Rust, zig and LLD or
+    /// not (both or neither).
     fn tools(zig: bool, debian: bool) -> Tools {
         let sysroot = env::temp_dir().join("gimbal-build-fmu-sysroot");
         std::fs::create_dir_all(sysroot.join("lib/rustlib/x86_64-unknown-linux-gnu/lib")).unwrap();
@@ -521,7 +619,22 @@ mod tests {
             } else {
                 Err(ZIG_MISSING.into())
             },
+            lld: if zig {
+                Ok(Lld {
+                    path: "/l/rust-lld".into(),
+                    version: "LLD 22.1.2".into(),
+                })
+            } else {
+                Err(LLD_MISSING.into())
+            },
         }
+    }
+
+    fn env<'a>(command: &'a Command, key: &str) -> Option<&'a std::ffi::OsStr> {
+        command
+            .get_envs()
+            .find(|(k, _)| *k == key)
+            .and_then(|(_, v)| v)
     }
 
     fn args(command: &Command) -> Vec<String> {
@@ -568,7 +681,7 @@ mod tests {
         let mac = named("aarch64-darwin")[0];
         let err = plan(mac, &tools(false, true), None, false).unwrap_err();
         assert!(
-            err.contains("needs zig") && err.contains("pip install ziglang"),
+            err.contains("needs LLD") && err.contains("apt-get install lld-22"),
             "{err}"
         );
         let err = plan(mac, &tools(true, false), None, false).unwrap_err();
@@ -579,13 +692,50 @@ mod tests {
         let win = named("win64")[0];
         let err = plan(win, &tools(true, true), Some("2.28"), false).unwrap_err();
         assert!(err.contains("Linux libraries only"), "{err}");
+    }
+
+    #[test]
+    fn macos_links_with_lld_against_the_stub_sdk() {
+        let mac = named("aarch64-darwin")[0];
         let p = plan(mac, &tools(true, true), None, false).unwrap();
         let c = p.command(Path::new("."), Path::new("t"), &[]);
-        let deployment = c
-            .get_envs()
-            .find(|(k, _)| *k == "MACOSX_DEPLOYMENT_TARGET")
-            .and_then(|(_, v)| v);
-        assert_eq!(deployment, Some("11.0".as_ref()));
+        assert_eq!(c.get_program(), DEBIAN_CARGO);
+        assert_eq!(env(&c, "MACOSX_DEPLOYMENT_TARGET"), Some("11.0".as_ref()));
+        assert_eq!(
+            env(&c, "CARGO_TARGET_AARCH64_APPLE_DARWIN_LINKER"),
+            Some("/l/rust-lld".as_ref())
+        );
+        let flags = env(&c, "CARGO_TARGET_AARCH64_APPLE_DARWIN_RUSTFLAGS").unwrap();
+        let flags = flags.to_string_lossy();
+        assert!(flags.contains("-Clinker-flavor=ld64.lld"), "{flags}");
+        assert!(flags.contains(INSTALL_NAME), "{flags}");
+        assert_eq!(env(&c, "SDKROOT"), Some("t/macos-sdk".as_ref()));
+        assert!(p.describe().contains("LLD 22.1.2"), "{}", p.describe());
+        assert!(
+            p.describe().contains("macOS 11.0 and newer"),
+            "{}",
+            p.describe()
+        );
+
+        // The stub SDK: libSystem for both CPUs LLD reads, under the names std links.
+        let dir = env::temp_dir().join(format!("gimbal-stub-sdk-{}", std::process::id()));
+        p.prepare(&dir).unwrap();
+        let lib = dir.join("macos-sdk/usr/lib");
+        for name in ["libSystem.tbd", "libc.tbd", "libm.tbd", "libiconv.tbd"] {
+            let text = std::fs::read_to_string(lib.join(name)).unwrap();
+            assert!(
+                text.starts_with("--- !tapi-tbd\ntbd-version: 4\n"),
+                "{name}"
+            );
+            assert!(
+                text.contains("targets: [ x86_64-macos, arm64-macos ]"),
+                "{name}"
+            );
+        }
+        let system = std::fs::read_to_string(lib.join("libSystem.tbd")).unwrap();
+        assert!(system.contains("'/usr/lib/libSystem.B.dylib'"));
+        assert!(!system.contains("arm64e"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -116,6 +116,7 @@ fn build_libraries(
 ) -> Result<Vec<Library>, String> {
     let mut libraries = Vec::new();
     for plan in plans {
+        plan.prepare(target_dir)?;
         let mut command = plan.command(root, target_dir, features);
         command.args(["-p", standard.package()]);
         let started = Instant::now();
@@ -278,7 +279,7 @@ mod tests {
             Ok(found) => assert_eq!(found[0].platform.tuple, "aarch64-darwin"),
             Err(why) => assert!(
                 why.contains("aarch64-darwin cannot be built here")
-                    && (why.contains("install") || why.contains("needs zig")),
+                    && (why.contains("install") || why.contains("needs LLD")),
                 "{why}"
             ),
         }

@@ -31,8 +31,8 @@ pub enum Linker {
     Glibc { c_compiler: &'static str },
     /// Windows: the MinGW-w64 C compiler; the library needs only DLLs every Windows has.
     Mingw { c_compiler: &'static str },
-    /// macOS: zig's Mach-O linker through cargo-zigbuild, against zig's libSystem stubs (no
-    /// Apple SDK), for macOS `minimum` and newer.
+    /// macOS: LLD's Mach-O linker (ld64.lld), against build-fmu's own libSystem stub (no Apple
+    /// SDK), for macOS `minimum` and newer.
     MachO { minimum: &'static str },
 }
 
