@@ -233,10 +233,6 @@ def test_fmu_state_taken_on_one_cpu_resumes_on_the_other(standard, first, second
 # current release is newer.
 MACOS_MINIMUM = {"x86_64": (10, 12), "arm64": (11, 0)}
 CPU_OF_TUPLE = {"x86_64-darwin": "x86_64", "aarch64-darwin": "arm64"}
-# The two symbols zig's Mach-O linker defines and exports in every dylib (the image's own header
-# and the C++ ABI's DSO handle; Apple's ld64 keeps them local). They are data, not functions, and
-# no FMI importer looks them up; every other export must be an FMI function.
-ZIG_HEADER_SYMBOLS = {"___dso_handle", "__mh_dylib_header"}
 # Code signing (Apple's <kern/cs_blobs.h>): the embedded signature SuperBlob, its CodeDirectory,
 # the ad-hoc flag (no certificate: what macOS requires of arm64 code at the least).
 CSMAGIC_EMBEDDED_SIGNATURE, CSMAGIC_CODEDIRECTORY, CS_ADHOC = 0xFADE0CC0, 0xFADE0C02, 0x2
@@ -320,10 +316,10 @@ def darwin_libraries(standard: str, name: str, tmp_path: Path) -> dict[str, Path
 @pytest.mark.parametrize("standard", STANDARDS)
 def test_macos_libraries_pass_every_check_short_of_running(standard, tmp_path):
     """Mach-O dylib of the right CPU (FMI 2.0's darwin64: both slices of one universal file),
-    exactly the fmi2* / fmi3* functions exported with Mach-O's leading underscore (besides zig's
-    two header symbols, ZIG_HEADER_SYMBOLS), only /usr/lib
-    dependencies, an install name without a build path, the minimum macOS of MACOS_MINIMUM, and
-    on arm64 a valid ad-hoc code signature."""
+    exactly the fmi2* / fmi3* functions exported with Mach-O's leading underscore (nothing else,
+    not the linker's ___dso_handle or __mh_dylib_header either), only /usr/lib dependencies, an
+    install name without a build path, the minimum macOS of MACOS_MINIMUM, and on arm64 a valid
+    ad-hoc code signature."""
     prefix = "_fmi2" if standard == "2.0" else "_fmi3"
     count = 44 if standard == "2.0" else 75
     seen = {}
@@ -338,7 +334,7 @@ def test_macos_libraries_pass_every_check_short_of_running(standard, tmp_path):
                 assert "DYLIB" in header and ("X86_64" if cpu == "x86_64" else "ARM64") in header, header
                 symbols = subprocess.run([llvm_tool("llvm-nm"), "--extern-only", "--defined-only", "--just-symbol-name",
                                           str(thin)], capture_output=True, text=True, check=True).stdout.split()
-                extra = sorted(set(s for s in symbols if not s.startswith(prefix)) - ZIG_HEADER_SYMBOLS)
+                extra = sorted(set(s for s in symbols if not s.startswith(prefix)))
                 assert not extra, f"{folder} {cpu}: exports beyond {prefix}*: {extra[:20]}"
                 symbols = [s for s in symbols if s.startswith(prefix)]
                 assert len(set(symbols)) == count, f"{folder} {cpu}: {len(set(symbols))} exports, want {count}"
