@@ -93,9 +93,11 @@ class Wired:
                 r) for r in RECORD]
 
         def set_ext(fmu, inst, t):
+            # Open inputs the scenario does not drive (the aircraft's motion, which carrier_frame 0
+            # does not read) stay at their start values, as in an SSP master.
             names, vrs = ext[fmu]
             e = external(t)
-            inst.setReal(vrs, [e[nm] for nm in names])
+            inst.setReal(vrs, [e[nm] if nm in e else float(self.vars[fmu][nm].start) for nm in names])
 
         inst = {"plant": p, "controller": k_}
         set_ext("plant", p, 0.0)
