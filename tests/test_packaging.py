@@ -1,5 +1,5 @@
 """Packaging, binary and modelDescription checks for each FMU (fmi-checklist items 1-15),
-and the contract check: every name of interface.md exists with its causality, type and unit."""
+and the contract check: every name of fmu/CONTRACT.md exists with its causality, type and unit."""
 
 from __future__ import annotations
 
