@@ -1,4 +1,4 @@
-"""Packaging, binary and modelDescription checks for each FMU (fmi-checklist items 1-15),
+"""Packaging, binary and modelDescription checks for each FMU,
 and the contract check: every name of fmu/CONTRACT.md exists with its causality, type and unit."""
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ FMI2_ME_ONLY = [
 
 def test_exports_exactly_the_fmi2_functions(fmu):
     """One library serves all three FMUs and GimbalPlant declares Model Exchange, so the library
-    exports the 34 CS functions plus the 10 ME-only ones (44) in every FMU: the checklist's "every
+    exports the 34 CS functions plus the 10 ME-only ones (44) in every FMU: "every
     function the declared interface types need" for the plant, nothing beyond the FMI 2.0 API for
     any. The CS-only FMUs refuse fmuType fmi2ModelExchange at instantiation (test_me.py)."""
     proc = subprocess.run(["nm", "-D", "--defined-only", str(fmu.binary)], capture_output=True, text=True, check=True)
@@ -102,7 +102,7 @@ def _glibc_versions(binary) -> dict[tuple, set]:
 
 
 def test_glibc_symbol_versions_are_portable(fmu):
-    """Checklist 3: tests/run builds with `build-fmu --glibc 2.28` (cargo-zigbuild), so the binary loads on
+    """tests/run builds with `build-fmu --glibc 2.28` (cargo-zigbuild), so the binary loads on
     RHEL 8 / Ubuntu 20.04 and newer."""
     found = _glibc_versions(fmu.binary)
     assert found, "no GLIBC-versioned symbols found: is this a dynamically linked Linux binary?"
@@ -191,18 +191,18 @@ def test_variable_attributes_are_importer_friendly(fmu):
     for sv in root.iter("ScalarVariable"):
         name, caus = sv.get("name"), sv.get("causality", "local")
         typ = sv[0]
-        assert typ.tag != "Enumeration", f"{name}: Enumeration variables are ignored by libcosim (checklist 15)"
+        assert typ.tag != "Enumeration", f"{name}: Enumeration variables are ignored by libcosim"
         if caus == "input":
-            assert typ.get("start") is not None, f"input {name} has no start value (checklist 12)"
-            assert sv.get("initial") is None, f"input {name} has an initial attribute (checklist 12)"
+            assert typ.get("start") is not None, f"input {name} has no start value (FMI 2.0 sec. 2.2.7: inputs need one)"
+            assert sv.get("initial") is None, f"input {name} has an initial attribute (FMI 2.0 sec. 2.2.7 forbids it on inputs)"
         if sv.get("initial") == "calculated":
-            assert typ.get("start") is None, f"{name}: start given with initial='calculated' (checklist 13)"
+            assert typ.get("start") is None, f"{name}: start given with initial='calculated' (FMI 2.0 sec. 2.2.7 forbids it)"
     svs = list(root.find("ModelVariables"))
     for u in root.findall("ModelStructure/InitialUnknowns/Unknown"):
         sv = svs[int(u.get("index")) - 1]
         if sv.get("causality") == "output":
             assert sv.get("initial") != "exact", \
-                f"InitialUnknowns/Outputs contain {sv.get('name')} with initial='exact' (checklist 9)"
+                f"InitialUnknowns/Outputs contain {sv.get('name')} with initial='exact' (FMI 2.0 sec. 2.2.8: only approx or calculated)"
 
 
 def test_capabilities(fmu):

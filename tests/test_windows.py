@@ -37,7 +37,7 @@ MINGW = "x86_64-w64-mingw32-gcc"
 WINDOWS_SYSTEM_DLLS = {"kernel32.dll", "ntdll.dll", "msvcrt.dll", "ucrtbase.dll", "advapi32.dll", "bcrypt.dll",
                        "bcryptprimitives.dll", "userenv.dll", "ws2_32.dll", "synchronization.dll", "secur32.dll"}
 H = 0.005
-# Agreement asked of the two platforms' runs (issue 10); the measured difference is reported.
+# Agreement asked of the two platforms' runs (their libm differ in the last bit); the measured difference is reported.
 TOL = 1e-9
 
 
