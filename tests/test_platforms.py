@@ -30,7 +30,7 @@ from contract import ALLOWED_NEEDED, FMI2_CS_FUNCTIONS
 from fmi3_helpers import fmu3_path
 from fmu_helpers import FMU_NAMES, PAPER_STOP, TESTS_DIR, report
 from test_packaging import FMI2_ME_ONLY, GLIBC_BASELINE
-from test_windows import H, TOL, chirp_script, compare, lifecycle_script, values
+from test_windows import H, TOL, check_chirp_runs_agree, chirp_script, compare, lifecycle_script, values
 
 REQUIRED = os.environ.get("GIMBAL_REQUIRE_PLATFORMS") == "1"
 ARM_CC = "aarch64-linux-gnu-gcc"
@@ -194,16 +194,7 @@ def test_paper_chirp_through_the_closed_loop_under_qemu_matches_x86_64(standard,
     libs = libraries(standard, name, tmp_path)
     x86 = run(masters, "x86_64", standard, libs["x86_64"], script, tmp_path)
     arm = run(masters, "aarch64", standard, libs["aarch64"], script, tmp_path)
-    worst = compare(x86, arm, "chirp")
-    rows_x, rows_a = values(x86), values(arm)
-    assert rows_x.shape == (round(PAPER_STOP / H), 5)
-    identical = int(np.sum(np.all(rows_x == rows_a, axis=1)))
-    rate_error = rows_a[round(1 / H):, 0] - 0.2
-    report(f"aarch64 under qemu vs x86_64, FMI {standard}, the paper's chirp (10 s, h = 5 ms, closed loop): "
-           f"max |diff| = {worst:.1e}; {identical} of {len(rows_x)} steps bit-identical; "
-           f"RMS rate error on aarch64 {np.sqrt(np.mean(rate_error ** 2)):.4e} rad/s")
-    assert worst <= TOL
-    assert 1e-3 < np.sqrt(np.mean(rate_error ** 2)) < 0.1, "the chirp run under qemu is not the paper's scenario"
+    check_chirp_runs_agree(x86, arm, f"aarch64 under qemu vs x86_64, FMI {standard}", "aarch64", "qemu")
 
 
 @pytest.mark.parametrize("standard", STANDARDS)

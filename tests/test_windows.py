@@ -235,21 +235,27 @@ def chirp_script(info, t0: float, t1: float, load: str | None = None, save_at: f
     return s + ["terminate", "free"]
 
 
+def check_chirp_runs_agree(native: list[str], emulated: list[str], what: str, where: str, emulator: str):
+    """The paper's chirp run by chirp_script natively and under an emulator: equal within TOL, and
+    the emulated run really is the paper's scenario (its RMS rate error)."""
+    worst = compare(native, emulated, "chirp")
+    rows_n, rows_e = values(native), values(emulated)
+    assert rows_n.shape == (round(PAPER_STOP / H), 5)
+    identical = int(np.sum(np.all(rows_n == rows_e, axis=1)))
+    rate_error = rows_e[round(1 / H):, 0] - 0.2
+    report(f"{what}, the paper's chirp (10 s, h = 5 ms, closed loop): max |diff| = {worst:.1e} "
+           f"over omega_el, theta, i_el, u_el, T_bal_el; {identical} of {len(rows_n)} steps bit-identical; "
+           f"RMS rate error on {where} {np.sqrt(np.mean(rate_error ** 2)):.4e} rad/s")
+    assert worst <= TOL
+    assert 1e-3 < np.sqrt(np.mean(rate_error ** 2)) < 0.1, f"the chirp run under {emulator} is not the paper's scenario"
+
+
 def test_paper_chirp_through_the_closed_loop_under_wine_matches_linux(closed_loop, dlls, masters, wine_env,
                                                                       tmp_path):
     script = chirp_script(closed_loop, 0.0, PAPER_STOP)
     lin = run_script(masters, wine_env, "linux", closed_loop.binary, script, tmp_path)
     win = run_script(masters, wine_env, "windows", dlls["GimbalClosedLoop"], script, tmp_path)
-    worst = compare(lin, win, "chirp")
-    rows_l, rows_w = values(lin), values(win)
-    assert rows_l.shape == (round(PAPER_STOP / H), 5)
-    identical = int(np.sum(np.all(rows_l == rows_w, axis=1)))
-    rate_error = rows_w[round(1 / H):, 0] - 0.2
-    report(f"win64 under Wine vs linux64, the paper's chirp (10 s, h = 5 ms, closed loop): max |diff| = {worst:.1e} "
-           f"over omega_el, theta, i_el, u_el, T_bal_el; {identical} of {len(rows_l)} steps bit-identical; "
-           f"RMS rate error on Windows {np.sqrt(np.mean(rate_error ** 2)):.4e} rad/s")
-    assert worst <= TOL
-    assert 1e-3 < np.sqrt(np.mean(rate_error ** 2)) < 0.1, "the chirp run under Wine is not the paper's scenario"
+    check_chirp_runs_agree(lin, win, "win64 under Wine vs linux64", "Windows", "Wine")
 
 
 @pytest.mark.parametrize("first,second", [("linux", "windows"), ("windows", "linux")])
