@@ -72,28 +72,12 @@ const STATE_INFO: [(&str, &str, &str); N_STATES] = [
 ];
 /// The inputs in the column order of the Jacobians after the states: the plant's
 /// (`gimbal_model::state::column`), then the aircraft's in `gimbal_model::mount`'s order.
-const INPUTS: [&str; N_INPUTS + N_AIRCRAFT] = [
-    "u_az",
-    "u_el",
-    "a_B_x",
-    "a_B_y",
-    "a_B_z",
-    "w_B_x",
-    "w_B_y",
-    "w_B_z",
-    "ac_f_x",
-    "ac_f_y",
-    "ac_f_z",
-    "ac_w_x",
-    "ac_w_y",
-    "ac_w_z",
-    "ac_dw_x",
-    "ac_dw_y",
-    "ac_dw_z",
-    "mount_f_x",
-    "mount_f_y",
-    "mount_f_z",
-];
+const INPUTS: [&str; N_INPUTS + N_AIRCRAFT] = rows::join(&[
+    &[
+        "u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z",
+    ],
+    &rows::AIRCRAFT_INPUTS,
+]);
 
 impl StateSpace for GimbalPlant {
     const LAYOUT: Layout = Layout {

@@ -18,7 +18,7 @@ use gimbal_model::carrier::CarrierState;
 use gimbal_model::closed_loop::References;
 use gimbal_model::controller::{Command, Controller, ControllerParams, FeedforwardMode};
 use gimbal_model::line_of_sight::{LineOfSight, Pointing};
-use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount};
+use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount, N_AIRCRAFT};
 use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{PlantOutputs, DEFAULT_RTOL};
 use nalgebra::Matrix3;
@@ -297,13 +297,9 @@ pub const MOUNT_R: &str =
     "Gimbal origin (where its axes meet) relative to the aircraft reference point, in body axes";
 pub const MOUNT_ANGLE: &str = "Base frame relative to the body axes, Z-Y-X order: C = R_x(mount_roll) R_y(mount_pitch) R_z(mount_yaw) maps body into base coordinates";
 
-/// The inputs the accelerometer reading a_B depends on, in either frame: all of a_B (the
-/// elevation's feedforward, eq 21) and its x, y (the azimuth's, eq 7), the aircraft's motion
-/// through the lever arm, and the mount's vibration in base axes.
-pub const ACCELEROMETER_EL: [&str; 15] = [
-    "a_B_x",
-    "a_B_y",
-    "a_B_z",
+/// The aircraft's inputs in `gimbal_model::mount`'s order (its `N_AIRCRAFT` columns): the
+/// aircraft's motion at its reference point, then the mount's vibration in base axes.
+pub const AIRCRAFT_INPUTS: [&str; N_AIRCRAFT] = [
     "ac_f_x",
     "ac_f_y",
     "ac_f_z",
@@ -317,21 +313,35 @@ pub const ACCELEROMETER_EL: [&str; 15] = [
     "mount_f_y",
     "mount_f_z",
 ];
-pub const ACCELEROMETER_AZ: [&str; 13] = [
-    "a_B_x",
-    "a_B_y",
-    "ac_f_x",
-    "ac_f_y",
-    "ac_f_z",
-    "ac_w_x",
-    "ac_w_y",
-    "ac_w_z",
-    "ac_dw_x",
-    "ac_dw_y",
-    "ac_dw_z",
-    "mount_f_x",
-    "mount_f_y",
-];
+
+/// The inputs the accelerometer reading a_B depends on, in either frame: all of a_B (the
+/// elevation's feedforward, eq 21), the aircraft's motion through the lever arm, and the
+/// mount's vibration in base axes.
+pub const ACCELEROMETER_EL: [&str; 15] = join(&[&["a_B_x", "a_B_y", "a_B_z"], &AIRCRAFT_INPUTS]);
+/// The same for the azimuth's feedforward (eq 7), which reads only a_B's x, y: the mount's
+/// vibration along z_B (the last aircraft input) cannot reach them.
+pub const ACCELEROMETER_AZ: [&str; 13] = join(&[
+    &["a_B_x", "a_B_y"],
+    AIRCRAFT_INPUTS.split_at(N_AIRCRAFT - 1).0,
+]);
+
+/// The names of `parts`, one after the other; N must be their total count (checked when the
+/// constant is evaluated, so a wrong N does not compile).
+pub const fn join<const N: usize>(parts: &[&[&'static str]]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let (mut n, mut p) = (0, 0);
+    while p < parts.len() {
+        let mut i = 0;
+        while i < parts[p].len() {
+            out[n] = parts[p][i];
+            n += 1;
+            i += 1;
+        }
+        p += 1;
+    }
+    assert!(n == N, "join: N is not the number of names");
+    out
+}
 
 /// carrier_frame and the mount (every variant: the controller's accelerometer reads the same
 /// base motion as the plant).
