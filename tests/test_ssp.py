@@ -1,12 +1,20 @@
 """GimbalSystem.ssp: plant + controller wired by name, run by three SSP/OSP importers.
 
 The archive (written by build-fmu) holds SystemStructure.ssd (SSP 1.0, with OMSimulator's
-fixed-step master annotation on the root system), the two FMUs and their default parameter sets
-under resources/, and OspSystemStructure.xml for libcosim. Only the six plant <-> controller
-signals are connected; the carrier inputs (a_B_*, w_B_*) and the references are open and not
-listed as connectors, so every master keeps the FMUs' start values: the carrier at rest with
-gravity. The same archive loads unmodified in fmpy, libcosim (through the OSP file) and Ecos,
-and masters drive the open inputs by component and name (plant.a_B_z, controller.a_B_z).
+fixed-step master annotation on the root system and its annotation of the default experiment),
+the two FMUs and their default parameter sets under resources/, and OspSystemStructure.xml for
+libcosim. Only the six plant <-> controller signals are connected; the carrier inputs (a_B_*,
+w_B_*), the aircraft's (ac_*, mount_f_*) and the references are open and not listed as
+connectors, so every master keeps the FMUs' start values: the carrier at rest with gravity. The
+same archive loads unmodified in fmpy, libcosim (through the OSP file) and Ecos, and masters
+drive the open inputs by component and name (plant.a_B_z, controller.a_B_z), in either carrier
+frame (carrier_frame = 1: plant.ac_f_z etc.).
+
+Its variant GimbalSystemAircraft.ssd is the aircraft-level system: the aircraft's motion and the
+mount's vibration are the system's input connectors, wired to both components, the line of sight
+its outputs, and resources/aircraft.ssv sets carrier_frame = 1. fmpy reads only
+SystemStructure.ssd, so it is given the variant under that name; Ecos resolves no connection at
+the system boundary (it refuses the variant), so it runs the default system.
 
 All three masters are Jacobi masters (every FMU steps from the values exchanged at the end of
 the previous step), unlike the closed-loop FMU and the Gauss-Seidel test in
@@ -51,6 +59,9 @@ OMEGA_EL_REF = 0.2
 COMPARED = ["omega_el", "theta", "i_el", "omega_az", "psi"]
 OPEN_PLANT = ["a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z"]
 OPEN_CONTROLLER = ["a_B_x", "a_B_y", "a_B_z", "omega_az_ref", "omega_el_ref"]
+AIRCRAFT_SSD = "GimbalSystemAircraft.ssd"
+AIRCRAFT_IN = [f"{a}{x}" for a in ["ac_f_", "ac_w_", "ac_dw_", "mount_f_"] for x in "xyz"]
+LOS = ["los_az", "los_el", "omega_los_el", "omega_los_xel"]
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
@@ -154,8 +165,9 @@ def closed_loop_run(closed_loop, new_sim, computation_delay=False):
 def test_archive_layout_and_wiring(ssp, extracted):
     with zipfile.ZipFile(ssp) as z:
         names = set(z.namelist())
-    assert {"SystemStructure.ssd", "OspSystemStructure.xml", "resources/GimbalPlant.fmu",
-            "resources/GimbalController.fmu", "resources/plant.ssv", "resources/controller.ssv"} <= names, names
+    assert {"SystemStructure.ssd", AIRCRAFT_SSD, "OspSystemStructure.xml", "resources/GimbalPlant.fmu",
+            "resources/GimbalController.fmu", "resources/plant.ssv", "resources/controller.ssv",
+            "resources/aircraft.ssv"} <= names, names
     for fmu in ["GimbalPlant", "GimbalController"]:
         assert (extracted / "resources" / f"{fmu}.fmu").read_bytes() == (FMU_DIR / f"{fmu}.fmu").read_bytes(), \
             f"the SSP's {fmu}.fmu is not the one build-fmu wrote beside it"
@@ -199,6 +211,82 @@ def test_default_parameter_sets_are_the_start_values(extracted, plant, controlle
                 assert str(got[n]).lower() == str(v).lower(), f"{name}.{n}: {got[n]} vs start {v}"
 
 
+def aircraft_ssp(ssp, tmp_path) -> Path:
+    """A copy of the archive whose SystemStructure.ssd is the aircraft variant (fmpy reads only that)."""
+    out = tmp_path / "GimbalSystemAircraft.ssp"
+    with zipfile.ZipFile(ssp) as src, zipfile.ZipFile(out, "w") as dst:
+        for name in src.namelist():
+            if name != "SystemStructure.ssd":
+                dst.writestr("SystemStructure.ssd" if name == AIRCRAFT_SSD else name, src.read(name))
+    return out
+
+
+@pytest.mark.parametrize("ssd", ["SystemStructure.ssd", AIRCRAFT_SSD])
+def test_default_experiment_has_omsimulator_annotation(ssp, ssd):
+    """OMSimulator (src/OMSimulatorLib/Model.cpp, importFromSnapshot) reads the experiment's
+    ssd:Annotations/ssc:Annotation[type=org.openmodelica]/oms:Annotations/oms:SimulationInformation
+    and reports deprecated content when a level is missing; its own export writes resultFile,
+    loggingInterval and bufferSize there (and a signal filter, which this archive has none of)."""
+    root = ET.fromstring(zipfile.ZipFile(ssp).read(ssd))
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    assert experiment is not None and float(experiment.get("stopTime")) == STOP
+    annotations = experiment.findall("ssd:Annotations/ssc:Annotation", NS)
+    assert [a.get("type") for a in annotations] == ["org.openmodelica"], ssd
+    info = annotations[0].findall("oms:Annotations/oms:SimulationInformation", NS)
+    assert len(info) == 1 and len(list(annotations[0])) == 1, ssd
+    info = info[0]
+    assert info.get("resultFile") == f"{root.get('name')}_res.mat"
+    assert float(info.get("loggingInterval")) == 0.0 and int(info.get("bufferSize")) == 10
+    assert info.get("signalFilter") is None, "the archive carries no signal filter file to name"
+
+
+def test_aircraft_variant_exposes_the_aircraft_boundary(ssp, tmp_path):
+    from fmpy.ssp.ssd import read_ssd, read_ssv  # validates against the SSP 1.0 schema
+    ssd = read_ssd(str(aircraft_ssp(ssp, tmp_path)))
+    system = {(c.name, c.kind) for c in ssd.system.connectors}
+    assert system == {(n, "input") for n in AIRCRAFT_IN} | {(n, "output") for n in LOS}, system
+    conns = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
+    for n in AIRCRAFT_IN:
+        assert {(None, n, "plant", n), (None, n, "controller", n)} <= conns, n
+    for n in LOS:
+        assert ("plant", n, None, n) in conns, n
+    assert len(conns) == len(U) + len(FEEDBACK) + 2 * len(AIRCRAFT_IN) + len(LOS), conns
+    for c in ssd.system.elements:
+        bindings = [b.source for b in c.parameterBindings]
+        assert bindings == [f"resources/{c.name}.ssv", "resources/aircraft.ssv"], bindings
+    with zipfile.ZipFile(ssp) as z:
+        z.extract("resources/aircraft.ssv", tmp_path)
+    values = {p.name: (p.type, p.value) for p in read_ssv(str(tmp_path / "resources" / "aircraft.ssv")).parameters}
+    assert values == {"carrier_frame": ("Integer", "1")} or values == {"carrier_frame": ("Integer", 1)}, values
+
+
+def test_fmpy_runs_the_aircraft_variant_level_hover_has_gravity(ssp, plant, tmp_path):
+    """The aircraft system driven through its own connectors: a level hover, ac_f = (0, 0, -g)
+    at the reference point, with the mount at the reference point and aligned, gives the base
+    a_B = -(C f) = (0, 0, g), so T_bal_el is gravity's (eq 6). fmpy applies no parameter
+    bindings, so carrier_frame = 1 comes in its parameter_set; its system connectors start at 0
+    and reach the components after the first step, so the first step sees no gravity."""
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+    g = float(plant.var("g").start)
+    ps = ParameterSet(name="scenario")
+    ps.parameters = [Parameter(name=f"{c}.carrier_frame", type="Integer", value=1) for c in ("plant", "controller")]
+    ps.parameters += [Parameter(name="plant.omega_el_0", type="Real", value=OMEGA_EL_REF),
+                      Parameter(name="controller.omega_el_ref", type="Real", value=OMEGA_EL_REF)]
+    res = simulate_ssp(str(aircraft_ssp(ssp, tmp_path)), stop_time=1.0, step_size=H, parameter_set=ps,
+                       input={"ac_f_z": lambda t: -g})
+    n = round(1.0 / H)
+    assert np.all(res["ac_f_z"][:n] == -g)
+    assert_gravity_acts("fmpy (aircraft variant)", plant, res["plant.theta"][1:n], res["plant.T_bal_el"][1:n])
+    # The system's outputs are the plant's line of sight; level, not turning: omega_los_el is the
+    # elevation's inertial rate and los_el its angle (eq 2's theta, positive up).
+    for name in LOS:
+        assert np.array_equal(res[name][:n], res[f"plant.{name}"][:n]), name
+    assert np.max(np.abs(res["omega_los_el"][:n] - res["plant.omega_el"][:n])) <= 1e-12
+    assert np.max(np.abs(res["los_el"][:n] - res["plant.theta"][:n])) <= 1e-12
+    assert np.max(np.abs(res["los_el"][n // 2:n] - OMEGA_EL_REF * H * np.arange(n // 2, n))) < 0.01
+
+
 # --------------------------------------------------------------------------- importers
 
 def test_fmpy_ssp_default_run_has_gravity_and_is_a_jacobi_master(ssp, plant, controller, new_sim):
@@ -235,8 +323,16 @@ def test_libcosim_default_run_has_gravity(extracted, plant):
     assert_gravity_acts("libcosim", plant, theta, t_bal)
 
 
-def test_libcosim_osp_configuration(extracted, plant, controller, new_sim):
+# The carrier's vertical motion given as the base's (carrier_frame 0: a_B_z) or as the aircraft's
+# specific force with the mount at its reference point, aligned (carrier_frame 1: ac_f_z = -a_B_z,
+# so a_B = -(C f) is the same): both must run the same loop.
+FRAMES = {0: ("a_B_z", 1.0), 1: ("ac_f_z", -1.0)}
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_libcosim_osp_configuration(extracted, plant, controller, new_sim, frame):
     CosimExecution, _, CosimManipulator, CosimObserver = _libcosim()
+    driven, sign = FRAMES[frame]
     ex = CosimExecution.from_osp_config_file(str(extracted / "OspSystemStructure.xml"))
     assert ex.num_slaves() == 2
     idx = {name: ex.slave_index_from_instance_name(name) for name in ["plant", "controller"]}
@@ -246,6 +342,8 @@ def test_libcosim_osp_configuration(extracted, plant, controller, new_sim):
     for k, v in CONTROLLER_PARAMS.items():
         ex.real_initial_value(idx["controller"], vr["controller"][k], v)
     ex.real_initial_value(idx["controller"], vr["controller"]["omega_el_ref"], OMEGA_EL_REF)
+    for name in idx:
+        ex.integer_initial_value(idx[name], vr[name]["carrier_frame"], frame)
     manipulator = CosimManipulator.create_override()
     ex.add_manipulator(manipulator)
     observer = CosimObserver.create_last_value()
@@ -255,17 +353,20 @@ def test_libcosim_osp_configuration(extracted, plant, controller, new_sim):
     got = np.empty((N, len(COMPARED)))
     for k in range(N):
         for name in idx:
-            manipulator.slave_real_values(idx[name], [vr[name]["a_B_z"]], [float(a_z[k])])
+            manipulator.slave_real_values(idx[name], [vr[name][driven]], [sign * float(a_z[k])])
         assert ex.step(1)
         got[k] = observer.last_real_values(idx["plant"], out_vrs)
     ref = jacobi(plant, controller, new_sim, fmpy_style=False)
     worst = float(np.max(np.abs(got - ref)))
-    report(f"SSP libcosim (OspSystemStructure.xml) vs our Jacobi master: max |diff| = {worst:.1e}")
+    report(f"SSP libcosim (OspSystemStructure.xml), carrier_frame {frame} driven by {driven}, "
+           f"vs our Jacobi master: max |diff| = {worst:.1e}")
     assert worst <= TOL
 
 
-def test_ecos_ssp(ssp, plant, controller, new_sim):
+@pytest.mark.parametrize("frame", FRAMES)
+def test_ecos_ssp(ssp, plant, controller, new_sim, frame):
     ecospy = ecos_or_skip()
+    driven, sign = FRAMES[frame]
     sim = ecospy.EcosSimulation(ssp_path=str(ssp), step_size=H)
     try:
         for k, v in PLANT_PARAMS.items():
@@ -273,12 +374,14 @@ def test_ecos_ssp(ssp, plant, controller, new_sim):
         for k, v in CONTROLLER_PARAMS.items():
             sim.set_real(f"controller::{k}", v)
         sim.set_real("controller::omega_el_ref", OMEGA_EL_REF)
+        for name in ("plant", "controller"):
+            sim.set_integer(f"{name}::carrier_frame", frame)
         sim.init()  # a named parameter set would be applied over the values set above
         a_z = paper_a_B_z(np.arange(N) * H)
         got = np.empty((N, len(COMPARED)))
         for k in range(N):
-            sim.set_real("plant::a_B_z", float(a_z[k]))
-            sim.set_real("controller::a_B_z", float(a_z[k]))
+            sim.set_real(f"plant::{driven}", sign * float(a_z[k]))
+            sim.set_real(f"controller::{driven}", sign * float(a_z[k]))
             sim.step(1)
             got[k] = [sim.get_real(f"plant::{n}") for n in COMPARED]
         sim.terminate()
@@ -286,7 +389,7 @@ def test_ecos_ssp(ssp, plant, controller, new_sim):
         sim.free()
     ref = jacobi(plant, controller, new_sim, fmpy_style=False)
     worst = float(np.max(np.abs(got - ref)))
-    report(f"SSP Ecos vs our Jacobi master: max |diff| = {worst:.1e}")
+    report(f"SSP Ecos, carrier_frame {frame} driven by {driven}, vs our Jacobi master: max |diff| = {worst:.1e}")
     assert worst <= TOL
 
 

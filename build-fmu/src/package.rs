@@ -92,20 +92,26 @@ pub fn write_fmu(
     write_zip(path, files)
 }
 
-/// `GimbalSystem.ssp`: SystemStructure.ssd, OspSystemStructure.xml, the FMUs and their
-/// default parameter sets under resources/.
+/// `GimbalSystem.ssp`: SystemStructure.ssd and its aircraft variant, OspSystemStructure.xml,
+/// the FMUs and their parameter sets under resources/.
 pub fn write_ssp(path: &Path, components: &[ssp::Component], fmus: &[Vec<u8>]) -> io::Result<()> {
-    let ssd = ssp::system_structure(components);
+    let systems: Vec<(&str, String)> = ssp::Boundary::ALL
+        .iter()
+        .map(|&b| (b.file(), ssp::system_structure(components, b)))
+        .collect();
     let osp = ssp::osp_system_structure(components);
     let parameters: Vec<String> = components.iter().map(ssp::parameter_values).collect();
-    let mut files: Vec<(String, &[u8])> = vec![
-        ("SystemStructure.ssd".into(), ssd.as_bytes()),
-        ("OspSystemStructure.xml".into(), osp.as_bytes()),
-    ];
+    let aircraft = ssp::aircraft_parameter_values();
+    let mut files: Vec<(String, &[u8])> = systems
+        .iter()
+        .map(|(file, ssd)| (file.to_string(), ssd.as_bytes()))
+        .collect();
+    files.push(("OspSystemStructure.xml".into(), osp.as_bytes()));
     for ((c, fmu), values) in components.iter().zip(fmus).zip(&parameters) {
         files.push((c.source(), fmu));
         files.push((c.parameter_file(), values.as_bytes()));
     }
+    files.push((ssp::aircraft_parameter_file(), aircraft.as_bytes()));
     write_zip(path, files)
 }
 

@@ -4,17 +4,25 @@
 //!
 //! Connections are made by name, as the interface contract promises ("names shared by two FMUs
 //! mean the same signal"): every input of one component that is an output of the other is
-//! connected to it. The remaining inputs (the carrier's `a_B_*`, `w_B_*`, the aircraft's
-//! `ac_*`, `mount_f_*` and the rate references) are left open: they are not listed as connectors, so every master keeps the
-//! FMUs' start values, the carrier at rest with gravity (`a_B_z` = 9.81 m/s2) and zero
-//! references. A system-level connector would not do: fmpy starts every connector at 0 and
-//! drives the component inputs from it, and Ecos and libcosim refuse connections that start at
-//! the system. Masters drive the open inputs by component and name (`plant.a_B_z`), see
-//! README. The parameter sets hold the start values of the variable tables, taken from the
-//! `fmu` crate linked into this tool.
+//! connected to it. The archive holds two systems (SSP 1.0 variants, one `.ssd` each):
 //!
-//! The root system carries OMSimulator's vendor annotation (a fixed-step master at the
-//! controller's sample period), without which OMSimulator cannot tell the system's type.
+//! - `SystemStructure.ssd`, the default ([`Boundary::Components`]): no system connectors. The
+//!   remaining inputs (the carrier's `a_B_*`, `w_B_*`, the aircraft's `ac_*`, `mount_f_*` and
+//!   the rate references) are left open and not listed, so every master keeps the FMUs' start
+//!   values, the carrier at rest with gravity (`a_B_z` = 9.81 m/s2), and drives them by
+//!   component and name (`plant.a_B_z`). This is the system Ecos can run (it resolves no
+//!   connection that starts or ends at the system) and the one the OSP file describes.
+//! - `GimbalSystemAircraft.ssd` ([`Boundary::Aircraft`]): the aircraft's motion and the
+//!   mount's vibration are the system's own input connectors, each wired to every component
+//!   that reads it, the line of sight the system's outputs, and an extra parameter set puts
+//!   both components in aircraft mode (`carrier_frame` = 1).
+//!
+//! The parameter sets hold the start values of the variable tables, taken from the `fmu`
+//! crate linked into this tool.
+//!
+//! Both root systems carry OMSimulator's vendor annotation (a fixed-step master at the
+//! controller's sample period), without which OMSimulator cannot tell the system's type, and
+//! its annotation of the default experiment, without which it reports deprecated content.
 
 use std::io;
 
@@ -29,6 +37,16 @@ pub const COMPONENTS: [(&str, &str); 2] =
 pub const SYSTEM_NAME: &str = "GimbalSystem";
 /// The parameter set every component binds.
 pub const PARAMETER_SET: &str = "default";
+/// The parameter set the aircraft system binds after the default one, and its values: the
+/// components read the aircraft's motion.
+pub const AIRCRAFT_PARAMETER_SET: &str = "aircraft";
+pub const AIRCRAFT_PARAMETERS: [(&str, &str, &str); 1] = [("carrier_frame", "Integer", "1")];
+/// The aircraft system's inputs, by prefix: the flight model's specific force, rates and
+/// angular acceleration at its reference point (`ac_f_*`, `ac_w_*`, `ac_dw_*`) and the
+/// structure's vibration at the mount (`mount_f_*`).
+pub const AIRCRAFT_INPUT_PREFIXES: [&str; 2] = ["ac_", "mount_f_"];
+/// The aircraft system's outputs, by prefix: the line of sight and its inertial rates.
+pub const LINE_OF_SIGHT_PREFIXES: [&str; 2] = ["los_", "omega_los_"];
 /// The fixed step of the OSP configuration: the controller's sample period.
 pub const BASE_STEP_SIZE: f64 = 0.005;
 
@@ -36,6 +54,69 @@ const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
 const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
 const NS_SSV: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
 const NS_OSP: &str = "http://opensimulationplatform.com/MSMI/OSPSystemStructure";
+
+/// What a system offers at its own boundary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Boundary {
+    /// Nothing: every open input is set on its component by name.
+    Components,
+    /// The aircraft: [`AIRCRAFT_INPUT_PREFIXES`] in, [`LINE_OF_SIGHT_PREFIXES`] out, the
+    /// components in aircraft mode.
+    Aircraft,
+}
+
+impl Boundary {
+    /// The archive's systems: the file of each and its SSD name (OMSimulator names a variant
+    /// by its file, so the two agree).
+    pub const ALL: [Boundary; 2] = [Boundary::Components, Boundary::Aircraft];
+
+    pub fn file(self) -> &'static str {
+        match self {
+            Boundary::Components => "SystemStructure.ssd",
+            Boundary::Aircraft => "GimbalSystemAircraft.ssd",
+        }
+    }
+
+    fn ssd_name(self) -> &'static str {
+        match self {
+            Boundary::Components => SYSTEM_NAME,
+            Boundary::Aircraft => "GimbalSystemAircraft",
+        }
+    }
+}
+
+/// The aircraft system's own connectors and their connections: each input (name, SSC type)
+/// with the components that read it, each output with the component that writes it.
+pub struct AircraftConnectors {
+    pub inputs: Vec<(&'static str, &'static str, Vec<&'static str>)>,
+    pub outputs: Vec<(&'static str, &'static str, &'static str)>,
+}
+
+/// The open inputs named by [`AIRCRAFT_INPUT_PREFIXES`] and the outputs named by
+/// [`LINE_OF_SIGHT_PREFIXES`], in the components' variable order.
+pub fn aircraft_connectors(components: &[Component]) -> AircraftConnectors {
+    let (_, open) = wiring(components);
+    let named = |prefixes: &[&str], name: &str| prefixes.iter().any(|p| name.starts_with(p));
+    let mut inputs: Vec<(&'static str, &'static str, Vec<&'static str>)> = Vec::new();
+    let mut outputs = Vec::new();
+    for c in components {
+        for v in &c.variables {
+            if v.causality == "input"
+                && open.contains(&(c.name, v.name))
+                && named(&AIRCRAFT_INPUT_PREFIXES, v.name)
+            {
+                match inputs.iter_mut().find(|(n, _, _)| *n == v.name) {
+                    Some((_, _, readers)) => readers.push(c.name),
+                    None => inputs.push((v.name, v.type_name, vec![c.name])),
+                }
+            }
+            if v.causality == "output" && named(&LINE_OF_SIGHT_PREFIXES, v.name) {
+                outputs.push((v.name, v.type_name, c.name));
+            }
+        }
+    }
+    AircraftConnectors { inputs, outputs }
+}
 
 /// One FMU inside the system.
 pub struct Component {
@@ -167,18 +248,110 @@ fn connector_type(w: &mut Writer<Vec<u8>>, type_name: &str) -> io::Result<()> {
     Ok(())
 }
 
-/// `SystemStructure.ssd` (SSP 1.0).
-pub fn system_structure(components: &[Component]) -> String {
+/// OMSimulator's annotation of the default experiment, as its SSD export writes it (the only
+/// child of `ssd:DefaultExperiment`): its own defaults, the result file `<model>_res.mat`,
+/// every step logged (`loggingInterval` 0), a buffer of 10 steps. The archive has no signal
+/// filter file, so the annotation names none (OMSimulator then records every signal).
+/// Without it OMSimulator reads the experiment as the old format and reports it deprecated.
+fn omsimulator_default_experiment(w: &mut Writer<Vec<u8>>, model: &str) -> io::Result<()> {
+    let result_file = format!("{model}_res.mat");
+    nested(
+        w,
+        &[
+            ("ssd:Annotations", &[]),
+            ("ssc:Annotation", &[("type", "org.openmodelica")]),
+            ("oms:Annotations", &[]),
+        ],
+        (
+            "oms:SimulationInformation",
+            &[
+                ("resultFile", &result_file),
+                ("loggingInterval", "0.000000"),
+                ("bufferSize", "10"),
+            ],
+        ),
+    )
+}
+
+/// One `ssd:Connector` with its SSC type.
+fn connector(w: &mut Writer<Vec<u8>>, name: &str, kind: &str, type_name: &str) -> io::Result<()> {
+    w.create_element("ssd:Connector")
+        .with_attributes([("name", name), ("kind", kind)])
+        .write_inner_content(|w| connector_type(w, type_name))?;
+    Ok(())
+}
+
+/// One `ssd:Connection`; an end without an element is the system's own connector.
+fn connection(
+    w: &mut Writer<Vec<u8>>,
+    from: Option<&str>,
+    name: &str,
+    to: Option<&str>,
+) -> io::Result<()> {
+    let mut e = w.create_element("ssd:Connection");
+    if let Some(from) = from {
+        e = e.with_attribute(("startElement", from));
+    }
+    e = e.with_attribute(("startConnector", name));
+    if let Some(to) = to {
+        e = e.with_attribute(("endElement", to));
+    }
+    e.with_attribute(("endConnector", name)).write_empty()?;
+    Ok(())
+}
+
+/// A system's SSD (SSP 1.0): `SystemStructure.ssd` or its aircraft variant.
+pub fn system_structure(components: &[Component], boundary: Boundary) -> String {
     let (connections, open) = wiring(components);
-    let listed = |c: &Component, v: &VariableSummary| {
-        v.causality != "local" && !open.contains(&(c.name, v.name))
+    let aircraft = match boundary {
+        Boundary::Components => AircraftConnectors {
+            inputs: Vec::new(),
+            outputs: Vec::new(),
+        },
+        Boundary::Aircraft => aircraft_connectors(components),
     };
-    let open_names: Vec<String> = open.iter().map(|(c, n)| format!("{c}.{n}")).collect();
-    let description = format!(
-        "Gimbal plant and rate controller in closed loop, connected by name. Open inputs, at \
-         the FMUs' start values (carrier at rest with gravity) unless a master sets them: {}",
-        open_names.join(", ")
-    );
+    let system_input = |c: &Component, name: &str| {
+        aircraft
+            .inputs
+            .iter()
+            .any(|(n, _, readers)| *n == name && readers.contains(&c.name))
+    };
+    let listed = |c: &Component, v: &VariableSummary| {
+        v.causality != "local" && (!open.contains(&(c.name, v.name)) || system_input(c, v.name))
+    };
+    let still_open: Vec<String> = open
+        .iter()
+        .filter(|(c, n)| {
+            !aircraft
+                .inputs
+                .iter()
+                .any(|(i, _, r)| i == n && r.contains(c))
+        })
+        .map(|(c, n)| format!("{c}.{n}"))
+        .collect();
+    let description = match boundary {
+        Boundary::Components => format!(
+            "Gimbal plant and rate controller in closed loop, connected by name. Open inputs, \
+             at the FMUs' start values (carrier at rest with gravity) unless a master sets \
+             them: {}",
+            still_open.join(", ")
+        ),
+        Boundary::Aircraft => format!(
+            "Gimbal plant and rate controller in closed loop under an aircraft \
+             (carrier_frame = 1): the system's inputs are the aircraft's motion at its \
+             reference point in body axes and the vibration at the mount, its outputs the \
+             line of sight. Open inputs, at the FMUs' start values unless a master sets them: \
+             {}",
+            still_open.join(", ")
+        ),
+    };
+    let parameter_files = |c: &Component| {
+        let mut files = vec![c.parameter_file()];
+        if boundary == Boundary::Aircraft {
+            files.push(aircraft_parameter_file());
+        }
+        files
+    };
     let mut w = writer();
     w.create_element("ssd:SystemStructureDescription")
         .with_attributes([
@@ -187,13 +360,25 @@ pub fn system_structure(components: &[Component]) -> String {
             ("xmlns:ssv", NS_SSV),
             ("xmlns:oms", NS_OMS),
             ("version", "1.0"),
-            ("name", SYSTEM_NAME),
+            ("name", boundary.ssd_name()),
         ])
         .write_inner_content(|w| {
             w.create_element("ssd:System")
                 .with_attribute(("name", SYSTEM_NAME))
                 .with_attribute(("description", description.as_str()))
                 .write_inner_content(|w| {
+                    if boundary == Boundary::Aircraft {
+                        w.create_element("ssd:Connectors")
+                            .write_inner_content(|w| {
+                                for (name, type_name, _) in &aircraft.inputs {
+                                    connector(w, name, "input", type_name)?;
+                                }
+                                for (name, type_name, _) in &aircraft.outputs {
+                                    connector(w, name, "output", type_name)?;
+                                }
+                                Ok(())
+                            })?;
+                    }
                     w.create_element("ssd:Elements").write_inner_content(|w| {
                         for c in components {
                             let source = c.source();
@@ -207,45 +392,40 @@ pub fn system_structure(components: &[Component]) -> String {
                                     w.create_element("ssd:Connectors").write_inner_content(
                                         |w| {
                                             for v in c.variables.iter().filter(|v| listed(c, v)) {
-                                                w.create_element("ssd:Connector")
-                                                    .with_attributes([
-                                                        ("name", v.name),
-                                                        ("kind", v.causality),
-                                                    ])
-                                                    .write_inner_content(|w| {
-                                                        connector_type(w, v.type_name)
-                                                    })?;
+                                                connector(w, v.name, v.causality, v.type_name)?;
                                             }
                                             Ok(())
                                         },
                                     )?;
-                                    let file = c.parameter_file();
-                                    nested(
-                                        w,
-                                        &[("ssd:ParameterBindings", &[])],
-                                        (
-                                            "ssd:ParameterBinding",
-                                            &[
-                                                ("type", "application/x-ssp-parameter-set"),
-                                                ("source", &file),
-                                            ],
-                                        ),
-                                    )
+                                    w.create_element("ssd:ParameterBindings")
+                                        .write_inner_content(|w| {
+                                            for file in parameter_files(c) {
+                                                w.create_element("ssd:ParameterBinding")
+                                                    .with_attributes([
+                                                        ("type", "application/x-ssp-parameter-set"),
+                                                        ("source", file.as_str()),
+                                                    ])
+                                                    .write_empty()?;
+                                            }
+                                            Ok(())
+                                        })?;
+                                    Ok(())
                                 })?;
                         }
                         Ok(())
                     })?;
                     w.create_element("ssd:Connections")
                         .write_inner_content(|w| {
+                            for (name, _, readers) in &aircraft.inputs {
+                                for reader in readers {
+                                    connection(w, None, name, Some(reader))?;
+                                }
+                            }
                             for (from, name, to) in &connections {
-                                w.create_element("ssd:Connection")
-                                    .with_attributes([
-                                        ("startElement", *from),
-                                        ("startConnector", *name),
-                                        ("endElement", *to),
-                                        ("endConnector", *name),
-                                    ])
-                                    .write_empty()?;
+                                connection(w, Some(from), name, Some(to))?;
+                            }
+                            for (name, _, writer) in &aircraft.outputs {
+                                connection(w, Some(writer), name, None)?;
                             }
                             Ok(())
                         })?;
@@ -253,33 +433,37 @@ pub fn system_structure(components: &[Component]) -> String {
                 })?;
             w.create_element("ssd:DefaultExperiment")
                 .with_attributes([("startTime", "0"), ("stopTime", "10")])
-                .write_empty()?;
+                .write_inner_content(|w| omsimulator_default_experiment(w, boundary.ssd_name()))?;
             Ok(())
         })
         .expect("writing into a Vec");
     finish(w)
 }
 
-/// The `.ssv` of one component: the start value of every parameter, names as in the FMU.
-pub fn parameter_values(component: &Component) -> String {
+/// `resources/aircraft.ssv`: the aircraft system's second parameter set.
+pub fn aircraft_parameter_file() -> String {
+    format!("resources/{AIRCRAFT_PARAMETER_SET}.ssv")
+}
+
+/// An `.ssv` parameter set: (name, SSV type, value) each.
+fn parameter_set(name: &str, parameters: &[(&str, &str, &str)]) -> String {
     let mut w = writer();
     w.create_element("ssv:ParameterSet")
         .with_attributes([
             ("xmlns:ssc", NS_SSC),
             ("xmlns:ssv", NS_SSV),
             ("version", "1.0"),
-            ("name", PARAMETER_SET),
+            ("name", name),
         ])
         .write_inner_content(|w| {
             w.create_element("ssv:Parameters")
                 .write_inner_content(|w| {
-                    for v in component.with("parameter") {
-                        let start = v.start.as_deref().expect("parameters have a start value");
+                    for (name, type_name, value) in parameters {
                         w.create_element("ssv:Parameter")
-                            .with_attribute(("name", v.name))
+                            .with_attribute(("name", *name))
                             .write_inner_content(|w| {
-                                w.create_element(format!("ssv:{}", v.type_name))
-                                    .with_attribute(("value", start))
+                                w.create_element(format!("ssv:{type_name}"))
+                                    .with_attribute(("value", *value))
                                     .write_empty()?;
                                 Ok(())
                             })?;
@@ -290,6 +474,23 @@ pub fn parameter_values(component: &Component) -> String {
         })
         .expect("writing into a Vec");
     finish(w)
+}
+
+/// The `.ssv` of one component: the start value of every parameter, names as in the FMU.
+pub fn parameter_values(component: &Component) -> String {
+    let parameters: Vec<(&str, &str, &str)> = component
+        .with("parameter")
+        .map(|v| {
+            let start = v.start.as_deref().expect("parameters have a start value");
+            (v.name, v.type_name, start)
+        })
+        .collect();
+    parameter_set(PARAMETER_SET, &parameters)
+}
+
+/// `resources/aircraft.ssv`: [`AIRCRAFT_PARAMETERS`], which both components have.
+pub fn aircraft_parameter_values() -> String {
+    parameter_set(AIRCRAFT_PARAMETER_SET, &AIRCRAFT_PARAMETERS)
 }
 
 /// `OspSystemStructure.xml` for libcosim: the same simulators and connections; the open
@@ -460,7 +661,7 @@ mod tests {
 
     #[test]
     fn root_system_carries_the_omsimulator_annotation() {
-        let ssd = system_structure(&components());
+        let ssd = system_structure(&components(), Boundary::Components);
         assert!(
             ssd.contains(&format!(r#"xmlns:oms="{NS_OMS}""#)),
             "the oms prefix is declared on the root: {ssd}"
@@ -512,7 +713,7 @@ mod tests {
 
     #[test]
     fn open_inputs_are_not_connectors_and_nothing_starts_at_the_system() {
-        let ssd = system_structure(&components());
+        let ssd = system_structure(&components(), Boundary::Components);
         assert!(
             children(&ssd, "ssd:System")
                 .iter()
@@ -568,5 +769,111 @@ mod tests {
         );
         assert_eq!(osp.matches("<VariableConnection>").count(), 6);
         assert!(osp.contains("<BaseStepSize>0.005</BaseStepSize>"));
+    }
+
+    #[test]
+    fn default_experiment_carries_omsimulator_annotation() {
+        for boundary in Boundary::ALL {
+            let ssd = system_structure(&components(), boundary);
+            // OMSimulator's reader takes the experiment's ssd:Annotations/ssc:Annotation of type
+            // org.openmodelica, then oms:Annotations/oms:SimulationInformation in it; each
+            // missing level is the deprecated format.
+            let at = [
+                "ssd:SystemStructureDescription",
+                "ssd:DefaultExperiment",
+                "ssd:Annotations",
+                "ssc:Annotation",
+            ];
+            assert_eq!(attr(&find(&ssd, &at), "type"), Some("org.openmodelica"));
+            assert_eq!(children(&ssd, "ssd:DefaultExperiment"), ["ssd:Annotations"]);
+            let info = find(
+                &ssd,
+                &[&at[..], &["oms:Annotations", "oms:SimulationInformation"]].concat(),
+            );
+            let keys: Vec<&str> = info.iter().map(|(k, _)| k.as_str()).collect();
+            assert_eq!(keys, ["resultFile", "loggingInterval", "bufferSize"]);
+            assert_eq!(
+                attr(&info, "resultFile"),
+                Some(format!("{}_res.mat", boundary.ssd_name()).as_str())
+            );
+            let experiment = find(
+                &ssd,
+                &["ssd:SystemStructureDescription", "ssd:DefaultExperiment"],
+            );
+            assert_eq!(attr(&experiment, "stopTime"), Some("10"));
+        }
+    }
+
+    #[test]
+    fn aircraft_system_exposes_the_aircraft_boundary() {
+        let c = components();
+        let ssd = system_structure(&c, Boundary::Aircraft);
+        assert_eq!(
+            children(&ssd, "ssd:System"),
+            [
+                "ssd:Connectors",
+                "ssd:Elements",
+                "ssd:Connections",
+                "ssd:Annotations"
+            ],
+            "{ssd}"
+        );
+        let boundary = aircraft_connectors(&c);
+        let mut inputs: Vec<&str> = boundary.inputs.iter().map(|(n, _, _)| *n).collect();
+        inputs.sort_unstable();
+        let mut want: Vec<String> = ["ac_f_", "ac_w_", "ac_dw_", "mount_f_"]
+            .iter()
+            .flat_map(|p| ["x", "y", "z"].map(|a| format!("{p}{a}")))
+            .collect();
+        want.sort_unstable();
+        assert_eq!(inputs, want);
+        for (name, type_name, readers) in &boundary.inputs {
+            assert_eq!(*type_name, "Real");
+            assert_eq!(readers, &["plant", "controller"], "{name}");
+            for reader in readers {
+                let wire = format!(
+                    r#"<ssd:Connection startConnector="{name}" endElement="{reader}" endConnector="{name}"/>"#
+                );
+                assert!(ssd.contains(&wire), "{wire}");
+            }
+            assert!(ssd.contains(&format!(r#"<ssd:Connector name="{name}" kind="input">"#)));
+        }
+        let outputs: Vec<(&str, &str)> =
+            boundary.outputs.iter().map(|(n, _, w)| (*n, *w)).collect();
+        assert_eq!(
+            outputs,
+            [
+                ("los_az", "plant"),
+                ("los_el", "plant"),
+                ("omega_los_el", "plant"),
+                ("omega_los_xel", "plant")
+            ]
+        );
+        assert!(ssd.contains(
+            r#"<ssd:Connection startElement="plant" startConnector="omega_los_el" endConnector="omega_los_el"/>"#
+        ));
+        // The loop itself is wired as in the default system; the base's inputs stay open.
+        assert_eq!(ssd.matches("startElement=\"controller\"").count(), 2);
+        assert!(!ssd.contains(r#"<ssd:Connector name="a_B_z""#));
+        for file in ["resources/plant.ssv", "resources/aircraft.ssv"] {
+            assert!(ssd.contains(&format!(r#"source="{file}""#)), "{file}");
+        }
+        let ssv = aircraft_parameter_values();
+        assert!(
+            ssv.contains(r#"<ssv:Parameter name="carrier_frame">"#)
+                && ssv.contains(r#"<ssv:Integer value="1"/>"#),
+            "{ssv}"
+        );
+        for (name, type_name, _) in AIRCRAFT_PARAMETERS {
+            for component in &c {
+                assert!(
+                    component.variables.iter().any(|v| v.name == name
+                        && v.type_name == type_name
+                        && v.causality == "parameter"),
+                    "{} has no {type_name} parameter {name}",
+                    component.name
+                );
+            }
+        }
     }
 }
