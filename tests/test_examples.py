@@ -197,3 +197,27 @@ def test_missing_fmu_message(tmp_path):
                         "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 1, r
     assert "cargo run --release -p build-fmu" in r.stderr and "GimbalClosedLoop.fmu not found" in r.stderr
+
+
+def test_helicopter(tmp_path):
+    r = example("helicopter").main(["--out", str(tmp_path), "--stop", "4"])
+    report(f"helicopter: RMS omega_los_el off {r['rms_off']:.3e}, on {r['rms_on']:.3e} rad/s "
+           f"(balanced plant {r['rms_no_unbalance']:.3e}), improvement {r['improvement']:.3f}x "
+           f"(expected >= {r['expected_improvement']:.3f}x); {r['vibration_hz']:.1f} Hz line off {r['line_off']:.2e}, "
+           f"on {r['line_on']:.2e} rad/s; alone {r['line_measured']:.3e} vs linear loop {r['line_expected']:.3e} rad/s")
+    assert r["vibration_hz"] == pytest.approx(21.2)
+    # eq 6 at theta = 0 with 0.3 g vertical at the mount: |T| = m_E r_Ex a_z = 3 kg * 1 mm * 2.943 m/s2.
+    assert r["line_torque"] == pytest.approx(3 * 0.001 * 0.3 * 9.81, rel=1e-12)
+    # The rate error the sampled PI loop leaves at 21.2 Hz: |T| / |J s + k_t (k_e + K ZOH) / (L s + R)|.
+    assert r["line_measured"] == pytest.approx(r["line_expected"], rel=0.05)
+    # By hand, continuous: the hold as half a sample's delay, L/R (0.4 ms) neglected, the paper's plant.
+    w = 2 * np.pi * 21.2
+    loop = 0.284 / 16.5 * (0.284 + (168.77994750050905 + 2120.951372563481 / (1j * w)) * np.exp(-1j * w * 0.0025))
+    assert r["line_expected"] == pytest.approx(r["line_torque"] / abs(1j * w * 0.0455 + loop), rel=0.05)
+    assert r["line_off"] / r["line_on"] >= 5
+    assert r["rms_on"] == pytest.approx(r["rms_no_unbalance"], rel=0.02)
+    assert r["expected_improvement"] <= r["improvement"] <= 1.02 * r["rms_off"] / r["rms_no_unbalance"]
+    assert r["improvement"] > 1.0
+    # The azimuth carries no unbalance (r_A = 0): the feedforward leaves its LOS rate alone.
+    assert r["xel_on"] == pytest.approx(r["xel_off"], rel=0.02)
+    pngs_ok(tmp_path, ["helicopter_los_rates.png"])

@@ -1,0 +1,231 @@
+#!/usr/bin/env python3
+"""The closed loop under a hovering helicopter: LOS inertial rates with feedforward off and on.
+
+GimbalClosedLoop.fmu in aircraft mode (carrier_frame = 1), the sight under the nose: mount 2.5 m
+forward of and 0.8 m below the aircraft's reference point, base axes along the body axes (the
+azimuth axis along the body's z). The flight is synthetic but kinematically consistent:
+
+- attitude (roll phi, pitch th, yaw psi) wanders as a sum of sines in 0.1-2 Hz (a few degrees at
+  the lowest frequencies, a tenth of a degree at 2 Hz); the body rates p, q, r and their
+  derivatives follow analytically from the Euler angles and their derivatives;
+- the reference point holds its position (a hover), so the specific force there is gravity
+  alone, rotated into the body axes: f = -g_body = g (sin th, -sin phi cos th, -cos phi cos th);
+- the main rotor (4 blades, 5.3 Hz) shakes the mount at 4 per rev, 21.2 Hz: 0.3 g vertical,
+  0.1 g fore-aft, 0.05 g lateral, as mount_f_* in base axes.
+
+The FMU turns these into the base's motion (lever arm, dw x r, w x (w x r)), so the unbalance
+torque (eq 6) sees the rotor's vibration, the attitude's gravity and the lever-arm
+accelerations. The runs: ff_mode 0 (off) and ff_mode 3 (the feedforward that cancels the
+unbalance torque where the held voltage acts), plus two references: the same flight with no
+unbalance (r_E = 0: what no feedforward can remove), and an analytic check of the 4-per-rev
+line: rotor vibration alone, friction off, where the elevation's rate error at 21.2 Hz must be
+the linear loop's, omega = T / (J s + k_t (k_e + K(s) ZOH(s)) / (L s + R)), with
+T = m_E r_Ex a_z (eq 6 at theta = 0) and K the sampled PI.
+
+    .venv/bin/python examples/helicopter.py [--out DIR] [--stop 6]
+
+Writes helicopter_los_rates.png and helicopter.{csv,txt}. Fails unless the 21.2 Hz rate error
+alone agrees with the linear loop within 5 % (in the hover, with friction sliding, 20 %), the
+feedforward lowers that line at least 5-fold, the RMS elevation LOS rate with it on is the
+balanced plant's within 2 %, and the improvement lies between the 4-per-rev share alone
+(sqrt(1 + line^2 / 2 / RMS_balanced^2)) and the whole unbalance's (RMS_off / RMS_balanced).
+The attitude wander's friction and back-EMF, which no feedforward of the unbalance removes,
+dominate the RMS.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import _common as c
+
+H = 0.0005  # s: the inputs' grid (the FMU holds them over each communication step)
+SETTLE = 1.0  # s: RMS from here on
+FF_ON = 3  # delay compensation: cancels the unbalance torque where the held voltage acts (README)
+MOUNT = {"mount_x": 2.5, "mount_y": 0.0, "mount_z": 0.8, "mount_roll": 0.0, "mount_pitch": 0.0, "mount_yaw": 0.0}
+THETA_0 = 0.0  # rad: the sight looking forward, level
+ROTOR_HZ = 5.3
+BLADES = 4
+VIBRATION_G = (0.1, 0.05, 0.3)  # 4-per-rev amplitude at the mount along x_B, y_B, z_B [g]
+# Attitude wander: (frequency [Hz], amplitude [deg], phase [rad]) per Euler angle.
+WANDER = {
+    "phi": [(0.13, 2.5, 0.3), (0.45, 0.8, 1.9), (1.1, 0.25, 4.0), (1.9, 0.08, 2.2)],
+    "th": [(0.1, 2.0, 2.6), (0.37, 0.9, 0.7), (0.9, 0.3, 5.1), (1.7, 0.1, 3.3)],
+    "psi": [(0.11, 3.0, 1.2), (0.52, 0.6, 3.9), (1.3, 0.15, 0.4)],
+}
+# Figure panels: (output, unit scale, y label). Another output of the FMU is one more line here.
+PANELS = [
+    ("omega_los_el", 1e3, "ω_LOS,el [mrad/s]"),
+    ("omega_los_xel", 1e3, "ω_LOS,xel [mrad/s]"),
+]
+LINE_TOLERANCE = 0.05  # the 4-per-rev line alone against the linear loop
+RESIDUAL_TOLERANCE = 0.02  # feedforward on against the plant without unbalance
+FULL_LINE_TOLERANCE = 0.2  # the same in the hover, where friction slides with the wander
+MIN_LINE_DROP = 5.0  # the 4-per-rev line, feedforward off over on
+
+
+def euler(t):
+    """Euler angles and their first two derivatives, each (phi, th, psi) arrays."""
+    out = []
+    for name in ("phi", "th", "psi"):
+        a = d = dd = 0.0
+        for f, amp_deg, ph in WANDER[name]:
+            w, amp = 2 * np.pi * f, np.radians(amp_deg)
+            a = a + amp * np.sin(w * t + ph)
+            d = d + amp * w * np.cos(w * t + ph)
+            dd = dd - amp * w * w * np.sin(w * t + ph)
+        out.append((a, d, dd))
+    return out
+
+
+def hover(t, g: float) -> dict:
+    """The aircraft inputs of a hover with attitude wander: specific force, body rates p, q, r
+    and their derivatives (Z-Y-X Euler kinematics, differentiated exactly)."""
+    (phi, dphi, ddphi), (th, dth, ddth), (_, dpsi, ddpsi) = euler(t)
+    sf, cf, st, ct = np.sin(phi), np.cos(phi), np.sin(th), np.cos(th)
+    p = dphi - dpsi * st
+    q = dth * cf + dpsi * sf * ct
+    r = -dth * sf + dpsi * cf * ct
+    dp = ddphi - ddpsi * st - dpsi * ct * dth
+    dq = ddth * cf - dth * sf * dphi + ddpsi * sf * ct + dpsi * (cf * dphi * ct - sf * st * dth)
+    dr = -ddth * sf - dth * cf * dphi + ddpsi * cf * ct + dpsi * (-sf * dphi * ct - cf * st * dth)
+    return {"ac_f_x": g * st, "ac_f_y": -g * sf * ct, "ac_f_z": -g * cf * ct,
+            "ac_w_x": p, "ac_w_y": q, "ac_w_z": r, "ac_dw_x": dp, "ac_dw_y": dq, "ac_dw_z": dr}
+
+
+def rotor(t, g: float, scale=(1.0, 1.0, 1.0)) -> dict:
+    w = 2 * np.pi * BLADES * ROTOR_HZ
+    return {f"mount_f_{x}": s * a * g * np.sin(w * t + 0.7 * i)
+            for i, (x, a, s) in enumerate(zip("xyz", VIBRATION_G, scale))}
+
+
+def line(t, y, freq: float) -> float:
+    """Amplitude of the sinusoid at freq in y (least squares with a constant)."""
+    w = 2 * np.pi * freq
+    m = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
+    coef = np.linalg.lstsq(m, y, rcond=None)[0]
+    return float(np.hypot(coef[0], coef[1]))
+
+
+def linear_rate_error(sv: dict, freq: float, torque: float) -> float:
+    """|omega| at freq for a torque amplitude on the elevation (friction off, base at rest):
+    J s omega = k_t i + T, (L s + R) i = u - k_e omega, u = -K(z) ZOH omega with the PI sampled
+    at T_sample (backward-rectangle integrator) and held."""
+    s = 2j * np.pi * freq
+    ts = sv["T_sample"]
+    z = np.exp(s * ts)
+    pi = sv["el_K_p"] + sv["el_K_i"] * ts * z / (z - 1)
+    zoh = (1 - np.exp(-s * ts)) / (s * ts)
+    k = pi * zoh
+    j, kt, ke, r, ind = (sv[n] for n in ("el_J", "el_k_t", "el_k_e", "el_R", "el_L"))
+    return float(abs(torque / (j * s + kt * (ke + k) / (ind * s + r))))
+
+
+def main(argv=None) -> dict:
+    p = c.arg_parser(__doc__.splitlines()[0])
+    p.add_argument("--stop", type=float, default=6.0, help="simulated time [s] (default 6)")
+    args = p.parse_args(argv)
+    out = c.out_dir(args)
+    c.check(args.stop >= SETTLE + 2, f"--stop {args.stop} leaves less than 2 s after the {SETTLE} s transient")
+
+    from fmpy import read_model_description, simulate_fmu
+    fmu = c.fmu_file(args, "GimbalClosedLoop")
+    md = read_model_description(fmu)
+    sv = c.start_values(md)
+    g = sv["g"]
+    t = np.arange(int(round(args.stop / H)) + 1) * H
+    vib_hz = BLADES * ROTOR_HZ
+    base = dict(MOUNT, carrier_frame=1, theta_0=THETA_0)
+    outputs = [name for name, _, _ in PANELS] + ["omega_el", "theta"]
+
+    def run(signals: dict, **params):
+        res = simulate_fmu(fmu, stop_time=args.stop, output_interval=H, input=c.input_signals(md, t, **signals),
+                           start_values=dict(base, **params), output=outputs)
+        keep = res["time"] >= SETTLE
+        return res, keep
+
+    def rms(res, keep, name):
+        return float(np.sqrt(np.mean(res[name][keep] ** 2)))
+
+    flight = dict(hover(t, g), **rotor(t, g))
+    runs = {"off": run(flight, ff_mode=0), "on": run(flight, ff_mode=FF_ON),
+            "no unbalance": run(flight, ff_mode=0, r_E_x=0.0, r_E_z=0.0)}
+    rows = []
+    for label, (res, keep) in runs.items():
+        rows.append([label, rms(res, keep, "omega_los_el"), rms(res, keep, "omega_los_xel"),
+                     line(res["time"][keep], res["omega_los_el"][keep], vib_hz)])
+        print(f"  {label:13s} RMS omega_los_el {rows[-1][1]:.3e} rad/s, omega_los_xel {rows[-1][2]:.3e} rad/s, "
+              f"{vib_hz:.1f} Hz line {rows[-1][3]:.3e} rad/s")
+    by = {r[0]: r for r in rows}
+    improvement = by["off"][1] / by["on"][1]
+    # The full 4-per-rev line, eq 6 at theta ~ 0: a_E = a_B = -mount_f, T = m_E (r_Ez a_Ex - r_Ex a_Ez).
+    w = 2 * np.pi * vib_hz
+    phasor = {x: -a * g * np.exp(0.7j * i) for i, (x, a) in enumerate(zip("xyz", VIBRATION_G))}
+    torque_full = abs(sv["m_E"] * (sv["r_E_z"] * phasor["x"] - sv["r_E_x"] * phasor["z"]))
+    line_full = linear_rate_error(sv, vib_hz, torque_full)
+    # The feedforward removes the unbalance's share; what is left is the no-unbalance run's. If
+    # the 4-per-rev line is the unbalance's share, RMS off^2 = RMS no unbalance^2 + line^2 / 2.
+    expected_improvement = float(np.sqrt(1 + line_full**2 / 2 / by["no unbalance"][1] ** 2))
+    print(f"  4-per-rev torque {torque_full:.3e} N.m -> linear loop line {line_full:.3e} rad/s; expected improvement "
+          f"{expected_improvement:.3f}x, measured {improvement:.3f}x (w = {w:.1f} rad/s)")
+
+    # The 4-per-rev line alone (vertical only, friction off, level hover, no wander): eq 6 at theta = 0
+    # gives T = -m_E r_Ex a_Ez with a_Ez = -mount_f_z, so |T| = m_E r_Ex a_z.
+    at_rest = {"ac_f_z": np.full_like(t, -g), **rotor(t, g, scale=(0.0, 0.0, 1.0))}
+    res, keep = run(at_rest, ff_mode=0, el_friction=False, az_friction=False, theta_0=0.0)
+    measured = line(res["time"][keep], res["omega_el"][keep], vib_hz)
+    torque = sv["m_E"] * sv["r_E_x"] * VIBRATION_G[2] * g
+    expected = linear_rate_error(sv, vib_hz, torque)
+    print(f"  4-per-rev line alone, friction off: |T| = {torque:.3e} N.m, omega_el at {vib_hz:.1f} Hz "
+          f"{measured:.3e} rad/s (linear loop {expected:.3e} rad/s, ratio {measured / expected:.3f})")
+
+    text = c.write_table(out / "helicopter", ["run", "rms_omega_los_el", "rms_omega_los_xel", "line_4_per_rev"],
+                         rows + [["vibration alone, friction off", np.nan, np.nan, measured],
+                                 ["linear loop (analytic)", np.nan, np.nan, expected]],
+                         fmt={"rms_omega_los_el": "{:.3e}", "rms_omega_los_xel": "{:.3e}", "line_4_per_rev": "{:.3e}"},
+                         title=f"GimbalClosedLoop.fmu under a hovering helicopter (mount {MOUNT['mount_x']} m forward, "
+                               f"{MOUNT['mount_z']} m down; rotor {ROTOR_HZ} Hz x {BLADES} blades = {vib_hz:.1f} Hz), "
+                               f"RMS for t >= {SETTLE:g} s [rad/s]; off = ff_mode 0, on = ff_mode {FF_ON}; "
+                               f"improvement {improvement:.2f}x")
+    print(text, end="")
+
+    plt = c.pyplot()
+    fig, axes = plt.subplots(len(PANELS), 1, figsize=(8, 2.6 * len(PANELS)), sharex=True, layout="constrained")
+    for ax, (name, scale, ylabel) in zip(np.atleast_1d(axes), PANELS):
+        for label, color in (("off", "C0"), ("on", "C1")):
+            res, keep = runs[label]
+            ax.plot(res["time"], res[name] * scale, lw=0.5, color=color,
+                    label=f"ff_mode {0 if label == 'off' else FF_ON} ({label}): RMS {rms(res, keep, name):.2e} rad/s")
+        lim = 1.3 * scale * max(np.max(np.abs(runs[k][0][name][runs[k][1]])) for k in ("off", "on"))
+        ax.set_ylim(-lim, lim)
+        ax.set_ylabel(ylabel)
+        ax.legend(fontsize=7, loc="upper right")
+    np.atleast_1d(axes)[-1].set_xlabel("time t [s]")
+    fig.suptitle(f"Sight under a helicopter's nose in hover: attitude wander 0.1-2 Hz, rotor 4/rev {vib_hz:.1f} Hz "
+                 f"at the mount\nLOS inertial rates, feedforward off and on (ff_mode {FF_ON}): "
+                 f"elevation {improvement:.1f}x lower", fontsize=10)
+    c.save(fig, out / "helicopter_los_rates.png")
+
+    summary = {"rms_off": by["off"][1], "rms_on": by["on"][1], "rms_no_unbalance": by["no unbalance"][1],
+               "xel_off": by["off"][2], "xel_on": by["on"][2], "improvement": improvement,
+               "line_off": by["off"][3], "line_on": by["on"][3], "vibration_hz": vib_hz,
+               "line_measured": measured, "line_expected": expected, "line_torque": torque,
+               "line_full_expected": line_full, "expected_improvement": expected_improvement}
+    c.check(abs(measured / expected - 1) <= LINE_TOLERANCE,
+            f"the {vib_hz:.1f} Hz rate error {measured:.3e} rad/s is not the linear loop's {expected:.3e} rad/s")
+    c.check(abs(by["on"][1] / by["no unbalance"][1] - 1) <= RESIDUAL_TOLERANCE,
+            f"with the feedforward on, the RMS elevation LOS rate {by['on'][1]:.3e} rad/s is not the balanced "
+            f"plant's {by['no unbalance'][1]:.3e} rad/s")
+    c.check(expected_improvement <= improvement <= (1 + RESIDUAL_TOLERANCE) * by["off"][1] / by["no unbalance"][1],
+            f"improvement {improvement:.3f}x outside [{expected_improvement:.3f}, balanced plant's bound]: the "
+            "feedforward removes at least the 4-per-rev share and at most the whole unbalance")
+    c.check(abs(by["off"][3] / line_full - 1) <= FULL_LINE_TOLERANCE,
+            f"the {vib_hz:.1f} Hz line {by['off'][3]:.3e} rad/s with feedforward off is far from the linear "
+            f"loop's {line_full:.3e} rad/s")
+    c.check(by["off"][3] / by["on"][3] >= MIN_LINE_DROP,
+            f"the feedforward lowers the {vib_hz:.1f} Hz line only {by['off'][3] / by['on'][3]:.1f}x (need >= {MIN_LINE_DROP})")
+    return summary
+
+
+if __name__ == "__main__":
+    c.run_main(main)
