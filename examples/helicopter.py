@@ -2,8 +2,8 @@
 """The closed loop under a hovering helicopter: LOS inertial rates with feedforward off and on.
 
 GimbalClosedLoop.fmu in aircraft mode (carrier_frame = 1), the sight under the nose: mount 2.5 m
-forward of and 0.8 m below the aircraft's reference point, base axes along the body axes (the
-azimuth axis along the body's z). The flight is synthetic but kinematically consistent:
+forward of and 0.8 m below the aircraft's reference point, hanging (mount_roll = pi: the azimuth
+axis along the body's z, the base upside down). The flight is synthetic but kinematically consistent:
 
 - attitude (roll phi, pitch th, yaw psi) wanders as a sum of sines in 0.1-2 Hz (a few degrees at
   the lowest frequencies, a tenth of a degree at 2 Hz); the body rates p, q, r and their
@@ -28,7 +28,7 @@ Writes helicopter_los_rates.png and helicopter.{csv,txt}. Fails unless the 21.2 
 alone agrees with the linear loop within 5 % (in the hover, with friction sliding, 20 %), the
 feedforward lowers that line at least 5-fold, the RMS elevation LOS rate with it on is the
 balanced plant's within 2 %, and the improvement lies between the 4-per-rev share alone
-(sqrt(1 + line^2 / 2 / RMS_balanced^2)) and the whole unbalance's (RMS_off / RMS_balanced).
+(sqrt(1 + line^2 / 2 / RMS_balanced^2), the line as measured) and the whole unbalance's (RMS_off / RMS_balanced).
 The attitude wander's friction and back-EMF, which no feedforward of the unbalance removes,
 dominate the RMS.
 """
@@ -42,7 +42,8 @@ import _common as c
 H = 0.0005  # s: the inputs' grid (the FMU holds them over each communication step)
 SETTLE = 1.0  # s: RMS from here on
 FF_ON = 3  # delay compensation: cancels the unbalance torque where the held voltage acts (README)
-MOUNT = {"mount_x": 2.5, "mount_y": 0.0, "mount_z": 0.8, "mount_roll": 0.0, "mount_pitch": 0.0, "mount_yaw": 0.0}
+# A turret hanging under the nose: base z_B up where the body z points down (mount_roll = pi).
+MOUNT = {"mount_x": 2.5, "mount_y": 0.0, "mount_z": 0.8, "mount_roll": np.pi, "mount_pitch": 0.0, "mount_yaw": 0.0}
 THETA_0 = 0.0  # rad: the sight looking forward, level
 ROTOR_HZ = 5.3
 BLADES = 4
@@ -163,11 +164,12 @@ def main(argv=None) -> dict:
     phasor = {x: -a * g * np.exp(0.7j * i) for i, (x, a) in enumerate(zip("xyz", VIBRATION_G))}
     torque_full = abs(sv["m_E"] * (sv["r_E_z"] * phasor["x"] - sv["r_E_x"] * phasor["z"]))
     line_full = linear_rate_error(sv, vib_hz, torque_full)
-    # The feedforward removes the unbalance's share; what is left is the no-unbalance run's. If
-    # the 4-per-rev line is the unbalance's share, RMS off^2 = RMS no unbalance^2 + line^2 / 2.
-    expected_improvement = float(np.sqrt(1 + line_full**2 / 2 / by["no unbalance"][1] ** 2))
-    print(f"  4-per-rev torque {torque_full:.3e} N.m -> linear loop line {line_full:.3e} rad/s; expected improvement "
-          f"{expected_improvement:.3f}x, measured {improvement:.3f}x (w = {w:.1f} rad/s)")
+    # The feedforward removes the unbalance's share; what is left is the no-unbalance run's. The
+    # 4-per-rev line is part of that share (the attitude's gravity and the lever arm add more), so
+    # RMS off^2 >= RMS no unbalance^2 + line^2 / 2.
+    expected_improvement = float(np.sqrt(1 + by["off"][3] ** 2 / 2 / by["no unbalance"][1] ** 2))
+    print(f"  4-per-rev torque {torque_full:.3e} N.m -> linear loop line {line_full:.3e} rad/s (w = {w:.1f} rad/s); "
+          f"improvement at least {expected_improvement:.3f}x (the line's share), measured {improvement:.3f}x")
 
     # The 4-per-rev line alone (vertical only, friction off, level hover, no wander): eq 6 at theta = 0
     # gives T = -m_E r_Ex a_Ez with a_Ez = -mount_f_z, so |T| = m_E r_Ex a_z.
