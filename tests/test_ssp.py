@@ -287,6 +287,74 @@ def test_fmpy_runs_the_aircraft_variant_level_hover_has_gravity(ssp, plant, tmp_
     assert np.max(np.abs(res["los_el"][n // 2:n] - OMEGA_EL_REF * H * np.arange(n // 2, n))) < 0.01
 
 
+AIRCRAFT_MOUNT = {"mount_x": 2.5, "mount_y": -0.3, "mount_z": 0.8, "mount_roll": np.pi, "mount_pitch": 0.1,
+                  "mount_yaw": -0.2}
+
+
+def aircraft_signals(t) -> dict:
+    """Every aircraft input moving, each differently (ac_dw the derivative of ac_w)."""
+    w = {"x": (0.05, 0.7), "y": (0.04, 1.1), "z": (0.06, 0.4)}
+    sig = {"ac_f_x": 0.5 * np.sin(2 * np.pi * 0.8 * t), "ac_f_y": 0.3 * np.cos(2 * np.pi * 1.3 * t),
+           "ac_f_z": -9.81 + 1.0 * np.sin(2 * np.pi * 3 * t)}
+    for x, (a, f) in w.items():
+        sig[f"ac_w_{x}"] = a * np.sin(2 * np.pi * f * t)
+        sig[f"ac_dw_{x}"] = a * 2 * np.pi * f * np.cos(2 * np.pi * f * t)
+    for i, x in enumerate("xyz"):
+        sig[f"mount_f_{x}"] = (1.0 + i) * np.sin(2 * np.pi * 21.2 * t + i)
+    return sig
+
+
+def test_fmpy_aircraft_variant_is_a_jacobi_master_through_the_system_connectors(ssp, plant, controller, new_sim,
+                                                                                 tmp_path):
+    """Every aircraft input driven through its system connector reaches both components (the
+    plant's base motion and the controller's accelerometer), and the line of sight comes out: the
+    variant in fmpy equals our fmpy-style Jacobi master with the same signals set on the
+    components, the system inputs one step late as fmpy applies connections after the step."""
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+    n = round(2.0 / H)
+    t = np.arange(n) * H
+    sig = aircraft_signals(t)
+    params = dict(AIRCRAFT_MOUNT, carrier_frame=1)
+    ctrl_params = dict(CONTROLLER_PARAMS, **params, ff_mode=1)
+    ps = ParameterSet(name="scenario")
+    ps.parameters = [Parameter(name=f"plant.{k}", type="Integer" if k == "carrier_frame" else "Real", value=v)
+                     for k, v in params.items()]
+    ps.parameters += [Parameter(name=f"controller.{k}", type="Integer" if k in ("carrier_frame", "ff_mode") else "Real",
+                                value=v) for k, v in ctrl_params.items()]
+    def sampled(values):
+        return lambda time: float(values[round(time / H)])
+
+    inputs = {k: sampled(v) for k, v in sig.items()}
+    res = simulate_ssp(str(aircraft_ssp(ssp, tmp_path)), stop_time=n * H - H / 2, step_size=H, parameter_set=ps,
+                       input=inputs)
+    outputs = COMPARED + LOS
+    got = np.column_stack([res[f"plant.{k}"] for k in COMPARED] + [res[k] for k in LOS])[:n]
+
+    p, c = new_sim(plant), new_sim(controller)
+    p.init(params=params)
+    c.init(params=ctrl_params)
+    conn = {f"plant.{k}": 0.0 for k in U + AIRCRAFT_IN}
+    conn.update({f"controller.{k}": 0.0 for k in FEEDBACK + AIRCRAFT_IN})
+    ref = np.empty((n, len(outputs)))
+    for k in range(n):
+        p.set({m: conn[f"plant.{m}"] for m in U + AIRCRAFT_IN})
+        c.set({m: conn[f"controller.{m}"] for m in FEEDBACK + AIRCRAFT_IN})
+        p.step(k * H, H)
+        c.step(k * H, H)
+        conn.update({f"plant.{m}": v for m, v in zip(U, c.get(*U))})
+        conn.update({f"controller.{m}": v for m, v in zip(FEEDBACK, p.get(*FEEDBACK))})
+        for m in AIRCRAFT_IN:
+            conn[f"plant.{m}"] = conn[f"controller.{m}"] = float(sig[m][k])
+        ref[k] = p.get(*outputs)
+    worst = float(np.max(np.abs(got - ref)))
+    report(f"SSP aircraft variant in fmpy, all 12 aircraft inputs driven through system connectors, vs our "
+           f"fmpy-style Jacobi master: max |diff| = {worst:.1e} (2 s, h = 5 ms)")
+    assert worst <= TOL
+    # The inputs act: without them (at rest) the line of sight would not move like this.
+    assert np.ptp(res["omega_los_xel"][:n]) > 1e-3 and np.ptp(res["plant.u_el"][:n]) > 0.1
+
+
 # --------------------------------------------------------------------------- importers
 
 def test_fmpy_ssp_default_run_has_gravity_and_is_a_jacobi_master(ssp, plant, controller, new_sim):
@@ -391,6 +459,15 @@ def test_ecos_ssp(ssp, plant, controller, new_sim, frame):
     worst = float(np.max(np.abs(got - ref)))
     report(f"SSP Ecos, carrier_frame {frame} driven by {driven}, vs our Jacobi master: max |diff| = {worst:.1e}")
     assert worst <= TOL
+
+
+def test_ecos_refuses_the_aircraft_variant(ssp, tmp_path):
+    """Why the default system has no system connectors (README): Ecos resolves no connection that
+    starts or ends at the system. If a newer Ecos takes the variant, the README and the SSP's
+    layout can change."""
+    ecospy = ecos_or_skip()
+    with pytest.raises(Exception, match="No element named"):
+        ecospy.EcosSimulation(ssp_path=str(aircraft_ssp(ssp, tmp_path)), step_size=H)
 
 
 def test_ecos_loads_the_default_parameter_set_and_has_gravity(ssp, plant, controller):
