@@ -221,3 +221,30 @@ def test_helicopter(tmp_path):
     # The azimuth carries no unbalance (r_A = 0): the feedforward leaves its LOS rate alone.
     assert r["xel_on"] == pytest.approx(r["xel_off"], rel=0.02)
     pngs_ok(tmp_path, ["helicopter_los_rates.png"])
+
+
+def test_helicopter_flight_is_consistent():
+    """The synthetic hover: ac_dw is the derivative of ac_w, the specific force is gravity alone
+    (|f| = g), and integrating the Euler kinematics from the body rates gives back the attitude."""
+    heli = example("helicopter")
+    g = 9.81
+    t = np.arange(0, 10, 1e-3)
+    m = heli.hover(t, g)
+    for x in "xyz":
+        dw = np.gradient(m[f"ac_w_{x}"], t)
+        assert np.max(np.abs(dw[1:-1] - m[f"ac_dw_{x}"][1:-1])) < 1e-4 * np.max(np.abs(m[f"ac_dw_{x}"]))
+    f = np.sqrt(m["ac_f_x"] ** 2 + m["ac_f_y"] ** 2 + m["ac_f_z"] ** 2)
+    assert np.max(np.abs(f - g)) < 1e-12
+    (phi, _, _), (th, _, _), (psi, _, _) = heli.euler(t)
+    assert 1.5 < np.degrees(np.max(np.abs(phi))) < 6 and 1.5 < np.degrees(np.max(np.abs(psi))) < 6
+    # Z-Y-X Euler rates from p, q, r, integrated (trapezoid) from the true start.
+    p, q, r = m["ac_w_x"], m["ac_w_y"], m["ac_w_z"]
+    dphi = p + np.tan(th) * (q * np.sin(phi) + r * np.cos(phi))
+    dth = q * np.cos(phi) - r * np.sin(phi)
+    dpsi = (q * np.sin(phi) + r * np.cos(phi)) / np.cos(th)
+    for angle, rate in ((phi, dphi), (th, dth), (psi, dpsi)):
+        integrated = angle[0] + np.concatenate([[0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t))])
+        assert np.max(np.abs(integrated - angle)) < 1e-6
+    # The 4-per-rev at the mount: 4 blades x 5.3 Hz, 0.3 g vertical.
+    v = heli.rotor(t, g)
+    assert np.max(np.abs(v["mount_f_z"])) == pytest.approx(0.3 * g, rel=1e-3)

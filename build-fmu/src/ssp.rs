@@ -66,10 +66,11 @@ pub enum Boundary {
 }
 
 impl Boundary {
-    /// The archive's systems: the file of each and its SSD name (OMSimulator names a variant
-    /// by its file, so the two agree).
+    /// The archive's systems, the default first.
     pub const ALL: [Boundary; 2] = [Boundary::Components, Boundary::Aircraft];
 
+    /// The system's file in the archive; its SSD name is the file's stem, as OMSimulator names
+    /// a variant by its file.
     pub fn file(self) -> &'static str {
         match self {
             Boundary::Components => "SystemStructure.ssd",
