@@ -10,6 +10,16 @@ use crate::abi::Fmi2Status;
 use crate::logging::Logger;
 use crate::state_table::Func;
 
+/// What one discrete update tells the importer. One call executes every event due, so no
+/// further iteration is ever needed; the continuous states never jump (the held voltages are
+/// discrete, the states are integrated through the event); nothing asks to terminate (the
+/// importer's stop time ends a run).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EventInfo {
+    /// The next time event, if the FMU has any.
+    pub next_event_time: Option<f64>,
+}
+
 /// The object-safe face of `Instance<V>` that the exported functions call.
 pub trait Component {
     fn logger(&self) -> &Logger;
@@ -48,9 +58,16 @@ pub trait Component {
     fn free_state(&mut self) -> Fmi2Status;
     fn serialize_state(&mut self, func: Func, state: &dyn Any) -> Result<Vec<u8>, Fmi2Status>;
     fn deserialize_state(&mut self, bytes: &[u8]) -> Result<Box<dyn Any>, Fmi2Status>;
-    /// `fmi2EnterEventMode`, `fmi2EnterContinuousTimeMode`, `fmi2NewDiscreteStates` and
-    /// `fmi2CompletedIntegratorStep`: mode changes of Model Exchange (there are no events).
+    /// `fmi2EnterEventMode` and `fmi2EnterContinuousTimeMode`: the mode changes of Model
+    /// Exchange. Neither may leave a time event behind: one passed is refused, and Continuous-Time
+    /// Mode is refused while one is due and not yet executed.
     fn model_exchange_mode(&mut self, func: Func) -> Fmi2Status;
+    /// `fmi2NewDiscreteStates` / `fmi3UpdateDiscreteStates`: the discrete update at the current
+    /// time, every time event due there executed at once.
+    fn new_discrete_states(&mut self) -> Result<EventInfo, Fmi2Status>;
+    /// `fmi2CompletedIntegratorStep`: whether the importer must enter Event Mode now (a time
+    /// event is due).
+    fn completed_integrator_step(&mut self) -> Result<bool, Fmi2Status>;
     fn set_time(&mut self, t: f64) -> Fmi2Status;
     /// The value of the independent variable, read where a Real may be read: the start time
     /// in Initialization Mode, the last `fmi2SetTime` under Model Exchange, the end of the

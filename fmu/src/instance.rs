@@ -11,7 +11,7 @@ use crate::abi::{
     Fmi2Status, STATUS_KIND_DO_STEP, STATUS_KIND_LAST_SUCCESSFUL_TIME, STATUS_KIND_PENDING,
     STATUS_KIND_TERMINATED,
 };
-use crate::component::Component;
+use crate::component::{Component, EventInfo};
 use crate::info::{self, Info};
 use crate::logging::{Category, Logger};
 use crate::scalar::{type_mismatch, Access, Scalar, Setter};
@@ -24,6 +24,15 @@ use crate::variant::{Causality, StepError, Variability, Variable, Variant};
 /// Covers `t0 + n*h` versus `t += h` and nanosecond round trips; a real gap is far larger.
 pub fn time_tolerance(t: f64) -> f64 {
     (1e-10 * t.abs()).max(1e-9)
+}
+
+/// Where the time stands to the next time event (Model Exchange).
+enum Due {
+    No,
+    /// Within the tolerance of the event at this time [s]: Event Mode must execute it.
+    Now(f64),
+    /// Beyond it: the message that says so and what to do.
+    Passed(String),
 }
 
 /// Everything that changes during a simulation: what `fmi2GetFMUstate` captures.
@@ -668,13 +677,44 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(status) = self.check_state(func) {
             return status;
         }
-        match func {
-            Func::EnterEventMode => self.d.state = State::EventMode,
-            Func::EnterContinuousTimeMode => self.d.state = State::ContinuousTimeMode,
-            Func::NewDiscreteStates | Func::CompletedIntegratorStep => {}
+        match (func, self.due()) {
+            (_, Due::Passed(message)) => return self.fail(func, &message),
+            (Func::EnterEventMode, _) => self.d.state = State::EventMode,
+            (Func::EnterContinuousTimeMode, Due::Now(tk)) => {
+                let t = self.d.time;
+                return self.fail(
+                    func,
+                    &format!("the time event at t = {tk} s is due at t = {t} s and has not been executed: call fmi2NewDiscreteStates / fmi3UpdateDiscreteStates first"),
+                );
+            }
+            (Func::EnterContinuousTimeMode, Due::No) => self.d.state = State::ContinuousTimeMode,
             _ => return self.fail(func, "not a mode change"),
         }
         Fmi2Status::OK
+    }
+
+    fn new_discrete_states(&mut self) -> Result<EventInfo, Fmi2Status> {
+        let func = Func::NewDiscreteStates;
+        self.check_state(func)?;
+        if let Due::Passed(message) = self.due() {
+            return Err(self.fail(func, &message));
+        }
+        let t = self.d.time;
+        self.d.model.update_discrete_states(t);
+        self.d.outputs_stale = true;
+        let next_event_time = self.d.model.time_event().map(|e| e.time);
+        self.event(|| format!("discrete update at t = {t}; next time event {next_event_time:?}"));
+        Ok(EventInfo { next_event_time })
+    }
+
+    fn completed_integrator_step(&mut self) -> Result<bool, Fmi2Status> {
+        let func = Func::CompletedIntegratorStep;
+        self.check_state(func)?;
+        match self.due() {
+            Due::No => Ok(false),
+            Due::Now(_) => Ok(true),
+            Due::Passed(message) => Err(self.fail(func, &message)),
+        }
     }
 
     fn set_time(&mut self, t: f64) -> Fmi2Status {
@@ -807,6 +847,19 @@ impl<V: Variant> Instance<V> {
             x.join(", "),
             bad.join(", ")
         ))
+    }
+
+    /// Where the current time stands to the variant's next time event.
+    fn due(&self) -> Due {
+        let t = self.d.time;
+        match self.d.model.time_event() {
+            Some(e) if t > e.time + e.tolerance => Due::Passed(format!(
+                "the time event at t = {} s (the nextEventTime given) was passed: the FMU is at t = {t} s. Restore an FMU state taken before it (fmi2SetFMUstate / fmi3SetFMUState) and integrate to t = {} s, then enter Event Mode there",
+                e.time, e.time
+            )),
+            Some(e) if t >= e.time - e.tolerance => Due::Now(e.time),
+            _ => Due::No,
+        }
     }
 
     /// A state vector of `n` elements is what the variant has.

@@ -23,7 +23,7 @@ pub struct VariantEntry {
     pub variables: fn() -> Vec<VariableSummary>,
     /// Every problem of the variable table (see [`crate::xml::validate`]).
     pub validate: fn() -> Result<(), Vec<String>>,
-    /// Whether the variant has continuous states, so the FMU declares Model Exchange too.
+    /// Whether the FMU declares Model Exchange too (continuous states or time events).
     pub model_exchange: fn() -> bool,
     /// The number of continuous states (`fmi3GetNumberOfContinuousStates`).
     pub continuous_state_count: fn() -> usize,
@@ -135,7 +135,7 @@ fn variability_name(v: Variability) -> &'static str {
 }
 
 fn model_exchange<V: Variant>() -> bool {
-    !V::CONTINUOUS_STATES.is_empty()
+    V::MODEL_EXCHANGE
 }
 
 fn instantiate<V: Variant>(log: Logger, kind: Kind, owner_of: OwnerOf) -> Box<dyn Component> {

@@ -150,8 +150,9 @@ impl Func {
         }
     }
 
-    /// THE Model Exchange state table (FMI 2.0.4, 3.2.3). There are no events: Event Mode is
-    /// passed through after initialization and whenever the importer asks for it.
+    /// THE Model Exchange state table (FMI 2.0.4, 3.2.3). The only events are time events
+    /// (the sampled FMUs' t_k), executed by fmi2NewDiscreteStates in Event Mode; the instance
+    /// also refuses, whatever the state, to leave a time event behind (`crate::instance`).
     pub fn allowed_in_model_exchange(self) -> &'static [State] {
         use Func::*;
         use State::*;

@@ -88,6 +88,13 @@ pub enum StepError {
     Error(String),
 }
 
+/// A Model Exchange time event: t_k and how close a time must be to count as t_k.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeEvent {
+    pub time: f64,
+    pub tolerance: f64,
+}
+
 /// The default experiment written into modelDescription.xml.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DefaultExperiment {
@@ -161,12 +168,30 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
         Err("canInterpolateInputs=\"false\": inputs are held over a step".into())
     }
 
-    // ---- Model Exchange: optional continuous-state access. A variant that lists continuous
-    // states is offered as Model Exchange too; the same instance then serves both entry paths.
+    // ---- Model Exchange: optional continuous-state access and time events. A variant that
+    // lists continuous states, or has time events, is offered as Model Exchange too; the same
+    // instance then serves both entry paths.
 
-    /// `(state, derivative)` variable names, in state-vector order. Empty (the default): the
-    /// variant is Co-Simulation only and the other methods below are never called.
+    /// `(state, derivative)` variable names, in state-vector order. Empty (the default): no
+    /// continuous states, and the state methods below are never called.
     const CONTINUOUS_STATES: &'static [(&'static str, &'static str)] = &[];
+
+    /// Whether the FMU declares Model Exchange: by default when it has continuous states; a
+    /// sampled variant without them (only time events) sets it.
+    const MODEL_EXCHANGE: bool = !Self::CONTINUOUS_STATES.is_empty();
+
+    /// Model Exchange: the next time event (fmi2EventInfo.nextEventTime), `None` when there is
+    /// none. An event is due once the time is within its tolerance of it; past that, it was
+    /// passed and the layer refuses to go on (the importer must roll back).
+    fn time_event(&self) -> Option<TimeEvent> {
+        None
+    }
+
+    /// Model Exchange Event Mode at time `t` (fmi2NewDiscreteStates / fmi3UpdateDiscreteStates):
+    /// execute every time event due at `t` on the current inputs and states, so that
+    /// [`Self::time_event`] then names a later one. Calling it again at the same `t` changes
+    /// nothing. The discrete outputs change here and nowhere else.
+    fn update_discrete_states(&mut self, _t: f64) {}
 
     /// `fmi2SetTime` (Model Exchange).
     fn set_time(&mut self, _t: f64) {}

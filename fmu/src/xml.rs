@@ -156,7 +156,7 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
             ("canSerializeFMUstate", "true"),
             ("providesDirectionalDerivative", "false"),
         ];
-        if !V::CONTINUOUS_STATES.is_empty() {
+        if V::MODEL_EXCHANGE {
             let me = [
                 ("modelIdentifier", V::MODEL_IDENTIFIER),
                 ("needsExecutionTool", "false"),

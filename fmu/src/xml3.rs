@@ -54,7 +54,7 @@ fn dependency_attrs<V>(vars: &[Variable<V>], knowns: &[&str]) -> [(&'static str,
 fn write<V: Variant>(w: &mut Writer<Vec<u8>>, token: &str) -> io::Result<()> {
     let vars = V::variables();
     let default = V::default();
-    let me = !V::CONTINUOUS_STATES.is_empty();
+    let me = V::MODEL_EXCHANGE;
     w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))?;
     let root = [
         ("fmiVersion", "3.0".to_owned()),

@@ -402,7 +402,6 @@ fn instantiation_refuses_wrong_tokens_interfaces_and_event_mode() {
             Some(log3),
         )
     };
-    assert!(me("GimbalController").is_null());
     let log: Vec<String> = messages(env).into_iter().map(|(_, _, m)| m).collect();
     assert!(
         log[0].contains("unknown instantiationToken '{nope}'"),
@@ -410,10 +409,16 @@ fn instantiation_refuses_wrong_tokens_interfaces_and_event_mode() {
     );
     assert!(log[1].contains("is the FMI 2.0 GUID of"), "{log:?}");
     assert!(log[2].contains("hasEventMode"), "{log:?}");
-    assert!(
-        log[3].starts_with("fmi3InstantiateModelExchange: GimbalController is Co-Simulation only"),
-        "{log:?}"
-    );
+    // Every FMU offers Model Exchange; the controller has no continuous states, only time
+    // events.
+    let c = me("GimbalController");
+    assert!(!c.is_null());
+    let mut n = 1;
+    unsafe {
+        assert_eq!(fmi3GetNumberOfContinuousStates(c, &mut n), OK);
+        assert_eq!(n, 0);
+        fmi3FreeInstance(c);
+    }
     // Model Exchange of the plant: Event Mode after initialization, then continuous time.
     let c = me("GimbalPlant");
     assert!(!c.is_null());
@@ -429,7 +434,11 @@ fn instantiation_refuses_wrong_tokens_interfaces_and_event_mode() {
             fmi3UpdateDiscreteStates(c, &mut a, &mut b, &mut d, &mut e, &mut f, &mut t),
             OK
         );
-        assert_eq!((a, b, d, e, f), (false, false, false, false, false));
+        assert_eq!(
+            (a, b, d, e, f),
+            (false, false, false, false, false),
+            "no time events"
+        );
         assert_eq!(fmi3EnterContinuousTimeMode(c), OK);
         assert_eq!(fmi3GetNumberOfContinuousStates(c, &mut n), OK);
         assert_eq!(n, 8);

@@ -1,5 +1,5 @@
 //! ModelStructure against the FMU's own partial derivatives (FMI 2.0 section 2.2.8), for
-//! every variant that declares Model Exchange: the `dependencies` of each output and state
+//! every variant with continuous states (the plant and the closed loop): the `dependencies` of each output and state
 //! derivative in modelDescription.xml (knowns: the continuous states and the inputs) must be
 //! exactly the pairs whose fmi2GetDirectionalDerivative is nonzero at generic points, and
 //! every pair's directional derivative (zero for an unlisted one) must match central
@@ -123,6 +123,9 @@ fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
             ("r_A_y", -0.02),
             ("r_A_z", 0.03),
             ("r_E_y", 2e-4),
+            // The sensors' low-passes on (the closed loop's states beyond the plant's).
+            ("gyro_bandwidth", 40.0),
+            ("acc_bandwidth", 60.0),
         ] {
             if let Some(vr) = vr(n) {
                 assert_eq!(fmi2SetReal(c, &vr, 1, &(x * scale)), OK, "{n}");
@@ -217,7 +220,7 @@ fn shift(me: &Me, s: &Structure, known: usize, dx: f64) {
 #[test]
 fn model_exchange_dependencies_are_the_nonzero_partial_derivatives_and_match_differences() {
     let mut checked = 0;
-    for variant in (0..VARIANTS.len()).filter(|&v| (VARIANTS[v].model_exchange)()) {
+    for variant in (0..VARIANTS.len()).filter(|&v| (VARIANTS[v].continuous_state_count)() > 0) {
         let id = VARIANTS[variant].model_identifier;
         let s = parse(&(VARIANTS[variant].model_description)());
         assert!(!s.states.is_empty() && !s.unknowns.is_empty(), "{id}");
@@ -284,7 +287,7 @@ fn model_exchange_dependencies_are_the_nonzero_partial_derivatives_and_match_dif
 /// keeps the previous states; whatever it accepts reads finite everywhere.
 #[test]
 fn model_exchange_refuses_states_that_give_non_finite_values() {
-    for variant in (0..VARIANTS.len()).filter(|&v| (VARIANTS[v].model_exchange)()) {
+    for variant in (0..VARIANTS.len()).filter(|&v| (VARIANTS[v].continuous_state_count)() > 0) {
         let id = VARIANTS[variant].model_identifier;
         let s = parse(&(VARIANTS[variant].model_description)());
         let me = me_at(variant, &s, 0);

@@ -102,6 +102,30 @@ impl SampledController {
         }
     }
 
+    /// The next sample's instant t_k [s] and how close [s] a time must be to count as t_k (a
+    /// Model Exchange time event).
+    pub fn next_sample(&self) -> (f64, f64) {
+        (self.clock.next_time(), self.clock.tolerance())
+    }
+
+    /// Executes every sample due at `t` (t_k <= t within the clock's tolerance) on the true
+    /// measurements `m`: the discrete update of a Model Exchange time event.
+    pub fn run_through(&mut self, t: f64, m: &Measurements) {
+        while self.clock.next_time() <= t + self.clock.tolerance() {
+            self.sample(m);
+        }
+    }
+
+    /// The bandwidth low-passes, when integrated outside (see [`ClosedLoop`]).
+    pub fn lags(&self) -> Option<&SensorStates> {
+        self.lags.as_ref()
+    }
+
+    /// Mutable access to the low-passes, for an importer that integrates them (Model Exchange).
+    pub fn lags_mut(&mut self) -> Option<&mut SensorStates> {
+        self.lags.as_mut()
+    }
+
     pub fn controller(&self) -> &Controller {
         &self.controller
     }
@@ -238,6 +262,16 @@ impl ClosedLoop {
     /// The last sample's outputs (voltages the motors receive now).
     pub fn command(&self) -> &Command {
         self.controller.command()
+    }
+
+    /// The sampled controller with its clock and low-passes.
+    pub fn sampler(&self) -> &SampledController {
+        &self.controller
+    }
+
+    /// Mutable access to the sampled controller (Model Exchange: its samples run at events).
+    pub fn sampler_mut(&mut self) -> &mut SampledController {
+        &mut self.controller
     }
 
     pub fn time(&self) -> f64 {

@@ -33,19 +33,20 @@ pub extern "C" fn fmi2NewDiscreteStates(
         let Some(info) = (unsafe { event_info.as_mut() }) else {
             return null_argument(comp, func, "fmi2EventInfo");
         };
-        let status = comp.model_exchange_mode(func);
-        if status == Fmi2Status::OK {
-            // No discrete states, no time events: the event iteration ends at once.
-            *info = Fmi2EventInfo {
-                new_discrete_states_needed: 0,
-                terminate_simulation: 0,
-                nominals_of_continuous_states_changed: 0,
-                values_of_continuous_states_changed: 0,
-                next_event_time_defined: 0,
-                next_event_time: 0.0,
-            };
+        match comp.new_discrete_states() {
+            Ok(event) => {
+                *info = Fmi2EventInfo {
+                    new_discrete_states_needed: 0,
+                    terminate_simulation: 0,
+                    nominals_of_continuous_states_changed: 0,
+                    values_of_continuous_states_changed: 0,
+                    next_event_time_defined: event.next_event_time.is_some().into(),
+                    next_event_time: event.next_event_time.unwrap_or(0.0),
+                };
+                Fmi2Status::OK
+            }
+            Err(status) => status,
         }
-        status
     })
 }
 
@@ -70,12 +71,14 @@ pub extern "C" fn fmi2CompletedIntegratorStep(
         }) else {
             return null_argument(comp, func, "enterEventMode or terminateSimulation");
         };
-        let status = comp.model_exchange_mode(func);
-        if status == Fmi2Status::OK {
-            *enter = 0;
-            *terminate = 0;
+        match comp.completed_integrator_step() {
+            Ok(due) => {
+                *enter = due.into();
+                *terminate = 0;
+                Fmi2Status::OK
+            }
+            Err(status) => status,
         }
-        status
     })
 }
 

@@ -17,7 +17,8 @@ pub extern "C" fn fmi3EnterEventMode(instance: Fmi3Instance) -> Fmi3Status {
     )
 }
 
-/// Model Exchange: the event iteration ends at once (no discrete states, no time events).
+/// Model Exchange: the discrete update; one call executes every time event due, so the event
+/// iteration ends at once.
 #[cfg_attr(feature = "fmi3", no_mangle)]
 pub extern "C" fn fmi3UpdateDiscreteStates(
     instance: Fmi3Instance,
@@ -52,11 +53,15 @@ pub extern "C" fn fmi3UpdateDiscreteStates(
             let (Some(a), Some(b), Some(c), Some(d), Some(e), Some(t)) = outputs else {
                 return inst.null("an output argument");
             };
-            let status = inst.comp.model_exchange_mode(func);
-            if status == Fmi2Status::OK {
-                (*a, *b, *c, *d, *e, *t) = (0, 0, 0, 0, 0, 0.0);
+            match inst.comp.new_discrete_states() {
+                Ok(event) => {
+                    let next = event.next_event_time;
+                    (*a, *b, *c, *d) = (0, 0, 0, 0);
+                    (*e, *t) = (next.is_some().into(), next.unwrap_or(0.0));
+                    Fmi2Status::OK
+                }
+                Err(status) => status,
             }
-            status
         },
     )
 }
@@ -99,11 +104,13 @@ pub extern "C" fn fmi3CompletedIntegratorStep(
             else {
                 return inst.null("enterEventMode or terminateSimulation");
             };
-            let status = inst.comp.model_exchange_mode(func);
-            if status == Fmi2Status::OK {
-                (*enter, *terminate) = (0, 0);
+            match inst.comp.completed_integrator_step() {
+                Ok(due) => {
+                    (*enter, *terminate) = (due.into(), 0);
+                    Fmi2Status::OK
+                }
+                Err(status) => status,
             }
-            status
         },
     )
 }

@@ -112,10 +112,13 @@ pub(super) fn invoke(i: &mut Instance<Lag>, func: Func) {
         | Func::SetRealInputDerivatives
         | Func::GetRealOutputDerivatives
         | Func::CancelStep => i.unsupported(func, "test"),
-        Func::EnterEventMode
-        | Func::NewDiscreteStates
-        | Func::EnterContinuousTimeMode
-        | Func::CompletedIntegratorStep => i.model_exchange_mode(func),
+        Func::EnterEventMode | Func::EnterContinuousTimeMode => i.model_exchange_mode(func),
+        Func::NewDiscreteStates => i
+            .new_discrete_states()
+            .map_or_else(|s| s, |_| Fmi2Status::OK),
+        Func::CompletedIntegratorStep => i
+            .completed_integrator_step()
+            .map_or_else(|s| s, |_| Fmi2Status::OK),
         Func::SetTime => i.set_time(0.0),
         Func::SetContinuousStates => i.set_continuous_states(&[]),
         Func::GetDerivatives

@@ -1,13 +1,21 @@
 //! `GimbalClosedLoop`: plant and controller in one FMU, the controller sampled exactly at
-//! t_k whatever communication step the importer takes.
+//! t_k whatever communication step the importer takes. Under Model Exchange the continuous
+//! states are the plant's and the sensors' low-passes, each t_k is a time event and the sample
+//! (with the sensors' sampling, noise and quantization) executes in Event Mode; the voltages
+//! it holds are discrete.
 
+use super::plant::{self, GimbalPlant};
 use super::rows::{self, row, AircraftPart, ControllerPart, PlantPart};
+use super::state_space::{self, Jacobians, Layout, StateSpace};
 use super::{check_samples, discard, not_initialized, DEFAULT_EXPERIMENT};
-use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
+use crate::variant::{DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, SampledController};
 use gimbal_model::plant::Plant;
+use gimbal_model::sensors::{Lag, SensorParams, SensorStates};
+use gimbal_model::state::{column, index, State, N_KNOWNS, N_STATES};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
 use std::sync::LazyLock;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -19,6 +27,9 @@ pub struct GimbalClosedLoop {
     aircraft: AircraftPart,
     /// The running loop, from fmi2ExitInitializationMode on.
     live: Option<ClosedLoop>,
+    /// Model Exchange: the low-pass states while no bandwidth is on (the loop then keeps none;
+    /// they are not integrated and not read).
+    idle_lags: SensorStates,
 }
 
 impl Default for GimbalClosedLoop {
@@ -31,9 +42,232 @@ impl Default for GimbalClosedLoop {
             controller: ControllerPart::default(),
             start_time: 0.0,
             live: None,
+            idle_lags: SensorStates::default(),
         }
     }
 }
+
+/// The plant's state space, whatever states it has: the closed loop's states start with them.
+const PLANT: Layout = <GimbalPlant as StateSpace>::LAYOUT;
+const N_PLANT: usize = PLANT.states.len();
+const _: () = assert!(
+    N_PLANT == N_STATES,
+    "GimbalClosedLoop reads the plant's states from gimbal_model's State: give it the new ones"
+);
+const N_LAGS: usize = 5;
+/// The sensors' first-order low-passes tau dy/dt = u - y (`gimbal_model::sensors`), in
+/// `SensorStates` order: the gyros on the inertial rates, the accelerometer on a_B.
+const LAGS: [(&str, &str); N_LAGS] = [
+    ("x_gyro_az", "der(x_gyro_az)"),
+    ("x_gyro_el", "der(x_gyro_el)"),
+    ("x_acc_x", "der(x_acc_x)"),
+    ("x_acc_y", "der(x_acc_y)"),
+    ("x_acc_z", "der(x_acc_z)"),
+];
+const LAG_INFO: [(&str, &str, &str); N_LAGS] = [
+    (
+        "rad/s",
+        "rad/s2",
+        "azimuth gyro's low-pass output (gyro_bandwidth; constant while 0)",
+    ),
+    (
+        "rad/s",
+        "rad/s2",
+        "elevation gyro's low-pass output (gyro_bandwidth; constant while 0)",
+    ),
+    (
+        "m/s2",
+        "m/s3",
+        "accelerometer's low-pass output, base x (acc_bandwidth; constant while 0)",
+    ),
+    (
+        "m/s2",
+        "m/s3",
+        "accelerometer's low-pass output, base y (acc_bandwidth; constant while 0)",
+    ),
+    (
+        "m/s2",
+        "m/s3",
+        "accelerometer's low-pass output, base z (acc_bandwidth; constant while 0)",
+    ),
+];
+const STATES: [(&str, &str); N_PLANT + N_LAGS] = rows::concat(&[PLANT.states, &LAGS], ("", ""));
+const STATE_INFO: [(&str, &str, &str); N_PLANT + N_LAGS] =
+    rows::concat(&[PLANT.info, &LAG_INFO], ("", "", ""));
+/// The Jacobians' input columns: the plant's after its voltages (which are discrete here), then
+/// the references (read only at the samples: zero columns).
+const INPUTS: [&str; plant::CARRIER_INPUTS.len() + 2] =
+    rows::join(&[&plant::CARRIER_INPUTS, &["omega_az_ref", "omega_el_ref"]]);
+
+/// 1/tau = 2 pi f_c of a low-pass, 0 while it is off (its state then stays constant).
+fn inverse_tau(bandwidth: f64) -> f64 {
+    if bandwidth > 0.0 {
+        2.0 * PI * bandwidth
+    } else {
+        0.0
+    }
+}
+
+fn lag_vector(l: &SensorStates) -> [f64; N_LAGS] {
+    [l.gyro_az.y, l.gyro_el.y, l.acc[0].y, l.acc[1].y, l.acc[2].y]
+}
+
+fn lags_of(x: &[f64]) -> SensorStates {
+    SensorStates {
+        gyro_az: Lag { y: x[0] },
+        gyro_el: Lag { y: x[1] },
+        acc: [Lag { y: x[2] }, Lag { y: x[3] }, Lag { y: x[4] }],
+    }
+}
+
+/// A plant Jacobian row ([x | u_az, u_el | carrier inputs]) over the closed loop's columns
+/// ([x | low-passes | carrier inputs | references]): the voltages are not knowns here.
+fn widen(row: &[f64]) -> Vec<f64> {
+    let mut r = Vec::with_capacity(STATES.len() + INPUTS.len());
+    r.extend_from_slice(&row[..N_PLANT]);
+    r.extend([0.0; N_LAGS]);
+    r.extend_from_slice(&row[N_PLANT + 2..]);
+    r.extend([0.0; 2]);
+    r
+}
+
+impl StateSpace for GimbalClosedLoop {
+    const LAYOUT: Layout = Layout {
+        states: &STATES,
+        info: &STATE_INFO,
+        state_vr: PLANT.state_vr,
+        derivative_vr: PLANT.derivative_vr,
+        inputs: &INPUTS,
+        derived_outputs: PLANT.derived_outputs,
+        state_outputs: PLANT.state_outputs,
+    };
+
+    fn state(&self, k: usize) -> f64 {
+        self.with_loop(|live, lags| match k.checked_sub(N_PLANT) {
+            None => live.plant().state()[k],
+            Some(j) => lag_vector(lags)[j],
+        })
+    }
+
+    fn derivative(&self, k: usize) -> f64 {
+        self.with_loop(|live, lags| match k.checked_sub(N_PLANT) {
+            None => live
+                .plant()
+                .derivatives(live.sampler().voltages(), &self.base())[k],
+            Some(j) => self.lag_derivatives(live, lags)[j],
+        })
+    }
+
+    /// The plant's Jacobians at the held voltages, and the low-passes':
+    /// d(dy/dt)/dy = -1/tau, d(dy/dt)/du = 1/tau with u the inertial rate (a state) or a_B (in
+    /// the aircraft frame through the mount's Jacobian, as the plant's a_B columns).
+    fn jacobians(&self) -> Jacobians {
+        self.with_loop(|live, _| {
+            let carrier = self.base();
+            let p = plant::jacobians_at(
+                live.plant(),
+                live.sampler().voltages(),
+                &carrier,
+                &self.aircraft,
+            );
+            let mut f: Vec<Vec<f64>> = p.f.iter().map(|r| widen(r)).collect();
+            let s = &self.controller.params.sensors;
+            let (g, a) = (inverse_tau(s.gyro_bandwidth), inverse_tau(s.acc_bandwidth));
+            for (j, x) in [index::OMEGA_AZ, index::OMEGA_EL].into_iter().enumerate() {
+                let mut row = vec![0.0; STATES.len() + INPUTS.len()];
+                row[x] = g;
+                row[N_PLANT + j] = -g;
+                f.push(row);
+            }
+            for i in 0..3 {
+                let mut over_plant = vec![0.0; N_KNOWNS];
+                over_plant[column::A_B + i] = a;
+                let mut row = widen(&plant::through_mount(&self.aircraft, over_plant));
+                row[N_PLANT + 2 + i] = -a;
+                f.push(row);
+            }
+            let outputs = p.outputs.iter().map(|r| widen(r)).collect();
+            Jacobians { f, outputs }
+        })
+    }
+
+    /// The plant's generic point with both low-passes on and away from their inputs.
+    fn generic_point(k: usize) -> Self {
+        let (plant, carrier, aircraft, p) = GimbalPlant::generic_point(k).into_parts();
+        let s = 1.0 + 0.37 * k as f64;
+        let mut m = GimbalClosedLoop {
+            plant,
+            carrier,
+            aircraft,
+            ..Default::default()
+        };
+        m.controller.params.g = m.plant.params.g;
+        m.controller.params.sensors = SensorParams {
+            gyro_bandwidth: 40.0 * s,
+            acc_bandwidth: 60.0 * s,
+            ..SensorParams::default()
+        };
+        let mut live = m.start();
+        let p = p.expect("the plant's generic point runs");
+        live.plant_mut().set_state(0.0, *p.state());
+        if let Some(l) = live.sampler_mut().lags_mut() {
+            *l = lags_of(&[0.1 * s, -0.2 * s, 0.3 * s, -0.4 * s, 9.0 * s]);
+        }
+        m.live = Some(live);
+        m
+    }
+}
+
+impl GimbalClosedLoop {
+    /// The base's motion the plant and the accelerometer see.
+    fn base(&self) -> CarrierState {
+        self.aircraft.base(&self.carrier)
+    }
+
+    /// The loop at the start time, after its sample at t_0.
+    fn start(&self) -> ClosedLoop {
+        ClosedLoop::new(
+            self.plant.params,
+            self.controller.params,
+            self.start_time,
+            &self.controller.refs,
+            &self.base(),
+        )
+    }
+
+    /// The loop and its low-pass states as they run, or (before fmi2ExitInitializationMode)
+    /// as they will start: settled on the initial rates and a_B.
+    fn with_loop<T>(&self, f: impl FnOnce(&ClosedLoop, &SensorStates) -> T) -> T {
+        match &self.live {
+            Some(live) => f(live, live.sampler().lags().unwrap_or(&self.idle_lags)),
+            None => {
+                let live = self.start();
+                let lags = SensorStates::settled(live.plant().state(), &self.base().a_b);
+                f(&live, &lags)
+            }
+        }
+    }
+
+    /// tau dy/dt = u - y for each low-pass that is on, 0 for the others.
+    fn lag_derivatives(&self, live: &ClosedLoop, lags: &SensorStates) -> [f64; N_LAGS] {
+        let s = &self.controller.params.sensors;
+        let (g, a) = (inverse_tau(s.gyro_bandwidth), inverse_tau(s.acc_bandwidth));
+        let x = live.plant().state();
+        let a_b = self.base().a_b;
+        let y = lag_vector(lags);
+        [
+            g * (x[index::OMEGA_AZ] - y[0]),
+            g * (x[index::OMEGA_EL] - y[1]),
+            a * (a_b.x - y[2]),
+            a * (a_b.y - y[3]),
+            a * (a_b.z - y[4]),
+        ]
+    }
+}
+
+/// ModelStructure of Model Exchange, from the Jacobians' sparsity at generic points.
+static STRUCTURE: LazyLock<Vec<(&'static str, Vec<&'static str>)>> =
+    LazyLock::new(|| state_space::structure::<GimbalClosedLoop>(&VARIABLES));
 
 static VARIABLES: LazyLock<Vec<Variable<GimbalClosedLoop>>> = LazyLock::new(|| {
     type L = GimbalClosedLoop;
@@ -50,6 +284,7 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalClosedLoop>>> = LazyLock::new(|| {
     v.extend(rows::mount_parameters!(L));
     // One g for the plant's gravity and the controller's accelerometer scaling.
     v.push(row!(L; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], get |v| v.plant.params.g, set |v, x| { v.plant.params.g = x; v.controller.params.g = x }, rows::G));
+    v.extend(state_space::rows::<L>());
     v
 });
 
@@ -76,14 +311,9 @@ impl Variant for GimbalClosedLoop {
 
     fn exit_initialization(&mut self) -> Result<(), String> {
         self.plant.params.validate()?;
-        let mut live = ClosedLoop::new(
-            self.plant.params,
-            self.controller.params,
-            self.start_time,
-            &self.controller.refs,
-            &self.aircraft.base(&self.carrier),
-        );
+        let mut live = self.start();
         live.plant_mut().set_rtol(self.plant.effective_rtol());
+        self.idle_lags = SensorStates::settled(live.plant().state(), &self.base().a_b);
         self.live = Some(live);
         self.refresh_outputs();
         Ok(())
@@ -123,7 +353,26 @@ impl Variant for GimbalClosedLoop {
             "u_el" => [&A_EL[..], &["omega_el_ref"]].concat(),
             "u_ff_az" => A_AZ.to_vec(),
             n if n.ends_with("_hat") => vec![],
-            _ => return super::GimbalPlant::initial_dependencies(unknown),
+            // The low-passes start settled: the gyros' on the initial rates (parameters), the
+            // accelerometer's on a_B, so their derivatives start at 0.
+            "x_acc_x" | "x_acc_y" | "x_acc_z" => {
+                let der = format!("der({unknown})");
+                let deps = Self::dependencies(&der)?;
+                deps.into_iter().filter(|d| INPUTS.contains(d)).collect()
+            }
+            n if LAGS.iter().any(|(x, der)| *x == n || *der == n) => vec![],
+            // The plant's, where the voltages it would read are the sample's at t_0.
+            _ => {
+                let deps = GimbalPlant::initial_dependencies(unknown)?;
+                let inputs: std::collections::BTreeSet<&'static str> = deps
+                    .into_iter()
+                    .flat_map(|d| match d {
+                        "u_az" | "u_el" => Self::initial_dependencies(d).unwrap_or_default(),
+                        _ => vec![d],
+                    })
+                    .collect();
+                inputs.into_iter().collect()
+            }
         })
     }
 
@@ -140,5 +389,82 @@ impl Variant for GimbalClosedLoop {
         let result = live.advance(t + h, &self.controller.refs, &Held(carrier));
         self.refresh_outputs();
         result.map_err(discard)
+    }
+
+    const CONTINUOUS_STATES: &'static [(&'static str, &'static str)] = &STATES;
+
+    fn set_time(&mut self, t: f64) {
+        if let Some(live) = &mut self.live {
+            live.plant_mut().set_time(t);
+        }
+    }
+
+    fn get_states(&self, x: &mut [f64]) {
+        for (k, x) in x.iter_mut().enumerate() {
+            *x = self.state(k);
+        }
+    }
+
+    fn set_states(&mut self, x: &[f64]) {
+        let (plant, lags) = x.split_at(N_PLANT);
+        if let Some(live) = &mut self.live {
+            let t = live.plant().time();
+            live.plant_mut()
+                .set_state(t, State::from_column_slice(plant));
+            match live.sampler_mut().lags_mut() {
+                Some(l) => *l = lags_of(lags),
+                None => self.idle_lags = lags_of(lags),
+            }
+        }
+    }
+
+    fn get_derivatives(&self, dx: &mut [f64]) {
+        self.with_loop(|live, lags| {
+            let (plant, rest) = dx.split_at_mut(N_PLANT);
+            let d = live
+                .plant()
+                .derivatives(live.sampler().voltages(), &self.base());
+            plant.copy_from_slice(d.as_slice());
+            rest.copy_from_slice(&self.lag_derivatives(live, lags));
+        });
+    }
+
+    fn nominals(&self, n: &mut [f64]) {
+        let (plant, lags) = n.split_at_mut(N_PLANT);
+        plant::nominals_of(&self.plant.params, plant);
+        lags.fill(1.0);
+    }
+
+    fn directional_derivative(
+        &self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> Result<(), String> {
+        state_space::directional_derivative(
+            self, &VARIABLES, unknowns, knowns, dv_known, dv_unknown,
+        )
+    }
+
+    fn dependencies(unknown: &str) -> Option<Vec<&'static str>> {
+        state_space::dependencies(&STRUCTURE, unknown)
+    }
+
+    /// The next sample t_k = t_0 + k T_sample, from the sample counter.
+    fn time_event(&self) -> Option<TimeEvent> {
+        let (time, tolerance) = self.live.as_ref()?.sampler().next_sample();
+        Some(TimeEvent { time, tolerance })
+    }
+
+    /// The sample due at `t` on the plant's states and the low-passes as the importer set them,
+    /// with the references, a_B and the tunable parameters as set (what doStep does at each t_k).
+    fn update_discrete_states(&mut self, t: f64) {
+        let carrier = self.base();
+        if let Some(live) = &mut self.live {
+            live.controller_mut().params = self.controller.params;
+            let m = measure(live.plant().state(), &carrier, &self.controller.refs);
+            live.sampler_mut().run_through(t, &m);
+        }
     }
 }

@@ -1,10 +1,12 @@
 //! `GimbalController`: the sampled rate controller with acceleration feedforward alone.
 //! In doStep(t, h) it executes every sample t_k in [t, t+h) on the inputs as set, the sample at
-//! t_0 included (fmi2ExitInitializationMode only previews it).
+//! t_0 included (fmi2ExitInitializationMode only previews it). Under Model Exchange each t_k is
+//! a time event (no continuous states): the sample executes in Event Mode at t_k on the inputs
+//! as set then, t_0's in the event iteration after initialization, as the first doStep does.
 
 use super::rows::{self, row, AircraftPart, ControllerPart};
 use super::{check_samples, not_initialized, DEFAULT_EXPERIMENT};
-use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
+use crate::variant::{DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::CarrierState;
 use gimbal_model::closed_loop::SampledController;
 use gimbal_model::controller::Measurements;
@@ -163,5 +165,24 @@ impl Variant for GimbalController {
         c.run_until(t + h, &m);
         self.controller.show(c.command(), c.controller());
         Ok(())
+    }
+
+    const MODEL_EXCHANGE: bool = true;
+
+    /// The next sample t_k = t_0 + k T_sample, from the sample counter.
+    fn time_event(&self) -> Option<TimeEvent> {
+        let (time, tolerance) = self.live.as_ref()?.next_sample();
+        Some(TimeEvent { time, tolerance })
+    }
+
+    /// The samples due at `t` on the inputs and tunable parameters as set (what doStep does for
+    /// the samples of its step); the outputs change only here.
+    fn update_discrete_states(&mut self, t: f64) {
+        let m = self.measurements();
+        if let Some(c) = self.live.as_mut() {
+            c.controller_mut().params = self.controller.params;
+            c.run_through(t, &m);
+            self.controller.show(c.command(), c.controller());
+        }
     }
 }

@@ -7,6 +7,7 @@ use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
 use gimbal_model::line_of_sight::{LineOfSight, Pointing};
 use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount, N_AIRCRAFT};
+use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{Plant, N_DERIVED};
 use gimbal_model::state::{column, index, State, Voltages, N_INPUTS, N_KNOWNS, N_STATES};
 use nalgebra::Vector3;
@@ -72,10 +73,11 @@ const STATE_INFO: [(&str, &str, &str); N_STATES] = [
 ];
 /// The inputs in the column order of the Jacobians after the states: the plant's
 /// (`gimbal_model::state::column`), then the aircraft's in `gimbal_model::mount`'s order.
-const INPUTS: [&str; N_INPUTS + N_AIRCRAFT] = rows::join(&[
-    &[
-        "u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z",
-    ],
+const INPUTS: [&str; N_INPUTS + N_AIRCRAFT] = rows::join(&[&["u_az", "u_el"], &CARRIER_INPUTS]);
+
+/// The inputs after the voltages: the carrier's and the aircraft's, in Jacobian column order.
+pub(super) const CARRIER_INPUTS: [&str; N_INPUTS - 2 + N_AIRCRAFT] = rows::join(&[
+    &["a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z"],
     &rows::AIRCRAFT_INPUTS,
 ]);
 
@@ -118,58 +120,8 @@ impl StateSpace for GimbalPlant {
         self.derivative_vector()[k]
     }
 
-    /// [df/dx | df/du | df/da_B | df/dw_B | df/d(aircraft)] and the output Jacobian, over
-    /// the plant's knowns (`gimbal_model::state::column`) and the aircraft's inputs: in the
-    /// aircraft frame a_B and w_B are not read, and their columns go through the mount's.
     fn jacobians(&self) -> Jacobians {
-        let carrier = self.base();
-        let (dfdx, inputs) = self.with_plant(|p| p.jacobians(self.u, &carrier));
-        let f = (0..N_STATES)
-            .map(|r| {
-                let mut row = vec![0.0; N_KNOWNS];
-                for c in 0..N_STATES {
-                    row[c] = dfdx[(r, c)];
-                }
-                row[column::U_AZ] = inputs.du[(r, 0)];
-                row[column::U_EL] = inputs.du[(r, 1)];
-                for k in 0..3 {
-                    row[column::A_B + k] = inputs.da_b[(r, k)];
-                    row[column::W_B + k] = inputs.dw_b[(r, k)];
-                }
-                self.through_mount(row)
-            })
-            .collect();
-        let o = self.with_plant(|p| p.output_jacobian(&carrier));
-        let mut outputs: Vec<Vec<f64>> = (0..N_DERIVED)
-            .map(|r| self.through_mount((0..N_KNOWNS).map(|c| o[(r, c)]).collect()))
-            .collect();
-        let x = self.state_vector();
-        let pointing = Pointing {
-            psi: x[index::PSI],
-            theta: x[index::THETA],
-            omega_az: x[index::OMEGA_AZ],
-            omega_el: x[index::OMEGA_EL],
-            w_b: carrier.w_b,
-        };
-        let los = LineOfSight::partials(&pointing, &self.aircraft.reference_to_base());
-        // The columns of Pointing's arguments.
-        let columns = [
-            index::PSI,
-            index::THETA,
-            index::OMEGA_AZ,
-            index::OMEGA_EL,
-            column::W_B,
-            column::W_B + 1,
-            column::W_B + 2,
-        ];
-        outputs.extend(los.iter().map(|partials| {
-            let mut row = vec![0.0; N_KNOWNS];
-            for (&c, &d) in columns.iter().zip(partials) {
-                row[c] = d;
-            }
-            self.through_mount(row)
-        }));
-        Jacobians { f, outputs }
+        self.with_plant(|p| jacobians_at(p, self.u, &self.base(), &self.aircraft))
     }
 
     /// The plant at a generic point `k`: unbalance on both gimbals off every axis, passive
@@ -223,30 +175,15 @@ impl StateSpace for GimbalPlant {
 }
 
 impl GimbalPlant {
+    /// What a variant that contains the plant takes over from it: its parameters and outputs,
+    /// the carrier and aircraft inputs, and the running plant (at a generic point, say).
+    pub(super) fn into_parts(self) -> (PlantPart, CarrierState, AircraftPart, Option<Plant>) {
+        (self.plant, self.carrier, self.aircraft, self.live)
+    }
+
     /// The base's motion the plant sees.
     fn base(&self) -> CarrierState {
         self.aircraft.base(&self.carrier)
-    }
-
-    /// A Jacobian row over the plant's knowns, extended by the aircraft's columns: zero in
-    /// the base frame; in the aircraft frame df/da_B da_B/d(aircraft) + df/dw_B dw_B/d(aircraft),
-    /// a_B and w_B themselves unread.
-    fn through_mount(&self, mut row: Vec<f64>) -> Vec<f64> {
-        let mut aircraft = [0.0; N_AIRCRAFT];
-        if self.aircraft.frame == CarrierFrame::Aircraft {
-            let j = self.aircraft.mount.jacobian(&self.aircraft.motion);
-            for (c, d) in aircraft.iter_mut().enumerate() {
-                *d = (0..3)
-                    .map(|k| {
-                        row[column::A_B + k] * j.da_b[(k, c)]
-                            + row[column::W_B + k] * j.dw_b[(k, c)]
-                    })
-                    .sum();
-            }
-            row[column::A_B..column::W_B + 3].fill(0.0);
-        }
-        row.extend(aircraft);
-        row
     }
 
     /// The plant as it runs, or (before fmi2ExitInitializationMode) as it will start.
@@ -267,6 +204,95 @@ impl GimbalPlant {
 
     fn derivative_vector(&self) -> State {
         self.with_plant(|p| p.derivatives(self.u, &self.base()))
+    }
+}
+
+/// [df/dx | df/du | df/da_B | df/dw_B | df/d(aircraft)] and the output Jacobian, over
+/// the plant's knowns (`gimbal_model::state::column`) and the aircraft's inputs: in the
+/// aircraft frame a_B and w_B are not read, and their columns go through the mount's. For the
+/// plant `p` driven by the voltages `u` and the base motion `carrier`.
+pub(super) fn jacobians_at(
+    p: &Plant,
+    u: Voltages,
+    carrier: &CarrierState,
+    aircraft: &AircraftPart,
+) -> Jacobians {
+    let (dfdx, inputs) = p.jacobians(u, carrier);
+    let f = (0..N_STATES)
+        .map(|r| {
+            let mut row = vec![0.0; N_KNOWNS];
+            for c in 0..N_STATES {
+                row[c] = dfdx[(r, c)];
+            }
+            row[column::U_AZ] = inputs.du[(r, 0)];
+            row[column::U_EL] = inputs.du[(r, 1)];
+            for k in 0..3 {
+                row[column::A_B + k] = inputs.da_b[(r, k)];
+                row[column::W_B + k] = inputs.dw_b[(r, k)];
+            }
+            through_mount(aircraft, row)
+        })
+        .collect();
+    let o = p.output_jacobian(carrier);
+    let mut outputs: Vec<Vec<f64>> = (0..N_DERIVED)
+        .map(|r| through_mount(aircraft, (0..N_KNOWNS).map(|c| o[(r, c)]).collect()))
+        .collect();
+    let x = p.state();
+    let pointing = Pointing {
+        psi: x[index::PSI],
+        theta: x[index::THETA],
+        omega_az: x[index::OMEGA_AZ],
+        omega_el: x[index::OMEGA_EL],
+        w_b: carrier.w_b,
+    };
+    let los = LineOfSight::partials(&pointing, &aircraft.reference_to_base());
+    // The columns of Pointing's arguments.
+    let columns = [
+        index::PSI,
+        index::THETA,
+        index::OMEGA_AZ,
+        index::OMEGA_EL,
+        column::W_B,
+        column::W_B + 1,
+        column::W_B + 2,
+    ];
+    outputs.extend(los.iter().map(|partials| {
+        let mut row = vec![0.0; N_KNOWNS];
+        for (&c, &d) in columns.iter().zip(partials) {
+            row[c] = d;
+        }
+        through_mount(aircraft, row)
+    }));
+    Jacobians { f, outputs }
+}
+
+/// A Jacobian row over the plant's knowns, extended by the aircraft's columns: zero in
+/// the base frame; in the aircraft frame df/da_B da_B/d(aircraft) + df/dw_B dw_B/d(aircraft),
+/// a_B and w_B themselves unread.
+pub(super) fn through_mount(aircraft: &AircraftPart, mut row: Vec<f64>) -> Vec<f64> {
+    let mut columns = [0.0; N_AIRCRAFT];
+    if aircraft.frame == CarrierFrame::Aircraft {
+        let j = aircraft.mount.jacobian(&aircraft.motion);
+        for (c, d) in columns.iter_mut().enumerate() {
+            *d = (0..3)
+                .map(|k| {
+                    row[column::A_B + k] * j.da_b[(k, c)] + row[column::W_B + k] * j.dw_b[(k, c)]
+                })
+                .sum();
+        }
+        row[column::A_B..column::W_B + 3].fill(0.0);
+    }
+    row.extend(columns);
+    row
+}
+
+/// The plant states' nominal magnitudes: the bristle deflection is ~T_c/sigma_0 (1e-5 rad for
+/// Table I), the rest O(1).
+pub(super) fn nominals_of(params: &PlantParams, n: &mut [f64]) {
+    n.fill(1.0);
+    for (k, a) in [(index::Z_AZ, &params.az), (index::Z_EL, &params.el)] {
+        let z = a.friction.t_c / a.friction.sigma_0;
+        n[k] = if z.is_finite() && z > 0.0 { z } else { 1.0 };
     }
 }
 
@@ -425,15 +451,7 @@ impl Variant for GimbalPlant {
     }
 
     fn nominals(&self, n: &mut [f64]) {
-        // The bristle deflection is ~T_c/sigma_0 (1e-5 rad for Table I), the rest O(1).
-        n.fill(1.0);
-        for (k, a) in [
-            (index::Z_AZ, &self.plant.params.az),
-            (index::Z_EL, &self.plant.params.el),
-        ] {
-            let z = a.friction.t_c / a.friction.sigma_0;
-            n[k] = if z.is_finite() && z > 0.0 { z } else { 1.0 };
-        }
+        nominals_of(&self.plant.params, n);
     }
 
     fn directional_derivative(

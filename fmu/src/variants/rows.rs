@@ -328,7 +328,13 @@ pub const ACCELEROMETER_AZ: [&str; 13] = join(&[
 /// The names of `parts`, one after the other; N must be their total count (checked when the
 /// constant is evaluated, so a wrong N does not compile).
 pub const fn join<const N: usize>(parts: &[&[&'static str]]) -> [&'static str; N] {
-    let mut out = [""; N];
+    concat(parts, "")
+}
+
+/// `parts` one after the other in one array of `N` (a const list built from others), e.g. a
+/// variant's state list from the plant's; `fill` only initializes.
+pub const fn concat<T: Copy, const N: usize>(parts: &[&[T]], fill: T) -> [T; N] {
+    let mut out = [fill; N];
     let (mut n, mut p) = (0, 0);
     while p < parts.len() {
         let mut i = 0;
@@ -339,7 +345,7 @@ pub const fn join<const N: usize>(parts: &[&[&'static str]]) -> [&'static str; N
         }
         p += 1;
     }
-    assert!(n == N, "join: N is not the number of names");
+    assert!(n == N, "concat: N is not the number of elements");
     out
 }
 

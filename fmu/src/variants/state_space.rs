@@ -5,7 +5,7 @@
 //! the model's named sizes) and its partial derivatives ([`StateSpace`]).
 
 use super::rows::row;
-use crate::variant::{Causality, Variable, Variant};
+use crate::variant::{Causality, Variability, Variable, Variant};
 
 /// The state space of a variant, in the model's order.
 pub struct Layout {
@@ -73,11 +73,14 @@ pub struct Jacobians {
 }
 
 /// A Model Exchange unknown: a state derivative is row k of df/d[x, u]; an output that is a
-/// state k is the unit row e_k; a derived output is row k of the output Jacobian.
+/// state k is the unit row e_k; a derived output is row k of the output Jacobian; a discrete
+/// output (a sampled voltage, held between events) is constant in Continuous-Time Mode, its
+/// row zero.
 enum Row {
     Derivative(usize),
     State(usize),
     Output(usize),
+    Discrete,
 }
 
 impl Jacobians {
@@ -88,6 +91,7 @@ impl Jacobians {
             Row::State(k) => (0..knowns)
                 .map(|c| if c == k { 1.0 } else { 0.0 })
                 .collect(),
+            Row::Discrete => vec![0.0; knowns],
         }
     }
 }
@@ -114,16 +118,17 @@ fn derivative_k<V: StateSpace, const K: usize>(m: &V) -> f64 {
 }
 
 /// The most states a variant may have here (one getter per state, by const generic).
-const MAX_STATES: usize = 12;
+const MAX_STATES: usize = 16;
 
 /// The state and derivative rows of the variable table (Model Exchange locals).
 pub fn rows<V: StateSpace>() -> Vec<Variable<V>> {
     macro_rules! getters {
         ($f:ident: $($k:literal)*) => { [$($f::<V, $k>),*] };
     }
-    let states: [fn(&V) -> f64; MAX_STATES] = getters!(state_k: 0 1 2 3 4 5 6 7 8 9 10 11);
+    let states: [fn(&V) -> f64; MAX_STATES] =
+        getters!(state_k: 0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15);
     let derivatives: [fn(&V) -> f64; MAX_STATES] =
-        getters!(derivative_k: 0 1 2 3 4 5 6 7 8 9 10 11);
+        getters!(derivative_k: 0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15);
     let layout = V::LAYOUT;
     assert!(
         layout.states.len() <= MAX_STATES,
@@ -147,7 +152,10 @@ pub fn rows<V: StateSpace>() -> Vec<Variable<V>> {
 
 /// ModelStructure of Model Exchange: for every output and state derivative, the states and
 /// inputs it depends on. It is the sparsity of the same Jacobians fmi2GetDirectionalDerivative
-/// evaluates, taken as the union of their nonzeros at generic points.
+/// evaluates, taken as the union of their nonzeros at generic points. A discrete output
+/// depends on nothing: FMI's knowns of Continuous-Time Mode are the continuous states and the
+/// inputs, and a discrete variable changes only in Event Mode (so the state derivatives, which
+/// depend on the held voltages, list no voltage either: between events it is a constant).
 pub fn structure<V: StateSpace>(
     variables: &[Variable<V>],
 ) -> Vec<(&'static str, Vec<&'static str>)> {
@@ -163,7 +171,7 @@ pub fn structure<V: StateSpace>(
     unknowns
         .into_iter()
         .map(|u| {
-            let row = layout.row(u).unwrap_or_else(|| {
+            let row = row_of(&layout, variables, u).unwrap_or_else(|| {
                 panic!("output '{u}' has no row in the Jacobians: give it its partial derivatives (a derived output row, or a state) before declaring it, or Model Exchange's fmi2GetDirectionalDerivative would fail for it")
             });
             let rows: Vec<Vec<f64>> = points.iter().map(|j| j.row(&row, knowns)).collect();
@@ -205,7 +213,7 @@ pub fn directional_derivative<V: StateSpace>(
         .iter()
         .map(|&vr| {
             let n = name(vr)?;
-            layout.row(n).ok_or_else(|| {
+            row_of(&layout, variables, n).ok_or_else(|| {
                 format!("'{n}' (value reference {vr}) is not an output or a state derivative: it cannot be an unknown")
             })
         })
@@ -221,6 +229,18 @@ pub fn directional_derivative<V: StateSpace>(
             .sum();
     }
     Ok(())
+}
+
+/// The row of the unknown `name`: a discrete output's is zero, the rest are the layout's.
+fn row_of<V>(layout: &Layout, variables: &[Variable<V>], name: &str) -> Option<Row> {
+    let discrete = variables.iter().any(|v| {
+        v.name == name && v.causality == Causality::Output && v.variability == Variability::Discrete
+    });
+    if discrete {
+        Some(Row::Discrete)
+    } else {
+        layout.row(name)
+    }
 }
 
 /// Model Exchange `dependencies` of `unknown` from a [`structure`].
