@@ -1,0 +1,841 @@
+//! A Model Exchange master of our own, call by call through the exported C functions of both
+//! standards, for the sampled FMUs (GimbalController, GimbalClosedLoop): the samples
+//! t_k = t_0 + k T_sample are time events (nextEventTime from the sample counter), executed in
+//! Event Mode once, whatever the importer's habits: the event iteration's flags, an arrival
+//! within the tolerance of t_k, a time event on a communication point, an importer that
+//! overshoots t_k and rolls back with an FMU state, tunable parameters changed between events,
+//! fmi2Reset / fmi3Reset, and an FMU state taken between two events and serialized. The
+//! voltages are those of the Co-Simulation run at the same instants.
+#![allow(non_snake_case)]
+
+mod common;
+
+use common::*;
+use std::ffi::{c_char, c_void, CStr, CString};
+use std::ptr::null;
+
+use gimbal_fmu::variants::VARIANTS;
+
+type Inst = *mut c_void;
+type Log3 = unsafe extern "C" fn(*mut c_void, i32, *const c_char, *const c_char);
+
+extern "C" {
+    fn fmi2EnterEventMode(c: Comp) -> i32;
+    fn fmi2NewDiscreteStates(c: Comp, info: *mut EventInfo2) -> i32;
+    fn fmi2EnterContinuousTimeMode(c: Comp) -> i32;
+    fn fmi2CompletedIntegratorStep(c: Comp, no_prior: i32, enter: *mut i32, term: *mut i32) -> i32;
+    fn fmi2SetTime(c: Comp, t: f64) -> i32;
+    fn fmi2SetContinuousStates(c: Comp, x: *const f64, n: usize) -> i32;
+    fn fmi2GetContinuousStates(c: Comp, x: *mut f64, n: usize) -> i32;
+    fn fmi2GetDerivatives(c: Comp, dx: *mut f64, n: usize) -> i32;
+
+    fn fmi3InstantiateCoSimulation(
+        name: *const c_char,
+        token: *const c_char,
+        resources: *const c_char,
+        visible: bool,
+        logging_on: bool,
+        event_mode_used: bool,
+        early_return_allowed: bool,
+        required: *const u32,
+        n_required: usize,
+        env: *mut c_void,
+        log: Option<Log3>,
+        intermediate: *const c_void,
+    ) -> Inst;
+    fn fmi3InstantiateModelExchange(
+        name: *const c_char,
+        token: *const c_char,
+        resources: *const c_char,
+        visible: bool,
+        logging_on: bool,
+        env: *mut c_void,
+        log: Option<Log3>,
+    ) -> Inst;
+    fn fmi3FreeInstance(c: Inst);
+    fn fmi3EnterInitializationMode(
+        c: Inst,
+        td: bool,
+        tol: f64,
+        t0: f64,
+        sd: bool,
+        stop: f64,
+    ) -> i32;
+    fn fmi3ExitInitializationMode(c: Inst) -> i32;
+    fn fmi3Terminate(c: Inst) -> i32;
+    fn fmi3Reset(c: Inst) -> i32;
+    fn fmi3GetFloat64(c: Inst, vr: *const u32, n: usize, v: *mut f64, nv: usize) -> i32;
+    fn fmi3SetFloat64(c: Inst, vr: *const u32, n: usize, v: *const f64, nv: usize) -> i32;
+    fn fmi3SetInt32(c: Inst, vr: *const u32, n: usize, v: *const i32, nv: usize) -> i32;
+    fn fmi3SetBoolean(c: Inst, vr: *const u32, n: usize, v: *const bool, nv: usize) -> i32;
+    fn fmi3GetFMUState(c: Inst, s: *mut *mut c_void) -> i32;
+    fn fmi3SetFMUState(c: Inst, s: *mut c_void) -> i32;
+    fn fmi3FreeFMUState(c: Inst, s: *mut *mut c_void) -> i32;
+    fn fmi3SerializedFMUStateSize(c: Inst, s: *mut c_void, n: *mut usize) -> i32;
+    fn fmi3SerializeFMUState(c: Inst, s: *mut c_void, bytes: *mut u8, n: usize) -> i32;
+    fn fmi3DeserializeFMUState(c: Inst, bytes: *const u8, n: usize, s: *mut *mut c_void) -> i32;
+    fn fmi3DoStep(
+        c: Inst,
+        t: f64,
+        h: f64,
+        no_set_prior: bool,
+        event: *mut bool,
+        terminate: *mut bool,
+        early: *mut bool,
+        last: *mut f64,
+    ) -> i32;
+    fn fmi3EnterEventMode(c: Inst) -> i32;
+    fn fmi3UpdateDiscreteStates(
+        c: Inst,
+        needed: *mut bool,
+        terminate: *mut bool,
+        nominals: *mut bool,
+        values: *mut bool,
+        defined: *mut bool,
+        next: *mut f64,
+    ) -> i32;
+    fn fmi3EnterContinuousTimeMode(c: Inst) -> i32;
+    fn fmi3CompletedIntegratorStep(
+        c: Inst,
+        no_prior: bool,
+        enter: *mut bool,
+        term: *mut bool,
+    ) -> i32;
+    fn fmi3SetTime(c: Inst, t: f64) -> i32;
+    fn fmi3SetContinuousStates(c: Inst, x: *const f64, n: usize) -> i32;
+    fn fmi3GetContinuousStates(c: Inst, x: *mut f64, n: usize) -> i32;
+    fn fmi3GetContinuousStateDerivatives(c: Inst, dx: *mut f64, n: usize) -> i32;
+}
+
+#[repr(C)]
+#[derive(Default)]
+struct EventInfo2 {
+    new_discrete_states_needed: i32,
+    terminate_simulation: i32,
+    nominals_changed: i32,
+    values_changed: i32,
+    next_event_time_defined: i32,
+    next_event_time: f64,
+}
+
+/// What one discrete update returned, in either standard.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Event {
+    needed: bool,
+    terminate: bool,
+    nominals_changed: bool,
+    values_changed: bool,
+    next: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Std {
+    Fmi2,
+    Fmi3,
+}
+
+/// One instance of either standard, Model Exchange or Co-Simulation, with its messages.
+struct Inst2or3 {
+    std: Std,
+    c: *mut c_void,
+    sink: Box<Sink>,
+    table: Vec<Var>,
+    states: usize,
+}
+
+unsafe extern "C" fn log3(
+    env: *mut c_void,
+    status: i32,
+    category: *const c_char,
+    message: *const c_char,
+) {
+    let text = |p: *const c_char| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned();
+    let sink = unsafe { &*env.cast::<Sink>() };
+    sink.records.lock().unwrap().push(Record {
+        instance: String::new(),
+        status,
+        category: text(category),
+        message: text(message),
+    });
+}
+
+impl Inst2or3 {
+    fn new(std: Std, id: &str, model_exchange: bool) -> Self {
+        let v = variant(id);
+        let sink = Box::<Sink>::default();
+        let env: *mut c_void = (&*sink as *const Sink).cast_mut().cast();
+        let c = match std {
+            Std::Fmi2 => {
+                let guid = CString::new((VARIANTS[v].guid)()).unwrap();
+                let callbacks = Callbacks {
+                    logger: Some(record_logger),
+                    allocate_memory: None,
+                    free_memory: None,
+                    step_finished: None,
+                    component_environment: env,
+                };
+                let kind = if model_exchange { 0 } else { 1 };
+                unsafe {
+                    fmi2Instantiate(c"m".as_ptr(), kind, guid.as_ptr(), null(), &callbacks, 0, 1)
+                }
+            }
+            Std::Fmi3 => {
+                let token = CString::new((VARIANTS[v].instantiation_token)()).unwrap();
+                unsafe {
+                    if model_exchange {
+                        fmi3InstantiateModelExchange(
+                            c"m".as_ptr(),
+                            token.as_ptr(),
+                            null(),
+                            false,
+                            true,
+                            env,
+                            Some(log3),
+                        )
+                    } else {
+                        fmi3InstantiateCoSimulation(
+                            c"m".as_ptr(),
+                            token.as_ptr(),
+                            null(),
+                            false,
+                            true,
+                            false,
+                            false,
+                            null(),
+                            0,
+                            env,
+                            Some(log3),
+                            null(),
+                        )
+                    }
+                }
+            }
+        };
+        assert!(!c.is_null(), "{id} {std:?}: {:?}", sink.since(0));
+        Self {
+            std,
+            c,
+            sink,
+            table: tables().swap_remove(v),
+            states: (VARIANTS[v].continuous_state_count)(),
+        }
+    }
+
+    fn vr(&self, name: &str) -> u32 {
+        vr_of(&self.table, name)
+    }
+
+    fn set(&self, name: &str, x: f64) -> i32 {
+        let vr = self.vr(name);
+        unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2SetReal(self.c, &vr, 1, &x),
+                Std::Fmi3 => fmi3SetFloat64(self.c, &vr, 1, &x, 1),
+            }
+        }
+    }
+
+    fn set_int(&self, name: &str, x: i32) -> i32 {
+        let vr = self.vr(name);
+        unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2SetInteger(self.c, &vr, 1, &x),
+                Std::Fmi3 => fmi3SetInt32(self.c, &vr, 1, &x, 1),
+            }
+        }
+    }
+
+    fn set_bool(&self, name: &str, x: bool) -> i32 {
+        let vr = self.vr(name);
+        unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2SetBoolean(self.c, &vr, 1, &(x as i32)),
+                Std::Fmi3 => fmi3SetBoolean(self.c, &vr, 1, &x, 1),
+            }
+        }
+    }
+
+    fn get(&self, name: &str) -> f64 {
+        let vr = self.vr(name);
+        let mut x = f64::NAN;
+        let s = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2GetReal(self.c, &vr, 1, &mut x),
+                Std::Fmi3 => fmi3GetFloat64(self.c, &vr, 1, &mut x, 1),
+            }
+        };
+        assert_eq!(s, OK, "get {name}: {:?}", self.sink.since(0));
+        x
+    }
+
+    /// Through Initialization Mode (stop time `stop`), the parameters and inputs `start` set
+    /// there.
+    fn initialize(&self, stop: Option<f64>, start: &dyn Fn(&Self)) {
+        unsafe {
+            match self.std {
+                Std::Fmi2 => {
+                    let (d, t) = (stop.is_some() as i32, stop.unwrap_or(0.0));
+                    assert_eq!(fmi2SetupExperiment(self.c, 0, 0.0, 0.0, d, t), OK);
+                    assert_eq!(fmi2EnterInitializationMode(self.c), OK);
+                }
+                Std::Fmi3 => {
+                    let (d, t) = (stop.is_some(), stop.unwrap_or(0.0));
+                    assert_eq!(
+                        fmi3EnterInitializationMode(self.c, false, 0.0, 0.0, d, t),
+                        OK
+                    );
+                }
+            }
+        }
+        start(self);
+        let s = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2ExitInitializationMode(self.c),
+                Std::Fmi3 => fmi3ExitInitializationMode(self.c),
+            }
+        };
+        assert_eq!(s, OK, "{:?}", self.sink.since(0));
+    }
+
+    fn enter_event_mode(&self) -> i32 {
+        unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2EnterEventMode(self.c),
+                Std::Fmi3 => fmi3EnterEventMode(self.c),
+            }
+        }
+    }
+
+    fn update(&self) -> (i32, Event) {
+        unsafe {
+            match self.std {
+                Std::Fmi2 => {
+                    let mut i = EventInfo2::default();
+                    let s = fmi2NewDiscreteStates(self.c, &mut i);
+                    let e = Event {
+                        needed: i.new_discrete_states_needed != 0,
+                        terminate: i.terminate_simulation != 0,
+                        nominals_changed: i.nominals_changed != 0,
+                        values_changed: i.values_changed != 0,
+                        next: (i.next_event_time_defined != 0).then_some(i.next_event_time),
+                    };
+                    (s, e)
+                }
+                Std::Fmi3 => {
+                    let (mut a, mut b, mut c, mut d, mut e, mut t) =
+                        (true, true, true, true, false, f64::NAN);
+                    let s = fmi3UpdateDiscreteStates(
+                        self.c, &mut a, &mut b, &mut c, &mut d, &mut e, &mut t,
+                    );
+                    let e = Event {
+                        needed: a,
+                        terminate: b,
+                        nominals_changed: c,
+                        values_changed: d,
+                        next: e.then_some(t),
+                    };
+                    (s, e)
+                }
+            }
+        }
+    }
+
+    /// The event iteration as the standard has it: update until no new discrete states are
+    /// needed (here always after one call: asserted), then the flags of a time event.
+    fn event_iteration(&self) -> Event {
+        let (s, e) = self.update();
+        assert_eq!(s, OK, "{:?}", self.sink.since(0));
+        assert!(
+            !e.needed && !e.terminate && !e.nominals_changed && !e.values_changed,
+            "{e:?}"
+        );
+        e
+    }
+
+    fn enter_continuous_time_mode(&self) -> i32 {
+        unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2EnterContinuousTimeMode(self.c),
+                Std::Fmi3 => fmi3EnterContinuousTimeMode(self.c),
+            }
+        }
+    }
+
+    fn set_time(&self, t: f64) {
+        let s = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2SetTime(self.c, t),
+                Std::Fmi3 => fmi3SetTime(self.c, t),
+            }
+        };
+        assert_eq!(s, OK);
+    }
+
+    /// fmi2CompletedIntegratorStep: (status, enterEventMode, terminateSimulation).
+    fn completed(&self) -> (i32, bool, bool) {
+        unsafe {
+            match self.std {
+                Std::Fmi2 => {
+                    let (mut e, mut t) = (7, 7);
+                    let s = fmi2CompletedIntegratorStep(self.c, 1, &mut e, &mut t);
+                    (s, e != 0, t != 0)
+                }
+                Std::Fmi3 => {
+                    let (mut e, mut t) = (true, true);
+                    let s = fmi3CompletedIntegratorStep(self.c, true, &mut e, &mut t);
+                    (s, e, t)
+                }
+            }
+        }
+    }
+
+    fn states(&self) -> Vec<f64> {
+        let mut x = vec![0.0; self.states];
+        let s = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2GetContinuousStates(self.c, x.as_mut_ptr(), x.len()),
+                Std::Fmi3 => fmi3GetContinuousStates(self.c, x.as_mut_ptr(), x.len()),
+            }
+        };
+        assert_eq!(s, OK);
+        x
+    }
+
+    fn set_states(&self, x: &[f64]) {
+        let s = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2SetContinuousStates(self.c, x.as_ptr(), x.len()),
+                Std::Fmi3 => fmi3SetContinuousStates(self.c, x.as_ptr(), x.len()),
+            }
+        };
+        assert_eq!(s, OK, "{:?}", self.sink.since(0));
+    }
+
+    fn derivatives(&self) -> Vec<f64> {
+        let mut dx = vec![0.0; self.states];
+        let s = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2GetDerivatives(self.c, dx.as_mut_ptr(), dx.len()),
+                Std::Fmi3 => fmi3GetContinuousStateDerivatives(self.c, dx.as_mut_ptr(), dx.len()),
+            }
+        };
+        assert_eq!(s, OK);
+        dx
+    }
+
+    fn get_state(&self) -> *mut c_void {
+        let mut s = std::ptr::null_mut();
+        let status = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2GetFMUstate(self.c, &mut s),
+                Std::Fmi3 => fmi3GetFMUState(self.c, &mut s),
+            }
+        };
+        assert_eq!(status, OK);
+        s
+    }
+
+    fn set_state(&self, s: *mut c_void) {
+        let status = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2SetFMUstate(self.c, s),
+                Std::Fmi3 => fmi3SetFMUState(self.c, s),
+            }
+        };
+        assert_eq!(status, OK, "{:?}", self.sink.since(0));
+    }
+
+    fn free_state(&self, mut s: *mut c_void) {
+        let status = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2FreeFMUstate(self.c, &mut s),
+                Std::Fmi3 => fmi3FreeFMUState(self.c, &mut s),
+            }
+        };
+        assert_eq!(status, OK);
+    }
+
+    fn serialize(&self, s: *mut c_void) -> Vec<u8> {
+        let mut n = 0;
+        unsafe {
+            match self.std {
+                Std::Fmi2 => {
+                    assert_eq!(fmi2SerializedFMUstateSize(self.c, s, &mut n), OK);
+                    let mut b = vec![0u8; n];
+                    assert_eq!(
+                        fmi2SerializeFMUstate(self.c, s, b.as_mut_ptr().cast(), n),
+                        OK
+                    );
+                    b
+                }
+                Std::Fmi3 => {
+                    assert_eq!(fmi3SerializedFMUStateSize(self.c, s, &mut n), OK);
+                    let mut b = vec![0u8; n];
+                    assert_eq!(fmi3SerializeFMUState(self.c, s, b.as_mut_ptr(), n), OK);
+                    b
+                }
+            }
+        }
+    }
+
+    fn deserialize(&self, b: &[u8]) -> *mut c_void {
+        let mut s = std::ptr::null_mut();
+        let status = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2DeSerializeFMUstate(self.c, b.as_ptr().cast(), b.len(), &mut s),
+                Std::Fmi3 => fmi3DeserializeFMUState(self.c, b.as_ptr(), b.len(), &mut s),
+            }
+        };
+        assert_eq!(status, OK, "{:?}", self.sink.since(0));
+        s
+    }
+
+    fn do_step(&self, t: f64, h: f64) -> i32 {
+        unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2DoStep(self.c, t, h, 1),
+                Std::Fmi3 => {
+                    let (mut a, mut b, mut c, mut last) = (false, false, false, 0.0);
+                    fmi3DoStep(self.c, t, h, true, &mut a, &mut b, &mut c, &mut last)
+                }
+            }
+        }
+    }
+
+    fn reset(&self) -> i32 {
+        unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2Reset(self.c),
+                Std::Fmi3 => fmi3Reset(self.c),
+            }
+        }
+    }
+
+    fn terminate(&self) -> i32 {
+        unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2Terminate(self.c),
+                Std::Fmi3 => fmi3Terminate(self.c),
+            }
+        }
+    }
+
+    /// The last error logged since message `mark`.
+    fn last_error(&self, mark: usize) -> String {
+        let errors: Vec<Record> = self
+            .sink
+            .since(mark)
+            .into_iter()
+            .filter(|r| r.status == ERROR)
+            .collect();
+        errors.last().map(|r| r.message.clone()).unwrap_or_default()
+    }
+}
+
+impl Drop for Inst2or3 {
+    fn drop(&mut self) {
+        unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2FreeInstance(self.c),
+                Std::Fmi3 => fmi3FreeInstance(self.c),
+            }
+        }
+    }
+}
+
+const T: f64 = 0.005;
+const STANDARDS: [Std; 2] = [Std::Fmi2, Std::Fmi3];
+const VOLTAGES: [&str; 6] = ["u_az", "u_el", "u_ff_az", "u_ff_el", "u_fb_az", "u_fb_el"];
+
+fn voltages(i: &Inst2or3) -> Vec<f64> {
+    VOLTAGES.iter().map(|n| i.get(n)).collect()
+}
+
+/// The controller's sensor inputs at time `t`: gyros, encoders and a vibrating a_B.
+fn sensors(i: &Inst2or3, t: f64) {
+    let w = 2.0 * std::f64::consts::PI * 7.0 * t;
+    for (n, x) in [
+        ("omega_az", 0.01 * w.sin()),
+        ("omega_el", 0.2 + 0.02 * (1.3 * w).cos()),
+        ("psi", 0.3 + 0.01 * t),
+        ("theta", 0.1 + 0.2 * t),
+        ("a_B_x", 0.5 * w.cos()),
+        ("a_B_z", 9.81 + 4.0 * w.sin()),
+    ] {
+        assert_eq!(i.set(n, x), OK, "{n}");
+    }
+}
+
+/// The controller's settings of these runs: feedforward mode `mode`, a PI with some gain, the
+/// azimuth feedforward coefficients given, noisy and quantized sensors.
+fn controller_setup(mode: i32, delay: bool) -> impl Fn(&Inst2or3) {
+    move |i: &Inst2or3| {
+        assert_eq!(i.set_int("ff_mode", mode), OK);
+        assert_eq!(i.set_bool("computation_delay", delay), OK);
+        for (n, x) in [
+            ("omega_el_ref", 0.2),
+            ("ff_az_P_xc", 0.4),
+            ("gyro_noise_psd", 1e-9),
+            ("acc_noise_psd", 1e-6),
+            ("gyro_bias_el", 1e-3),
+            ("encoder_bits", 12.0),
+        ] {
+            assert_eq!(i.set(n, x), OK, "{n}");
+        }
+        sensors(i, 0.0);
+    }
+}
+
+/// The controller under Model Exchange, driven event by event, and under Co-Simulation at
+/// h = T_sample: the same voltages after each sample t_k (the same inputs read at t_k, noise
+/// and quantization included), bit for bit; every ff_mode, with and without the computation
+/// delay, a tunable gain changed between two events as between two steps; the event flags; an
+/// arrival within the tolerance of t_k; a communication point on t_k; and no sample runs twice.
+#[test]
+fn controller_under_model_exchange_gives_the_co_simulation_voltages_at_each_sample() {
+    for std in STANDARDS {
+        for mode in 0..4 {
+            for delay in [false, true] {
+                let setup = controller_setup(mode, delay);
+                let me = Inst2or3::new(std, "GimbalController", true);
+                let cs = Inst2or3::new(std, "GimbalController", false);
+                me.initialize(None, &setup);
+                cs.initialize(None, &setup);
+                assert_eq!(voltages(&me), voltages(&cs), "the same preview of t_0");
+                // Continuous-Time Mode before the sample at t_0 has executed is refused.
+                let mark = me.sink.len();
+                assert_eq!(me.enter_continuous_time_mode(), ERROR);
+                assert!(
+                    me.last_error(mark).contains("is due"),
+                    "{}",
+                    me.last_error(mark)
+                );
+                let mut next = Some(0.0);
+                for k in 0..40u32 {
+                    let tk = k as f64 * T;
+                    assert_eq!(next, Some(tk), "nextEventTime = t_0 + k T from the counter");
+                    if k > 0 {
+                        // The communication points t_k - T/2 and t_k: no event at the first.
+                        me.set_time(tk - T / 2.0);
+                        assert_eq!(me.completed(), (OK, false, false));
+                        // Every third sample the importer arrives 1e-12 s early: still t_k.
+                        me.set_time(if k % 3 == 0 { tk - 1e-12 } else { tk });
+                        let before = voltages(&me);
+                        assert_eq!(me.completed(), (OK, true, false), "t_k is due");
+                        assert_eq!(
+                            voltages(&me),
+                            before,
+                            "discrete: nothing moves before the event"
+                        );
+                        assert_eq!(me.enter_event_mode(), OK);
+                    }
+                    sensors(&me, tk);
+                    sensors(&cs, tk);
+                    if k == 20 {
+                        // A tunable gain between two events / two steps.
+                        assert_eq!(me.set("el_K_p", 50.0), OK);
+                        assert_eq!(cs.set("el_K_p", 50.0), OK);
+                    }
+                    next = me.event_iteration().next;
+                    assert_eq!(cs.do_step(tk, T), OK);
+                    let u = voltages(&me);
+                    assert_eq!(
+                        u,
+                        voltages(&cs),
+                        "{std:?} ff_mode {mode} delay {delay}: sample {k}"
+                    );
+                    // A second update at t_k executes nothing.
+                    assert_eq!(me.event_iteration().next, next);
+                    assert_eq!(voltages(&me), u, "the sample at t_k ran twice");
+                    assert_eq!(me.enter_continuous_time_mode(), OK);
+                }
+                assert_eq!(me.terminate(), OK);
+            }
+        }
+    }
+}
+
+/// The closed loop's sample settings: the paper's operating point with the elevation turning,
+/// feedforward on, the sensors' low-passes on (their states are continuous states too).
+fn closed_loop_setup(i: &Inst2or3) {
+    assert_eq!(i.set_int("ff_mode", 1), OK);
+    for (n, x) in [
+        ("omega_el_ref", 0.2),
+        ("omega_el_0", 0.2),
+        ("el_K_p", 130.0),
+        ("el_K_i", 1600.0),
+        ("gyro_bandwidth", 300.0),
+        ("acc_bandwidth", 400.0),
+        ("gyro_noise_psd", 1e-10),
+        ("a_B_z", 12.0),
+    ] {
+        assert_eq!(i.set(n, x), OK, "{n}");
+    }
+}
+
+/// Classical Runge-Kutta from `t0` to `t1` in `n` steps, through the FMU's states and
+/// derivatives (Continuous-Time Mode).
+fn rk4(i: &Inst2or3, t0: f64, t1: f64, n: u32) {
+    let h = (t1 - t0) / n as f64;
+    let mut x = i.states();
+    let f = |t: f64, x: &[f64]| {
+        i.set_time(t);
+        i.set_states(x);
+        i.derivatives()
+    };
+    let axpy = |x: &[f64], a: f64, d: &[f64]| -> Vec<f64> {
+        x.iter().zip(d).map(|(x, d)| x + a * d).collect()
+    };
+    for s in 0..n {
+        let t = t0 + s as f64 * h;
+        let k1 = f(t, &x);
+        let k2 = f(t + h / 2.0, &axpy(&x, h / 2.0, &k1));
+        let k3 = f(t + h / 2.0, &axpy(&x, h / 2.0, &k2));
+        let k4 = f(t + h, &axpy(&x, h, &k3));
+        for j in 0..x.len() {
+            x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+    }
+    i.set_time(if n == 0 { t0 } else { t1 });
+    i.set_states(&x);
+}
+
+/// RK4 steps per sample interval: the LuGre bristles are stiff, the step inside RK4's
+/// stability region.
+const SUBSTEPS: u32 = 200;
+
+/// One sample interval of the Model Exchange master: integrate to t_k (the nextEventTime),
+/// enter Event Mode there, update.
+fn interval(me: &Inst2or3, t: f64, tk: f64) -> Option<f64> {
+    rk4(me, t, tk, SUBSTEPS);
+    assert_eq!(me.completed(), (OK, true, false));
+    assert_eq!(me.enter_event_mode(), OK);
+    let next = me.event_iteration().next;
+    assert_eq!(me.enter_continuous_time_mode(), OK);
+    next
+}
+
+/// What a run of the closed loop's master records after each event: states and voltages.
+type Record2 = (Vec<f64>, Vec<f64>);
+
+/// The closed loop's Model Exchange master over `samples` sample intervals from an instance
+/// just initialized. With `overshoot`, it integrates past t_3 first, is refused, rolls back
+/// with the FMU state it took and retries; at t_4 it always stops half-way and takes an FMU
+/// state there, which `check_state` (if given) serializes into a new instance and continues.
+fn drive(me: &Inst2or3, samples: u32, overshoot: bool, check_state: bool) -> Vec<Record2> {
+    assert_eq!(
+        me.event_iteration().next,
+        Some(T),
+        "t_0 ran at initialization"
+    );
+    assert_eq!(me.enter_continuous_time_mode(), OK);
+    let (mut t, mut next) = (0.0, Some(T));
+    let mut run = vec![(me.states(), voltages(me))];
+    for k in 1..=samples {
+        let tk = next.expect("a next sample");
+        assert_eq!(
+            tk,
+            k as f64 * T,
+            "nextEventTime = t_0 + k T from the counter"
+        );
+        if overshoot && k == 3 {
+            let before = me.get_state();
+            rk4(me, t, tk + 0.3 * T, SUBSTEPS);
+            let mark = me.sink.len();
+            assert_eq!(me.completed().0, ERROR);
+            assert!(
+                me.last_error(mark).contains("was passed"),
+                "{}",
+                me.last_error(mark)
+            );
+            assert_eq!(me.enter_event_mode(), ERROR, "no late event either");
+            me.set_state(before);
+            me.free_state(before);
+        }
+        let mut from = t;
+        if k == 4 {
+            from = t + T / 2.0;
+            rk4(me, t, from, SUBSTEPS / 2);
+            let s = me.get_state();
+            if check_state {
+                let bytes = me.serialize(s);
+                let other = Inst2or3::new(me.std, "GimbalClosedLoop", true);
+                let restored = other.deserialize(&bytes);
+                other.set_state(restored);
+                other.free_state(restored);
+                let n = interval(&other, from, tk);
+                me.set_state(s);
+                assert_eq!(interval(me, from, tk), n);
+                assert_eq!(
+                    (me.states(), voltages(me)),
+                    (other.states(), voltages(&other))
+                );
+                me.set_state(s);
+            }
+            me.free_state(s);
+        }
+        next = interval(me, from, tk);
+        t = tk;
+        run.push((me.states(), voltages(me)));
+    }
+    run
+}
+
+/// The closed loop under Model Exchange (our RK4 master) follows its Co-Simulation run: the
+/// voltages of each sample and the rates agree to the integrators' accuracy. An importer that
+/// overshoots t_k is refused (completedIntegratorStep and Event Mode), rolls back with the FMU
+/// state it took before the step and retries to t_k: the run is then bit-identical to one that
+/// never overshot. An FMU state taken between two events, serialized and restored into a new
+/// instance continues identically; fmi2Reset starts over identically. Both standards.
+#[test]
+fn closed_loop_events_rollback_and_state_follow_the_co_simulation_run() {
+    let samples: u32 = if cfg!(debug_assertions) { 6 } else { 30 };
+    let stop = samples as f64 * T;
+    for std in STANDARDS {
+        let me = Inst2or3::new(std, "GimbalClosedLoop", true);
+        me.initialize(Some(stop), &closed_loop_setup);
+        assert_eq!(me.states, 13, "the plant's 8 states and the 5 low-passes");
+        let run = drive(&me, samples, true, true);
+        // The Co-Simulation run: after doStep(t_k-1, T) it shows the sample held over the
+        // step (u_k-1) and the state at t_k.
+        let cs = Inst2or3::new(std, "GimbalClosedLoop", false);
+        cs.initialize(Some(stop), &closed_loop_setup);
+        let (mut du, mut dx) = (0.0f64, 0.0f64);
+        for k in 1..=samples as usize {
+            assert_eq!(cs.do_step((k - 1) as f64 * T, T), OK);
+            let (x, u) = (&run[k].0, &run[k - 1].1);
+            for (a, b) in u.iter().zip(voltages(&cs)) {
+                du = du.max((a - b).abs());
+                assert!(
+                    (a - b).abs() < 2e-5,
+                    "{std:?} sample {}: ME {u:?} CS {:?}",
+                    k - 1,
+                    voltages(&cs)
+                );
+            }
+            for (n, j) in [
+                ("psi", 0),
+                ("omega_az", 1),
+                ("i_az", 2),
+                ("theta", 4),
+                ("omega_el", 5),
+                ("i_el", 6),
+            ] {
+                let y = cs.get(n);
+                dx = dx.max((x[j] - y).abs());
+                assert!(
+                    (x[j] - y).abs() < 1e-6,
+                    "{std:?} t = {}: {n} ME {} CS {y}",
+                    k as f64 * T,
+                    x[j]
+                );
+            }
+        }
+        eprintln!("{std:?}: ME (RK4) vs CS over {samples} samples: voltages within {du:.1e} V, states within {dx:.1e}");
+        // fmi2Reset / fmi3Reset, then a master that never overshoots: the same run, bit for bit.
+        assert_eq!(me.terminate(), OK);
+        assert_eq!(me.reset(), OK);
+        me.initialize(Some(stop), &closed_loop_setup);
+        assert_eq!(drive(&me, samples, false, false), run, "{std:?}");
+    }
+}
