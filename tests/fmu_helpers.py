@@ -81,11 +81,6 @@ def fmus_with(variable: str) -> list[str]:
     return [n for n in FMU_NAMES if not (md := _model_description(fmu_path(n))) or wanted in md]
 
 
-def co_simulation_only_fmus() -> list[str]:
-    """The built FMUs that do not declare Model Exchange."""
-    return [n for n in FMU_NAMES if b"<ModelExchange" not in _model_description(fmu_path(n))]  # unbuilt: kept
-
-
 # --------------------------------------------------------------------------- one FMU file
 
 class FmuInfo(fmi2.Fmu):

@@ -185,11 +185,12 @@ def test_instantiation_refusals(infos3, closed_loop, plant):
     assert not sim.c and "FMI 2.0 GUID of GimbalClosedLoop" in _messages(sim)
     sim = Sim3(info, event_mode_used=True)
     assert not sim.c and "hasEventMode" in _messages(sim) and "fmi3InstantiateCoSimulation" in _messages(sim)
-    sim = Sim3(info, model_exchange=True)
-    assert not sim.c and "Co-Simulation only" in _messages(sim)
-    me = Sim3(infos3["GimbalPlant"], model_exchange=True)
-    assert me.c, me.log_text()
-    me.free()
+    for name, states in (("GimbalPlant", 8), ("GimbalController", 0), ("GimbalClosedLoop", 13)):
+        me = Sim3(infos3[name], model_exchange=True)
+        assert me.c, me.log_text()
+        n = c_size_t(99)
+        assert me.call("fmi3GetNumberOfContinuousStates", byref(n)) == OK and n.value == states, name
+        me.free()
     assert Sim3(info, with_logger=False).c  # no logger is fine
     Sim3(info, with_logger=False).free()
 
@@ -448,3 +449,36 @@ def test_fmi_sim_runs_the_paper_scenario_like_fmi2(infos3, closed_loop, tmp_path
     diff = np.max(np.abs(rows["omega_el"] - ref))
     assert np.allclose(rows["time"], t, rtol=0, atol=1e-12)
     assert diff <= 1e-12, f"fmi-sim differs from the FMI 2.0 run by {diff:.3e} rad/s"
+
+
+def test_fmi_sim_model_exchange_runs_the_controller_like_co_simulation(infos3, tmp_path):
+    """rust-fmi's fmi-sim 0.7 under Model Exchange (its own event loop: it stops at each
+    nextEventTime) drives the FMI 3.0 controller, which has no continuous states, only the
+    samples as time events: after the event at t_k its voltages are those of the FMI 3.0
+    Co-Simulation run after the step over [t_k, t_k+1), the same input read at t_k."""
+    exe = _fmi_sim()
+    stop, d = 0.2, 0.001
+    t = np.arange(round(stop / d) + 1) * d
+    omega = 0.2 + 0.01 * np.sin(2 * np.pi * 4 * t)
+    inputs = tmp_path / "in.csv"
+    with open(inputs, "w") as f:
+        f.write("time,omega_el\n")
+        for ti, wi in zip(t, omega):
+            f.write(f"{float(ti)!r},{float(wi)!r}\n")
+    out = tmp_path / "out.csv"
+    cmd = [exe, "--model", str(_for_fmi_sim(infos3["GimbalController"].path, tmp_path)), "-i", str(inputs),
+           "-o", str(out), "model-exchange", "-s", "0", "-f", repr(stop), "--output-interval", repr(d), "-n", "0",
+           "--init-values", "omega_el_ref=0.2"]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, f"{cmd}\n{run.stdout}\n{run.stderr}"
+    assert "rror" not in run.stderr, run.stderr
+    rows = np.genfromtxt(out, delimiter=",", names=True)
+    signal = np.array(list(zip(t, omega)), dtype=[("time", float), ("omega_el", float)])
+    cs = simulate_fmu(str(infos3["GimbalController"].path), stop_time=stop, output_interval=0.005, input=signal,
+                      start_values={"omega_el_ref": 0.2}, output=["u_el"])
+    samples = round(stop / 0.005)
+    for k in range(samples):
+        at = np.nonzero(np.abs(rows["time"] - k * 0.005) < 1e-9)[0]
+        assert len(at), f"fmi-sim recorded nothing at t_{k}"
+        assert abs(rows["u_el"][at[-1]] - cs["u_el"][k + 1]) <= 1e-12, f"sample {k}"
+    assert np.ptp(cs["u_el"]) > 0.1, "the voltages moved"

@@ -6,7 +6,8 @@ the same instance type behind the same library (the importer's integrator owns t
   CS FMU driven at 5 ms with the same held inputs, within the two integrators' tolerances.
 - fmi2GetDirectionalDerivative (analytic: df/dx and df/du, df/da_B, df/dw_B from the model) agrees
   with central differences of fmi2GetDerivatives to their truncation error.
-- The CS-only FMUs refuse fmuType fmi2ModelExchange with a log message.
+- Every FMU declares Model Exchange and instantiates as fmi2ModelExchange (the sampled ones:
+  tests/test_me_sampled.py).
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.fmi2 import FMU2Model
 
-from fmu_helpers import ERROR, FMI2_CO_SIMULATION, Sim, co_simulation_only_fmus, paper_a_B_z, report
+from fmu_helpers import ERROR, FMU_NAMES, Sim, paper_a_B_z, report
+
+FMI2_MODEL_EXCHANGE = 0
 
 H = 0.005
 STOP = 2.0
@@ -186,17 +189,18 @@ def test_model_exchange_lifecycle_and_no_event_indicators(plant, model):
     model.enterEventMode()
 
 
-@pytest.mark.parametrize("name", co_simulation_only_fmus())
-def test_co_simulation_only_fmus_refuse_model_exchange(name, all_infos):
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_every_fmu_declares_and_instantiates_model_exchange(name, all_infos):
+    """Every FMU offers Model Exchange beside Co-Simulation: the plant with its 8 states and no
+    events, the sampled ones with their samples as time events (tests/test_me_sampled.py)."""
     info = all_infos[name]
-    assert info.md.modelExchange is None, f"{name} should be Co-Simulation only"
+    assert info.md.modelExchange is not None and info.md.coSimulation is not None, name
+    assert info.md.numberOfEventIndicators == 0
     sim = Sim(info, instantiate=False)
     try:
-        raw = sim.fn["fmi2Instantiate"](b"x", 0, info.guid.encode(), (info.unzipdir / "resources").as_uri().encode(),
-                                        byref(sim.callbacks), 0, 0)
-        assert not raw, f"{name} instantiated as Model Exchange"
-        text = " ".join(str(r) for r in sim.log)
-        assert "supports only fmi2CoSimulation" in text, text
-        assert FMI2_CO_SIMULATION == 1
+        raw = sim.fn["fmi2Instantiate"](b"x", FMI2_MODEL_EXCHANGE, info.guid.encode(),
+                                        (info.unzipdir / "resources").as_uri().encode(), byref(sim.callbacks), 0, 0)
+        assert raw, f"{name} refused fmuType fmi2ModelExchange: {sim.log}"
+        sim.fn["fmi2FreeInstance"](raw)
     finally:
         sim.free()

@@ -56,10 +56,9 @@ FMI2_ME_ONLY = [
 
 
 def test_exports_exactly_the_fmi2_functions(fmu):
-    """One library serves all three FMUs and GimbalPlant declares Model Exchange, so the library
-    exports the 34 CS functions plus the 10 ME-only ones (44) in every FMU: "every
-    function the declared interface types need" for the plant, nothing beyond the FMI 2.0 API for
-    any. The CS-only FMUs refuse fmuType fmi2ModelExchange at instantiation (test_me.py)."""
+    """One library serves all three FMUs and every FMU declares Model Exchange, so the library
+    exports the 34 CS functions plus the 10 ME-only ones (44) in every FMU: "every function the
+    declared interface types need", nothing beyond the FMI 2.0 API."""
     proc = subprocess.run(["nm", "-D", "--defined-only", str(fmu.binary)], capture_output=True, text=True, check=True)
     exported = set()
     for line in proc.stdout.splitlines():
@@ -72,12 +71,15 @@ def test_exports_exactly_the_fmi2_functions(fmu):
     extra = sorted(exported - expected)
     assert not missing, f"{fmu.binary.name} does not export {missing}"
     assert not extra, f"{fmu.binary.name} exports symbols beyond the FMI 2.0 CS + ME API: {extra[:30]}"
-    # Model Exchange exactly where there are continuous states (ModelStructure/Derivatives) and
-    # no sampled controller inside (T_sample: its samples would be time events).
+    # Model Exchange wherever there are continuous states (ModelStructure/Derivatives) or a
+    # sampled controller inside (T_sample: its samples are time events); the controller alone
+    # has no continuous states.
     has_me = fmu.md.modelExchange is not None
     has_states = _md_root(fmu).find("ModelStructure/Derivatives") is not None
-    assert has_me == (has_states and "T_sample" not in fmu.vars), \
+    sampled = "T_sample" in fmu.vars
+    assert has_me == (has_states or sampled), \
         f"{fmu.name}: ModelExchange declared = {has_me}, continuous states = {has_states}"
+    assert has_states == ("omega_el_0" in fmu.vars), f"{fmu.name}: continuous states = {has_states}"
 
 
 def test_needed_libraries_are_only_the_c_runtime(fmu):
