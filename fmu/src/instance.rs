@@ -700,8 +700,15 @@ impl<V: Variant> Component for Instance<V> {
             return Err(self.fail(func, &message));
         }
         let t = self.d.time;
-        self.d.model.update_discrete_states(t);
+        let result = self.d.model.update_discrete_states(t);
         self.d.outputs_stale = true;
+        if let Err(message) = result {
+            self.d.state = State::Error;
+            return Err(self.fail(
+                func,
+                &format!("{message}; the instance is now in state Error"),
+            ));
+        }
         let next_event_time = self.d.model.time_event().map(|e| e.time);
         self.event(|| format!("discrete update at t = {t}; next time event {next_event_time:?}"));
         Ok(EventInfo { next_event_time })

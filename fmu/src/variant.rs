@@ -190,8 +190,11 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
     /// Model Exchange Event Mode at time `t` (fmi2NewDiscreteStates / fmi3UpdateDiscreteStates):
     /// execute every time event due at `t` on the current inputs and states, so that
     /// [`Self::time_event`] then names a later one. Calling it again at the same `t` changes
-    /// nothing. The discrete outputs change here and nowhere else.
-    fn update_discrete_states(&mut self, _t: f64) {}
+    /// nothing. The discrete outputs change here and nowhere else. `Err`: the update could not
+    /// be completed (the instance goes to the Error state).
+    fn update_discrete_states(&mut self, _t: f64) -> Result<(), String> {
+        Ok(())
+    }
 
     /// `fmi2SetTime` (Model Exchange).
     fn set_time(&mut self, _t: f64) {}

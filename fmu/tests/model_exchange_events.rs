@@ -839,3 +839,26 @@ fn closed_loop_events_rollback_and_state_follow_the_co_simulation_run() {
         assert_eq!(drive(&me, samples, false, false), run, "{std:?}");
     }
 }
+
+/// Far from t_0 = 0 the time axis cannot resolve a short sample period: at t_0 = 1e17 s (one
+/// ulp is 16 s) millions of samples at T_sample = 1 us fall on each representable instant. The
+/// discrete update executes at most as many as one doStep may, then refuses with what to do,
+/// instead of looping; the instance is then in state Error.
+#[test]
+fn samples_the_time_axis_cannot_resolve_are_refused_not_looped_on() {
+    let me = Inst2or3::new(Std::Fmi2, "GimbalController", true);
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(me.c, 0, 0.0, 1e17, 0, 0.0), OK);
+        assert_eq!(fmi2EnterInitializationMode(me.c), OK);
+        assert_eq!(me.set("T_sample", 1e-6), OK);
+        assert_eq!(fmi2ExitInitializationMode(me.c), OK);
+    }
+    let mark = me.sink.len();
+    assert_eq!(me.update().0, ERROR);
+    let message = me.last_error(mark);
+    assert!(
+        message.contains("cannot resolve T_sample") && message.contains("state Error"),
+        "{message}"
+    );
+    assert_eq!(me.enter_continuous_time_mode(), ERROR);
+}

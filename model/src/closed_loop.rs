@@ -109,11 +109,17 @@ impl SampledController {
     }
 
     /// Executes every sample due at `t` (t_k <= t within the clock's tolerance) on the true
-    /// measurements `m`: the discrete update of a Model Exchange time event.
-    pub fn run_through(&mut self, t: f64, m: &Measurements) {
-        while self.clock.next_time() <= t + self.clock.tolerance() {
+    /// measurements `m`, at most `max` of them: the discrete update of a Model Exchange time
+    /// event. `false` when more were due (instants that the time axis cannot resolve, far from
+    /// t_0, collapse onto one).
+    pub fn run_through(&mut self, t: f64, m: &Measurements, max: u64) -> bool {
+        for _ in 0..max {
+            if self.clock.next_time() > t + self.clock.tolerance() {
+                return true;
+            }
             self.sample(m);
         }
+        self.clock.next_time() > t + self.clock.tolerance()
     }
 
     /// The bandwidth low-passes, when integrated outside (see [`ClosedLoop`]).

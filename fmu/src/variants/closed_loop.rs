@@ -7,7 +7,7 @@
 use super::plant::{self, GimbalPlant};
 use super::rows::{self, row, AircraftPart, ControllerPart, PlantPart};
 use super::state_space::{self, Jacobians, Layout, StateSpace};
-use super::{check_samples, discard, not_initialized, DEFAULT_EXPERIMENT};
+use super::{check_samples, discard, not_initialized, run_samples, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, SampledController};
@@ -459,12 +459,11 @@ impl Variant for GimbalClosedLoop {
 
     /// The sample due at `t` on the plant's states and the low-passes as the importer set them,
     /// with the references, a_B and the tunable parameters as set (what doStep does at each t_k).
-    fn update_discrete_states(&mut self, t: f64) {
+    fn update_discrete_states(&mut self, t: f64) -> Result<(), String> {
         let carrier = self.base();
-        if let Some(live) = &mut self.live {
-            live.controller_mut().params = self.controller.params;
-            let m = measure(live.plant().state(), &carrier, &self.controller.refs);
-            live.sampler_mut().run_through(t, &m);
-        }
+        let live = self.live.as_mut().ok_or("no loop before initialization")?;
+        live.controller_mut().params = self.controller.params;
+        let m = measure(live.plant().state(), &carrier, &self.controller.refs);
+        run_samples(live.sampler_mut(), t, &m)
     }
 }

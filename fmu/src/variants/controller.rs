@@ -5,7 +5,7 @@
 //! as set then, t_0's in the event iteration after initialization, as the first doStep does.
 
 use super::rows::{self, row, AircraftPart, ControllerPart};
-use super::{check_samples, not_initialized, DEFAULT_EXPERIMENT};
+use super::{check_samples, not_initialized, run_samples, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::CarrierState;
 use gimbal_model::closed_loop::SampledController;
@@ -177,12 +177,15 @@ impl Variant for GimbalController {
 
     /// The samples due at `t` on the inputs and tunable parameters as set (what doStep does for
     /// the samples of its step); the outputs change only here.
-    fn update_discrete_states(&mut self, t: f64) {
+    fn update_discrete_states(&mut self, t: f64) -> Result<(), String> {
         let m = self.measurements();
-        if let Some(c) = self.live.as_mut() {
-            c.controller_mut().params = self.controller.params;
-            c.run_through(t, &m);
-            self.controller.show(c.command(), c.controller());
-        }
+        let c = self
+            .live
+            .as_mut()
+            .ok_or("no controller before initialization")?;
+        c.controller_mut().params = self.controller.params;
+        let result = run_samples(c, t, &m);
+        self.controller.show(c.command(), c.controller());
+        result
     }
 }

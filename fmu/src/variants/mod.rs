@@ -13,6 +13,8 @@ pub use controller::GimbalController;
 pub use plant::GimbalPlant;
 
 use crate::variant::{DefaultExperiment, StepError};
+use gimbal_model::closed_loop::SampledController;
+use gimbal_model::controller::Measurements;
 use gimbal_model::integrator::SolverError;
 
 /// Every variant `fmi2Instantiate` accepts, found by GUID (declared in the crate root).
@@ -40,6 +42,19 @@ fn check_samples(h: f64, t_sample: f64) -> Result<(), String> {
         ))
     } else {
         Ok(())
+    }
+}
+
+/// The Model Exchange discrete update of the variants with a controller: every sample due at
+/// `t`, as many as one fmi2DoStep may execute at most.
+fn run_samples(c: &mut SampledController, t: f64, m: &Measurements) -> Result<(), String> {
+    if c.run_through(t, m, MAX_SAMPLES_PER_DO_STEP as u64) {
+        Ok(())
+    } else {
+        Err(format!(
+            "more than {MAX_SAMPLES_PER_DO_STEP:e} controller samples fall on t = {t} s: the time axis cannot resolve T_sample = {} s there; start nearer to 0 or sample slower",
+            c.controller().params.t_sample
+        ))
     }
 }
 
