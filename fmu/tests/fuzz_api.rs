@@ -454,7 +454,7 @@ impl World<'_> {
                 logging,
             )
         });
-        // fmi2ModelExchange (0) is accepted by the variants that declare it (the plant).
+        // fmi2ModelExchange (0) is accepted by the variants that declare it (all three).
         let me_ok = fmu_type == 0 && (gimbal_fmu::variants::VARIANTS[variant].model_exchange)();
         let good = (fmu_type == 1 || me_ok) && guid.as_ref() == Some(&self.guids[variant].1);
         if c.is_null() {
@@ -587,8 +587,10 @@ impl World<'_> {
                 name,
                 "fmi2ExitInitializationMode"
                     | "fmi2DoStep"
+                    | "fmi2NewDiscreteStates"
                     | "fmi3ExitInitializationMode"
                     | "fmi3DoStep"
+                    | "fmi3UpdateDiscreteStates"
             ) && (!has_sink
                 || new.iter().any(|r| r.message.contains("now in state Error")));
             if !state_change_documented && self.api.snapshot(c) != before {
@@ -1739,7 +1741,17 @@ impl World<'_> {
                 ($name, s)
             }};
         }
-        let nx = *self.rng.pick(&[8usize, 8, 8, 8, 0, 7, 9]);
+        let states =
+            (gimbal_fmu::variants::VARIANTS[self.insts[i].variant].continuous_state_count)();
+        let nx = *self.rng.pick(&[
+            states,
+            states,
+            states,
+            states,
+            0,
+            states.saturating_sub(1),
+            states + 1,
+        ]);
         let mut x = vec![0.0f64; nx];
         match self.rng.below(9) {
             0 => go!(
@@ -1802,8 +1814,10 @@ impl World<'_> {
                     "",
                     fmi3GetNumberOfContinuousStates(c, &mut n)
                 );
-                if out.1 == OK && n != 8 {
-                    self.fail(format!("the plant has 8 continuous states, not {n}"));
+                if out.1 == OK && n != states {
+                    self.fail(format!(
+                        "the variant has {states} continuous states, not {n}"
+                    ));
                 }
                 out
             }
