@@ -2,7 +2,7 @@
 //! standards, for the sampled FMUs (GimbalController, GimbalClosedLoop): the samples
 //! t_k = t_0 + k T_sample are time events (nextEventTime from the sample counter), executed in
 //! Event Mode once, whatever the importer's habits: the event iteration's flags, an arrival
-//! within the tolerance of t_k, a time event on a communication point, an importer that
+//! within the tolerance of t_k (early or late), a time event on a communication point, an importer that
 //! overshoots t_k and rolls back with an FMU state, tunable parameters changed between events,
 //! fmi2Reset / fmi3Reset, and an FMU state taken between two events and serialized. The
 //! voltages are those of the Co-Simulation run at the same instants.
@@ -618,8 +618,14 @@ fn controller_under_model_exchange_gives_the_co_simulation_voltages_at_each_samp
                         // The communication points t_k - T/2 and t_k: no event at the first.
                         me.set_time(tk - T / 2.0);
                         assert_eq!(me.completed(), (OK, false, false));
-                        // Every third sample the importer arrives 1e-12 s early: still t_k.
-                        me.set_time(if k % 3 == 0 { tk - 1e-12 } else { tk });
+                        // The importer arrives 1e-12 s early or late at some samples: still
+                        // t_k, and the next event stays t_0 + (k + 1) T.
+                        let arrival = match k % 3 {
+                            0 => tk - 1e-12,
+                            1 => tk + 1e-12,
+                            _ => tk,
+                        };
+                        me.set_time(arrival);
                         let before = voltages(&me);
                         assert_eq!(me.completed(), (OK, true, false), "t_k is due");
                         assert_eq!(
