@@ -2,13 +2,13 @@
 their Co-Simulation: the samples t_k = t_0 + k T_sample are time events (nextEventTime), the
 controller's update runs in Event Mode, its voltages are discrete.
 
-- fmpy's Model Exchange loop (CVode, relative tolerance 1e-10) drives the closed loop at the
-  paper's operating point (elevation turning at 0.2 rad/s, PI 130 / 1600) under a vertical and a
-  horizontal vibration, with every ff_mode 0-3 and the sensors on (gyro and accelerometer
-  bandwidth, which are continuous states here, noise, bias, 19-bit encoders). The vibration is
-  held per 1 ms (each table time repeated: fmpy's ME loop stops there, as an input event, and
-  its CS loop holds the same value over each 1 ms step), so both interfaces see the same input
-  and the only difference left is the integrators'. The rates agree to 1e-6 rad/s and better,
+- fmpy's Model Exchange loop (CVode, relative tolerance 1e-10) drives the closed loop at the paper's
+  operating point (elevation turning at 0.2 rad/s, PI 130 / 1600) under a vertical and a horizontal
+  vibration, with every ff_mode 0-3 (mode 2 with the computation delay) and the sensors on (gyro and
+  accelerometer bandwidth, which are continuous states here, noise, bias, 19-bit encoders). The
+  vibration is held per 1 ms (each table time repeated: fmpy's ME loop stops there, as an input
+  event, and its CS loop holds the same value over each 1 ms step), so both interfaces see the same
+  input and the only difference left is the integrators'. The rates agree to 1e-6 rad/s and better,
   the voltages between samples to 1e-4 V.
 - The controller alone under fmpy's ME gives the voltages of its CS run bit for bit, and they
   change only at the sample instants (between the two rows fmpy records at each event).
@@ -76,7 +76,9 @@ def test_closed_loop_model_exchange_reproduces_co_simulation(closed_loop, ff_mod
     stop = 10.0 if ff_mode == 1 else 2.0  # the paper's 10 s run once, the other modes shorter
     n = round(stop / D)
     inputs = _stairs(stop, {"a_B_z": lambda t: paper_a_B_z(t), "a_B_x": lambda t: 2.0 * np.sin(2 * np.pi * 3 * t)})
-    start = dict(PAPER_PARAMS, omega_el_ref=0.2, ff_mode=ff_mode, ff_az_P_xc=0.3, **SENSORS)
+    # ff_mode 2 with the computation delay (u_k from t_k+1 on), the others without.
+    start = dict(PAPER_PARAMS, omega_el_ref=0.2, ff_mode=ff_mode, ff_az_P_xc=0.3,
+                 computation_delay=ff_mode == 2, **SENSORS)
     outputs = ["omega_el", "omega_az", "theta", "i_el", *VOLTAGES]
     cs, me = _both(closed_loop.path, stop, inputs, start, outputs)
     assert len(cs) == n + 1
