@@ -55,7 +55,7 @@ def test_an_explicit_rtol_changes_the_result_under_fmpy(runs):
     report(f"tolerance: omega_el error vs rtol 1e-12 over 1 s: default {e_default:.2e}, rtol=1e-10 {e_tight:.2e} rad/s")
     assert not np.array_equal(runs["rtol 1e-10"], runs["default"]), \
         "start_values={'rtol': 1e-10} under fmpy gives the default result: the experiment tolerance overrode it"
-    # Tighter is more accurate, by more than the ratio's square root at least (RODAS is order 4).
+    # Tighter is more accurate, by more than the ratio's square root at least (ROS4 is order 4).
     assert e_tight < 0.1 * e_default, f"rtol 1e-10 error {e_tight:.3e} not well below the default's {e_default:.3e}"
 
 

@@ -90,11 +90,13 @@ fn the_same_run_twice_is_bit_identical_and_its_hash_is_printed() {
         assert_eq!(a, b, "{id}: two identical runs differ");
         eprintln!("determinism {profile}: {id} {seconds} s paper run output hash {a:016x}");
         // The hashes of the paper's run before the adaptive feedforward: its
-        // defaults must keep every result bit-identical.
+        // defaults must keep every result bit-identical. The plant's two were re-pinned when
+        // its integrator became ROS4 (a different method, so different rounding and
+        // truncation error); the controller's never saw the integrator.
         let pinned = match id {
-            "GimbalPlant" => 0x54b4d984a25ccfe2,
+            "GimbalPlant" => 0xdcf03f8c08274098,
             "GimbalController" => 0xfac37580be3dd29f,
-            _ => 0xe487b0773019eedd,
+            _ => 0x51209b95106646a2,
         };
         assert_eq!(a, pinned, "{id}: the paper run's hash changed");
     }

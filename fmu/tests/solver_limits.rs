@@ -2,7 +2,7 @@
 //! fmi2LastSuccessfulTime answered and a log line: never a hang, never a NaN with fmi2OK.
 //! Prints the wall time of the slowest doStep of each case (`--nocapture`).
 //!
-//! Work per doStep is bounded: the plant makes one integrator call (at most 100 000 RODAS
+//! Work per doStep is bounded: the plant makes one integrator call (at most 100 000 ROS4
 //! steps); the controller executes at most 1e6 samples; the closed loop at most 1e6 samples
 //! and 2e6 integrator steps in all.
 

@@ -1,36 +1,56 @@
-//! A stiff integrator for co-simulation steps: the Rosenbrock method RODAS (Hairer & Wanner,
-//! "Solving ODEs II", Sec. IV.7; coefficients of `ROCOE`, METH = 1): 6 stages, order 4 with an
-//! embedded order-3 error estimate, L-stable and stiffly accurate.
+//! A stiff integrator for co-simulation steps: the Rosenbrock method ROS4 (Hairer & Wanner,
+//! "Solving ODEs II", Sec. IV.7, Table 7.2, the L-stable coefficient set): 4 stages and 3
+//! evaluations of f (the fourth stage reuses the third's), order 4 with an embedded order-3
+//! error estimate, L-stable.
 //!
 //! Why this method for the gimbal: the plant has 8 states with two stiff modes, the electrical
 //! pole R/L (about 2600 1/s) and the LuGre bristle relaxation |v|/g(v) (about 1e4 1/s at
 //! 1 rad/s), so explicit methods need steps of a few tenths of a millisecond. A Rosenbrock
 //! method needs no Newton iteration: one Jacobian and one factorization of the 8x8 stage
 //! matrix per step ([`OdeSystem::Factor`]: a dense LU, or the plant's sparse elimination in
-//! `stage_matrix`), six linear solves and six right-hand sides, all on the stack (`SMatrix`),
-//! so a step allocates nothing and is deterministic bit for bit. The co-simulation grid forces
-//! a step boundary, and a voltage jump, at every controller sample (5 ms); the plant carries
-//! the armature transient that follows analytically (`armature`).
+//! `stage_matrix`), four linear solves and two more right-hand sides, all on the stack
+//! (`SMatrix`), so a step allocates nothing and is deterministic bit for bit. The
+//! co-simulation grid forces a step boundary, and a voltage jump, at every controller sample
+//! (5 ms); the plant carries the armature transient that follows analytically (`armature`),
+//! which leaves the integrator one step per sample on the paper's scenario.
 //!
-//! Solver choice, measured before the sparse factorization and the analytic armature
+//! At that one step per sample the work per step is what counts. Measured on 100 s of the
+//! paper's closed loop (`cargo bench -p model`, mode 1, 5 ms output grid), largest rate error
+//! against rtol 1e-12 over 10 s (`model/tests/integrator.rs`), both at rtol 1e-6:
+//!
+//! | method | stages / f evaluations | steps per sample | error [rad/s] | wall [ms] |
+//! |---|---|---|---|---|
+//! | RODAS (H&W, 6 stages, stiffly accurate) | 6 / 6 | 1.19 | 1.3e-8 | 20.7 |
+//! | RODAS3 (Sandu et al., order 3, stiffly accurate) | 4 / 3 | 2.58 with the carrier held (the others 1.00) | 3.7e-7 | |
+//! | ROS4 (this) | 4 / 3 | 1.18 | 8.7e-9 | 15.2 |
+//!
+//! The price of ROS4 against RODAS: it is not stiffly accurate, so on a stiff component driven
+//! by a time-varying input it converges at order 2, not 4 (tested below on Prothero-Robinson).
+//! On the plant that is the bristle state following its steady value; the open-loop run with
+//! inputs jumping every 20 ms (`model/tests/integrator.rs`) shows 1.2e-7 rad/s against its
+//! rtol 1e-12 reference, 2.4e-8 with RODAS. Its second stage lies at t + 1.146 h, past the
+//! step's end: the inputs are evaluated a little beyond it (held, ramped or smooth, so
+//! defined there).
+//!
+//! Solver family choice, measured before the sparse factorization and the analytic armature
 //! transient (both would serve any of these methods), against diffsol 0.19 (nalgebra back
-//! end, our analytic Jacobian, our per-state
-//! absolute tolerances, landing on each sample with `set_stop_time` and a restart after each
-//! voltage jump) on the paper's closed loop over 10 s, error = largest rate difference from
-//! RODAS at rtol 1e-12, best wall time on the 2-core development machine:
+//! end, our analytic Jacobian, our per-state absolute tolerances, landing on each sample with
+//! `set_stop_time` and a restart after each voltage jump) on the paper's closed loop over
+//! 10 s, error = largest rate difference from RODAS at rtol 1e-12, best wall time on the
+//! 2-core development machine:
 //!
 //! | method | rtol | error [rad/s] | wall [ms] | steps | allocations |
 //! |---|---|---|---|---|---|
-//! | RODAS (this) | 1e-6 | 3.1e-7 | 10.0 | 9 619 | none |
+//! | RODAS (then) | 1e-6 | 3.1e-7 | 10.0 | 9 619 | none |
 //! | diffsol esdirk34 | 1e-6 | 1.2e-7 | 25.7 | 15 318 | 2 per Jacobian update |
 //! | diffsol bdf | 1e-8 | 4.3e-8 | 74.3 | 76 363 | 2 per Jacobian update |
 //! | diffsol tr_bdf2 | 1e-8 | 1.2e-7 | 71.5 | 78 261 | 2 per Jacobian update |
 //!
-//! At the same accuracy RODAS is about 2.5 times faster than the best of them and never
-//! allocates. Most of the difference comes from the voltage jump every 5 ms: the multistep
-//! method restarts at order 1, the SDIRK methods need their stage derivative reset and reject
-//! steps after each jump. RODAS's order and stability are tested below against analytic
-//! solutions.
+//! At the same accuracy the Rosenbrock method was about 2.5 times faster than the best of them
+//! and never allocates. Most of the difference comes from the voltage jump every 5 ms: the
+//! multistep method restarts at order 1, the SDIRK methods need their stage derivative reset
+//! and reject steps after each jump. The method's order and stability are tested below
+//! against analytic solutions.
 
 use nalgebra::{Const, DimMin, SMatrix, SVector, LU};
 use serde::{Deserialize, Serialize};
@@ -89,7 +109,7 @@ pub struct Tolerance<const N: usize> {
 pub enum SolverError {
     /// The step size fell below the resolution of the time axis.
     StepTooSmall { t: f64, h: f64 },
-    /// More steps than [`Rodas::max_steps`] within one call.
+    /// More steps than [`Rosenbrock::max_steps`] within one call.
     TooManySteps { t: f64, steps: u32 },
     /// The Newton matrix was singular or the state became non-finite and could not be
     /// recovered by smaller steps.
@@ -115,7 +135,7 @@ pub struct Stats {
     pub rejected: u64,
 }
 
-/// RODAS with its step-size memory: the proposed next step carries over between calls, so a
+/// The ROS4 integrator with its step-size memory: the proposed next step carries over between calls, so a
 /// sequence of co-simulation steps costs the same as one long integration with landings.
 ///
 /// A call that starts at a discontinuity of the inputs (a new held voltage, say) begins instead
@@ -124,66 +144,59 @@ pub struct Stats {
 /// previous sample, and guessing from the latter costs rejected steps (on 100 s of the paper's
 /// scenario with a continuous chirp 420 instead of 210).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Rodas {
+pub struct Rosenbrock {
     /// Proposed size of the next step [s]; 0 means "choose one".
     pub h_next: f64,
     /// First step after a discontinuity [s]; 0 means "not known yet".
     pub h_restart: f64,
     /// Upper bound on the step size [s].
     pub h_max: f64,
-    /// Bound on the work of one [`Rodas::integrate`] call (accepted plus rejected steps).
+    /// Bound on the work of one [`Rosenbrock::integrate`] call (accepted plus rejected steps).
     pub max_steps: u32,
     pub stats: Stats,
 }
 
-impl Default for Rodas {
+impl Default for Rosenbrock {
     fn default() -> Self {
         Self { h_next: 0.0, h_restart: 0.0, h_max: f64::INFINITY, max_steps: 100_000, stats: Stats::default() }
     }
 }
 
-// Coefficients of RODAS (Hairer & Wanner, ROCOE METH = 1), in the transformed form where the
-// stage unknowns k_i are increments of y.
-const GAMMA: f64 = 0.25;
-const C2: f64 = 0.386;
-const C3: f64 = 0.21;
-const C4: f64 = 0.63;
-const D1: f64 = 0.25;
-const D2: f64 = -0.1043;
-const D3: f64 = 0.1035;
-const D4: f64 = -0.362_000_000_000_002_3e-1;
-const A21: f64 = 1.544;
-const A31: f64 = 0.946_678_528_081_582_6;
-const A32: f64 = 0.255_701_169_898_328_4;
-const A41: f64 = 3.314_825_187_068_521;
-const A42: f64 = 2.896_124_015_972_201;
-const A43: f64 = 0.998_641_913_997_781_7;
-const A51: f64 = 1.221_224_509_226_641;
-const A52: f64 = 6.019_134_481_288_629;
-const A53: f64 = 12.537_083_329_320_87;
-const A54: f64 = -0.687_886_036_105_895;
-const C21: f64 = -5.6688;
-const C31: f64 = -2.430_093_356_833_875;
-const C32: f64 = -0.206_359_915_709_191_5;
-const C41: f64 = -0.107_352_905_815_137_5;
-const C42: f64 = -9.594_562_251_023_355;
-const C43: f64 = -20.470_286_148_096_16;
-const C51: f64 = 7.496_443_313_967_647;
-const C52: f64 = -10.246_804_314_643_52;
-const C53: f64 = -33.999_903_528_199_05;
-const C54: f64 = 11.708_908_932_061_6;
-const C61: f64 = 8.083_246_795_921_522;
-const C62: f64 = -7.981_132_988_064_893;
-const C63: f64 = -31.521_594_328_743_71;
-const C64: f64 = 16.319_305_431_231_36;
-const C65: f64 = -6.058_818_238_834_054;
+// Coefficients of ROS4 (Hairer & Wanner, Table IV.7.2, the L-stable set, as in ROS4.f METH = 4
+// and KPP's Ros4), in the form where the stage unknowns k_i are increments of y:
+// W k_i = f(t + C_i h, y + sum_j A_ij k_j) + sum_j (C_ij / h) k_j + h D_i f_t; the fourth stage
+// evaluates f where the third does.
+const GAMMA: f64 = 0.572_82;
+const C2: f64 = 1.145_64;
+const C3: f64 = 0.655_216_863_815_59;
+const A21: f64 = 2.0;
+const A31: f64 = 1.867_943_637_803_922;
+const A32: f64 = 0.234_444_971_139_915_6;
+const C21: f64 = -7.137_615_036_412_31;
+const C31: f64 = 2.580_708_087_951_457;
+const C32: f64 = 0.651_595_007_644_797_5;
+const C41: f64 = -2.137_148_994_382_534;
+const C42: f64 = -0.321_466_969_123_762_6;
+const C43: f64 = -0.694_974_250_178_177_9;
+const D1: f64 = GAMMA;
+const D2: f64 = -1.769_193_891_319_233;
+const D3: f64 = 0.759_263_343_792_048_2;
+const D4: f64 = -0.104_902_108_710_045;
+const M1: f64 = 2.255_570_073_418_735;
+const M2: f64 = 0.287_049_326_218_679_2;
+const M3: f64 = 0.435_317_943_184_018;
+const M4: f64 = 1.093_502_252_409_163;
+const E1: f64 = -0.281_543_193_214_115_5;
+const E2: f64 = -0.072_761_991_249_389_2;
+const E3: f64 = -0.108_219_620_149_531_1;
+const E4: f64 = -1.093_502_252_409_163;
 
 /// Step-size controller: h_new = h * clamp(SAFETY * err^(-1/4), FAC_MIN, FAC_MAX).
 const SAFETY: f64 = 0.9;
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 6.0;
 
-impl Rodas {
+impl Rosenbrock {
     /// Integrates `y` from `t0` to exactly `t1` (the last step is shortened to land on it);
     /// `discontinuity` says that the inputs jumped at `t0`. On error `y` holds the state at
     /// the returned time of the last accepted step.
@@ -261,7 +274,7 @@ impl Rodas {
         Ok(())
     }
 
-    /// One RODAS step of size `h`: the new state and the scaled error norm, or `None` when
+    /// One ROS4 step of size `h`: the new state and the scaled error norm, or `None` when
     /// the linear system is singular or the result is not finite.
     fn step<const N: usize, S: OdeSystem<N>>(
         &self,
@@ -281,20 +294,14 @@ impl Rodas {
         let k2 = solve(f2 + dfdt * (h * D2) + k1 * (C21 * inv_h))?;
         let f3 = sys.rhs(t + C3 * h, &(y + k1 * A31 + k2 * A32));
         let k3 = solve(f3 + dfdt * (h * D3) + (k1 * C31 + k2 * C32) * inv_h)?;
-        let f4 = sys.rhs(t + C4 * h, &(y + k1 * A41 + k2 * A42 + k3 * A43));
-        let k4 = solve(f4 + dfdt * (h * D4) + (k1 * C41 + k2 * C42 + k3 * C43) * inv_h)?;
-        let y5 = y + k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54;
-        let f5 = sys.rhs(t + h, &y5);
-        let k5 = solve(f5 + (k1 * C51 + k2 * C52 + k3 * C53 + k4 * C54) * inv_h)?;
-        let y6 = y5 + k5; // embedded order-3 solution
-        let f6 = sys.rhs(t + h, &y6);
-        let k6 = solve(f6 + (k1 * C61 + k2 * C62 + k3 * C63 + k4 * C64 + k5 * C65) * inv_h)?;
-        let y_new = y6 + k6;
+        let k4 = solve(f3 + dfdt * (h * D4) + (k1 * C41 + k2 * C42 + k3 * C43) * inv_h)?;
+        let y_new = y + k1 * M1 + k2 * M2 + k3 * M3 + k4 * M4;
+        let error = k1 * E1 + k2 * E2 + k3 * E3 + k4 * E4;
 
         let mut sum = 0.0;
         for i in 0..N {
             let sc = tol.atol[i] + tol.rtol * y[i].abs().max(y_new[i].abs());
-            let e = k6[i] / sc;
+            let e = error[i] / sc;
             sum += e * e;
         }
         let err = (sum / N as f64).sqrt();
@@ -354,7 +361,7 @@ mod tests {
         let mut y = y0;
         let h = t1 / n as f64;
         let tol = Tolerance { rtol: 1e300, atol: Vector2::repeat(1e300) }; // never reject
-        let mut r = Rodas::default();
+        let mut r = Rosenbrock::default();
         for k in 0..n {
             r.h_next = h;
             r.integrate(sys, k as f64 * h, (k + 1) as f64 * h, &mut y, &tol, false).unwrap();
@@ -375,19 +382,32 @@ mod tests {
     }
 
     #[test]
-    fn stiff_prothero_robinson_stays_on_the_smooth_solution() {
-        // lambda h = -1e6: an L-stable, stiffly accurate method damps the transient completely
-        // and follows phi(t) with the non-stiff accuracy.
+    fn stiff_prothero_robinson_damps_the_transient_and_converges_at_order_two() {
+        // lambda h from -1e5 to -1e6: L-stable, the method damps the unit transient completely
+        // (the result equals the run that starts on phi(0)); not being stiffly accurate, it
+        // follows phi(t) at the stiff order 2, not 4 (Hairer & Wanner IV.15): about 0.3 h^2 phi''.
         let sys = ProtheroRobinson { lambda: -1e7 };
-        let y = fixed_steps(&sys, 10, 1.0, phi(0.0) + Vector2::new(1.0, -1.0));
-        assert!((y - phi(1.0)).norm() < 1e-6, "error {}", (y - phi(1.0)).norm());
+        let errors: Vec<f64> = [10, 20, 40]
+            .iter()
+            .map(|&n| {
+                let y = fixed_steps(&sys, n, 1.0, phi(0.0) + Vector2::new(1.0, -1.0));
+                let smooth = fixed_steps(&sys, n, 1.0, phi(0.0));
+                assert!((y - smooth).norm() < 1e-12, "transient left: {}", (y - smooth).norm());
+                (y - phi(1.0)).norm()
+            })
+            .collect();
+        for w in errors.windows(2) {
+            let order = (w[0] / w[1]).log2();
+            assert!(order > 1.8 && order < 2.2, "observed stiff order {order} (errors {errors:?})");
+        }
+        assert!(errors[0] < 4e-3, "errors {errors:?}");
     }
 
     #[test]
     fn adaptive_steps_meet_the_tolerance_and_land_exactly() {
         let sys = ProtheroRobinson { lambda: -50.0 };
         let mut y = phi(0.0);
-        let mut r = Rodas::default();
+        let mut r = Rosenbrock::default();
         let tol = Tolerance { rtol: 1e-8, atol: Vector2::repeat(1e-10) };
         let mut t = 0.0;
         for k in 1..=7 {
@@ -403,7 +423,7 @@ mod tests {
     fn work_is_bounded() {
         let sys = ProtheroRobinson { lambda: -50.0 };
         let mut y = phi(0.0);
-        let mut r = Rodas { max_steps: 5, ..Default::default() };
+        let mut r = Rosenbrock { max_steps: 5, ..Default::default() };
         let tol = Tolerance { rtol: 1e-12, atol: Vector2::repeat(1e-14) };
         let err = r.integrate(&sys, 0.0, 100.0, &mut y, &tol, false).unwrap_err();
         assert!(matches!(err.1, SolverError::TooManySteps { .. }));

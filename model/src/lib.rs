@@ -13,14 +13,14 @@
 //! carrier         []                                   the carrier's motion: acceleration and rate of the base
 //! clock           []                                   sample instants t_k = t_0 + k T as integers
 //! signals         [carrier]                            references and the paper's chirp vibration
-//! integrator      []                                   Rodas ODE solver with error control
+//! integrator      []                                   ROS4 Rosenbrock ODE solver with error control
 //! identification  []                                   least squares for the unbalance (eq 17)
 //! kinematics      [params]                             frames and the unbalance torques (eqs 4-7)
 //! line_of_sight   []                                   where the line of sight points, its inertial rates
 //! mount           [carrier kinematics]                 the base's motion from the aircraft's: lever arm, orientation
 //! friction        [params]                             LuGre friction (eqs 10-12)
 //! armature        [integrator params state]            the armature's exact transient over a step
-//! stage_matrix    [integrator state]                   the Rodas stage matrix of the plant, factored
+//! stage_matrix    [integrator state]                   the Rosenbrock stage matrix of the plant, factored
 //! plant           [armature carrier friction integrator kinematics params stage_matrix state]   the double gimbal (eqs 8-9)
 //! sensors         [state]                              gyros, accelerometers, encoders: bandwidth, noise, bias
 //! design          [params]                             the PI gains and their design from the loop's response

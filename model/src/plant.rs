@@ -9,7 +9,7 @@
 use crate::armature::{ArmatureTransient, Shifted};
 use crate::carrier::{CarrierMotion, CarrierState};
 use crate::friction::LuGre;
-use crate::integrator::{OdeSystem, Rodas, SolverError, Tolerance};
+use crate::integrator::{OdeSystem, Rosenbrock, SolverError, Tolerance};
 use crate::kinematics::{Anchor, Pose};
 use crate::params::{AxisParams, PlantParams};
 use crate::stage_matrix::PlantFactor;
@@ -346,7 +346,7 @@ pub struct Plant {
     params: PlantParams,
     time: f64,
     state: State,
-    solver: Rodas,
+    solver: Rosenbrock,
     tolerance: Tolerance<N_STATES>,
     /// Voltages of the previous [`Plant::advance`]; a change is a discontinuity.
     last_u: Option<Voltages>,
@@ -370,7 +370,7 @@ impl Plant {
             params,
             time: t0,
             state: x,
-            solver: Rodas::default(),
+            solver: Rosenbrock::default(),
             tolerance: tolerance(&params, DEFAULT_RTOL),
             last_u: None,
         }

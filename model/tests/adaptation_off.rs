@@ -1,6 +1,7 @@
 //! With adaptation off (the default) and the azimuth coefficients at 0, the controller is
 //! bit-identical to the one before adaptive feedforward existed: the traces of the paper's
-//! run hash to the values recorded before the change (commit 7c81d86).
+//! run hash to the values recorded before the change (commit 7c81d86), re-recorded when the
+//! plant's integrator became ROS4 (the controller unchanged).
 
 use gimbal_model::controller::FeedforwardMode;
 use gimbal_model::scenario::{PaperScenario, Trace, Vibration};
@@ -44,11 +45,11 @@ fn adaptation_off_reproduces_the_pre_adaptive_traces_bit_for_bit() {
         ),
     ];
     let recorded = [
-        0x717a_01af_5e4a_ab35,
-        0x905a_c56f_9146_b282,
-        0xa33c_42ab_7901_1eac,
-        0x815b_6f79_7841_11f7,
-        0x1b66_6562_0538_ef7e,
+        0x11d0_f8a7_8a48_377e,
+        0x3698_d977_8697_1abc,
+        0x1ffc_cc9d_eacc_4754,
+        0x367f_936f_7bd4_d8c3,
+        0xe32c_58c1_a2ea_0e18,
     ];
     for ((name, s), want) in cases.into_iter().zip(recorded) {
         assert!(!s.adapt.enabled, "adaptation is off by default");

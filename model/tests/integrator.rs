@@ -12,7 +12,7 @@ use nalgebra::Vector3;
 
 const SAMPLES: usize = 2000; // 10 s at 200 Hz
 
-/// The scenario (mode 1, continuous chirp) with RODAS at `rtol`: (omega_az, omega_el) at each
+/// The scenario (mode 1, continuous chirp) with the plant integrator at `rtol`: (omega_az, omega_el) at each
 /// sample instant.
 fn rodas_run(rtol: f64) -> Vec<[f64; 2]> {
     let s = PaperScenario { ff_mode: FeedforwardMode::Reduced, ..Default::default() };
@@ -71,7 +71,7 @@ fn default_tolerance_is_within_1e_7_rad_s_of_two_independent_references() {
     let default = rodas_run(gimbal_model::plant::DEFAULT_RTOL);
     let cross = max_diff(&tight, &rk4);
     let err = max_diff(&default, &tight);
-    println!("RODAS rtol 1e-12 vs RK4 10 us: {cross:.2e} rad/s; RODAS rtol 1e-6 vs reference: {err:.2e} rad/s");
+    println!("rtol 1e-12 vs RK4 10 us: {cross:.2e} rad/s; rtol 1e-6 vs reference: {err:.2e} rad/s");
     assert!(cross < 1e-9, "the two references disagree by {cross}");
     assert!(err < 1e-7, "default tolerance error {err} rad/s");
 }
@@ -80,8 +80,9 @@ fn default_tolerance_is_within_1e_7_rad_s_of_two_independent_references() {
 fn the_same_inputs_on_a_20_ms_grid_give_the_same_states_whatever_the_step() {
     let s = PaperScenario::default();
     let chirp = s.motion();
-    let run = |step_ms: u32| -> Vec<State> {
+    let run_at = |step_ms: u32, rtol: f64| -> Vec<State> {
         let mut plant = Plant::new(s.plant_params(), 0.0, &chirp.at(0.0).0);
+        plant.set_rtol(rtol);
         let mut states = Vec::new();
         let per_grid = 20 / step_ms;
         for n in 0..100u32 {
@@ -98,6 +99,7 @@ fn the_same_inputs_on_a_20_ms_grid_give_the_same_states_whatever_the_step() {
         }
         states
     };
+    let run = |step_ms: u32| run_at(step_ms, gimbal_model::plant::DEFAULT_RTOL);
     let (a, b, c) = (run(1), run(5), run(20));
     // Differences in units of atol_i + rtol |x_i| with rtol 1e-6 and atol 1e-6 times 1 rad,
     // 0.1 rad/s, 0.1 A and T_c/sigma_0 (stricter than the integrator's own, which allows
@@ -127,7 +129,16 @@ fn the_same_inputs_on_a_20_ms_grid_give_the_same_states_whatever_the_step() {
     let (rab, rac) = (rates(&a, &b), rates(&a, &c));
     println!("largest difference in tolerance units: 1 vs 5 ms {ab:.2}, 1 vs 20 ms {ac:.2}; in the rates {rab:.1e}, {rac:.1e} rad/s");
     assert!(ab < 10.0 && ac < 10.0);
-    assert!(rab < 1e-7 && rac < 1e-7);
+    // Against a tight run each is within 2e-7 rad/s: the rate inputs jump every 20 ms and the
+    // bristle states follow them at the integrator's stiff order 2 (see gimbal_model::integrator).
+    let reference = run_at(1, 1e-12);
+    let errors = [rates(&a, &reference), rates(&b, &reference), rates(&c, &reference)];
+    println!(
+        "rate errors against rtol 1e-12, 1 / 5 / 20 ms steps: {:.1e}, {:.1e}, {:.1e} rad/s",
+        errors[0], errors[1], errors[2]
+    );
+    assert!(errors.iter().all(|e| *e < 2e-7), "{errors:?}");
+    assert!(rab < 2e-7 && rac < 2e-7);
 }
 
 #[test]

@@ -4,7 +4,7 @@ use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{ClosedLoop, References};
 use gimbal_model::controller::{ControllerParams, FeedforwardMode};
 use gimbal_model::identification::fit_unbalance;
-use gimbal_model::integrator::{DenseLu, OdeSystem, Rodas, Tolerance};
+use gimbal_model::integrator::{DenseLu, OdeSystem, Rosenbrock, Tolerance};
 use gimbal_model::params::{LuGreParams, PlantParams};
 use gimbal_model::plant::PlantOde;
 use gimbal_model::state::{index::*, Voltages, N_STATES};
@@ -35,7 +35,7 @@ fn friction_converges_to_eq_13_at_constant_rate() {
             // From the bristles at rest, over 20 relaxation times g/|v|.
             let mut z = Vector1::new(0.0);
             let t_end = 20.0 * p.g(v) / v.abs();
-            Rodas::default().integrate(&Bristle { p, v }, 0.0, t_end, &mut z, &tol, false).unwrap();
+            Rosenbrock::default().integrate(&Bristle { p, v }, 0.0, t_end, &mut z, &tol, false).unwrap();
             let tf = p.evaluate(v, z[0]).torque;
             let eq13 = p.steady_state_torque(v);
             assert!(((tf - eq13) / eq13).abs() < 1e-3, "v = {v}: T_f = {tf}, eq 13 = {eq13}");
@@ -147,7 +147,7 @@ fn electrical_energy_balances_copper_losses_kinetic_and_magnetic_energy() {
     p.unbalance.m_a = 0.0;
     let carrier = rest();
     let mut y = SVector::<f64, 10>::zeros();
-    let mut solver = Rodas::default();
+    let mut solver = Rosenbrock::default();
     let tol = Tolerance { rtol: 1e-10, atol: SVector::<f64, 10>::repeat(1e-12) };
     let energy = |y: &SVector<f64, 10>| {
         0.5 * (p.az.j * y[OMEGA_AZ].powi(2) + p.el.j * y[OMEGA_EL].powi(2))

@@ -20,7 +20,7 @@ use std::time::Instant;
 
 use gimbal_fmu::variants::MAX_SAMPLES_PER_DO_STEP;
 use gimbal_model::closed_loop::DEFAULT_MAX_STEPS_PER_ADVANCE;
-use gimbal_model::integrator::Rodas;
+use gimbal_model::integrator::Rosenbrock;
 use scenarios::{check, Instance, Mirror, Scenario, Standard, Work, H, SCENARIOS};
 
 struct Options {
@@ -144,8 +144,8 @@ fn work(scenario: &Scenario, steps: usize) -> Vec<Work> {
     (0..steps as u64).map(|k| m.step(k)).collect()
 }
 
-/// Least squares t = a + b n of each step's time `t` [ns] on its RODAS steps `n`: the fixed
-/// cost of a doStep and the cost of one RODAS step [ns], or `None` when n hardly varies.
+/// Least squares t = a + b n of each step's time `t` [ns] on its ROS4 steps `n`: the fixed
+/// cost of a doStep and the cost of one ROS4 step [ns], or `None` when n hardly varies.
 fn cost_fit(t: &[u64], work: &[Work]) -> Option<(f64, f64)> {
     let n: Vec<f64> = work.iter().map(|w| f64::from(w.attempts)).collect();
     let len = n.len() as f64;
@@ -226,7 +226,7 @@ fn main() {
     }
     println!();
     println!("integrator work per doStep (the model crate's mirror of each scenario, same steps):");
-    println!("RODAS steps tried n (each: 1 f+Jacobian, 1 stage factorization, 5 f, 6 solves), rejected, samples;");
+    println!("ROS4 steps tried n (each: 1 f+Jacobian, 1 stage factorization, 2 f, 4 solves), rejected, samples;");
     println!("fit: each step's minimum time (the first standard) = a + b n, least squares");
     println!(
         "{:<11} {:>6} {:>6} {:>6} {:>5} | {:>9} {:>5} | {:>7} | {:>14}  scenario",
@@ -252,7 +252,7 @@ fn main() {
             s.what
         );
     }
-    // The dearest RODAS step and doStep overhead that any scenario's fit shows.
+    // The dearest ROS4 step and doStep overhead that any scenario's fit shows.
     let (fixed, per_step) = work_rows
         .iter()
         .filter_map(|r| r.2)
@@ -262,15 +262,15 @@ fn main() {
     println!();
     let seconds = |steps: f64| (fixed + steps * per_step) * 1e-9;
     let closed = DEFAULT_MAX_STEPS_PER_ADVANCE as f64;
-    let plant = f64::from(Rodas::default().max_steps);
+    let plant = f64::from(Rosenbrock::default().max_steps);
     println!("work bounds in the code, in time at the dearest fit above ({fixed:.0} + {per_step:.0} n ns):");
     if per_step == 0.0 {
         println!("  (not in time: no scenario run here has a work that varies enough for a fit)");
     }
-    println!("  GimbalClosedLoop: {closed:e} RODAS steps per doStep, any h (ClosedLoop::advance): {:.2} s", seconds(closed));
+    println!("  GimbalClosedLoop: {closed:e} ROS4 steps per doStep, any h (ClosedLoop::advance): {:.2} s", seconds(closed));
     println!("  and at most {MAX_SAMPLES_PER_DO_STEP:e} controller samples per doStep (1 at h = T_sample)");
     println!(
-        "  GimbalPlant: {plant:e} RODAS steps per doStep (Rodas::max_steps): {:.3} s",
+        "  GimbalPlant: {plant:e} ROS4 steps per doStep (Rosenbrock::max_steps): {:.3} s",
         seconds(plant)
     );
     println!("load at the end {}", load());

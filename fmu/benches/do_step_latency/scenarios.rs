@@ -467,8 +467,8 @@ pub struct Mirror {
 /// The work of one doStep.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Work {
-    /// RODAS steps tried (accepted plus rejected): each one f-and-Jacobian evaluation, one
-    /// stage-matrix factorization, five more f evaluations and six stage solves.
+    /// ROS4 steps tried (accepted plus rejected): each one f-and-Jacobian evaluation, one
+    /// stage-matrix factorization, two more f evaluations and four stage solves.
     pub attempts: u32,
     pub rejected: u32,
     /// Controller samples executed.

@@ -521,7 +521,7 @@ macro_rules! plant_parameters {
             $crate::variants::rows::row!($V; parameter "omega_az_0", 272, fixed, "rad/s", [-1e3, 1e3], .plant.params.initial.omega_az, "Initial azimuth inertial rate (friction starts in steady sliding)"),
             $crate::variants::rows::row!($V; parameter "omega_el_0", 273, fixed, "rad/s", [-1e3, 1e3], .plant.params.initial.omega_el, "Initial elevation inertial rate (friction starts in steady sliding)"),
             // See PlantPart::effective_rtol.
-            $crate::variants::rows::row!($V; parameter "rtol", 290, fixed, "1", [$crate::variants::rows::RTOL_RANGE.0, $crate::variants::rows::RTOL_RANGE.1], get |v| v.plant.rtol.unwrap_or(gimbal_model::plant::DEFAULT_RTOL), set |v, x| v.plant.rtol = Some(x), "Relative tolerance of the plant integrator (RODAS). Set explicitly, it is used whatever tolerance fmi2SetupExperiment gives; never set, the experiment's tolerance is used (clamped to this range), or this start value without one"),
+            $crate::variants::rows::row!($V; parameter "rtol", 290, fixed, "1", [$crate::variants::rows::RTOL_RANGE.0, $crate::variants::rows::RTOL_RANGE.1], get |v| v.plant.rtol.unwrap_or(gimbal_model::plant::DEFAULT_RTOL), set |v, x| v.plant.rtol = Some(x), "Relative tolerance of the plant integrator (ROS4). Set explicitly, it is used whatever tolerance fmi2SetupExperiment gives; never set, the experiment's tolerance is used (clamped to this range), or this start value without one"),
         ]);
         rows
     }};
