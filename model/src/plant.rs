@@ -498,6 +498,10 @@ impl Plant {
     /// A `t1` within a few ulps of the current time only moves the clock: such a sliver is
     /// floating-point noise of the caller's time axis, not a step.
     pub fn advance<M: CarrierMotion>(&mut self, t1: f64, u: Voltages, motion: &M) -> Result<(), (f64, SolverError)> {
+        if self.is_sliver(t1) {
+            self.time = self.time.max(t1);
+            return Ok(());
+        }
         let params = self.params;
         let anchor = Anchor::new(self.state[PSI], self.state[THETA]);
         self.run(t1, &PlantOde::new(&params, u, motion).anchored(anchor), u, u, &anchor, motion)
@@ -512,6 +516,10 @@ impl Plant {
         u_rate: Voltages,
         motion: &M,
     ) -> Result<(), (f64, SolverError)> {
+        if self.is_sliver(t1) {
+            self.time = self.time.max(t1);
+            return Ok(());
+        }
         let params = self.params;
         let dt = t1 - self.time;
         let u_end = Voltages { az: u.az + u_rate.az * dt, el: u.el + u_rate.el * dt };
@@ -521,7 +529,14 @@ impl Plant {
         self.run(t1, &ode, u, u_end, &anchor, motion)
     }
 
-    /// Integrate `ode` to `t1`, in the coordinates that carry the armature transient
+    /// Whether `t1` lies within a few ulps of the current time: a sliver that only moves the
+    /// clock (checked before any work, so a closed loop's advance to the sample instant it
+    /// already stands on costs nothing).
+    fn is_sliver(&self, t1: f64) -> bool {
+        t1 - self.time <= 64.0 * f64::EPSILON * self.time.abs().max(1.0)
+    }
+
+    /// Integrate `ode` to `t1` (not a sliver), in the coordinates that carry the armature transient
     /// analytically ([`crate::armature`]); `u_start` differing from the previous end voltage
     /// is a jump; `now` is the pose of the current state.
     fn run<S: OdeSystem<N_STATES>, M: CarrierMotion>(
@@ -533,10 +548,6 @@ impl Plant {
         now: &Anchor,
         motion: &M,
     ) -> Result<(), (f64, SolverError)> {
-        if t1 - self.time <= 64.0 * f64::EPSILON * self.time.abs().max(1.0) {
-            self.time = self.time.max(t1);
-            return Ok(());
-        }
         let jump = self.last_u != Some(u_start);
         self.last_u = Some(u_end);
         let x = &self.state;
