@@ -42,7 +42,7 @@
 //! angle does not excite).
 
 use crate::design::PiGains;
-use crate::kinematics::{rot_base_to_azimuth, rot_base_to_elevation};
+use crate::kinematics::Pose;
 use crate::params::{AxisParams, PlantParams};
 use nalgebra::{SMatrix, SVector, Vector2, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
@@ -176,7 +176,12 @@ impl AzimuthCoefficients {
 
 /// Eq 21's regressor with the contract's sign: u_ff_el = (A, B) . phi, phi = (-a_Ex, a_Ez)/g.
 pub fn elevation_regressor(g: f64, psi: f64, theta: f64, a_b: &Vector3<f64>) -> Vector2<f64> {
-    let a_e = rot_base_to_elevation(psi, theta) * a_b;
+    elevation_regressor_at(g, &Pose::new(psi, theta), a_b)
+}
+
+/// [`elevation_regressor`] at a pose whose sines and cosines are known.
+pub fn elevation_regressor_at(g: f64, pose: &Pose, a_b: &Vector3<f64>) -> Vector2<f64> {
+    let a_e = pose.rot_base_to_elevation() * a_b;
     Vector2::new(-a_e.x / g, a_e.z / g)
 }
 
@@ -184,15 +189,25 @@ pub fn elevation_regressor(g: f64, psi: f64, theta: f64, a_b: &Vector3<f64>) -> 
 /// (p_y a_Ax - p_x(theta) a_Ay)/g in the units of [`AzimuthCoefficients`], i.e.
 /// c . phi with phi = (-a_Ay, -cos(theta) a_Ay, -sin(theta) a_Ay, a_Ax)/g, a_A = R_B^A a_B.
 pub fn azimuth_regressor(g: f64, psi: f64, theta: f64, a_b: &Vector3<f64>) -> Vector4<f64> {
-    let a_a = rot_base_to_azimuth(psi) * a_b;
-    let (s, c) = theta.sin_cos();
+    azimuth_regressor_at(g, &Pose::new(psi, theta), a_b)
+}
+
+/// [`azimuth_regressor`] at a pose whose sines and cosines are known.
+pub fn azimuth_regressor_at(g: f64, pose: &Pose, a_b: &Vector3<f64>) -> Vector4<f64> {
+    let a_a = pose.rot_base_to_azimuth() * a_b;
+    let (s, c) = (pose.sin_theta, pose.cos_theta);
     Vector4::new(-a_a.y, -c * a_a.y, -s * a_a.y, a_a.x) / g
 }
 
 /// The azimuth feedforward voltage c . phi [V] (a negative zero is returned as +0, so zero
 /// coefficients leave the azimuth loop exactly as without feedforward).
 pub fn azimuth_feedforward(c: &AzimuthCoefficients, g: f64, psi: f64, theta: f64, a_b: &Vector3<f64>) -> f64 {
-    c.to_vector().dot(&azimuth_regressor(g, psi, theta, a_b)) + 0.0
+    azimuth_feedforward_at(c, g, &Pose::new(psi, theta), a_b)
+}
+
+/// [`azimuth_feedforward`] at a pose whose sines and cosines are known.
+pub fn azimuth_feedforward_at(c: &AzimuthCoefficients, g: f64, pose: &Pose, a_b: &Vector3<f64>) -> f64 {
+    c.to_vector().dot(&azimuth_regressor_at(g, pose, a_b)) + 0.0
 }
 
 /// What one axis' loop looks like to the estimator at a sample.
@@ -412,7 +427,7 @@ struct VibrationLevel {
 
 impl VibrationLevel {
     /// Updates with the sample `a_b` at pose (psi, theta): RMS (elevation, azimuth) [m/s2].
-    fn update(&mut self, a_b: &Vector3<f64>, psi: f64, theta: f64, t: f64) -> (f64, f64) {
+    fn update(&mut self, a_b: &Vector3<f64>, pose: &Pose, t: f64) -> (f64, f64) {
         if !self.started {
             *self = Self { previous: *a_b, started: true, ..Self::default() };
         }
@@ -420,7 +435,7 @@ impl VibrationLevel {
         self.high_passed = (self.high_passed + a_b - self.previous) * alpha;
         self.previous = *a_b;
         let h = self.high_passed;
-        let el_y = rot_base_to_elevation(psi, theta).row(1).transpose().dot(&h);
+        let el_y = pose.rot_base_to_elevation().row(1).transpose().dot(&h);
         let planes = [h.norm_squared() - el_y * el_y, h.x * h.x + h.y * h.y];
         let beta = (-t / VIBRATION_AVERAGING_S).exp();
         for (p, x) in self.power.iter_mut().zip(planes) {
@@ -453,6 +468,8 @@ pub struct Sample {
     pub error: [f64; 2],
     pub psi: f64,
     pub theta: f64,
+    /// Sines and cosines of psi and theta.
+    pub pose: Pose,
     pub a_b: Vector3<f64>,
     pub el_regressor: Vector2<f64>,
     pub az_regressor: Vector4<f64>,
@@ -473,7 +490,7 @@ impl Adaptation {
     /// Runs the estimators at a sample, before its feedforward; returns the coefficients the
     /// feedforward uses now: the estimates when adapting, the given ones otherwise.
     pub fn update(&mut self, p: &AdaptParams, given: &Estimates, loops: &[AxisLoop; 2], s: &Sample) -> Estimates {
-        let (vib_el, vib_az) = self.vibration.update(&s.a_b, s.psi, s.theta, loops[0].t_sample);
+        let (vib_el, vib_az) = self.vibration.update(&s.a_b, &s.pose, loops[0].t_sample);
         let az = AxisSample { error: s.error[0], angle: s.psi, vibration: vib_az };
         let el = AxisSample { error: s.error[1], angle: s.theta, vibration: vib_el };
         let az = self.az.update(&given.az.to_vector(), p, &loops[0], &az);

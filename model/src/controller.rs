@@ -15,11 +15,11 @@
 //! estimates of both axes' coefficients instead of the given ones.
 
 use crate::adaptive::{
-    azimuth_feedforward, azimuth_regressor, elevation_regressor, AdaptParams, Adaptation, AxisLoop,
+    azimuth_feedforward_at, azimuth_regressor_at, elevation_regressor_at, AdaptParams, Adaptation, AxisLoop,
     AzimuthCoefficients, DriveModel, Estimates, Sample,
 };
 use crate::design::{design_pi, PiGains};
-use crate::kinematics::rot_base_to_elevation;
+use crate::kinematics::Pose;
 use crate::params::PlantParams;
 use crate::sensors::SensorParams;
 use nalgebra::Vector3;
@@ -137,7 +137,12 @@ impl Default for ControllerParams {
 /// u_ff = (B a_Ez - A a_Ex) / g with a_E = R_B^E(psi, theta) a_B. At rest it equals
 /// A sin(theta) + B cos(theta).
 pub fn reduced_feedforward(a: f64, b: f64, g: f64, psi: f64, theta: f64, a_b: &Vector3<f64>) -> f64 {
-    let a_e = rot_base_to_elevation(psi, theta) * a_b;
+    reduced_feedforward_at(a, b, g, &Pose::new(psi, theta), a_b)
+}
+
+/// [`reduced_feedforward`] at a pose whose sines and cosines are known.
+fn reduced_feedforward_at(a: f64, b: f64, g: f64, pose: &Pose, a_b: &Vector3<f64>) -> f64 {
+    let a_e = pose.rot_base_to_elevation() * a_b;
     (b * a_e.z - a * a_e.x) / g
 }
 
@@ -301,11 +306,18 @@ impl Controller {
         };
         let (at_el, at_az) =
             if p.ff_mode == FeedforwardMode::Predictive { (at(p.ff_tau_e), at(p.ff_az_tau_e)) } else { (now, now) };
+        // The sines and cosines of each pose, taken once for the sample.
+        let pose = Pose::new(m.psi, m.theta);
+        let (pose_el, pose_az) = if p.ff_mode == FeedforwardMode::Predictive {
+            (Pose::new(at_el.psi, at_el.theta), Pose::new(at_az.psi, at_az.theta))
+        } else {
+            (pose, pose)
+        };
         let beta = (-2.0 * std::f64::consts::PI * p.ff_cutoff * p.t_sample).exp();
 
         // The regressors the running mode multiplies the coefficients with (mode 1's in mode 0).
-        let mut el_regressor = elevation_regressor(p.g, at_el.psi, at_el.theta, &at_el.a_b);
-        let mut az_regressor = azimuth_regressor(p.g, at_az.psi, at_az.theta, &at_az.a_b);
+        let mut el_regressor = elevation_regressor_at(p.g, &pose_el, &at_el.a_b);
+        let mut az_regressor = azimuth_regressor_at(p.g, &pose_az, &at_az.a_b);
         let el_lead = mem.el_regressor_lead.step(el_regressor, beta, p.t_sample, first);
         let az_lead = mem.az_regressor_lead.step(az_regressor, beta, p.t_sample, first);
         if p.ff_mode == FeedforwardMode::Proper {
@@ -317,13 +329,13 @@ impl Controller {
             AxisLoop { gains: p.el, model: p.el_model, t_sample: p.t_sample, computation_delay: p.computation_delay },
         ];
         let error = [m.omega_az_ref - m.omega_az, m.omega_el_ref - m.omega_el];
-        let sample = Sample { error, psi: m.psi, theta: m.theta, a_b: m.a_b, el_regressor, az_regressor };
+        let sample = Sample { error, psi: m.psi, theta: m.theta, pose, a_b: m.a_b, el_regressor, az_regressor };
         let given = Estimates { el_a: p.ff_el_a, el_b: p.ff_el_b, az: p.ff_az };
         let c = mem.adaptation.update(&p.adapt, &given, &loops, &sample);
 
         let reduced = [
-            azimuth_feedforward(&c.az, p.g, m.psi, m.theta, &m.a_b),
-            reduced_feedforward(c.el_a, c.el_b, p.g, m.psi, m.theta, &m.a_b),
+            azimuth_feedforward_at(&c.az, p.g, &pose, &m.a_b),
+            reduced_feedforward_at(c.el_a, c.el_b, p.g, &pose, &m.a_b),
         ];
         let derivative = [
             mem.lead[0].step(reduced[0], beta, p.t_sample, first),
@@ -333,10 +345,8 @@ impl Controller {
             FeedforwardMode::Off => 0.0,
             FeedforwardMode::Reduced => reduced[axis],
             FeedforwardMode::Proper => reduced[axis] + tau_e * derivative[axis],
-            FeedforwardMode::Predictive if axis == 0 => {
-                azimuth_feedforward(&c.az, p.g, at_az.psi, at_az.theta, &at_az.a_b)
-            }
-            FeedforwardMode::Predictive => reduced_feedforward(c.el_a, c.el_b, p.g, at_el.psi, at_el.theta, &at_el.a_b),
+            FeedforwardMode::Predictive if axis == 0 => azimuth_feedforward_at(&c.az, p.g, &pose_az, &at_az.a_b),
+            FeedforwardMode::Predictive => reduced_feedforward_at(c.el_a, c.el_b, p.g, &pose_el, &at_el.a_b),
         };
         let (u_ff_az, u_ff_el) = (u_ff(0, p.ff_az_tau_e), u_ff(1, p.ff_tau_e));
 

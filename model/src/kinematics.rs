@@ -10,6 +10,11 @@ use nalgebra::{Matrix3, RowVector3, Vector3};
 /// R_B^A(psi), eq 1.
 pub fn rot_base_to_azimuth(psi: f64) -> Matrix3<f64> {
     let (s, c) = psi.sin_cos();
+    azimuth_rotation(s, c)
+}
+
+/// R_B^A from sin(psi), cos(psi).
+fn azimuth_rotation(s: f64, c: f64) -> Matrix3<f64> {
     Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0)
 }
 
@@ -21,9 +26,7 @@ pub fn rot_azimuth_to_elevation(theta: f64) -> Matrix3<f64> {
 
 /// R_B^E(psi, theta) = R_A^E R_B^A, written out as eq 3.
 pub fn rot_base_to_elevation(psi: f64, theta: f64) -> Matrix3<f64> {
-    let (sp, cp) = psi.sin_cos();
-    let (st, ct) = theta.sin_cos();
-    Matrix3::new(cp * ct, ct * sp, -st, -sp, cp, 0.0, cp * st, sp * st, ct)
+    Pose::new(psi, theta).rot_base_to_elevation()
 }
 
 /// Sines and cosines of the joint angles, computed once per evaluation of the plant.
@@ -40,6 +43,17 @@ impl Pose {
         let (sin_psi, cos_psi) = psi.sin_cos();
         let (sin_theta, cos_theta) = theta.sin_cos();
         Self { sin_psi, cos_psi, sin_theta, cos_theta }
+    }
+
+    /// R_B^A(psi), eq 1.
+    pub fn rot_base_to_azimuth(&self) -> Matrix3<f64> {
+        azimuth_rotation(self.sin_psi, self.cos_psi)
+    }
+
+    /// R_B^E(psi, theta), eq 3.
+    pub fn rot_base_to_elevation(&self) -> Matrix3<f64> {
+        let (sp, cp, st, ct) = (self.sin_psi, self.cos_psi, self.sin_theta, self.cos_theta);
+        Matrix3::new(cp * ct, ct * sp, -st, -sp, cp, 0.0, cp * st, sp * st, ct)
     }
 
     /// a_A = R_B^A a_B (eq 4).
