@@ -73,7 +73,8 @@ impl AxisTransient {
         }
         let (c, l) = (self.c, self.lambda);
         let cw = c * self.w;
-        let e = (l * s).exp();
+        // At t0 (the start of every integration and its first Jacobian) e is 1 exactly.
+        let e = if s == 0.0 { 1.0 } else { (l * s).exp() };
         let em1 = e - 1.0;
         [
             [cw * (em1 / l - s), cw * em1, c * e],
