@@ -285,7 +285,7 @@ impl Controller {
 
     /// Executes one sample.
     pub fn sample(&mut self, m: &Measurements) -> Command {
-        let p = self.params;
+        let p = &self.params;
         let mem = &mut self.memory;
         let first = mem.samples == 0;
         let now = Sampled { psi: m.psi, theta: m.theta, a_b: m.a_b };
