@@ -10,6 +10,12 @@ sweeping 0.1 -> 10 Hz over the whole run), communication step 5 ms, a_B_z an inp
   the same parameters and loops setReal(a_B_z) / doStep / getReal(3 outputs); best of
   --native-repeats.
   Its RMS rate error must match fmpy's run (same FMU, same inputs).
+- naive peer: examples/rk4_peer.c, the same closed loop written plainly in C (libm trig and exp in
+  every right-hand side) with classical RK4 at a fixed step, compiled here with gcc -O2, run in the
+  same invocation as the native loop, so their ratio is one measurement: at 10 us steps (500 per
+  sample, the step of model/tests/integrator.rs's RK4 reference), and at 0.5 ms (10 per sample,
+  the largest step that keeps RK4's rate error below the FMU's). Its RMS rate error must match
+  the FMU's (same equations); it prints its own rate error against 4 times as many steps.
 - Share of fmpy's wall time spent in the FMU, measured two ways: (a) native wall / fmpy wall (the
   FMU's own work is what the native loop times); (b) one extra fmpy run on an instance whose ctypes
   functions fmi2DoStep / fmi2SetReal / fmi2GetReal are wrapped with perf_counter timers
@@ -17,6 +23,7 @@ sweeping 0.1 -> 10 Hz over the whole run), communication step 5 ms, a_B_z an inp
   includes ctypes' argument conversion and the timer's own cost, about 1 us per call here).
 
     .venv/bin/python examples/benchmark.py [--out DIR] [--seconds S] [--repeats N] [--native-repeats N]
+                                           [--peer-repeats N]
 
 Writes benchmark.{csv,txt} and benchmark.png. No timing is asserted: the numbers are reported.
 """
@@ -39,12 +46,16 @@ H = 0.005
 OUTPUTS = ["omega_el", "u_el", "theta"]
 
 
-def build_native(out: Path) -> Path:
+# The naive peer's RK4 steps per communication step: 10 us, and 0.5 ms.
+PEER_SUBSTEPS = (500, 10)
+
+
+def build_native(out: Path, name: str = "native_loop") -> Path:
     gcc = shutil.which("gcc") or shutil.which("cc")
     if gcc is None:
-        raise c.ExampleError("no C compiler found for examples/native_loop.c (Debian: apt-get install gcc)")
-    exe = out / "native_loop"
-    src = Path(__file__).with_name("native_loop.c")
+        raise c.ExampleError(f"no C compiler found for examples/{name}.c (Debian: apt-get install gcc)")
+    exe = out / name
+    src = Path(__file__).with_name(f"{name}.c")
     cmd = [gcc, "-O2", "-std=c11", "-Wall", "-o", str(exe), str(src), "-ldl", "-lm"]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
@@ -59,6 +70,8 @@ def main(argv=None) -> dict:
     p.add_argument("--native-repeats", type=int, default=20,
                    help="native loop runs, best taken (default 20: one run takes some 30 ms, "
                         "so a single hiccup of a shared machine would dominate it)")
+    p.add_argument("--peer-repeats", type=int, default=3,
+                   help="naive RK4 peer runs per step size, best taken (default 3)")
     args = p.parse_args(argv)
     out = c.out_dir(args)
     T = args.seconds
@@ -132,6 +145,23 @@ def main(argv=None) -> dict:
         runs = [dict((k, float(v)) for k, v in re.findall(r"(\w[\w.]*)=([-+0-9.eE]+)", line))
                 for line in r.stdout.splitlines() if line.startswith("loop_s=")]
         c.check(len(runs) == args.native_repeats, f"native loop printed {r.stdout!r}")
+
+        # The naive peer, right after the native loop.
+        peer_exe = build_native(out, "rk4_peer")
+        peer = {}
+        for sub in PEER_SUBSTEPS:
+            # Its own error only at the coarse step: at 10 us it is rounding (model/tests/integrator.rs).
+            flag = ["--accuracy"] if sub == PEER_SUBSTEPS[1] else []
+            r = subprocess.run([str(peer_exe), repr(T), repr(H), str(sub), repr(T), str(args.peer_repeats), *flag],
+                               capture_output=True, text=True)
+            if r.returncode != 0:
+                raise c.ExampleError(f"rk4_peer failed ({r.returncode}):\n{r.stderr}")
+            lines = [dict((k, float(v)) for k, v in re.findall(r"(\w[\w.]*)=([-+0-9.eE]+)", line))
+                     for line in r.stdout.splitlines()]
+            loops = [x for x in lines if "loop_s" in x]
+            c.check(len(loops) == args.peer_repeats, f"rk4_peer printed {r.stdout!r}")
+            peer[sub] = {"loop_s": min(x["loop_s"] for x in loops), "rms": loops[0]["rms_out0_minus_0.2"],
+                         "rate_error": next((x["rate_error"] for x in lines if "rate_error" in x), None)}
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -150,13 +180,17 @@ def main(argv=None) -> dict:
         "share_native_over_fmpy": share_native, "share_doStep_timed": share_dostep,
         "share_fmi_calls_timed": share_calls, "timed_wall_s": timed_wall, "fmi_calls": calls,
         "fmpy_rms": fmpy_rms, "native_rms": native_rms, "rms_rel_diff": agree,
+        "peer": {f"rk4_{H / sub * 1e6:g}us": dict(v, ratio=v["loop_s"] / native_loop) for sub, v in peer.items()},
     }
+    naive = peer[PEER_SUBSTEPS[0]]
+    peer_agree = abs(naive["rms"] - native_rms) / native_rms
     rows = [
         ["fmpy simulate_fmu (best of %d)" % args.repeats, fmpy_wall, T / fmpy_wall, fmpy_wall / n * 1e6],
         ["native C loop, stepping only (best of %d)" % args.native_repeats, native_loop, T / native_loop, native_loop / n * 1e6],
         ["native C loop, with instantiate + init", native_total, T / native_total, native_total / n * 1e6],
         ["fmpy with timed FMI calls (1 run)", timed_wall, T / timed_wall, timed_wall / n * 1e6],
-    ]
+    ] + [[f"naive C RK4 peer, {H / sub * 1e6:g} us steps (best of {args.peer_repeats})", v["loop_s"],
+          T / v["loop_s"], v["loop_s"] / n * 1e6] for sub, v in peer.items()]
     text = c.write_table(out / "benchmark", ["run", "wall_s", "real_time_factor", "us_per_step"], rows,
                          fmt={"wall_s": "{:.4f}", "real_time_factor": "{:.0f}", "us_per_step": "{:.1f}"},
                          title=f"GimbalClosedLoop.fmu, {T:g} s of the paper scenario at h = {H * 1e3:g} ms; machine: {mach}")
@@ -165,7 +199,13 @@ def main(argv=None) -> dict:
              f"(timed run: {calls['fmi2DoStep']}, {calls['fmi2SetReal']}, {calls['fmi2GetReal']} calls; "
              f"these include ctypes' and the timer's own cost)\n"
              f"native and fmpy runs agree: RMS rate error {native_rms:.6e} vs {fmpy_rms:.6e} rad/s "
-             f"(relative difference {agree:.1e})\n")
+             f"(relative difference {agree:.1e})\n"
+             + "".join(f"naive C RK4 peer at {H / sub * 1e6:g} us: {v['loop_s'] / native_loop:.1f}x the native loop's "
+                       "wall" + ("" if v["rate_error"] is None else
+                                 f"; its rate error {v['rate_error']:.1e} rad/s (against 4x the steps)") + "\n"
+                       for sub, v in peer.items())
+             + f"peer and FMU agree: RMS rate error {naive['rms']:.6e} vs {native_rms:.6e} rad/s "
+               f"(relative difference {peer_agree:.1e})\n")
     with open(out / "benchmark.txt", "a") as f:
         f.write(extra)
     print(text + extra, end="")
@@ -190,6 +230,7 @@ def main(argv=None) -> dict:
     c.save(fig, out / "benchmark.png")
 
     c.check(agree < 1e-6, f"native loop and fmpy disagree: RMS {native_rms} vs {fmpy_rms}")
+    c.check(peer_agree < 1e-4, f"the RK4 peer and the FMU disagree: RMS {naive['rms']} vs {native_rms}")
     return summary
 
 

@@ -145,6 +145,11 @@ def test_benchmark_completes(tmp_path):
         assert r[k] > 0
     assert r["rms_rel_diff"] < 1e-6
     assert r["fmi_calls"]["fmi2DoStep"] == 2000
+    # The naive RK4 peer ran at both steps; at 0.5 ms its own rate error is below the FMU's
+    # (about 1e-8 rad/s at rtol 1e-6), which README's performance section says.
+    assert set(r["peer"]) == {"rk4_10us", "rk4_500us"}
+    assert all(v["loop_s"] > 0 for v in r["peer"].values())
+    assert r["peer"]["rk4_500us"]["rate_error"] < 1e-8
     text = (tmp_path / "benchmark.txt").read_text()
     assert "real_time_factor" in text and "share of fmpy's wall time" in text
     pngs_ok(tmp_path, ["benchmark.png"])
