@@ -381,6 +381,9 @@ mod tests {
         }
         want.push(("controller", "omega_az_ref"));
         want.push(("controller", "omega_el_ref"));
+        // The bus feeds the controller's saturation and the plant's amplifiers.
+        want.push(("plant", "u_bus"));
+        want.push(("controller", "u_bus"));
         let mut open = open;
         open.sort_unstable();
         want.sort_unstable();

@@ -16,7 +16,8 @@ const MAGIC: &[u8; 8] = b"GIMBALFS";
 /// estimates shown as outputs.
 /// 4: the controller's parameters carry its sensors' and its state their low-passes.
 /// 5: every variant carries the aircraft boundary (carrier frame, mount, aircraft motion).
-const FORMAT_VERSION: u16 = 5;
+/// 6: the bus voltage u_bus, E_bus, the power outputs and the drives' parameters.
+const FORMAT_VERSION: u16 = 6;
 const CHECKSUM_LEN: usize = 8;
 const HEADER_LEN: usize = MAGIC.len() + 2 + 2;
 

@@ -63,6 +63,9 @@ pub const UNITS: &[Unit] = &[
     // Noise power spectral densities (gyro: (rad/s)^2/Hz, accelerometer: (m/s2)^2/Hz).
     si("rad2/s", 0, 0, -1, 0, 2),
     si("m2/s3", 0, 2, -3, 0, 0),
+    // The power bus.
+    si("W", 1, 2, -3, 0, 0),
+    si("J", 1, 2, -2, 0, 0),
 ];
 
 /// The unit called `name`, if the layer knows it.

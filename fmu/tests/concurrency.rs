@@ -67,7 +67,12 @@ impl Run {
         (0..self.inputs.len())
             .map(|j| {
                 0.05 * ((7.0 + j as f64) * t + phase).sin()
-                    + if self.inputs[j] == 5 { 9.81 } else { 0.0 }
+                    + match self.inputs[j] {
+                        5 => 9.81,
+                        // u_bus, positive: the nominal bus.
+                        540 => 28.0,
+                        _ => 0.0,
+                    }
             })
             .collect()
     }

@@ -48,12 +48,17 @@ fn paper_run(id: &str, seconds: f64) -> u64 {
     };
     // The outputs the pinned hashes were taken over: every Real output but the adaptive
     // feedforward's estimates, which equal the given coefficients here (checked in
-    // fmu/tests/adaptive.rs), and the line of sight, which came later (its value
-    // references 530-533; checked against its formulas in fmu/tests/aircraft.rs).
+    // fmu/tests/adaptive.rs), and the line of sight and the power bus, which came later
+    // (their value references 530-533 and 540-547; checked against their formulas in
+    // fmu/tests/aircraft.rs and fmu/tests/power.rs).
     let outputs: Vec<u32> = t
         .iter()
         .filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Output)
-        .filter(|v| !v.name.ends_with("_hat") && !(530..=533).contains(&v.vr))
+        .filter(|v| {
+            !v.name.ends_with("_hat")
+                && !(530..=533).contains(&v.vr)
+                && !(540..=547).contains(&v.vr)
+        })
         .map(|v| v.vr)
         .collect();
     let az = vr_of(t, "a_B_z");

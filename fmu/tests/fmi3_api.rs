@@ -432,7 +432,7 @@ fn instantiation_refuses_wrong_tokens_interfaces_and_event_mode() {
         assert_eq!((a, b, d, e, f), (false, false, false, false, false));
         assert_eq!(fmi3EnterContinuousTimeMode(c), OK);
         assert_eq!(fmi3GetNumberOfContinuousStates(c, &mut n), OK);
-        assert_eq!(n, 8);
+        assert_eq!(n, 9);
         let mut dx = vec![0.0; n];
         assert_eq!(fmi3GetContinuousStateDerivatives(c, dx.as_mut_ptr(), n), OK);
         assert!(dx.iter().all(|x| x.is_finite()));

@@ -2137,18 +2137,19 @@ fn regression_a_huge_continuous_state_is_refused_or_keeps_outputs_finite() {
             0.001078060690713954,
             0.0007549745047130091,
             f64::MIN,
+            0.0,
         ];
         let mut cases = vec![found];
-        for k in 0..8 {
-            let mut x = [1e-3; 8];
+        for k in 0..9 {
+            let mut x = [1e-3; 9];
             x[k] = f64::MIN;
             cases.push(x);
         }
-        let mut before = [0.0; 8];
-        assert_eq!(fmi3GetContinuousStates(c, before.as_mut_ptr(), 8), OK);
-        assert_eq!(fmi3SetContinuousStates(c, found.as_ptr(), 8), ERROR);
-        let mut after = [0.0; 8];
-        assert_eq!(fmi3GetContinuousStates(c, after.as_mut_ptr(), 8), OK);
+        let mut before = [0.0; 9];
+        assert_eq!(fmi3GetContinuousStates(c, before.as_mut_ptr(), 9), OK);
+        assert_eq!(fmi3SetContinuousStates(c, found.as_ptr(), 9), ERROR);
+        let mut after = [0.0; 9];
+        assert_eq!(fmi3GetContinuousStates(c, after.as_mut_ptr(), 9), OK);
         assert_eq!(before, after, "a refused state vector changes nothing");
         let refusal = sink
             .records
@@ -2166,7 +2167,7 @@ fn regression_a_huge_continuous_state_is_refused_or_keeps_outputs_finite() {
             assert!(refusal.contains(part), "{part:?} in {refusal}");
         }
         for x in cases {
-            let s = fmi3SetContinuousStates(c, x.as_ptr(), 8);
+            let s = fmi3SetContinuousStates(c, x.as_ptr(), 9);
             if s == OK {
                 let mut out = vec![0.0; reals.len()];
                 let g = FMI3.get_reals(c, &reals, &mut out);

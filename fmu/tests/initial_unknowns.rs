@@ -71,6 +71,8 @@ fn at_point(variant: usize, k: usize, table: &[Var]) -> Fmu {
         ("omega_el_0", 0.05),
         ("theta_0", 0.3),
         ("psi_0", -0.2),
+        // A standing draw, so that i_bus = P_bus/u_bus depends on u_bus.
+        ("P_idle", 5.0),
         // The azimuth feedforward (0 by default), so that u_ff_az depends on something.
         ("ff_az_P_x0", 0.3),
         ("ff_az_P_xc", -0.2),
@@ -114,10 +116,12 @@ fn at_point(variant: usize, k: usize, table: &[Var]) -> Fmu {
         // derivatives of the (steady) bristle deflections above rounding.
         let scale = if k == 1 { 10.0 } else { 1.0 };
         let s = scale * if j % 2 == 0 { 1.0 } else { -1.0 };
-        let x = if v.name == "a_B_z" {
-            9.81
-        } else {
-            1e-3 * (1.0 + j as f64) * s
+        let x = match v.name {
+            "a_B_z" => 9.81,
+            // The nominal bus, and at the large scale a bus sagged below every voltage.
+            "u_bus" if k == 1 => 5e-3,
+            "u_bus" => 28.0,
+            _ => 1e-3 * (1.0 + j as f64) * s,
         };
         assert_eq!(f.set_real(&[v.vr], &[x]), OK, "{}", v.name);
     }

@@ -32,10 +32,11 @@ fn trace(variant: usize, table: &[Var], set: impl Fn(&Fmu), steps: usize) -> Vec
         let t = k as f64 * 5e-3;
         for (j, v) in inputs.iter().enumerate() {
             let x = 0.05 * ((7.0 + 3.0 * j as f64) * t + j as f64).sin();
-            let x = if v.name == "a_B_z" {
-                9.81 + 40.0 * x
-            } else {
-                x
+            let x = match v.name {
+                "a_B_z" => 9.81 + 40.0 * x,
+                // A positive bus, the nominal one.
+                "u_bus" => 28.0 + x,
+                _ => x,
             };
             assert_eq!(f.set_real(&[v.vr], &[x]), OK);
         }

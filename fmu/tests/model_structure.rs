@@ -148,6 +148,12 @@ fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
         // Every Real input away from zero.
         for (j, v) in s.vars.iter().filter(|v| v.2 == "input").enumerate() {
             let x = scale * (0.2 + 0.13 * j as f64) * if j % 2 == 0 { 1.0 } else { -1.0 };
+            // The bus at the third point below both voltages, so that they clip.
+            let x = match v.0.as_str() {
+                "u_bus" if k == 2 => 0.25,
+                "u_bus" => 28.0 * scale,
+                _ => x,
+            };
             assert_eq!(fmi2SetReal(c, &v.1, 1, &x), OK, "{}", v.0);
         }
         assert_eq!(fmi2ExitInitializationMode(c), OK);

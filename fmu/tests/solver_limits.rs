@@ -44,7 +44,8 @@ const CASES: &[Case] = &[
         name: "u_el = 1e300 V",
         variant: "GimbalPlant",
         params: &[],
-        inputs: &[("u_el", 1e300)],
+        // The bus as absurd as the voltage, which it would clip otherwise.
+        inputs: &[("u_bus", 1e300), ("u_el", 1e300)],
         h: 5e-3,
         steps: 5,
     },

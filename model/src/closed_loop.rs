@@ -7,6 +7,7 @@ use crate::controller::{Command, Controller, ControllerParams, Measurements};
 use crate::integrator::SolverError;
 use crate::params::PlantParams;
 use crate::plant::Plant;
+use crate::power::DEFAULT_BUS_VOLTAGE;
 use crate::sensors::{Readings, SensorStates, SUBSTEPS};
 use crate::state::{index::*, State, Voltages};
 use serde::{Deserialize, Serialize};
@@ -19,7 +20,7 @@ pub struct References {
 }
 
 /// The controller's measurements: the gyro rates and encoder angles, which are plant
-/// states, and the accelerometer.
+/// states, and the accelerometer, on the nominal bus.
 pub fn measure(x: &State, carrier: &CarrierState, refs: &References) -> Measurements {
     Measurements {
         omega_az: x[OMEGA_AZ],
@@ -29,6 +30,7 @@ pub fn measure(x: &State, carrier: &CarrierState, refs: &References) -> Measurem
         a_b: carrier.a_b,
         omega_az_ref: refs.omega_az,
         omega_el_ref: refs.omega_el,
+        ..Default::default()
     }
 }
 
@@ -146,8 +148,21 @@ impl ClosedLoop {
         refs: &References,
         carrier: &CarrierState,
     ) -> Self {
-        let plant = Plant::new(plant, t0, carrier);
-        let m = measure(plant.state(), carrier, refs);
+        Self::on_bus(plant, controller, t0, refs, carrier, DEFAULT_BUS_VOLTAGE)
+    }
+
+    /// As [`Self::new`], the drives on a bus at `u_bus` [V] (finite, positive).
+    pub fn on_bus(
+        plant: PlantParams,
+        controller: ControllerParams,
+        t0: f64,
+        refs: &References,
+        carrier: &CarrierState,
+        u_bus: f64,
+    ) -> Self {
+        let mut plant = Plant::new(plant, t0, carrier);
+        plant.set_bus_voltage(u_bus);
+        let m = Measurements { u_bus, ..measure(plant.state(), carrier, refs) };
         let lags = controller.sensors.has_bandwidth().then(|| SensorStates::settled(plant.state(), &carrier.a_b));
         // The low-passes start settled: the sample at t0 reads the same with or without them.
         let c = SampledController { lags, ..SampledController::new(controller, t0, &m) };
@@ -217,6 +232,12 @@ impl ClosedLoop {
         Ok(())
     }
 
+    /// The bus voltage u_bus [V] (finite, positive) from now on: the controller saturates
+    /// to min(u_max, u_bus) at its samples, the plant's drives clip to +-u_bus.
+    pub fn set_bus_voltage(&mut self, u_bus: f64) {
+        self.plant.set_bus_voltage(u_bus);
+    }
+
     pub fn plant(&self) -> &Plant {
         &self.plant
     }
@@ -240,6 +261,11 @@ impl ClosedLoop {
         self.controller.command()
     }
 
+    /// The voltages the controller commands now (the plant clips them to +-u_bus).
+    pub fn controller_voltages(&self) -> Voltages {
+        self.controller.voltages()
+    }
+
     pub fn time(&self) -> f64 {
         self.plant.time()
     }
@@ -258,7 +284,8 @@ impl ClosedLoop {
         while let Some(tk) = self.controller.next_sample_before(t1) {
             self.advance_plant(tk, motion, first)?;
             let carrier = motion.at(tk).0;
-            self.controller.sample(&measure(self.plant.state(), &carrier, refs));
+            let m = measure(self.plant.state(), &carrier, refs);
+            self.controller.sample(&Measurements { u_bus: self.plant.bus_voltage(), ..m });
         }
         self.advance_plant(t1, motion, first)
     }

@@ -2,7 +2,8 @@
 //! conditional-integration anti-windup, plus accelerometer feedforward on both axes.
 //!
 //! At each sample t_k (interface contract):
-//! e_k = omega_ref - omega, u_fb,k = K_p e_k + I_k, u_k = sat(u_fb,k + u_ff,k, +-u_max),
+//! e_k = omega_ref - omega, u_fb,k = K_p e_k + I_k, u_k = sat(u_fb,k + u_ff,k, +-u_lim),
+//! u_lim = min(u_max, u_bus) with the bus voltage u_bus read at the sample,
 //! I_k+1 = I_k + K_i T e_k unless u is saturated and e_k pushes further into saturation.
 //! u_k is held until the next sample (zero-order hold), or from t_k+1 on with
 //! `computation_delay`.
@@ -21,6 +22,7 @@ use crate::adaptive::{
 use crate::design::{design_pi, PiGains};
 use crate::kinematics::rot_base_to_elevation;
 use crate::params::PlantParams;
+use crate::power::DEFAULT_BUS_VOLTAGE;
 use crate::sensors::SensorParams;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -142,7 +144,7 @@ pub fn reduced_feedforward(a: f64, b: f64, g: f64, psi: f64, theta: f64, a_b: &V
 }
 
 /// What the controller reads at a sample.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Measurements {
     /// Gyro (inertial) rates [rad/s].
     pub omega_az: f64,
@@ -155,6 +157,24 @@ pub struct Measurements {
     /// Rate references [rad/s].
     pub omega_az_ref: f64,
     pub omega_el_ref: f64,
+    /// The drives' bus voltage u_bus [V], finite and positive: no voltage exceeds it.
+    pub u_bus: f64,
+}
+
+impl Default for Measurements {
+    /// Zero rates, angles, acceleration and references on the nominal bus.
+    fn default() -> Self {
+        Self {
+            omega_az: 0.0,
+            omega_el: 0.0,
+            psi: 0.0,
+            theta: 0.0,
+            a_b: Vector3::zeros(),
+            omega_az_ref: 0.0,
+            omega_el_ref: 0.0,
+            u_bus: DEFAULT_BUS_VOLTAGE,
+        }
+    }
 }
 
 /// The controller's outputs after a sample [V].
@@ -340,15 +360,18 @@ impl Controller {
         };
         let (u_ff_az, u_ff_el) = (u_ff(0, p.ff_az_tau_e), u_ff(1, p.ff_tau_e));
 
+        // The drives cannot exceed their supply: the bus limits the voltage as u_max does.
+        let limit = p.u_max.min(m.u_bus);
         let (u_az, u_fb_az, i_az) =
-            pi_step(&p.az, p.t_sample, p.u_max, m.omega_az_ref - m.omega_az, mem.integral[0], u_ff_az);
+            pi_step(&p.az, p.t_sample, limit, m.omega_az_ref - m.omega_az, mem.integral[0], u_ff_az);
         let (u_el, u_fb_el, i_el) =
-            pi_step(&p.el, p.t_sample, p.u_max, m.omega_el_ref - m.omega_el, mem.integral[1], u_ff_el);
+            pi_step(&p.el, p.t_sample, limit, m.omega_el_ref - m.omega_el, mem.integral[1], u_ff_el);
         mem.integral = [i_az, i_el];
-        let saturated = [(u_fb_az + u_ff_az).abs() > p.u_max, (u_fb_el + u_ff_el).abs() > p.u_max];
+        let saturated = [(u_fb_az + u_ff_az).abs() > limit, (u_fb_el + u_ff_el).abs() > limit];
         mem.adaptation.record(&sample, [u_ff_az, u_ff_el], saturated, &loops);
 
-        let applied = if p.computation_delay { mem.pending } else { [u_az, u_el] };
+        // A delayed voltage meets the bus as it is now.
+        let applied = if p.computation_delay { mem.pending.map(|u| u.clamp(-limit, limit)) } else { [u_az, u_el] };
         mem.pending = [u_az, u_el];
         mem.samples += 1;
         Command { u_az: applied[0], u_el: applied[1], u_ff_az, u_ff_el, u_fb_az, u_fb_el }

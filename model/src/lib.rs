@@ -19,14 +19,15 @@
 //! line_of_sight   []                                   where the line of sight points, its inertial rates
 //! mount           [carrier kinematics]                 the base's motion from the aircraft's: lever arm, orientation
 //! friction        [params]                             LuGre friction (eqs 10-12)
+//! power           [params state]                       the power bus: the drives' clip, P = u i, P_bus, E_bus exactly
 //! armature        [integrator params state]            the armature's exact transient over a step
 //! stage_matrix    [integrator state]                   the Rodas stage matrix of the plant, factored
-//! plant           [armature carrier friction integrator kinematics params stage_matrix state]   the double gimbal (eqs 8-9)
+//! plant           [armature carrier friction integrator kinematics params power stage_matrix state]   the double gimbal (eqs 8-9)
 //! sensors         [state]                              gyros, accelerometers, encoders: bandwidth, noise, bias
 //! design          [params]                             the PI gains and their design from the loop's response
 //! adaptive        [design kinematics params]           the feedforward coefficients' estimator
-//! controller      [adaptive design kinematics params sensors]   the sampled PI + feedforward (eqs 17-21)
-//! closed_loop     [carrier clock controller integrator params plant sensors state]   plant and controller, sampled exactly
+//! controller      [adaptive design kinematics params power sensors]   the sampled PI + feedforward (eqs 17-21)
+//! closed_loop     [carrier clock controller integrator params plant power sensors state]   plant and controller, sampled exactly
 //! scenario        [adaptive carrier closed_loop controller design integrator params plant sensors signals]   the paper's runs
 //! ```
 
@@ -48,6 +49,7 @@ pub mod line_of_sight;
 pub mod mount;
 pub mod params;
 pub mod plant;
+pub mod power;
 pub mod scenario;
 pub mod sensors;
 pub mod signals;

@@ -176,6 +176,37 @@ pub struct PlantParams {
     /// Gravity g [m/s2]; used to relate accelerations to the fit of eq 17.
     pub g: f64,
     pub initial: InitialState,
+    /// The drive amplifiers between the power bus and the armatures.
+    pub drive: DriveParams,
+}
+
+/// The drive amplifiers' losses as the bus sees them (interface contract, "The aircraft
+/// boundary"): a drive delivering P = u i to its armature draws P / eta from the bus when
+/// P > 0 and returns P eta when braking; the electronics draw `p_idle` on top.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DriveParams {
+    /// Efficiency eta of each drive amplifier [1], in (0, 1].
+    pub efficiency: f64,
+    /// The drive electronics' standing draw P_idle [W].
+    pub p_idle: f64,
+}
+
+impl Default for DriveParams {
+    fn default() -> Self {
+        Self { efficiency: 0.9, p_idle: 0.0 }
+    }
+}
+
+impl DriveParams {
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.efficiency > 0.0 && self.efficiency <= 1.0) {
+            return Err(format!("drive_efficiency = {} must be in (0, 1]", self.efficiency));
+        }
+        if !self.p_idle.is_finite() {
+            return Err(format!("P_idle = {} must be finite", self.p_idle));
+        }
+        Ok(())
+    }
 }
 
 impl Default for PlantParams {
@@ -186,6 +217,7 @@ impl Default for PlantParams {
             unbalance: UnbalanceParams::default(),
             g: STANDARD_GRAVITY,
             initial: InitialState::default(),
+            drive: DriveParams::default(),
         }
     }
 }
@@ -195,7 +227,8 @@ impl PlantParams {
     /// the offending parameter as the FMUs do (e.g. `el_T_s`).
     pub fn validate(&self) -> Result<(), String> {
         self.az.validate("az")?;
-        self.el.validate("el")
+        self.el.validate("el")?;
+        self.drive.validate()
     }
 
     /// The eq 17 coefficients (A, B) [V] of the elevation axis that these parameters imply,
@@ -214,7 +247,9 @@ mod tests {
     fn defaults_are_valid_and_each_broken_condition_is_named() {
         assert_eq!(PlantParams::default().validate(), Ok(()));
         type Breaks = fn(&mut PlantParams);
-        let broken: [(&str, Breaks); 8] = [
+        let broken: [(&str, Breaks); 10] = [
+            ("drive_efficiency", |p| p.drive.efficiency = 0.0),
+            ("drive_efficiency", |p| p.drive.efficiency = 1.5),
             ("el_T_c", |p| p.el.friction.t_c = 0.0),
             ("az_T_s", |p| p.az.friction.t_s = 0.01),
             ("el_omega_s", |p| p.el.friction.omega_s = -1.0),

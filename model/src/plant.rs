@@ -12,6 +12,7 @@ use crate::friction::LuGre;
 use crate::integrator::{OdeSystem, Rodas, SolverError, Tolerance};
 use crate::kinematics::{Anchor, Pose};
 use crate::params::{AxisParams, PlantParams};
+use crate::power::{self, Bus, BusPower, Interval};
 use crate::stage_matrix::PlantFactor;
 use crate::state::{column, index::*, State, Voltages, N_KNOWNS, N_STATES};
 use nalgebra::{RowVector3, SMatrix, Vector3};
@@ -238,6 +239,8 @@ pub struct InputJacobian {
     pub da_b: SMatrix<f64, N_STATES, 3>,
     /// Columns: w_B x, y, z.
     pub dw_b: SMatrix<f64, N_STATES, 3>,
+    /// Column u_bus: nonzero where a voltage is clipped to +-u_bus ([`Plant::jacobians`]).
+    pub du_bus: State,
 }
 
 impl<M: CarrierMotion> PlantOde<'_, M> {
@@ -274,7 +277,7 @@ impl<M: CarrierMotion> PlantOde<'_, M> {
                 dw_b[(z, k)] = f.dz_dot_dv * dv[k];
             }
         }
-        InputJacobian { du, da_b, dw_b }
+        InputJacobian { du, da_b, dw_b, du_bus: State::zeros() }
     }
 }
 
@@ -350,6 +353,8 @@ pub struct Plant {
     tolerance: Tolerance<N_STATES>,
     /// Voltages of the previous [`Plant::advance`]; a change is a discontinuity.
     last_u: Option<Voltages>,
+    /// The power bus: its voltage clips the armature voltages; its energy counts.
+    bus: Bus,
 }
 
 impl Plant {
@@ -373,6 +378,7 @@ impl Plant {
             solver: Rodas::default(),
             tolerance: tolerance(&params, DEFAULT_RTOL),
             last_u: None,
+            bus: Bus::default(),
         }
     }
 
@@ -397,22 +403,63 @@ impl Plant {
         self.last_u = None;
     }
 
+    /// The bus voltage u_bus [V] (default [`power::DEFAULT_BUS_VOLTAGE`]): every armature
+    /// voltage is clipped to +-u_bus. It must be finite and positive
+    /// ([`power::validate_bus_voltage`]).
+    pub fn set_bus_voltage(&mut self, u_bus: f64) {
+        self.bus.u_bus = u_bus;
+    }
+
+    pub fn bus_voltage(&self) -> f64 {
+        self.bus.u_bus
+    }
+
+    /// E_bus [J]: the energy the bus delivered since the start.
+    pub fn energy(&self) -> f64 {
+        self.bus.energy
+    }
+
+    /// Replaces E_bus (a Model Exchange importer integrates it as a state).
+    pub fn set_energy(&mut self, e: f64) {
+        self.bus.energy = e;
+    }
+
+    /// The power flows at the current state with the commanded voltages `u` on a bus at
+    /// `u_bus` [V].
+    pub fn power(&self, u: Voltages, u_bus: f64) -> BusPower {
+        BusPower::of(&self.params.drive, u_bus, u, [self.state[I_AZ], self.state[I_EL]])
+    }
+
     /// Sets only the time (Model Exchange: `fmi2SetTime`).
     pub fn set_time(&mut self, t: f64) {
         self.time = t;
     }
 
-    /// dx/dt at the current time and state, voltages `u` and carrier `carrier` held.
-    pub fn derivatives(&self, u: Voltages, carrier: &CarrierState) -> State {
+    /// dx/dt at the current time and state, voltages `u` (clipped to +-`u_bus`) and carrier
+    /// `carrier` held.
+    pub fn derivatives(&self, u: Voltages, u_bus: f64, carrier: &CarrierState) -> State {
         let motion = crate::carrier::Held(*carrier);
+        let u = power::clip_voltages(u, u_bus);
         PlantOde::new(&self.params, u, &motion).rhs(self.time, &self.state)
     }
 
-    /// (df/dx, df/d inputs) at the current time and state.
-    pub fn jacobians(&self, u: Voltages, carrier: &CarrierState) -> (SMatrix<f64, N_STATES, N_STATES>, InputJacobian) {
+    /// (df/dx, df/d inputs) at the current time and state, the commanded voltages `u`
+    /// clipped to +-`u_bus`: a clipped voltage's column moves to u_bus's.
+    pub fn jacobians(
+        &self,
+        u: Voltages,
+        u_bus: f64,
+        carrier: &CarrierState,
+    ) -> (SMatrix<f64, N_STATES, N_STATES>, InputJacobian) {
         let motion = crate::carrier::Held(*carrier);
-        let ode = PlantOde::new(&self.params, u, &motion);
-        (ode.linearize(self.time, &self.state).1, ode.input_jacobian(self.time, &self.state))
+        let ode = PlantOde::new(&self.params, power::clip_voltages(u, u_bus), &motion);
+        let mut inputs = ode.input_jacobian(self.time, &self.state);
+        for (k, u) in [u.az, u.el].into_iter().enumerate() {
+            let (du, du_bus) = power::clip_slopes(u, u_bus);
+            inputs.du_bus += inputs.du.column(k) * du_bus;
+            inputs.du.column_mut(k).scale_mut(du);
+        }
+        (ode.linearize(self.time, &self.state).1, inputs)
     }
 
     /// d(output)/d(x, u, a_B, w_B) of the outputs that are not states, in the order of
@@ -492,19 +539,23 @@ impl Plant {
         }
     }
 
-    /// Advances to `t1` [s] with voltages `u` held and the carrier following `motion`.
+    /// Advances to `t1` [s] with voltages `u` (clipped to +-u_bus) held and the carrier
+    /// following `motion`, E_bus with it.
     /// On error the plant stays at the last time the integrator reached, which the error
     /// carries.
     /// A `t1` within a few ulps of the current time only moves the clock: such a sliver is
     /// floating-point noise of the caller's time axis, not a step.
     pub fn advance<M: CarrierMotion>(&mut self, t1: f64, u: Voltages, motion: &M) -> Result<(), (f64, SolverError)> {
         let params = self.params;
+        let u = power::clip_voltages(u, self.bus.u_bus);
         let anchor = Anchor::new(self.state[PSI], self.state[THETA]);
-        self.run(t1, &PlantOde::new(&params, u, motion).anchored(anchor), u, u, &anchor, motion)
+        let held = Voltages::default();
+        self.run(t1, &PlantOde::new(&params, u, motion).anchored(anchor), u, held, &anchor, motion)
     }
 
     /// As [`Plant::advance`], with the voltages ramping from `u` at the current time at the
-    /// rate `u_rate` [V/s] (a master's first-order input derivatives).
+    /// rate `u_rate` [V/s] (a master's first-order input derivatives); where a ramp crosses
+    /// +-u_bus the interval is split there and the clipped voltage held.
     pub fn advance_with_voltage_rate<M: CarrierMotion>(
         &mut self,
         t1: f64,
@@ -512,24 +563,38 @@ impl Plant {
         u_rate: Voltages,
         motion: &M,
     ) -> Result<(), (f64, SolverError)> {
+        let t0 = self.time;
+        for piece in power::clipped_ramps(t0, t1, u, u_rate, self.bus.u_bus) {
+            self.ramp(piece.t1, piece.u, piece.rate, motion)?;
+        }
+        Ok(())
+    }
+
+    /// One ramp within the bus from the current time to `t1`.
+    fn ramp<M: CarrierMotion>(
+        &mut self,
+        t1: f64,
+        u: Voltages,
+        u_rate: Voltages,
+        motion: &M,
+    ) -> Result<(), (f64, SolverError)> {
         let params = self.params;
-        let dt = t1 - self.time;
-        let u_end = Voltages { az: u.az + u_rate.az * dt, el: u.el + u_rate.el * dt };
         let anchor = Anchor::new(self.state[PSI], self.state[THETA]);
         let base = PlantOde::new(&params, u, motion).anchored(anchor);
         let ode = RampedVoltages { params: &params, u, u_rate, t0: self.time, base };
-        self.run(t1, &ode, u, u_end, &anchor, motion)
+        self.run(t1, &ode, u, u_rate, &anchor, motion)
     }
 
     /// Integrate `ode` to `t1`, in the coordinates that carry the armature transient
-    /// analytically ([`crate::armature`]); `u_start` differing from the previous end voltage
-    /// is a jump; `now` is the pose of the current state.
+    /// analytically ([`crate::armature`]), the voltages `u_start` + `u_rate` (t - t0);
+    /// `u_start` differing from the previous end voltage is a jump; `now` is the pose of the
+    /// current state. E_bus follows the interval the integrator completed.
     fn run<S: OdeSystem<N_STATES>, M: CarrierMotion>(
         &mut self,
         t1: f64,
         ode: &S,
         u_start: Voltages,
-        u_end: Voltages,
+        u_rate: Voltages,
         now: &Anchor,
         motion: &M,
     ) -> Result<(), (f64, SolverError)> {
@@ -537,8 +602,11 @@ impl Plant {
             self.time = self.time.max(t1);
             return Ok(());
         }
+        let dt = t1 - self.time;
+        let u_end = Voltages { az: u_start.az + u_rate.az * dt, el: u_start.el + u_rate.el * dt };
         let jump = self.last_u != Some(u_start);
         self.last_u = Some(u_end);
+        let (t0, x0) = (self.time, self.state);
         let x = &self.state;
         let jr = joint_rates(x, now.at_anchor(), &motion.at(self.time).0.w_b);
         let atol = [self.tolerance.atol[I_AZ], self.tolerance.atol[I_EL]];
@@ -551,6 +619,17 @@ impl Plant {
             Err((t, _)) => t,
         };
         self.state = y + transient.shift(self.time)[0];
+        let v1 = joint_rates(&self.state, &Pose::new(self.state[PSI], self.state[THETA]), &motion.at(self.time).0.w_b);
+        let interval = Interval {
+            h: self.time - t0,
+            u0: u_start,
+            rate: u_rate,
+            x0: &x0,
+            x1: &self.state,
+            v0: [jr.v_az, jr.v_el],
+            v1: [v1.v_az, v1.v_el],
+        };
+        self.bus.energy += interval.energy(&self.params);
         result
     }
 }

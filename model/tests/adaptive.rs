@@ -132,6 +132,7 @@ fn adaptation_freezes_at_rest_and_at_zero_joint_rate_and_moves_otherwise() {
         a_b,
         omega_az_ref: 0.1,
         omega_el_ref: rate,
+        ..Default::default()
     };
     // The carrier at rest, theta constant, and theta moving (gravity alone): frozen, to the bit.
     for rate in [0.0, 0.2] {

@@ -6,6 +6,7 @@ use super::{check_samples, discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, SampledController};
+use gimbal_model::controller::Measurements;
 use gimbal_model::plant::Plant;
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
@@ -41,9 +42,14 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalClosedLoop>>> = LazyLock::new(|| {
     v.extend(rows::acceleration_inputs!(L));
     v.extend(rows::rotation_inputs!(L));
     v.extend(rows::aircraft_inputs!(L));
+    v.push(rows::bus_input!(L));
     v.extend(rows::plant_outputs!(L));
+    // The voltages are the controller's, inside; u_bus clips a held voltage it has fallen
+    // below since the last sample.
+    v.extend(rows::power_outputs!(L, ["u_bus"], ["u_bus"], ["u_bus"]));
     v.extend(rows::controller_outputs!(L));
     v.extend(rows::plant_parameters!(L));
+    v.extend(rows::drive_parameters!(L));
     v.extend(rows::controller_parameters!(L));
     v.extend(rows::sensor_parameters!(L));
     v.extend(rows::sensor_bandwidth_parameters!(L));
@@ -66,7 +72,8 @@ impl Variant for GimbalClosedLoop {
 
     const DOCUMENTATION_HTML: &'static str = concat!(
         include_str!("doc/closed_loop.html"),
-        include_str!("doc/aircraft.html")
+        include_str!("doc/aircraft.html"),
+        include_str!("doc/power.html")
     );
 
     fn setup_experiment(&mut self, start_time: f64, tolerance: Option<f64>) {
@@ -76,12 +83,13 @@ impl Variant for GimbalClosedLoop {
 
     fn exit_initialization(&mut self) -> Result<(), String> {
         self.plant.params.validate()?;
-        let mut live = ClosedLoop::new(
+        let mut live = ClosedLoop::on_bus(
             self.plant.params,
             self.controller.params,
             self.start_time,
             &self.controller.refs,
             &self.aircraft.base(&self.carrier),
+            self.aircraft.u_bus,
         );
         live.plant_mut().set_rtol(self.plant.effective_rtol());
         self.live = Some(live);
@@ -95,15 +103,21 @@ impl Variant for GimbalClosedLoop {
             Some(live) => {
                 self.plant.outputs = live.plant().outputs(&carrier);
                 self.controller.show(live.command(), live.controller());
+                let u = live.controller_voltages();
+                self.plant.show_power(live.plant(), u, &self.aircraft);
             }
             None => {
                 // Initialization Mode: the initial state and the sample at t_0 that
                 // ExitInitializationMode will execute.
                 let plant = Plant::new(self.plant.params, self.start_time, &carrier);
                 self.plant.outputs = plant.outputs(&carrier);
-                let m = measure(plant.state(), &carrier, &self.controller.refs);
+                let m = Measurements {
+                    u_bus: self.aircraft.u_bus,
+                    ..measure(plant.state(), &carrier, &self.controller.refs)
+                };
                 let c = SampledController::new(self.controller.params, self.start_time, &m);
                 self.controller.show(c.command(), c.controller());
+                self.plant.show_power(&plant, c.voltages(), &self.aircraft);
             }
         }
         self.plant.show_line_of_sight(&carrier, &self.aircraft);
@@ -117,10 +131,10 @@ impl Variant for GimbalClosedLoop {
         use rows::{ACCELEROMETER_AZ as A_AZ, ACCELEROMETER_EL as A_EL};
         Some(match unknown {
             "u_fb_az" => vec!["omega_az_ref"],
-            "u_az" => [&A_AZ[..], &["omega_az_ref"]].concat(),
+            "u_az" => [&A_AZ[..], &["omega_az_ref", "u_bus"]].concat(),
             "u_fb_el" => vec!["omega_el_ref"],
             "u_ff_el" => A_EL.to_vec(),
-            "u_el" => [&A_EL[..], &["omega_el_ref"]].concat(),
+            "u_el" => [&A_EL[..], &["omega_el_ref", "u_bus"]].concat(),
             "u_ff_az" => A_AZ.to_vec(),
             n if n.ends_with("_hat") => vec![],
             _ => return super::GimbalPlant::initial_dependencies(unknown),
@@ -134,6 +148,7 @@ impl Variant for GimbalClosedLoop {
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
         let live = self.live.as_mut().ok_or_else(not_initialized)?;
         live.controller_mut().params = self.controller.params;
+        live.set_bus_voltage(self.aircraft.u_bus);
         // Bounded work: ClosedLoop::advance stops after DEFAULT_MAX_STEPS_PER_ADVANCE
         // integrator steps over all the samples of the step.
         let carrier = self.aircraft.base(&self.carrier);

@@ -58,6 +58,7 @@ impl GimbalController {
             a_b: self.aircraft.base(&self.carrier).a_b,
             omega_az_ref: self.controller.refs.omega_az,
             omega_el_ref: self.controller.refs.omega_el,
+            u_bus: self.aircraft.u_bus,
         }
     }
 }
@@ -83,6 +84,7 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalController>>> = LazyLock::new(|| {
     ];
     v.extend(rows::acceleration_inputs!(C));
     v.extend(rows::aircraft_inputs!(C));
+    v.push(rows::bus_input!(C));
     v.extend(rows::reference_inputs!(C));
     v.extend(rows::controller_outputs!(C));
     v.extend(rows::controller_parameters!(C));
@@ -106,7 +108,8 @@ impl Variant for GimbalController {
 
     const DOCUMENTATION_HTML: &'static str = concat!(
         include_str!("doc/controller.html"),
-        include_str!("doc/aircraft.html")
+        include_str!("doc/aircraft.html"),
+        include_str!("doc/power.html")
     );
 
     fn setup_experiment(&mut self, start_time: f64, _tolerance: Option<f64>) {
@@ -132,8 +135,8 @@ impl Variant for GimbalController {
         }
     }
 
-    /// The preview of the sample at t_0: each voltage from the gyro and reference of its axis,
-    /// each feedforward (any ff_mode) from the encoders and the accelerometer (the azimuth's from
+    /// The preview of the sample at t_0: each voltage from the gyro and reference of its axis
+    /// and the bus voltage it saturates to, each feedforward (any ff_mode) from the encoders and the accelerometer (the azimuth's from
     /// its horizontal components); the estimates are the given coefficients until the first
     /// sample executes.
     fn initial_dependencies(unknown: &str) -> Option<Vec<&'static str>> {
@@ -142,10 +145,10 @@ impl Variant for GimbalController {
         let ff_az = [&["psi", "theta"][..], &rows::ACCELEROMETER_AZ].concat();
         Some(match unknown {
             "u_fb_az" => vec!["omega_az", "omega_az_ref"],
-            "u_az" => [&ff_az[..], &["omega_az", "omega_az_ref"]].concat(),
+            "u_az" => [&ff_az[..], &["omega_az", "omega_az_ref", "u_bus"]].concat(),
             "u_fb_el" => vec!["omega_el", "omega_el_ref"],
             "u_ff_el" => ff,
-            "u_el" => [&ff[..], &["omega_el", "omega_el_ref"]].concat(),
+            "u_el" => [&ff[..], &["omega_el", "omega_el_ref", "u_bus"]].concat(),
             "u_ff_az" => ff_az,
             n if n.ends_with("_hat") => vec![],
             _ => return None,

@@ -8,6 +8,7 @@ use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
 use gimbal_model::line_of_sight::{LineOfSight, Pointing};
 use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount, N_AIRCRAFT};
 use gimbal_model::plant::{Plant, N_DERIVED};
+use gimbal_model::power::BusPower;
 use gimbal_model::state::{column, index, State, Voltages, N_INPUTS, N_KNOWNS, N_STATES};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -47,9 +48,14 @@ impl Default for GimbalPlant {
     }
 }
 
+/// Model Exchange's states: the plant's, then E_bus.
+const N_ME: usize = N_STATES + 1;
+/// E_bus's position among them.
+const E_BUS: usize = N_STATES;
+
 /// Model Exchange: (state, derivative) names in the model's state-vector order
-/// (`gimbal_model::state::index`).
-const STATES: [(&str, &str); N_STATES] = [
+/// (`gimbal_model::state::index`), then E_bus (its derivative is P_bus).
+const STATES: [(&str, &str); N_ME] = [
     ("x_psi", "der(x_psi)"),
     ("x_omega_az", "der(x_omega_az)"),
     ("x_i_az", "der(x_i_az)"),
@@ -58,9 +64,10 @@ const STATES: [(&str, &str); N_STATES] = [
     ("x_omega_el", "der(x_omega_el)"),
     ("x_i_el", "der(x_i_el)"),
     ("x_z_el", "der(x_z_el)"),
+    ("x_E_bus", "der(x_E_bus)"),
 ];
 /// (unit of the state, unit of its derivative, description).
-const STATE_INFO: [(&str, &str, &str); N_STATES] = [
+const STATE_INFO: [(&str, &str, &str); N_ME] = [
     ("rad", "rad/s", "azimuth angle psi"),
     ("rad/s", "rad/s2", "azimuth inertial rate"),
     ("A", "A/s", "azimuth current"),
@@ -69,14 +76,21 @@ const STATE_INFO: [(&str, &str, &str); N_STATES] = [
     ("rad/s", "rad/s2", "elevation inertial rate"),
     ("A", "A/s", "elevation current"),
     ("rad", "rad/s", "elevation LuGre bristle deflection z"),
+    (
+        "J",
+        "W",
+        "energy the bus delivered, E_bus (its derivative is P_bus)",
+    ),
 ];
 /// The inputs in the column order of the Jacobians after the states: the plant's
-/// (`gimbal_model::state::column`), then the aircraft's in `gimbal_model::mount`'s order.
-const INPUTS: [&str; N_INPUTS + N_AIRCRAFT] = rows::join(&[
+/// (`gimbal_model::state::column`), then the aircraft's in `gimbal_model::mount`'s order,
+/// then u_bus.
+const INPUTS: [&str; N_INPUTS + N_AIRCRAFT + 1] = rows::join(&[
     &[
         "u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z",
     ],
     &rows::AIRCRAFT_INPUTS,
+    &["u_bus"],
 ]);
 
 impl StateSpace for GimbalPlant {
@@ -99,6 +113,11 @@ impl StateSpace for GimbalPlant {
             "los_el",
             "omega_los_el",
             "omega_los_xel",
+            // Then the rows of `BusPower::partials`.
+            "P_az",
+            "P_el",
+            "P_bus",
+            "i_bus",
         ],
         state_outputs: &[
             ("psi", index::PSI),
@@ -107,24 +126,28 @@ impl StateSpace for GimbalPlant {
             ("omega_el", index::OMEGA_EL),
             ("i_az", index::I_AZ),
             ("i_el", index::I_EL),
+            ("E_bus", E_BUS),
         ],
     };
 
     fn state(&self, k: usize) -> f64 {
-        self.state_vector()[k]
+        self.me_states()[k]
     }
 
     fn derivative(&self, k: usize) -> f64 {
-        self.derivative_vector()[k]
+        self.me_derivatives()[k]
     }
 
-    /// [df/dx | df/du | df/da_B | df/dw_B | df/d(aircraft)] and the output Jacobian, over
-    /// the plant's knowns (`gimbal_model::state::column`) and the aircraft's inputs: in the
-    /// aircraft frame a_B and w_B are not read, and their columns go through the mount's.
+    /// [df/dx | df/du | df/da_B | df/dw_B | df/d(aircraft) | df/du_bus] and the output
+    /// Jacobian, over the plant's knowns (`gimbal_model::state::column`) with E_bus after the
+    /// states, the aircraft's inputs and u_bus: in the aircraft frame a_B and w_B are not
+    /// read, and their columns go through the mount's. Nothing depends on E_bus; its
+    /// derivative is P_bus's row.
     fn jacobians(&self) -> Jacobians {
         let carrier = self.base();
-        let (dfdx, inputs) = self.with_plant(|p| p.jacobians(self.u, &carrier));
-        let f = (0..N_STATES)
+        let u_bus = self.aircraft.u_bus;
+        let (dfdx, inputs) = self.with_plant(|p| p.jacobians(self.u, u_bus, &carrier));
+        let mut f: Vec<Vec<f64>> = (0..N_STATES)
             .map(|r| {
                 let mut row = vec![0.0; N_KNOWNS];
                 for c in 0..N_STATES {
@@ -136,12 +159,12 @@ impl StateSpace for GimbalPlant {
                     row[column::A_B + k] = inputs.da_b[(r, k)];
                     row[column::W_B + k] = inputs.dw_b[(r, k)];
                 }
-                self.through_mount(row)
+                self.widened(row, inputs.du_bus[r])
             })
             .collect();
         let o = self.with_plant(|p| p.output_jacobian(&carrier));
         let mut outputs: Vec<Vec<f64>> = (0..N_DERIVED)
-            .map(|r| self.through_mount((0..N_KNOWNS).map(|c| o[(r, c)]).collect()))
+            .map(|r| self.widened((0..N_KNOWNS).map(|c| o[(r, c)]).collect(), 0.0))
             .collect();
         let x = self.state_vector();
         let pointing = Pointing {
@@ -167,8 +190,20 @@ impl StateSpace for GimbalPlant {
             for (&c, &d) in columns.iter().zip(partials) {
                 row[c] = d;
             }
-            self.through_mount(row)
+            self.widened(row, 0.0)
         }));
+        let i = [x[index::I_AZ], x[index::I_EL]];
+        let power = BusPower::partials(&self.plant.params.drive, u_bus, self.u, i);
+        outputs.extend(power.iter().map(|d| {
+            let mut row = vec![0.0; N_KNOWNS];
+            row[index::I_AZ] = d[0];
+            row[index::I_EL] = d[1];
+            row[column::U_AZ] = d[2];
+            row[column::U_EL] = d[3];
+            self.widened(row, d[4])
+        }));
+        // der(x_E_bus) = P_bus.
+        f.push(outputs[outputs.len() - 2].clone());
         Jacobians { f, outputs }
     }
 
@@ -187,6 +222,12 @@ impl StateSpace for GimbalPlant {
         m.u = Voltages {
             az: 1.3 * s,
             el: -2.1 * s,
+        };
+        // A sagging bus at two points: clipping the elevation (|u_el| = 3.65 V), then both.
+        m.aircraft.u_bus = match k {
+            2 => 3.0,
+            3 => 2.5,
+            _ => 28.0 * s,
         };
         let (a, w) = (&mut m.carrier.a_b, &mut m.carrier.w_b);
         (a.x, a.y, a.z) = (0.7 * s, -0.4 * s, 9.81 * s);
@@ -217,6 +258,7 @@ impl StateSpace for GimbalPlant {
             x[z] = 0.3 * s * a.friction.t_c / a.friction.sigma_0;
         }
         plant.set_state(0.0, x);
+        plant.set_energy(5.0 * s);
         m.live = Some(plant);
         m
     }
@@ -226,6 +268,16 @@ impl GimbalPlant {
     /// The base's motion the plant sees.
     fn base(&self) -> CarrierState {
         self.aircraft.base(&self.carrier)
+    }
+
+    /// A Jacobian row over the plant's knowns in the Model Exchange layout: E_bus's column
+    /// (zero) after the states, the aircraft's columns ([`Self::through_mount`]), then u_bus's
+    /// `d_u_bus`.
+    fn widened(&self, row: Vec<f64>, d_u_bus: f64) -> Vec<f64> {
+        let mut row = self.through_mount(row);
+        row.insert(E_BUS, 0.0);
+        row.push(d_u_bus);
+        row
     }
 
     /// A Jacobian row over the plant's knowns, extended by the aircraft's columns: zero in
@@ -265,8 +317,26 @@ impl GimbalPlant {
         self.with_plant(|p| *p.state())
     }
 
-    fn derivative_vector(&self) -> State {
-        self.with_plant(|p| p.derivatives(self.u, &self.base()))
+    /// The Model Exchange states: the plant's, then E_bus.
+    fn me_states(&self) -> [f64; N_ME] {
+        self.with_plant(|p| {
+            let mut x = [0.0; N_ME];
+            x[..N_STATES].copy_from_slice(p.state().as_slice());
+            x[E_BUS] = p.energy();
+            x
+        })
+    }
+
+    /// Their derivatives: the plant's, then P_bus.
+    fn me_derivatives(&self) -> [f64; N_ME] {
+        let u_bus = self.aircraft.u_bus;
+        self.with_plant(|p| {
+            let mut dx = [0.0; N_ME];
+            let f = p.derivatives(self.u, u_bus, &self.base());
+            dx[..N_STATES].copy_from_slice(f.as_slice());
+            dx[E_BUS] = p.power(self.u, u_bus).p_bus;
+            dx
+        })
     }
 }
 
@@ -283,8 +353,16 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalPlant>>> = LazyLock::new(|| {
     v.extend(rows::acceleration_inputs!(P));
     v.extend(rows::rotation_inputs!(P));
     v.extend(rows::aircraft_inputs!(P));
+    v.push(rows::bus_input!(P));
     v.extend(rows::plant_outputs!(P));
+    v.extend(rows::power_outputs!(
+        P,
+        ["u_az", "u_bus"],
+        ["u_el", "u_bus"],
+        ["u_az", "u_el", "u_bus"]
+    ));
     v.extend(rows::plant_parameters!(P));
+    v.extend(rows::drive_parameters!(P));
     v.push(row!(P; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], .plant.params.g, rows::G));
     v.extend(rows::mount_parameters!(P));
     v.extend(state_space::rows::<P>());
@@ -304,7 +382,8 @@ impl Variant for GimbalPlant {
 
     const DOCUMENTATION_HTML: &'static str = concat!(
         include_str!("doc/plant.html"),
-        include_str!("doc/aircraft.html")
+        include_str!("doc/aircraft.html"),
+        include_str!("doc/power.html")
     );
 
     fn setup_experiment(&mut self, start_time: f64, tolerance: Option<f64>) {
@@ -316,6 +395,7 @@ impl Variant for GimbalPlant {
         self.plant.params.validate()?;
         let mut plant = Plant::new(self.plant.params, self.start_time, &self.base());
         plant.set_rtol(self.plant.effective_rtol());
+        plant.set_bus_voltage(self.aircraft.u_bus);
         self.live = Some(plant);
         self.refresh_outputs();
         Ok(())
@@ -323,11 +403,19 @@ impl Variant for GimbalPlant {
 
     fn refresh_outputs(&mut self) {
         let carrier = self.base();
-        self.plant.outputs = match &self.live {
-            Some(p) => p.outputs(&carrier),
+        let (plant, aircraft, u) = (&mut self.plant, &self.aircraft, self.u);
+        match &self.live {
+            Some(p) => {
+                plant.outputs = p.outputs(&carrier);
+                plant.show_power(p, u, aircraft);
+            }
             // Initialization Mode: the state the plant will start from.
-            None => Plant::new(self.plant.params, self.start_time, &carrier).outputs(&carrier),
-        };
+            None => {
+                let p = Plant::new(plant.params, self.start_time, &carrier);
+                plant.outputs = p.outputs(&carrier);
+                plant.show_power(&p, u, aircraft);
+            }
+        }
         self.plant.show_line_of_sight(&carrier, &self.aircraft);
     }
 
@@ -342,6 +430,7 @@ impl Variant for GimbalPlant {
             ),
         };
         let plant = self.live.as_mut().ok_or_else(not_initialized)?;
+        plant.set_bus_voltage(self.aircraft.u_bus);
         let held = self.u_rate == Voltages::default() && rate == CarrierState::default();
         let result = if held {
             plant.advance(t + h, self.u, &Held(value))
@@ -411,21 +500,23 @@ impl Variant for GimbalPlant {
     }
 
     fn get_states(&self, x: &mut [f64]) {
-        x.copy_from_slice(self.state_vector().as_slice());
+        x.copy_from_slice(&self.me_states());
     }
 
     fn set_states(&mut self, x: &[f64]) {
         if let Some(p) = &mut self.live {
-            p.set_state(p.time(), State::from_column_slice(x));
+            p.set_state(p.time(), State::from_column_slice(&x[..N_STATES]));
+            p.set_energy(x[E_BUS]);
         }
     }
 
     fn get_derivatives(&self, dx: &mut [f64]) {
-        dx.copy_from_slice(self.derivative_vector().as_slice());
+        dx.copy_from_slice(&self.me_derivatives());
     }
 
     fn nominals(&self, n: &mut [f64]) {
-        // The bristle deflection is ~T_c/sigma_0 (1e-5 rad for Table I), the rest O(1).
+        // The bristle deflection is ~T_c/sigma_0 (1e-5 rad for Table I), the rest (E_bus in
+        // J included) O(1).
         n.fill(1.0);
         for (k, a) in [
             (index::Z_AZ, &self.plant.params.az),
@@ -469,6 +560,15 @@ impl Variant for GimbalPlant {
         // whatever the joint rate: its derivative starts at 0 (to rounding) from any input.
         if unknown == "der(x_z_az)" || unknown == "der(x_z_el)" {
             return Some(vec![]);
+        }
+        // The currents start at zero: so do P_az, P_el, and P_bus is P_idle, i_bus
+        // P_idle/u_bus; E_bus starts at zero.
+        match unknown {
+            "P_az" | "P_el" | "P_bus" | "der(x_E_bus)" | "E_bus" | "x_E_bus" => {
+                return Some(vec![])
+            }
+            "i_bus" => return Some(vec!["u_bus"]),
+            _ => {}
         }
         let deps = match Self::dependencies(unknown) {
             Some(deps) => deps,

@@ -8,9 +8,9 @@
 //! Value references are the same for the same name in every FMU: inputs 1-29 (with the
 //! controller's voltages), the controller's coefficient estimates 30-39, plant outputs
 //! 100-111, plant parameters 200-299, controller parameters 300-399 (the azimuth feedforward
-//! 312-316, the adaptation 320-329, the sensors 330-340), the aircraft boundary 500-529
+//! 312-316, the adaptation 320-329, the sensors 330-340), the aircraft boundary 500-549
 //! (`carrier_frame` and the mount 500-506, the aircraft's inputs 510-521, the line of sight
-//! 530-533).
+//! 530-533, the power bus 540-547).
 
 use crate::variant::{Accessor, Causality, Initial, Variability, Variable};
 use gimbal_model::adaptive::Estimates;
@@ -20,7 +20,9 @@ use gimbal_model::controller::{Command, Controller, ControllerParams, Feedforwar
 use gimbal_model::line_of_sight::{LineOfSight, Pointing};
 use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount, N_AIRCRAFT};
 use gimbal_model::params::PlantParams;
-use gimbal_model::plant::{PlantOutputs, DEFAULT_RTOL};
+use gimbal_model::plant::{Plant, PlantOutputs, DEFAULT_RTOL};
+use gimbal_model::power::{BusPower, DEFAULT_BUS_VOLTAGE};
+use gimbal_model::state::Voltages;
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
@@ -35,6 +37,9 @@ pub struct PlantPart {
     pub outputs: PlantOutputs,
     /// The line of sight at the outputs' state.
     pub los: LineOfSight,
+    /// The power flows at the outputs' state, and E_bus.
+    pub power: BusPower,
+    pub energy: f64,
 }
 
 impl PlantPart {
@@ -48,6 +53,12 @@ impl PlantPart {
             omega_el: o.omega_el,
             w_b: carrier.w_b,
         }
+    }
+
+    /// Sets the power outputs from `plant` driven by the commanded voltages `u`.
+    pub fn show_power(&mut self, plant: &Plant, u: Voltages, aircraft: &AircraftPart) {
+        self.power = plant.power(u, aircraft.u_bus);
+        self.energy = plant.energy();
     }
 
     /// Sets the line of sight from the outputs (after they are set).
@@ -88,22 +99,26 @@ impl ControllerPart {
     }
 }
 
-/// The aircraft boundary of every variant: which frame the carrier inputs are in, the mount
-/// and the aircraft's motion (interface contract, "The aircraft boundary").
+/// The aircraft boundary of every variant: which frame the carrier inputs are in, the mount,
+/// the aircraft's motion and its power bus (interface contract, "The aircraft boundary").
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AircraftPart {
     pub frame: CarrierFrame,
     pub mount: Mount,
     pub motion: AircraftMotion,
+    /// The drives' supply u_bus [V] (the `u_bus` input).
+    pub u_bus: f64,
 }
 
 impl AircraftPart {
-    /// Base frame, the mount at the reference point, the aircraft at rest and level.
+    /// Base frame, the mount at the reference point, the aircraft at rest and level, the
+    /// bus at its nominal voltage.
     pub fn at_rest(g: f64) -> Self {
         Self {
             frame: CarrierFrame::Base,
             mount: Mount::default(),
             motion: AircraftMotion::at_rest(g),
+            u_bus: DEFAULT_BUS_VOLTAGE,
         }
     }
 
@@ -381,6 +396,47 @@ macro_rules! aircraft_inputs {
 }
 pub(crate) use aircraft_inputs;
 
+/// The least `u_bus` [V] an FMU takes: the bus must be positive (i_bus = P_bus / u_bus), and
+/// a dead bus is no operating point of the drives.
+pub const U_BUS_MIN: f64 = 1e-3;
+
+/// The `u_bus` input (every variant): its row with the lower bound [`U_BUS_MIN`].
+macro_rules! bus_input {
+    ($V:ty) => {{
+        let mut v = $crate::variants::rows::row!($V; input "u_bus", 540, "V", .aircraft.u_bus, "Supply voltage of the drive amplifiers (the aircraft's DC bus, nominal 28 V): no motor voltage exceeds +-min(u_max, u_bus); the controller saturates to it, the plant's amplifiers clip to +-u_bus. Positive (at least 1e-3 V): i_bus = P_bus/u_bus");
+        v.min = Some($crate::variants::rows::U_BUS_MIN);
+        v
+    }};
+}
+pub(crate) use bus_input;
+
+/// The power outputs of the variants with the plant; the three lists are the inputs that P_az,
+/// P_el and P_bus, i_bus depend on directly (the commanded voltages where they are inputs,
+/// and u_bus, which clips them).
+macro_rules! power_outputs {
+    ($V:ty, [$($az:literal),*], [$($el:literal),*], [$($all:literal),*]) => {
+        [
+            $crate::variants::rows::row!($V; output "P_az", 541, continuous, "W", .plant.power.p_az, [$($az),*], "Electrical power into the azimuth armature, u i with u the voltage the drive delivers (clipped to +-u_bus); negative when braking"),
+            $crate::variants::rows::row!($V; output "P_el", 542, continuous, "W", .plant.power.p_el, [$($el),*], "Electrical power into the elevation armature, u i; negative when braking"),
+            $crate::variants::rows::row!($V; output "P_bus", 543, continuous, "W", .plant.power.p_bus, [$($all),*], "Power the bus delivers: sum over the axes of P/drive_efficiency when P > 0 and P drive_efficiency when P < 0 (braking returns energy), plus P_idle"),
+            $crate::variants::rows::row!($V; output "i_bus", 544, continuous, "A", .plant.power.i_bus, [$($all),*], "Bus current P_bus/u_bus"),
+            $crate::variants::rows::row!($V; output "E_bus", 545, continuous, "J", .plant.energy, [], "Energy the bus delivered since the start, the integral of P_bus: exact from the armature equation over each held voltage (Co-Simulation), a continuous state under Model Exchange"),
+        ]
+    };
+}
+pub(crate) use power_outputs;
+
+/// The drives' parameters (the variants with the plant).
+macro_rules! drive_parameters {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; parameter "drive_efficiency", 546, fixed, "1", [1e-3, 1.0], .plant.params.drive.efficiency, "Efficiency eta of each drive amplifier: the bus delivers P/eta for an armature power P > 0 and takes back P eta when braking"),
+            $crate::variants::rows::row!($V; parameter "P_idle", 547, fixed, "W", [0.0, 1e6], .plant.params.drive.p_idle, "Standing draw of the drive electronics, added to P_bus"),
+        ]
+    };
+}
+pub(crate) use drive_parameters;
+
 /// omega_az_ref, omega_el_ref.
 macro_rules! reference_inputs {
     ($V:ty) => {
@@ -534,7 +590,7 @@ macro_rules! controller_parameters {
     ($V:ty) => {
         [
             $crate::variants::rows::row!($V; parameter "T_sample", 300, fixed, "s", [1e-6, 1e3], .controller.params.t_sample, "Controller sample period T; samples at t_k = t_0 + k T"),
-            $crate::variants::rows::row!($V; parameter "u_max", 301, tunable, "V", [1e-9, 1e6], .controller.params.u_max, "Voltage limit: u = sat(u_fb + u_ff, +-u_max)"),
+            $crate::variants::rows::row!($V; parameter "u_max", 301, tunable, "V", [1e-9, 1e6], .controller.params.u_max, "Voltage limit: u = sat(u_fb + u_ff, +-min(u_max, u_bus))"),
             $crate::variants::rows::row!($V; parameter "az_K_p", 302, tunable, "V.s/rad", [0.0, 1e9], .controller.params.az.k_p, "Azimuth rate loop proportional gain (default: 10 Hz crossover design)"),
             $crate::variants::rows::row!($V; parameter "az_K_i", 303, tunable, "V/rad", [0.0, 1e12], .controller.params.az.k_i, "Azimuth rate loop integral gain"),
             $crate::variants::rows::row!($V; parameter "el_K_p", 304, tunable, "V.s/rad", [0.0, 1e9], .controller.params.el.k_p, "Elevation rate loop proportional gain (default: 10 Hz crossover design)"),
