@@ -444,6 +444,32 @@ mod tests {
         assert!((q2.u_fb_el - q1.u_fb_el + g.k_i * params.t_sample * 1e-3).abs() < 1e-12);
     }
 
+    /// A bus below u_max is the limit instead: the voltage saturates at u_bus, the integral
+    /// stops growing there, and a voltage held by the computation delay meets the bus as it
+    /// is at the sample that applies it.
+    #[test]
+    fn the_bus_voltage_limits_below_u_max() {
+        let params = ControllerParams { ff_mode: FeedforwardMode::Off, ..Default::default() };
+        let g = params.el;
+        let mut c = Controller::new(params);
+        // K_p e = 0.1 K_p is above 12 V and below u_max.
+        let e = 0.1;
+        assert!(g.k_p * e > 12.0 && g.k_p * e < params.u_max, "{}", g.k_p * e);
+        let sag = Measurements { omega_el_ref: e, u_bus: 12.0, ..at_rest(0.0) };
+        let s1 = c.sample(&sag);
+        let s2 = c.sample(&sag);
+        assert_eq!((s1.u_el, s2.u_el), (12.0, 12.0));
+        assert_eq!(s1.u_fb_el, s2.u_fb_el, "integrator wound up against the bus");
+        // The nominal bus: the same error is not saturated.
+        let mut n = Controller::new(params);
+        let nominal = n.sample(&Measurements { u_bus: 28.0, ..sag });
+        assert!((nominal.u_el - g.k_p * e).abs() < 1e-12);
+        // Delayed: computed on 28 V, applied on 12 V.
+        let mut d = Controller::new(ControllerParams { computation_delay: true, ..params });
+        d.sample(&Measurements { u_bus: 28.0, ..sag });
+        assert_eq!(d.sample(&sag).u_el, 12.0);
+    }
+
     #[test]
     fn computation_delay_applies_the_previous_sample() {
         let params = ControllerParams { computation_delay: true, ..Default::default() };
