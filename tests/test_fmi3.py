@@ -308,12 +308,15 @@ def test_plant_directional_and_adjoint_derivatives_match_central_differences(inf
         n = c_size_t()
         sim.check(sim.call("fmi3GetNumberOfContinuousStates", byref(n)), "count")
         nx = n.value
-        assert nx == len(info.md.derivatives) == 8
+        assert nx == len(info.md.derivatives) == 9  # the plant's 8 and E_bus
         states = [u.variable.derivative.valueReference for u in info.md.derivatives]
         ders = [u.variable.valueReference for u in info.md.derivatives]
         x = (c_double * nx)()
         sim.check(sim.call("fmi3GetContinuousStates", x, nx), "states")
-        x0 = np.array(x[:])
+        # The currents off zero: at i = 0, P = u i has its kink (P/eta driving, P eta braking),
+        # where der(x_E_bus) = P_bus has no derivative.
+        x0 = np.array(x[:]) + np.array([0.0, 0.0, 0.3, 0.0, 0.0, 0.0, -0.2, 0.0, 0.0])
+        sim.check(sim.call("fmi3SetContinuousStates", (c_double * nx)(*x0), nx), "currents off zero")
         # J by central differences of the derivatives over the states
         J = np.empty((nx, nx))
         for j in range(nx):

@@ -1,9 +1,11 @@
 """GimbalPlant as Model Exchange: the same FMU declares ModelExchange and CoSimulation, served by
-the same instance type behind the same library (the importer's integrator owns the 8 states).
+the same instance type behind the same library (the importer's integrator owns the 9 states: the
+plant's 8 and the bus energy E_bus).
 
 - fmpy's ME simulation (CVode) under a prescribed voltage and vibration, held per 5 ms interval
   (input time points repeated at each boundary, which fmpy treats as events), agrees with the
-  CS FMU driven at 5 ms with the same held inputs, within the two integrators' tolerances.
+  CS FMU driven at 5 ms with the same held inputs, within the two integrators' tolerances; E_bus
+  among them, CVode's integral of its derivative P_bus against the CS FMU's exact one.
 - fmi2GetDirectionalDerivative (analytic: df/dx and df/du, df/da_B, df/dw_B from the model) agrees
   with central differences of fmi2GetDerivatives to their truncation error.
 - The CS-only FMUs refuse fmuType fmi2ModelExchange with a log message.
@@ -23,7 +25,7 @@ from fmu_helpers import ERROR, FMI2_CO_SIMULATION, Sim, co_simulation_only_fmus,
 H = 0.005
 STOP = 2.0
 N = round(STOP / H)
-COMPARED = ["omega_el", "theta", "i_el", "omega_az", "psi", "i_az", "T_fric_el"]
+COMPARED = ["omega_el", "theta", "i_el", "omega_az", "psi", "i_az", "T_fric_el", "E_bus"]
 
 
 def _inputs(t):
@@ -96,20 +98,23 @@ def _vr(plant, names):
 def test_directional_derivative_is_the_exact_jacobian(plant, model):
     md_states = [v.name for v in plant.md.modelVariables if v.name.startswith("x_")]
     ders = [f"der({x})" for x in md_states]
-    inputs = ["u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z"]
+    inputs = ["u_az", "u_el", "a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z", "u_bus"]
+    # A bus of 1.5 V clips u_el = -2 V (its column moves to u_bus's), not u_az = 1 V.
+    input_values = [1.0, -2.0, 1.5, -0.7, 11.0, 0.05, -0.03, 0.02, 1.5]
     model.setupExperiment(startTime=0.0)
     model.setReal(_vr(plant, ["omega_el_0", "omega_az_0", "theta_0", "psi_0", "r_A_x", "r_E_y"]),
                   [0.15, -0.1, 0.4, -0.3, 2e-3, 5e-4])
     model.enterInitializationMode()
-    model.setReal(_vr(plant, inputs), [1.0, -2.0, 1.5, -0.7, 11.0, 0.05, -0.03, 0.02])
+    model.setReal(_vr(plant, inputs), input_values)
     model.exitInitializationMode()
     model.newDiscreteStates()
     model.enterContinuousTimeMode()
     nx = len(md_states)
-    assert nx == 8 == plant.md.numberOfContinuousStates
+    assert nx == 9 == plant.md.numberOfContinuousStates
     x = (c_double * nx)()
     model.getContinuousStates(x, nx)
-    x0 = np.array(x[:]) + np.array([0.0, 0.0, 0.3, 2e-6, 0.0, 0.0, -0.2, -3e-6])  # currents, bristles off zero
+    # Currents, bristles and E_bus off zero.
+    x0 = np.array(x[:]) + np.array([0.0, 0.0, 0.3, 2e-6, 0.0, 0.0, -0.2, -3e-6, 4.0])
     model.setContinuousStates((c_double * nx)(*x0), nx)
 
     def f():
@@ -119,7 +124,7 @@ def test_directional_derivative_is_the_exact_jacobian(plant, model):
 
     knowns = md_states + inputs
     values = {n: x0[i] for i, n in enumerate(md_states)}
-    values.update(zip(inputs, [1.0, -2.0, 1.5, -0.7, 11.0, 0.05, -0.03, 0.02]))
+    values.update(zip(inputs, input_values))
     J = np.column_stack([np.array(model.getDirectionalDerivative(_vr(plant, ders), [plant.var(k).vr], [1.0]))
                          for k in knowns])
 
@@ -156,12 +161,13 @@ def test_directional_derivative_is_the_exact_jacobian(plant, model):
     # Outputs that are states have unit rows.
     d = model.getDirectionalDerivative(_vr(plant, ["omega_el", "psi"]), _vr(plant, ["x_omega_el", "x_psi"]), [2.0, 3.0])
     assert list(d) == [2.0, 3.0]
-    # The outputs that are not states (joint rates, unbalance and friction torques).
-    derived = ["psi_dot", "theta_dot", "T_bal_az", "T_bal_el", "T_fric_az", "T_fric_el"]
+    # The outputs that are not states (joint rates, unbalance and friction torques, the power).
+    derived = ["psi_dot", "theta_dot", "T_bal_az", "T_bal_el", "T_fric_az", "T_fric_el",
+               "P_az", "P_el", "P_bus", "i_bus"]
     JO = np.column_stack([np.array(model.getDirectionalDerivative(_vr(plant, derived), [plant.var(k).vr], [1.0]))
                           for k in knowns])
     worst = max(worst, worst_difference(JO, lambda: np.array(model.getReal(_vr(plant, derived))), "outputs"))
-    report(f"ME directional derivatives (8 derivatives and 6 derived outputs x 16 knowns) vs central differences: "
+    report(f"ME directional derivatives (9 derivatives and 10 derived outputs x 17 knowns) vs central differences: "
            f"max rel. diff {worst:.1e}")
 
 
@@ -176,8 +182,8 @@ def test_model_exchange_lifecycle_and_no_event_indicators(plant, model):
     model.setTime(0.1)
     enter_event, terminate = model.completedIntegratorStep()
     assert not enter_event and not terminate
-    nominals = (c_double * 8)()
-    model.getNominalsOfContinuousStates(nominals, 8)
+    nominals = (c_double * 9)()
+    model.getNominalsOfContinuousStates(nominals, 9)
     assert all(n > 0 for n in nominals[:])
     # fmi2DoStep is a Co-Simulation function: refused on an ME instance.
     do_step = model.dll.fmi2DoStep

@@ -202,7 +202,8 @@ def test_closed_loop_samples_at_t_k_whatever_the_communication_step(h, closed_lo
     """Constant inputs: outputs at common communication points agree with the h = T_sample run.
     The sample instants are the same, only the integrator's step splits differ, so with a tight
     tolerance (fmi2SetupExperiment) everything, the sampled voltages included, agrees to 1e-8.
-    A sample taken at the wrong time would show as volts in u_el (K_p = 130 V.s/rad)."""
+    A sample taken at the wrong time would show as volts in u_el (K_p = 130 V.s/rad). The powers
+    u i (and their integral E_bus) carry the currents' differences times up to u_max/eta."""
     inputs = {"omega_el_ref": 0.5, "omega_az_ref": -0.1, "a_B_z": 11.0, "a_B_x": 1.0}
     params = dict(PAPER_PARAMS, ff_mode=1)
     stop = 0.6
@@ -221,7 +222,8 @@ def test_closed_loop_samples_at_t_k_whatever_the_communication_step(h, closed_lo
         for name, x, y in zip(outs, a, b):
             if abs(x - y) > worst[0]:
                 worst = (abs(x - y), name, t)
-            assert y == pytest.approx(x, abs=1e-8), \
+            tol = 1e-8 * (26.0 / 0.9 if name in ("P_az", "P_el", "P_bus", "E_bus") else 1.0)
+            assert y == pytest.approx(x, abs=tol), \
                 f"{name} at t={t:.3f}: {y!r} with h={h}, {x!r} with h=T_sample (tolerance 1e-10)"
     assert np.ptp(ref[:, outs.index("u_el")]) > 1.0, "the run should exercise the controller"
 
