@@ -33,6 +33,7 @@ def _inputs(md, a_B_y, a_B_z, omega_az_ref, omega_el_ref):
     arr["time"] = T
     arr["a_B_y"], arr["a_B_z"] = a_B_y, a_B_z
     arr["omega_az_ref"], arr["omega_el_ref"] = omega_az_ref, omega_el_ref
+    arr["u_bus"] = 28.0  # the nominal bus (0 V is no bus and refused)
     return arr
 
 

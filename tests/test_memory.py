@@ -54,7 +54,9 @@ def harness_asan(tmp_path_factory) -> Path:
 
 
 def _args(info) -> list[str]:
-    inputs = [str(info.vars[n].vr) for n in info.inputs if info.vars[n].type == "Real"]
+    # The harness sets every input it is given to 0 (the first to 0.1); u_bus keeps its start, as
+    # a bus of 0 V is refused.
+    inputs = [str(info.vars[n].vr) for n in info.inputs if info.vars[n].type == "Real" and n != "u_bus"]
     outputs = [str(info.vars[n].vr) for n in info.real_outputs]
     return [str(info.binary), info.guid, ",".join(inputs), ",".join(outputs)]
 

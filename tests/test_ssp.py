@@ -80,6 +80,8 @@ def _system_inputs(t):
     # The aircraft's motion, open too, at its start values (carrier_frame 0 does not read it).
     inputs.update({f"{a}{x}": np.zeros(n) for a in ["ac_f_", "ac_w_", "ac_dw_", "mount_f_"] for x in "xyz"})
     inputs["ac_f_z"] = np.full(n, -9.81)
+    # The drives' bus, open in both FMUs, at its nominal voltage.
+    inputs["u_bus"] = np.full(n, 28.0)
     return inputs
 
 

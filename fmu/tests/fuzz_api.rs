@@ -1739,7 +1739,7 @@ impl World<'_> {
                 ($name, s)
             }};
         }
-        let nx = *self.rng.pick(&[8usize, 8, 8, 8, 0, 7, 9]);
+        let nx = *self.rng.pick(&[9usize, 9, 9, 9, 0, 8, 10]);
         let mut x = vec![0.0f64; nx];
         match self.rng.below(9) {
             0 => go!(
@@ -1802,8 +1802,8 @@ impl World<'_> {
                     "",
                     fmi3GetNumberOfContinuousStates(c, &mut n)
                 );
-                if out.1 == OK && n != 8 {
-                    self.fail(format!("the plant has 8 continuous states, not {n}"));
+                if out.1 == OK && n != 9 {
+                    self.fail(format!("the plant has 9 continuous states, not {n}"));
                 }
                 out
             }
