@@ -456,24 +456,44 @@ mod tests {
         let (h, n, sub) = (0.005, 200, 100);
         let mut trapezoid = 0.0;
         let mut reversals = 0;
+        // The documented bound of the sign split, summed over the intervals and axes where P
+        // changes sign, with max |v - v_lin| read off the fine run (the carrier at rest: the
+        // joint rate is Omega).
+        let mut bound = 0.0;
+        let axes = [(OMEGA_AZ, I_AZ, &params.az), (OMEGA_EL, I_EL, &params.el)];
         for k in 0..n {
             let t = k as f64 * h;
             let u = Voltages { az: 4.0 * (k as f64 * 1.7).sin(), el: 1.0 + 6.0 * (k as f64 * 2.3).cos() };
-            let i0 = coarse.state()[I_EL];
+            let x0 = *coarse.state();
             coarse.advance(t + h, u, &rest).unwrap();
-            reversals += (i0 * coarse.state()[I_EL] < 0.0) as usize;
+            let x1 = *coarse.state();
+            reversals += (x0[I_EL] * x1[I_EL] < 0.0) as usize;
+            let (mut deviation, mut reversed) = ([0.0f64; 2], [false; 2]);
             for j in 0..sub {
                 let p0 = fine.power(u, 28.0).p_bus;
                 fine.advance(t + (j + 1) as f64 * h / sub as f64, u, &rest).unwrap();
                 trapezoid += 0.5 * (p0 + fine.power(u, 28.0).p_bus) * h / sub as f64;
+                let s = (j + 1) as f64 / sub as f64;
+                for (a, (rate, current, _)) in axes.iter().enumerate() {
+                    let linear = x0[*rate] + (x1[*rate] - x0[*rate]) * s;
+                    deviation[a] = deviation[a].max((fine.state()[*rate] - linear).abs());
+                    reversed[a] |= fine.state()[*current] * x0[*current] <= 0.0;
+                }
+            }
+            for (a, (_, _, p)) in axes.iter().enumerate() {
+                if reversed[a] {
+                    let u = if a == 0 { u.az } else { u.el };
+                    bound += (1.0 / ETA - ETA) * h * u.abs() * p.k_e / p.r * deviation[a];
+                }
             }
         }
         assert!(reversals > 20, "the currents reversed {reversals} times");
         let e = coarse.energy();
         // The fine run's own E_bus: the same but for the sign split's back-EMF interpolation,
         // linear over 5 ms against over 50 us (its bound in the module's documentation).
-        eprintln!("E_bus {e} J, fine run {} J, trapezoid {trapezoid} J", fine.energy());
-        assert!((fine.energy() - e).abs() < 1e-6 * e.abs(), "{} vs {e}", fine.energy());
+        eprintln!("E_bus {e} J, fine run {} J (bound {bound:.2e} J), trapezoid {trapezoid} J", fine.energy());
+        assert!((fine.energy() - e).abs() <= bound + 1e-10 * e.abs(), "{} vs {e}, bound {bound:e}", fine.energy());
+        assert!(bound < 1e-5 * e.abs(), "{bound}");
         // Trapezoid error (h/100)^2/12 |P''| over the armature transients (tau = 0.38 ms).
         assert!((trapezoid - e).abs() < 2e-4 * e.abs(), "E_bus {e} vs trapezoid {trapezoid}");
     }
