@@ -194,16 +194,20 @@ impl StateSpace for GimbalPlant {
         }));
         let i = [x[index::I_AZ], x[index::I_EL]];
         let power = BusPower::partials(&self.plant.params.drive, u_bus, self.u, i);
-        outputs.extend(power.iter().map(|d| {
-            let mut row = vec![0.0; N_KNOWNS];
-            row[index::I_AZ] = d[0];
-            row[index::I_EL] = d[1];
-            row[column::U_AZ] = d[2];
-            row[column::U_EL] = d[3];
-            self.widened(row, d[4])
-        }));
-        // der(x_E_bus) = P_bus.
-        f.push(outputs[outputs.len() - 2].clone());
+        let power: Vec<Vec<f64>> = power
+            .iter()
+            .map(|d| {
+                let mut row = vec![0.0; N_KNOWNS];
+                row[index::I_AZ] = d[0];
+                row[index::I_EL] = d[1];
+                row[column::U_AZ] = d[2];
+                row[column::U_EL] = d[3];
+                self.widened(row, d[4])
+            })
+            .collect();
+        // der(x_E_bus) = P_bus, the third of (P_az, P_el, P_bus, i_bus).
+        f.push(power[2].clone());
+        outputs.extend(power);
         Jacobians { f, outputs }
     }
 
