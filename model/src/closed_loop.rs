@@ -7,7 +7,6 @@ use crate::controller::{Command, Controller, ControllerParams, Measurements};
 use crate::integrator::SolverError;
 use crate::params::PlantParams;
 use crate::plant::Plant;
-use crate::power::DEFAULT_BUS_VOLTAGE;
 use crate::sensors::{Readings, SensorStates, SUBSTEPS};
 use crate::state::{index::*, State, Voltages};
 use serde::{Deserialize, Serialize};
@@ -148,10 +147,11 @@ impl ClosedLoop {
         refs: &References,
         carrier: &CarrierState,
     ) -> Self {
-        Self::on_bus(plant, controller, t0, refs, carrier, DEFAULT_BUS_VOLTAGE)
+        Self::start(Plant::new(plant, t0, carrier), controller, t0, refs, carrier)
     }
 
-    /// As [`Self::new`], the drives on a bus at `u_bus` [V] (finite, positive).
+    /// As [`Self::new`], the drives on a bus at `u_bus` [V], which must be finite and
+    /// positive.
     pub fn on_bus(
         plant: PlantParams,
         controller: ControllerParams,
@@ -159,10 +159,15 @@ impl ClosedLoop {
         refs: &References,
         carrier: &CarrierState,
         u_bus: f64,
-    ) -> Self {
+    ) -> Result<Self, String> {
         let mut plant = Plant::new(plant, t0, carrier);
-        plant.set_bus_voltage(u_bus);
-        let m = Measurements { u_bus, ..measure(plant.state(), carrier, refs) };
+        plant.set_bus_voltage(u_bus)?;
+        Ok(Self::start(plant, controller, t0, refs, carrier))
+    }
+
+    /// The loop around `plant` at `t0`, after the sample at t0.
+    fn start(plant: Plant, controller: ControllerParams, t0: f64, refs: &References, carrier: &CarrierState) -> Self {
+        let m = Measurements { u_bus: plant.bus_voltage(), ..measure(plant.state(), carrier, refs) };
         let lags = controller.sensors.has_bandwidth().then(|| SensorStates::settled(plant.state(), &carrier.a_b));
         // The low-passes start settled: the sample at t0 reads the same with or without them.
         let c = SampledController { lags, ..SampledController::new(controller, t0, &m) };
@@ -232,10 +237,11 @@ impl ClosedLoop {
         Ok(())
     }
 
-    /// The bus voltage u_bus [V] (finite, positive) from now on: the controller saturates
-    /// to min(u_max, u_bus) at its samples, the plant's drives clip to +-u_bus.
-    pub fn set_bus_voltage(&mut self, u_bus: f64) {
-        self.plant.set_bus_voltage(u_bus);
+    /// The bus voltage u_bus [V] from now on: the controller saturates to min(u_max, u_bus)
+    /// at its samples, the plant's drives clip to +-u_bus. One that is not finite and
+    /// positive is refused and the bus kept.
+    pub fn set_bus_voltage(&mut self, u_bus: f64) -> Result<(), String> {
+        self.plant.set_bus_voltage(u_bus)
     }
 
     pub fn plant(&self) -> &Plant {

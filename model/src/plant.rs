@@ -404,10 +404,11 @@ impl Plant {
     }
 
     /// The bus voltage u_bus [V] (default [`power::DEFAULT_BUS_VOLTAGE`]): every armature
-    /// voltage is clipped to +-u_bus. It must be finite and positive
-    /// ([`power::validate_bus_voltage`]).
-    pub fn set_bus_voltage(&mut self, u_bus: f64) {
-        self.bus.u_bus = u_bus;
+    /// voltage is clipped to +-u_bus. One that is not finite and positive is refused
+    /// ([`power::validate_bus_voltage`]) and the bus kept.
+    pub fn set_bus_voltage(&mut self, u_bus: f64) -> Result<(), String> {
+        self.bus.u_bus = power::validate_bus_voltage(u_bus)?;
+        Ok(())
     }
 
     pub fn bus_voltage(&self) -> f64 {

@@ -523,9 +523,16 @@ mod tests {
     #[test]
     fn the_bus_voltage_must_be_finite_and_positive() {
         assert_eq!(validate_bus_voltage(24.0), Ok(24.0));
+        let rest = CarrierState::at_rest(9.81);
+        let mut plant = Plant::new(PlantParams::default(), 0.0, &rest);
         for bad in [0.0, -28.0, f64::NAN, f64::INFINITY] {
             let e = validate_bus_voltage(bad).unwrap_err();
             assert!(e.starts_with("u_bus = ") && e.contains("finite and positive"), "{e}");
+            // The plant and the loop refuse it and keep their bus.
+            assert_eq!(plant.set_bus_voltage(bad), Err(e.clone()));
+            assert_eq!(plant.bus_voltage(), DEFAULT_BUS_VOLTAGE);
+            let (p, c, refs) = (PlantParams::default(), Default::default(), Default::default());
+            assert_eq!(crate::closed_loop::ClosedLoop::on_bus(p, c, 0.0, &refs, &rest, bad).err(), Some(e));
         }
     }
 }

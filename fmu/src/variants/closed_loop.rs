@@ -90,7 +90,7 @@ impl Variant for GimbalClosedLoop {
             &self.controller.refs,
             &self.aircraft.base(&self.carrier),
             self.aircraft.u_bus,
-        );
+        )?;
         live.plant_mut().set_rtol(self.plant.effective_rtol());
         self.live = Some(live);
         self.refresh_outputs();
@@ -148,7 +148,8 @@ impl Variant for GimbalClosedLoop {
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
         let live = self.live.as_mut().ok_or_else(not_initialized)?;
         live.controller_mut().params = self.controller.params;
-        live.set_bus_voltage(self.aircraft.u_bus);
+        live.set_bus_voltage(self.aircraft.u_bus)
+            .map_err(StepError::Error)?;
         // Bounded work: ClosedLoop::advance stops after DEFAULT_MAX_STEPS_PER_ADVANCE
         // integrator steps over all the samples of the step.
         let carrier = self.aircraft.base(&self.carrier);

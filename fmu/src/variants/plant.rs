@@ -399,7 +399,7 @@ impl Variant for GimbalPlant {
         self.plant.params.validate()?;
         let mut plant = Plant::new(self.plant.params, self.start_time, &self.base());
         plant.set_rtol(self.plant.effective_rtol());
-        plant.set_bus_voltage(self.aircraft.u_bus);
+        plant.set_bus_voltage(self.aircraft.u_bus)?;
         self.live = Some(plant);
         self.refresh_outputs();
         Ok(())
@@ -434,7 +434,9 @@ impl Variant for GimbalPlant {
             ),
         };
         let plant = self.live.as_mut().ok_or_else(not_initialized)?;
-        plant.set_bus_voltage(self.aircraft.u_bus);
+        plant
+            .set_bus_voltage(self.aircraft.u_bus)
+            .map_err(StepError::Error)?;
         let held = self.u_rate == Voltages::default() && rate == CarrierState::default();
         let result = if held {
             plant.advance(t + h, self.u, &Held(value))
