@@ -620,7 +620,7 @@ impl Plant {
             Err((t, _)) => t,
         };
         self.state = y + transient.shift(self.time)[0];
-        let v1 = joint_rates(&self.state, &Pose::new(self.state[PSI], self.state[THETA]), &motion.at(self.time).0.w_b);
+        let v1 = joint_rates(&self.state, &now.pose(self.state[PSI], self.state[THETA]), &motion.at(self.time).0.w_b);
         let interval = Interval {
             h: self.time - t0,
             u0: u_start,

@@ -146,6 +146,9 @@ pub struct Interval<'a> {
 impl Interval<'_> {
     /// The energy [J] the bus delivers over the interval (see the module's documentation).
     pub fn energy(&self, params: &PlantParams) -> f64 {
+        let eta = params.drive.efficiency;
+        let inverse = 1.0 / eta;
+        let weights = (0.5 * (inverse + eta), 0.5 * (inverse - eta));
         let axes = [
             (&params.az, self.u0.az, self.rate.az, PSI, I_AZ, 0),
             (&params.el, self.u0.el, self.rate.el, THETA, I_EL, 1),
@@ -160,7 +163,7 @@ impl Interval<'_> {
                     v0: self.v0[k],
                     v1: self.v1[k],
                 };
-                axis_energy(a, params.drive.efficiency, u0, r, self.h, &ends)
+                axis_energy(a, weights, u0, r, self.h, &ends)
             })
             .sum();
         drives + params.drive.p_idle * self.h
@@ -176,8 +179,8 @@ struct AxisEnds {
     v1: f64,
 }
 
-/// int g(u i) over [0, h] for one axis with u = u0 + r s.
-fn axis_energy(a: &AxisParams, eta: f64, u0: f64, r: f64, h: f64, e: &AxisEnds) -> f64 {
+/// int g(u i) over [0, h] for one axis with u = u0 + r s, g(P) = c1 P + c2 |P| (`weights`).
+fn axis_energy(a: &AxisParams, (c1, c2): (f64, f64), u0: f64, r: f64, h: f64, e: &AxisEnds) -> f64 {
     let int_i = (u0 * h + 0.5 * r * h * h - a.l * (e.i1 - e.i0) - a.k_e * e.dphi) / a.r;
     let int_p = if r == 0.0 {
         u0 * int_i
@@ -188,12 +191,33 @@ fn axis_energy(a: &AxisParams, eta: f64, u0: f64, r: f64, h: f64, e: &AxisEnds) 
         let int_si = (int_su - a.l * (h * e.i1 - int_i) - a.k_e * int_sv) / a.r;
         u0 * int_i + r * int_si
     };
-    let (c1, c2) = (0.5 * (1.0 / eta + eta), 0.5 * (1.0 / eta - eta));
     if c2 == 0.0 {
         return c1 * int_p;
     }
+    let u_reverses = r != 0.0 && (0.0..h).contains(&(-u0 / r));
+    if !u_reverses && !current_may_reverse(a, u0, r, h, e) {
+        return c1 * int_p + c2 * int_p.abs();
+    }
     let minority = ArmatureSolution::new(a, u0, r, h, e).minority(u0, r, h);
     c1 * int_p + c2 * (int_p.abs() + 2.0 * minority)
+}
+
+/// Whether [`ArmatureSolution`]'s current i_a = p + q s + c e^(-s/tau) may change sign on
+/// [0, h], by bounds that need no exponential: for c > 0 it lies above its line p + q s and,
+/// being convex, below max(i_a(0), p + q h + c) (e^(-s/tau) <= 1); mirrored for c < 0. Taken
+/// on p, q h, c times R^2 h > 0, which needs no division (this runs at every interval).
+fn current_may_reverse(a: &AxisParams, u0: f64, r: f64, h: f64, e: &AxisEnds) -> bool {
+    let beta_h = r * h - a.k_e * (e.v1 - e.v0);
+    let p = (u0 - a.k_e * e.v0) * a.r * h - beta_h * a.l;
+    let qh = beta_h * a.r * h;
+    let c = e.i0 * a.r * a.r * h - p;
+    let (line, ends) = ([p, p + qh], [p + c, p + qh + c]);
+    let (low, high) = if c >= 0.0 {
+        (line[0].min(line[1]), ends[0].max(ends[1]))
+    } else {
+        (ends[0].min(ends[1]), line[0].max(line[1]))
+    };
+    !(low > 0.0 || high < 0.0)
 }
 
 /// The current of eq 9 with u = u0 + r s and v linear over [0, h]:
@@ -268,25 +292,33 @@ impl ArmatureSolution {
         f64::min(positive, negative)
     }
 
-    /// The zero of i_a in (a, b) where it is monotone, if it changes sign there.
+    /// The zero of i_a in (a, b) where it is monotone, if it changes sign there: Newton's
+    /// iteration kept inside the shrinking bracket (bisecting where a step would leave it).
     fn zero_between(&self, a: f64, b: f64) -> Option<f64> {
         let (fa, fb) = (self.current(a), self.current(b));
         if fa * fb >= 0.0 || fa.is_nan() || fb.is_nan() {
             return None;
         }
-        let (mut lo, mut hi) = (a, b);
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            if mid <= lo || mid >= hi {
-                break;
-            }
-            if (self.current(mid) < 0.0) == (fa < 0.0) {
-                lo = mid;
+        // i_a < 0 at `below`, > 0 at `above`.
+        let (mut below, mut above) = if fa < 0.0 { (a, b) } else { (b, a) };
+        let mut s = 0.5 * (a + b);
+        for _ in 0..100 {
+            let e = (-s / self.tau).exp();
+            let f = self.p + self.q * s + self.c * e;
+            if f < 0.0 {
+                below = s;
             } else {
-                hi = mid;
+                above = s;
             }
+            let slope = self.q - self.c / self.tau * e;
+            let newton = s - f / slope;
+            let next = if (newton - below) * (newton - above) < 0.0 { newton } else { 0.5 * (below + above) };
+            if (next - s).abs() <= 1e-14 * (b - a) {
+                return Some(next);
+            }
+            s = next;
         }
-        Some(0.5 * (lo + hi))
+        Some(s)
     }
 }
 
