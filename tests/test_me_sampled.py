@@ -15,7 +15,7 @@ controller's update runs in Event Mode, its voltages are discrete.
 - The FMI 3.0 closed loop under fmpy's ME equals the FMI 2.0 one.
 - ModelStructure: the voltages are discrete outputs with no dependencies (they change only in
   Event Mode); the state derivatives list states and continuous inputs, never a voltage; the
-  directional derivatives of the closed loop's 13 state derivatives equal central differences.
+  directional derivatives of the closed loop's 14 state derivatives equal central differences.
 """
 
 from __future__ import annotations
@@ -134,7 +134,7 @@ def test_fmi3_closed_loop_model_exchange_equals_fmi2(closed_loop):
 
 
 def test_model_structure_declares_the_held_voltages_discrete(closed_loop, controller):
-    for info, states in ((closed_loop, 13), (controller, 0)):
+    for info, states in ((closed_loop, 14), (controller, 0)):
         md = info.md
         assert md.modelExchange is not None and md.coSimulation is not None, info.name
         assert len(md.derivatives) == states and md.numberOfEventIndicators == 0, info.name

@@ -800,7 +800,10 @@ fn closed_loop_events_rollback_and_state_follow_the_co_simulation_run() {
     for std in STANDARDS {
         let me = Inst2or3::new(std, "GimbalClosedLoop", true);
         me.initialize(Some(stop), &closed_loop_setup);
-        assert_eq!(me.states, 13, "the plant's 8 states and the 5 low-passes");
+        assert_eq!(
+            me.states, 14,
+            "the plant's 8 states, E_bus and the 5 low-passes"
+        );
         let run = drive(&me, samples, true, true);
         // The Co-Simulation run: after doStep(t_k-1, T) it shows the sample held over the
         // step (u_k-1) and the state at t_k.

@@ -151,9 +151,16 @@ fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
         // Every Real input away from zero.
         for (j, v) in s.vars.iter().filter(|v| v.2 == "input").enumerate() {
             let x = scale * (0.2 + 0.13 * j as f64) * if j % 2 == 0 { 1.0 } else { -1.0 };
+            let x = if v.0 == "u_bus" { 28.0 * scale } else { x };
             assert_eq!(fmi2SetReal(c, &v.1, 1, &x), OK, "{}", v.0);
         }
         assert_eq!(fmi2ExitInitializationMode(c), OK);
+        // The bus at the third point sagging below both voltages after the sample at t_0 (in
+        // the Event Mode that follows initialization), so that the plant clips them whoever
+        // commands them.
+        if let (2, Some(vr)) = (k, vr("u_bus")) {
+            assert_eq!(fmi2SetReal(c, &vr, 1, &0.25), OK, "u_bus");
+        }
         assert_eq!(fmi2EnterContinuousTimeMode(c), OK);
         let n = s.states.len();
         let mut x = vec![0.0; n];

@@ -19,7 +19,7 @@ pub struct References {
 }
 
 /// The controller's measurements: the gyro rates and encoder angles, which are plant
-/// states, and the accelerometer.
+/// states, and the accelerometer, on the nominal bus.
 pub fn measure(x: &State, carrier: &CarrierState, refs: &References) -> Measurements {
     Measurements {
         omega_az: x[OMEGA_AZ],
@@ -29,6 +29,7 @@ pub fn measure(x: &State, carrier: &CarrierState, refs: &References) -> Measurem
         a_b: carrier.a_b,
         omega_az_ref: refs.omega_az,
         omega_el_ref: refs.omega_el,
+        ..Default::default()
     }
 }
 
@@ -176,8 +177,27 @@ impl ClosedLoop {
         refs: &References,
         carrier: &CarrierState,
     ) -> Self {
-        let plant = Plant::new(plant, t0, carrier);
-        let m = measure(plant.state(), carrier, refs);
+        Self::start(Plant::new(plant, t0, carrier), controller, t0, refs, carrier)
+    }
+
+    /// As [`Self::new`], the drives on a bus at `u_bus` [V], which must be finite and
+    /// positive.
+    pub fn on_bus(
+        plant: PlantParams,
+        controller: ControllerParams,
+        t0: f64,
+        refs: &References,
+        carrier: &CarrierState,
+        u_bus: f64,
+    ) -> Result<Self, String> {
+        let mut plant = Plant::new(plant, t0, carrier);
+        plant.set_bus_voltage(u_bus)?;
+        Ok(Self::start(plant, controller, t0, refs, carrier))
+    }
+
+    /// The loop around `plant` at `t0`, after the sample at t0.
+    fn start(plant: Plant, controller: ControllerParams, t0: f64, refs: &References, carrier: &CarrierState) -> Self {
+        let m = Measurements { u_bus: plant.bus_voltage(), ..measure(plant.state(), carrier, refs) };
         let lags = controller.sensors.has_bandwidth().then(|| SensorStates::settled(plant.state(), &carrier.a_b));
         // The low-passes start settled: the sample at t0 reads the same with or without them.
         let c = SampledController { lags, ..SampledController::new(controller, t0, &m) };
@@ -247,6 +267,13 @@ impl ClosedLoop {
         Ok(())
     }
 
+    /// The bus voltage u_bus [V] from now on: the controller saturates to min(u_max, u_bus)
+    /// at its samples, the plant's drives clip to +-u_bus. One that is not finite and
+    /// positive is refused and the bus kept.
+    pub fn set_bus_voltage(&mut self, u_bus: f64) -> Result<(), String> {
+        self.plant.set_bus_voltage(u_bus)
+    }
+
     pub fn plant(&self) -> &Plant {
         &self.plant
     }
@@ -280,6 +307,11 @@ impl ClosedLoop {
         &mut self.controller
     }
 
+    /// The voltages the controller commands now (the plant clips them to +-u_bus).
+    pub fn controller_voltages(&self) -> Voltages {
+        self.controller.voltages()
+    }
+
     pub fn time(&self) -> f64 {
         self.plant.time()
     }
@@ -298,7 +330,8 @@ impl ClosedLoop {
         while let Some(tk) = self.controller.next_sample_before(t1) {
             self.advance_plant(tk, motion, first)?;
             let carrier = motion.at(tk).0;
-            self.controller.sample(&measure(self.plant.state(), &carrier, refs));
+            let m = measure(self.plant.state(), &carrier, refs);
+            self.controller.sample(&Measurements { u_bus: self.plant.bus_voltage(), ..m });
         }
         self.advance_plant(t1, motion, first)
     }

@@ -11,9 +11,10 @@ use super::{check_samples, discard, not_initialized, run_samples, DEFAULT_EXPERI
 use crate::variant::{DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, SampledController};
+use gimbal_model::controller::Measurements;
 use gimbal_model::plant::Plant;
 use gimbal_model::sensors::{Lag, SensorParams, SensorStates};
-use gimbal_model::state::{column, index, State, N_KNOWNS, N_STATES};
+use gimbal_model::state::{column, index, N_KNOWNS};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::sync::LazyLock;
@@ -51,8 +52,8 @@ impl Default for GimbalClosedLoop {
 const PLANT: Layout = <GimbalPlant as StateSpace>::LAYOUT;
 const N_PLANT: usize = PLANT.states.len();
 const _: () = assert!(
-    N_PLANT == N_STATES,
-    "GimbalClosedLoop reads the plant's states from gimbal_model's State: give it the new ones"
+    N_PLANT == plant::N_ME,
+    "GimbalClosedLoop reads the plant's states through plant::me_states_of: give it the new ones"
 );
 const N_LAGS: usize = 5;
 /// The sensors' first-order low-passes tau dy/dt = u - y (`gimbal_model::sensors`), in
@@ -94,10 +95,14 @@ const LAG_INFO: [(&str, &str, &str); N_LAGS] = [
 const STATES: [(&str, &str); N_PLANT + N_LAGS] = rows::concat(&[PLANT.states, &LAGS], ("", ""));
 const STATE_INFO: [(&str, &str, &str); N_PLANT + N_LAGS] =
     rows::concat(&[PLANT.info, &LAG_INFO], ("", "", ""));
-/// The Jacobians' input columns: the plant's after its voltages (which are discrete here), then
-/// the references (read only at the samples: zero columns).
-const INPUTS: [&str; plant::CARRIER_INPUTS.len() + 2] =
-    rows::join(&[&plant::CARRIER_INPUTS, &["omega_az_ref", "omega_el_ref"]]);
+/// The Jacobians' input columns: the plant's after its voltages (which are discrete here: the
+/// carrier's, the aircraft's, u_bus), then the references (read only at the samples: zero
+/// columns).
+const INPUTS: [&str; plant::CARRIER_INPUTS.len() + 3] = rows::join(&[
+    &plant::CARRIER_INPUTS,
+    &["u_bus"],
+    &["omega_az_ref", "omega_el_ref"],
+]);
 
 /// 1/tau = 2 pi f_c of a low-pass, 0 while it is off (its state then stays constant).
 fn inverse_tau(bandwidth: f64) -> f64 {
@@ -120,8 +125,9 @@ fn lags_of(x: &[f64]) -> SensorStates {
     }
 }
 
-/// A plant Jacobian row ([x | u_az, u_el | carrier inputs]) over the closed loop's columns
-/// ([x | low-passes | carrier inputs | references]): the voltages are not knowns here.
+/// A plant Jacobian row ([x, E_bus | u_az, u_el | carrier inputs, u_bus]) over the closed loop's
+/// columns ([x, E_bus | low-passes | carrier inputs, u_bus | references]): the voltages are not
+/// knowns here.
 fn widen(row: &[f64]) -> Vec<f64> {
     let mut r = Vec::with_capacity(STATES.len() + INPUTS.len());
     r.extend_from_slice(&row[..N_PLANT]);
@@ -144,16 +150,14 @@ impl StateSpace for GimbalClosedLoop {
 
     fn state(&self, k: usize) -> f64 {
         self.with_loop(|live, lags| match k.checked_sub(N_PLANT) {
-            None => live.plant().state()[k],
+            None => plant::me_states_of(live.plant())[k],
             Some(j) => lag_vector(lags)[j],
         })
     }
 
     fn derivative(&self, k: usize) -> f64 {
         self.with_loop(|live, lags| match k.checked_sub(N_PLANT) {
-            None => live
-                .plant()
-                .derivatives(live.sampler().voltages(), &self.base())[k],
+            None => self.plant_derivatives(live)[k],
             Some(j) => self.lag_derivatives(live, lags)[j],
         })
     }
@@ -182,7 +186,7 @@ impl StateSpace for GimbalClosedLoop {
             for i in 0..3 {
                 let mut over_plant = vec![0.0; N_KNOWNS];
                 over_plant[column::A_B + i] = a;
-                let mut row = widen(&plant::through_mount(&self.aircraft, over_plant));
+                let mut row = widen(&plant::widened(&self.aircraft, over_plant, 0.0));
                 row[N_PLANT + 2 + i] = -a;
                 f.push(row);
             }
@@ -202,12 +206,23 @@ impl StateSpace for GimbalClosedLoop {
             ..Default::default()
         };
         m.controller.params.g = m.plant.params.g;
+        // References the loop at rest must follow: the sample at t_0 commands voltages (up to
+        // the bus at the plant's sagging points), so the power outputs see them.
+        m.controller.refs.omega_az = 0.01 * s;
+        m.controller.refs.omega_el = -0.02 * s;
         m.controller.params.sensors = SensorParams {
             gyro_bandwidth: 40.0 * s,
             acc_bandwidth: 60.0 * s,
             ..SensorParams::default()
         };
-        let mut live = m.start();
+        // The sample at t_0 on a full bus; at the plant's sagging points the bus has fallen
+        // below its voltages since, so the plant clips them.
+        let sagged = m.aircraft.u_bus;
+        m.aircraft.u_bus = 28.0;
+        let mut live = m.start().expect("the generic point's bus is valid");
+        m.aircraft.u_bus = sagged;
+        live.set_bus_voltage(sagged)
+            .expect("the generic point's bus is valid");
         let p = p.expect("the plant's generic point runs");
         live.plant_mut().set_state(0.0, *p.state());
         if let Some(l) = live.sampler_mut().lags_mut() {
@@ -224,15 +239,23 @@ impl GimbalClosedLoop {
         self.aircraft.base(&self.carrier)
     }
 
-    /// The loop at the start time, after its sample at t_0.
-    fn start(&self) -> ClosedLoop {
-        ClosedLoop::new(
+    /// The loop at the start time on its bus, after its sample at t_0; a bus voltage that is
+    /// not finite and positive is refused.
+    fn start(&self) -> Result<ClosedLoop, String> {
+        ClosedLoop::on_bus(
             self.plant.params,
             self.controller.params,
             self.start_time,
             &self.controller.refs,
             &self.base(),
+            self.aircraft.u_bus,
         )
+    }
+
+    /// The plant's Model Exchange derivatives at the held voltages, E_bus's included.
+    fn plant_derivatives(&self, live: &ClosedLoop) -> [f64; plant::N_ME] {
+        let u = live.sampler().voltages();
+        plant::me_derivatives_of(live.plant(), u, self.aircraft.u_bus, &self.base())
     }
 
     /// The loop and its low-pass states as they run, or (before fmi2ExitInitializationMode)
@@ -241,7 +264,17 @@ impl GimbalClosedLoop {
         match &self.live {
             Some(live) => f(live, live.sampler().lags().unwrap_or(&self.idle_lags)),
             None => {
-                let live = self.start();
+                // A bus the layer would not admit (it takes finite u_bus >= 1e-3 V only):
+                // the nominal one, until ExitInitializationMode refuses it.
+                let live = self.start().unwrap_or_else(|_| {
+                    ClosedLoop::new(
+                        self.plant.params,
+                        self.controller.params,
+                        self.start_time,
+                        &self.controller.refs,
+                        &self.base(),
+                    )
+                });
                 let lags = SensorStates::settled(live.plant().state(), &self.base().a_b);
                 f(&live, &lags)
             }
@@ -275,9 +308,14 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalClosedLoop>>> = LazyLock::new(|| {
     v.extend(rows::acceleration_inputs!(L));
     v.extend(rows::rotation_inputs!(L));
     v.extend(rows::aircraft_inputs!(L));
+    v.push(rows::bus_input!(L));
     v.extend(rows::plant_outputs!(L));
+    // The voltages are the controller's, inside; u_bus clips a held voltage it has fallen
+    // below since the last sample.
+    v.extend(rows::power_outputs!(L, ["u_bus"], ["u_bus"], ["u_bus"]));
     v.extend(rows::controller_outputs!(L));
     v.extend(rows::plant_parameters!(L));
+    v.extend(rows::drive_parameters!(L));
     v.extend(rows::controller_parameters!(L));
     v.extend(rows::sensor_parameters!(L));
     v.extend(rows::sensor_bandwidth_parameters!(L));
@@ -301,7 +339,8 @@ impl Variant for GimbalClosedLoop {
 
     const DOCUMENTATION_HTML: &'static str = concat!(
         include_str!("doc/closed_loop.html"),
-        include_str!("doc/aircraft.html")
+        include_str!("doc/aircraft.html"),
+        include_str!("doc/power.html")
     );
 
     fn setup_experiment(&mut self, start_time: f64, tolerance: Option<f64>) {
@@ -311,7 +350,7 @@ impl Variant for GimbalClosedLoop {
 
     fn exit_initialization(&mut self) -> Result<(), String> {
         self.plant.params.validate()?;
-        let mut live = self.start();
+        let mut live = self.start()?;
         live.plant_mut().set_rtol(self.plant.effective_rtol());
         self.idle_lags = SensorStates::settled(live.plant().state(), &self.base().a_b);
         self.live = Some(live);
@@ -325,15 +364,21 @@ impl Variant for GimbalClosedLoop {
             Some(live) => {
                 self.plant.outputs = live.plant().outputs(&carrier);
                 self.controller.show(live.command(), live.controller());
+                let u = live.controller_voltages();
+                self.plant.show_power(live.plant(), u, &self.aircraft);
             }
             None => {
                 // Initialization Mode: the initial state and the sample at t_0 that
                 // ExitInitializationMode will execute.
                 let plant = Plant::new(self.plant.params, self.start_time, &carrier);
                 self.plant.outputs = plant.outputs(&carrier);
-                let m = measure(plant.state(), &carrier, &self.controller.refs);
+                let m = Measurements {
+                    u_bus: self.aircraft.u_bus,
+                    ..measure(plant.state(), &carrier, &self.controller.refs)
+                };
                 let c = SampledController::new(self.controller.params, self.start_time, &m);
                 self.controller.show(c.command(), c.controller());
+                self.plant.show_power(&plant, c.voltages(), &self.aircraft);
             }
         }
         self.plant.show_line_of_sight(&carrier, &self.aircraft);
@@ -347,10 +392,10 @@ impl Variant for GimbalClosedLoop {
         use rows::{ACCELEROMETER_AZ as A_AZ, ACCELEROMETER_EL as A_EL};
         Some(match unknown {
             "u_fb_az" => vec!["omega_az_ref"],
-            "u_az" => [&A_AZ[..], &["omega_az_ref"]].concat(),
+            "u_az" => [&A_AZ[..], &["omega_az_ref", "u_bus"]].concat(),
             "u_fb_el" => vec!["omega_el_ref"],
             "u_ff_el" => A_EL.to_vec(),
-            "u_el" => [&A_EL[..], &["omega_el_ref"]].concat(),
+            "u_el" => [&A_EL[..], &["omega_el_ref", "u_bus"]].concat(),
             "u_ff_az" => A_AZ.to_vec(),
             n if n.ends_with("_hat") => vec![],
             // The low-passes start settled: the gyros' on the initial rates (parameters), the
@@ -383,6 +428,8 @@ impl Variant for GimbalClosedLoop {
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
         let live = self.live.as_mut().ok_or_else(not_initialized)?;
         live.controller_mut().params = self.controller.params;
+        live.set_bus_voltage(self.aircraft.u_bus)
+            .map_err(StepError::Error)?;
         // Bounded work: ClosedLoop::advance stops after DEFAULT_MAX_STEPS_PER_ADVANCE
         // integrator steps over all the samples of the step.
         let carrier = self.aircraft.base(&self.carrier);
@@ -408,9 +455,7 @@ impl Variant for GimbalClosedLoop {
     fn set_states(&mut self, x: &[f64]) {
         let (plant, lags) = x.split_at(N_PLANT);
         if let Some(live) = &mut self.live {
-            let t = live.plant().time();
-            live.plant_mut()
-                .set_state(t, State::from_column_slice(plant));
+            plant::set_me_states(live.plant_mut(), plant);
             match live.sampler_mut().lags_mut() {
                 Some(l) => *l = lags_of(lags),
                 None => self.idle_lags = lags_of(lags),
@@ -421,10 +466,7 @@ impl Variant for GimbalClosedLoop {
     fn get_derivatives(&self, dx: &mut [f64]) {
         self.with_loop(|live, lags| {
             let (plant, rest) = dx.split_at_mut(N_PLANT);
-            let d = live
-                .plant()
-                .derivatives(live.sampler().voltages(), &self.base());
-            plant.copy_from_slice(d.as_slice());
+            plant.copy_from_slice(&self.plant_derivatives(live));
             rest.copy_from_slice(&self.lag_derivatives(live, lags));
         });
     }
@@ -463,7 +505,11 @@ impl Variant for GimbalClosedLoop {
         let carrier = self.base();
         let live = self.live.as_mut().ok_or("no loop before initialization")?;
         live.controller_mut().params = self.controller.params;
-        let m = measure(live.plant().state(), &carrier, &self.controller.refs);
+        live.set_bus_voltage(self.aircraft.u_bus)?;
+        let m = Measurements {
+            u_bus: self.aircraft.u_bus,
+            ..measure(live.plant().state(), &carrier, &self.controller.refs)
+        };
         run_samples(live.sampler_mut(), t, &m)
     }
 }
