@@ -68,6 +68,9 @@ pub trait Component {
     /// `fmi2CompletedIntegratorStep`: whether the importer must enter Event Mode now (a time
     /// event is due).
     fn completed_integrator_step(&mut self) -> Result<bool, Fmi2Status>;
+    /// `fmi3EvaluateDiscreteStates` with providesEvaluateDiscreteStates="false": ignored
+    /// (FMI 3.0) where it is legal, refused elsewhere.
+    fn evaluate_discrete_states(&mut self) -> Fmi2Status;
     fn set_time(&mut self, t: f64) -> Fmi2Status;
     /// The value of the independent variable, read where a Real may be read: the start time
     /// in Initialization Mode, the last `fmi2SetTime` under Model Exchange, the end of the

@@ -724,6 +724,30 @@ impl<V: Variant> Component for Instance<V> {
         }
     }
 
+    fn evaluate_discrete_states(&mut self) -> Fmi2Status {
+        // Continuous-Time Mode and Event Mode of Model Exchange, Step Mode of Co-Simulation.
+        let legal: &[State] = match self.d.kind {
+            Kind::CoSimulation => &[State::StepComplete],
+            Kind::ModelExchange => &[State::EventMode, State::ContinuousTimeMode],
+        };
+        if legal.contains(&self.d.state) {
+            self.event(|| {
+                "providesEvaluateDiscreteStates=\"false\": the call is ignored (the samples execute in Event Mode / fmi3DoStep)".into()
+            });
+            return Fmi2Status::OK;
+        }
+        let names: Vec<String> = legal.iter().map(|s| format!("{s:?}")).collect();
+        self.fail(
+            Func::NewDiscreteStates,
+            &format!(
+                "not allowed in state {:?} (allowed in: {}); a {:?} instance",
+                self.d.state,
+                names.join(", "),
+                self.d.kind
+            ),
+        )
+    }
+
     fn set_time(&mut self, t: f64) -> Fmi2Status {
         if let Err(status) = self.check_state(Func::SetTime) {
             return status;

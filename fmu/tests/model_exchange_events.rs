@@ -95,6 +95,7 @@ extern "C" {
         next: *mut f64,
     ) -> i32;
     fn fmi3EnterContinuousTimeMode(c: Inst) -> i32;
+    fn fmi3EvaluateDiscreteStates(c: Inst) -> i32;
     fn fmi3CompletedIntegratorStep(
         c: Inst,
         no_prior: bool,
@@ -867,4 +868,52 @@ fn samples_the_time_axis_cannot_resolve_are_refused_not_looped_on() {
         "{message}"
     );
     assert_eq!(me.enter_continuous_time_mode(), ERROR);
+}
+
+/// providesEvaluateDiscreteStates="false": fmi3EvaluateDiscreteStates is ignored (fmi3OK, the
+/// outputs untouched, no sample executed) in Event Mode and Continuous-Time Mode of Model
+/// Exchange and in Step Mode of Co-Simulation, and refused with the states it is allowed in
+/// elsewhere (before initialization, after fmi3Terminate).
+#[test]
+fn evaluate_discrete_states_is_ignored_where_legal_and_refused_elsewhere() {
+    for id in ["GimbalController", "GimbalClosedLoop"] {
+        for model_exchange in [true, false] {
+            let i = Inst2or3::new(Std::Fmi3, id, model_exchange);
+            let evaluate = || unsafe { fmi3EvaluateDiscreteStates(i.c) };
+            let mark = i.sink.len();
+            assert_eq!(evaluate(), ERROR, "{id}: in Instantiated");
+            let message = i.last_error(mark);
+            assert!(
+                message
+                    .starts_with("fmi3EvaluateDiscreteStates: not allowed in state Instantiated"),
+                "{message}"
+            );
+            if id == "GimbalController" {
+                i.initialize(None, &|i: &Inst2or3| sensors(i, 0.0));
+            } else {
+                i.initialize(None, &closed_loop_setup);
+            }
+            if model_exchange {
+                // Event Mode after initialization: the sample at t_0 is due, not executed.
+                let preview = voltages(&i);
+                assert_eq!(evaluate(), OK);
+                assert_eq!(voltages(&i), preview);
+                assert_eq!(i.update().0, OK);
+                assert_eq!(i.enter_continuous_time_mode(), OK);
+                let u0 = voltages(&i);
+                assert_eq!(evaluate(), OK, "{id}: in Continuous-Time Mode");
+                assert_eq!(voltages(&i), u0);
+                assert_eq!(i.update().0, ERROR, "still Continuous-Time Mode");
+            } else {
+                let u = voltages(&i);
+                assert_eq!(evaluate(), OK, "{id}: in Step Mode");
+                assert_eq!(voltages(&i), u);
+                assert_eq!(i.do_step(0.0, T), OK);
+            }
+            assert_eq!(i.terminate(), OK);
+            let mark = i.sink.len();
+            assert_eq!(evaluate(), ERROR, "{id}: in Terminated");
+            assert!(i.last_error(mark).contains("state Terminated"));
+        }
+    }
 }

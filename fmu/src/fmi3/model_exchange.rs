@@ -66,6 +66,19 @@ pub extern "C" fn fmi3UpdateDiscreteStates(
     )
 }
 
+/// providesEvaluateDiscreteStates="false": the standard has the call ignored (fmi3OK) where it
+/// is legal; the discrete states (the controller's) change only in Event Mode or fmi3DoStep.
+#[cfg_attr(feature = "fmi3", no_mangle)]
+pub extern "C" fn fmi3EvaluateDiscreteStates(instance: Fmi3Instance) -> Fmi3Status {
+    call(
+        instance,
+        "fmi3EvaluateDiscreteStates",
+        Func::NewDiscreteStates,
+        String::new,
+        |inst| inst.comp.evaluate_discrete_states(),
+    )
+}
+
 #[cfg_attr(feature = "fmi3", no_mangle)]
 pub extern "C" fn fmi3EnterContinuousTimeMode(instance: Fmi3Instance) -> Fmi3Status {
     let func = Func::EnterContinuousTimeMode;

@@ -44,7 +44,6 @@ refused! {
         => "there are no clocks: the controller samples inside fmi3DoStep";
     fmi3SetShiftFraction(_vr: *const Fmi3ValueReference, _n: usize, _counters: *const u64, _resolutions: *const u64)
         => "there are no clocks: the controller samples inside fmi3DoStep";
-    fmi3EvaluateDiscreteStates() => "providesEvaluateDiscreteStates=\"false\": there are no discrete states";
     fmi3EnterStepMode() => "hasEventMode=\"false\": a Co-Simulation instance is in Step Mode from fmi3ExitInitializationMode on";
     fmi3GetOutputDerivatives(_vr: *const Fmi3ValueReference, _n: usize, _orders: *const i32, _values: *mut f64, _n_values: usize)
         => "maxOutputDerivativeOrder=\"0\"";
