@@ -835,6 +835,21 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(status) = self.check_state(func) {
             return status;
         }
+        if self.d.state == State::EventMode {
+            let sampled = unknowns.iter().find_map(|&vr| {
+                V::variables().iter().find(|v| {
+                    v.value_reference == vr
+                        && v.causality == Causality::Output
+                        && v.variability == Variability::Discrete
+                })
+            });
+            if let Some(v) = sampled {
+                return self.fail(
+                    func,
+                    &format!("'{}' is a sampled output: its partial derivatives at a sample (Event Mode) are not provided; call in Continuous-Time Mode, where it is held (its row is zero)", v.name),
+                );
+            }
+        }
         match self
             .d
             .model

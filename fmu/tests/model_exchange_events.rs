@@ -14,6 +14,7 @@ use common::*;
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::ptr::null;
 
+use gimbal_fmu::variant::{Causality, Variability};
 use gimbal_fmu::variants::VARIANTS;
 
 type Inst = *mut c_void;
@@ -96,6 +97,28 @@ extern "C" {
     ) -> i32;
     fn fmi3EnterContinuousTimeMode(c: Inst) -> i32;
     fn fmi3EvaluateDiscreteStates(c: Inst) -> i32;
+    fn fmi3GetDirectionalDerivative(
+        c: Inst,
+        unknowns: *const u32,
+        n_unknowns: usize,
+        knowns: *const u32,
+        n_knowns: usize,
+        seed: *const f64,
+        n_seed: usize,
+        sensitivity: *mut f64,
+        n_sensitivity: usize,
+    ) -> i32;
+    fn fmi3GetAdjointDerivative(
+        c: Inst,
+        unknowns: *const u32,
+        n_unknowns: usize,
+        knowns: *const u32,
+        n_knowns: usize,
+        seed: *const f64,
+        n_seed: usize,
+        sensitivity: *mut f64,
+        n_sensitivity: usize,
+    ) -> i32;
     fn fmi3CompletedIntegratorStep(
         c: Inst,
         no_prior: bool,
@@ -916,4 +939,204 @@ fn evaluate_discrete_states_is_ignored_where_legal_and_refused_elsewhere() {
             assert!(i.last_error(mark).contains("state Terminated"));
         }
     }
+}
+
+impl Inst2or3 {
+    /// fmi2GetDirectionalDerivative / fmi3GetDirectionalDerivative: J seed.
+    fn directional(&self, unknowns: &[u32], knowns: &[u32], seed: &[f64]) -> Vec<f64> {
+        let mut out = vec![f64::NAN; unknowns.len()];
+        let (u, k) = (unknowns.len(), knowns.len());
+        let s = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2GetDirectionalDerivative(
+                    self.c,
+                    unknowns.as_ptr(),
+                    u,
+                    knowns.as_ptr(),
+                    k,
+                    seed.as_ptr(),
+                    out.as_mut_ptr(),
+                ),
+                Std::Fmi3 => fmi3GetDirectionalDerivative(
+                    self.c,
+                    unknowns.as_ptr(),
+                    u,
+                    knowns.as_ptr(),
+                    k,
+                    seed.as_ptr(),
+                    k,
+                    out.as_mut_ptr(),
+                    u,
+                ),
+            }
+        };
+        assert_eq!(s, OK, "{:?}", self.sink.since(0));
+        out
+    }
+
+    /// fmi3GetAdjointDerivative: J^T seed.
+    fn adjoint(&self, unknowns: &[u32], knowns: &[u32], seed: &[f64]) -> Vec<f64> {
+        let mut out = vec![f64::NAN; knowns.len()];
+        let (u, k) = (unknowns.len(), knowns.len());
+        let s = unsafe {
+            fmi3GetAdjointDerivative(
+                self.c,
+                unknowns.as_ptr(),
+                u,
+                knowns.as_ptr(),
+                k,
+                seed.as_ptr(),
+                u,
+                out.as_mut_ptr(),
+                k,
+            )
+        };
+        assert_eq!(s, OK, "{:?}", self.sink.since(0));
+        out
+    }
+}
+
+/// The ModelExchange element of a model description.
+fn model_exchange_element(xml: &str) -> Option<&str> {
+    let at = xml.find("<ModelExchange")?;
+    Some(&xml[at..at + xml[at..].find('>').unwrap()])
+}
+
+/// Every FMU declares directional derivatives for Model Exchange (FMI 2.0 and 3.0) and adjoint
+/// ones (FMI 3.0), and answers them in Continuous-Time Mode for every output by every Real
+/// input: each column matches the central difference of the outputs read through get (zero
+/// for the sampled outputs, held between samples), a combined seed gives J seed and the
+/// adjoint J^T seed; in Event Mode a sampled output's derivative is refused with what to do.
+#[test]
+fn every_fmu_declaring_directional_derivatives_answers_them() {
+    let mut checked = 0;
+    for v in 0..VARIANTS.len() {
+        let id = VARIANTS[v].model_identifier;
+        let md2 = (VARIANTS[v].model_description)();
+        let md3 = (VARIANTS[v].model_description_fmi3)();
+        let (Some(me2), Some(me3)) = (model_exchange_element(&md2), model_exchange_element(&md3))
+        else {
+            panic!("{id}: every FMU offers Model Exchange");
+        };
+        assert!(
+            me2.contains(r#"providesDirectionalDerivative="true""#),
+            "{id}: {me2}"
+        );
+        assert!(
+            me3.contains(r#"providesDirectionalDerivatives="true""#),
+            "{id}: {me3}"
+        );
+        assert!(
+            me3.contains(r#"providesAdjointDerivatives="true""#),
+            "{id}: {me3}"
+        );
+        for std in STANDARDS {
+            let i = Inst2or3::new(std, id, true);
+            match id {
+                "GimbalController" => i.initialize(None, &|i: &Inst2or3| sensors(i, 0.0)),
+                "GimbalClosedLoop" => i.initialize(None, &closed_loop_setup),
+                _ => i.initialize(None, &|_: &Inst2or3| {}),
+            }
+            let outputs: Vec<&Var> = i
+                .table
+                .iter()
+                .filter(|v| v.causality == Causality::Output)
+                .collect();
+            let inputs: Vec<&Var> = i
+                .table
+                .iter()
+                .filter(|v| v.causality == Causality::Input && v.ty == Ty::Real)
+                .collect();
+            let unknowns: Vec<u32> = outputs.iter().map(|v| v.vr).collect();
+            let knowns: Vec<u32> = inputs.iter().map(|v| v.vr).collect();
+            if let Some(sampled) = outputs
+                .iter()
+                .find(|v| v.variability == Variability::Discrete)
+            {
+                let mark = i.sink.len();
+                let mut out = f64::NAN;
+                let s = unsafe {
+                    match std {
+                        Std::Fmi2 => fmi2GetDirectionalDerivative(
+                            i.c,
+                            &sampled.vr,
+                            1,
+                            &knowns[0],
+                            1,
+                            &1.0,
+                            &mut out,
+                        ),
+                        Std::Fmi3 => fmi3GetDirectionalDerivative(
+                            i.c,
+                            &sampled.vr,
+                            1,
+                            &knowns[0],
+                            1,
+                            &1.0,
+                            1,
+                            &mut out,
+                            1,
+                        ),
+                    }
+                };
+                assert_eq!(s, ERROR, "{id}: Event Mode");
+                assert!(i.last_error(mark).contains("Continuous-Time Mode"));
+            }
+            assert_eq!(i.update().0, OK);
+            assert_eq!(i.enter_continuous_time_mode(), OK, "{:?}", i.sink.since(0));
+            let y0: Vec<f64> = outputs.iter().map(|v| i.get(v.name)).collect();
+            let mut columns = Vec::new();
+            for (j, input) in inputs.iter().enumerate() {
+                let col = i.directional(&unknowns, &[input.vr], &[1.0]);
+                let x0 = i.get(input.name);
+                let h = 1e-6 * x0.abs().max(1e-3);
+                assert_eq!(i.set(input.name, x0 + h), OK);
+                let up: Vec<f64> = outputs.iter().map(|v| i.get(v.name)).collect();
+                assert_eq!(i.set(input.name, x0 - h), OK);
+                let down: Vec<f64> = outputs.iter().map(|v| i.get(v.name)).collect();
+                assert_eq!(i.set(input.name, x0), OK);
+                for (r, out) in outputs.iter().enumerate() {
+                    let fd = (up[r] - down[r]) / (2.0 * h);
+                    let d = col[r];
+                    assert!(
+                        (fd - d).abs() <= 1e-5 * d.abs().max(fd.abs()) + 1e-7,
+                        "{id} {std:?}: d {} / d {}: {d:e}, central difference {fd:e}",
+                        out.name,
+                        input.name
+                    );
+                    if out.variability == Variability::Discrete {
+                        assert_eq!(d, 0.0, "{id}: {} is held", out.name);
+                    }
+                    checked += 1;
+                }
+                assert_eq!(
+                    outputs.iter().map(|v| i.get(v.name)).collect::<Vec<_>>(),
+                    y0
+                );
+                columns.push((j, col));
+            }
+            let seed_in: Vec<f64> = (0..knowns.len()).map(|j| 0.3 - 0.07 * j as f64).collect();
+            let combined = i.directional(&unknowns, &knowns, &seed_in);
+            let seed_out: Vec<f64> = (0..unknowns.len()).map(|r| 1.1 - 0.13 * r as f64).collect();
+            for (r, &c) in combined.iter().enumerate() {
+                let want: f64 = columns.iter().map(|(j, col)| col[r] * seed_in[*j]).sum();
+                assert!(
+                    (c - want).abs() <= 1e-12 * want.abs().max(1.0),
+                    "{id}: J seed"
+                );
+            }
+            if let Std::Fmi3 = std {
+                let adjoint = i.adjoint(&unknowns, &knowns, &seed_out);
+                for (j, col) in &columns {
+                    let want: f64 = col.iter().zip(&seed_out).map(|(a, b)| a * b).sum();
+                    let a = adjoint[*j];
+                    assert!(
+                        (a - want).abs() <= 1e-12 * want.abs().max(1.0),
+                        "{id}: J^T seed"
+                    );
+                }
+            }
+        }
+    }
+    assert!(checked > 100, "only {checked} pairs");
 }

@@ -5,6 +5,7 @@
 //! as set then, t_0's in the event iteration after initialization, as the first doStep does.
 
 use super::rows::{self, row, AircraftPart, ControllerPart};
+use super::state_space;
 use super::{check_samples, not_initialized, run_samples, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::CarrierState;
@@ -168,6 +169,17 @@ impl Variant for GimbalController {
     }
 
     const MODEL_EXCHANGE: bool = true;
+
+    /// Continuous-Time Mode: the outputs are held between samples, every row zero.
+    fn directional_derivative(
+        &self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        _dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> Result<(), String> {
+        state_space::discrete_directional_derivative(&VARIABLES, unknowns, knowns, dv_unknown)
+    }
 
     /// The next sample t_k = t_0 + k T_sample, from the sample counter.
     fn time_event(&self) -> Option<TimeEvent> {

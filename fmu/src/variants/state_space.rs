@@ -5,7 +5,7 @@
 //! the model's named sizes) and its partial derivatives ([`StateSpace`]).
 
 use super::rows::row;
-use crate::variant::{Causality, Variability, Variable, Variant};
+use crate::variant::{Accessor, Causality, Variability, Variable, Variant};
 
 /// The state space of a variant, in the model's order.
 pub struct Layout {
@@ -228,6 +228,43 @@ pub fn directional_derivative<V: StateSpace>(
             .map(|(&c, &dv)| r[c] * dv)
             .sum();
     }
+    Ok(())
+}
+
+/// `fmi2GetDirectionalDerivative` of a variant without continuous states whose outputs are all
+/// discrete (the controller): held between the samples, each row is zero in Continuous-Time
+/// Mode. The knowns must be Real inputs, the unknowns discrete outputs, as for [`directional_derivative`].
+pub fn discrete_directional_derivative<V>(
+    variables: &[Variable<V>],
+    unknowns: &[u32],
+    knowns: &[u32],
+    dv_unknown: &mut [f64],
+) -> Result<(), String> {
+    let find = |vr: u32| {
+        variables
+            .iter()
+            .find(|v| v.value_reference == vr)
+            .ok_or_else(|| format!("unknown value reference {vr}"))
+    };
+    for &vr in knowns {
+        let v = find(vr)?;
+        if v.causality != Causality::Input || !matches!(v.access, Accessor::Real { .. }) {
+            return Err(format!(
+                "'{}' (value reference {vr}) is not a Real input: it cannot be a known",
+                v.name
+            ));
+        }
+    }
+    for &vr in unknowns {
+        let v = find(vr)?;
+        if v.causality != Causality::Output || v.variability != Variability::Discrete {
+            return Err(format!(
+                "'{}' (value reference {vr}) is not an output: it cannot be an unknown",
+                v.name
+            ));
+        }
+    }
+    dv_unknown.fill(0.0);
     Ok(())
 }
 
