@@ -1140,3 +1140,51 @@ fn every_fmu_declaring_directional_derivatives_answers_them() {
     }
     assert!(checked > 100, "only {checked} pairs");
 }
+
+/// The event tolerance follows fmpy's relative one (math.isclose, rel_tol = 1e-9) far from
+/// t_0: the controller started at t_0 = 1e3 s and at 1e8 s (where 1e-6 T = 5 ns is below the
+/// float spacing, 15 ns) and an importer that arrives late at t_1 by 0.9e-9 |t_1| (1e3 s) or by
+/// 3 ulps (1e8 s): t_1 is due, executes once and nextEventTime is t_2; a time past t_1 by
+/// 1e-3 T plus a little is refused as passed.
+#[test]
+fn the_event_tolerance_is_relative_far_from_t0() {
+    for std in STANDARDS {
+        for (t0, late) in [(1e3, 0.9e-9 * (1e3 + T)), (1e8, 3.0 * f64::EPSILON * 1e8)] {
+            let me = Inst2or3::new(std, "GimbalController", true);
+            unsafe {
+                match std {
+                    Std::Fmi2 => {
+                        assert_eq!(fmi2SetupExperiment(me.c, 0, 0.0, t0, 0, 0.0), OK);
+                        assert_eq!(fmi2EnterInitializationMode(me.c), OK);
+                    }
+                    Std::Fmi3 => assert_eq!(
+                        fmi3EnterInitializationMode(me.c, false, 0.0, t0, false, 0.0),
+                        OK
+                    ),
+                }
+            }
+            sensors(&me, 0.0);
+            unsafe {
+                match std {
+                    Std::Fmi2 => assert_eq!(fmi2ExitInitializationMode(me.c), OK),
+                    Std::Fmi3 => assert_eq!(fmi3ExitInitializationMode(me.c), OK),
+                }
+            }
+            let t1 = me.event_iteration().next.expect("t_1");
+            assert_eq!(t1, t0 + T);
+            assert_eq!(me.enter_continuous_time_mode(), OK);
+            let state = me.get_state();
+            me.set_time(t1 + late);
+            assert_eq!(me.completed(), (OK, true, false), "{std:?} t_0 = {t0}");
+            assert_eq!(me.enter_event_mode(), OK);
+            assert_eq!(me.event_iteration().next, Some(t0 + 2.0 * T));
+            // Past t_1 by more than the tolerance: passed.
+            me.set_state(state);
+            me.free_state(state);
+            me.set_time(t1 + 1.1e-3 * T);
+            let mark = me.sink.len();
+            assert_eq!(me.completed().0, ERROR, "{std:?} t_0 = {t0}");
+            assert!(me.last_error(mark).contains("was passed"));
+        }
+    }
+}

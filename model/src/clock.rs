@@ -29,11 +29,14 @@ impl SampleClock {
         self.time(self.next)
     }
 
-    /// How close [s] a time must be to a sample instant to count as that instant:
-    /// 1e-6 of the period, far above floating-point noise on any realistic time axis and far
-    /// below any step an importer would take.
+    /// How close [s] a time must be to the next sample instant t_k to count as t_k:
+    /// max(1e-6 T, min(1e-9 |t_k|, 1e-3 T), 4 ulp(t_k)). 1e-6 T is far above floating-point noise
+    /// near t_0 and far below any step an importer would take; 1e-9 |t_k| is fmpy's relative
+    /// tolerance for "time event reached" (math.isclose), capped at 1e-3 T so that samples stay
+    /// distinct far from t_0; 4 ulps keep the tolerance above the time axis' resolution.
     pub fn tolerance(&self) -> f64 {
-        1e-6 * self.period
+        let tk = self.next_time().abs();
+        (1e-6 * self.period).max((1e-9 * tk).min(1e-3 * self.period)).max(4.0 * f64::EPSILON * tk)
     }
 
     /// Whether the next sample falls in [t, t_end), with the tolerance: a sample within
@@ -66,5 +69,29 @@ mod tests {
         assert!(c.next_is_before(0.0100001));
         assert!(!c.next_is_before(0.01 + 1e-12));
         assert!(!c.next_is_before(0.01 - 1e-12));
+    }
+
+    #[test]
+    fn the_tolerance_is_fmpys_relative_one_and_above_the_time_axis_resolution() {
+        // Near t_0: 1e-6 T.
+        let c = SampleClock::new(0.0, 0.005);
+        assert_eq!(c.tolerance(), 5e-9);
+        // Near t = 1e3 s: fmpy's math.isclose(rel_tol=1e-9) reaches t_k 1e-6 s early; so do we.
+        let mut c = SampleClock::new(1000.0, 0.005);
+        c.next = 7;
+        let tk = c.next_time();
+        assert!((c.tolerance() - 1e-9 * tk).abs() < 1e-15, "{}", c.tolerance());
+        assert!(!c.next_is_before(tk + 0.9e-9 * tk), "a step ending that close has t_k next");
+        // Above ~4e7 s, 1e-6 T = 5 ns is below the float spacing: capped at 1e-3 T, far above
+        // it, samples distinct.
+        let mut c = SampleClock::new(1e8, 0.005);
+        c.next = 3;
+        let tk = c.next_time();
+        let ulp = tk * f64::EPSILON;
+        assert_eq!(c.tolerance(), 5e-6);
+        assert!(c.tolerance() > 100.0 * ulp && c.tolerance() < c.period / 2.0);
+        // Where T is below one ulp (16 s here), the tolerance is 4 ulps.
+        let c = SampleClock::new(1e17, 1e-6);
+        assert_eq!(c.tolerance(), 4.0 * f64::EPSILON * 1e17);
     }
 }
