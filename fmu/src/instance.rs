@@ -48,6 +48,12 @@ pub struct Dynamic<V> {
     stop_time: Option<f64>,
     /// A set happened since the outputs were last computed.
     outputs_stale: bool,
+    /// Model Exchange: the time of the last Event Mode entry (initialization included) and of
+    /// the last two accepted integrator steps; fmi2SetTime may not go before the first and the
+    /// earlier of the two (FMI 3.0 section 3.2.1). Part of an FMU state, so restoring one
+    /// restores its own.
+    last_event_time: f64,
+    completed_steps: [f64; 2],
 }
 
 impl<V: Variant> Dynamic<V> {
@@ -60,6 +66,8 @@ impl<V: Variant> Dynamic<V> {
             start_time: 0.0,
             stop_time: None,
             outputs_stale: true,
+            last_event_time: f64::NEG_INFINITY,
+            completed_steps: [f64::NEG_INFINITY; 2],
         }
     }
 }
@@ -374,6 +382,7 @@ impl<V: Variant> Component for Instance<V> {
                     Kind::ModelExchange => State::EventMode,
                 };
                 self.d.time = self.d.start_time;
+                self.d.last_event_time = self.d.start_time;
                 self.d.outputs_stale = false;
                 self.event(|| format!("initialized at t = {}", self.d.time));
                 Fmi2Status::OK
@@ -679,7 +688,10 @@ impl<V: Variant> Component for Instance<V> {
         }
         match (func, self.due()) {
             (_, Due::Passed(message)) => return self.fail(func, &message),
-            (Func::EnterEventMode, _) => self.d.state = State::EventMode,
+            (Func::EnterEventMode, _) => {
+                self.d.state = State::EventMode;
+                self.d.last_event_time = self.d.time;
+            }
             (Func::EnterContinuousTimeMode, Due::Now(tk)) => {
                 let t = self.d.time;
                 return self.fail(
@@ -717,11 +729,13 @@ impl<V: Variant> Component for Instance<V> {
     fn completed_integrator_step(&mut self) -> Result<bool, Fmi2Status> {
         let func = Func::CompletedIntegratorStep;
         self.check_state(func)?;
-        match self.due() {
-            Due::No => Ok(false),
-            Due::Now(_) => Ok(true),
-            Due::Passed(message) => Err(self.fail(func, &message)),
-        }
+        let due = match self.due() {
+            Due::No => false,
+            Due::Now(_) => true,
+            Due::Passed(message) => return Err(self.fail(func, &message)),
+        };
+        self.d.completed_steps = [self.d.completed_steps[1], self.d.time];
+        Ok(due)
     }
 
     fn evaluate_discrete_states(&mut self) -> Fmi2Status {
@@ -754,6 +768,18 @@ impl<V: Variant> Component for Instance<V> {
         }
         if !t.is_finite() {
             return self.fail(Func::SetTime, &format!("time {t} is not finite"));
+        }
+        let (event, step) = (self.d.last_event_time, self.d.completed_steps[0]);
+        if t < event || t < step {
+            let earliest = if event >= step {
+                format!("the last Event Mode at t = {event} s")
+            } else {
+                format!("the second-to-last accepted integrator step (fmi2CompletedIntegratorStep) at t = {step} s")
+            };
+            return self.fail(
+                Func::SetTime,
+                &format!("time {t} s is before {earliest}: the FMU cannot go back past it by itself. To redo a step, take an FMU state (fmi2GetFMUstate / fmi3GetFMUState) before it and restore it (fmi2SetFMUstate / fmi3SetFMUState)"),
+            );
         }
         self.d.time = t;
         self.d.model.set_time(t);

@@ -18,7 +18,8 @@ const MAGIC: &[u8; 8] = b"GIMBALFS";
 /// 5: every variant carries the aircraft boundary (carrier frame, mount, aircraft motion).
 /// 6: the closed loop carries its sensors' low-pass states while no bandwidth is on (Model
 /// Exchange continuous states).
-const FORMAT_VERSION: u16 = 6;
+/// 7: the instance carries the times fmi2SetTime may not go before (Model Exchange).
+const FORMAT_VERSION: u16 = 7;
 const CHECKSUM_LEN: usize = 8;
 const HEADER_LEN: usize = MAGIC.len() + 2 + 2;
 

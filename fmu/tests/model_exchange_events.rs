@@ -386,13 +386,16 @@ impl Inst2or3 {
     }
 
     fn set_time(&self, t: f64) {
-        let s = unsafe {
+        assert_eq!(self.try_set_time(t), OK, "{:?}", self.sink.since(0));
+    }
+
+    fn try_set_time(&self, t: f64) -> i32 {
+        unsafe {
             match self.std {
                 Std::Fmi2 => fmi2SetTime(self.c, t),
                 Std::Fmi3 => fmi3SetTime(self.c, t),
             }
-        };
-        assert_eq!(s, OK);
+        }
     }
 
     /// fmi2CompletedIntegratorStep: (status, enterEventMode, terminateSimulation).
@@ -1186,5 +1189,47 @@ fn the_event_tolerance_is_relative_far_from_t0() {
             assert_eq!(me.completed().0, ERROR, "{std:?} t_0 = {t0}");
             assert!(me.last_error(mark).contains("was passed"));
         }
+    }
+}
+
+/// fmi2SetTime / fmi3SetTime never go before the last Event Mode entry (initialization
+/// included) or the second-to-last accepted integrator step (FMI 3.0 section 3.2.1): refused
+/// with what to do. Between those and now the importer may go back (a rejected solver step);
+/// an FMU state restores its own limits.
+#[test]
+fn set_time_refuses_to_go_before_the_last_event_or_the_second_to_last_step() {
+    for std in STANDARDS {
+        let me = Inst2or3::new(std, "GimbalController", true);
+        me.initialize(None, &|i: &Inst2or3| sensors(i, 0.0));
+        me.event_iteration();
+        assert_eq!(me.enter_continuous_time_mode(), OK);
+        let refused = |t: f64, why: &str| {
+            let mark = me.sink.len();
+            assert_eq!(me.try_set_time(t), ERROR, "{std:?} t = {t}");
+            let message = me.last_error(mark);
+            assert!(
+                message.contains(why) && message.contains("restore it"),
+                "{message}"
+            );
+        };
+        refused(-1e-3, "the last Event Mode at t = 0 s");
+        me.set_time(2e-3);
+        assert_eq!(me.completed(), (OK, false, false));
+        me.set_time(1e-3);
+        me.set_time(3e-3);
+        assert_eq!(me.completed(), (OK, false, false));
+        me.set_time(2.5e-3);
+        refused(1.9e-3, "second-to-last accepted integrator step");
+        let state = me.get_state();
+        assert_eq!(me.enter_event_mode(), OK);
+        refused(2.4e-3, "the last Event Mode at t = 0.0025 s");
+        me.set_state(state);
+        me.free_state(state);
+        me.set_time(2.2e-3);
+        assert_eq!(
+            me.enter_continuous_time_mode(),
+            ERROR,
+            "the state restored is in Continuous-Time Mode"
+        );
     }
 }
