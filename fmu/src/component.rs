@@ -10,12 +10,15 @@ use crate::abi::Fmi2Status;
 use crate::logging::Logger;
 use crate::state_table::Func;
 
-/// What one discrete update tells the importer. One call executes every event due, so no
-/// further iteration is ever needed; the continuous states never jump (the held voltages are
-/// discrete, the states are integrated through the event); nothing asks to terminate (the
-/// importer's stop time ends a run).
+/// What one discrete update tells the importer. The continuous states never jump (the held
+/// voltages are discrete, the states are integrated through the event); nothing asks to
+/// terminate (the importer's stop time ends a run).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EventInfo {
+    /// newDiscreteStatesNeeded / discreteStatesNeedUpdate: the update changed an output, so
+    /// the importer re-reads the outputs, re-propagates and updates again (the event iteration
+    /// ends when an update changes nothing).
+    pub needed: bool,
     /// The next time event, if the FMU has any.
     pub next_event_time: Option<f64>,
 }
@@ -63,7 +66,9 @@ pub trait Component {
     /// Mode is refused while one is due and not yet executed.
     fn model_exchange_mode(&mut self, func: Func) -> Fmi2Status;
     /// `fmi2NewDiscreteStates` / `fmi3UpdateDiscreteStates`: the discrete update at the current
-    /// time, every time event due there executed at once.
+    /// time, every time event due there executed at once, from the state at the start of the
+    /// event on the inputs as set now (a fixed point: a repeated update with changed inputs
+    /// recomputes the sample).
     fn new_discrete_states(&mut self) -> Result<EventInfo, Fmi2Status>;
     /// `fmi2CompletedIntegratorStep`: whether the importer must enter Event Mode now (a time
     /// event is due).

@@ -18,7 +18,7 @@ use crate::scalar::{type_mismatch, Access, Scalar, Setter};
 use crate::snapshot::{self, OwnerOf};
 use crate::state_table::{Func, Kind, State};
 use crate::text::{fmt_real, range_text, type_name};
-use crate::variant::{Causality, StepError, Variability, Variable, Variant};
+use crate::variant::{Accessor, Causality, StepError, Variability, Variable, Variant};
 
 /// Tolerance for comparing communication points: 1 ns, or 1e-10 relative beyond 10 s.
 /// Covers `t0 + n*h` versus `t += h` and nanosecond round trips; a real gap is far larger.
@@ -54,6 +54,11 @@ pub struct Dynamic<V> {
     /// restores its own.
     last_event_time: f64,
     completed_steps: [f64; 2],
+    /// Model Exchange, in Event Mode: the model as it was when the event began (at
+    /// fmi2EnterEventMode, or after fmi2ExitInitializationMode), from which every discrete
+    /// update of the event iteration recomputes the samples due on the inputs as set then (the
+    /// event iteration is a fixed point). `None` in every other state.
+    event_start: Option<Box<V>>,
 }
 
 impl<V: Variant> Dynamic<V> {
@@ -68,6 +73,7 @@ impl<V: Variant> Dynamic<V> {
             outputs_stale: true,
             last_event_time: f64::NEG_INFINITY,
             completed_steps: [f64::NEG_INFINITY; 2],
+            event_start: None,
         }
     }
 }
@@ -377,6 +383,9 @@ impl<V: Variant> Component for Instance<V> {
         }
         match self.d.model.exit_initialization() {
             Ok(()) => {
+                if self.d.kind == Kind::ModelExchange {
+                    self.d.event_start = Some(Box::new(self.d.model.clone()));
+                }
                 self.d.state = match self.d.kind {
                     Kind::CoSimulation => State::StepComplete,
                     Kind::ModelExchange => State::EventMode,
@@ -689,6 +698,9 @@ impl<V: Variant> Component for Instance<V> {
         match (func, self.due()) {
             (_, Due::Passed(message)) => return self.fail(func, &message),
             (Func::EnterEventMode, _) => {
+                if self.d.state != State::EventMode {
+                    self.d.event_start = Some(Box::new(self.d.model.clone()));
+                }
                 self.d.state = State::EventMode;
                 self.d.last_event_time = self.d.time;
             }
@@ -699,7 +711,10 @@ impl<V: Variant> Component for Instance<V> {
                     &format!("the time event at t = {tk} s is due at t = {t} s and has not been executed: call fmi2NewDiscreteStates / fmi3UpdateDiscreteStates first"),
                 );
             }
-            (Func::EnterContinuousTimeMode, Due::No) => self.d.state = State::ContinuousTimeMode,
+            (Func::EnterContinuousTimeMode, Due::No) => {
+                self.d.state = State::ContinuousTimeMode;
+                self.d.event_start = None;
+            }
             _ => return self.fail(func, "not a mode change"),
         }
         Fmi2Status::OK
@@ -712,18 +727,45 @@ impl<V: Variant> Component for Instance<V> {
             return Err(self.fail(func, &message));
         }
         let t = self.d.time;
-        let result = self.d.model.update_discrete_states(t);
-        self.d.outputs_stale = true;
-        if let Err(message) = result {
-            self.d.state = State::Error;
-            return Err(self.fail(
-                func,
-                &format!("{message}; the instance is now in state Error"),
-            ));
+        // Every update of the event recomputes it from its start on the inputs as set now, so
+        // inputs changed after an earlier update of the same event count (a fixed point).
+        let mut model = match &self.d.event_start {
+            Some(start) => {
+                let mut model = V::clone(start);
+                copy_settable(&self.d.model, &mut model);
+                model.set_time(t);
+                model
+            }
+            None => self.d.model.clone(),
+        };
+        if let Err(message) = model.update_discrete_states(t) {
+            return Err(self.enter_error(func, &message));
         }
+        model.refresh_outputs();
+        if self.d.outputs_stale {
+            self.d.model.refresh_outputs();
+        }
+        let changed = self
+            .info
+            .outputs()
+            .any(|(_, get)| get(&model).to_bits() != get(&self.d.model).to_bits());
+        self.d.model = model;
+        self.d.outputs_stale = false;
         let next_event_time = self.d.model.time_event().map(|e| e.time);
-        self.event(|| format!("discrete update at t = {t}; next time event {next_event_time:?}"));
-        Ok(EventInfo { next_event_time })
+        self.event(|| {
+            format!(
+                "discrete update at t = {t}: outputs {}; next time event {next_event_time:?}",
+                if changed {
+                    "changed (update again)"
+                } else {
+                    "unchanged"
+                }
+            )
+        });
+        Ok(EventInfo {
+            needed: changed,
+            next_event_time,
+        })
     }
 
     fn completed_integrator_step(&mut self) -> Result<bool, Fmi2Status> {
@@ -887,7 +929,42 @@ impl<V: Variant> Component for Instance<V> {
     }
 }
 
+/// The values of every input and tunable parameter of `from` set into `to` (what the importer
+/// may have set since `to` was taken), through the variable table.
+fn copy_settable<V: Variant>(from: &V, to: &mut V) {
+    let settable = V::variables().iter().filter(|v| {
+        v.causality == Causality::Input
+            || (v.causality == Causality::Parameter && v.variability == Variability::Tunable)
+    });
+    for v in settable {
+        match v.access {
+            Accessor::Real {
+                get,
+                set: Some(set),
+            } => set(to, get(from)),
+            Accessor::Integer {
+                get,
+                set: Some(set),
+            } => set(to, get(from)),
+            Accessor::Boolean {
+                get,
+                set: Some(set),
+            } => set(to, get(from)),
+            _ => {}
+        }
+    }
+}
+
 impl<V: Variant> Instance<V> {
+    /// A discrete update failed: the instance goes to state Error.
+    fn enter_error(&mut self, func: Func, message: &str) -> Fmi2Status {
+        self.d.state = State::Error;
+        self.fail(
+            func,
+            &format!("{message}; the instance is now in state Error"),
+        )
+    }
+
     /// FMI requires finite values of every variable: a finite state vector (such as f64::MIN
     /// in a LuGre bristle deflection) can still overflow the model to inf - inf. The message
     /// names the states `x` and the state derivatives (`dx`) and outputs of `model` that are

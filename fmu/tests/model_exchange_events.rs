@@ -365,12 +365,23 @@ impl Inst2or3 {
     }
 
     /// The event iteration as the standard has it: update until no new discrete states are
-    /// needed (here always after one call: asserted), then the flags of a time event.
+    /// needed (an update that changed an output asks for one more, which on the same inputs
+    /// changes nothing), then the flags of a time event.
     fn event_iteration(&self) -> Event {
-        let (s, e) = self.update();
+        let (s, mut e) = self.update();
         assert_eq!(s, OK, "{:?}", self.sink.since(0));
+        if e.needed {
+            let (s, again) = self.update();
+            assert_eq!(s, OK, "{:?}", self.sink.since(0));
+            assert!(
+                !again.needed,
+                "a repeat on the same inputs changed an output"
+            );
+            assert_eq!(again.next, e.next);
+            e = again;
+        }
         assert!(
-            !e.needed && !e.terminate && !e.nominals_changed && !e.values_changed,
+            !e.terminate && !e.nominals_changed && !e.values_changed,
             "{e:?}"
         );
         e
@@ -1013,10 +1024,10 @@ fn model_exchange_element(xml: &str) -> Option<&str> {
 #[test]
 fn every_fmu_declaring_directional_derivatives_answers_them() {
     let mut checked = 0;
-    for v in 0..VARIANTS.len() {
-        let id = VARIANTS[v].model_identifier;
-        let md2 = (VARIANTS[v].model_description)();
-        let md3 = (VARIANTS[v].model_description_fmi3)();
+    for entry in VARIANTS.iter() {
+        let id = entry.model_identifier;
+        let md2 = (entry.model_description)();
+        let md3 = (entry.model_description_fmi3)();
         let (Some(me2), Some(me3)) = (model_exchange_element(&md2), model_exchange_element(&md3))
         else {
             panic!("{id}: every FMU offers Model Exchange");
@@ -1231,5 +1242,114 @@ fn set_time_refuses_to_go_before_the_last_event_or_the_second_to_last_step() {
             ERROR,
             "the state restored is in Continuous-Time Mode"
         );
+    }
+}
+
+/// The event iteration is a fixed point: inputs changed in Event Mode after an update give,
+/// at the next update, the sample of the new inputs (computed from the state before the
+/// sample: integrator, estimates and noise generator as if it ran once), equal to a run where
+/// they were set before the event; the flags ask for another update after one that changed an
+/// output and not after one that changed nothing. The controller at t_0 (the update that
+/// follows initialization) and t_1; the closed loop at t_0 (its carrier input a_B).
+#[test]
+fn the_event_iteration_recomputes_the_sample_on_inputs_changed_in_event_mode() {
+    let changed = |i: &Inst2or3| sensors(i, 0.37);
+    for std in STANDARDS {
+        let setup = controller_setup(2, false);
+        let (a, b) = (
+            Inst2or3::new(std, "GimbalController", true),
+            Inst2or3::new(std, "GimbalController", true),
+        );
+        a.initialize(None, &setup);
+        b.initialize(None, &setup);
+        for (k, tk) in [(0, 0.0), (1, T)] {
+            if k > 0 {
+                for i in [&a, &b] {
+                    i.set_time(tk);
+                    assert_eq!(i.enter_event_mode(), OK);
+                }
+            }
+            sensors(&a, tk);
+            let before = voltages(&a);
+            let (s, first) = a.update();
+            assert_eq!(s, OK);
+            let u_first = voltages(&a);
+            // At t_0 the outputs showed its preview on these inputs already: unchanged.
+            assert_eq!(first.needed, u_first != before, "{std:?} t_{k}");
+            assert_eq!(first.needed, k > 0, "{std:?} t_{k}");
+            changed(&a);
+            let (s, second) = a.update();
+            assert_eq!(s, OK);
+            assert!(
+                second.needed,
+                "{std:?} t_{k}: the new inputs changed them again"
+            );
+            assert_ne!(voltages(&a), u_first);
+            assert_eq!(second.next, first.next, "the sample ran once");
+            let (s, third) = a.update();
+            assert_eq!(s, OK);
+            assert!(!third.needed, "{std:?} t_{k}: converged");
+            changed(&b);
+            b.event_iteration();
+            assert_eq!(
+                voltages(&a),
+                voltages(&b),
+                "{std:?} t_{k}: u_k of the new inputs"
+            );
+            for i in [&a, &b] {
+                assert_eq!(i.enter_continuous_time_mode(), OK);
+            }
+        }
+        // The samples after it agree too: one integrator step and one noise draw per sample.
+        for k in 2..6 {
+            let tk = k as f64 * T;
+            for i in [&a, &b] {
+                i.set_time(tk);
+                assert_eq!(i.enter_event_mode(), OK);
+                sensors(i, tk);
+                i.event_iteration();
+                assert_eq!(i.enter_continuous_time_mode(), OK);
+            }
+            assert_eq!(voltages(&a), voltages(&b), "{std:?} t_{k}");
+        }
+        // The closed loop at t_1: a_B (read directly: no accelerometer low-pass) changed after
+        // the first update (its t_0 runs in fmi2ExitInitializationMode, on the inputs of
+        // Initialization Mode).
+        let (a, b) = (
+            Inst2or3::new(std, "GimbalClosedLoop", true),
+            Inst2or3::new(std, "GimbalClosedLoop", true),
+        );
+        let setup = |i: &Inst2or3| {
+            closed_loop_setup(i);
+            assert_eq!(i.set("acc_bandwidth", 0.0), OK);
+        };
+        for i in [&a, &b] {
+            i.initialize(None, &setup);
+            assert_eq!(i.event_iteration().next, Some(T));
+            assert_eq!(i.enter_continuous_time_mode(), OK);
+            rk4(i, 0.0, T, SUBSTEPS / 4);
+            assert_eq!(i.completed(), (OK, true, false));
+            assert_eq!(i.enter_event_mode(), OK);
+        }
+        let (s, first) = a.update();
+        assert_eq!(
+            (s, first.needed),
+            (OK, true),
+            "{std:?}: u_1 differs from u_0"
+        );
+        let u_first = voltages(&a);
+        assert_eq!(a.set("a_B_z", 15.0), OK);
+        let (s, e) = a.update();
+        assert_eq!(
+            (s, e.needed),
+            (OK, true),
+            "{std:?}: the feedforward of the new a_B"
+        );
+        assert_ne!(voltages(&a), u_first);
+        assert!(!a.update().1.needed);
+        assert_eq!(b.set("a_B_z", 15.0), OK);
+        b.event_iteration();
+        assert_eq!(voltages(&a), voltages(&b), "{std:?}: u_1 of the new a_B");
+        assert_eq!(a.states(), b.states());
     }
 }

@@ -36,7 +36,7 @@ pub extern "C" fn fmi2NewDiscreteStates(
         match comp.new_discrete_states() {
             Ok(event) => {
                 *info = Fmi2EventInfo {
-                    new_discrete_states_needed: 0,
+                    new_discrete_states_needed: event.needed.into(),
                     terminate_simulation: 0,
                     nominals_of_continuous_states_changed: 0,
                     values_of_continuous_states_changed: 0,

@@ -17,8 +17,8 @@ pub extern "C" fn fmi3EnterEventMode(instance: Fmi3Instance) -> Fmi3Status {
     )
 }
 
-/// Model Exchange: the discrete update; one call executes every time event due, so the event
-/// iteration ends at once.
+/// Model Exchange: the discrete update, one step of the event iteration (see
+/// `Component::new_discrete_states`).
 #[cfg_attr(feature = "fmi3", no_mangle)]
 pub extern "C" fn fmi3UpdateDiscreteStates(
     instance: Fmi3Instance,
@@ -56,7 +56,7 @@ pub extern "C" fn fmi3UpdateDiscreteStates(
             match inst.comp.new_discrete_states() {
                 Ok(event) => {
                     let next = event.next_event_time;
-                    (*a, *b, *c, *d) = (0, 0, 0, 0);
+                    (*a, *b, *c, *d) = (event.needed.into(), 0, 0, 0);
                     (*e, *t) = (next.is_some().into(), next.unwrap_or(0.0));
                     Fmi2Status::OK
                 }
