@@ -412,9 +412,23 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(status) = self.check_state(Func::Terminate) {
             return status;
         }
+        let t = self.d.time;
+        let missed = match self.d.model.time_event() {
+            Some(e) if self.d.kind == Kind::ModelExchange && t > e.time + e.tolerance => Some(e),
+            _ => None,
+        };
         self.d.state = State::Terminated;
-        self.event(|| format!("terminated at t = {}", self.d.time));
-        Fmi2Status::OK
+        self.d.event_start = None;
+        self.event(|| format!("terminated at t = {t}"));
+        let Some(e) = missed else {
+            return Fmi2Status::OK;
+        };
+        let n = ((t + e.tolerance - e.time) / e.period).floor() + 1.0;
+        let last = e.time + (n - 1.0) * e.period;
+        self.log.log(Category::StatusWarning, || {
+            format!("fmi2Terminate: {n} samples at t_k = {} s .. {last} s were never executed: the importer ignored nextEventTime, so the outputs held the sample before t = {} s up to t = {t} s. Integrate to each nextEventTime, enter Event Mode there and call fmi2NewDiscreteStates / fmi3UpdateDiscreteStates (fmi2CompletedIntegratorStep reports a sample passed)", e.time, e.time)
+        });
+        Fmi2Status::Warning
     }
 
     fn reset(&mut self) -> Fmi2Status {

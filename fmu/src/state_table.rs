@@ -152,7 +152,8 @@ impl Func {
 
     /// THE Model Exchange state table (FMI 2.0.4, 3.2.3). The only events are time events
     /// (the sampled FMUs' t_k), executed by fmi2NewDiscreteStates in Event Mode; the instance
-    /// also refuses, whatever the state, to leave a time event behind (`crate::instance`).
+    /// refuses the mode changes, the discrete update and fmi2CompletedIntegratorStep past an
+    /// unexecuted time event, and fmi2Terminate there warns (`crate::instance`).
     pub fn allowed_in_model_exchange(self) -> &'static [State] {
         use Func::*;
         use State::*;

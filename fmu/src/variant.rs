@@ -88,11 +88,13 @@ pub enum StepError {
     Error(String),
 }
 
-/// A Model Exchange time event: t_k and how close a time must be to count as t_k.
+/// A Model Exchange time event: t_k, how close a time must be to count as t_k, and the period
+/// of the events that follow it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TimeEvent {
     pub time: f64,
     pub tolerance: f64,
+    pub period: f64,
 }
 
 /// The default experiment written into modelDescription.xml.
@@ -179,6 +181,10 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
     /// Whether the FMU declares Model Exchange: by default when it has continuous states; a
     /// sampled variant without them (only time events) sets it.
     const MODEL_EXCHANGE: bool = !Self::CONTINUOUS_STATES.is_empty();
+
+    /// Whether the variant has time events ([`Self::time_event`]): Model Exchange then declares
+    /// that it needs fmi2CompletedIntegratorStep, which reports a time event passed.
+    const TIME_EVENTS: bool = false;
 
     /// Model Exchange: the next time event (fmi2EventInfo.nextEventTime), `None` when there is
     /// none. An event is due once the time is within its tolerance of it; past that, it was

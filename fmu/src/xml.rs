@@ -157,10 +157,12 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
             ("providesDirectionalDerivative", "false"),
         ];
         if V::MODEL_EXCHANGE {
+            // The sampled FMUs report a sample passed from fmi2CompletedIntegratorStep.
+            let not_needed = if V::TIME_EVENTS { "false" } else { "true" };
             let me = [
                 ("modelIdentifier", V::MODEL_IDENTIFIER),
                 ("needsExecutionTool", "false"),
-                ("completedIntegratorStepNotNeeded", "true"),
+                ("completedIntegratorStepNotNeeded", not_needed),
                 ("canBeInstantiatedOnlyOncePerProcess", "false"),
                 ("canNotUseMemoryManagementFunctions", "true"),
                 ("canGetAndSetFMUstate", "true"),

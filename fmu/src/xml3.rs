@@ -83,7 +83,10 @@ fn write<V: Variant>(w: &mut Writer<Vec<u8>>, token: &str) -> io::Result<()> {
                 .with_attributes([
                     ("providesDirectionalDerivatives", "true"),
                     ("providesAdjointDerivatives", "true"),
-                    ("needsCompletedIntegratorStep", "false"),
+                    (
+                        "needsCompletedIntegratorStep",
+                        if V::TIME_EVENTS { "true" } else { "false" },
+                    ),
                 ])
                 .write_empty()?;
         }

@@ -1353,3 +1353,53 @@ fn the_event_iteration_recomputes_the_sample_on_inputs_changed_in_event_mode() {
         assert_eq!(a.states(), b.states());
     }
 }
+
+/// An importer that ignores nextEventTime is told: the sampled FMUs declare that they need
+/// fmi2CompletedIntegratorStep (which refuses a step past a sample), and fmi2Terminate /
+/// fmi3Terminate past a sample never executed returns a warning that counts the samples
+/// missed and says what to do. The plant, without events, needs neither.
+#[test]
+fn an_importer_that_ignores_next_event_time_is_warned_at_terminate() {
+    for entry in VARIANTS.iter() {
+        let sampled = entry.model_identifier != "GimbalPlant";
+        let me2 = (entry.model_description)();
+        let me3 = (entry.model_description_fmi3)();
+        let not_needed = format!(r#"completedIntegratorStepNotNeeded="{}""#, !sampled);
+        let needs = format!(r#"needsCompletedIntegratorStep="{sampled}""#);
+        assert!(model_exchange_element(&me2).unwrap().contains(&not_needed));
+        assert!(model_exchange_element(&me3).unwrap().contains(&needs));
+    }
+    for std in STANDARDS {
+        let me = Inst2or3::new(std, "GimbalController", true);
+        me.initialize(None, &|i: &Inst2or3| sensors(i, 0.0));
+        me.event_iteration();
+        assert_eq!(me.enter_continuous_time_mode(), OK);
+        // Straight to 3.2 T, as if there were no events.
+        me.set_time(3.2 * T);
+        let mark = me.sink.len();
+        assert_eq!(me.terminate(), WARNING, "{std:?}");
+        let warnings: Vec<String> = me
+            .sink
+            .since(mark)
+            .into_iter()
+            .filter(|r| r.status == WARNING)
+            .map(|r| r.message)
+            .collect();
+        let name = match std {
+            Std::Fmi2 => "fmi2Terminate",
+            Std::Fmi3 => "fmi3Terminate",
+        };
+        assert!(
+            warnings.len() == 1
+                && warnings[0].starts_with(&format!("{name}: 3 samples at t_k = 0.005 s .. 0.015 s were never executed: the importer ignored nextEventTime")),
+            "{warnings:?}"
+        );
+        // A run that executed every sample terminates with fmi2OK.
+        let ok = Inst2or3::new(std, "GimbalController", true);
+        ok.initialize(None, &|i: &Inst2or3| sensors(i, 0.0));
+        ok.event_iteration();
+        assert_eq!(ok.enter_continuous_time_mode(), OK);
+        ok.set_time(0.5 * T);
+        assert_eq!(ok.terminate(), OK);
+    }
+}

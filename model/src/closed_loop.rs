@@ -108,6 +108,11 @@ impl SampledController {
         (self.clock.next_time(), self.clock.tolerance())
     }
 
+    /// T_sample [s] of the running clock.
+    pub fn period(&self) -> f64 {
+        self.clock.period
+    }
+
     /// Executes every sample due at `t` (t_k <= t within the clock's tolerance) on the true
     /// measurements `m`, at most `max` of them: the discrete update of a Model Exchange time
     /// event. `false` when more were due (instants that the time axis cannot resolve, far from

@@ -452,9 +452,17 @@ impl Variant for GimbalClosedLoop {
     }
 
     /// The next sample t_k = t_0 + k T_sample, from the sample counter.
+    const TIME_EVENTS: bool = true;
+
     fn time_event(&self) -> Option<TimeEvent> {
-        let (time, tolerance) = self.live.as_ref()?.sampler().next_sample();
-        Some(TimeEvent { time, tolerance })
+        let c = self.live.as_ref()?.sampler();
+        let (time, tolerance) = c.next_sample();
+        let period = c.period();
+        Some(TimeEvent {
+            time,
+            tolerance,
+            period,
+        })
     }
 
     /// The sample due at `t` on the plant's states and the low-passes as the importer set them,

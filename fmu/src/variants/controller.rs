@@ -169,6 +169,7 @@ impl Variant for GimbalController {
     }
 
     const MODEL_EXCHANGE: bool = true;
+    const TIME_EVENTS: bool = true;
 
     /// Continuous-Time Mode: the outputs are held between samples, every row zero.
     fn directional_derivative(
@@ -183,8 +184,14 @@ impl Variant for GimbalController {
 
     /// The next sample t_k = t_0 + k T_sample, from the sample counter.
     fn time_event(&self) -> Option<TimeEvent> {
-        let (time, tolerance) = self.live.as_ref()?.next_sample();
-        Some(TimeEvent { time, tolerance })
+        let c = self.live.as_ref()?;
+        let (time, tolerance) = c.next_sample();
+        let period = c.period();
+        Some(TimeEvent {
+            time,
+            tolerance,
+            period,
+        })
     }
 
     /// The samples due at `t` on the inputs and tunable parameters as set (what doStep does for
