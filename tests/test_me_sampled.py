@@ -13,8 +13,8 @@ controller's update runs in Event Mode, its voltages are discrete.
 - The controller alone under fmpy's ME gives the voltages of its CS run bit for bit, and they
   change only at the sample instants (between the two rows fmpy records at each event).
 - The FMI 3.0 closed loop under fmpy's ME equals the FMI 2.0 one.
-- ModelStructure: the voltages are discrete outputs with no dependencies (they change only in
-  Event Mode); the state derivatives list states and continuous inputs, never a voltage; the
+- ModelStructure: the voltages are discrete outputs (they change only in Event Mode) that depend
+  on what their sample reads there (references, sensors, the closed loop's states); the state derivatives list states and continuous inputs, never a voltage; the
   directional derivatives of the closed loop's 13 state derivatives equal central differences.
 """
 
@@ -140,9 +140,18 @@ def test_model_structure_declares_the_held_voltages_discrete(closed_loop, contro
         assert len(md.derivatives) == states and md.numberOfEventIndicators == 0, info.name
         voltages = {v.name: v for v in md.modelVariables if v.name in VOLTAGES}
         assert all(v.variability == "discrete" for v in voltages.values())
+        # What the sample reads in Event Mode (FMI 2.0: dependencies hold in Continuous-Time and
+        # Event Mode): the references, the closed loop's measured states, the controller's sensors.
         for out in md.outputs:
             if out.variable.name in voltages:
-                assert out.dependencies == [], f"{info.name}: {out.variable.name} depends on {out.dependencies}"
+                name, names = out.variable.name, {d.name for d in out.dependencies}
+                axis = name.rsplit("_", 1)[1]
+                read = {"psi", "theta"} if name.startswith("u_ff") else {f"omega_{axis}", f"omega_{axis}_ref"}
+                if states:
+                    read = {f"x_{n}" if not n.endswith("_ref") else n for n in read}
+                else:
+                    assert names <= {v.name for v in md.modelVariables if v.causality == "input"}, names
+                assert read <= names, f"{info.name}: {name} depends on {names}"
         for der in md.derivatives:
             names = {d.name for d in der.dependencies}
             assert not names & set(voltages), f"{der.variable.name} lists a voltage: {names}"

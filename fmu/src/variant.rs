@@ -221,7 +221,8 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
 
     /// Model Exchange ModelStructure: the continuous states and Real inputs (by name) that the
     /// output or state derivative `unknown` depends on, from the structure of the partial
-    /// derivatives [`Self::directional_derivative`] returns. `None`: only the output's
+    /// derivatives [`Self::directional_derivative`] returns; for a discrete output, what its
+    /// sample reads in Event Mode (a superset of `depends_on`). `None`: only the output's
     /// `depends_on` (inputs) is known.
     fn dependencies(_unknown: &str) -> Option<Vec<&'static str>> {
         None

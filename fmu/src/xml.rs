@@ -538,8 +538,17 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
             }
         }
         let inputs: HashSet<&str> = knowns.iter().copied().filter(|k| is_input(k)).collect();
+        // A discrete output lists what its sample reads in Event Mode, a superset of its
+        // feedthrough at a communication point.
+        let discrete = var.variability == Variability::Discrete;
         if let Some(feedthrough) = var.depends_on {
-            if inputs != feedthrough.iter().copied().collect() {
+            let feedthrough: HashSet<&str> = feedthrough.iter().copied().collect();
+            let agree = if discrete {
+                feedthrough.is_subset(&inputs)
+            } else {
+                inputs == feedthrough
+            };
+            if !agree {
                 errors.push(format!("'{name}': the Model Exchange dependencies on inputs {inputs:?} differ from depends_on {feedthrough:?}"));
             }
         }

@@ -1403,3 +1403,132 @@ fn an_importer_that_ignores_next_event_time_is_warned_at_terminate() {
         assert_eq!(ok.terminate(), OK);
     }
 }
+
+/// The ModelStructure Outputs of an FMI 2.0 model description: output name -> the names of
+/// its dependencies.
+fn output_dependencies(xml: &str) -> Vec<(String, Vec<String>)> {
+    let attr = |tag: &str, name: &str| -> Option<String> {
+        let key = format!(" {name}=\"");
+        let at = tag.find(&key)? + key.len();
+        tag[at..].split('"').next().map(str::to_owned)
+    };
+    let names: Vec<String> = xml
+        .split("<ScalarVariable")
+        .skip(1)
+        .map(|c| attr(&c[..c.find('>').unwrap()], "name").unwrap())
+        .collect();
+    let outputs = &xml[xml.find("<Outputs>").unwrap()..xml.find("</Outputs>").unwrap()];
+    outputs
+        .split("<Unknown")
+        .skip(1)
+        .map(|u| {
+            let index: usize = attr(u, "index").unwrap().parse().unwrap();
+            let deps = attr(u, "dependencies").expect("dependencies listed");
+            let deps = deps
+                .split_whitespace()
+                .map(|d| names[d.parse::<usize>().unwrap() - 1].clone())
+                .collect();
+            (names[index - 1].clone(), deps)
+        })
+        .collect()
+}
+
+/// The sampled outputs' ModelStructure dependencies are what a sample reads in Event Mode (FMI
+/// 2.0 defines them in Continuous-Time and Event Mode): every Real input that, changed in Event
+/// Mode at t_k, changes a voltage or estimate at the repeated update is listed for it (the
+/// controller adapting, every ff_mode; the closed loop with the accelerometer read directly),
+/// and the closed loop's list its measured states too. The plant's outputs list states only
+/// (and no voltage input), so plant + controller have no algebraic loop.
+#[test]
+fn the_sampled_outputs_depend_on_what_the_sample_reads_in_event_mode() {
+    let mut changes = 0;
+    for (id, mode) in [
+        ("GimbalController", 0),
+        ("GimbalController", 1),
+        ("GimbalController", 2),
+        ("GimbalController", 3),
+        ("GimbalClosedLoop", 1),
+    ] {
+        let v = variant(id);
+        let deps = output_dependencies(&(VARIANTS[v].model_description)());
+        let i = Inst2or3::new(Std::Fmi2, id, true);
+        if id == "GimbalController" {
+            let setup = controller_setup(mode, false);
+            i.initialize(None, &|i: &Inst2or3| {
+                setup(i);
+                assert_eq!(i.set_bool("ff_adapt", true), OK);
+            });
+            i.event_iteration();
+            for k in 1..=10 {
+                assert_eq!(i.enter_continuous_time_mode(), OK);
+                i.set_time(k as f64 * T);
+                assert_eq!(i.enter_event_mode(), OK);
+                sensors(&i, k as f64 * T);
+                if k < 10 {
+                    i.event_iteration();
+                }
+            }
+        } else {
+            i.initialize(None, &|i: &Inst2or3| {
+                closed_loop_setup(i);
+                assert_eq!(i.set("acc_bandwidth", 0.0), OK);
+            });
+            i.event_iteration();
+            assert_eq!(i.enter_continuous_time_mode(), OK);
+            rk4(&i, 0.0, T, SUBSTEPS / 4);
+            assert_eq!(i.enter_event_mode(), OK);
+            for (n, list) in &deps {
+                if n.starts_with("u_") || n.ends_with("_hat") {
+                    for x in ["x_psi", "x_omega_az", "x_theta", "x_omega_el", "x_gyro_el"] {
+                        assert!(list.iter().any(|d| d == x), "{id}: {n} reads {x}");
+                    }
+                }
+            }
+        }
+        i.event_iteration();
+        let sampled: Vec<&Var> = i
+            .table
+            .iter()
+            .filter(|v| v.causality == Causality::Output && v.variability == Variability::Discrete)
+            .collect();
+        let inputs: Vec<&Var> = i
+            .table
+            .iter()
+            .filter(|v| v.causality == Causality::Input && v.ty == Ty::Real)
+            .collect();
+        let u0: Vec<f64> = sampled.iter().map(|v| i.get(v.name)).collect();
+        for input in &inputs {
+            let x = i.get(input.name);
+            assert_eq!(i.set(input.name, x + 1e-2 * x.abs().max(1.0)), OK);
+            assert_eq!(i.update().0, OK);
+            for (out, &before) in sampled.iter().zip(&u0) {
+                if i.get(out.name) != before {
+                    changes += 1;
+                    let list = &deps.iter().find(|(n, _)| n == out.name).unwrap().1;
+                    assert!(
+                        list.iter().any(|d| d == input.name),
+                        "{id} ff_mode {mode}: {} changes with {} in Event Mode, dependencies {list:?}",
+                        out.name,
+                        input.name
+                    );
+                }
+            }
+            assert_eq!(i.set(input.name, x), OK);
+            assert_eq!(i.update().0, OK);
+            let back: Vec<f64> = sampled.iter().map(|v| i.get(v.name)).collect();
+            assert_eq!(
+                back, u0,
+                "{id}: the sample recomputed on the restored input"
+            );
+        }
+    }
+    assert!(changes > 30, "only {changes} changes seen");
+    // The plant's outputs: states only, never its voltage inputs.
+    let plant = output_dependencies(&(VARIANTS[variant("GimbalPlant")].model_description)());
+    for (n, list) in plant {
+        assert!(
+            !list.iter().any(|d| d == "u_az" || d == "u_el"),
+            "{n}: {list:?}"
+        );
+    }
+}

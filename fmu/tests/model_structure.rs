@@ -3,7 +3,9 @@
 //! derivative in modelDescription.xml (knowns: the continuous states and the inputs) must be
 //! exactly the pairs whose fmi2GetDirectionalDerivative is nonzero at generic points, and
 //! every pair's directional derivative (zero for an unlisted one) must match central
-//! differences of the variables themselves, read through fmi2GetReal.
+//! differences of the variables themselves, read through fmi2GetReal. The discrete outputs
+//! (held between samples) list what their sample reads in Event Mode; here their derivatives
+//! must all be zero (fmu/tests/model_exchange_events.rs checks their list in Event Mode).
 
 mod common;
 
@@ -29,6 +31,8 @@ fn attr<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
 struct Structure {
     /// ModelVariables in order: (name, value reference, causality).
     vars: Vec<(String, u32, String)>,
+    /// Model variable indices of the discrete outputs.
+    discrete: BTreeSet<usize>,
     /// Model variable index (1-based) of each state, in derivative order.
     states: Vec<usize>,
     /// unknown index -> its dependencies (indices), for Outputs and Derivatives.
@@ -38,8 +42,12 @@ struct Structure {
 fn parse(xml: &str) -> Structure {
     let mut vars = Vec::new();
     let mut states = Vec::new();
+    let mut discrete = BTreeSet::new();
     for chunk in xml.split("<ScalarVariable").skip(1) {
         let tag = &chunk[..chunk.find('>').unwrap()];
+        if attr(tag, "variability") == Some("discrete") {
+            discrete.insert(vars.len() + 1);
+        }
         vars.push((
             attr(tag, "name").unwrap().to_owned(),
             attr(tag, "valueReference").unwrap().parse().unwrap(),
@@ -72,6 +80,7 @@ fn parse(xml: &str) -> Structure {
     }
     Structure {
         vars,
+        discrete,
         states,
         unknowns,
     }
@@ -235,7 +244,17 @@ fn model_exchange_dependencies_are_the_nonzero_partial_derivatives_and_match_dif
                 let (uvr, kvr) = (s.vars[u - 1].1, s.vars[k - 1].1);
                 let values: Vec<f64> = points.iter().map(|m| directional(m, uvr, kvr)).collect();
                 let nonzero = values.iter().any(|&d| d != 0.0);
-                if nonzero != listed.contains(&k) {
+                // A discrete output lists what its sample reads in Event Mode; here, between
+                // samples, it is held: every partial derivative zero.
+                if s.discrete.contains(&u) {
+                    if nonzero {
+                        problems.push(format!(
+                            "{} on {}: a held output with directional derivatives {values:?}",
+                            name(u),
+                            name(k)
+                        ));
+                    }
+                } else if nonzero != listed.contains(&k) {
                     problems.push(format!(
                         "{} on {}: dependency {} but directional derivatives {values:?}",
                         name(u),

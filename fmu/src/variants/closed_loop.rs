@@ -192,6 +192,14 @@ impl StateSpace for GimbalClosedLoop {
     }
 
     /// The plant's generic point with both low-passes on and away from their inputs.
+    /// The gyros and encoders (the angle and rate states, through their low-passes), the
+    /// accelerometer (the carrier inputs, through its low-passes) and the references.
+    fn sample_reads() -> Vec<&'static str> {
+        let measured = ["x_psi", "x_omega_az", "x_theta", "x_omega_el"];
+        let lags = LAGS.iter().map(|(x, _)| *x);
+        measured.into_iter().chain(lags).chain(INPUTS).collect()
+    }
+
     fn generic_point(k: usize) -> Self {
         let (plant, carrier, aircraft, p) = GimbalPlant::generic_point(k).into_parts();
         let s = 1.0 + 0.37 * k as f64;

@@ -155,6 +155,16 @@ impl Variant for GimbalController {
         })
     }
 
+    /// What a sample reads in Event Mode: each voltage what its preview does, each axis'
+    /// estimates what its voltage does (constant in Continuous-Time Mode: zero rows there).
+    fn dependencies(unknown: &str) -> Option<Vec<&'static str>> {
+        match unknown {
+            n if n.starts_with("ff_el_") => Self::initial_dependencies("u_el"),
+            n if n.starts_with("ff_az_") => Self::initial_dependencies("u_az"),
+            n => Self::initial_dependencies(n),
+        }
+    }
+
     fn check_step(&self, _t: f64, h: f64) -> Result<(), String> {
         check_samples(h, self.controller.params.t_sample)
     }

@@ -107,6 +107,11 @@ pub trait StateSpace: Variant {
     /// The variant at a generic point `k` (every parameter, state and input away from the
     /// special values where a term vanishes), where ModelStructure is read off.
     fn generic_point(k: usize) -> Self;
+    /// The states and inputs a sample reads (Event Mode): the dependencies of the discrete
+    /// outputs, whose rows are zero in Continuous-Time Mode.
+    fn sample_reads() -> Vec<&'static str> {
+        Vec::new()
+    }
 }
 
 fn state_k<V: StateSpace, const K: usize>(m: &V) -> f64 {
@@ -152,10 +157,10 @@ pub fn rows<V: StateSpace>() -> Vec<Variable<V>> {
 
 /// ModelStructure of Model Exchange: for every output and state derivative, the states and
 /// inputs it depends on. It is the sparsity of the same Jacobians fmi2GetDirectionalDerivative
-/// evaluates, taken as the union of their nonzeros at generic points. A discrete output
-/// depends on nothing: FMI's knowns of Continuous-Time Mode are the continuous states and the
-/// inputs, and a discrete variable changes only in Event Mode (so the state derivatives, which
-/// depend on the held voltages, list no voltage either: between events it is a constant).
+/// evaluates, taken as the union of their nonzeros at generic points. A discrete output (held
+/// between samples, its row zero in Continuous-Time Mode) depends on what its sample reads in
+/// Event Mode ([`StateSpace::sample_reads`]): FMI 2.0 defines dependencies in Continuous-Time
+/// and Event Mode. The state derivatives depend on the held voltages, which are not knowns.
 pub fn structure<V: StateSpace>(
     variables: &[Variable<V>],
 ) -> Vec<(&'static str, Vec<&'static str>)> {
@@ -174,6 +179,14 @@ pub fn structure<V: StateSpace>(
             let row = row_of(&layout, variables, u).unwrap_or_else(|| {
                 panic!("output '{u}' has no row in the Jacobians: give it its partial derivatives (a derived output row, or a state) before declaring it, or Model Exchange's fmi2GetDirectionalDerivative would fail for it")
             });
+            if let Row::Discrete = row {
+                let reads = V::sample_reads();
+                let deps = (0..knowns)
+                    .map(|c| layout.column_name(c))
+                    .filter(|n| reads.contains(n))
+                    .collect();
+                return (u, deps);
+            }
             let rows: Vec<Vec<f64>> = points.iter().map(|j| j.row(&row, knowns)).collect();
             let deps = (0..knowns)
                 .filter(|&c| rows.iter().any(|r| r[c] != 0.0))
