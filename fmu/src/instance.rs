@@ -18,7 +18,7 @@ use crate::scalar::{type_mismatch, Access, Scalar, Setter};
 use crate::snapshot::{self, OwnerOf};
 use crate::state_table::{Func, Kind, State};
 use crate::text::{fmt_real, range_text, type_name};
-use crate::variant::{Causality, StepError, Variability, Variable, Variant};
+use crate::variant::{Accessor, Causality, StepError, Variability, Variable, Variant};
 
 /// Tolerance for comparing communication points: 1 ns, or 1e-10 relative beyond 10 s.
 /// Covers `t0 + n*h` versus `t += h` and nanosecond round trips; a real gap is far larger.
@@ -48,6 +48,17 @@ pub struct Dynamic<V> {
     stop_time: Option<f64>,
     /// A set happened since the outputs were last computed.
     outputs_stale: bool,
+    /// Model Exchange: the time of the last Event Mode entry (initialization included) and of
+    /// the last two accepted integrator steps; fmi2SetTime may not go before the first and the
+    /// earlier of the two (FMI 3.0 section 3.2.1). Part of an FMU state, so restoring one
+    /// restores its own.
+    last_event_time: f64,
+    completed_steps: [f64; 2],
+    /// Model Exchange, in Event Mode: the model as it was when the event began (at
+    /// fmi2EnterEventMode, or after fmi2ExitInitializationMode), from which every discrete
+    /// update of the event iteration recomputes the samples due on the inputs as set then (the
+    /// event iteration is a fixed point). `None` in every other state.
+    event_start: Option<Box<V>>,
 }
 
 impl<V: Variant> Dynamic<V> {
@@ -60,6 +71,9 @@ impl<V: Variant> Dynamic<V> {
             start_time: 0.0,
             stop_time: None,
             outputs_stale: true,
+            last_event_time: f64::NEG_INFINITY,
+            completed_steps: [f64::NEG_INFINITY; 2],
+            event_start: None,
         }
     }
 }
@@ -369,11 +383,15 @@ impl<V: Variant> Component for Instance<V> {
         }
         match self.d.model.exit_initialization() {
             Ok(()) => {
+                if self.d.kind == Kind::ModelExchange {
+                    self.d.event_start = Some(Box::new(self.d.model.clone()));
+                }
                 self.d.state = match self.d.kind {
                     Kind::CoSimulation => State::StepComplete,
                     Kind::ModelExchange => State::EventMode,
                 };
                 self.d.time = self.d.start_time;
+                self.d.last_event_time = self.d.start_time;
                 self.d.outputs_stale = false;
                 self.event(|| format!("initialized at t = {}", self.d.time));
                 Fmi2Status::OK
@@ -394,9 +412,23 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(status) = self.check_state(Func::Terminate) {
             return status;
         }
+        let t = self.d.time;
+        let missed = match self.d.model.time_event() {
+            Some(e) if self.d.kind == Kind::ModelExchange && t > e.time + e.tolerance => Some(e),
+            _ => None,
+        };
         self.d.state = State::Terminated;
-        self.event(|| format!("terminated at t = {}", self.d.time));
-        Fmi2Status::OK
+        self.d.event_start = None;
+        self.event(|| format!("terminated at t = {t}"));
+        let Some(e) = missed else {
+            return Fmi2Status::OK;
+        };
+        let n = ((t + e.tolerance - e.time) / e.period).floor() + 1.0;
+        let last = e.time + (n - 1.0) * e.period;
+        self.log.log(Category::StatusWarning, || {
+            format!("fmi2Terminate: {n} samples at t_k = {} s .. {last} s were never executed: the importer ignored nextEventTime, so the outputs held the sample before t = {} s up to t = {t} s. Integrate to each nextEventTime, enter Event Mode there and call fmi2NewDiscreteStates / fmi3UpdateDiscreteStates (fmi2CompletedIntegratorStep reports a sample passed)", e.time, e.time)
+        });
+        Fmi2Status::Warning
     }
 
     fn reset(&mut self) -> Fmi2Status {
@@ -679,7 +711,13 @@ impl<V: Variant> Component for Instance<V> {
         }
         match (func, self.due()) {
             (_, Due::Passed(message)) => return self.fail(func, &message),
-            (Func::EnterEventMode, _) => self.d.state = State::EventMode,
+            (Func::EnterEventMode, _) => {
+                if self.d.state != State::EventMode {
+                    self.d.event_start = Some(Box::new(self.d.model.clone()));
+                }
+                self.d.state = State::EventMode;
+                self.d.last_event_time = self.d.time;
+            }
             (Func::EnterContinuousTimeMode, Due::Now(tk)) => {
                 let t = self.d.time;
                 return self.fail(
@@ -687,7 +725,10 @@ impl<V: Variant> Component for Instance<V> {
                     &format!("the time event at t = {tk} s is due at t = {t} s and has not been executed: call fmi2NewDiscreteStates / fmi3UpdateDiscreteStates first"),
                 );
             }
-            (Func::EnterContinuousTimeMode, Due::No) => self.d.state = State::ContinuousTimeMode,
+            (Func::EnterContinuousTimeMode, Due::No) => {
+                self.d.state = State::ContinuousTimeMode;
+                self.d.event_start = None;
+            }
             _ => return self.fail(func, "not a mode change"),
         }
         Fmi2Status::OK
@@ -700,28 +741,81 @@ impl<V: Variant> Component for Instance<V> {
             return Err(self.fail(func, &message));
         }
         let t = self.d.time;
-        let result = self.d.model.update_discrete_states(t);
-        self.d.outputs_stale = true;
-        if let Err(message) = result {
-            self.d.state = State::Error;
-            return Err(self.fail(
-                func,
-                &format!("{message}; the instance is now in state Error"),
-            ));
+        // Every update of the event recomputes it from its start on the inputs as set now, so
+        // inputs changed after an earlier update of the same event count (a fixed point).
+        let mut model = match &self.d.event_start {
+            Some(start) => {
+                let mut model = V::clone(start);
+                copy_settable(&self.d.model, &mut model);
+                model.set_time(t);
+                model
+            }
+            None => self.d.model.clone(),
+        };
+        if let Err(message) = model.update_discrete_states(t) {
+            return Err(self.enter_error(func, &message));
         }
+        model.refresh_outputs();
+        if self.d.outputs_stale {
+            self.d.model.refresh_outputs();
+        }
+        let changed = self
+            .info
+            .outputs()
+            .any(|(_, get)| get(&model).to_bits() != get(&self.d.model).to_bits());
+        self.d.model = model;
+        self.d.outputs_stale = false;
         let next_event_time = self.d.model.time_event().map(|e| e.time);
-        self.event(|| format!("discrete update at t = {t}; next time event {next_event_time:?}"));
-        Ok(EventInfo { next_event_time })
+        self.event(|| {
+            format!(
+                "discrete update at t = {t}: outputs {}; next time event {next_event_time:?}",
+                if changed {
+                    "changed (update again)"
+                } else {
+                    "unchanged"
+                }
+            )
+        });
+        Ok(EventInfo {
+            needed: changed,
+            next_event_time,
+        })
     }
 
     fn completed_integrator_step(&mut self) -> Result<bool, Fmi2Status> {
         let func = Func::CompletedIntegratorStep;
         self.check_state(func)?;
-        match self.due() {
-            Due::No => Ok(false),
-            Due::Now(_) => Ok(true),
-            Due::Passed(message) => Err(self.fail(func, &message)),
+        let due = match self.due() {
+            Due::No => false,
+            Due::Now(_) => true,
+            Due::Passed(message) => return Err(self.fail(func, &message)),
+        };
+        self.d.completed_steps = [self.d.completed_steps[1], self.d.time];
+        Ok(due)
+    }
+
+    fn evaluate_discrete_states(&mut self) -> Fmi2Status {
+        // Continuous-Time Mode and Event Mode of Model Exchange, Step Mode of Co-Simulation.
+        let legal: &[State] = match self.d.kind {
+            Kind::CoSimulation => &[State::StepComplete],
+            Kind::ModelExchange => &[State::EventMode, State::ContinuousTimeMode],
+        };
+        if legal.contains(&self.d.state) {
+            self.event(|| {
+                "providesEvaluateDiscreteStates=\"false\": the call is ignored (the samples execute in Event Mode / fmi3DoStep)".into()
+            });
+            return Fmi2Status::OK;
         }
+        let names: Vec<String> = legal.iter().map(|s| format!("{s:?}")).collect();
+        self.fail(
+            Func::NewDiscreteStates,
+            &format!(
+                "not allowed in state {:?} (allowed in: {}); a {:?} instance",
+                self.d.state,
+                names.join(", "),
+                self.d.kind
+            ),
+        )
     }
 
     fn set_time(&mut self, t: f64) -> Fmi2Status {
@@ -730,6 +824,18 @@ impl<V: Variant> Component for Instance<V> {
         }
         if !t.is_finite() {
             return self.fail(Func::SetTime, &format!("time {t} is not finite"));
+        }
+        let (event, step) = (self.d.last_event_time, self.d.completed_steps[0]);
+        if t < event || t < step {
+            let earliest = if event >= step {
+                format!("the last Event Mode at t = {event} s")
+            } else {
+                format!("the second-to-last accepted integrator step (fmi2CompletedIntegratorStep) at t = {step} s")
+            };
+            return self.fail(
+                Func::SetTime,
+                &format!("time {t} s is before {earliest}: the FMU cannot go back past it by itself. To redo a step, take an FMU state (fmi2GetFMUstate / fmi3GetFMUState) before it and restore it (fmi2SetFMUstate / fmi3SetFMUState)"),
+            );
         }
         self.d.time = t;
         self.d.model.set_time(t);
@@ -811,6 +917,21 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(status) = self.check_state(func) {
             return status;
         }
+        if self.d.state == State::EventMode {
+            let sampled = unknowns.iter().find_map(|&vr| {
+                V::variables().iter().find(|v| {
+                    v.value_reference == vr
+                        && v.causality == Causality::Output
+                        && v.variability == Variability::Discrete
+                })
+            });
+            if let Some(v) = sampled {
+                return self.fail(
+                    func,
+                    &format!("'{}' is a sampled output: its partial derivatives at a sample (Event Mode) are not provided; call in Continuous-Time Mode, where it is held (its row is zero)", v.name),
+                );
+            }
+        }
         match self
             .d
             .model
@@ -822,7 +943,42 @@ impl<V: Variant> Component for Instance<V> {
     }
 }
 
+/// The values of every input and tunable parameter of `from` set into `to` (what the importer
+/// may have set since `to` was taken), through the variable table.
+fn copy_settable<V: Variant>(from: &V, to: &mut V) {
+    let settable = V::variables().iter().filter(|v| {
+        v.causality == Causality::Input
+            || (v.causality == Causality::Parameter && v.variability == Variability::Tunable)
+    });
+    for v in settable {
+        match v.access {
+            Accessor::Real {
+                get,
+                set: Some(set),
+            } => set(to, get(from)),
+            Accessor::Integer {
+                get,
+                set: Some(set),
+            } => set(to, get(from)),
+            Accessor::Boolean {
+                get,
+                set: Some(set),
+            } => set(to, get(from)),
+            _ => {}
+        }
+    }
+}
+
 impl<V: Variant> Instance<V> {
+    /// A discrete update failed: the instance goes to state Error.
+    fn enter_error(&mut self, func: Func, message: &str) -> Fmi2Status {
+        self.d.state = State::Error;
+        self.fail(
+            func,
+            &format!("{message}; the instance is now in state Error"),
+        )
+    }
+
     /// FMI requires finite values of every variable: a finite state vector (such as f64::MIN
     /// in a LuGre bristle deflection) can still overflow the model to inf - inf. The message
     /// names the states `x` and the state derivatives (`dx`) and outputs of `model` that are

@@ -88,11 +88,13 @@ pub enum StepError {
     Error(String),
 }
 
-/// A Model Exchange time event: t_k and how close a time must be to count as t_k.
+/// A Model Exchange time event: t_k, how close a time must be to count as t_k, and the period
+/// of the events that follow it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TimeEvent {
     pub time: f64,
     pub tolerance: f64,
+    pub period: f64,
 }
 
 /// The default experiment written into modelDescription.xml.
@@ -180,6 +182,10 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
     /// sampled variant without them (only time events) sets it.
     const MODEL_EXCHANGE: bool = !Self::CONTINUOUS_STATES.is_empty();
 
+    /// Whether the variant has time events ([`Self::time_event`]): Model Exchange then declares
+    /// that it needs fmi2CompletedIntegratorStep, which reports a time event passed.
+    const TIME_EVENTS: bool = false;
+
     /// Model Exchange: the next time event (fmi2EventInfo.nextEventTime), `None` when there is
     /// none. An event is due once the time is within its tolerance of it; past that, it was
     /// passed and the layer refuses to go on (the importer must roll back).
@@ -215,7 +221,8 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
 
     /// Model Exchange ModelStructure: the continuous states and Real inputs (by name) that the
     /// output or state derivative `unknown` depends on, from the structure of the partial
-    /// derivatives [`Self::directional_derivative`] returns. `None`: only the output's
+    /// derivatives [`Self::directional_derivative`] returns; for a discrete output, what its
+    /// sample reads in Event Mode (a superset of `depends_on`). `None`: only the output's
     /// `depends_on` (inputs) is known.
     fn dependencies(_unknown: &str) -> Option<Vec<&'static str>> {
         None

@@ -157,10 +157,12 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
             ("providesDirectionalDerivative", "false"),
         ];
         if V::MODEL_EXCHANGE {
+            // The sampled FMUs report a sample passed from fmi2CompletedIntegratorStep.
+            let not_needed = if V::TIME_EVENTS { "false" } else { "true" };
             let me = [
                 ("modelIdentifier", V::MODEL_IDENTIFIER),
                 ("needsExecutionTool", "false"),
-                ("completedIntegratorStepNotNeeded", "true"),
+                ("completedIntegratorStepNotNeeded", not_needed),
                 ("canBeInstantiatedOnlyOncePerProcess", "false"),
                 ("canNotUseMemoryManagementFunctions", "true"),
                 ("canGetAndSetFMUstate", "true"),
@@ -536,8 +538,17 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
             }
         }
         let inputs: HashSet<&str> = knowns.iter().copied().filter(|k| is_input(k)).collect();
+        // A discrete output lists what its sample reads in Event Mode, a superset of its
+        // feedthrough at a communication point.
+        let discrete = var.variability == Variability::Discrete;
         if let Some(feedthrough) = var.depends_on {
-            if inputs != feedthrough.iter().copied().collect() {
+            let feedthrough: HashSet<&str> = feedthrough.iter().copied().collect();
+            let agree = if discrete {
+                feedthrough.is_subset(&inputs)
+            } else {
+                inputs == feedthrough
+            };
+            if !agree {
                 errors.push(format!("'{name}': the Model Exchange dependencies on inputs {inputs:?} differ from depends_on {feedthrough:?}"));
             }
         }

@@ -14,6 +14,7 @@ use common::*;
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::ptr::null;
 
+use gimbal_fmu::variant::{Causality, Variability};
 use gimbal_fmu::variants::VARIANTS;
 
 type Inst = *mut c_void;
@@ -95,6 +96,29 @@ extern "C" {
         next: *mut f64,
     ) -> i32;
     fn fmi3EnterContinuousTimeMode(c: Inst) -> i32;
+    fn fmi3EvaluateDiscreteStates(c: Inst) -> i32;
+    fn fmi3GetDirectionalDerivative(
+        c: Inst,
+        unknowns: *const u32,
+        n_unknowns: usize,
+        knowns: *const u32,
+        n_knowns: usize,
+        seed: *const f64,
+        n_seed: usize,
+        sensitivity: *mut f64,
+        n_sensitivity: usize,
+    ) -> i32;
+    fn fmi3GetAdjointDerivative(
+        c: Inst,
+        unknowns: *const u32,
+        n_unknowns: usize,
+        knowns: *const u32,
+        n_knowns: usize,
+        seed: *const f64,
+        n_seed: usize,
+        sensitivity: *mut f64,
+        n_sensitivity: usize,
+    ) -> i32;
     fn fmi3CompletedIntegratorStep(
         c: Inst,
         no_prior: bool,
@@ -341,12 +365,23 @@ impl Inst2or3 {
     }
 
     /// The event iteration as the standard has it: update until no new discrete states are
-    /// needed (here always after one call: asserted), then the flags of a time event.
+    /// needed (an update that changed an output asks for one more, which on the same inputs
+    /// changes nothing), then the flags of a time event.
     fn event_iteration(&self) -> Event {
-        let (s, e) = self.update();
+        let (s, mut e) = self.update();
         assert_eq!(s, OK, "{:?}", self.sink.since(0));
+        if e.needed {
+            let (s, again) = self.update();
+            assert_eq!(s, OK, "{:?}", self.sink.since(0));
+            assert!(
+                !again.needed,
+                "a repeat on the same inputs changed an output"
+            );
+            assert_eq!(again.next, e.next);
+            e = again;
+        }
         assert!(
-            !e.needed && !e.terminate && !e.nominals_changed && !e.values_changed,
+            !e.terminate && !e.nominals_changed && !e.values_changed,
             "{e:?}"
         );
         e
@@ -362,13 +397,16 @@ impl Inst2or3 {
     }
 
     fn set_time(&self, t: f64) {
-        let s = unsafe {
+        assert_eq!(self.try_set_time(t), OK, "{:?}", self.sink.since(0));
+    }
+
+    fn try_set_time(&self, t: f64) -> i32 {
+        unsafe {
             match self.std {
                 Std::Fmi2 => fmi2SetTime(self.c, t),
                 Std::Fmi3 => fmi3SetTime(self.c, t),
             }
-        };
-        assert_eq!(s, OK);
+        }
     }
 
     /// fmi2CompletedIntegratorStep: (status, enterEventMode, terminateSimulation).
@@ -870,4 +908,630 @@ fn samples_the_time_axis_cannot_resolve_are_refused_not_looped_on() {
         "{message}"
     );
     assert_eq!(me.enter_continuous_time_mode(), ERROR);
+}
+
+/// providesEvaluateDiscreteStates="false": fmi3EvaluateDiscreteStates is ignored (fmi3OK, the
+/// outputs untouched, no sample executed) in Event Mode and Continuous-Time Mode of Model
+/// Exchange and in Step Mode of Co-Simulation, and refused with the states it is allowed in
+/// elsewhere (before initialization, after fmi3Terminate).
+#[test]
+fn evaluate_discrete_states_is_ignored_where_legal_and_refused_elsewhere() {
+    for id in ["GimbalController", "GimbalClosedLoop"] {
+        for model_exchange in [true, false] {
+            let i = Inst2or3::new(Std::Fmi3, id, model_exchange);
+            let evaluate = || unsafe { fmi3EvaluateDiscreteStates(i.c) };
+            let mark = i.sink.len();
+            assert_eq!(evaluate(), ERROR, "{id}: in Instantiated");
+            let message = i.last_error(mark);
+            assert!(
+                message
+                    .starts_with("fmi3EvaluateDiscreteStates: not allowed in state Instantiated"),
+                "{message}"
+            );
+            if id == "GimbalController" {
+                i.initialize(None, &|i: &Inst2or3| sensors(i, 0.0));
+            } else {
+                i.initialize(None, &closed_loop_setup);
+            }
+            if model_exchange {
+                // Event Mode after initialization: the sample at t_0 is due, not executed.
+                let preview = voltages(&i);
+                assert_eq!(evaluate(), OK);
+                assert_eq!(voltages(&i), preview);
+                assert_eq!(i.update().0, OK);
+                assert_eq!(i.enter_continuous_time_mode(), OK);
+                let u0 = voltages(&i);
+                assert_eq!(evaluate(), OK, "{id}: in Continuous-Time Mode");
+                assert_eq!(voltages(&i), u0);
+                assert_eq!(i.update().0, ERROR, "still Continuous-Time Mode");
+            } else {
+                let u = voltages(&i);
+                assert_eq!(evaluate(), OK, "{id}: in Step Mode");
+                assert_eq!(voltages(&i), u);
+                assert_eq!(i.do_step(0.0, T), OK);
+            }
+            assert_eq!(i.terminate(), OK);
+            let mark = i.sink.len();
+            assert_eq!(evaluate(), ERROR, "{id}: in Terminated");
+            assert!(i.last_error(mark).contains("state Terminated"));
+        }
+    }
+}
+
+impl Inst2or3 {
+    /// fmi2GetDirectionalDerivative / fmi3GetDirectionalDerivative: J seed.
+    fn directional(&self, unknowns: &[u32], knowns: &[u32], seed: &[f64]) -> Vec<f64> {
+        let mut out = vec![f64::NAN; unknowns.len()];
+        let (u, k) = (unknowns.len(), knowns.len());
+        let s = unsafe {
+            match self.std {
+                Std::Fmi2 => fmi2GetDirectionalDerivative(
+                    self.c,
+                    unknowns.as_ptr(),
+                    u,
+                    knowns.as_ptr(),
+                    k,
+                    seed.as_ptr(),
+                    out.as_mut_ptr(),
+                ),
+                Std::Fmi3 => fmi3GetDirectionalDerivative(
+                    self.c,
+                    unknowns.as_ptr(),
+                    u,
+                    knowns.as_ptr(),
+                    k,
+                    seed.as_ptr(),
+                    k,
+                    out.as_mut_ptr(),
+                    u,
+                ),
+            }
+        };
+        assert_eq!(s, OK, "{:?}", self.sink.since(0));
+        out
+    }
+
+    /// fmi3GetAdjointDerivative: J^T seed.
+    fn adjoint(&self, unknowns: &[u32], knowns: &[u32], seed: &[f64]) -> Vec<f64> {
+        let mut out = vec![f64::NAN; knowns.len()];
+        let (u, k) = (unknowns.len(), knowns.len());
+        let s = unsafe {
+            fmi3GetAdjointDerivative(
+                self.c,
+                unknowns.as_ptr(),
+                u,
+                knowns.as_ptr(),
+                k,
+                seed.as_ptr(),
+                u,
+                out.as_mut_ptr(),
+                k,
+            )
+        };
+        assert_eq!(s, OK, "{:?}", self.sink.since(0));
+        out
+    }
+}
+
+/// The ModelExchange element of a model description.
+fn model_exchange_element(xml: &str) -> Option<&str> {
+    let at = xml.find("<ModelExchange")?;
+    Some(&xml[at..at + xml[at..].find('>').unwrap()])
+}
+
+/// Every FMU declares directional derivatives for Model Exchange (FMI 2.0 and 3.0) and adjoint
+/// ones (FMI 3.0), and answers them in Continuous-Time Mode for every output by every Real
+/// input: each column matches the central difference of the outputs read through get (zero
+/// for the sampled outputs, held between samples), a combined seed gives J seed and the
+/// adjoint J^T seed; in Event Mode a sampled output's derivative is refused with what to do.
+#[test]
+fn every_fmu_declaring_directional_derivatives_answers_them() {
+    let mut checked = 0;
+    for entry in VARIANTS.iter() {
+        let id = entry.model_identifier;
+        let md2 = (entry.model_description)();
+        let md3 = (entry.model_description_fmi3)();
+        let (Some(me2), Some(me3)) = (model_exchange_element(&md2), model_exchange_element(&md3))
+        else {
+            panic!("{id}: every FMU offers Model Exchange");
+        };
+        assert!(
+            me2.contains(r#"providesDirectionalDerivative="true""#),
+            "{id}: {me2}"
+        );
+        assert!(
+            me3.contains(r#"providesDirectionalDerivatives="true""#),
+            "{id}: {me3}"
+        );
+        assert!(
+            me3.contains(r#"providesAdjointDerivatives="true""#),
+            "{id}: {me3}"
+        );
+        for std in STANDARDS {
+            let i = Inst2or3::new(std, id, true);
+            match id {
+                "GimbalController" => i.initialize(None, &|i: &Inst2or3| sensors(i, 0.0)),
+                "GimbalClosedLoop" => i.initialize(None, &closed_loop_setup),
+                _ => i.initialize(None, &|_: &Inst2or3| {}),
+            }
+            let outputs: Vec<&Var> = i
+                .table
+                .iter()
+                .filter(|v| v.causality == Causality::Output)
+                .collect();
+            let inputs: Vec<&Var> = i
+                .table
+                .iter()
+                .filter(|v| v.causality == Causality::Input && v.ty == Ty::Real)
+                .collect();
+            let unknowns: Vec<u32> = outputs.iter().map(|v| v.vr).collect();
+            let knowns: Vec<u32> = inputs.iter().map(|v| v.vr).collect();
+            if let Some(sampled) = outputs
+                .iter()
+                .find(|v| v.variability == Variability::Discrete)
+            {
+                let mark = i.sink.len();
+                let mut out = f64::NAN;
+                let s = unsafe {
+                    match std {
+                        Std::Fmi2 => fmi2GetDirectionalDerivative(
+                            i.c,
+                            &sampled.vr,
+                            1,
+                            &knowns[0],
+                            1,
+                            &1.0,
+                            &mut out,
+                        ),
+                        Std::Fmi3 => fmi3GetDirectionalDerivative(
+                            i.c,
+                            &sampled.vr,
+                            1,
+                            &knowns[0],
+                            1,
+                            &1.0,
+                            1,
+                            &mut out,
+                            1,
+                        ),
+                    }
+                };
+                assert_eq!(s, ERROR, "{id}: Event Mode");
+                assert!(i.last_error(mark).contains("Continuous-Time Mode"));
+            }
+            assert_eq!(i.update().0, OK);
+            assert_eq!(i.enter_continuous_time_mode(), OK, "{:?}", i.sink.since(0));
+            let y0: Vec<f64> = outputs.iter().map(|v| i.get(v.name)).collect();
+            let mut columns = Vec::new();
+            for (j, input) in inputs.iter().enumerate() {
+                let col = i.directional(&unknowns, &[input.vr], &[1.0]);
+                let x0 = i.get(input.name);
+                let h = 1e-6 * x0.abs().max(1e-3);
+                assert_eq!(i.set(input.name, x0 + h), OK);
+                let up: Vec<f64> = outputs.iter().map(|v| i.get(v.name)).collect();
+                assert_eq!(i.set(input.name, x0 - h), OK);
+                let down: Vec<f64> = outputs.iter().map(|v| i.get(v.name)).collect();
+                assert_eq!(i.set(input.name, x0), OK);
+                for (r, out) in outputs.iter().enumerate() {
+                    let fd = (up[r] - down[r]) / (2.0 * h);
+                    let d = col[r];
+                    assert!(
+                        (fd - d).abs() <= 1e-5 * d.abs().max(fd.abs()) + 1e-7,
+                        "{id} {std:?}: d {} / d {}: {d:e}, central difference {fd:e}",
+                        out.name,
+                        input.name
+                    );
+                    if out.variability == Variability::Discrete {
+                        assert_eq!(d, 0.0, "{id}: {} is held", out.name);
+                    }
+                    checked += 1;
+                }
+                assert_eq!(
+                    outputs.iter().map(|v| i.get(v.name)).collect::<Vec<_>>(),
+                    y0
+                );
+                columns.push((j, col));
+            }
+            let seed_in: Vec<f64> = (0..knowns.len()).map(|j| 0.3 - 0.07 * j as f64).collect();
+            let combined = i.directional(&unknowns, &knowns, &seed_in);
+            let seed_out: Vec<f64> = (0..unknowns.len()).map(|r| 1.1 - 0.13 * r as f64).collect();
+            for (r, &c) in combined.iter().enumerate() {
+                let want: f64 = columns.iter().map(|(j, col)| col[r] * seed_in[*j]).sum();
+                assert!(
+                    (c - want).abs() <= 1e-12 * want.abs().max(1.0),
+                    "{id}: J seed"
+                );
+            }
+            if let Std::Fmi3 = std {
+                let adjoint = i.adjoint(&unknowns, &knowns, &seed_out);
+                for (j, col) in &columns {
+                    let want: f64 = col.iter().zip(&seed_out).map(|(a, b)| a * b).sum();
+                    let a = adjoint[*j];
+                    assert!(
+                        (a - want).abs() <= 1e-12 * want.abs().max(1.0),
+                        "{id}: J^T seed"
+                    );
+                }
+            }
+        }
+    }
+    assert!(checked > 100, "only {checked} pairs");
+}
+
+/// The event tolerance follows fmpy's relative one (math.isclose, rel_tol = 1e-9) far from
+/// t_0: the controller started at t_0 = 1e3 s and at 1e8 s (where 1e-6 T = 5 ns is below the
+/// float spacing, 15 ns) and an importer that arrives late at t_1 by 0.9e-9 |t_1| (1e3 s) or by
+/// 3 ulps (1e8 s): t_1 is due, executes once and nextEventTime is t_2; a time past t_1 by
+/// 1e-3 T plus a little is refused as passed.
+#[test]
+fn the_event_tolerance_is_relative_far_from_t0() {
+    for std in STANDARDS {
+        for (t0, late) in [(1e3, 0.9e-9 * (1e3 + T)), (1e8, 3.0 * f64::EPSILON * 1e8)] {
+            let me = Inst2or3::new(std, "GimbalController", true);
+            unsafe {
+                match std {
+                    Std::Fmi2 => {
+                        assert_eq!(fmi2SetupExperiment(me.c, 0, 0.0, t0, 0, 0.0), OK);
+                        assert_eq!(fmi2EnterInitializationMode(me.c), OK);
+                    }
+                    Std::Fmi3 => assert_eq!(
+                        fmi3EnterInitializationMode(me.c, false, 0.0, t0, false, 0.0),
+                        OK
+                    ),
+                }
+            }
+            sensors(&me, 0.0);
+            unsafe {
+                match std {
+                    Std::Fmi2 => assert_eq!(fmi2ExitInitializationMode(me.c), OK),
+                    Std::Fmi3 => assert_eq!(fmi3ExitInitializationMode(me.c), OK),
+                }
+            }
+            let t1 = me.event_iteration().next.expect("t_1");
+            assert_eq!(t1, t0 + T);
+            assert_eq!(me.enter_continuous_time_mode(), OK);
+            let state = me.get_state();
+            me.set_time(t1 + late);
+            assert_eq!(me.completed(), (OK, true, false), "{std:?} t_0 = {t0}");
+            assert_eq!(me.enter_event_mode(), OK);
+            assert_eq!(me.event_iteration().next, Some(t0 + 2.0 * T));
+            // Past t_1 by more than the tolerance: passed.
+            me.set_state(state);
+            me.free_state(state);
+            me.set_time(t1 + 1.1e-3 * T);
+            let mark = me.sink.len();
+            assert_eq!(me.completed().0, ERROR, "{std:?} t_0 = {t0}");
+            assert!(me.last_error(mark).contains("was passed"));
+        }
+    }
+}
+
+/// fmi2SetTime / fmi3SetTime never go before the last Event Mode entry (initialization
+/// included) or the second-to-last accepted integrator step (FMI 3.0 section 3.2.1): refused
+/// with what to do. Between those and now the importer may go back (a rejected solver step);
+/// an FMU state restores its own limits.
+#[test]
+fn set_time_refuses_to_go_before_the_last_event_or_the_second_to_last_step() {
+    for std in STANDARDS {
+        let me = Inst2or3::new(std, "GimbalController", true);
+        me.initialize(None, &|i: &Inst2or3| sensors(i, 0.0));
+        me.event_iteration();
+        assert_eq!(me.enter_continuous_time_mode(), OK);
+        let refused = |t: f64, why: &str| {
+            let mark = me.sink.len();
+            assert_eq!(me.try_set_time(t), ERROR, "{std:?} t = {t}");
+            let message = me.last_error(mark);
+            assert!(
+                message.contains(why) && message.contains("restore it"),
+                "{message}"
+            );
+        };
+        refused(-1e-3, "the last Event Mode at t = 0 s");
+        me.set_time(2e-3);
+        assert_eq!(me.completed(), (OK, false, false));
+        me.set_time(1e-3);
+        me.set_time(3e-3);
+        assert_eq!(me.completed(), (OK, false, false));
+        me.set_time(2.5e-3);
+        refused(1.9e-3, "second-to-last accepted integrator step");
+        let state = me.get_state();
+        assert_eq!(me.enter_event_mode(), OK);
+        refused(2.4e-3, "the last Event Mode at t = 0.0025 s");
+        me.set_state(state);
+        me.free_state(state);
+        me.set_time(2.2e-3);
+        assert_eq!(
+            me.enter_continuous_time_mode(),
+            ERROR,
+            "the state restored is in Continuous-Time Mode"
+        );
+    }
+}
+
+/// The event iteration is a fixed point: inputs changed in Event Mode after an update give,
+/// at the next update, the sample of the new inputs (computed from the state before the
+/// sample: integrator, estimates and noise generator as if it ran once), equal to a run where
+/// they were set before the event; the flags ask for another update after one that changed an
+/// output and not after one that changed nothing. The controller at t_0 (the update that
+/// follows initialization) and t_1; the closed loop at t_0 (its carrier input a_B).
+#[test]
+fn the_event_iteration_recomputes_the_sample_on_inputs_changed_in_event_mode() {
+    let changed = |i: &Inst2or3| sensors(i, 0.37);
+    for std in STANDARDS {
+        let setup = controller_setup(2, false);
+        let (a, b) = (
+            Inst2or3::new(std, "GimbalController", true),
+            Inst2or3::new(std, "GimbalController", true),
+        );
+        a.initialize(None, &setup);
+        b.initialize(None, &setup);
+        for (k, tk) in [(0, 0.0), (1, T)] {
+            if k > 0 {
+                for i in [&a, &b] {
+                    i.set_time(tk);
+                    assert_eq!(i.enter_event_mode(), OK);
+                }
+            }
+            sensors(&a, tk);
+            let before = voltages(&a);
+            let (s, first) = a.update();
+            assert_eq!(s, OK);
+            let u_first = voltages(&a);
+            // At t_0 the outputs showed its preview on these inputs already: unchanged.
+            assert_eq!(first.needed, u_first != before, "{std:?} t_{k}");
+            assert_eq!(first.needed, k > 0, "{std:?} t_{k}");
+            changed(&a);
+            let (s, second) = a.update();
+            assert_eq!(s, OK);
+            assert!(
+                second.needed,
+                "{std:?} t_{k}: the new inputs changed them again"
+            );
+            assert_ne!(voltages(&a), u_first);
+            assert_eq!(second.next, first.next, "the sample ran once");
+            let (s, third) = a.update();
+            assert_eq!(s, OK);
+            assert!(!third.needed, "{std:?} t_{k}: converged");
+            changed(&b);
+            b.event_iteration();
+            assert_eq!(
+                voltages(&a),
+                voltages(&b),
+                "{std:?} t_{k}: u_k of the new inputs"
+            );
+            for i in [&a, &b] {
+                assert_eq!(i.enter_continuous_time_mode(), OK);
+            }
+        }
+        // The samples after it agree too: one integrator step and one noise draw per sample.
+        for k in 2..6 {
+            let tk = k as f64 * T;
+            for i in [&a, &b] {
+                i.set_time(tk);
+                assert_eq!(i.enter_event_mode(), OK);
+                sensors(i, tk);
+                i.event_iteration();
+                assert_eq!(i.enter_continuous_time_mode(), OK);
+            }
+            assert_eq!(voltages(&a), voltages(&b), "{std:?} t_{k}");
+        }
+        // The closed loop at t_1: a_B (read directly: no accelerometer low-pass) changed after
+        // the first update (its t_0 runs in fmi2ExitInitializationMode, on the inputs of
+        // Initialization Mode).
+        let (a, b) = (
+            Inst2or3::new(std, "GimbalClosedLoop", true),
+            Inst2or3::new(std, "GimbalClosedLoop", true),
+        );
+        let setup = |i: &Inst2or3| {
+            closed_loop_setup(i);
+            assert_eq!(i.set("acc_bandwidth", 0.0), OK);
+        };
+        for i in [&a, &b] {
+            i.initialize(None, &setup);
+            assert_eq!(i.event_iteration().next, Some(T));
+            assert_eq!(i.enter_continuous_time_mode(), OK);
+            rk4(i, 0.0, T, SUBSTEPS / 4);
+            assert_eq!(i.completed(), (OK, true, false));
+            assert_eq!(i.enter_event_mode(), OK);
+        }
+        let (s, first) = a.update();
+        assert_eq!(
+            (s, first.needed),
+            (OK, true),
+            "{std:?}: u_1 differs from u_0"
+        );
+        let u_first = voltages(&a);
+        assert_eq!(a.set("a_B_z", 15.0), OK);
+        let (s, e) = a.update();
+        assert_eq!(
+            (s, e.needed),
+            (OK, true),
+            "{std:?}: the feedforward of the new a_B"
+        );
+        assert_ne!(voltages(&a), u_first);
+        assert!(!a.update().1.needed);
+        assert_eq!(b.set("a_B_z", 15.0), OK);
+        b.event_iteration();
+        assert_eq!(voltages(&a), voltages(&b), "{std:?}: u_1 of the new a_B");
+        assert_eq!(a.states(), b.states());
+    }
+}
+
+/// An importer that ignores nextEventTime is told: the sampled FMUs declare that they need
+/// fmi2CompletedIntegratorStep (which refuses a step past a sample), and fmi2Terminate /
+/// fmi3Terminate past a sample never executed returns a warning that counts the samples
+/// missed and says what to do. The plant, without events, needs neither.
+#[test]
+fn an_importer_that_ignores_next_event_time_is_warned_at_terminate() {
+    for entry in VARIANTS.iter() {
+        let sampled = entry.model_identifier != "GimbalPlant";
+        let me2 = (entry.model_description)();
+        let me3 = (entry.model_description_fmi3)();
+        let not_needed = format!(r#"completedIntegratorStepNotNeeded="{}""#, !sampled);
+        let needs = format!(r#"needsCompletedIntegratorStep="{sampled}""#);
+        assert!(model_exchange_element(&me2).unwrap().contains(&not_needed));
+        assert!(model_exchange_element(&me3).unwrap().contains(&needs));
+    }
+    for std in STANDARDS {
+        let me = Inst2or3::new(std, "GimbalController", true);
+        me.initialize(None, &|i: &Inst2or3| sensors(i, 0.0));
+        me.event_iteration();
+        assert_eq!(me.enter_continuous_time_mode(), OK);
+        // Straight to 3.2 T, as if there were no events.
+        me.set_time(3.2 * T);
+        let mark = me.sink.len();
+        assert_eq!(me.terminate(), WARNING, "{std:?}");
+        let warnings: Vec<String> = me
+            .sink
+            .since(mark)
+            .into_iter()
+            .filter(|r| r.status == WARNING)
+            .map(|r| r.message)
+            .collect();
+        let name = match std {
+            Std::Fmi2 => "fmi2Terminate",
+            Std::Fmi3 => "fmi3Terminate",
+        };
+        assert!(
+            warnings.len() == 1
+                && warnings[0].starts_with(&format!("{name}: 3 samples at t_k = 0.005 s .. 0.015 s were never executed: the importer ignored nextEventTime")),
+            "{warnings:?}"
+        );
+        // A run that executed every sample terminates with fmi2OK.
+        let ok = Inst2or3::new(std, "GimbalController", true);
+        ok.initialize(None, &|i: &Inst2or3| sensors(i, 0.0));
+        ok.event_iteration();
+        assert_eq!(ok.enter_continuous_time_mode(), OK);
+        ok.set_time(0.5 * T);
+        assert_eq!(ok.terminate(), OK);
+    }
+}
+
+/// The ModelStructure Outputs of an FMI 2.0 model description: output name -> the names of
+/// its dependencies.
+fn output_dependencies(xml: &str) -> Vec<(String, Vec<String>)> {
+    let attr = |tag: &str, name: &str| -> Option<String> {
+        let key = format!(" {name}=\"");
+        let at = tag.find(&key)? + key.len();
+        tag[at..].split('"').next().map(str::to_owned)
+    };
+    let names: Vec<String> = xml
+        .split("<ScalarVariable")
+        .skip(1)
+        .map(|c| attr(&c[..c.find('>').unwrap()], "name").unwrap())
+        .collect();
+    let outputs = &xml[xml.find("<Outputs>").unwrap()..xml.find("</Outputs>").unwrap()];
+    outputs
+        .split("<Unknown")
+        .skip(1)
+        .map(|u| {
+            let index: usize = attr(u, "index").unwrap().parse().unwrap();
+            let deps = attr(u, "dependencies").expect("dependencies listed");
+            let deps = deps
+                .split_whitespace()
+                .map(|d| names[d.parse::<usize>().unwrap() - 1].clone())
+                .collect();
+            (names[index - 1].clone(), deps)
+        })
+        .collect()
+}
+
+/// The sampled outputs' ModelStructure dependencies are what a sample reads in Event Mode (FMI
+/// 2.0 defines them in Continuous-Time and Event Mode): every Real input that, changed in Event
+/// Mode at t_k, changes a voltage or estimate at the repeated update is listed for it (the
+/// controller adapting, every ff_mode; the closed loop with the accelerometer read directly),
+/// and the closed loop's list its measured states too. The plant's outputs list states only
+/// (and no voltage input), so plant + controller have no algebraic loop.
+#[test]
+fn the_sampled_outputs_depend_on_what_the_sample_reads_in_event_mode() {
+    let mut changes = 0;
+    for (id, mode) in [
+        ("GimbalController", 0),
+        ("GimbalController", 1),
+        ("GimbalController", 2),
+        ("GimbalController", 3),
+        ("GimbalClosedLoop", 1),
+    ] {
+        let v = variant(id);
+        let deps = output_dependencies(&(VARIANTS[v].model_description)());
+        let i = Inst2or3::new(Std::Fmi2, id, true);
+        if id == "GimbalController" {
+            let setup = controller_setup(mode, false);
+            i.initialize(None, &|i: &Inst2or3| {
+                setup(i);
+                assert_eq!(i.set_bool("ff_adapt", true), OK);
+            });
+            i.event_iteration();
+            for k in 1..=10 {
+                assert_eq!(i.enter_continuous_time_mode(), OK);
+                i.set_time(k as f64 * T);
+                assert_eq!(i.enter_event_mode(), OK);
+                sensors(&i, k as f64 * T);
+                if k < 10 {
+                    i.event_iteration();
+                }
+            }
+        } else {
+            i.initialize(None, &|i: &Inst2or3| {
+                closed_loop_setup(i);
+                assert_eq!(i.set("acc_bandwidth", 0.0), OK);
+            });
+            i.event_iteration();
+            assert_eq!(i.enter_continuous_time_mode(), OK);
+            rk4(&i, 0.0, T, SUBSTEPS / 4);
+            assert_eq!(i.enter_event_mode(), OK);
+            for (n, list) in &deps {
+                if n.starts_with("u_") || n.ends_with("_hat") {
+                    for x in ["x_psi", "x_omega_az", "x_theta", "x_omega_el", "x_gyro_el"] {
+                        assert!(list.iter().any(|d| d == x), "{id}: {n} reads {x}");
+                    }
+                }
+            }
+        }
+        i.event_iteration();
+        let sampled: Vec<&Var> = i
+            .table
+            .iter()
+            .filter(|v| v.causality == Causality::Output && v.variability == Variability::Discrete)
+            .collect();
+        let inputs: Vec<&Var> = i
+            .table
+            .iter()
+            .filter(|v| v.causality == Causality::Input && v.ty == Ty::Real)
+            .collect();
+        let u0: Vec<f64> = sampled.iter().map(|v| i.get(v.name)).collect();
+        for input in &inputs {
+            let x = i.get(input.name);
+            assert_eq!(i.set(input.name, x + 1e-2 * x.abs().max(1.0)), OK);
+            assert_eq!(i.update().0, OK);
+            for (out, &before) in sampled.iter().zip(&u0) {
+                if i.get(out.name) != before {
+                    changes += 1;
+                    let list = &deps.iter().find(|(n, _)| n == out.name).unwrap().1;
+                    assert!(
+                        list.iter().any(|d| d == input.name),
+                        "{id} ff_mode {mode}: {} changes with {} in Event Mode, dependencies {list:?}",
+                        out.name,
+                        input.name
+                    );
+                }
+            }
+            assert_eq!(i.set(input.name, x), OK);
+            assert_eq!(i.update().0, OK);
+            let back: Vec<f64> = sampled.iter().map(|v| i.get(v.name)).collect();
+            assert_eq!(
+                back, u0,
+                "{id}: the sample recomputed on the restored input"
+            );
+        }
+    }
+    assert!(changes > 30, "only {changes} changes seen");
+    // The plant's outputs: states only, never its voltage inputs.
+    let plant = output_dependencies(&(VARIANTS[variant("GimbalPlant")].model_description)());
+    for (n, list) in plant {
+        assert!(
+            !list.iter().any(|d| d == "u_az" || d == "u_el"),
+            "{n}: {list:?}"
+        );
+    }
 }

@@ -196,6 +196,14 @@ impl StateSpace for GimbalClosedLoop {
     }
 
     /// The plant's generic point with both low-passes on and away from their inputs.
+    /// The gyros and encoders (the angle and rate states, through their low-passes), the
+    /// accelerometer (the carrier inputs, through its low-passes) and the references.
+    fn sample_reads() -> Vec<&'static str> {
+        let measured = ["x_psi", "x_omega_az", "x_theta", "x_omega_el"];
+        let lags = LAGS.iter().map(|(x, _)| *x);
+        measured.into_iter().chain(lags).chain(INPUTS).collect()
+    }
+
     fn generic_point(k: usize) -> Self {
         let (plant, carrier, aircraft, p) = GimbalPlant::generic_point(k).into_parts();
         let s = 1.0 + 0.37 * k as f64;
@@ -494,9 +502,17 @@ impl Variant for GimbalClosedLoop {
     }
 
     /// The next sample t_k = t_0 + k T_sample, from the sample counter.
+    const TIME_EVENTS: bool = true;
+
     fn time_event(&self) -> Option<TimeEvent> {
-        let (time, tolerance) = self.live.as_ref()?.sampler().next_sample();
-        Some(TimeEvent { time, tolerance })
+        let c = self.live.as_ref()?.sampler();
+        let (time, tolerance) = c.next_sample();
+        let period = c.period();
+        Some(TimeEvent {
+            time,
+            tolerance,
+            period,
+        })
     }
 
     /// The sample due at `t` on the plant's states and the low-passes as the importer set them,

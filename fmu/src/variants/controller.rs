@@ -5,6 +5,7 @@
 //! as set then, t_0's in the event iteration after initialization, as the first doStep does.
 
 use super::rows::{self, row, AircraftPart, ControllerPart};
+use super::state_space;
 use super::{check_samples, not_initialized, run_samples, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::CarrierState;
@@ -157,6 +158,16 @@ impl Variant for GimbalController {
         })
     }
 
+    /// What a sample reads in Event Mode: each voltage what its preview does, each axis'
+    /// estimates what its voltage does (constant in Continuous-Time Mode: zero rows there).
+    fn dependencies(unknown: &str) -> Option<Vec<&'static str>> {
+        match unknown {
+            n if n.starts_with("ff_el_") => Self::initial_dependencies("u_el"),
+            n if n.starts_with("ff_az_") => Self::initial_dependencies("u_az"),
+            n => Self::initial_dependencies(n),
+        }
+    }
+
     fn check_step(&self, _t: f64, h: f64) -> Result<(), String> {
         check_samples(h, self.controller.params.t_sample)
     }
@@ -171,11 +182,29 @@ impl Variant for GimbalController {
     }
 
     const MODEL_EXCHANGE: bool = true;
+    const TIME_EVENTS: bool = true;
+
+    /// Continuous-Time Mode: the outputs are held between samples, every row zero.
+    fn directional_derivative(
+        &self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        _dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> Result<(), String> {
+        state_space::discrete_directional_derivative(&VARIABLES, unknowns, knowns, dv_unknown)
+    }
 
     /// The next sample t_k = t_0 + k T_sample, from the sample counter.
     fn time_event(&self) -> Option<TimeEvent> {
-        let (time, tolerance) = self.live.as_ref()?.next_sample();
-        Some(TimeEvent { time, tolerance })
+        let c = self.live.as_ref()?;
+        let (time, tolerance) = c.next_sample();
+        let period = c.period();
+        Some(TimeEvent {
+            time,
+            tolerance,
+            period,
+        })
     }
 
     /// The samples due at `t` on the inputs and tunable parameters as set (what doStep does for
