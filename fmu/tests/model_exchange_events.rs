@@ -1440,8 +1440,8 @@ fn output_dependencies(xml: &str) -> Vec<(String, Vec<String>)> {
 /// 2.0 defines them in Continuous-Time and Event Mode): every Real input that, changed in Event
 /// Mode at t_k, changes a voltage or estimate at the repeated update is listed for it (the
 /// controller adapting, every ff_mode; the closed loop with the accelerometer read directly),
-/// and the closed loop's list its measured states too. The plant's outputs list states only
-/// (and no voltage input), so plant + controller have no algebraic loop.
+/// and the closed loop's list its measured states too. The plant's outputs that the controller
+/// reads list states only (no voltage input), so plant + controller have no algebraic loop.
 #[test]
 fn the_sampled_outputs_depend_on_what_the_sample_reads_in_event_mode() {
     let mut changes = 0;
@@ -1526,12 +1526,26 @@ fn the_sampled_outputs_depend_on_what_the_sample_reads_in_event_mode() {
         }
     }
     assert!(changes > 30, "only {changes} changes seen");
-    // The plant's outputs: states only, never its voltage inputs.
+    // The plant's outputs that the controller reads (its sensors): states only, never the
+    // plant's voltage inputs. (The power outputs, u i, do list them; nothing reads them back.)
+    let controller = Inst2or3::new(Std::Fmi2, "GimbalController", true);
+    let read: Vec<&str> = controller
+        .table
+        .iter()
+        .filter(|v| v.causality == Causality::Input)
+        .map(|v| v.name)
+        .collect();
     let plant = output_dependencies(&(VARIANTS[variant("GimbalPlant")].model_description)());
-    for (n, list) in plant {
+    let mut sensed = 0;
+    for (n, list) in plant.iter().filter(|(n, _)| read.contains(&n.as_str())) {
+        sensed += 1;
         assert!(
             !list.iter().any(|d| d == "u_az" || d == "u_el"),
             "{n}: {list:?}"
         );
     }
+    assert!(
+        sensed >= 4,
+        "the controller reads only {sensed} plant outputs"
+    );
 }
