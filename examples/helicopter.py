@@ -30,7 +30,9 @@ feedforward lowers that line at least 5-fold, the RMS elevation LOS rate with it
 balanced plant's within 2 %, and the improvement lies between the 4-per-rev share alone
 (sqrt(1 + line^2 / 2 / RMS_balanced^2), the line as measured) and the whole unbalance's (RMS_off / RMS_balanced).
 The attitude wander's friction and back-EMF, which no feedforward of the unbalance removes,
-dominate the RMS.
+dominate the RMS. The third panel is the bus power P_bus (28 V bus, drive_efficiency 0.9): the run
+also fails unless E_bus grows over the window by the trapezoid of P_bus within 1 % and P_bus is the
+contract's sum over the axes of u i / eta (u i eta when braking) plus P_idle.
 """
 
 from __future__ import annotations
@@ -54,10 +56,12 @@ WANDER = {
     "th": [(0.1, 2.0, 2.6), (0.37, 0.9, 0.7), (0.9, 0.3, 5.1), (1.7, 0.1, 3.3)],
     "psi": [(0.11, 3.0, 1.2), (0.52, 0.6, 3.9), (1.3, 0.15, 0.4)],
 }
-# Figure panels: (output, unit scale, y label). Another output of the FMU is one more line here.
+# Figure panels: (output, unit scale, y label, legend statistic). Another output of the FMU is one
+# more line here.
 PANELS = [
-    ("omega_los_el", 1e3, "ω_LOS,el [mrad/s]"),
-    ("omega_los_xel", 1e3, "ω_LOS,xel [mrad/s]"),
+    ("omega_los_el", 1e3, "ω_LOS,el [mrad/s]", "rms"),
+    ("omega_los_xel", 1e3, "ω_LOS,xel [mrad/s]", "rms"),
+    ("P_bus", 1.0, "P_bus [W]", "mean"),
 ]
 LINE_TOLERANCE = 0.05  # the 4-per-rev line alone against the linear loop
 RESIDUAL_TOLERANCE = 0.02  # feedforward on against the plant without unbalance
@@ -137,7 +141,7 @@ def main(argv=None) -> dict:
     t = np.arange(int(round(args.stop / H)) + 1) * H
     vib_hz = BLADES * ROTOR_HZ
     base = dict(MOUNT, carrier_frame=1, theta_0=THETA_0)
-    outputs = [name for name, _, _ in PANELS] + ["omega_el", "theta"]
+    outputs = [name for name, *_ in PANELS] + ["omega_el", "theta", "E_bus", "u_az", "u_el", "i_az", "i_el"]
 
     def run(signals: dict, **params):
         res = simulate_fmu(fmu, stop_time=args.stop, output_interval=H, input=c.input_signals(md, t, **signals),
@@ -158,6 +162,21 @@ def main(argv=None) -> dict:
         print(f"  {label:13s} RMS omega_los_el {rows[-1][1]:.3e} rad/s, omega_los_xel {rows[-1][2]:.3e} rad/s, "
               f"{vib_hz:.1f} Hz line {rows[-1][3]:.3e} rad/s")
     by = {r[0]: r for r in rows}
+    # The bus: its mean power after the transient, E_bus against the trapezoid of P_bus over the same
+    # window, and P_bus against the contract's formula from the voltages and currents shown.
+    eta = sv["drive_efficiency"]
+    power = {}
+    for label in ("off", "on"):
+        res, keep = runs[label]
+        tk, pk = res["time"][keep], res["P_bus"][keep]
+        energy = float(res["E_bus"][keep][-1] - res["E_bus"][keep][0])
+        trapezoid = float(np.sum(0.5 * (pk[1:] + pk[:-1]) * np.diff(tk)))
+        p_axes = [res[f"u_{a}"] * res[f"i_{a}"] for a in ("az", "el")]
+        formula = sum(np.where(p > 0, p / eta, p * eta) for p in p_axes) + sv["P_idle"]
+        power[label] = {"mean": energy / float(tk[-1] - tk[0]), "energy": energy, "trapezoid": trapezoid,
+                        "formula_error": float(np.max(np.abs(res["P_bus"] - formula)))}
+        print(f"  {label:13s} bus: mean P_bus {power[label]['mean']:.3f} W, E_bus {energy:.4f} J over the window "
+              f"(trapezoid of P_bus {trapezoid:.4f} J), P_bus against sum u i / eta: {power[label]['formula_error']:.1e} W")
     improvement = by["off"][1] / by["on"][1]
     # The full 4-per-rev line, eq 6 at theta ~ 0: a_E = a_B = -mount_f, T = m_E (r_Ez a_Ex - r_Ex a_Ez).
     w = 2 * np.pi * vib_hz
@@ -193,26 +212,29 @@ def main(argv=None) -> dict:
 
     plt = c.pyplot()
     fig, axes = plt.subplots(len(PANELS), 1, figsize=(8, 2.6 * len(PANELS)), sharex=True, layout="constrained")
-    for ax, (name, scale, ylabel) in zip(np.atleast_1d(axes), PANELS):
+    for ax, (name, scale, ylabel, stat) in zip(np.atleast_1d(axes), PANELS):
         for label, color in (("off", "C0"), ("on", "C1")):
             res, keep = runs[label]
+            value = (f"RMS {rms(res, keep, name):.2e} rad/s" if stat == "rms"
+                     else f"mean {power[label]['mean']:.2f} W")
             ax.plot(res["time"], res[name] * scale, lw=0.5, color=color,
-                    label=f"ff_mode {0 if label == 'off' else FF_ON} ({label}): RMS {rms(res, keep, name):.2e} rad/s")
+                    label=f"ff_mode {0 if label == 'off' else FF_ON} ({label}): {value}")
         lim = 1.3 * scale * max(np.max(np.abs(runs[k][0][name][runs[k][1]])) for k in ("off", "on"))
-        ax.set_ylim(-lim, lim)
+        ax.set_ylim(-lim if stat == "rms" else min(0.0, -0.05 * lim), lim)
         ax.set_ylabel(ylabel)
         ax.legend(fontsize=7, loc="upper right")
     np.atleast_1d(axes)[-1].set_xlabel("time t [s]")
     fig.suptitle(f"Sight under a helicopter's nose in hover: attitude wander 0.1-2 Hz, rotor 4/rev {vib_hz:.1f} Hz "
                  f"at the mount\nLOS inertial rates, feedforward off and on (ff_mode {FF_ON}): "
-                 f"elevation {improvement:.1f}x lower", fontsize=10)
+                 f"elevation {improvement:.1f}x lower; the bus power", fontsize=10)
     c.save(fig, out / "helicopter_los_rates.png")
 
     summary = {"rms_off": by["off"][1], "rms_on": by["on"][1], "rms_no_unbalance": by["no unbalance"][1],
                "xel_off": by["off"][2], "xel_on": by["on"][2], "improvement": improvement,
                "line_off": by["off"][3], "line_on": by["on"][3], "vibration_hz": vib_hz,
                "line_measured": measured, "line_expected": expected, "line_torque": torque,
-               "line_full_expected": line_full, "expected_improvement": expected_improvement}
+               "line_full_expected": line_full, "expected_improvement": expected_improvement,
+               "power": power}
     c.check(abs(measured / expected - 1) <= LINE_TOLERANCE,
             f"the {vib_hz:.1f} Hz rate error {measured:.3e} rad/s is not the linear loop's {expected:.3e} rad/s")
     c.check(abs(by["on"][1] / by["no unbalance"][1] - 1) <= RESIDUAL_TOLERANCE,
@@ -226,6 +248,11 @@ def main(argv=None) -> dict:
             f"loop's {line_full:.3e} rad/s")
     c.check(by["off"][3] / by["on"][3] >= MIN_LINE_DROP,
             f"the feedforward lowers the {vib_hz:.1f} Hz line only {by['off'][3] / by['on'][3]:.1f}x (need >= {MIN_LINE_DROP})")
+    for label, pw in power.items():
+        c.check(abs(pw["energy"] - pw["trapezoid"]) <= 0.01 * abs(pw["energy"]),
+                f"ff {label}: E_bus grew {pw['energy']:.4f} J, the trapezoid of P_bus says {pw['trapezoid']:.4f} J")
+        c.check(pw["formula_error"] <= 1e-9 * max(1.0, pw["mean"]),
+                f"ff {label}: P_bus is {pw['formula_error']:.1e} W off sum(u i / eta) + P_idle")
     return summary
 
 

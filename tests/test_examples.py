@@ -225,6 +225,13 @@ def test_helicopter(tmp_path):
     assert r["improvement"] > 1.0
     # The azimuth carries no unbalance (r_A = 0): the feedforward leaves its LOS rate alone.
     assert r["xel_on"] == pytest.approx(r["xel_off"], rel=0.02)
+    # The bus: E_bus is the integral of P_bus, P_bus the contract's formula, the drives draw power.
+    for label, pw in r["power"].items():
+        report(f"helicopter bus, ff {label}: mean P_bus {pw['mean']:.3f} W, E_bus {pw['energy']:.4f} J "
+               f"(trapezoid {pw['trapezoid']:.4f} J)")
+        assert pw["energy"] == pytest.approx(pw["trapezoid"], rel=0.01)
+        assert pw["formula_error"] <= 1e-9 * max(1.0, pw["mean"])
+        assert pw["mean"] > 0
     pngs_ok(tmp_path, ["helicopter_los_rates.png"])
 
 
