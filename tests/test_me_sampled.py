@@ -161,8 +161,10 @@ def test_model_structure_declares_the_held_voltages_discrete(closed_loop, contro
     deps = {d.variable.name: {x.name for x in d.dependencies} for d in closed_loop.md.derivatives}
     assert deps["der(x_gyro_el)"] == {"x_omega_el", "x_gyro_el"}
     assert {"a_B_z", "x_acc_z"} <= deps["der(x_acc_z)"] and "a_B_x" not in deps["der(x_acc_z)"]
-    # The plant's current derivative depends on the states, not on the (discrete) voltage.
-    assert "x_i_el" in deps["der(x_i_el)"] and not any(n.startswith("u_") for n in deps["der(x_i_el)"])
+    # The plant's current derivative depends on the states, not on the (discrete) voltage; on the
+    # bus voltage, which clips a held voltage it has fallen below since the sample.
+    assert "x_i_el" in deps["der(x_i_el)"] and "u_bus" in deps["der(x_i_el)"]
+    assert not {"u_el", "u_fb_el", "u_ff_el"} & deps["der(x_i_el)"]
 
 
 def test_closed_loop_directional_derivatives_are_exact(closed_loop):
