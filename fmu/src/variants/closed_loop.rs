@@ -7,7 +7,9 @@
 use super::plant::{self, GimbalPlant};
 use super::rows::{self, row, AircraftPart, ControllerPart, PlantPart};
 use super::state_space::{self, Jacobians, Layout, StateSpace};
-use super::{check_samples, discard, not_initialized, run_samples, DEFAULT_EXPERIMENT};
+use super::{
+    check_samples, discard, next_sample_event, not_initialized, run_samples, DEFAULT_EXPERIMENT,
+};
 use crate::variant::{DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, SampledController};
@@ -505,14 +507,7 @@ impl Variant for GimbalClosedLoop {
     const TIME_EVENTS: bool = true;
 
     fn time_event(&self) -> Option<TimeEvent> {
-        let c = self.live.as_ref()?.sampler();
-        let (time, tolerance) = c.next_sample();
-        let period = c.period();
-        Some(TimeEvent {
-            time,
-            tolerance,
-            period,
-        })
+        Some(next_sample_event(self.live.as_ref()?.sampler()))
     }
 
     /// The sample due at `t` on the plant's states and the low-passes as the importer set them,

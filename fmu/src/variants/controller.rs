@@ -6,7 +6,7 @@
 
 use super::rows::{self, row, AircraftPart, ControllerPart};
 use super::state_space;
-use super::{check_samples, not_initialized, run_samples, DEFAULT_EXPERIMENT};
+use super::{check_samples, next_sample_event, not_initialized, run_samples, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::CarrierState;
 use gimbal_model::closed_loop::SampledController;
@@ -197,14 +197,7 @@ impl Variant for GimbalController {
 
     /// The next sample t_k = t_0 + k T_sample, from the sample counter.
     fn time_event(&self) -> Option<TimeEvent> {
-        let c = self.live.as_ref()?;
-        let (time, tolerance) = c.next_sample();
-        let period = c.period();
-        Some(TimeEvent {
-            time,
-            tolerance,
-            period,
-        })
+        Some(next_sample_event(self.live.as_ref()?))
     }
 
     /// The samples due at `t` on the inputs and tunable parameters as set (what doStep does for

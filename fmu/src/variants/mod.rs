@@ -12,7 +12,7 @@ pub use closed_loop::GimbalClosedLoop;
 pub use controller::GimbalController;
 pub use plant::GimbalPlant;
 
-use crate::variant::{DefaultExperiment, StepError};
+use crate::variant::{DefaultExperiment, StepError, TimeEvent};
 use gimbal_model::closed_loop::SampledController;
 use gimbal_model::controller::Measurements;
 use gimbal_model::integrator::SolverError;
@@ -55,6 +55,17 @@ fn run_samples(c: &mut SampledController, t: f64, m: &Measurements) -> Result<()
             "more than {MAX_SAMPLES_PER_DO_STEP:e} controller samples fall on t = {t} s: the time axis cannot resolve T_sample = {} s there; start nearer to 0 or sample slower",
             c.controller().params.t_sample
         ))
+    }
+}
+
+/// The Model Exchange time event of the variants with a controller: the next sample
+/// t_k = t_0 + k T_sample, from the sample counter.
+fn next_sample_event(c: &SampledController) -> TimeEvent {
+    let (time, tolerance) = c.next_sample();
+    TimeEvent {
+        time,
+        tolerance,
+        period: c.period(),
     }
 }
 
