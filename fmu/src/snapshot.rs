@@ -79,7 +79,9 @@ pub fn decode<T: DeserializeOwned>(
     }
     let version = u16::from_le_bytes(take(bytes, &mut at, 2)?.try_into().expect("2 bytes"));
     if version != FORMAT_VERSION {
-        return Err(format!("serialized FMU state format version {version}; this FMU reads version {FORMAT_VERSION}"));
+        return Err(format!(
+            "the serialized FMU state has format version {version}, this FMU reads version {FORMAT_VERSION}: a state serialized by another version of these FMUs cannot be restored; take the state again with this FMU, or restore it with the FMU version that wrote it"
+        ));
     }
     let guid_len = u16::from_le_bytes(take(bytes, &mut at, 2)?.try_into().expect("2 bytes"));
     let blob_guid = take(bytes, &mut at, usize::from(guid_len))?.to_vec();
@@ -166,9 +168,14 @@ mod tests {
             .contains("magic"));
         let mut bad = blob.clone();
         bad[MAGIC.len()] = 9;
-        assert!(decode::<f64>(GUID, &bad, NONE)
-            .unwrap_err()
-            .contains("version 9"));
+        let err = decode::<f64>(GUID, &bad, NONE).unwrap_err();
+        assert!(err.contains("version 9"), "{err}");
+        assert!(
+            err.contains(&format!("reads version {FORMAT_VERSION}"))
+                && err.contains("take the state again with this FMU")
+                && err.contains("restore it with the FMU version that wrote it"),
+            "{err}"
+        );
         let other = "{11111111-0000-8000-8000-000000000000}";
         let err = decode::<f64>(other, &blob, NONE).unwrap_err();
         assert!(
