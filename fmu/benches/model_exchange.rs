@@ -6,34 +6,15 @@
 //!
 //! `cargo bench -p fmu --bench model_exchange` prints the best of several runs in ns per call.
 
-use std::ffi::{c_char, c_void, CString};
+use std::ffi::CString;
 use std::ptr::null;
 use std::time::Instant;
 
 use gimbal_fmu::variants::VARIANTS;
 
-type Comp = *mut c_void;
-
-extern "C" {
-    fn fmi2Instantiate(
-        name: *const c_char,
-        fmu_type: i32,
-        guid: *const c_char,
-        resources: *const c_char,
-        functions: *const c_void,
-        visible: i32,
-        logging_on: i32,
-    ) -> Comp;
-    fn fmi2FreeInstance(c: Comp);
-    fn fmi2SetupExperiment(c: Comp, td: i32, tol: f64, t0: f64, sd: i32, stop: f64) -> i32;
-    fn fmi2EnterInitializationMode(c: Comp) -> i32;
-    fn fmi2ExitInitializationMode(c: Comp) -> i32;
-    fn fmi2EnterContinuousTimeMode(c: Comp) -> i32;
-    fn fmi2SetTime(c: Comp, t: f64) -> i32;
-    fn fmi2SetContinuousStates(c: Comp, x: *const f64, n: usize) -> i32;
-    fn fmi2GetContinuousStates(c: Comp, x: *mut f64, n: usize) -> i32;
-    fn fmi2GetDerivatives(c: Comp, dx: *mut f64, n: usize) -> i32;
-}
+#[path = "../tests/common/ffi.rs"]
+mod ffi;
+use ffi::*;
 
 const CALLS: usize = 200_000;
 const RUNS: usize = 5;

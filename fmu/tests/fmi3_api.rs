@@ -13,89 +13,7 @@ use std::sync::Mutex;
 
 use gimbal_fmu::variants::VARIANTS;
 
-type Inst = *mut c_void;
-type Log3 = unsafe extern "C" fn(*mut c_void, i32, *const c_char, *const c_char);
-
-extern "C" {
-    fn fmi3GetVersion() -> *const c_char;
-    fn fmi3InstantiateCoSimulation(
-        name: *const c_char,
-        token: *const c_char,
-        resources: *const c_char,
-        visible: bool,
-        logging_on: bool,
-        event_mode_used: bool,
-        early_return_allowed: bool,
-        required: *const u32,
-        n_required: usize,
-        env: *mut c_void,
-        log: Option<Log3>,
-        intermediate: *const c_void,
-    ) -> Inst;
-    fn fmi3InstantiateModelExchange(
-        name: *const c_char,
-        token: *const c_char,
-        resources: *const c_char,
-        visible: bool,
-        logging_on: bool,
-        env: *mut c_void,
-        log: Option<Log3>,
-    ) -> Inst;
-    fn fmi3FreeInstance(c: Inst);
-    fn fmi3EnterInitializationMode(
-        c: Inst,
-        td: bool,
-        tol: f64,
-        t0: f64,
-        sd: bool,
-        stop: f64,
-    ) -> i32;
-    fn fmi3ExitInitializationMode(c: Inst) -> i32;
-    fn fmi3Terminate(c: Inst) -> i32;
-    fn fmi3Reset(c: Inst) -> i32;
-    fn fmi3GetFloat64(c: Inst, vr: *const u32, n: usize, v: *mut f64, nv: usize) -> i32;
-    fn fmi3SetFloat64(c: Inst, vr: *const u32, n: usize, v: *const f64, nv: usize) -> i32;
-    fn fmi3GetInt32(c: Inst, vr: *const u32, n: usize, v: *mut i32, nv: usize) -> i32;
-    fn fmi3GetBoolean(c: Inst, vr: *const u32, n: usize, v: *mut bool, nv: usize) -> i32;
-    fn fmi3GetUInt64(c: Inst, vr: *const u32, n: usize, v: *mut u64, nv: usize) -> i32;
-    fn fmi3SetString(c: Inst, vr: *const u32, n: usize, v: *const *const c_char, nv: usize) -> i32;
-    fn fmi3GetFMUState(c: Inst, s: *mut *mut c_void) -> i32;
-    fn fmi3SetFMUState(c: Inst, s: *mut c_void) -> i32;
-    fn fmi3FreeFMUState(c: Inst, s: *mut *mut c_void) -> i32;
-    fn fmi3DoStep(
-        c: Inst,
-        t: f64,
-        h: f64,
-        no_set_prior: bool,
-        event: *mut bool,
-        terminate: *mut bool,
-        early: *mut bool,
-        last: *mut f64,
-    ) -> i32;
-    fn fmi3EnterEventMode(c: Inst) -> i32;
-    fn fmi3UpdateDiscreteStates(
-        c: Inst,
-        a: *mut bool,
-        b: *mut bool,
-        d: *mut bool,
-        e: *mut bool,
-        f: *mut bool,
-        t: *mut f64,
-    ) -> i32;
-    fn fmi3EnterContinuousTimeMode(c: Inst) -> i32;
-    fn fmi3GetNumberOfContinuousStates(c: Inst, n: *mut usize) -> i32;
-    fn fmi3GetContinuousStateDerivatives(c: Inst, dx: *mut f64, n: usize) -> i32;
-    fn fmi3SetTime(c: Inst, t: f64) -> i32;
-    fn fmi3GetVariableDependencies(
-        c: Inst,
-        vr: u32,
-        a: *mut usize,
-        b: *mut u32,
-        d: *mut usize,
-        e: *mut i32,
-        n: usize,
-    ) -> i32;
-}
+type Inst = Comp;
 
 /// Messages per instance environment (an index into this list).
 static LOGS: Mutex<Vec<Vec<(i32, String, String)>>> = Mutex::new(Vec::new());
@@ -134,23 +52,23 @@ fn cs(id: &str, env: *mut c_void) -> Inst {
             c"inst".as_ptr(),
             token.as_ptr(),
             null(),
-            false,
-            true,
-            false,
-            false,
+            0,
+            1,
+            0,
+            0,
             null(),
             0,
             env,
             Some(log3),
-            null(),
+            None,
         )
     }
 }
 
 fn do_step(c: Inst, t: f64, h: f64) -> (i32, bool, bool, bool, f64) {
-    let (mut e, mut term, mut early, mut last) = (true, true, true, -1.0);
-    let st = unsafe { fmi3DoStep(c, t, h, true, &mut e, &mut term, &mut early, &mut last) };
-    (st, e, term, early, last)
+    let (mut e, mut term, mut early, mut last) = (1, 1, 1, -1.0);
+    let st = unsafe { fmi3DoStep(c, t, h, 1, &mut e, &mut term, &mut early, &mut last) };
+    (st, e != 0, term != 0, early != 0, last)
 }
 
 fn vr(id: &str, name: &str) -> u32 {
@@ -185,10 +103,7 @@ fn every_variant_runs_the_fmi3_lifecycle_like_fmi2() {
         assert_eq!(f2.setup(Some(1.0)), OK);
         assert_eq!((f2.enter(), f2.exit()), (OK, OK));
         unsafe {
-            assert_eq!(
-                fmi3EnterInitializationMode(c, false, 0.0, 0.0, true, 1.0),
-                OK
-            );
+            assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 1.0), OK);
             assert_eq!(fmi3ExitInitializationMode(c), OK);
         }
         let mut state = null_mut();
@@ -224,10 +139,7 @@ fn every_variant_runs_the_fmi3_lifecycle_like_fmi2() {
             assert!(state.is_null());
             assert_eq!(fmi3Terminate(c), OK);
             assert_eq!(fmi3Reset(c), OK);
-            assert_eq!(
-                fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0),
-                OK
-            );
+            assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 0, 0.0), OK);
             fmi3FreeInstance(c);
         }
         assert!(
@@ -248,7 +160,7 @@ fn illegal_calls_are_refused_in_fmi3_terms() {
     let omega = vr(id, "omega_el");
     let ff = vr(id, "ff_mode");
     // Out-arguments the refused calls must not write; raw pointers so the closures are Fn.
-    let (mut x, mut b, mut u, mut i) = ([0.0; 2], [false; 6], [0u64; 1], [0i32; 1]);
+    let (mut x, mut b, mut u, mut i) = ([0.0; 2], [0u8; 6], [0u64; 1], [0i32; 1]);
     let (mut n, mut t) = (0usize, 0.0);
     let (x, b, u, i) = (
         x.as_mut_ptr(),
@@ -275,13 +187,11 @@ fn illegal_calls_are_refused_in_fmi3_terms() {
         ),
         (
             "fmi3EnterInitializationMode: startTime NaN",
-            Box::new(|| unsafe {
-                fmi3EnterInitializationMode(c, false, 0.0, f64::NAN, false, 0.0)
-            }),
+            Box::new(|| unsafe { fmi3EnterInitializationMode(c, 0, 0.0, f64::NAN, 0, 0.0) }),
         ),
         (
             "fmi3EnterInitializationMode: tolerance -1",
-            Box::new(|| unsafe { fmi3EnterInitializationMode(c, true, -1.0, 0.0, false, 0.0) }),
+            Box::new(|| unsafe { fmi3EnterInitializationMode(c, 1, -1.0, 0.0, 0, 0.0) }),
         ),
         (
             "fmi3SetFloat64: value NaN",
@@ -314,9 +224,9 @@ fn illegal_calls_are_refused_in_fmi3_terms() {
         ("fmi3SetFloat64: 'omega_el_0' is a fixed parameter: it can be set only before fmi3ExitInitializationMode", Box::new(|| unsafe { fmi3SetFloat64(c, &vr(id, "omega_el_0"), 1, &0.1, 1) })),
         ("fmi3DoStep: communicationStepSize -1", Box::new(|| do_step(c, 0.0, -1.0).0)),
         ("fmi3DoStep: currentCommunicationPoint 1", Box::new(|| do_step(c, 1.0, 1e-3).0)),
-        ("fmi3DoStep: eventHandlingNeeded, terminateSimulation, earlyReturn or lastSuccessfulTime is NULL", Box::new(|| unsafe { fmi3DoStep(c, 0.0, 1e-3, true, null_mut(), null_mut(), null_mut(), null_mut()) })),
+        ("fmi3DoStep: eventHandlingNeeded, terminateSimulation, earlyReturn or lastSuccessfulTime is NULL", Box::new(|| unsafe { fmi3DoStep(c, 0.0, 1e-3, 1, null_mut(), null_mut(), null_mut(), null_mut()) })),
         ("fmi3GetFMUState: FMUState is NULL", Box::new(|| unsafe { fmi3GetFMUState(c, null_mut()) })),
-        ("fmi3EnterInitializationMode: not allowed in state StepMode", Box::new(|| unsafe { fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0) })),
+        ("fmi3EnterInitializationMode: not allowed in state StepMode", Box::new(|| unsafe { fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 0, 0.0) })),
     ];
     let check = |cases: &[Case]| {
         for (want, call) in cases {
@@ -336,10 +246,7 @@ fn illegal_calls_are_refused_in_fmi3_terms() {
     };
     check(&before_init);
     unsafe {
-        assert_eq!(
-            fmi3EnterInitializationMode(c, false, 0.0, 0.0, true, 1.0),
-            OK
-        );
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 1.0), OK);
         assert_eq!(fmi3ExitInitializationMode(c), OK);
     }
     check(&running);
@@ -349,10 +256,6 @@ fn illegal_calls_are_refused_in_fmi3_terms() {
 
 /// The instance's dynamic state as the FMU serializes it (through FMI 3.0's own functions).
 fn snapshot3(c: Inst) -> Vec<u8> {
-    extern "C" {
-        fn fmi3SerializedFMUStateSize(c: Inst, s: *mut c_void, size: *mut usize) -> i32;
-        fn fmi3SerializeFMUState(c: Inst, s: *mut c_void, bytes: *mut u8, size: usize) -> i32;
-    }
     let mut state = null_mut();
     let mut size = 0;
     unsafe {
@@ -377,15 +280,15 @@ fn instantiation_refuses_wrong_tokens_interfaces_and_event_mode() {
             c"x".as_ptr(),
             token.as_ptr(),
             null(),
-            false,
-            false,
-            event,
-            false,
+            0,
+            0,
+            u8::from(event),
+            0,
             null(),
             0,
             env,
             Some(log3),
-            null(),
+            None,
         )
     };
     assert!(bad(c"{nope}", false).is_null());
@@ -396,8 +299,8 @@ fn instantiation_refuses_wrong_tokens_interfaces_and_event_mode() {
             c"x".as_ptr(),
             token(id).as_ptr(),
             null(),
-            false,
-            false,
+            0,
+            0,
             env,
             Some(log3),
         )
@@ -422,23 +325,16 @@ fn instantiation_refuses_wrong_tokens_interfaces_and_event_mode() {
     // Model Exchange of the plant: Event Mode after initialization, then continuous time.
     let c = me("GimbalPlant");
     assert!(!c.is_null());
-    let (mut a, mut b, mut d, mut e, mut f, mut t) = (true, true, true, true, true, 1.0);
+    let (mut a, mut b, mut d, mut e, mut f, mut t) = (1, 1, 1, 1, 1, 1.0);
     let mut n = 0;
     unsafe {
-        assert_eq!(
-            fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0),
-            OK
-        );
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 0, 0.0), OK);
         assert_eq!(fmi3ExitInitializationMode(c), OK);
         assert_eq!(
             fmi3UpdateDiscreteStates(c, &mut a, &mut b, &mut d, &mut e, &mut f, &mut t),
             OK
         );
-        assert_eq!(
-            (a, b, d, e, f),
-            (false, false, false, false, false),
-            "no time events"
-        );
+        assert_eq!((a, b, d, e, f), (0, 0, 0, 0, 0), "no time events");
         assert_eq!(fmi3EnterContinuousTimeMode(c), OK);
         assert_eq!(fmi3GetNumberOfContinuousStates(c, &mut n), OK);
         assert_eq!(n, 9);
@@ -493,10 +389,7 @@ fn the_independent_variable_reads_the_instance_time() {
     let c = cs("GimbalClosedLoop", env);
     let omega = vr("GimbalClosedLoop", "omega_el");
     unsafe {
-        assert_eq!(
-            fmi3EnterInitializationMode(c, false, 0.0, 0.25, false, 0.0),
-            OK
-        );
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.25, 0, 0.0), OK);
         assert_eq!(read_time(c, omega).0, 0.25);
         assert_eq!(fmi3ExitInitializationMode(c), OK);
         assert_eq!(read_time(c, omega).0, 0.25);
@@ -517,20 +410,17 @@ fn the_independent_variable_reads_the_instance_time() {
             c"me".as_ptr(),
             token.as_ptr(),
             null(),
-            false,
-            false,
+            0,
+            0,
             env,
             Some(log3),
         )
     };
     let psi = vr("GimbalPlant", "psi");
-    let mut flags = [false; 5];
+    let mut flags = [0u8; 5];
     let mut next = 0.0;
     unsafe {
-        assert_eq!(
-            fmi3EnterInitializationMode(c, false, 0.0, -1.5, false, 0.0),
-            OK
-        );
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, -1.5, 0, 0.0), OK);
         assert_eq!(read_time(c, psi).0, -1.5);
         assert_eq!(fmi3ExitInitializationMode(c), OK);
         let [a, b, d, e, f] = &mut flags;

@@ -51,107 +51,6 @@ fn env_u64(name: &str, default: u64) -> u64 {
         .unwrap_or(default)
 }
 
-type Log3 = unsafe extern "C" fn(*mut c_void, i32, *const c_char, *const c_char);
-
-// The fmi3 symbols (the dev-dependency enables the `fmi3` feature). Booleans are passed as u8 so
-// that values other than 0 and 1 can be tried; byte buffers as c_char, like fmi2's.
-extern "C" {
-    fn fmi3InstantiateCoSimulation(
-        name: *const c_char,
-        token: *const c_char,
-        resources: *const c_char,
-        visible: u8,
-        logging_on: u8,
-        event_mode_used: u8,
-        early_return_allowed: u8,
-        required: *const u32,
-        n_required: usize,
-        env: *mut c_void,
-        log: Option<Log3>,
-        intermediate: *const c_void,
-    ) -> Comp;
-    fn fmi3InstantiateModelExchange(
-        name: *const c_char,
-        token: *const c_char,
-        resources: *const c_char,
-        visible: u8,
-        logging_on: u8,
-        env: *mut c_void,
-        log: Option<Log3>,
-    ) -> Comp;
-    fn fmi3FreeInstance(c: Comp);
-    fn fmi3SetDebugLogging(c: Comp, on: u8, n: usize, categories: *const *const c_char) -> i32;
-    fn fmi3EnterInitializationMode(c: Comp, td: u8, tol: f64, t0: f64, sd: u8, stop: f64) -> i32;
-    fn fmi3ExitInitializationMode(c: Comp) -> i32;
-    fn fmi3EnterEventMode(c: Comp) -> i32;
-    fn fmi3EnterStepMode(c: Comp) -> i32;
-    fn fmi3EnterConfigurationMode(c: Comp) -> i32;
-    fn fmi3Terminate(c: Comp) -> i32;
-    fn fmi3Reset(c: Comp) -> i32;
-    fn fmi3GetFloat64(c: Comp, vr: *const u32, n: usize, v: *mut f64, nv: usize) -> i32;
-    fn fmi3SetFloat64(c: Comp, vr: *const u32, n: usize, v: *const f64, nv: usize) -> i32;
-    fn fmi3GetInt32(c: Comp, vr: *const u32, n: usize, v: *mut i32, nv: usize) -> i32;
-    fn fmi3SetInt32(c: Comp, vr: *const u32, n: usize, v: *const i32, nv: usize) -> i32;
-    fn fmi3GetBoolean(c: Comp, vr: *const u32, n: usize, v: *mut u8, nv: usize) -> i32;
-    fn fmi3SetBoolean(c: Comp, vr: *const u32, n: usize, v: *const u8, nv: usize) -> i32;
-    fn fmi3GetUInt64(c: Comp, vr: *const u32, n: usize, v: *mut u64, nv: usize) -> i32;
-    fn fmi3SetString(c: Comp, vr: *const u32, n: usize, v: *const *const c_char, nv: usize) -> i32;
-    fn fmi3GetFMUState(c: Comp, s: *mut State) -> i32;
-    fn fmi3SetFMUState(c: Comp, s: State) -> i32;
-    fn fmi3FreeFMUState(c: Comp, s: *mut State) -> i32;
-    fn fmi3SerializedFMUStateSize(c: Comp, s: State, size: *mut usize) -> i32;
-    fn fmi3SerializeFMUState(c: Comp, s: State, bytes: *mut c_char, size: usize) -> i32;
-    fn fmi3DeserializeFMUState(c: Comp, bytes: *const c_char, size: usize, s: *mut State) -> i32;
-    fn fmi3GetDirectionalDerivative(
-        c: Comp,
-        unknowns: *const u32,
-        n_unknowns: usize,
-        knowns: *const u32,
-        n_knowns: usize,
-        seed: *const f64,
-        n_seed: usize,
-        sensitivity: *mut f64,
-        n_sensitivity: usize,
-    ) -> i32;
-    fn fmi3GetAdjointDerivative(
-        c: Comp,
-        unknowns: *const u32,
-        n_unknowns: usize,
-        knowns: *const u32,
-        n_knowns: usize,
-        seed: *const f64,
-        n_seed: usize,
-        sensitivity: *mut f64,
-        n_sensitivity: usize,
-    ) -> i32;
-    fn fmi3UpdateDiscreteStates(
-        c: Comp,
-        need_update: *mut u8,
-        terminate: *mut u8,
-        nominals_changed: *mut u8,
-        values_changed: *mut u8,
-        next_defined: *mut u8,
-        next_time: *mut f64,
-    ) -> i32;
-    fn fmi3EnterContinuousTimeMode(c: Comp) -> i32;
-    fn fmi3CompletedIntegratorStep(c: Comp, no_set: u8, event: *mut u8, terminate: *mut u8) -> i32;
-    fn fmi3SetTime(c: Comp, t: f64) -> i32;
-    fn fmi3SetContinuousStates(c: Comp, x: *const f64, n: usize) -> i32;
-    fn fmi3GetContinuousStates(c: Comp, x: *mut f64, n: usize) -> i32;
-    fn fmi3GetContinuousStateDerivatives(c: Comp, dx: *mut f64, n: usize) -> i32;
-    fn fmi3GetNumberOfContinuousStates(c: Comp, n: *mut usize) -> i32;
-    fn fmi3DoStep(
-        c: Comp,
-        t: f64,
-        h: f64,
-        no_set_prior: u8,
-        event: *mut u8,
-        terminate: *mut u8,
-        early: *mut u8,
-        last: *mut f64,
-    ) -> i32;
-}
-
 /// The fmi3 logger: files the message in the instance's [`Sink`] like [`record_logger`].
 unsafe extern "C" fn record_logger3(
     env: *mut c_void,
@@ -185,7 +84,7 @@ enum Abi {
     Fmi3,
 }
 
-/// The functions both ABIs share with the same C signature, so that the FMU-state, blob and
+/// The functions both ABIs share with the same C signature (up to the byte type), so that the FMU-state, blob and
 /// free paths of the fuzzer are one piece of code.
 struct Api {
     abi: Abi,
@@ -209,14 +108,29 @@ const FMI2: Api = Api {
     free_instance: fmi2FreeInstance,
 };
 
+/// `fmi3SerializeFMUState` on the fmi2 byte type (fmi3Byte is uint8_t, fmi2Byte char).
+unsafe extern "C" fn serialize3(c: Comp, s: State, bytes: *mut c_char, size: usize) -> i32 {
+    unsafe { fmi3SerializeFMUState(c, s, bytes.cast(), size) }
+}
+
+/// `fmi3DeserializeFMUState` on the fmi2 byte type.
+unsafe extern "C" fn deserialize3(
+    c: Comp,
+    bytes: *const c_char,
+    size: usize,
+    s: *mut State,
+) -> i32 {
+    unsafe { fmi3DeserializeFMUState(c, bytes.cast(), size, s) }
+}
+
 const FMI3: Api = Api {
     abi: Abi::Fmi3,
     get_state: fmi3GetFMUState,
     set_state: fmi3SetFMUState,
     free_state: fmi3FreeFMUState,
     state_size: fmi3SerializedFMUStateSize,
-    serialize: fmi3SerializeFMUState,
-    deserialize: fmi3DeserializeFMUState,
+    serialize: serialize3,
+    deserialize: deserialize3,
     free_instance: fmi3FreeInstance,
 };
 
@@ -1273,7 +1187,7 @@ fn instantiate3_cs(token: &CString) -> Comp {
             0,
             null_mut(),
             None,
-            null(),
+            None,
         )
     }
 }
@@ -1349,7 +1263,7 @@ impl World<'_> {
                     n_required,
                     env,
                     log,
-                    null(),
+                    None,
                 )
             }
         });

@@ -17,131 +17,6 @@ use std::ptr::null;
 use gimbal_fmu::variant::{Causality, Variability};
 use gimbal_fmu::variants::VARIANTS;
 
-type Inst = *mut c_void;
-type Log3 = unsafe extern "C" fn(*mut c_void, i32, *const c_char, *const c_char);
-
-extern "C" {
-    fn fmi2EnterEventMode(c: Comp) -> i32;
-    fn fmi2NewDiscreteStates(c: Comp, info: *mut EventInfo2) -> i32;
-    fn fmi2EnterContinuousTimeMode(c: Comp) -> i32;
-    fn fmi2CompletedIntegratorStep(c: Comp, no_prior: i32, enter: *mut i32, term: *mut i32) -> i32;
-    fn fmi2SetTime(c: Comp, t: f64) -> i32;
-    fn fmi2SetContinuousStates(c: Comp, x: *const f64, n: usize) -> i32;
-    fn fmi2GetContinuousStates(c: Comp, x: *mut f64, n: usize) -> i32;
-    fn fmi2GetDerivatives(c: Comp, dx: *mut f64, n: usize) -> i32;
-
-    fn fmi3InstantiateCoSimulation(
-        name: *const c_char,
-        token: *const c_char,
-        resources: *const c_char,
-        visible: bool,
-        logging_on: bool,
-        event_mode_used: bool,
-        early_return_allowed: bool,
-        required: *const u32,
-        n_required: usize,
-        env: *mut c_void,
-        log: Option<Log3>,
-        intermediate: *const c_void,
-    ) -> Inst;
-    fn fmi3InstantiateModelExchange(
-        name: *const c_char,
-        token: *const c_char,
-        resources: *const c_char,
-        visible: bool,
-        logging_on: bool,
-        env: *mut c_void,
-        log: Option<Log3>,
-    ) -> Inst;
-    fn fmi3FreeInstance(c: Inst);
-    fn fmi3EnterInitializationMode(
-        c: Inst,
-        td: bool,
-        tol: f64,
-        t0: f64,
-        sd: bool,
-        stop: f64,
-    ) -> i32;
-    fn fmi3ExitInitializationMode(c: Inst) -> i32;
-    fn fmi3Terminate(c: Inst) -> i32;
-    fn fmi3Reset(c: Inst) -> i32;
-    fn fmi3GetFloat64(c: Inst, vr: *const u32, n: usize, v: *mut f64, nv: usize) -> i32;
-    fn fmi3SetFloat64(c: Inst, vr: *const u32, n: usize, v: *const f64, nv: usize) -> i32;
-    fn fmi3SetInt32(c: Inst, vr: *const u32, n: usize, v: *const i32, nv: usize) -> i32;
-    fn fmi3SetBoolean(c: Inst, vr: *const u32, n: usize, v: *const bool, nv: usize) -> i32;
-    fn fmi3GetFMUState(c: Inst, s: *mut *mut c_void) -> i32;
-    fn fmi3SetFMUState(c: Inst, s: *mut c_void) -> i32;
-    fn fmi3FreeFMUState(c: Inst, s: *mut *mut c_void) -> i32;
-    fn fmi3SerializedFMUStateSize(c: Inst, s: *mut c_void, n: *mut usize) -> i32;
-    fn fmi3SerializeFMUState(c: Inst, s: *mut c_void, bytes: *mut u8, n: usize) -> i32;
-    fn fmi3DeserializeFMUState(c: Inst, bytes: *const u8, n: usize, s: *mut *mut c_void) -> i32;
-    fn fmi3DoStep(
-        c: Inst,
-        t: f64,
-        h: f64,
-        no_set_prior: bool,
-        event: *mut bool,
-        terminate: *mut bool,
-        early: *mut bool,
-        last: *mut f64,
-    ) -> i32;
-    fn fmi3EnterEventMode(c: Inst) -> i32;
-    fn fmi3UpdateDiscreteStates(
-        c: Inst,
-        needed: *mut bool,
-        terminate: *mut bool,
-        nominals: *mut bool,
-        values: *mut bool,
-        defined: *mut bool,
-        next: *mut f64,
-    ) -> i32;
-    fn fmi3EnterContinuousTimeMode(c: Inst) -> i32;
-    fn fmi3EvaluateDiscreteStates(c: Inst) -> i32;
-    fn fmi3GetDirectionalDerivative(
-        c: Inst,
-        unknowns: *const u32,
-        n_unknowns: usize,
-        knowns: *const u32,
-        n_knowns: usize,
-        seed: *const f64,
-        n_seed: usize,
-        sensitivity: *mut f64,
-        n_sensitivity: usize,
-    ) -> i32;
-    fn fmi3GetAdjointDerivative(
-        c: Inst,
-        unknowns: *const u32,
-        n_unknowns: usize,
-        knowns: *const u32,
-        n_knowns: usize,
-        seed: *const f64,
-        n_seed: usize,
-        sensitivity: *mut f64,
-        n_sensitivity: usize,
-    ) -> i32;
-    fn fmi3CompletedIntegratorStep(
-        c: Inst,
-        no_prior: bool,
-        enter: *mut bool,
-        term: *mut bool,
-    ) -> i32;
-    fn fmi3SetTime(c: Inst, t: f64) -> i32;
-    fn fmi3SetContinuousStates(c: Inst, x: *const f64, n: usize) -> i32;
-    fn fmi3GetContinuousStates(c: Inst, x: *mut f64, n: usize) -> i32;
-    fn fmi3GetContinuousStateDerivatives(c: Inst, dx: *mut f64, n: usize) -> i32;
-}
-
-#[repr(C)]
-#[derive(Default)]
-struct EventInfo2 {
-    new_discrete_states_needed: i32,
-    terminate_simulation: i32,
-    nominals_changed: i32,
-    values_changed: i32,
-    next_event_time_defined: i32,
-    next_event_time: f64,
-}
-
 /// What one discrete update returned, in either standard.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Event {
@@ -211,8 +86,8 @@ impl Inst2or3 {
                             c"m".as_ptr(),
                             token.as_ptr(),
                             null(),
-                            false,
-                            true,
+                            0,
+                            1,
                             env,
                             Some(log3),
                         )
@@ -221,15 +96,15 @@ impl Inst2or3 {
                             c"m".as_ptr(),
                             token.as_ptr(),
                             null(),
-                            false,
-                            true,
-                            false,
-                            false,
+                            0,
+                            1,
+                            0,
+                            0,
                             null(),
                             0,
                             env,
                             Some(log3),
-                            null(),
+                            None,
                         )
                     }
                 }
@@ -274,7 +149,7 @@ impl Inst2or3 {
         unsafe {
             match self.std {
                 Std::Fmi2 => fmi2SetBoolean(self.c, &vr, 1, &(x as i32)),
-                Std::Fmi3 => fmi3SetBoolean(self.c, &vr, 1, &x, 1),
+                Std::Fmi3 => fmi3SetBoolean(self.c, &vr, 1, &u8::from(x), 1),
             }
         }
     }
@@ -303,11 +178,8 @@ impl Inst2or3 {
                     assert_eq!(fmi2EnterInitializationMode(self.c), OK);
                 }
                 Std::Fmi3 => {
-                    let (d, t) = (stop.is_some(), stop.unwrap_or(0.0));
-                    assert_eq!(
-                        fmi3EnterInitializationMode(self.c, false, 0.0, 0.0, d, t),
-                        OK
-                    );
+                    let (d, t) = (stop.is_some() as u8, stop.unwrap_or(0.0));
+                    assert_eq!(fmi3EnterInitializationMode(self.c, 0, 0.0, 0.0, d, t), OK);
                 }
             }
         }
@@ -346,17 +218,16 @@ impl Inst2or3 {
                     (s, e)
                 }
                 Std::Fmi3 => {
-                    let (mut a, mut b, mut c, mut d, mut e, mut t) =
-                        (true, true, true, true, false, f64::NAN);
+                    let (mut a, mut b, mut c, mut d, mut e, mut t) = (1, 1, 1, 1, 0, f64::NAN);
                     let s = fmi3UpdateDiscreteStates(
                         self.c, &mut a, &mut b, &mut c, &mut d, &mut e, &mut t,
                     );
                     let e = Event {
-                        needed: a,
-                        terminate: b,
-                        nominals_changed: c,
-                        values_changed: d,
-                        next: e.then_some(t),
+                        needed: a != 0,
+                        terminate: b != 0,
+                        nominals_changed: c != 0,
+                        values_changed: d != 0,
+                        next: (e != 0).then_some(t),
                     };
                     (s, e)
                 }
@@ -419,9 +290,9 @@ impl Inst2or3 {
                     (s, e != 0, t != 0)
                 }
                 Std::Fmi3 => {
-                    let (mut e, mut t) = (true, true);
-                    let s = fmi3CompletedIntegratorStep(self.c, true, &mut e, &mut t);
-                    (s, e, t)
+                    let (mut e, mut t) = (1, 1);
+                    let s = fmi3CompletedIntegratorStep(self.c, 1, &mut e, &mut t);
+                    (s, e != 0, t != 0)
                 }
             }
         }
@@ -533,8 +404,8 @@ impl Inst2or3 {
             match self.std {
                 Std::Fmi2 => fmi2DoStep(self.c, t, h, 1),
                 Std::Fmi3 => {
-                    let (mut a, mut b, mut c, mut last) = (false, false, false, 0.0);
-                    fmi3DoStep(self.c, t, h, true, &mut a, &mut b, &mut c, &mut last)
+                    let (mut a, mut b, mut c, mut last) = (0, 0, 0, 0.0);
+                    fmi3DoStep(self.c, t, h, 1, &mut a, &mut b, &mut c, &mut last)
                 }
             }
         }
@@ -1174,10 +1045,9 @@ fn the_event_tolerance_is_relative_far_from_t0() {
                         assert_eq!(fmi2SetupExperiment(me.c, 0, 0.0, t0, 0, 0.0), OK);
                         assert_eq!(fmi2EnterInitializationMode(me.c), OK);
                     }
-                    Std::Fmi3 => assert_eq!(
-                        fmi3EnterInitializationMode(me.c, false, 0.0, t0, false, 0.0),
-                        OK
-                    ),
+                    Std::Fmi3 => {
+                        assert_eq!(fmi3EnterInitializationMode(me.c, 0, 0.0, t0, 0, 0.0), OK)
+                    }
                 }
             }
             sensors(&me, 0.0);

@@ -14,13 +14,6 @@ use gimbal_fmu::variants::VARIANTS;
 use std::collections::{BTreeMap, BTreeSet};
 use std::ffi::CString;
 
-extern "C" {
-    fn fmi2EnterContinuousTimeMode(c: Comp) -> i32;
-    fn fmi2SetContinuousStates(c: Comp, x: *const f64, n: usize) -> i32;
-    fn fmi2GetContinuousStates(c: Comp, x: *mut f64, n: usize) -> i32;
-    fn fmi2GetDerivatives(c: Comp, dx: *mut f64, n: usize) -> i32;
-}
-
 /// The value of attribute `name` in the tag text `tag`.
 fn attr<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
     let key = format!(" {name}=\"");

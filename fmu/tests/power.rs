@@ -9,14 +9,6 @@ mod common;
 use common::*;
 use std::ffi::CString;
 
-extern "C" {
-    fn fmi2EnterContinuousTimeMode(c: Comp) -> i32;
-    fn fmi2GetContinuousStates(c: Comp, x: *mut f64, n: usize) -> i32;
-    fn fmi2GetDerivatives(c: Comp, dx: *mut f64, n: usize) -> i32;
-    fn fmi2SetTime(c: Comp, t: f64) -> i32;
-    fn fmi2SetContinuousStates(c: Comp, x: *const f64, n: usize) -> i32;
-}
-
 const H: f64 = 5e-3;
 const ETA: f64 = 0.9;
 

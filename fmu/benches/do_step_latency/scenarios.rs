@@ -8,7 +8,7 @@
 #![allow(dead_code)]
 
 use std::f64::consts::PI;
-use std::ffi::{c_char, c_void, CString};
+use std::ffi::CString;
 use std::ptr::null;
 
 use gimbal_fmu::variants::VARIANTS;
@@ -197,68 +197,10 @@ pub enum Standard {
     Fmi3,
 }
 
-pub type Comp = *mut c_void;
-
-extern "C" {
-    fn fmi2Instantiate(
-        name: *const c_char,
-        fmu_type: i32,
-        guid: *const c_char,
-        resources: *const c_char,
-        functions: *const c_void,
-        visible: i32,
-        logging_on: i32,
-    ) -> Comp;
-    fn fmi2FreeInstance(c: Comp);
-    fn fmi2SetupExperiment(c: Comp, td: i32, tol: f64, t0: f64, sd: i32, stop: f64) -> i32;
-    fn fmi2EnterInitializationMode(c: Comp) -> i32;
-    fn fmi2ExitInitializationMode(c: Comp) -> i32;
-    fn fmi2SetReal(c: Comp, vr: *const u32, n: usize, v: *const f64) -> i32;
-    fn fmi2GetReal(c: Comp, vr: *const u32, n: usize, v: *mut f64) -> i32;
-    fn fmi2SetInteger(c: Comp, vr: *const u32, n: usize, v: *const i32) -> i32;
-    fn fmi2SetBoolean(c: Comp, vr: *const u32, n: usize, v: *const i32) -> i32;
-    fn fmi2DoStep(c: Comp, t: f64, h: f64, no_set_prior: i32) -> i32;
-
-    fn fmi3InstantiateCoSimulation(
-        name: *const c_char,
-        token: *const c_char,
-        resources: *const c_char,
-        visible: bool,
-        logging_on: bool,
-        event_mode_used: bool,
-        early_return_allowed: bool,
-        required: *const u32,
-        n_required: usize,
-        env: *mut c_void,
-        log: *const c_void,
-        intermediate: *const c_void,
-    ) -> Comp;
-    fn fmi3FreeInstance(c: Comp);
-    fn fmi3EnterInitializationMode(
-        c: Comp,
-        td: bool,
-        tol: f64,
-        t0: f64,
-        sd: bool,
-        stop: f64,
-    ) -> i32;
-    fn fmi3ExitInitializationMode(c: Comp) -> i32;
-    fn fmi3SetFloat64(c: Comp, vr: *const u32, n: usize, v: *const f64, nv: usize) -> i32;
-    fn fmi3GetFloat64(c: Comp, vr: *const u32, n: usize, v: *mut f64, nv: usize) -> i32;
-    fn fmi3SetInt32(c: Comp, vr: *const u32, n: usize, v: *const i32, nv: usize) -> i32;
-    fn fmi3SetBoolean(c: Comp, vr: *const u32, n: usize, v: *const bool, nv: usize) -> i32;
-    #[allow(clippy::too_many_arguments)]
-    fn fmi3DoStep(
-        c: Comp,
-        t: f64,
-        h: f64,
-        no_set_prior: bool,
-        event: *mut bool,
-        terminate: *mut bool,
-        early: *mut bool,
-        last: *mut f64,
-    ) -> i32;
-}
+// The FMI functions, declared once for the tests and the benches.
+#[path = "../../tests/common/ffi.rs"]
+mod ffi;
+use ffi::*;
 
 /// The value reference of the closed loop's variable `name`.
 pub fn vr(name: &str) -> u32 {
@@ -307,15 +249,15 @@ impl Instance {
                         name,
                         token.as_ptr(),
                         null(),
-                        false,
-                        false,
-                        false,
-                        false,
+                        0,
+                        0,
+                        0,
+                        0,
                         null(),
                         0,
                         n,
-                        null(),
-                        null(),
+                        None,
+                        None,
                     )
                 }
             }
@@ -356,11 +298,11 @@ impl Instance {
                         "fmi3SetInt32",
                     );
                     check(
-                        fmi3SetBoolean(c, &adapt, 1, &scenario.ff_adapt, 1),
+                        fmi3SetBoolean(c, &adapt, 1, &u8::from(scenario.ff_adapt), 1),
                         "fmi3SetBoolean",
                     );
                     check(
-                        fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0),
+                        fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 0, 0.0),
                         "fmi3EnterInitializationMode",
                     );
                 }
@@ -423,13 +365,12 @@ impl Instance {
             match self.standard {
                 Standard::Fmi2 => fmi2DoStep(self.c, t, H, 1),
                 Standard::Fmi3 => {
-                    let (mut event, mut terminate, mut early, mut last) =
-                        (false, false, false, 0.0);
+                    let (mut event, mut terminate, mut early, mut last) = (0, 0, 0, 0.0);
                     fmi3DoStep(
                         self.c,
                         t,
                         H,
-                        true,
+                        1,
                         &mut event,
                         &mut terminate,
                         &mut early,

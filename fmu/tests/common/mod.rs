@@ -1,121 +1,21 @@
-//! Shared by the integration tests: the 34 exported FMI 2.0 functions declared as C sees them
-//! (statuses as plain `i32`, so an out-of-range value is observable), a logger that records
+//! Shared by the integration tests: the exported FMI functions ([`ffi`]), a logger that records
 //! every message per instance, the variable tables, and a small deterministic PRNG.
 #![allow(dead_code, non_snake_case, clippy::missing_safety_doc)]
 
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::sync::Mutex;
 
-// The `fmi2*` symbols below are defined in gimbal_fmu's rlib, which the use below links.
+mod ffi;
+pub use ffi::*;
+
 use gimbal_fmu::variant::{Causality, Variability};
 use gimbal_fmu::variants::VARIANTS;
-
-pub type Comp = *mut c_void;
-pub type State = *mut c_void;
 
 pub const OK: i32 = 0;
 pub const WARNING: i32 = 1;
 pub const DISCARD: i32 = 2;
 pub const ERROR: i32 = 3;
 pub const FATAL: i32 = 4;
-
-/// `fmi2CallbackLogger` as called by this library (always with format "%s" and one string).
-/// On x86_64/aarch64 a non-variadic callee receives such a call correctly.
-pub type LoggerFn = unsafe extern "C" fn(
-    *mut c_void,
-    *const c_char,
-    i32,
-    *const c_char,
-    *const c_char,
-    *const c_char,
-);
-
-#[repr(C)]
-pub struct Callbacks {
-    pub logger: Option<LoggerFn>,
-    pub allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
-    pub free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
-    pub step_finished: Option<unsafe extern "C" fn(*mut c_void, i32)>,
-    pub component_environment: *mut c_void,
-}
-
-extern "C" {
-    pub fn fmi2GetTypesPlatform() -> *const c_char;
-    pub fn fmi2GetVersion() -> *const c_char;
-    pub fn fmi2SetDebugLogging(c: Comp, on: i32, n: usize, categories: *const *const c_char)
-        -> i32;
-    pub fn fmi2Instantiate(
-        name: *const c_char,
-        fmu_type: i32,
-        guid: *const c_char,
-        resources: *const c_char,
-        functions: *const Callbacks,
-        visible: i32,
-        logging_on: i32,
-    ) -> Comp;
-    pub fn fmi2FreeInstance(c: Comp);
-    pub fn fmi2SetupExperiment(
-        c: Comp,
-        tol_def: i32,
-        tol: f64,
-        start: f64,
-        stop_def: i32,
-        stop: f64,
-    ) -> i32;
-    pub fn fmi2EnterInitializationMode(c: Comp) -> i32;
-    pub fn fmi2ExitInitializationMode(c: Comp) -> i32;
-    pub fn fmi2Terminate(c: Comp) -> i32;
-    pub fn fmi2Reset(c: Comp) -> i32;
-    pub fn fmi2GetReal(c: Comp, vr: *const u32, n: usize, v: *mut f64) -> i32;
-    pub fn fmi2GetInteger(c: Comp, vr: *const u32, n: usize, v: *mut i32) -> i32;
-    pub fn fmi2GetBoolean(c: Comp, vr: *const u32, n: usize, v: *mut i32) -> i32;
-    pub fn fmi2GetString(c: Comp, vr: *const u32, n: usize, v: *mut *const c_char) -> i32;
-    pub fn fmi2SetReal(c: Comp, vr: *const u32, n: usize, v: *const f64) -> i32;
-    pub fn fmi2SetInteger(c: Comp, vr: *const u32, n: usize, v: *const i32) -> i32;
-    pub fn fmi2SetBoolean(c: Comp, vr: *const u32, n: usize, v: *const i32) -> i32;
-    pub fn fmi2SetString(c: Comp, vr: *const u32, n: usize, v: *const *const c_char) -> i32;
-    pub fn fmi2GetFMUstate(c: Comp, s: *mut State) -> i32;
-    pub fn fmi2SetFMUstate(c: Comp, s: State) -> i32;
-    pub fn fmi2FreeFMUstate(c: Comp, s: *mut State) -> i32;
-    pub fn fmi2SerializedFMUstateSize(c: Comp, s: State, size: *mut usize) -> i32;
-    pub fn fmi2SerializeFMUstate(c: Comp, s: State, bytes: *mut c_char, size: usize) -> i32;
-    pub fn fmi2DeSerializeFMUstate(
-        c: Comp,
-        bytes: *const c_char,
-        size: usize,
-        s: *mut State,
-    ) -> i32;
-    pub fn fmi2GetDirectionalDerivative(
-        c: Comp,
-        unknown: *const u32,
-        n_unknown: usize,
-        known: *const u32,
-        n_known: usize,
-        dv_known: *const f64,
-        dv_unknown: *mut f64,
-    ) -> i32;
-    pub fn fmi2SetRealInputDerivatives(
-        c: Comp,
-        vr: *const u32,
-        n: usize,
-        order: *const i32,
-        v: *const f64,
-    ) -> i32;
-    pub fn fmi2GetRealOutputDerivatives(
-        c: Comp,
-        vr: *const u32,
-        n: usize,
-        order: *const i32,
-        v: *mut f64,
-    ) -> i32;
-    pub fn fmi2DoStep(c: Comp, t: f64, h: f64, no_set_prior: i32) -> i32;
-    pub fn fmi2CancelStep(c: Comp) -> i32;
-    pub fn fmi2GetStatus(c: Comp, kind: i32, v: *mut i32) -> i32;
-    pub fn fmi2GetRealStatus(c: Comp, kind: i32, v: *mut f64) -> i32;
-    pub fn fmi2GetIntegerStatus(c: Comp, kind: i32, v: *mut i32) -> i32;
-    pub fn fmi2GetBooleanStatus(c: Comp, kind: i32, v: *mut i32) -> i32;
-    pub fn fmi2GetStringStatus(c: Comp, kind: i32, v: *mut *const c_char) -> i32;
-}
 
 pub const LAST_SUCCESSFUL_TIME: i32 = 2;
 pub const TERMINATED: i32 = 3;
