@@ -547,8 +547,7 @@ impl Plant {
     /// A `t1` within a few ulps of the current time only moves the clock: such a sliver is
     /// floating-point noise of the caller's time axis, not a step.
     pub fn advance<M: CarrierMotion>(&mut self, t1: f64, u: Voltages, motion: &M) -> Result<(), (f64, SolverError)> {
-        if self.is_sliver(t1) {
-            self.time = self.time.max(t1);
+        if self.skip_sliver(t1) {
             return Ok(());
         }
         let params = self.params;
@@ -568,8 +567,7 @@ impl Plant {
         u_rate: Voltages,
         motion: &M,
     ) -> Result<(), (f64, SolverError)> {
-        if self.is_sliver(t1) {
-            self.time = self.time.max(t1);
+        if self.skip_sliver(t1) {
             return Ok(());
         }
         let t0 = self.time;
@@ -587,8 +585,7 @@ impl Plant {
         u_rate: Voltages,
         motion: &M,
     ) -> Result<(), (f64, SolverError)> {
-        if self.is_sliver(t1) {
-            self.time = self.time.max(t1);
+        if self.skip_sliver(t1) {
             return Ok(());
         }
         let params = self.params;
@@ -598,11 +595,15 @@ impl Plant {
         self.run(t1, &ode, u, u_rate, &anchor, motion)
     }
 
-    /// Whether `t1` lies within a few ulps of the current time: a sliver that only moves the
-    /// clock (checked before any work, so a closed loop's advance to the sample instant it
-    /// already stands on costs nothing).
-    fn is_sliver(&self, t1: f64) -> bool {
-        t1 - self.time <= 64.0 * f64::EPSILON * self.time.abs().max(1.0)
+    /// Whether `t1` lies within a few ulps of the current time: such a sliver only moves the
+    /// clock, here (checked before any work, so a closed loop's advance to the sample instant
+    /// it already stands on costs nothing).
+    fn skip_sliver(&mut self, t1: f64) -> bool {
+        let sliver = t1 - self.time <= 64.0 * f64::EPSILON * self.time.abs().max(1.0);
+        if sliver {
+            self.time = self.time.max(t1);
+        }
+        sliver
     }
 
     /// Integrate `ode` to `t1` (not a sliver), in the coordinates that carry the armature transient
