@@ -106,13 +106,14 @@ impl ArmatureTransient {
         }
     }
 
-    /// (shift, d shift/dt, d2 shift/dt2) at time `t` [s]; the bristle states are not shifted.
-    pub fn shift(&self, t: f64) -> [State; 3] {
+    /// (shift, d shift/dt, d2 shift/dt2) at time `t` [s], the first `K` of them (K <= 3);
+    /// the bristle states are not shifted.
+    pub fn shift<const K: usize>(&self, t: f64) -> [State; K] {
         let s = t - self.t0;
-        let mut out = [State::zeros(); 3];
+        let mut out = [State::zeros(); K];
         for (axis, [angle, rate, current]) in [(&self.az, [PSI, OMEGA_AZ, I_AZ]), (&self.el, [THETA, OMEGA_EL, I_EL])] {
             let v = axis.at(s);
-            for (order, row) in v.iter().enumerate() {
+            for (order, row) in v.iter().take(K).enumerate() {
                 out[order][angle] = row[0];
                 out[order][rate] = row[1];
                 out[order][current] = row[2];
@@ -132,7 +133,7 @@ impl<S: OdeSystem<N_STATES>> OdeSystem<N_STATES> for Shifted<'_, S> {
     type Factor = S::Factor;
 
     fn rhs(&self, t: f64, y: &State) -> State {
-        let [s, ds, _] = self.transient.shift(t);
+        let [s, ds] = self.transient.shift(t);
         self.ode.rhs(t, &(y + s)) - ds
     }
 
@@ -164,8 +165,8 @@ mod tests {
         let dt = 1e-8;
         for t in [0.3, 0.3001, 0.3004, 0.302, 0.31] {
             let [s, ds, dds] = tr.shift(t);
-            let [sp, dsp, _] = tr.shift(t + dt);
-            let [sm, dsm, _] = tr.shift(t - dt);
+            let [sp, dsp] = tr.shift(t + dt);
+            let [sm, dsm] = tr.shift(t - dt);
             // Central differences: truncation ~ dt^2, rounding ~ eps |value| / dt.
             let fd_tol = |d: f64, value: f64| 1e-6 * d.abs() + 1e-15 * (value.abs() + 1e-3) / dt;
             for k in 0..N_STATES {
@@ -177,7 +178,7 @@ mod tests {
             assert_eq!(s[Z_EL], 0.0);
         }
         // At t0 the shift is the current's distance from its quasi-steady value, nothing else.
-        let [s0, _, _] = tr.shift(0.3);
+        let [s0] = tr.shift(0.3);
         let qs = |a: &AxisParams, u: f64, v: f64| (u - a.k_e * v) / a.r;
         assert_eq!(s0[I_AZ], x[I_AZ] - qs(&p.az, 3.0, x[OMEGA_AZ]));
         assert_eq!(s0[I_EL], x[I_EL] - qs(&p.el, -2.0, x[OMEGA_EL]));
@@ -200,7 +201,8 @@ mod tests {
         let rest = Held(CarrierState::default());
         let ode = PlantOde::new(&p, u, &rest);
         let shifted = Shifted { ode: &ode, transient: tr };
-        let y0 = x - tr.shift(0.3)[0];
+        let [s0] = tr.shift(0.3);
+        let y0 = x - s0;
         let f0 = shifted.rhs(0.3, &y0);
         let plain = ode.rhs(0.3, &x);
         for t in [0.3001, 0.3005, 0.301, 0.305] {

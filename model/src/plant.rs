@@ -628,14 +628,16 @@ impl Plant {
         let jr = joint_rates(x, now.at_anchor(), &motion.at(self.time).0.w_b);
         let atol = [self.tolerance.atol[I_AZ], self.tolerance.atol[I_EL]];
         let transient = ArmatureTransient::new(&self.params, self.time, x, u_start, [jr.v_az, jr.v_el], atol);
-        let mut y = x - transient.shift(self.time)[0];
+        let [s0] = transient.shift(self.time);
+        let mut y = x - s0;
         let shifted = Shifted { ode, transient };
         let result = self.solver.integrate(&shifted, self.time, t1, &mut y, &self.tolerance, jump);
         self.time = match result {
             Ok(()) => t1,
             Err((t, _)) => t,
         };
-        self.state = y + transient.shift(self.time)[0];
+        let [s1] = transient.shift(self.time);
+        self.state = y + s1;
         let v1 = joint_rates(&self.state, &now.pose(self.state[PSI], self.state[THETA]), &motion.at(self.time).0.w_b);
         let interval = Interval {
             h: self.time - t0,
