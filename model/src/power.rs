@@ -194,8 +194,11 @@ fn axis_energy(a: &AxisParams, (c1, c2): (f64, f64), u0: f64, r: f64, h: f64, e:
     if c2 == 0.0 {
         return c1 * int_p;
     }
+    // An idle drive (u = 0 throughout, the azimuth of a purely vertical vibration) moves no
+    // power whatever its current does.
+    let idle = u0 == 0.0 && r == 0.0;
     let u_reverses = r != 0.0 && (0.0..h).contains(&(-u0 / r));
-    if !u_reverses && !current_may_reverse(a, u0, r, h, e) {
+    if idle || (!u_reverses && !current_may_reverse(a, u0, r, h, e)) {
         return c1 * int_p + c2 * int_p.abs();
     }
     let minority = ArmatureSolution::new(a, u0, r, h, e).minority(u0, r, h);
