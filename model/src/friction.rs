@@ -102,11 +102,21 @@ pub struct LuGre {
     inv_v_d: f64,
 }
 
+/// exp(-x^2), without the call at rest (x = 0, an axis that does not move), where it is 1
+/// exactly.
+fn gaussian(x: f64) -> f64 {
+    if x == 0.0 {
+        1.0
+    } else {
+        (-x * x).exp()
+    }
+}
+
 impl LuGre {
     /// Eq 11 and its derivative: (g(v) [rad], g'(v) [s]).
     fn g_and_slope(&self, v: f64) -> (f64, f64) {
         let x = v * self.inv_omega_s;
-        let stribeck = self.g_s * (-x * x).exp();
+        let stribeck = self.g_s * gaussian(x);
         (self.g_c + stribeck, stribeck * (-2.0 * x * self.inv_omega_s))
     }
 
@@ -114,7 +124,7 @@ impl LuGre {
     fn damping(&self, v: f64) -> (f64, f64) {
         if self.damping_decays {
             let x = v * self.inv_v_d;
-            let s = self.sigma_1 * (-x * x).exp();
+            let s = self.sigma_1 * gaussian(x);
             (s, s * (-2.0 * x * self.inv_v_d))
         } else {
             (self.sigma_1, 0.0)
