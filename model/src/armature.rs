@@ -94,11 +94,18 @@ pub struct ArmatureTransient {
 
 impl ArmatureTransient {
     /// The transient of the state `x` at `t0` under voltages `u`, with joint rates
-    /// `v` = (v_az, v_el) [rad/s]. An axis whose transient is within the current's absolute tolerance
+    /// `v` = (v_az, v_el) [rad/s] and friction slopes `slope` = dT_f/dv there (eq 12)
+    /// [N.m.s/rad]. An axis whose transient is within the current's absolute tolerance
     /// `atol` [A] gets none: the integrator resolves it, and nothing is evaluated for it.
-    pub fn new(params: &PlantParams, t0: f64, x: &State, u: Voltages, v: [f64; 2], atol: [f64; 2]) -> Self {
-        let slope = |a: &AxisParams, v: f64, z: f64| a.friction.evaluate(v, z).dtorque_dv;
-        let (d_az, d_el) = (slope(&params.az, v[0], x[Z_AZ]), slope(&params.el, v[1], x[Z_EL]));
+    pub fn new(
+        params: &PlantParams,
+        t0: f64,
+        x: &State,
+        u: Voltages,
+        v: [f64; 2],
+        [d_az, d_el]: [f64; 2],
+        atol: [f64; 2],
+    ) -> Self {
         Self {
             t0,
             az: AxisTransient::new(&params.az, u.az, v[0], x[I_AZ], d_az, atol[0]),
@@ -153,8 +160,14 @@ mod tests {
     use crate::params::LuGreParams;
     use crate::plant::PlantOde;
 
+    /// The slopes dT_f/dv of both axes at the joint rates `v` and the bristle states of `x`.
+    fn slopes(params: &PlantParams, x: &State, v: [f64; 2]) -> [f64; 2] {
+        [params.az.friction.evaluate(v[0], x[Z_AZ]).dtorque_dv, params.el.friction.evaluate(v[1], x[Z_EL]).dtorque_dv]
+    }
+
     fn transient(params: &PlantParams, x: &State, u: Voltages) -> ArmatureTransient {
-        ArmatureTransient::new(params, 0.3, x, u, [x[OMEGA_AZ], x[OMEGA_EL]], [0.0; 2])
+        let v = [x[OMEGA_AZ], x[OMEGA_EL]];
+        ArmatureTransient::new(params, 0.3, x, u, v, slopes(params, x, v), [0.0; 2])
     }
 
     #[test]
@@ -242,7 +255,8 @@ mod tests {
     fn a_negligible_transient_is_left_to_the_integrator() {
         let p = PlantParams::default();
         let x = State::from([0.0, 0.0, 1e-9, 0.0, 0.0, 0.0, 0.5, 0.0]);
-        let tr = ArmatureTransient::new(&p, 0.0, &x, Voltages::default(), [0.0; 2], [1e-6; 2]);
+        let tr =
+            ArmatureTransient::new(&p, 0.0, &x, Voltages::default(), [0.0; 2], slopes(&p, &x, [0.0; 2]), [1e-6; 2]);
         let [s, ds, dds] = tr.shift(1e-4);
         assert_eq!([s[PSI], s[OMEGA_AZ], s[I_AZ], ds[I_AZ], dds[I_AZ]], [0.0; 5]);
         assert!(s[I_EL] > 0.0);

@@ -8,7 +8,7 @@
 
 use crate::armature::{ArmatureTransient, Shifted};
 use crate::carrier::{CarrierMotion, CarrierState};
-use crate::friction::LuGre;
+use crate::friction::{FrictionEval, LuGre};
 use crate::integrator::{OdeSystem, Rosenbrock, SolverError, Tolerance};
 use crate::kinematics::{Anchor, Pose};
 use crate::params::{AxisParams, PlantParams};
@@ -95,6 +95,32 @@ pub struct PlantOde<'a, M> {
     anchor: Option<Anchor>,
     /// Azimuth and elevation coefficients.
     axes: [Axis; 2],
+    /// The friction at the integration's start, which its first Jacobian evaluates again.
+    start: Option<StartPoint>,
+}
+
+/// The joint rates, bristle states and friction of both axes (azimuth, elevation) where an
+/// integration starts: computed once for the armature transient and the first Jacobian.
+#[derive(Clone, Copy, Debug)]
+struct StartPoint {
+    v: [f64; 2],
+    z: [f64; 2],
+    friction: [FrictionEval; 2],
+    /// The start's pose.
+    anchor: Anchor,
+}
+
+impl StartPoint {
+    fn new(axes: &[Axis; 2], x: &State, v: [f64; 2], anchor: Anchor) -> Self {
+        let z = [x[Z_AZ], x[Z_EL]];
+        let friction = [axes[0].friction.evaluate(v[0], z[0]), axes[1].friction.evaluate(v[1], z[1])];
+        Self { v, z, friction, anchor }
+    }
+
+    /// The friction of axis `k` at (v, z) if that is the start, bit for bit.
+    fn friction(&self, k: usize, v: f64, z: f64) -> Option<FrictionEval> {
+        (self.v[k].to_bits() == v.to_bits() && self.z[k].to_bits() == z.to_bits()).then_some(self.friction[k])
+    }
 }
 
 /// One axis' coefficients of eqs 8-9 as the right-hand side uses them: reciprocals of J and L
@@ -120,12 +146,25 @@ impl Axis {
 
 impl<'a, M> PlantOde<'a, M> {
     pub fn new(params: &'a PlantParams, u: Voltages, motion: &'a M) -> Self {
-        Self { params, u, motion, anchor: None, axes: [Axis::new(&params.az), Axis::new(&params.el)] }
+        Self { params, u, motion, anchor: None, axes: [Axis::new(&params.az), Axis::new(&params.el)], start: None }
     }
 
     /// The same ODE, taking the trigonometry of states near `anchor` by angle increments.
     pub fn anchored(self, anchor: Anchor) -> Self {
         Self { anchor: Some(anchor), ..self }
+    }
+
+    /// The same ODE, knowing the friction where its integration starts.
+    fn starting_at(self, start: StartPoint) -> Self {
+        Self { start: Some(start), ..self }
+    }
+
+    /// Eqs 10-12 with partials for axis `k` (0 azimuth, 1 elevation) at (v, z).
+    fn friction(&self, k: usize, v: f64, z: f64) -> FrictionEval {
+        match self.start.as_ref().and_then(|s| s.friction(k, v, z)) {
+            Some(f) => f,
+            None => self.axes[k].friction.evaluate(v, z),
+        }
     }
 
     fn pose(&self, x: &State) -> Pose {
@@ -174,8 +213,8 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
         let jr = joint_rates(x, &pose, &carrier.w_b);
         let tb = p.unbalance.torques_at(&pose, &carrier.a_b);
         let [a, e] = &self.axes;
-        let f_az = a.friction.evaluate(jr.v_az, x[Z_AZ]);
-        let f_el = e.friction.evaluate(jr.v_el, x[Z_EL]);
+        let f_az = self.friction(0, jr.v_az, x[Z_AZ]);
+        let f_el = self.friction(1, jr.v_el, x[Z_EL]);
         let mut jac = SMatrix::<f64, N_STATES, N_STATES>::zeros();
 
         // Azimuth: v_az = Omega_az - w_Bz.
@@ -552,9 +591,18 @@ impl Plant {
         }
         let params = self.params;
         let u = power::clip_voltages(u, self.bus.u_bus);
-        let anchor = Anchor::new(self.state[PSI], self.state[THETA]);
-        let held = Voltages::default();
-        self.run(t1, &PlantOde::new(&params, u, motion).anchored(anchor), u, held, &anchor, motion)
+        let (ode, start) = self.start(PlantOde::new(&params, u, motion));
+        self.run(t1, &ode, u, Voltages::default(), &start, motion)
+    }
+
+    /// `ode` anchored at the current state, with the start point that its integration and the
+    /// armature transient share.
+    fn start<'a, M: CarrierMotion>(&self, ode: PlantOde<'a, M>) -> (PlantOde<'a, M>, StartPoint) {
+        let x = &self.state;
+        let anchor = Anchor::new(x[PSI], x[THETA]);
+        let jr = joint_rates(x, anchor.at_anchor(), &ode.motion.at(self.time).0.w_b);
+        let start = StartPoint::new(&ode.axes, x, [jr.v_az, jr.v_el], anchor);
+        (ode.anchored(anchor).starting_at(start), start)
     }
 
     /// As [`Plant::advance`], with the voltages ramping from `u` at the current time at the
@@ -589,10 +637,9 @@ impl Plant {
             return Ok(());
         }
         let params = self.params;
-        let anchor = Anchor::new(self.state[PSI], self.state[THETA]);
-        let base = PlantOde::new(&params, u, motion).anchored(anchor);
+        let (base, start) = self.start(PlantOde::new(&params, u, motion));
         let ode = RampedVoltages { params: &params, u, u_rate, t0: self.time, base };
-        self.run(t1, &ode, u, u_rate, &anchor, motion)
+        self.run(t1, &ode, u, u_rate, &start, motion)
     }
 
     /// Whether `t1` lies within a few ulps of the current time: such a sliver only moves the
@@ -616,7 +663,7 @@ impl Plant {
         ode: &S,
         u_start: Voltages,
         u_rate: Voltages,
-        now: &Anchor,
+        start: &StartPoint,
         motion: &M,
     ) -> Result<(), (f64, SolverError)> {
         let dt = t1 - self.time;
@@ -625,9 +672,9 @@ impl Plant {
         self.last_u = Some(u_end);
         let (t0, x0) = (self.time, self.state);
         let x = &self.state;
-        let jr = joint_rates(x, now.at_anchor(), &motion.at(self.time).0.w_b);
         let atol = [self.tolerance.atol[I_AZ], self.tolerance.atol[I_EL]];
-        let transient = ArmatureTransient::new(&self.params, self.time, x, u_start, [jr.v_az, jr.v_el], atol);
+        let slopes = start.friction.map(|f| f.dtorque_dv);
+        let transient = ArmatureTransient::new(&self.params, self.time, x, u_start, start.v, slopes, atol);
         let [s0] = transient.shift(self.time);
         let mut y = x - s0;
         let shifted = Shifted { ode, transient };
@@ -638,14 +685,18 @@ impl Plant {
         };
         let [s1] = transient.shift(self.time);
         self.state = y + s1;
-        let v1 = joint_rates(&self.state, &now.pose(self.state[PSI], self.state[THETA]), &motion.at(self.time).0.w_b);
+        let v1 = joint_rates(
+            &self.state,
+            &start.anchor.pose(self.state[PSI], self.state[THETA]),
+            &motion.at(self.time).0.w_b,
+        );
         let interval = Interval {
             h: self.time - t0,
             u0: u_start,
             rate: u_rate,
             x0: &x0,
             x1: &self.state,
-            v0: [jr.v_az, jr.v_el],
+            v0: start.v,
             v1: [v1.v_az, v1.v_el],
         };
         self.bus.energy += interval.energy(&self.params);
