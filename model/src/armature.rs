@@ -148,9 +148,21 @@ impl<S: OdeSystem<N_STATES>> OdeSystem<N_STATES> for Shifted<'_, S> {
     fn linearize(&self, t: f64, y: &State) -> (State, SMatrix<f64, N_STATES, N_STATES>, State) {
         let [s, ds, dds] = self.transient.shift(t);
         let (f, jac, dfdt) = self.ode.linearize(t, &(y + s));
-        let dfdt = dfdt + jac * ds - dds;
+        let dfdt = dfdt + times_nonzero(&jac, &ds) - dds;
         (f - ds, jac, dfdt)
     }
+}
+
+/// `jac` `v` summed column by column as the full product is, over the columns where `v` is
+/// not zero: the rates and currents of the axes with a transient (and, after t0, their angles).
+fn times_nonzero(jac: &SMatrix<f64, N_STATES, N_STATES>, v: &State) -> State {
+    let mut out = State::zeros();
+    for (j, &vj) in v.iter().enumerate() {
+        if vj != 0.0 {
+            out += jac.column(j) * vj;
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -249,6 +261,13 @@ mod tests {
         let mut q = p.el;
         q.j = 1e-7;
         assert_eq!(AxisTransient::new(&q, 1.0, 0.0, 0.5, 0.0, 0.0), AxisTransient::default());
+    }
+
+    #[test]
+    fn the_product_over_nonzero_columns_is_the_full_product_bit_for_bit() {
+        let jac = SMatrix::<f64, N_STATES, N_STATES>::from_fn(|i, j| ((i * 7 + j * 3) as f64 * 0.37).sin() * 1e3);
+        let v = State::from([0.0, 1.7e-3, -2.5, 0.0, 3.1e-9, 0.0, 4.4e2, 0.0]);
+        assert_eq!(times_nonzero(&jac, &v), jac * v);
     }
 
     #[test]
