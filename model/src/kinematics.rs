@@ -102,6 +102,11 @@ impl Anchor {
         &self.pose
     }
 
+    /// Whether the anchor lies at (psi, theta) exactly, bit for bit.
+    pub fn is_at(&self, psi: f64, theta: f64) -> bool {
+        self.psi.to_bits() == psi.to_bits() && self.theta.to_bits() == theta.to_bits()
+    }
+
     /// The pose at (psi, theta): sin(a + d) = sin a cos d + cos a sin d and
     /// cos(a + d) = cos a cos d - sin a sin d, within a few ulps of libm.
     pub fn pose(&self, psi: f64, theta: f64) -> Pose {

@@ -586,20 +586,45 @@ impl Plant {
     /// A `t1` within a few ulps of the current time only moves the clock: such a sliver is
     /// floating-point noise of the caller's time axis, not a step.
     pub fn advance<M: CarrierMotion>(&mut self, t1: f64, u: Voltages, motion: &M) -> Result<(), (f64, SolverError)> {
+        self.advance_from(None, t1, u, motion)
+    }
+
+    /// The current state's pose with its angles, for [`Plant::advance_from`].
+    pub fn anchor(&self) -> Anchor {
+        Anchor::new(self.state[PSI], self.state[THETA])
+    }
+
+    /// As [`Plant::advance`], starting from `anchor`, the current state's pose from
+    /// [`Plant::anchor`], so that a caller that needs the pose too (a controller sample)
+    /// computes it once; an anchor at other angles is ignored.
+    pub fn advance_from<M: CarrierMotion>(
+        &mut self,
+        anchor: Option<&Anchor>,
+        t1: f64,
+        u: Voltages,
+        motion: &M,
+    ) -> Result<(), (f64, SolverError)> {
         if self.skip_sliver(t1) {
             return Ok(());
         }
         let params = self.params;
         let u = power::clip_voltages(u, self.bus.u_bus);
-        let (ode, start) = self.start(PlantOde::new(&params, u, motion));
+        let (ode, start) = self.start(PlantOde::new(&params, u, motion), anchor);
         self.run(t1, &ode, u, Voltages::default(), &start, motion)
     }
 
-    /// `ode` anchored at the current state, with the start point that its integration and the
-    /// armature transient share.
-    fn start<'a, M: CarrierMotion>(&self, ode: PlantOde<'a, M>) -> (PlantOde<'a, M>, StartPoint) {
+    /// `ode` anchored at the current state (at `anchor` if that is the current state's), with
+    /// the start point that its integration and the armature transient share.
+    fn start<'a, M: CarrierMotion>(
+        &self,
+        ode: PlantOde<'a, M>,
+        anchor: Option<&Anchor>,
+    ) -> (PlantOde<'a, M>, StartPoint) {
         let x = &self.state;
-        let anchor = Anchor::new(x[PSI], x[THETA]);
+        let anchor = match anchor {
+            Some(a) if a.is_at(x[PSI], x[THETA]) => *a,
+            _ => self.anchor(),
+        };
         let jr = joint_rates(x, anchor.at_anchor(), &ode.motion.at(self.time).0.w_b);
         let start = StartPoint::new(&ode.axes, x, [jr.v_az, jr.v_el], anchor);
         (ode.anchored(anchor).starting_at(start), start)
@@ -637,7 +662,7 @@ impl Plant {
             return Ok(());
         }
         let params = self.params;
-        let (base, start) = self.start(PlantOde::new(&params, u, motion));
+        let (base, start) = self.start(PlantOde::new(&params, u, motion), None);
         let ode = RampedVoltages { params: &params, u, u_rate, t0: self.time, base };
         self.run(t1, &ode, u, u_rate, &start, motion)
     }
@@ -733,6 +758,26 @@ mod tests {
             },
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn advancing_from_an_anchor_is_advancing_and_a_foreign_anchor_is_ignored() {
+        let params = unbalanced();
+        let carrier = CarrierState { a_b: Vector3::new(0.5, -1.0, 9.81), w_b: Vector3::new(0.01, 0.02, -0.03) };
+        let mut plain = Plant::new(params, 0.0, &carrier);
+        plain.set_state(0.0, State::from([0.3, 0.21, 0.05, 4e-5, -0.4, -0.15, -0.02, -6e-5]));
+        let (mut anchored, mut foreign) = (plain.clone(), plain.clone());
+        let u = Voltages { az: 1.0, el: -2.0 };
+        for k in 1..=20 {
+            let t = k as f64 * 0.005;
+            plain.advance(t, u, &Held(carrier)).unwrap();
+            let own = anchored.anchor();
+            anchored.advance_from(Some(&own), t, u, &Held(carrier)).unwrap();
+            let elsewhere = Anchor::new(foreign.state()[PSI] + 1e-3, foreign.state()[THETA]);
+            foreign.advance_from(Some(&elsewhere), t, u, &Held(carrier)).unwrap();
+        }
+        assert_eq!(plain, anchored);
+        assert_eq!(plain, foreign);
     }
 
     #[test]
