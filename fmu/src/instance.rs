@@ -125,40 +125,50 @@ impl<V: Variant> Instance<V> {
         self.d.state
     }
 
+    /// The state table's verdict on `func` now: a few compares on the hot path (inlined with
+    /// a constant `func`), the message only on refusal.
+    #[inline]
     fn check_state(&self, func: Func) -> Result<(), Fmi2Status> {
-        let allowed = match self.d.kind {
+        if self.allowed(func).contains(&self.d.state) {
+            Ok(())
+        } else {
+            Err(self.refuse_state(func))
+        }
+    }
+
+    #[inline]
+    fn allowed(&self, func: Func) -> &'static [State] {
+        match self.d.kind {
             Kind::CoSimulation => func.allowed_in(),
             Kind::ModelExchange => func.allowed_in_model_exchange(),
-        };
-        if allowed.contains(&self.d.state) {
-            return Ok(());
         }
+    }
+
+    #[cold]
+    fn refuse_state(&self, func: Func) -> Fmi2Status {
+        let allowed = self.allowed(func);
         if allowed.is_empty() {
             let other = match self.d.kind {
                 Kind::CoSimulation => "Model Exchange",
                 Kind::ModelExchange => "Co-Simulation",
             };
-            return Err(self.fail(
+            return self.fail(
                 func,
                 &format!(
                     "a {other} function, not available: this instance was instantiated as {:?}",
                     self.d.kind
                 ),
-            ));
+            );
         }
         let names: Vec<String> = allowed.iter().map(|s| format!("{s:?}")).collect();
-        let allowed = if names.is_empty() {
-            "no reachable state".to_owned()
-        } else {
-            names.join(", ")
-        };
-        Err(self.fail(
+        self.fail(
             func,
             &format!(
-                "not allowed in state {:?} (allowed in: {allowed})",
-                self.d.state
+                "not allowed in state {:?} (allowed in: {})",
+                self.d.state,
+                names.join(", ")
             ),
-        ))
+        )
     }
 
     fn event(&self, message: impl FnOnce() -> String) {
@@ -180,9 +190,23 @@ impl<V: Variant> Instance<V> {
         &self,
         vr: u32,
     ) -> Result<(&'static Variable<V>, Access<V, T>), String> {
-        let var = self.find(vr)?;
-        let access = T::access(&var.access).ok_or_else(|| type_mismatch(vr, var, T::TYPE))?;
-        Ok((var, access))
+        self.access_of::<T>(vr)
+            .ok_or_else(|| self.lookup_error::<T>(vr))
+    }
+
+    /// `lookup_as` without the message: two indexings and a match.
+    #[inline]
+    fn access_of<T: Scalar>(&self, vr: u32) -> Option<(&'static Variable<V>, Access<V, T>)> {
+        let var = self.info.find(vr)?;
+        Some((var, T::access(&var.access)?))
+    }
+
+    #[cold]
+    fn lookup_error<T: Scalar>(&self, vr: u32) -> String {
+        match self.find(vr) {
+            Ok(var) => type_mismatch(vr, var, T::TYPE),
+            Err(message) => message,
+        }
     }
 
     fn find(&self, vr: u32) -> Result<&'static Variable<V>, String> {
@@ -202,21 +226,50 @@ impl<V: Variant> Instance<V> {
         if let Err(status) = self.check_state(T::GET) {
             return status;
         }
-        for &vr in vrs {
-            if let Err(message) = self.lookup_as::<T>(vr) {
-                return self.fail(T::GET, &message);
-            }
+        if let Some(&vr) = vrs.iter().find(|&&vr| self.access_of::<T>(vr).is_none()) {
+            return self.fail(T::GET, &self.lookup_error::<T>(vr));
         }
         self.refresh_if_stale();
         for (slot, &vr) in out.iter_mut().zip(vrs) {
-            let (_, (get, _)) = self.lookup_as::<T>(vr).expect("checked above");
+            let (_, (get, _)) = self.access_of::<T>(vr).expect("checked above");
             *slot = get(&self.d.model).to_c();
         }
         Fmi2Status::OK
     }
 
-    /// Why `value` may not be written to `vr` now, or its variable and setter.
+    /// Why `value` may not be written to `vr` now, or its variable and setter: on the common
+    /// path a lookup and a few compares; anything else goes through [`Self::check_settable`].
+    #[inline]
     fn settable<T: Scalar>(
+        &self,
+        vr: u32,
+        value: T,
+    ) -> Result<(&'static Variable<V>, Setter<V, T>), String> {
+        if let Some((var, (_, Some(set)))) = self.access_of::<T>(vr) {
+            let writable = match var.causality {
+                Causality::Input => true,
+                Causality::Parameter => {
+                    !(var.variability == Variability::Fixed && self.running())
+                        && self.d.state != State::ContinuousTimeMode
+                }
+                Causality::Output | Causality::Local => false,
+            };
+            let in_range = value.number().is_none_or(|x| {
+                x.is_finite()
+                    && !var.min.is_some_and(|min| x < min)
+                    && !var.max.is_some_and(|max| x > max)
+            });
+            if writable && in_range {
+                return Ok((var, set));
+            }
+        }
+        self.check_settable(vr, value)
+    }
+
+    /// [`Self::settable`]'s checks one by one, in their order, each with its message: the
+    /// path of a refusal.
+    #[cold]
+    fn check_settable<T: Scalar>(
         &self,
         vr: u32,
         value: T,
@@ -279,8 +332,8 @@ impl<V: Variant> Instance<V> {
         let backup = tunable_between_steps.then(|| self.d.model.clone());
         for (&vr, &value) in vrs.iter().zip(values) {
             let value = T::from_c(value);
-            let (_, set) = self.settable(vr, value).expect("validated above");
-            set(&mut self.d.model, value);
+            let set = self.access_of::<T>(vr).and_then(|(_, (_, set))| set);
+            set.expect("validated above")(&mut self.d.model, value);
         }
         self.d.outputs_stale = true;
         if let Some(backup) = backup {
