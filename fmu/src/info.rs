@@ -10,12 +10,22 @@ use crate::variant::{Accessor, Causality, Variable, Variant};
 /// A Real variable's name and getter.
 pub type RealGetter<V> = (&'static str, fn(&V) -> f64);
 
+/// The output groups a variable needs and those that read it.
+#[derive(Clone, Copy, Default)]
+struct Groups {
+    needs: u32,
+    read_by: u32,
+}
+
 /// Immutable data of variant `V`, computed on first use.
 pub struct Info<V: 'static> {
     variables: &'static [Variable<V>],
     /// Index into `variables` by value reference (`usize::MAX`: none); value references are
     /// small, dense numbers.
     by_vr: Vec<usize>,
+    /// By value reference (as `by_vr`): the output groups its value needs computed, with
+    /// those they are computed from, and the groups that read it (`Variant::OUTPUT_GROUPS`).
+    groups_by_vr: Vec<Groups>,
     /// The Real outputs' names and getters, checked after fmi2SetContinuousStates.
     real_outputs: Vec<RealGetter<V>>,
     /// The GUID, a hash of modelDescription.xml. The XML itself is not kept: statics are not
@@ -43,6 +53,22 @@ impl<V: Variant> Info<V> {
         for (i, v) in variables.iter().enumerate().filter(|(_, v)| indexable(v)) {
             by_vr[v.value_reference as usize] = i;
         }
+        assert!(V::OUTPUT_GROUPS.len() <= 32, "at most 32 output groups");
+        let all = Self::all_groups();
+        let mut groups_by_vr = vec![Groups::default(); len];
+        for v in variables.iter().filter(indexable) {
+            groups_by_vr[v.value_reference as usize] = match v.causality {
+                Causality::Output => Groups {
+                    needs: Self::with_sources(V::output_group(v.name) & all),
+                    read_by: 0,
+                },
+                Causality::Input | Causality::Parameter => Groups {
+                    needs: 0,
+                    read_by: V::groups_reading(v.name) & all,
+                },
+                Causality::Local => Groups::default(),
+            };
+        }
         let real_outputs = variables
             .iter()
             .filter(|v| v.causality == Causality::Output)
@@ -56,6 +82,7 @@ impl<V: Variant> Info<V> {
         Info {
             variables,
             by_vr,
+            groups_by_vr,
             real_outputs,
             guid,
             instantiation_token,
@@ -65,6 +92,42 @@ impl<V: Variant> Info<V> {
     /// Every Real output: its name and getter.
     pub fn outputs(&self) -> impl Iterator<Item = RealGetter<V>> + '_ {
         self.real_outputs.iter().copied()
+    }
+
+    /// Every output group of `V` (0: none, the outputs are computed whole).
+    pub fn all_groups() -> u32 {
+        match V::OUTPUT_GROUPS.len() {
+            0 => 0,
+            n => u32::MAX >> (32 - n),
+        }
+    }
+
+    /// `groups` with every group they are computed from.
+    pub fn with_sources(groups: u32) -> u32 {
+        V::OUTPUT_GROUPS
+            .iter()
+            .enumerate()
+            .filter(|&(g, _)| groups & (1 << g) != 0)
+            .fold(groups, |m, (_, &sources)| m | sources)
+    }
+
+    /// The output groups the value of `vr` needs computed, their sources included (0 for
+    /// an unknown one).
+    #[inline]
+    pub fn needs(&self, vr: u32) -> u32 {
+        usize::try_from(vr)
+            .ok()
+            .and_then(|i| self.groups_by_vr.get(i))
+            .map_or(0, |g| g.needs)
+    }
+
+    /// The output groups whose computation reads `vr`.
+    #[inline]
+    pub fn read_by(&self, vr: u32) -> u32 {
+        usize::try_from(vr)
+            .ok()
+            .and_then(|i| self.groups_by_vr.get(i))
+            .map_or(0, |g| g.read_by)
     }
 
     pub fn find(&self, vr: u32) -> Option<&'static Variable<V>> {

@@ -94,6 +94,10 @@ pub struct Instance<V: Variant> {
     d: Dynamic<V>,
     /// Room for the derivatives while fmi2SetContinuousStates checks a state vector.
     scratch: Vec<f64>,
+    /// The output groups (`Variant::OUTPUT_GROUPS`) not computed since the model last
+    /// changed (a doStep, a get that computed only others): what they would show is what the
+    /// model gives now. Not part of an FMU state, which is taken with every group computed.
+    behind: u32,
 }
 
 impl<V: Variant> Instance<V> {
@@ -104,6 +108,7 @@ impl<V: Variant> Instance<V> {
             owner_of,
             d: Dynamic::fresh(kind),
             scratch: Vec::new(),
+            behind: 0,
         }
     }
 
@@ -215,10 +220,53 @@ impl<V: Variant> Instance<V> {
             .ok_or_else(|| format!("unknown value reference {vr}"))
     }
 
-    fn refresh_if_stale(&mut self) {
+    /// The outputs up to date for a get of the output groups `groups`: all of them after a
+    /// set (only those asked for, while on demand; the others are then behind), else the
+    /// groups asked for that are behind.
+    fn refresh_for(&mut self, groups: u32) {
         if self.d.outputs_stale {
-            self.d.model.refresh_outputs();
+            let all = Info::<V>::all_groups();
+            if all != 0 && self.d.model.outputs_on_demand() {
+                self.d.model.refresh_output_groups(groups);
+                self.behind = all & !groups;
+            } else {
+                self.d.model.refresh_outputs();
+                self.behind = 0;
+            }
             self.d.outputs_stale = false;
+        } else {
+            self.catch_up(groups);
+        }
+    }
+
+    /// Compute the groups of `groups` (and those they are computed from) that are behind,
+    /// with the values they would have had since they fell behind.
+    fn catch_up(&mut self, groups: u32) {
+        let todo = Info::<V>::with_sources(groups) & self.behind;
+        if todo != 0 {
+            self.d.model.refresh_output_groups(todo);
+            self.behind &= !todo;
+        }
+    }
+
+    /// Every output group computed: before anything that could see or change what a group
+    /// behind would show, other than a get or set (which know what they touch).
+    fn settle(&mut self) {
+        self.catch_up(self.behind);
+    }
+
+    /// After the variant stepped (or discarded): with output groups, all of them behind
+    /// while on demand, else computed now; without, the variant computed its outputs.
+    fn stepped(&mut self) {
+        let all = Info::<V>::all_groups();
+        if all == 0 {
+            return;
+        }
+        if self.d.model.outputs_on_demand() {
+            self.behind = all;
+        } else {
+            self.d.model.refresh_outputs();
+            self.behind = 0;
         }
     }
 
@@ -229,7 +277,8 @@ impl<V: Variant> Instance<V> {
         if let Some(&vr) = vrs.iter().find(|&&vr| self.access_of::<T>(vr).is_none()) {
             return self.fail(T::GET, &self.lookup_error::<T>(vr));
         }
-        self.refresh_if_stale();
+        let groups = vrs.iter().fold(0, |m, &vr| m | self.info.needs(vr));
+        self.refresh_for(groups);
         for (slot, &vr) in out.iter_mut().zip(vrs) {
             let (_, (get, _)) = self.access_of::<T>(vr).expect("checked above");
             *slot = get(&self.d.model).to_c();
@@ -329,6 +378,9 @@ impl<V: Variant> Instance<V> {
                 Err(message) => return self.fail(T::SET, &message),
             }
         }
+        // What the groups that read these variables showed before, kept for the FMU state.
+        let read = vrs.iter().fold(0, |m, &vr| m | self.info.read_by(vr));
+        self.catch_up(read);
         let backup = tunable_between_steps.then(|| self.d.model.clone());
         for (&vr, &value) in vrs.iter().zip(values) {
             let value = T::from_c(value);
@@ -434,6 +486,7 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(status) = self.check_state(func) {
             return status;
         }
+        self.settle();
         match self.d.model.exit_initialization() {
             Ok(()) => {
                 if self.d.kind == Kind::ModelExchange {
@@ -446,6 +499,7 @@ impl<V: Variant> Component for Instance<V> {
                 self.d.time = self.d.start_time;
                 self.d.last_event_time = self.d.start_time;
                 self.d.outputs_stale = false;
+                self.behind = 0;
                 self.event(|| format!("initialized at t = {}", self.d.time));
                 Fmi2Status::OK
             }
@@ -489,6 +543,7 @@ impl<V: Variant> Component for Instance<V> {
             return status;
         }
         self.d = Dynamic::fresh(self.d.kind);
+        self.behind = 0;
         self.event(|| "reset to the freshly instantiated state".into());
         Fmi2Status::OK
     }
@@ -579,6 +634,7 @@ impl<V: Variant> Component for Instance<V> {
         }
         match self.d.model.do_step(now, end - now) {
             Ok(()) => {
+                self.stepped();
                 self.d.time = end;
                 self.d.outputs_stale = false;
                 Fmi2Status::OK
@@ -587,6 +643,7 @@ impl<V: Variant> Component for Instance<V> {
                 message,
                 last_successful_time,
             }) => {
+                self.stepped();
                 self.d.state = State::StepFailed;
                 self.d.time = last_successful_time;
                 self.log.log(Category::StatusDiscard, || {
@@ -644,6 +701,7 @@ impl<V: Variant> Component for Instance<V> {
 
     fn get_state(&mut self) -> Result<Box<dyn Any>, Fmi2Status> {
         self.check_state(Func::GetFMUstate)?;
+        self.settle();
         self.event(|| format!("FMU state taken at t = {}", self.d.time));
         Ok(Box::new(self.d.clone()))
     }
@@ -671,6 +729,7 @@ impl<V: Variant> Component for Instance<V> {
             );
         }
         self.d = state.clone();
+        self.behind = 0;
         self.event(|| {
             format!(
                 "FMU state restored: t = {}, state {:?}",
@@ -725,6 +784,7 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(status) = self.check_state(func) {
             return status;
         }
+        self.settle();
         let mut names = Vec::with_capacity(vrs.len());
         for ((&vr, &order), &value) in vrs.iter().zip(orders).zip(values) {
             let var = match self.lookup(vr, "Real") {
@@ -762,6 +822,7 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(status) = self.check_state(func) {
             return status;
         }
+        self.settle();
         match (func, self.due()) {
             (_, Due::Passed(message)) => return self.fail(func, &message),
             (Func::EnterEventMode, _) => {
@@ -790,6 +851,7 @@ impl<V: Variant> Component for Instance<V> {
     fn new_discrete_states(&mut self) -> Result<EventInfo, Fmi2Status> {
         let func = Func::NewDiscreteStates;
         self.check_state(func)?;
+        self.settle();
         if let Due::Passed(message) = self.due() {
             return Err(self.fail(func, &message));
         }
@@ -818,6 +880,7 @@ impl<V: Variant> Component for Instance<V> {
             .any(|(_, get)| get(&model).to_bits() != get(&self.d.model).to_bits());
         self.d.model = model;
         self.d.outputs_stale = false;
+        self.behind = 0;
         let next_event_time = self.d.model.time_event().map(|e| e.time);
         self.event(|| {
             format!(
@@ -890,6 +953,7 @@ impl<V: Variant> Component for Instance<V> {
                 &format!("time {t} s is before {earliest}: the FMU cannot go back past it by itself. To redo a step, take an FMU state (fmi2GetFMUstate / fmi3GetFMUState) before it and restore it (fmi2SetFMUstate / fmi3SetFMUState)"),
             );
         }
+        self.settle();
         self.d.time = t;
         self.d.model.set_time(t);
         self.d.outputs_stale = true;
@@ -912,6 +976,7 @@ impl<V: Variant> Component for Instance<V> {
         if let Some(bad) = x.iter().find(|v| !v.is_finite()) {
             return self.fail(func, &format!("state value {bad} is not finite"));
         }
+        self.settle();
         // The states are tried on a copy, so a refused vector leaves the instance as it was
         // (outputs, integrator and all).
         let mut candidate = self.d.model.clone();
@@ -944,6 +1009,7 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(message) = self.check_length(out.len()) {
             return self.fail(func, &message);
         }
+        self.settle();
         match func {
             Func::GetDerivatives => self.d.model.get_derivatives(out),
             Func::GetContinuousStates => self.d.model.get_states(out),
@@ -970,6 +1036,7 @@ impl<V: Variant> Component for Instance<V> {
         if let Err(status) = self.check_state(func) {
             return status;
         }
+        self.settle();
         if self.d.state == State::EventMode {
             let sampled = unknowns.iter().find_map(|&vr| {
                 V::variables().iter().find(|v| {

@@ -157,8 +157,39 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
 
     /// `fmi2DoStep(t, h)`: advance from `t` to `t + h` with the inputs as set. On `Err` the
     /// layer restores nothing itself: a Discard must leave the variant at its last successful
-    /// time, an Error may leave it anywhere (the instance is then unusable).
+    /// time, an Error may leave it anywhere (the instance is then unusable). With
+    /// [`Self::OUTPUT_GROUPS`] it leaves the outputs to the layer, and an Error changes nothing.
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError>;
+
+    /// Outputs on demand: the output groups by bit, each with the groups it is computed from
+    /// (its own bit included; those it reads the fields of). Empty (the default): the outputs
+    /// are computed whole, and `do_step` computes them itself. With groups, the layer computes
+    /// after a doStep only the groups a get reads, and the others when anything could see or
+    /// change what they would show (a set of what they read, an FMU state, Model Exchange).
+    const OUTPUT_GROUPS: &'static [u32] = &[];
+
+    /// The groups output `name` belongs to (with groups only).
+    fn output_group(_name: &str) -> u32 {
+        u32::MAX
+    }
+
+    /// The groups whose computation reads the input or parameter `name` directly (not
+    /// through another group's fields) while [`Self::outputs_on_demand`] (with groups only).
+    fn groups_reading(_name: &str) -> u32 {
+        u32::MAX
+    }
+
+    /// Whether the outputs may now be computed group by group (with groups only).
+    fn outputs_on_demand(&self) -> bool {
+        false
+    }
+
+    /// Compute the groups in `groups` as [`Self::refresh_outputs`] would, each from the
+    /// current state and the fields of the groups it is computed from (those of them in
+    /// `groups` first), and nothing else (with groups, while on demand).
+    fn refresh_output_groups(&mut self, _groups: u32) {
+        self.refresh_outputs();
+    }
 
     /// Co-Simulation `canInterpolateInputs`: the variant accepts first-order derivatives of its
     /// continuous Real inputs (fmi2SetRealInputDerivatives) and treats each input as the ramp

@@ -120,7 +120,12 @@ impl Traced {
     /// references, the bus.
     fn set_input(&mut self, rng: &mut Rng) {
         let inputs = self.names(gimbal_fmu::variant::Causality::Input);
-        let name = *rng.pick(&inputs);
+        // The bus as often as the other inputs together: only the power outputs read it.
+        let name = if rng.chance(0.5) {
+            "u_bus"
+        } else {
+            *rng.pick(&inputs)
+        };
         let x = match name {
             "u_bus" => rng.range(20.0, 30.0),
             n if n.starts_with("a_B") || n.starts_with("ac_f") || n.starts_with("mount_f") => {
@@ -340,18 +345,18 @@ fn model_exchange_trace(frame: i32, seed: u64, samples: usize) -> (u64, [usize; 
 #[test]
 fn outputs_on_demand_are_invisible() {
     let traces = [
-        ("co-simulation, base frame", co_simulation_trace(0, 1, 1500)),
+        ("co-simulation, base frame", co_simulation_trace(0, 1, 5000)),
         (
             "co-simulation, aircraft frame",
-            co_simulation_trace(1, 2, 1500),
+            co_simulation_trace(1, 2, 5000),
         ),
         (
             "model exchange, base frame",
-            model_exchange_trace(0, 3, 150),
+            model_exchange_trace(0, 3, 300),
         ),
         (
             "model exchange, aircraft frame",
-            model_exchange_trace(1, 4, 150),
+            model_exchange_trace(1, 4, 300),
         ),
     ];
     for (name, (hash, statuses)) in &traces {
@@ -367,10 +372,10 @@ fn outputs_on_demand_are_invisible() {
         }
     }
     let pinned: [u64; 4] = [
-        0x7c879b42c7fc6ccc,
-        0x502f0b3dc35da6e0,
-        0xf8b982884054c5c4,
-        0x8331b2efa9059363,
+        0xfdd45ed027f720c4,
+        0x6beac0c890ad84e9,
+        0x2e6b02569eabc341,
+        0xc3cdefc90c0c5aa6,
     ];
     for ((name, (hash, _)), pinned) in traces.iter().zip(pinned) {
         assert_eq!(*hash, pinned, "{name}: {hash:#018x}");

@@ -10,7 +10,7 @@ use super::state_space::{self, Jacobians, Layout, StateSpace};
 use super::{
     check_samples, discard, next_sample_event, not_initialized, run_samples, DEFAULT_EXPERIMENT,
 };
-use crate::variant::{DefaultExperiment, StepError, TimeEvent, Variable, Variant};
+use crate::variant::{Causality, DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, SampledController};
 use gimbal_model::controller::Measurements;
@@ -49,6 +49,13 @@ impl Default for GimbalClosedLoop {
         }
     }
 }
+
+/// The output groups (`Variant::OUTPUT_GROUPS`), by bit.
+const PLANT_OUTPUTS: u32 = 1;
+const CONTROLLER_OUTPUTS: u32 = 2;
+const POWER_OUTPUTS: u32 = 4;
+const LINE_OF_SIGHT: u32 = 8;
+const ALL_OUTPUTS: u32 = 15;
 
 /// The plant's state space, whatever states it has: the closed loop's states start with them.
 const PLANT: Layout = <GimbalPlant as StateSpace>::LAYOUT;
@@ -369,13 +376,71 @@ impl Variant for GimbalClosedLoop {
     }
 
     fn refresh_outputs(&mut self) {
+        self.refresh_output_groups(ALL_OUTPUTS);
+    }
+
+    /// While the loop runs, each group alone: the plant's outputs, the controller's last
+    /// sample, the power flows, the line of sight (from the plant's outputs).
+    const OUTPUT_GROUPS: &'static [u32] = &[
+        PLANT_OUTPUTS,
+        CONTROLLER_OUTPUTS,
+        POWER_OUTPUTS,
+        LINE_OF_SIGHT | PLANT_OUTPUTS,
+    ];
+
+    fn output_group(name: &str) -> u32 {
+        match name {
+            "psi" | "theta" | "psi_dot" | "theta_dot" | "omega_az" | "omega_el" | "i_az"
+            | "i_el" | "T_bal_az" | "T_bal_el" | "T_fric_az" | "T_fric_el" => PLANT_OUTPUTS,
+            "u_az" | "u_el" | "u_ff_az" | "u_ff_el" | "u_fb_az" | "u_fb_el" => CONTROLLER_OUTPUTS,
+            n if n.ends_with("_hat") => CONTROLLER_OUTPUTS,
+            "P_az" | "P_el" | "P_bus" | "i_bus" | "E_bus" => POWER_OUTPUTS,
+            "los_az" | "los_el" | "omega_los_el" | "omega_los_xel" => LINE_OF_SIGHT,
+            _ => ALL_OUTPUTS,
+        }
+    }
+
+    /// While the loop runs: the plant's outputs read the base's motion (every input, to be
+    /// safe), the line of sight its rate w_B (in either frame), the power flows u_bus, the
+    /// controller's outputs only its last sample. Tunable parameters: every group, to be safe.
+    fn groups_reading(name: &str) -> u32 {
+        let rates = ["w_B_x", "w_B_y", "w_B_z"];
+        match name {
+            n if rates.contains(&n) || rows::AIRCRAFT_INPUTS.contains(&n) => {
+                PLANT_OUTPUTS | LINE_OF_SIGHT
+            }
+            "u_bus" => PLANT_OUTPUTS | POWER_OUTPUTS,
+            n if VARIABLES
+                .iter()
+                .any(|v| v.name == n && v.causality == Causality::Input) =>
+            {
+                PLANT_OUTPUTS
+            }
+            _ => ALL_OUTPUTS,
+        }
+    }
+
+    fn outputs_on_demand(&self) -> bool {
+        self.live.is_some()
+    }
+
+    fn refresh_output_groups(&mut self, groups: u32) {
         let carrier = self.aircraft.base(&self.carrier);
         match &self.live {
             Some(live) => {
-                self.plant.outputs = live.plant().outputs(&carrier);
-                self.controller.show(live.command(), live.controller());
-                let u = live.controller_voltages();
-                self.plant.show_power(live.plant(), u, &self.aircraft);
+                if groups & PLANT_OUTPUTS != 0 {
+                    self.plant.outputs = live.plant().outputs(&carrier);
+                }
+                if groups & CONTROLLER_OUTPUTS != 0 {
+                    self.controller.show(live.command(), live.controller());
+                }
+                if groups & POWER_OUTPUTS != 0 {
+                    let u = live.controller_voltages();
+                    self.plant.show_power(live.plant(), u, &self.aircraft);
+                }
+                if groups & LINE_OF_SIGHT != 0 {
+                    self.plant.show_line_of_sight(&carrier, &self.aircraft);
+                }
             }
             None => {
                 // Initialization Mode: the initial state and the sample at t_0 that
@@ -389,9 +454,9 @@ impl Variant for GimbalClosedLoop {
                 let c = SampledController::new(self.controller.params, self.start_time, &m);
                 self.controller.show(c.command(), c.controller());
                 self.plant.show_power(&plant, c.voltages(), &self.aircraft);
+                self.plant.show_line_of_sight(&carrier, &self.aircraft);
             }
         }
-        self.plant.show_line_of_sight(&carrier, &self.aircraft);
     }
 
     /// The plant's outputs as in `GimbalPlant`; the sample at t_0 reads the gyros and encoders
@@ -435,17 +500,17 @@ impl Variant for GimbalClosedLoop {
         check_samples(h, self.controller.params.t_sample)
     }
 
+    /// The outputs are the layer's to compute (`OUTPUT_GROUPS`); an Error changes nothing.
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
         let live = self.live.as_mut().ok_or_else(not_initialized)?;
-        live.controller_mut().params = self.controller.params;
         live.set_bus_voltage(self.aircraft.u_bus)
             .map_err(StepError::Error)?;
+        live.controller_mut().params = self.controller.params;
         // Bounded work: ClosedLoop::advance stops after DEFAULT_MAX_STEPS_PER_ADVANCE
         // integrator steps over all the samples of the step.
         let carrier = self.aircraft.base(&self.carrier);
-        let result = live.advance(t + h, &self.controller.refs, &Held(carrier));
-        self.refresh_outputs();
-        result.map_err(discard)
+        live.advance(t + h, &self.controller.refs, &Held(carrier))
+            .map_err(discard)
     }
 
     const CONTINUOUS_STATES: &'static [(&'static str, &'static str)] = &STATES;
@@ -522,5 +587,56 @@ impl Variant for GimbalClosedLoop {
             ..measure(live.plant().state(), &carrier, &self.controller.refs)
         };
         run_samples(live.sampler_mut(), t, &m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::info::Info;
+    use crate::variant::Accessor;
+
+    /// After a step over a sample (which leaves the outputs to the layer), each output group computed alone
+    /// (with its sources) gives its outputs the values of a full refresh and leaves every
+    /// other output as it was; every output is in exactly one group.
+    #[test]
+    fn each_output_group_computes_exactly_its_outputs() {
+        let outputs: Vec<(&str, fn(&GimbalClosedLoop) -> f64)> = VARIABLES
+            .iter()
+            .filter(|v| v.causality == Causality::Output)
+            .filter_map(|v| match v.access {
+                Accessor::Real { get, .. } => Some((v.name, get)),
+                _ => None,
+            })
+            .collect();
+        for (name, _) in &outputs {
+            let g = GimbalClosedLoop::output_group(name);
+            assert!(g.is_power_of_two() && g & ALL_OUTPUTS == g, "{name}: {g}");
+        }
+        for k in 0..4 {
+            let mut stepped = GimbalClosedLoop::generic_point(k);
+            stepped.refresh_outputs();
+            stepped
+                .do_step(0.0, 0.0075)
+                .expect("the generic point steps");
+            let mut full = stepped.clone();
+            full.refresh_outputs();
+            for g in 0..GimbalClosedLoop::OUTPUT_GROUPS.len() {
+                let groups = Info::<GimbalClosedLoop>::with_sources(1 << g);
+                let mut alone = stepped.clone();
+                alone.refresh_output_groups(groups);
+                let mut changed = false;
+                for (name, get) in &outputs {
+                    let (value, stale) = (get(&alone).to_bits(), get(&stepped).to_bits());
+                    if GimbalClosedLoop::output_group(name) & groups != 0 {
+                        assert_eq!(value, get(&full).to_bits(), "point {k}, group {g}: {name}");
+                        changed |= value != stale;
+                    } else {
+                        assert_eq!(value, stale, "point {k}, group {g}: {name} was computed");
+                    }
+                }
+                assert!(changed, "point {k}: the step changed nothing in group {g}");
+            }
+        }
     }
 }
