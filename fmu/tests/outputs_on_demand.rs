@@ -105,7 +105,12 @@ impl Traced {
     fn get(&mut self, rng: &mut Rng) {
         let outputs = self.names(gimbal_fmu::variant::Causality::Output);
         let n = 1 + rng.below(4);
-        let mut vrs: Vec<u32> = (0..n).map(|_| self.vr(*rng.pick(&outputs))).collect();
+        let mut vrs: Vec<u32> = (0..n)
+            .map(|_| {
+                let name: &&str = rng.pick(&outputs);
+                self.vr(name)
+            })
+            .collect();
         if rng.chance(0.1) {
             vrs.push(self.vr("x_theta"));
         }

@@ -593,7 +593,7 @@ impl Variant for GimbalClosedLoop {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::info::Info;
+    use crate::info::{Info, RealGetter};
     use crate::variant::Accessor;
 
     /// After a step over a sample (which leaves the outputs to the layer), each output group computed alone
@@ -601,7 +601,7 @@ mod tests {
     /// other output as it was; every output is in exactly one group.
     #[test]
     fn each_output_group_computes_exactly_its_outputs() {
-        let outputs: Vec<(&str, fn(&GimbalClosedLoop) -> f64)> = VARIABLES
+        let outputs: Vec<RealGetter<GimbalClosedLoop>> = VARIABLES
             .iter()
             .filter(|v| v.causality == Causality::Output)
             .filter_map(|v| match v.access {
