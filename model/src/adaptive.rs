@@ -219,9 +219,12 @@ pub struct AxisLoop {
     pub computation_delay: bool,
 }
 
-/// Coefficients of G^(z) = n(z^-1)/d(z^-1), both of degree 3 in z^-1 (n_0 = 0, d_0 = 1):
-/// the loop's response from a voltage added to the motor's to the sampled rate.
-fn path_coefficients(l: &AxisLoop) -> ([f64; 3], [f64; 3]) {
+/// Coefficients (n, d) of G^(z) = n(z^-1)/d(z^-1), both of degree 3 in z^-1 (n_0 = 0, d_0 = 1).
+type PathCoefficients = ([f64; 3], [f64; 3]);
+
+/// Coefficients of G^(z): the loop's response from a voltage added to the motor's to the
+/// sampled rate.
+fn path_coefficients(l: &AxisLoop) -> PathCoefficients {
     let (t, m) = (l.t_sample, l.model);
     // Held voltage to sampled rate: Omega_k+1 = a Omega_k + b u_k.
     let x = m.k_v * t / m.k_j;
@@ -233,6 +236,46 @@ fn path_coefficients(l: &AxisLoop) -> ([f64; 3], [f64; 3]) {
         ([0.0, b, -b], [-(1.0 + a), a + b * kp, b * (kit - kp)])
     } else {
         ([b, -b, 0.0], [b * kp - (1.0 + a), a + b * (kit - kp), 0.0])
+    }
+}
+
+/// What one axis' estimator derives from the parameters alone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct AxisConstants {
+    path: PathCoefficients,
+    /// [`HOLDOFF_S`] in samples.
+    holdoff: u32,
+    /// The least squares' forgetting factor per sample, lambda = exp(-T / memory).
+    lambda: f64,
+}
+
+impl AxisConstants {
+    fn new(p: &AdaptParams, l: &AxisLoop) -> Self {
+        Self {
+            path: path_coefficients(l),
+            holdoff: (HOLDOFF_S / l.t_sample).ceil() as u32,
+            lambda: (-l.t_sample / p.memory).exp(),
+        }
+    }
+}
+
+/// The adaptation's constants of both axes: functions of the settings, the loops and T
+/// only, the same at every sample, so that a caller computes them once per parameter change
+/// ([`Adaptation::update`] takes them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdaptConstants {
+    /// (az, el).
+    axes: [AxisConstants; 2],
+    vibration: VibrationFactors,
+}
+
+impl AdaptConstants {
+    /// The constants of the settings `p` for the loops (az, el).
+    pub fn new(p: &AdaptParams, loops: &[AxisLoop; 2]) -> Self {
+        Self {
+            axes: [AxisConstants::new(p, &loops[0]), AxisConstants::new(p, &loops[1])],
+            vibration: VibrationFactors::new(loops[0].t_sample),
+        }
     }
 }
 
@@ -284,7 +327,7 @@ impl<const N: usize> Default for Path<N> {
 
 impl<const N: usize> Path<N> {
     /// The output at this sample (from the inputs up to the previous one).
-    fn output(&mut self, (n, d): &([f64; 3], [f64; 3])) -> SVector<f64, N> {
+    fn output(&mut self, (n, d): &PathCoefficients) -> SVector<f64, N> {
         let (x, y) = (&self.input, &self.output);
         let out = x[0] * n[0] + x[1] * n[1] + x[2] * n[2] - (y[0] * d[0] + y[1] * d[1] + y[2] * d[2]);
         self.output = [out, y[0], y[1]];
@@ -369,15 +412,20 @@ impl<const N: usize> Estimator<N> {
     /// Before the feedforward of this sample: seeds from `given`, runs the filters, and
     /// updates the estimates if the data are informative. Returns the coefficients the
     /// feedforward uses now.
-    fn update(&mut self, given: &SVector<f64, N>, p: &AdaptParams, l: &AxisLoop, s: &AxisSample) -> SVector<f64, N> {
+    fn update(
+        &mut self,
+        given: &SVector<f64, N>,
+        p: &AdaptParams,
+        (l, k): (&AxisLoop, &AxisConstants),
+        s: &AxisSample,
+    ) -> SVector<f64, N> {
         self.seed(given, p, s.angle);
-        let path = path_coefficients(l);
-        let psi = self.regressor.output(&path);
-        let y = s.error + self.feedforward.output(&path)[0];
+        let psi = self.regressor.output(&k.path);
+        let y = s.error + self.feedforward.output(&k.path)[0];
         let rate = (s.angle - self.previous_angle) / l.t_sample;
         self.previous_angle = s.angle;
         if rate.abs() < p.v_min {
-            self.holdoff = (HOLDOFF_S / l.t_sample).ceil() as u32;
+            self.holdoff = k.holdoff;
         }
         let informative = self.holdoff == 0 && s.vibration > p.a_min;
         self.holdoff = self.holdoff.saturating_sub(1);
@@ -386,7 +434,7 @@ impl<const N: usize> Estimator<N> {
             // Normalized by K_p: the rate error in volts of proportional action.
             let scale = l.gains.k_p.abs().max(f64::MIN_POSITIVE);
             let (psi, y) = (psi * scale, y * scale);
-            let lambda = (-l.t_sample / p.memory).exp();
+            let lambda = k.lambda;
             let pp = self.covariance * psi;
             let k = pp / (lambda + psi.dot(&pp));
             self.estimate += k * (y - psi.dot(&self.estimate));
@@ -406,11 +454,29 @@ impl<const N: usize> Estimator<N> {
 
     /// After the feedforward of this sample: records its regressor and voltage, and whether
     /// the voltage saturated.
-    fn record(&mut self, regressor: SVector<f64, N>, u_ff: f64, saturated: bool, l: &AxisLoop) {
+    fn record(&mut self, regressor: SVector<f64, N>, u_ff: f64, saturated: bool, k: &AxisConstants) {
         self.regressor.push(regressor);
         self.feedforward.push(SVector::<f64, 1>::new(u_ff));
         if saturated {
-            self.holdoff = (HOLDOFF_S / l.t_sample).ceil() as u32;
+            self.holdoff = k.holdoff;
+        }
+    }
+}
+
+/// The vibration level's filter factors at sample period `t`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct VibrationFactors {
+    /// The high-pass's, exp(-2 pi f_hp T).
+    alpha: f64,
+    /// The averaging's, exp(-T / T_avg).
+    beta: f64,
+}
+
+impl VibrationFactors {
+    fn new(t: f64) -> Self {
+        Self {
+            alpha: (-2.0 * std::f64::consts::PI * VIBRATION_HIGHPASS_HZ * t).exp(),
+            beta: (-t / VIBRATION_AVERAGING_S).exp(),
         }
     }
 }
@@ -427,17 +493,16 @@ struct VibrationLevel {
 
 impl VibrationLevel {
     /// Updates with the sample `a_b` at pose (psi, theta): RMS (elevation, azimuth) [m/s2].
-    fn update(&mut self, a_b: &Vector3<f64>, pose: &Pose, t: f64) -> (f64, f64) {
+    fn update(&mut self, a_b: &Vector3<f64>, pose: &Pose, f: &VibrationFactors) -> (f64, f64) {
+        let &VibrationFactors { alpha, beta } = f;
         if !self.started {
             *self = Self { previous: *a_b, started: true, ..Self::default() };
         }
-        let alpha = (-2.0 * std::f64::consts::PI * VIBRATION_HIGHPASS_HZ * t).exp();
         self.high_passed = (self.high_passed + a_b - self.previous) * alpha;
         self.previous = *a_b;
         let h = self.high_passed;
         let el_y = pose.rot_base_to_elevation().row(1).transpose().dot(&h);
         let planes = [h.norm_squared() - el_y * el_y, h.x * h.x + h.y * h.y];
-        let beta = (-t / VIBRATION_AVERAGING_S).exp();
         for (p, x) in self.power.iter_mut().zip(planes) {
             *p = beta * *p + (1.0 - beta) * x.max(0.0);
         }
@@ -488,20 +553,27 @@ impl Adaptation {
     }
 
     /// Runs the estimators at a sample, before its feedforward; returns the coefficients the
-    /// feedforward uses now: the estimates when adapting, the given ones otherwise.
-    pub fn update(&mut self, p: &AdaptParams, given: &Estimates, loops: &[AxisLoop; 2], s: &Sample) -> Estimates {
-        let (vib_el, vib_az) = self.vibration.update(&s.a_b, &s.pose, loops[0].t_sample);
+    /// feedforward uses now: the estimates when adapting, the given ones otherwise. `k` are
+    /// the constants of `p` and `loops` ([`AdaptConstants::new`]).
+    pub fn update(
+        &mut self,
+        p: &AdaptParams,
+        given: &Estimates,
+        (loops, k): (&[AxisLoop; 2], &AdaptConstants),
+        s: &Sample,
+    ) -> Estimates {
+        let (vib_el, vib_az) = self.vibration.update(&s.a_b, &s.pose, &k.vibration);
         let az = AxisSample { error: s.error[0], angle: s.psi, vibration: vib_az };
         let el = AxisSample { error: s.error[1], angle: s.theta, vibration: vib_el };
-        let az = self.az.update(&given.az.to_vector(), p, &loops[0], &az);
-        let el = self.el.update(&Vector2::new(given.el_a, given.el_b), p, &loops[1], &el);
+        let az = self.az.update(&given.az.to_vector(), p, (&loops[0], &k.axes[0]), &az);
+        let el = self.el.update(&Vector2::new(given.el_a, given.el_b), p, (&loops[1], &k.axes[1]), &el);
         Estimates { el_a: el[0], el_b: el[1], az: AzimuthCoefficients::from_vector(&az) }
     }
 
     /// Records this sample's regressors, feedforward voltages (az, el) and saturation.
-    pub fn record(&mut self, s: &Sample, u_ff: [f64; 2], saturated: [bool; 2], loops: &[AxisLoop; 2]) {
-        self.az.record(s.az_regressor, u_ff[0], saturated[0], &loops[0]);
-        self.el.record(s.el_regressor, u_ff[1], saturated[1], &loops[1]);
+    pub fn record(&mut self, s: &Sample, u_ff: [f64; 2], saturated: [bool; 2], k: &AdaptConstants) {
+        self.az.record(s.az_regressor, u_ff[0], saturated[0], &k.axes[0]);
+        self.el.record(s.el_regressor, u_ff[1], saturated[1], &k.axes[1]);
     }
 }
 

@@ -16,8 +16,8 @@
 //! estimates of both axes' coefficients instead of the given ones.
 
 use crate::adaptive::{
-    azimuth_feedforward_at, azimuth_regressor_at, elevation_regressor_at, AdaptParams, Adaptation, AxisLoop,
-    AzimuthCoefficients, DriveModel, Estimates, Sample,
+    azimuth_feedforward_at, azimuth_regressor_at, elevation_regressor_at, AdaptConstants, AdaptParams, Adaptation,
+    AxisLoop, AzimuthCoefficients, DriveModel, Estimates, Sample,
 };
 use crate::design::{design_pi, PiGains};
 use crate::kinematics::Pose;
@@ -260,11 +260,79 @@ struct Memory {
     adaptation: Adaptation,
 }
 
+/// What a sample computes from the parameters alone (filter factors, the estimator's path
+/// model): computed at the first sample after the parameters it derives from change, and
+/// otherwise the same, to the bit, as computing it anew at every sample.
+#[derive(Clone, Copy, Debug)]
+struct Constants {
+    /// The bits of every parameter the constants derive from.
+    key: ConstantsKey,
+    /// Mode 2's low-pass factor beta = exp(-2 pi f_c T).
+    beta: f64,
+    /// The loops (az, el) as the estimator sees them.
+    loops: [AxisLoop; 2],
+    adaptation: AdaptConstants,
+}
+
+type ConstantsKey = [u64; 12];
+
+impl Constants {
+    /// The bits of the parameters that [`Self::new`] reads: equal keys, equal constants.
+    fn key(p: &ControllerParams) -> ConstantsKey {
+        [
+            p.t_sample,
+            p.ff_cutoff,
+            p.adapt.memory,
+            p.az.k_p,
+            p.az.k_i,
+            p.el.k_p,
+            p.el.k_i,
+            p.az_model.k_j,
+            p.az_model.k_v,
+            p.el_model.k_j,
+            p.el_model.k_v,
+            f64::from(u8::from(p.computation_delay)),
+        ]
+        .map(f64::to_bits)
+    }
+
+    fn new(p: &ControllerParams) -> Self {
+        let axis =
+            |gains, model| AxisLoop { gains, model, t_sample: p.t_sample, computation_delay: p.computation_delay };
+        let loops = [axis(p.az, p.az_model), axis(p.el, p.el_model)];
+        Self {
+            key: Self::key(p),
+            beta: (-2.0 * std::f64::consts::PI * p.ff_cutoff * p.t_sample).exp(),
+            loops,
+            adaptation: AdaptConstants::new(&p.adapt, &loops),
+        }
+    }
+
+    /// The constants of `p`, from `memo` when they were computed for the same parameters.
+    fn of<'a>(memo: &'a mut Option<Self>, p: &ControllerParams) -> &'a Self {
+        if memo.as_ref().is_some_and(|c| c.key != Self::key(p)) {
+            *memo = None;
+        }
+        memo.get_or_insert_with(|| Self::new(p))
+    }
+}
+
 /// The sampled controller.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Controller {
     pub params: ControllerParams,
     memory: Memory,
+    /// The constants of the parameters of the last sample: not part of the controller's
+    /// state (not serialized, not compared), rebuilt whenever they are missing or stale.
+    #[serde(skip)]
+    constants: Option<Constants>,
+}
+
+impl PartialEq for Controller {
+    /// Equal parameters and memory (the constants follow from the parameters).
+    fn eq(&self, other: &Self) -> bool {
+        self.params == other.params && self.memory == other.memory
+    }
 }
 
 /// One PI loop with saturation and conditional integration: (u, u_fb, new integral).
@@ -279,7 +347,7 @@ fn pi_step(g: &PiGains, t: f64, u_max: f64, e: f64, integral: f64, u_ff: f64) ->
 
 impl Controller {
     pub fn new(params: ControllerParams) -> Self {
-        Self { params, memory: Memory::default() }
+        Self { params, memory: Memory::default(), constants: None }
     }
 
     /// Number of samples executed so far.
@@ -307,6 +375,7 @@ impl Controller {
     pub fn sample(&mut self, m: &Measurements) -> Command {
         let p = &self.params;
         let mem = &mut self.memory;
+        let k = Constants::of(&mut self.constants, p);
         let first = mem.samples == 0;
         let now = Sampled { psi: m.psi, theta: m.theta, a_b: m.a_b };
         mem.history = if first { [now; 3] } else { [now, mem.history[0], mem.history[1]] };
@@ -333,7 +402,7 @@ impl Controller {
         } else {
             (pose, pose)
         };
-        let beta = (-2.0 * std::f64::consts::PI * p.ff_cutoff * p.t_sample).exp();
+        let beta = k.beta;
 
         // The regressors the running mode multiplies the coefficients with (mode 1's in mode 0).
         let mut el_regressor = elevation_regressor_at(p.g, &pose_el, &at_el.a_b);
@@ -344,14 +413,10 @@ impl Controller {
             el_regressor += el_lead * p.ff_tau_e;
             az_regressor += az_lead * p.ff_az_tau_e;
         }
-        let loops = [
-            AxisLoop { gains: p.az, model: p.az_model, t_sample: p.t_sample, computation_delay: p.computation_delay },
-            AxisLoop { gains: p.el, model: p.el_model, t_sample: p.t_sample, computation_delay: p.computation_delay },
-        ];
         let error = [m.omega_az_ref - m.omega_az, m.omega_el_ref - m.omega_el];
         let sample = Sample { error, psi: m.psi, theta: m.theta, pose, a_b: m.a_b, el_regressor, az_regressor };
         let given = Estimates { el_a: p.ff_el_a, el_b: p.ff_el_b, az: p.ff_az };
-        let c = mem.adaptation.update(&p.adapt, &given, &loops, &sample);
+        let c = mem.adaptation.update(&p.adapt, &given, (&k.loops, &k.adaptation), &sample);
 
         let reduced = [
             azimuth_feedforward_at(&c.az, p.g, &pose, &m.a_b),
@@ -378,7 +443,7 @@ impl Controller {
             pi_step(&p.el, p.t_sample, limit, m.omega_el_ref - m.omega_el, mem.integral[1], u_ff_el);
         mem.integral = [i_az, i_el];
         let saturated = [(u_fb_az + u_ff_az).abs() > limit, (u_fb_el + u_ff_el).abs() > limit];
-        mem.adaptation.record(&sample, [u_ff_az, u_ff_el], saturated, &loops);
+        mem.adaptation.record(&sample, [u_ff_az, u_ff_el], saturated, &k.adaptation);
 
         // A delayed voltage meets the bus as it is now.
         let applied = if p.computation_delay { mem.pending.map(|u| u.clamp(-limit, limit)) } else { [u_az, u_el] };
@@ -510,6 +575,58 @@ mod tests {
         let ahead = 3.0 * t + 0.5 * t + params.ff_tau_e;
         let expected = params.ff_el_a * theta(ahead).sin() + params.ff_el_b * theta(ahead).cos();
         assert!((last.u_ff_el - expected).abs() < 1e-12, "{} vs {expected}", last.u_ff_el);
+    }
+
+    /// The constants are a cache: a controller whose parameters change between samples, each
+    /// one the constants derive from in turn (the FMUs' tunables), computes exactly what a
+    /// controller that computes them anew at every sample does, as after a deserialization,
+    /// which leaves them out. Adaptation on, under vibration, in mode 2, so that every
+    /// constant acts.
+    #[test]
+    fn cached_constants_follow_every_parameter_change_to_the_bit() {
+        let t = 0.005;
+        let m = |k: usize| Measurements {
+            omega_az: 0.01 * (2.0 * 1.3 * k as f64 * t).sin(),
+            omega_el: 0.2 + 0.01 * (2.0 * 2.7 * k as f64 * t).cos(),
+            psi: 0.4 * (0.5 * k as f64 * t).sin(),
+            theta: 0.3 + 0.2 * k as f64 * t,
+            a_b: Vector3::new(0.0, 3.0 * (1.9 * k as f64 * t).sin(), 9.81 + 4.0 * (2.0 * 3.1 * k as f64 * t).sin()),
+            omega_el_ref: 0.2,
+            ..Default::default()
+        };
+        let adapt = AdaptParams { enabled: true, a_min: 0.0, v_min: 0.0, ..AdaptParams::default() };
+        let start = ControllerParams { ff_mode: FeedforwardMode::Proper, adapt, ..Default::default() };
+        let changes: [fn(&mut ControllerParams); 13] = [
+            |p| p.t_sample = 0.004,
+            |p| p.ff_cutoff = 20.0,
+            |p| p.adapt.memory = 0.5,
+            |p| p.az.k_p *= 0.9,
+            |p| p.az.k_i *= 1.1,
+            |p| p.el.k_p *= 0.8,
+            |p| p.el.k_i *= 1.2,
+            |p| p.az_model.k_j *= 1.3,
+            |p| p.az_model.k_v *= 0.7,
+            |p| p.el_model.k_j *= 0.6,
+            |p| p.el_model.k_v *= 1.4,
+            |p| p.computation_delay = true,
+            |p| p.adapt.enabled = false,
+        ];
+        let mut cached = Controller::new(start);
+        let mut fresh = Controller::new(start);
+        let mut k = 0;
+        for change in changes {
+            for _ in 0..40 {
+                let a = cached.sample(&m(k));
+                fresh.constants = None;
+                let b = fresh.sample(&m(k));
+                assert_eq!(format!("{a:?}"), format!("{b:?}"), "sample {k}");
+                assert_eq!(format!("{:?}", cached.memory), format!("{:?}", fresh.memory), "sample {k}");
+                k += 1;
+            }
+            change(&mut cached.params);
+            change(&mut fresh.params);
+        }
+        assert_ne!(cached.estimates().el_a, start.ff_el_a, "the estimates moved");
     }
 
     #[test]
