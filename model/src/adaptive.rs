@@ -181,7 +181,11 @@ pub fn elevation_regressor(g: f64, psi: f64, theta: f64, a_b: &Vector3<f64>) -> 
 
 /// [`elevation_regressor`] at a pose whose sines and cosines are known.
 pub fn elevation_regressor_at(g: f64, pose: &Pose, a_b: &Vector3<f64>) -> Vector2<f64> {
-    let a_e = pose.rot_base_to_elevation() * a_b;
+    elevation_regressor_of(g, &(pose.rot_base_to_elevation() * a_b))
+}
+
+/// [`elevation_regressor`] of the acceleration a_E = R_B^E a_B.
+pub fn elevation_regressor_of(g: f64, a_e: &Vector3<f64>) -> Vector2<f64> {
     Vector2::new(-a_e.x / g, a_e.z / g)
 }
 
@@ -207,7 +211,12 @@ pub fn azimuth_feedforward(c: &AzimuthCoefficients, g: f64, psi: f64, theta: f64
 
 /// [`azimuth_feedforward`] at a pose whose sines and cosines are known.
 pub fn azimuth_feedforward_at(c: &AzimuthCoefficients, g: f64, pose: &Pose, a_b: &Vector3<f64>) -> f64 {
-    c.to_vector().dot(&azimuth_regressor_at(g, pose, a_b)) + 0.0
+    azimuth_feedforward_of(c, &azimuth_regressor_at(g, pose, a_b))
+}
+
+/// [`azimuth_feedforward`] of the regressor `phi` ([`azimuth_regressor`]).
+pub fn azimuth_feedforward_of(c: &AzimuthCoefficients, phi: &Vector4<f64>) -> f64 {
+    c.to_vector().dot(phi) + 0.0
 }
 
 /// What one axis' loop looks like to the estimator at a sample.

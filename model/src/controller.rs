@@ -16,7 +16,7 @@
 //! estimates of both axes' coefficients instead of the given ones.
 
 use crate::adaptive::{
-    azimuth_feedforward_at, azimuth_regressor_at, elevation_regressor_at, AdaptConstants, AdaptParams, Adaptation,
+    azimuth_feedforward_of, azimuth_regressor_at, elevation_regressor_of, AdaptConstants, AdaptParams, Adaptation,
     AxisLoop, AzimuthCoefficients, DriveModel, Estimates, Sample,
 };
 use crate::design::{design_pi, PiGains};
@@ -144,7 +144,11 @@ pub fn reduced_feedforward(a: f64, b: f64, g: f64, psi: f64, theta: f64, a_b: &V
 
 /// [`reduced_feedforward`] at a pose whose sines and cosines are known.
 fn reduced_feedforward_at(a: f64, b: f64, g: f64, pose: &Pose, a_b: &Vector3<f64>) -> f64 {
-    let a_e = pose.rot_base_to_elevation() * a_b;
+    reduced_feedforward_of(a, b, g, &(pose.rot_base_to_elevation() * a_b))
+}
+
+/// [`reduced_feedforward`] of the acceleration a_E = R_B^E a_B.
+fn reduced_feedforward_of(a: f64, b: f64, g: f64, a_e: &Vector3<f64>) -> f64 {
     (b * a_e.z - a * a_e.x) / g
 }
 
@@ -403,10 +407,19 @@ impl Controller {
             (pose, pose)
         };
         let beta = k.beta;
+        // What eqs 21 and 7 take (a_E, and the azimuth's regressor) where the mode evaluates
+        // them, and at the sample, the same but in mode 3.
+        let a_e_at = pose_el.rot_base_to_elevation() * at_el.a_b;
+        let az_phi_at = azimuth_regressor_at(p.g, &pose_az, &at_az.a_b);
+        let (a_e_now, az_phi_now) = if p.ff_mode == FeedforwardMode::Predictive {
+            (pose.rot_base_to_elevation() * m.a_b, azimuth_regressor_at(p.g, &pose, &m.a_b))
+        } else {
+            (a_e_at, az_phi_at)
+        };
 
         // The regressors the running mode multiplies the coefficients with (mode 1's in mode 0).
-        let mut el_regressor = elevation_regressor_at(p.g, &pose_el, &at_el.a_b);
-        let mut az_regressor = azimuth_regressor_at(p.g, &pose_az, &at_az.a_b);
+        let mut el_regressor = elevation_regressor_of(p.g, &a_e_at);
+        let mut az_regressor = az_phi_at;
         let el_lead = mem.el_regressor_lead.step(el_regressor, beta, p.t_sample, first);
         let az_lead = mem.az_regressor_lead.step(az_regressor, beta, p.t_sample, first);
         if p.ff_mode == FeedforwardMode::Proper {
@@ -418,10 +431,8 @@ impl Controller {
         let given = Estimates { el_a: p.ff_el_a, el_b: p.ff_el_b, az: p.ff_az };
         let c = mem.adaptation.update(&p.adapt, &given, (&k.loops, &k.adaptation), &sample);
 
-        let reduced = [
-            azimuth_feedforward_at(&c.az, p.g, &pose, &m.a_b),
-            reduced_feedforward_at(c.el_a, c.el_b, p.g, &pose, &m.a_b),
-        ];
+        let reduced =
+            [azimuth_feedforward_of(&c.az, &az_phi_now), reduced_feedforward_of(c.el_a, c.el_b, p.g, &a_e_now)];
         let derivative = [
             mem.lead[0].step(reduced[0], beta, p.t_sample, first),
             mem.lead[1].step(reduced[1], beta, p.t_sample, first),
@@ -430,8 +441,8 @@ impl Controller {
             FeedforwardMode::Off => 0.0,
             FeedforwardMode::Reduced => reduced[axis],
             FeedforwardMode::Proper => reduced[axis] + tau_e * derivative[axis],
-            FeedforwardMode::Predictive if axis == 0 => azimuth_feedforward_at(&c.az, p.g, &pose_az, &at_az.a_b),
-            FeedforwardMode::Predictive => reduced_feedforward_at(c.el_a, c.el_b, p.g, &pose_el, &at_el.a_b),
+            FeedforwardMode::Predictive if axis == 0 => azimuth_feedforward_of(&c.az, &az_phi_at),
+            FeedforwardMode::Predictive => reduced_feedforward_of(c.el_a, c.el_b, p.g, &a_e_at),
         };
         let (u_ff_az, u_ff_el) = (u_ff(0, p.ff_az_tau_e), u_ff(1, p.ff_tau_e));
 
