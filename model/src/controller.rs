@@ -300,6 +300,11 @@ impl Constants {
         .map(f64::to_bits)
     }
 
+    /// Whether these are the constants of `p` (every bit of the key equal).
+    fn is_for(&self, p: &ControllerParams) -> bool {
+        Self::key(p).iter().zip(&self.key).fold(0, |d, (a, b)| d | (a ^ b)) == 0
+    }
+
     fn new(p: &ControllerParams) -> Self {
         let axis =
             |gains, model| AxisLoop { gains, model, t_sample: p.t_sample, computation_delay: p.computation_delay };
@@ -314,7 +319,7 @@ impl Constants {
 
     /// The constants of `p`, from `memo` when they were computed for the same parameters.
     fn of<'a>(memo: &'a mut Option<Self>, p: &ControllerParams) -> &'a Self {
-        if memo.as_ref().is_some_and(|c| c.key != Self::key(p)) {
+        if memo.as_ref().is_some_and(|c| !c.is_for(p)) {
             *memo = None;
         }
         memo.get_or_insert_with(|| Self::new(p))
