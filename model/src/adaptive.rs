@@ -390,8 +390,8 @@ struct AxisSample {
     error: f64,
     /// Joint angle (encoder) [rad].
     angle: f64,
-    /// Vibration level in the axis' plane [m/s2 RMS].
-    vibration: f64,
+    /// Mean square of the vibration in the axis' plane [m2/s4]: the level is its root.
+    vibration_power: f64,
 }
 
 impl<const N: usize> Estimator<N> {
@@ -436,9 +436,9 @@ impl<const N: usize> Estimator<N> {
         if rate.abs() < p.v_min {
             self.holdoff = k.holdoff;
         }
-        let informative = self.holdoff == 0 && s.vibration > p.a_min;
+        // Only adaptation reads the level: off, its root is not taken.
+        self.adapting = p.enabled && self.holdoff == 0 && s.vibration_power.sqrt() > p.a_min;
         self.holdoff = self.holdoff.saturating_sub(1);
-        self.adapting = p.enabled && informative;
         if self.adapting {
             // Normalized by K_p: the rate error in volts of proportional action.
             let scale = l.gains.k_p.abs().max(f64::MIN_POSITIVE);
@@ -501,8 +501,9 @@ struct VibrationLevel {
 }
 
 impl VibrationLevel {
-    /// Updates with the sample `a_b` at pose (psi, theta): RMS (elevation, azimuth) [m/s2].
-    fn update(&mut self, a_b: &Vector3<f64>, pose: &Pose, f: &VibrationFactors) -> (f64, f64) {
+    /// Updates with the sample `a_b` at pose (psi, theta): the mean squares (elevation,
+    /// azimuth) [m2/s4], whose roots are the RMS levels.
+    fn update(&mut self, a_b: &Vector3<f64>, pose: &Pose, f: &VibrationFactors) -> [f64; 2] {
         let &VibrationFactors { alpha, beta } = f;
         if !self.started {
             *self = Self { previous: *a_b, started: true, ..Self::default() };
@@ -515,7 +516,7 @@ impl VibrationLevel {
         for (p, x) in self.power.iter_mut().zip(planes) {
             *p = beta * *p + (1.0 - beta) * x.max(0.0);
         }
-        (self.power[0].sqrt(), self.power[1].sqrt())
+        self.power
     }
 }
 
@@ -571,9 +572,9 @@ impl Adaptation {
         (loops, k): (&[AxisLoop; 2], &AdaptConstants),
         s: &Sample,
     ) -> Estimates {
-        let (vib_el, vib_az) = self.vibration.update(&s.a_b, &s.pose, &k.vibration);
-        let az = AxisSample { error: s.error[0], angle: s.psi, vibration: vib_az };
-        let el = AxisSample { error: s.error[1], angle: s.theta, vibration: vib_el };
+        let [vib_el, vib_az] = self.vibration.update(&s.a_b, &s.pose, &k.vibration);
+        let az = AxisSample { error: s.error[0], angle: s.psi, vibration_power: vib_az };
+        let el = AxisSample { error: s.error[1], angle: s.theta, vibration_power: vib_el };
         let az = self.az.update(&given.az.to_vector(), p, (&loops[0], &k.axes[0]), &az);
         let el = self.el.update(&Vector2::new(given.el_a, given.el_b), p, (&loops[1], &k.axes[1]), &el);
         Estimates { el_a: el[0], el_b: el[1], az: AzimuthCoefficients::from_vector(&az) }
