@@ -402,24 +402,19 @@ impl Controller {
                 Sampled { a_b: Sampled::extrapolated(&mem.history, s + acc_lag / p.t_sample).a_b, ..x }
             }
         };
-        let (at_el, at_az) =
-            if p.ff_mode == FeedforwardMode::Predictive { (at(p.ff_tau_e), at(p.ff_az_tau_e)) } else { (now, now) };
-        // The sines and cosines of each pose, taken once for the sample.
+        // The sines and cosines of the sample's pose, taken once for the sample.
         let pose = Pose::new(m.psi, m.theta);
-        let (pose_el, pose_az) = if p.ff_mode == FeedforwardMode::Predictive {
-            (Pose::new(at_el.psi, at_el.theta), Pose::new(at_az.psi, at_az.theta))
-        } else {
-            (pose, pose)
-        };
         let beta = k.beta;
-        // What eqs 21 and 7 take (a_E, and the azimuth's regressor) where the mode evaluates
-        // them, and at the sample, the same but in mode 3.
-        let a_e_at = pose_el.rot_base_to_elevation() * at_el.a_b;
-        let az_phi_at = azimuth_regressor_at(p.g, &pose_az, &at_az.a_b);
-        let (a_e_now, az_phi_now) = if p.ff_mode == FeedforwardMode::Predictive {
-            (pose.rot_base_to_elevation() * m.a_b, azimuth_regressor_at(p.g, &pose, &m.a_b))
+        // What eqs 21 and 7 take (a_E, and the azimuth's regressor) at the sample, and where
+        // the mode evaluates them: there too but in mode 3.
+        let a_e_now = pose.rot_base_to_elevation() * m.a_b;
+        let az_phi_now = azimuth_regressor_at(p.g, &pose, &m.a_b);
+        let (a_e_at, az_phi_at) = if p.ff_mode == FeedforwardMode::Predictive {
+            let (el, az) = (at(p.ff_tau_e), at(p.ff_az_tau_e));
+            let (pose_el, pose_az) = (Pose::new(el.psi, el.theta), Pose::new(az.psi, az.theta));
+            (pose_el.rot_base_to_elevation() * el.a_b, azimuth_regressor_at(p.g, &pose_az, &az.a_b))
         } else {
-            (a_e_at, az_phi_at)
+            (a_e_now, az_phi_now)
         };
 
         // The regressors the running mode multiplies the coefficients with (mode 1's in mode 0).
