@@ -7,7 +7,7 @@ use crate::controller::{Command, Controller, ControllerParams, Measurements};
 use crate::integrator::SolverError;
 use crate::params::PlantParams;
 use crate::plant::Plant;
-use crate::sensors::{Readings, SensorStates, SUBSTEPS};
+use crate::sensors::{LagFactors, Readings, SensorStates, SUBSTEPS};
 use crate::state::{index::*, State, Voltages};
 use serde::{Deserialize, Serialize};
 
@@ -225,7 +225,7 @@ impl ClosedLoop {
         let u = self.controller.voltages();
         if self.controller.lags.is_some() {
             let h = self.controller.clock.period / SUBSTEPS as f64;
-            let sensors = self.controller.controller.params.sensors;
+            let factors = LagFactors::new(&self.controller.controller.params.sensors, h);
             let tol = self.controller.clock.tolerance();
             loop {
                 let tj = self.lag_point(self.next_lag_point);
@@ -238,7 +238,7 @@ impl ClosedLoop {
                 self.plant.advance(tj.min(t), u, motion)?;
                 let a1 = motion.at(tj.min(t)).0.a_b;
                 if let Some(lags) = self.controller.lags.as_mut() {
-                    lags.update(&sensors, h, (&x0, &a0), (self.plant.state(), &a1));
+                    lags.update(&factors, (&x0, &a0), (self.plant.state(), &a1));
                 }
                 self.next_lag_point += 1;
             }

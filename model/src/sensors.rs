@@ -176,9 +176,48 @@ impl Lag {
     /// Advances by `h` [s] with the input ramping linearly from `u0` to `u1`, exactly:
     /// y(h) = u1 - s tau + (y0 - u0 + s tau) e^(-h/tau), s = (u1 - u0)/h.
     pub fn update(&mut self, u0: f64, u1: f64, h: f64, tau: f64) {
-        let a = (-h / tau).exp();
-        let st = (u1 - u0) / h * tau;
-        self.y = u1 - st + (self.y - u0 + st) * a;
+        self.update_by(u0, u1, h, &LagFactor::new(h, tau));
+    }
+
+    /// [`Self::update`] with e^(-h/tau) taken beforehand.
+    fn update_by(&mut self, u0: f64, u1: f64, h: f64, f: &LagFactor) {
+        let st = (u1 - u0) / h * f.tau;
+        self.y = u1 - st + (self.y - u0 + st) * f.decay;
+    }
+}
+
+/// A low-pass' time constant tau [s] with its decay e^(-h/tau) over a grid interval h.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LagFactor {
+    tau: f64,
+    decay: f64,
+}
+
+impl LagFactor {
+    fn new(h: f64, tau: f64) -> Self {
+        Self { tau, decay: (-h / tau).exp() }
+    }
+
+    /// The factor of a low-pass with cutoff `f_c` [Hz], `None` when ideal (f_c = 0).
+    fn of_cutoff(h: f64, f_c: f64) -> Option<Self> {
+        (f_c > 0.0).then(|| Self::new(h, 1.0 / (2.0 * PI * f_c)))
+    }
+}
+
+/// What the low-passes of a [`SensorParams`] take over one grid interval h, the same at every
+/// point of the grid: computed once per sample interval rather than once per channel and
+/// point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LagFactors {
+    h: f64,
+    gyro: Option<LagFactor>,
+    acc: Option<LagFactor>,
+}
+
+impl LagFactors {
+    /// The factors of the low-passes of `p` that are on, for the grid interval `h` [s].
+    pub fn new(p: &SensorParams, h: f64) -> Self {
+        Self { h, gyro: LagFactor::of_cutoff(h, p.gyro_bandwidth), acc: LagFactor::of_cutoff(h, p.acc_bandwidth) }
     }
 }
 
@@ -200,24 +239,16 @@ impl SensorStates {
         }
     }
 
-    /// Advances the low-passes of `p` that are on by `h` [s], the inputs ramping from the
-    /// plant state `x0` and acceleration `a0` to `x1`, `a1`.
-    pub fn update(
-        &mut self,
-        p: &SensorParams,
-        h: f64,
-        (x0, a0): (&State, &Vector3<f64>),
-        (x1, a1): (&State, &Vector3<f64>),
-    ) {
-        if p.gyro_bandwidth > 0.0 {
-            let tau = 1.0 / (2.0 * PI * p.gyro_bandwidth);
-            self.gyro_az.update(x0[OMEGA_AZ], x1[OMEGA_AZ], h, tau);
-            self.gyro_el.update(x0[OMEGA_EL], x1[OMEGA_EL], h, tau);
+    /// Advances the low-passes that are on by the grid interval of `f` ([`LagFactors::new`]),
+    /// the inputs ramping from the plant state `x0` and acceleration `a0` to `x1`, `a1`.
+    pub fn update(&mut self, f: &LagFactors, (x0, a0): (&State, &Vector3<f64>), (x1, a1): (&State, &Vector3<f64>)) {
+        if let Some(g) = &f.gyro {
+            self.gyro_az.update_by(x0[OMEGA_AZ], x1[OMEGA_AZ], f.h, g);
+            self.gyro_el.update_by(x0[OMEGA_EL], x1[OMEGA_EL], f.h, g);
         }
-        if p.acc_bandwidth > 0.0 {
-            let tau = 1.0 / (2.0 * PI * p.acc_bandwidth);
+        if let Some(a) = &f.acc {
             for (i, lag) in self.acc.iter_mut().enumerate() {
-                lag.update(a0[i], a1[i], h, tau);
+                lag.update_by(a0[i], a1[i], f.h, a);
             }
         }
     }
