@@ -5,6 +5,7 @@ use crate::carrier::{CarrierMotion, CarrierState};
 use crate::clock::SampleClock;
 use crate::controller::{Command, Controller, ControllerParams, Measurements};
 use crate::integrator::SolverError;
+use crate::kinematics::Anchor;
 use crate::params::PlantParams;
 use crate::plant::Plant;
 use crate::sensors::{LagFactors, Readings, SensorStates, SUBSTEPS};
@@ -86,7 +87,13 @@ impl SampledController {
 
     /// Executes the next sample on the true measurements `m`, as its sensors read them.
     pub fn sample(&mut self, m: &Measurements) {
-        self.command = self.controller.sample(&self.read(m));
+        self.sample_at(m, None);
+    }
+
+    /// As [`Self::sample`], with the pose of the true angles at hand (see
+    /// [`Controller::sample_at`]).
+    fn sample_at(&mut self, m: &Measurements, anchor: Option<&Anchor>) {
+        self.command = self.controller.sample_at(&self.read(m), anchor);
         self.clock.next += 1;
     }
 
@@ -221,7 +228,14 @@ impl ClosedLoop {
     /// low-pass grid up to `t` (within the clock's tolerance), integrating the low-passes on
     /// the plant's rates and the carrier's acceleration there.
     /// `first` is the work count at the start of the advance, for the budget of each part.
-    fn advance_plant<M: CarrierMotion>(&mut self, t: f64, motion: &M, first: u64) -> Result<(), (f64, SolverError)> {
+    /// `anchor` is the pose of the plant's current state if the caller has it.
+    fn advance_plant<M: CarrierMotion>(
+        &mut self,
+        t: f64,
+        motion: &M,
+        first: u64,
+        anchor: Option<&Anchor>,
+    ) -> Result<(), (f64, SolverError)> {
         let u = self.controller.voltages();
         if self.controller.lags.is_some() {
             let h = self.controller.clock.period / SUBSTEPS as f64;
@@ -235,7 +249,7 @@ impl ClosedLoop {
                 let x0 = *self.plant.state();
                 let a0 = motion.at(tj - h).0.a_b;
                 self.budget(first)?;
-                self.plant.advance(tj.min(t), u, motion)?;
+                self.plant.advance_from(anchor, tj.min(t), u, motion)?;
                 let a1 = motion.at(tj.min(t)).0.a_b;
                 if let Some(lags) = self.controller.lags.as_mut() {
                     lags.update(&factors, (&x0, &a0), (self.plant.state(), &a1));
@@ -244,7 +258,7 @@ impl ClosedLoop {
             }
         }
         self.budget(first)?;
-        self.plant.advance(t, u, motion)
+        self.plant.advance_from(anchor, t, u, motion)
     }
 
     /// Bounds the integrator work of one [`ClosedLoop::advance`] (default
@@ -332,13 +346,17 @@ impl ClosedLoop {
         motion: &M,
     ) -> Result<(), (f64, SolverError)> {
         let first = self.work();
+        // The pose at each sample serves the controller and the plant's next advance.
+        let mut anchor = None;
         while let Some(tk) = self.controller.next_sample_before(t1) {
-            self.advance_plant(tk, motion, first)?;
+            self.advance_plant(tk, motion, first, anchor.as_ref())?;
             let carrier = motion.at(tk).0;
             let m = measure(self.plant.state(), &carrier, refs);
-            self.controller.sample(&Measurements { u_bus: self.plant.bus_voltage(), ..m });
+            let here = self.plant.anchor();
+            self.controller.sample_at(&Measurements { u_bus: self.plant.bus_voltage(), ..m }, Some(&here));
+            anchor = Some(here);
         }
-        self.advance_plant(t1, motion, first)
+        self.advance_plant(t1, motion, first, anchor.as_ref())
     }
 }
 

@@ -20,7 +20,7 @@ use crate::adaptive::{
     AxisLoop, AzimuthCoefficients, DriveModel, Estimates, Sample,
 };
 use crate::design::{design_pi, PiGains};
-use crate::kinematics::Pose;
+use crate::kinematics::{Anchor, Pose};
 use crate::params::PlantParams;
 use crate::power::DEFAULT_BUS_VOLTAGE;
 use crate::sensors::SensorParams;
@@ -382,6 +382,12 @@ impl Controller {
 
     /// Executes one sample.
     pub fn sample(&mut self, m: &Measurements) -> Command {
+        self.sample_at(m, None)
+    }
+
+    /// Executes one sample, taking the sines and cosines of the measured angles from
+    /// `anchor` when it lies exactly at them (a closed loop's plant pose with ideal encoders).
+    pub fn sample_at(&mut self, m: &Measurements, anchor: Option<&Anchor>) -> Command {
         let p = &self.params;
         let mem = &mut self.memory;
         let k = Constants::of(&mut self.constants, p);
@@ -403,7 +409,10 @@ impl Controller {
             }
         };
         // The sines and cosines of the sample's pose, taken once for the sample.
-        let pose = Pose::new(m.psi, m.theta);
+        let pose = match anchor {
+            Some(a) if a.is_at(m.psi, m.theta) => *a.at_anchor(),
+            _ => Pose::new(m.psi, m.theta),
+        };
         let beta = k.beta;
         // What eqs 21 and 7 take (a_E, and the azimuth's regressor) at the sample, and where
         // the mode evaluates them: there too but in mode 3.
@@ -470,6 +479,31 @@ mod tests {
 
     fn at_rest(theta: f64) -> Measurements {
         Measurements { theta, a_b: Vector3::new(0.0, 0.0, 9.81), ..Default::default() }
+    }
+
+    #[test]
+    fn a_sample_at_its_own_pose_is_the_sample_and_a_foreign_pose_is_ignored() {
+        for mode in [FeedforwardMode::Reduced, FeedforwardMode::Predictive] {
+            let params = ControllerParams { ff_mode: mode, ..Default::default() };
+            let (mut plain, mut own, mut foreign) =
+                (Controller::new(params), Controller::new(params), Controller::new(params));
+            for k in 0..50 {
+                let t = k as f64 * 0.005;
+                let m = Measurements {
+                    psi: 0.3 + 0.1 * t,
+                    theta: -0.7 + 0.2 * t,
+                    omega_el: 0.19,
+                    omega_el_ref: 0.2,
+                    a_b: Vector3::new(0.5, -0.2, 9.81 + 8.0 * (60.0 * t).sin()),
+                    ..Default::default()
+                };
+                let c = plain.sample(&m);
+                assert_eq!(own.sample_at(&m, Some(&Anchor::new(m.psi, m.theta))), c);
+                assert_eq!(foreign.sample_at(&m, Some(&Anchor::new(m.psi + 0.1, m.theta))), c);
+            }
+            assert_eq!(plain, own);
+            assert_eq!(plain, foreign);
+        }
     }
 
     #[test]
