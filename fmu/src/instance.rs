@@ -239,11 +239,13 @@ impl<V: Variant> Instance<V> {
         }
     }
 
-    /// Compute the groups of `groups` (and those they are computed from) that are behind,
-    /// with the values they would have had since they fell behind.
+    /// Compute the groups of `groups` that are behind (with those they are computed from
+    /// that are behind too), with the values they would have had since they fell behind.
+    #[inline]
     fn catch_up(&mut self, groups: u32) {
-        let todo = Info::<V>::with_sources(groups) & self.behind;
-        if todo != 0 {
+        let due = groups & self.behind;
+        if due != 0 {
+            let todo = Info::<V>::with_sources(due) & self.behind;
             self.d.model.refresh_output_groups(todo);
             self.behind &= !todo;
         }
@@ -274,10 +276,13 @@ impl<V: Variant> Instance<V> {
         if let Err(status) = self.check_state(T::GET) {
             return status;
         }
-        if let Some(&vr) = vrs.iter().find(|&&vr| self.access_of::<T>(vr).is_none()) {
-            return self.fail(T::GET, &self.lookup_error::<T>(vr));
+        let mut groups = 0;
+        for &vr in vrs {
+            if self.access_of::<T>(vr).is_none() {
+                return self.fail(T::GET, &self.lookup_error::<T>(vr));
+            }
+            groups |= self.info.needs(vr);
         }
-        let groups = vrs.iter().fold(0, |m, &vr| m | self.info.needs(vr));
         self.refresh_for(groups);
         for (slot, &vr) in out.iter_mut().zip(vrs) {
             let (_, (get, _)) = self.access_of::<T>(vr).expect("checked above");
