@@ -27,7 +27,7 @@
 //! design          [params]                             the PI gains and their design from the loop's response
 //! adaptive        [design kinematics params]           the feedforward coefficients' estimator
 //! controller      [adaptive design kinematics params power sensors]   the sampled PI + feedforward (eqs 17-21)
-//! closed_loop     [carrier clock controller integrator params plant sensors state]   plant and controller, sampled exactly
+//! closed_loop     [carrier clock controller integrator kinematics params plant sensors state]   plant and controller, sampled exactly
 //! scenario        [adaptive carrier closed_loop controller design integrator params plant sensors signals]   the paper's runs
 //! ```
 
