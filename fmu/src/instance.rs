@@ -226,6 +226,7 @@ impl<V: Variant> Instance<V> {
     fn refresh_for(&mut self, groups: u32) {
         if self.d.outputs_stale {
             let all = Info::<V>::all_groups();
+            self.d.model.release_inputs();
             if all != 0 && self.d.model.outputs_on_demand() {
                 self.d.model.refresh_output_groups(groups);
                 self.behind = all & !groups;
@@ -264,6 +265,7 @@ impl<V: Variant> Instance<V> {
         if all == 0 {
             return;
         }
+        self.d.model.release_inputs();
         if self.d.model.outputs_on_demand() {
             self.behind = all;
         } else {
@@ -374,18 +376,26 @@ impl<V: Variant> Instance<V> {
             return status;
         }
         let mut tunable_between_steps = false;
+        let mut only_inputs = true;
         for (&vr, &value) in vrs.iter().zip(values) {
             match self.settable(vr, T::from_c(value)) {
                 Ok((var, _)) => {
                     tunable_between_steps |=
                         var.causality == Causality::Parameter && self.running();
+                    only_inputs &= var.causality == Causality::Input;
                 }
                 Err(message) => return self.fail(T::SET, &message),
             }
         }
-        // What the groups that read these variables showed before, kept for the FMU state.
-        let read = vrs.iter().fold(0, |m, &vr| m | self.info.read_by(vr));
-        self.catch_up(read);
+        // What the groups that read these variables showed before, kept for the FMU state:
+        // the inputs they read, where the variant keeps them, else their values.
+        let read = vrs.iter().fold(0, |m, &vr| m | self.info.read_by(vr)) & self.behind;
+        let compute = if only_inputs && read != 0 {
+            self.d.model.hold_inputs(read)
+        } else {
+            read
+        };
+        self.catch_up(compute);
         let backup = tunable_between_steps.then(|| self.d.model.clone());
         for (&vr, &value) in vrs.iter().zip(values) {
             let value = T::from_c(value);

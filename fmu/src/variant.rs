@@ -191,6 +191,18 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
         self.refresh_outputs();
     }
 
+    /// Inputs that the output groups `groups` (behind) read are about to be set: keep, for
+    /// those groups it can, what they read now, so that they compute later what they would
+    /// have shown before the set; returns the groups it did not keep, which the layer
+    /// computes now (with groups only; the default keeps none).
+    fn hold_inputs(&mut self, groups: u32) -> u32 {
+        groups
+    }
+
+    /// Forget the inputs kept by [`Self::hold_inputs`]: the groups behind compute from the
+    /// inputs as they are from now on.
+    fn release_inputs(&mut self) {}
+
     /// Co-Simulation `canInterpolateInputs`: the variant accepts first-order derivatives of its
     /// continuous Real inputs (fmi2SetRealInputDerivatives) and treats each input as the ramp
     /// value + derivative (t - t_set) over the following steps, until either is set again.

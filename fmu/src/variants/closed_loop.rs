@@ -33,6 +33,11 @@ pub struct GimbalClosedLoop {
     /// Model Exchange: the low-pass states while no bandwidth is on (the loop then keeps none;
     /// they are not integrated and not read).
     idle_lags: SensorStates,
+    /// The base's motion that the plant's outputs read while they are behind and their inputs
+    /// have been set since (`Variant::hold_inputs`); not part of an FMU state, which is taken
+    /// with every output computed.
+    #[serde(skip)]
+    held_base: Option<CarrierState>,
 }
 
 impl Default for GimbalClosedLoop {
@@ -46,6 +51,7 @@ impl Default for GimbalClosedLoop {
             start_time: 0.0,
             live: None,
             idle_lags: SensorStates::default(),
+            held_base: None,
         }
     }
 }
@@ -55,7 +61,9 @@ const PLANT_OUTPUTS: u32 = 1;
 const CONTROLLER_OUTPUTS: u32 = 2;
 const POWER_OUTPUTS: u32 = 4;
 const LINE_OF_SIGHT: u32 = 8;
-const ALL_OUTPUTS: u32 = 15;
+/// The plant's outputs that are its states (angles, inertial rates, currents).
+const PLANT_STATES: u32 = 16;
+const ALL_OUTPUTS: u32 = 31;
 
 /// The plant's state space, whatever states it has: the closed loop's states start with them.
 const PLANT: Layout = <GimbalPlant as StateSpace>::LAYOUT;
@@ -379,19 +387,23 @@ impl Variant for GimbalClosedLoop {
         self.refresh_output_groups(ALL_OUTPUTS);
     }
 
-    /// While the loop runs, each group alone: the plant's outputs, the controller's last
-    /// sample, the power flows, the line of sight (from the plant's outputs).
+    /// While the loop runs, each group alone (in bit order): the plant's outputs that are not
+    /// states, the controller's last sample, the power flows, the line of sight (from the
+    /// plant's states), the plant's states.
     const OUTPUT_GROUPS: &'static [u32] = &[
         PLANT_OUTPUTS,
         CONTROLLER_OUTPUTS,
         POWER_OUTPUTS,
-        LINE_OF_SIGHT | PLANT_OUTPUTS,
+        LINE_OF_SIGHT | PLANT_STATES,
+        PLANT_STATES,
     ];
 
     fn output_group(name: &str) -> u32 {
         match name {
-            "psi" | "theta" | "psi_dot" | "theta_dot" | "omega_az" | "omega_el" | "i_az"
-            | "i_el" | "T_bal_az" | "T_bal_el" | "T_fric_az" | "T_fric_el" => PLANT_OUTPUTS,
+            "psi" | "theta" | "omega_az" | "omega_el" | "i_az" | "i_el" => PLANT_STATES,
+            "psi_dot" | "theta_dot" | "T_bal_az" | "T_bal_el" | "T_fric_az" | "T_fric_el" => {
+                PLANT_OUTPUTS
+            }
             "u_az" | "u_el" | "u_ff_az" | "u_ff_el" | "u_fb_az" | "u_fb_el" => CONTROLLER_OUTPUTS,
             n if n.ends_with("_hat") => CONTROLLER_OUTPUTS,
             "P_az" | "P_el" | "P_bus" | "i_bus" | "E_bus" => POWER_OUTPUTS,
@@ -424,12 +436,41 @@ impl Variant for GimbalClosedLoop {
         self.live.is_some()
     }
 
+    /// The plant's outputs read the base's motion and the plant's state alone: the motion is
+    /// kept (the first time since they fell behind), so that a master setting a_B every step
+    /// does not pay for them unread. The others compute now.
+    fn hold_inputs(&mut self, groups: u32) -> u32 {
+        if groups & PLANT_OUTPUTS == 0 || self.live.is_none() {
+            return groups;
+        }
+        if self.held_base.is_none() {
+            self.held_base = Some(self.base());
+        }
+        groups & !PLANT_OUTPUTS
+    }
+
+    fn release_inputs(&mut self) {
+        self.held_base = None;
+    }
+
     fn refresh_output_groups(&mut self, groups: u32) {
         let carrier = self.aircraft.base(&self.carrier);
         match &self.live {
             Some(live) => {
+                let o = &mut self.plant.outputs;
                 if groups & PLANT_OUTPUTS != 0 {
-                    self.plant.outputs = live.plant().outputs(&carrier);
+                    let base = self.held_base.take().unwrap_or(carrier);
+                    let d = live.plant().outputs(&base);
+                    (o.psi_dot, o.theta_dot) = (d.psi_dot, d.theta_dot);
+                    (o.t_bal_az, o.t_bal_el, o.t_fric_az, o.t_fric_el) =
+                        (d.t_bal_az, d.t_bal_el, d.t_fric_az, d.t_fric_el);
+                }
+                if groups & PLANT_STATES != 0 {
+                    let x = live.plant().state();
+                    use index::{I_AZ, I_EL, OMEGA_AZ, OMEGA_EL, PSI, THETA};
+                    (o.psi, o.theta, o.omega_az, o.omega_el) =
+                        (x[PSI], x[THETA], x[OMEGA_AZ], x[OMEGA_EL]);
+                    (o.i_az, o.i_el) = (x[I_AZ], x[I_EL]);
                 }
                 if groups & CONTROLLER_OUTPUTS != 0 {
                     self.controller.show(live.command(), live.controller());
