@@ -11,7 +11,6 @@
 mod common;
 
 use common::*;
-use std::ffi::CString;
 
 const CLOSED_LOOP: &str = "GimbalClosedLoop";
 const CO_SIMULATION: i32 = 1;
@@ -29,33 +28,8 @@ struct Traced {
 impl Traced {
     fn new(kind: i32, frame: i32) -> Traced {
         let variant = variant(CLOSED_LOOP);
-        let sink = Box::<Sink>::default();
-        let guid = CString::new((gimbal_fmu::variants::VARIANTS[variant].guid)()).unwrap();
-        let callbacks = Callbacks {
-            logger: Some(record_logger),
-            allocate_memory: None,
-            free_memory: None,
-            step_finished: None,
-            component_environment: (&*sink as *const Sink).cast_mut().cast(),
-        };
-        let c = unsafe {
-            fmi2Instantiate(
-                c"on demand".as_ptr(),
-                kind,
-                guid.as_ptr(),
-                std::ptr::null(),
-                &callbacks,
-                0,
-                0,
-            )
-        };
-        assert!(!c.is_null(), "{:?}", sink.since(0));
         let mut t = Traced {
-            f: Fmu {
-                c,
-                sink,
-                table: variant,
-            },
+            f: Fmu::of_kind(variant, "on demand", kind),
             table: tables()[variant].clone(),
             hash: 0xcbf2_9ce4_8422_2325,
             statuses: [0; 5],

@@ -220,8 +220,13 @@ impl Fmu {
         Fmu::of(variant(id), name)
     }
 
-    /// An instance of `VARIANTS[variant]`.
+    /// A Co-Simulation instance of `VARIANTS[variant]`.
     pub fn of(variant: usize, name: &str) -> Fmu {
+        Fmu::of_kind(variant, name, 1)
+    }
+
+    /// An instance of `VARIANTS[variant]` of fmi2Type `kind` (0 Model Exchange, 1 Co-Simulation).
+    pub fn of_kind(variant: usize, name: &str, kind: i32) -> Fmu {
         let sink = Box::<Sink>::default();
         let guid = CString::new((VARIANTS[variant].guid)()).unwrap();
         let name = CString::new(name).unwrap();
@@ -235,7 +240,7 @@ impl Fmu {
         let c = unsafe {
             fmi2Instantiate(
                 name.as_ptr(),
-                1,
+                kind,
                 guid.as_ptr(),
                 std::ptr::null(),
                 &callbacks,
