@@ -149,16 +149,6 @@ impl<'a, M> PlantOde<'a, M> {
         Self { params, u, motion, anchor: None, axes: [Axis::new(&params.az), Axis::new(&params.el)], start: None }
     }
 
-    /// The same ODE, taking the trigonometry of states near `anchor` by angle increments.
-    pub fn anchored(self, anchor: Anchor) -> Self {
-        Self { anchor: Some(anchor), ..self }
-    }
-
-    /// The same ODE, knowing the friction where its integration starts.
-    fn starting_at(self, start: StartPoint) -> Self {
-        Self { start: Some(start), ..self }
-    }
-
     /// Eqs 10-12 with partials for axis `k` (0 azimuth, 1 elevation) at (v, z).
     fn friction(&self, k: usize, v: f64, z: f64) -> FrictionEval {
         match self.start.as_ref().and_then(|s| s.friction(k, v, z)) {
@@ -609,17 +599,14 @@ impl Plant {
         }
         let params = self.params;
         let u = power::clip_voltages(u, self.bus.u_bus);
-        let (ode, start) = self.start(PlantOde::new(&params, u, motion), anchor);
+        let mut ode = PlantOde::new(&params, u, motion);
+        let start = self.start(&mut ode, anchor);
         self.run(t1, &ode, u, Voltages::default(), &start, motion)
     }
 
-    /// `ode` anchored at the current state (at `anchor` if that is the current state's), with
-    /// the start point that its integration and the armature transient share.
-    fn start<'a, M: CarrierMotion>(
-        &self,
-        ode: PlantOde<'a, M>,
-        anchor: Option<&Anchor>,
-    ) -> (PlantOde<'a, M>, StartPoint) {
+    /// Anchors `ode` at the current state (at `anchor` if that is the current state's) and
+    /// gives it the start point that its integration and the armature transient share.
+    fn start<M: CarrierMotion>(&self, ode: &mut PlantOde<'_, M>, anchor: Option<&Anchor>) -> StartPoint {
         let x = &self.state;
         let anchor = match anchor {
             Some(a) if a.is_at(x[PSI], x[THETA]) => *a,
@@ -627,7 +614,9 @@ impl Plant {
         };
         let jr = joint_rates(x, anchor.at_anchor(), &ode.motion.at(self.time).0.w_b);
         let start = StartPoint::new(&ode.axes, x, [jr.v_az, jr.v_el], anchor);
-        (ode.anchored(anchor).starting_at(start), start)
+        ode.anchor = Some(anchor);
+        ode.start = Some(start);
+        start
     }
 
     /// As [`Plant::advance`], with the voltages ramping from `u` at the current time at the
@@ -662,7 +651,8 @@ impl Plant {
             return Ok(());
         }
         let params = self.params;
-        let (base, start) = self.start(PlantOde::new(&params, u, motion), None);
+        let mut base = PlantOde::new(&params, u, motion);
+        let start = self.start(&mut base, None);
         let ode = RampedVoltages { params: &params, u, u_rate, t0: self.time, base };
         self.run(t1, &ode, u, u_rate, &start, motion)
     }
