@@ -91,11 +91,11 @@ pub struct PlantOde<'a, M> {
     pub params: &'a PlantParams,
     pub u: Voltages,
     pub motion: &'a M,
-    /// Where nearby joint angles take their sines and cosines from, if anywhere.
-    anchor: Option<Anchor>,
     /// Azimuth and elevation coefficients.
     axes: [Axis; 2],
-    /// The friction at the integration's start, which its first Jacobian evaluates again.
+    /// Where the integration starts, if known: its pose, from which nearby joint angles take
+    /// their sines and cosines by increments, and its friction, which the first Jacobian
+    /// evaluates again.
     start: Option<StartPoint>,
 }
 
@@ -146,7 +146,7 @@ impl Axis {
 
 impl<'a, M> PlantOde<'a, M> {
     pub fn new(params: &'a PlantParams, u: Voltages, motion: &'a M) -> Self {
-        Self { params, u, motion, anchor: None, axes: [Axis::new(&params.az), Axis::new(&params.el)], start: None }
+        Self { params, u, motion, axes: [Axis::new(&params.az), Axis::new(&params.el)], start: None }
     }
 
     /// Eqs 10-12 with partials for axis `k` (0 azimuth, 1 elevation) at (v, z).
@@ -158,8 +158,8 @@ impl<'a, M> PlantOde<'a, M> {
     }
 
     fn pose(&self, x: &State) -> Pose {
-        match &self.anchor {
-            Some(a) => a.pose(x[PSI], x[THETA]),
+        match &self.start {
+            Some(s) => s.anchor.pose(x[PSI], x[THETA]),
             None => Pose::new(x[PSI], x[THETA]),
         }
     }
@@ -614,7 +614,6 @@ impl Plant {
         };
         let jr = joint_rates(x, anchor.at_anchor(), &ode.motion.at(self.time).0.w_b);
         let start = StartPoint::new(&ode.axes, x, [jr.v_az, jr.v_el], anchor);
-        ode.anchor = Some(anchor);
         ode.start = Some(start);
         start
     }
