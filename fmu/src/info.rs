@@ -115,19 +115,23 @@ impl<V: Variant> Info<V> {
     /// an unknown one).
     #[inline]
     pub fn needs(&self, vr: u32) -> u32 {
-        usize::try_from(vr)
-            .ok()
-            .and_then(|i| self.groups_by_vr.get(i))
-            .map_or(0, |g| g.needs)
+        self.groups(vr).needs
     }
 
     /// The output groups whose computation reads `vr`.
     #[inline]
     pub fn read_by(&self, vr: u32) -> u32 {
+        self.groups(vr).read_by
+    }
+
+    /// The groups of `vr` (none for an unknown one).
+    #[inline]
+    fn groups(&self, vr: u32) -> Groups {
         usize::try_from(vr)
             .ok()
             .and_then(|i| self.groups_by_vr.get(i))
-            .map_or(0, |g| g.read_by)
+            .copied()
+            .unwrap_or_default()
     }
 
     pub fn find(&self, vr: u32) -> Option<&'static Variable<V>> {

@@ -635,21 +635,14 @@ impl Variant for GimbalClosedLoop {
 mod tests {
     use super::*;
     use crate::info::{Info, RealGetter};
-    use crate::variant::Accessor;
 
     /// After a step over a sample (which leaves the outputs to the layer), each output group computed alone
     /// (with its sources) gives its outputs the values of a full refresh and leaves every
     /// other output as it was; every output is in exactly one group.
     #[test]
     fn each_output_group_computes_exactly_its_outputs() {
-        let outputs: Vec<RealGetter<GimbalClosedLoop>> = VARIABLES
-            .iter()
-            .filter(|v| v.causality == Causality::Output)
-            .filter_map(|v| match v.access {
-                Accessor::Real { get, .. } => Some((v.name, get)),
-                _ => None,
-            })
-            .collect();
+        let outputs: Vec<RealGetter<GimbalClosedLoop>> =
+            crate::info::of::<GimbalClosedLoop>().outputs().collect();
         for (name, _) in &outputs {
             let g = GimbalClosedLoop::output_group(name);
             assert!(g.is_power_of_two() && g & ALL_OUTPUTS == g, "{name}: {g}");
