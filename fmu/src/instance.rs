@@ -913,16 +913,21 @@ impl<V: Variant> Component for Instance<V> {
         })
     }
 
+    /// enterEventMode is the FMU's request for a step event, one the importer cannot know of
+    /// (FMI 2.0.4 section 3.2.2, FMI 3.0 section 3.2.4). The FMUs have none: their only events
+    /// are the samples, time events handed over as nextEventTime, which the importer enters at
+    /// itself. So it is always false, also within the tolerance of a t_k: an importer that
+    /// stops a rounding error short of t_k (OMSimulator 3.0's `time + maximumStepSize`), calls
+    /// this before fmi2SetTime and never clears the flag inside its event loop would serve the
+    /// same event forever. A step past t_k is still refused.
     fn completed_integrator_step(&mut self) -> Result<bool, Fmi2Status> {
         let func = Func::CompletedIntegratorStep;
         self.check_state(func)?;
-        let due = match self.due() {
-            Due::No => false,
-            Due::Now(_) => true,
-            Due::Passed(message) => return Err(self.fail(func, &message)),
-        };
+        if let Due::Passed(message) = self.due() {
+            return Err(self.fail(func, &message));
+        }
         self.d.completed_steps = [self.d.completed_steps[1], self.d.time];
-        Ok(due)
+        Ok(false)
     }
 
     fn evaluate_discrete_states(&mut self) -> Fmi2Status {

@@ -536,7 +536,11 @@ fn controller_under_model_exchange_gives_the_co_simulation_voltages_at_each_samp
                         };
                         me.set_time(arrival);
                         let before = voltages(&me);
-                        assert_eq!(me.completed(), (OK, true, false), "t_k is due");
+                        assert_eq!(
+                            me.completed(),
+                            (OK, false, false),
+                            "t_k is due: a time event, entered by the importer, not a step event"
+                        );
                         assert_eq!(
                             voltages(&me),
                             before,
@@ -591,10 +595,28 @@ fn closed_loop_setup(i: &Inst2or3) {
 /// Classical Runge-Kutta from `t0` to `t1` in `n` steps, through the FMU's states and
 /// derivatives (Continuous-Time Mode).
 fn rk4(i: &Inst2or3, t0: f64, t1: f64, n: u32) {
+    integrate(i, t0, t1, n, Clock::Stages);
+}
+
+/// The FMU's time while [`integrate`] evaluates the derivatives.
+#[derive(Clone, Copy)]
+enum Clock {
+    /// Set to each stage's time, and to `t1` at the end.
+    Stages,
+    /// Left at the step's start, as OMSimulator 3.0's right-hand side leaves it (its
+    /// updateInputs sets the system's time, the start of the step, in every evaluation).
+    Frozen,
+}
+
+/// RK4 from `t0` to `t1` in `n` steps; the final states set, the time as `clock` leaves it.
+fn integrate(i: &Inst2or3, t0: f64, t1: f64, n: u32, clock: Clock) {
     let h = (t1 - t0) / n as f64;
     let mut x = i.states();
     let f = |t: f64, x: &[f64]| {
-        i.set_time(t);
+        i.set_time(match clock {
+            Clock::Stages => t,
+            Clock::Frozen => t0,
+        });
         i.set_states(x);
         i.derivatives()
     };
@@ -611,7 +633,9 @@ fn rk4(i: &Inst2or3, t0: f64, t1: f64, n: u32) {
             x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
         }
     }
-    i.set_time(if n == 0 { t0 } else { t1 });
+    if let Clock::Stages = clock {
+        i.set_time(if n == 0 { t0 } else { t1 });
+    }
     i.set_states(&x);
 }
 
@@ -623,7 +647,7 @@ const SUBSTEPS: u32 = 200;
 /// enter Event Mode there, update.
 fn interval(me: &Inst2or3, t: f64, tk: f64) -> Option<f64> {
     rk4(me, t, tk, SUBSTEPS);
-    assert_eq!(me.completed(), (OK, true, false));
+    assert_eq!(me.completed(), (OK, false, false), "no step event at t_k");
     assert_eq!(me.enter_event_mode(), OK);
     let next = me.event_iteration().next;
     assert_eq!(me.enter_continuous_time_mode(), OK);
@@ -1062,7 +1086,7 @@ fn the_event_tolerance_is_relative_far_from_t0() {
             assert_eq!(me.enter_continuous_time_mode(), OK);
             let state = me.get_state();
             me.set_time(t1 + late);
-            assert_eq!(me.completed(), (OK, true, false), "{std:?} t_0 = {t0}");
+            assert_eq!(me.completed(), (OK, false, false), "{std:?} t_0 = {t0}");
             assert_eq!(me.enter_event_mode(), OK);
             assert_eq!(me.event_iteration().next, Some(t0 + 2.0 * T));
             // Past t_1 by more than the tolerance: passed.
@@ -1201,7 +1225,7 @@ fn the_event_iteration_recomputes_the_sample_on_inputs_changed_in_event_mode() {
             assert_eq!(i.event_iteration().next, Some(T));
             assert_eq!(i.enter_continuous_time_mode(), OK);
             rk4(i, 0.0, T, SUBSTEPS / 4);
-            assert_eq!(i.completed(), (OK, true, false));
+            assert_eq!(i.completed(), (OK, false, false));
             assert_eq!(i.enter_event_mode(), OK);
         }
         let (s, first) = a.update();
@@ -1418,4 +1442,173 @@ fn the_sampled_outputs_depend_on_what_the_sample_reads_in_event_mode() {
         sensed >= 4,
         "the controller reads only {sensed} plant outputs"
     );
+}
+
+/// OpenModelica's OMSimulator 3.0 as a Model Exchange master, call by call
+/// (src/OMSimulatorLib/SystemSC.cpp, `SystemSC::doStep`; `ComponentFMUME::initialize` and
+/// `doEventIteration`), for one FMU. Its habits: it steps to
+/// `tnext = min(time + maximumStepSize, nextEventTime)`, so a rounding error can stop it just
+/// short of t_k and send it on an almost empty second step; its right-hand side leaves the FMU
+/// at the step's start; it calls fmi2CompletedIntegratorStep before fmi2SetTime; it enters
+/// Event Mode when that call's enterEventMode is set or `time == nextEventTime`, and it never
+/// clears the flag inside its event loop. What the master records after each event.
+struct OmsRun {
+    /// (t_k, voltages, states) after each event, t_0's (at initialization) first.
+    events: Vec<(f64, Vec<f64>, Vec<f64>)>,
+}
+
+/// Runs `me` (initialized by `start` in Initialization Mode) to `stop` with OMSimulator 3.0's
+/// loop at `maximum_step_size`; `inputs(t)` plays its updateInputs after each step. A flag that
+/// asks for the same event again and again fails the run instead of hanging it.
+fn omsimulator_3_0(
+    me: &Inst2or3,
+    stop: f64,
+    maximum_step_size: f64,
+    start: &dyn Fn(&Inst2or3),
+    inputs: &dyn Fn(&Inst2or3, f64),
+) -> OmsRun {
+    let event_indicators = |me: &Inst2or3| {
+        let mut z = [0.0; 1];
+        let s = unsafe {
+            match me.std {
+                Std::Fmi2 => fmi2GetEventIndicators(me.c, z.as_mut_ptr(), 0),
+                Std::Fmi3 => fmi3GetEventIndicators(me.c, z.as_mut_ptr(), 0),
+            }
+        };
+        assert_eq!(s, OK, "numberOfEventIndicators = 0");
+    };
+    // doEventIteration: update until newDiscreteStatesNeeded is false (at most its 100).
+    let event_iteration = |me: &Inst2or3| -> Option<f64> {
+        for _ in 0..100 {
+            let (s, e) = me.update();
+            assert_eq!(s, OK, "{:?}", me.sink.since(0));
+            if !e.needed {
+                return e.next;
+            }
+        }
+        panic!("the event iteration did not converge in 100 updates");
+    };
+    me.initialize(Some(stop), start);
+    // fmi2ExitInitializationMode leaves the FMU in Event Mode: t_0's event.
+    let mut next = event_iteration(me);
+    assert_eq!(me.enter_continuous_time_mode(), OK);
+    let mut run = OmsRun {
+        events: vec![(0.0, voltages(me), me.states())],
+    };
+    let (mut time, mut call_event_update) = (0.0_f64, false);
+    while time < stop {
+        let tlast = time;
+        let mut tnext = time + maximum_step_size;
+        me.set_time(time);
+        event_indicators(me);
+        let mut served_here = 0;
+        // for (i = 0; ...) { if (callEventUpdate[i] || ... time == nextEventTime) {...; i = -1; continue;} }
+        while call_event_update || next == Some(time) {
+            served_here += 1;
+            assert!(
+                served_here == 1,
+                "{:?}: the event at t = {time} s served again (OMSimulator 3.0 never clears callEventUpdate: it would loop here forever)",
+                me.std
+            );
+            assert_eq!(me.enter_event_mode(), OK, "{:?}", me.sink.since(0));
+            next = event_iteration(me);
+            assert_eq!(
+                me.enter_continuous_time_mode(),
+                OK,
+                "{:?}",
+                me.sink.since(0)
+            );
+            let x = me.states();
+            let _ = me.derivatives();
+            event_indicators(me);
+            run.events.push((time, voltages(me), x));
+        }
+        if let Some(te) = next {
+            if tnext >= te {
+                tnext = te;
+            }
+        }
+        let mut hcur = tnext - tlast;
+        if tnext > stop - hcur / 1e16 {
+            tnext = stop;
+            hcur = tnext - tlast;
+        }
+        if me.states > 0 {
+            let n = (hcur / (T / SUBSTEPS as f64)).ceil().max(1.0) as u32;
+            integrate(me, tlast, tnext, n, Clock::Frozen);
+        }
+        time = tnext;
+        let (s, enter, terminate) = me.completed();
+        assert_eq!(s, OK, "{:?}", me.sink.since(0));
+        assert!(!terminate);
+        call_event_update = enter;
+        // updateInputs(simulationGraph): the time, then the wired inputs.
+        me.set_time(time);
+        inputs(me, time);
+    }
+    assert_eq!(
+        me.terminate(),
+        OK,
+        "OMSimulator fails on any status but fmi2OK"
+    );
+    run
+}
+
+/// Under OMSimulator 3.0's loop (above) the sampled FMUs run to the end in both standards, at
+/// step sizes that stop a rounding error short of t_k (5 ms from 0.03 s gives
+/// 0.034999999999999996), its default 1 ms and one that divides no sample: each sample is served
+/// once, at t_k = k T, and the voltages equal the Co-Simulation run's (the controller's bit for
+/// bit; the closed loop's and its states to the RK4 integration's accuracy).
+#[test]
+fn omsimulator_3_0s_loop_runs_the_sampled_fmus_to_the_end() {
+    let samples: u32 = if cfg!(debug_assertions) { 12 } else { 400 };
+    let stop = samples as f64 * T;
+    for std in STANDARDS {
+        for h in [5e-3, 1e-3, 7e-4] {
+            // The controller: sensor inputs wired from outside, updated after each step.
+            let setup = controller_setup(1, false);
+            let me = Inst2or3::new(std, "GimbalController", true);
+            let run = omsimulator_3_0(&me, stop, h, &setup, &sensors);
+            let cs = Inst2or3::new(std, "GimbalController", false);
+            cs.initialize(Some(stop), &setup);
+            assert_eq!(
+                run.events.len(),
+                samples as usize,
+                "{std:?} h = {h}: every sample once"
+            );
+            for (k, (tk, u, _)) in run.events.iter().enumerate() {
+                assert_eq!(*tk, k as f64 * T, "{std:?} h = {h}: the event at t_{k}");
+                sensors(&cs, *tk);
+                assert_eq!(cs.do_step(*tk, T), OK);
+                assert_eq!(*u, voltages(&cs), "{std:?} h = {h}: sample {k}");
+            }
+            // The closed loop: nothing wired.
+            let me = Inst2or3::new(std, "GimbalClosedLoop", true);
+            let run = omsimulator_3_0(&me, stop, h, &closed_loop_setup, &|_, _| {});
+            let cs = Inst2or3::new(std, "GimbalClosedLoop", false);
+            cs.initialize(Some(stop), &closed_loop_setup);
+            assert_eq!(
+                run.events.len(),
+                samples as usize,
+                "{std:?} h = {h}: every sample once"
+            );
+            let mut du = 0.0f64;
+            for (k, (tk, u, x)) in run.events.iter().enumerate() {
+                assert_eq!(*tk, k as f64 * T, "{std:?} h = {h}: the event at t_{k}");
+                for (n, j) in [("omega_az", 1), ("omega_el", 5), ("theta", 4)] {
+                    let y = cs.get(n);
+                    assert!(
+                        (x[j] - y).abs() < 1e-6,
+                        "{std:?} h = {h} t = {tk}: {n} ME {} CS {y}",
+                        x[j]
+                    );
+                }
+                assert_eq!(cs.do_step(*tk, T), OK);
+                for (a, b) in u.iter().zip(voltages(&cs)) {
+                    du = du.max((a - b).abs());
+                }
+            }
+            assert!(du < 2e-5, "{std:?} h = {h}: voltages within {du:.1e} V");
+        }
+    }
 }

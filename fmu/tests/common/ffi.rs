@@ -140,6 +140,7 @@ extern "C" {
     pub fn fmi2SetContinuousStates(c: Comp, x: *const f64, n: usize) -> i32;
     pub fn fmi2GetContinuousStates(c: Comp, x: *mut f64, n: usize) -> i32;
     pub fn fmi2GetDerivatives(c: Comp, dx: *mut f64, n: usize) -> i32;
+    pub fn fmi2GetEventIndicators(c: Comp, z: *mut f64, n: usize) -> i32;
 }
 
 extern "C" {
@@ -244,6 +245,7 @@ extern "C" {
     pub fn fmi3SetTime(c: Comp, t: f64) -> i32;
     pub fn fmi3SetContinuousStates(c: Comp, x: *const f64, n: usize) -> i32;
     pub fn fmi3GetContinuousStates(c: Comp, x: *mut f64, n: usize) -> i32;
+    pub fn fmi3GetEventIndicators(c: Comp, z: *mut f64, n: usize) -> i32;
     pub fn fmi3GetContinuousStateDerivatives(c: Comp, dx: *mut f64, n: usize) -> i32;
     pub fn fmi3GetNumberOfContinuousStates(c: Comp, n: *mut usize) -> i32;
     pub fn fmi3DoStep(
