@@ -4,7 +4,7 @@ use std::ptr;
 
 use super::fixtures::*;
 use super::*;
-use crate::component::Component;
+use crate::component::{CoSimulation, Values};
 use crate::fmi2::*;
 use crate::fmi2Instantiate;
 

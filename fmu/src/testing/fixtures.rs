@@ -1,7 +1,7 @@
 //! Shared by the layer's unit tests: a Lag instance in each state, and one call of each function.
 
 use super::*;
-use crate::component::Component;
+use crate::component::{CoSimulation, Component, FmuState, Lifecycle, ModelExchange, Values};
 use crate::fmi2::*;
 use crate::instance::Instance;
 use crate::logging::{Logger, Records};

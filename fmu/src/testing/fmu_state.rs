@@ -2,7 +2,7 @@
 
 use super::fixtures::*;
 use super::*;
-use crate::component::Component;
+use crate::component::{CoSimulation, FmuState, Lifecycle, Values};
 use crate::fmi2::*;
 use crate::instance::Instance;
 use crate::logging::Logger;

@@ -1,7 +1,7 @@
 //! The state machine, setters, stepping, discards and status queries, on the Lag variant.
 
 use super::fixtures::*;
-use crate::component::Component;
+use crate::component::{CoSimulation, Lifecycle, Values};
 use crate::fmi2::*;
 use crate::state_table::{Func, State};
 
