@@ -23,7 +23,7 @@
 //! info         [variant xml xml3]                         per-variant data: VR index, XML, GUID, FMI 3.0 XML and token
 //! component    [abi logging state_table]                  the object-safe instance interface an ABI calls
 //! scalar       [state_table text variant]                 Real, Integer, Boolean: one get/set path
-//! instance     [abi component info logging scalar snapshot state_table text variant]   Instance<V>
+//! instance     [abi component info logging scalar snapshot state_table text variant]   Instance<V>, one file per interface (a folder)
 //! registry     [component info instance logging snapshot state_table text variant xml xml3]   VariantEntry, VariableSummary
 //! ffi          [abi]                                      pointers, C strings, FMU-state boxes, the panic guard
 //! fmi2         [abi component ffi logging registry snapshot state_table]   the exported fmi2* functions (a folder)
