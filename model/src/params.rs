@@ -178,6 +178,117 @@ pub struct PlantParams {
     pub initial: InitialState,
     /// The drive amplifiers between the power bus and the armatures.
     pub drive: DriveParams,
+    /// The two-body dynamics (`rigid_body`), off by default.
+    pub rigid: RigidBodyParams,
+    /// The elevation's end stops (`el_stops`), off by default.
+    pub stops: EndStopParams,
+}
+
+/// The azimuth frame A and the elevation frame E as rigid bodies about the gimbal centre
+/// (interface contract, "Rigid-body coupling and end stops"). Their inertia tensors about O
+/// are diagonal in their own axes: A: diag(az_J_x, az_J_y, az_J - el_J_z), E: diag(el_J_x,
+/// el_J, el_J_z); az_J and el_J ([`AxisParams::j`]) keep their per-axis meaning.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RigidBodyParams {
+    /// `rigid_body`: `false` keeps the paper's per-axis eqs 8-9, bit for bit.
+    pub enabled: bool,
+    /// A's inertia about x_A, az_J_x [kg.m2].
+    pub az_j_x: f64,
+    /// A's inertia about y_A, az_J_y [kg.m2].
+    pub az_j_y: f64,
+    /// E's inertia about x_E, el_J_x [kg.m2].
+    pub el_j_x: f64,
+    /// E's inertia about z_E, el_J_z [kg.m2].
+    pub el_j_z: f64,
+}
+
+impl Default for RigidBodyParams {
+    fn default() -> Self {
+        Self { enabled: false, az_j_x: 0.05, az_j_y: 0.06, el_j_x: 0.035, el_j_z: 0.03 }
+    }
+}
+
+impl RigidBodyParams {
+    /// All four inertias positive and az_J > el_J_z (A's own inertia about z_A is
+    /// az_J - el_J_z); nothing is required while `rigid_body` is off.
+    pub fn validate(&self, az_j: f64) -> Result<(), String> {
+        if !self.enabled {
+            return Ok(());
+        }
+        let why = "an inertia of the two-body model";
+        positive("az", "J_x", self.az_j_x, why)?;
+        positive("az", "J_y", self.az_j_y, why)?;
+        positive("el", "J_x", self.el_j_x, why)?;
+        positive("el", "J_z", self.el_j_z, why)?;
+        if az_j > self.el_j_z {
+            Ok(())
+        } else {
+            Err(format!(
+                "az_J = {az_j} must exceed el_J_z = {}: the azimuth frame's own inertia about z_A is az_J - el_J_z; raise az_J or lower el_J_z",
+                self.el_j_z
+            ))
+        }
+    }
+}
+
+/// The elevation's end stops (interface contract, "Rigid-body coupling and end stops"):
+/// beyond a limit the contact torque -k (theta - limit) - c dtheta/dt acts on the elevation.
+///
+/// The defaults make the contact a critically damped oscillator on the elevation inertia J
+/// (Table I's 0.0455 kg.m2) at the natural frequency w_n = [`STOP_FREQUENCY`]:
+/// k = J w_n^2, c = 2 J w_n. Arriving at v0, it penetrates by x(t) = v0 t e^(-w_n t), at most
+/// v0 / (e w_n) at t = 1/w_n: 6.1 mrad at 2 rad/s. A motor pushing at its stall torque
+/// k_t u_max / R = 0.45 N.m adds at most its static deflection T/k = 0.7 mrad, within the
+/// contract's 10 mrad at 2 rad/s. Critical damping never rebounds past the limit while a
+/// torque pushes in: resting on a stop does not chatter.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EndStopParams {
+    /// `el_stops`: `false` leaves theta unbounded, as the per-axis model.
+    pub enabled: bool,
+    /// Lower limit theta_min [rad].
+    pub theta_min: f64,
+    /// Upper limit theta_max [rad].
+    pub theta_max: f64,
+    /// Contact stiffness k [N.m/rad].
+    pub stiffness: f64,
+    /// Contact damping c [N.m.s/rad].
+    pub damping: f64,
+}
+
+/// Natural frequency w_n [rad/s] of the default contact on the elevation inertia.
+pub const STOP_FREQUENCY: f64 = 120.0;
+
+impl EndStopParams {
+    /// The critically damped contact at [`STOP_FREQUENCY`] for the elevation inertia `el_j`
+    /// [kg.m2]: k = J w_n^2, c = 2 J w_n.
+    pub fn critically_damped(el_j: f64) -> Self {
+        let w = STOP_FREQUENCY;
+        Self { enabled: false, theta_min: -2.0, theta_max: 0.6, stiffness: el_j * w * w, damping: 2.0 * el_j * w }
+    }
+
+    /// theta_min < theta_max, k positive, c not negative; nothing while `el_stops` is off.
+    pub fn validate(&self) -> Result<(), String> {
+        if !self.enabled {
+            return Ok(());
+        }
+        if !(self.theta_min < self.theta_max && self.theta_min.is_finite() && self.theta_max.is_finite()) {
+            return Err(format!(
+                "theta_min = {} must be below theta_max = {}: the elevation's travel is [theta_min, theta_max]",
+                self.theta_min, self.theta_max
+            ));
+        }
+        positive("stop", "stiffness", self.stiffness, "the stop's spring holds the elevation")?;
+        if self.damping.is_nan() || self.damping < 0.0 {
+            return Err(format!("stop_damping = {} must not be negative", self.damping));
+        }
+        Ok(())
+    }
+}
+
+impl Default for EndStopParams {
+    fn default() -> Self {
+        Self::critically_damped(AxisParams::default().j)
+    }
 }
 
 /// The drive amplifiers' losses as the bus sees them (interface contract, "The aircraft
@@ -218,6 +329,8 @@ impl Default for PlantParams {
             g: STANDARD_GRAVITY,
             initial: InitialState::default(),
             drive: DriveParams::default(),
+            rigid: RigidBodyParams::default(),
+            stops: EndStopParams::default(),
         }
     }
 }
@@ -228,7 +341,9 @@ impl PlantParams {
     pub fn validate(&self) -> Result<(), String> {
         self.az.validate("az")?;
         self.el.validate("el")?;
-        self.drive.validate()
+        self.drive.validate()?;
+        self.rigid.validate(self.az.j)?;
+        self.stops.validate()
     }
 
     /// The eq 17 coefficients (A, B) [V] of the elevation axis that these parameters imply,
@@ -247,7 +362,23 @@ mod tests {
     fn defaults_are_valid_and_each_broken_condition_is_named() {
         assert_eq!(PlantParams::default().validate(), Ok(()));
         type Breaks = fn(&mut PlantParams);
-        let broken: [(&str, Breaks); 10] = [
+        let broken: [(&str, Breaks); 14] = [
+            ("az_J = 0.02 must exceed el_J_z", |p| {
+                p.rigid.enabled = true;
+                p.az.j = 0.02
+            }),
+            ("el_J_x", |p| {
+                p.rigid.enabled = true;
+                p.rigid.el_j_x = 0.0
+            }),
+            ("theta_min", |p| {
+                p.stops.enabled = true;
+                p.stops.theta_min = 1.0
+            }),
+            ("stop_damping", |p| {
+                p.stops.enabled = true;
+                p.stops.damping = -1.0
+            }),
             ("drive_efficiency", |p| p.drive.efficiency = 0.0),
             ("drive_efficiency", |p| p.drive.efficiency = 1.5),
             ("el_T_c", |p| p.el.friction.t_c = 0.0),
@@ -265,6 +396,11 @@ mod tests {
             let e = p.validate().unwrap_err();
             assert!(e.starts_with(name), "{name}: {e}");
         }
+        // Switched off, the two-body inertias and the stops are not read.
+        let mut p = PlantParams::default();
+        p.az.j = 0.01;
+        p.stops.theta_min = 3.0;
+        assert_eq!(p.validate(), Ok(()));
         // Without friction its parameters do not matter.
         let mut p = PlantParams::default();
         p.el.friction = LuGreParams { enabled: false, t_c: 0.0, ..p.el.friction };
