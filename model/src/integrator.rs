@@ -191,6 +191,13 @@ const E2: f64 = -0.072_761_991_249_389_2;
 const E3: f64 = -0.108_219_620_149_531_1;
 const E4: f64 = -1.093_502_252_409_163;
 
+/// Resolution of an event's time located by [`Rosenbrock::integrate_until`], relative to
+/// max(1, |t|) [s/s].
+pub const EVENT_TIME_TOLERANCE: f64 = 1e-12;
+/// Bound on the trial steps of one event's location (Illinois converges superlinearly: a
+/// dozen suffice).
+const MAX_EVENT_ITERATIONS: usize = 100;
+
 /// Step-size controller: h_new = h * clamp(SAFETY * err^(-1/4), FAC_MIN, FAC_MAX).
 const SAFETY: f64 = 0.9;
 const FAC_MIN: f64 = 0.2;
@@ -209,9 +216,27 @@ impl Rosenbrock {
         tol: &Tolerance<N>,
         discontinuity: bool,
     ) -> Result<(), (f64, SolverError)> {
+        self.integrate_until(sys, t0, t1, y, tol, discontinuity, |_, _| 1.0).map(|_| ())
+    }
+
+    /// As [`Rosenbrock::integrate`], stopping early where `event` (t, y), positive at `t0`,
+    /// first turns negative: `Ok(Some(t_e))` with `y` just past the root at t_e, located to
+    /// [`EVENT_TIME_TOLERANCE`] by the Illinois method on the size of the step that crosses
+    /// it, so no accepted step straddles the root. `Ok(None)` is `t1` reached.
+    #[allow(clippy::too_many_arguments)]
+    pub fn integrate_until<const N: usize, S: OdeSystem<N>, E: Fn(f64, &SVector<f64, N>) -> f64>(
+        &mut self,
+        sys: &S,
+        t0: f64,
+        t1: f64,
+        y: &mut SVector<f64, N>,
+        tol: &Tolerance<N>,
+        discontinuity: bool,
+        event: E,
+    ) -> Result<Option<f64>, (f64, SolverError)> {
         let mut t = t0;
         if t1 <= t0 {
-            return Ok(());
+            return Ok(None);
         }
         if discontinuity && self.h_restart > 0.0 {
             self.h_next = self.h_restart;
@@ -239,8 +264,15 @@ impl Rosenbrock {
             }
             match self.step(sys, t, h, y, tol) {
                 Some((y_new, err)) if err <= 1.0 => {
+                    let t_new = if landing { t1 } else { t + h };
+                    if event(t_new, &y_new) < 0.0 {
+                        self.stats.accepted += 1;
+                        let (h_e, y_e) = self.locate(sys, t, h, y, tol, &event, y_new)?;
+                        *y = y_e;
+                        return Ok(Some(if h_e == h { t_new } else { t + h_e }));
+                    }
                     *y = y_new;
-                    t = if landing { t1 } else { t + h };
+                    t = t_new;
                     self.stats.accepted += 1;
                     let mut fac = (SAFETY * err.sqrt().sqrt().recip()).clamp(FAC_MIN, FAC_MAX);
                     if last_failed {
@@ -271,7 +303,53 @@ impl Rosenbrock {
                 }
             }
         }
-        Ok(())
+        Ok(None)
+    }
+
+    /// The root of `event` within the step of size `h` from (t, y) whose end `y_h` it is
+    /// negative at: (h_e, y(t + h_e)) with the event negative there and positive at
+    /// h_e - [`EVENT_TIME_TOLERANCE`] (Illinois on h -> event(step(t, y, h))). The shorter
+    /// trial steps are not error-checked: the step of size h passed, and ROS4's local error
+    /// falls as h^4 below it.
+    #[allow(clippy::too_many_arguments)]
+    fn locate<const N: usize, S: OdeSystem<N>, E: Fn(f64, &SVector<f64, N>) -> f64>(
+        &self,
+        sys: &S,
+        t: f64,
+        h: f64,
+        y: &SVector<f64, N>,
+        tol: &Tolerance<N>,
+        event: &E,
+        y_h: SVector<f64, N>,
+    ) -> Result<(f64, SVector<f64, N>), (f64, SolverError)> {
+        let (mut lo, mut g_lo) = (0.0, event(t, y));
+        let (mut hi, mut g_hi, mut y_hi) = (h, event(t + h, &y_h), y_h);
+        // Which end moved last: the Illinois method halves the other end's value when it repeats.
+        let mut side = 0i8;
+        let resolution = EVENT_TIME_TOLERANCE * t.abs().max(1.0);
+        for _ in 0..MAX_EVENT_ITERATIONS {
+            if hi - lo <= resolution {
+                break;
+            }
+            let secant = lo + (hi - lo) * g_lo / (g_lo - g_hi);
+            let mid = if secant > lo && secant < hi { secant } else { 0.5 * (lo + hi) };
+            let (y_m, _) = self.step(sys, t, mid, y, tol).ok_or((t, SolverError::NonFinite { t }))?;
+            let g = event(t + mid, &y_m);
+            if g < 0.0 {
+                (hi, g_hi, y_hi) = (mid, g, y_m);
+                if side < 0 {
+                    g_lo *= 0.5;
+                }
+                side = -1;
+            } else {
+                (lo, g_lo) = (mid, g);
+                if side > 0 {
+                    g_hi *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        Ok((hi, y_hi))
     }
 
     /// One ROS4 step of size `h`: the new state and the scaled error norm, or `None` when
