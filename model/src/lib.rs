@@ -19,10 +19,12 @@
 //! line_of_sight   []                                   where the line of sight points, its inertial rates
 //! mount           [carrier kinematics]                 the base's motion from the aircraft's: lever arm, orientation
 //! friction        [params]                             LuGre friction (eqs 10-12)
+//! rigid_body      [kinematics params]                  the two-body gimbal's coupling terms (Newton-Euler)
+//! end_stops       [params]                             the elevation's end stops: contact modes and torque
 //! power           [params state]                       the power bus: the drives' clip, P = u i, P_bus, E_bus exactly
 //! armature        [integrator params state]            the armature's exact transient over a step
 //! stage_matrix    [integrator state]                   the Rosenbrock stage matrix of the plant, factored
-//! plant           [armature carrier friction integrator kinematics params power stage_matrix state]   the double gimbal (eqs 8-9)
+//! plant           [armature carrier end_stops friction integrator kinematics params power rigid_body stage_matrix state]   the double gimbal (eqs 8-9)
 //! sensors         [state]                              gyros, accelerometers, encoders: bandwidth, noise, bias
 //! design          [params]                             the PI gains and their design from the loop's response
 //! adaptive        [design kinematics params]           the feedforward coefficients' estimator
@@ -41,6 +43,7 @@ pub mod clock;
 pub mod closed_loop;
 pub mod controller;
 pub mod design;
+pub mod end_stops;
 pub mod friction;
 pub mod identification;
 pub mod integrator;
@@ -50,6 +53,7 @@ pub mod mount;
 pub mod params;
 pub mod plant;
 pub mod power;
+pub mod rigid_body;
 pub mod scenario;
 pub mod sensors;
 pub mod signals;

@@ -8,11 +8,13 @@
 
 use crate::armature::{ArmatureTransient, Shifted};
 use crate::carrier::{CarrierMotion, CarrierState};
+use crate::end_stops::Contact;
 use crate::friction::{FrictionEval, LuGre};
 use crate::integrator::{OdeSystem, Rosenbrock, SolverError, Tolerance};
 use crate::kinematics::{Anchor, Pose};
-use crate::params::{AxisParams, PlantParams};
+use crate::params::{AxisParams, EndStopParams, PlantParams};
 use crate::power::{self, Bus, BusPower, Interval};
+use crate::rigid_body::{Joints, RigidBody};
 use crate::stage_matrix::PlantFactor;
 use crate::state::{column, index::*, State, Voltages, N_KNOWNS, N_STATES};
 use nalgebra::{RowVector3, SMatrix, Vector3};
@@ -97,6 +99,108 @@ pub struct PlantOde<'a, M> {
     /// their sines and cosines by increments, and its friction, which the first Jacobian
     /// evaluates again.
     start: Option<StartPoint>,
+    /// The terms beyond the per-axis model, if `rigid_body` or `el_stops` is on: the
+    /// per-axis path checks this once per evaluation and does nothing else.
+    beyond: Option<Beyond>,
+}
+
+impl<M> Clone for PlantOde<'_, M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<M> Copy for PlantOde<'_, M> {}
+
+/// A plant right-hand side over one segment of constant end-stop contact.
+trait Segment: OdeSystem<N_STATES> + Sized {
+    /// The same right-hand side with the contact `contact`.
+    fn in_contact(&self, contact: Contact) -> Self;
+}
+
+impl<M: CarrierMotion> Segment for PlantOde<'_, M> {
+    fn in_contact(&self, contact: Contact) -> Self {
+        self.with_contact(contact)
+    }
+}
+
+/// The two-body coupling and the end stops' contact as one evaluation adds them to eqs 8.
+#[derive(Clone, Copy, Debug)]
+struct Beyond {
+    rigid: Option<RigidBody>,
+    stops: EndStopParams,
+    /// The contact mode over this integration segment.
+    contact: Contact,
+}
+
+/// The torques [N.m] that [`Beyond`] adds about z_A and y_E, with their partials, and the
+/// azimuth's inertia.
+struct ExtraTorques {
+    torque: [f64; 2],
+    /// With the coupling, the azimuth's inertia in place of az_J.
+    inertia: Option<AzimuthInertia>,
+    /// d torque / d(psi, theta, Omega_az, Omega_el).
+    d_state: [[f64; 4]; 2],
+    /// d torque / d w_B.
+    d_w: [RowVector3<f64>; 2],
+    /// d torque_az / d(dw_B/dt).
+    d_dw: RowVector3<f64>,
+}
+
+/// M(theta) = az_J + D_E sin^2(theta) [kg.m2], its reciprocal and dM/dtheta.
+#[derive(Clone, Copy, Debug)]
+struct AzimuthInertia {
+    m: f64,
+    inv: f64,
+    d_theta: f64,
+}
+
+impl Beyond {
+    fn new(p: &PlantParams) -> Option<Self> {
+        (p.rigid.enabled || p.stops.enabled).then(|| Self {
+            rigid: p.rigid.enabled.then(|| RigidBody::new(p)),
+            stops: p.stops,
+            contact: Contact::Free,
+        })
+    }
+
+    /// The extra torques at `x`, pose `pose`, joint rates `jr`, under the base rate `w_b` and
+    /// angular acceleration `dw_b`.
+    fn torques(
+        &self,
+        x: &State,
+        pose: &Pose,
+        jr: &JointRates,
+        (w_b, dw_b): (&Vector3<f64>, &Vector3<f64>),
+    ) -> ExtraTorques {
+        let mut out = match &self.rigid {
+            Some(rb) => {
+                let c = rb.coupling(Joints { pose, omega_az: x[OMEGA_AZ], omega_el: x[OMEGA_EL] }, w_b, dw_b);
+                ExtraTorques {
+                    torque: c.torque,
+                    inertia: Some(AzimuthInertia { m: c.inertia, inv: 1.0 / c.inertia, d_theta: c.d_inertia }),
+                    d_state: c.d_state,
+                    d_w: c.d_w,
+                    d_dw: c.d_dw,
+                }
+            }
+            None => ExtraTorques {
+                torque: [0.0; 2],
+                inertia: None,
+                d_state: [[0.0; 4]; 2],
+                d_w: [RowVector3::zeros(); 2],
+                d_dw: RowVector3::zeros(),
+            },
+        };
+        // The contact torque through theta and v_el = Omega_el - (R_B^A(psi) w_B)_y.
+        let st = self.stops.torque(self.contact, x[THETA], jr.v_el);
+        out.torque[1] += st.torque;
+        let d = &mut out.d_state[1];
+        d[0] += st.d_rate * jr.dv_el_dpsi;
+        d[1] += st.d_theta;
+        d[3] += st.d_rate;
+        out.d_w[1] += jr.dv_el_dw * st.d_rate;
+        out
+    }
 }
 
 /// The joint rates, bristle states and friction of both axes (azimuth, elevation) where an
@@ -146,7 +250,13 @@ impl Axis {
 
 impl<'a, M> PlantOde<'a, M> {
     pub fn new(params: &'a PlantParams, u: Voltages, motion: &'a M) -> Self {
-        Self { params, u, motion, axes: [Axis::new(&params.az), Axis::new(&params.el)], start: None }
+        let axes = [Axis::new(&params.az), Axis::new(&params.el)];
+        Self { params, u, motion, axes, start: None, beyond: Beyond::new(params) }
+    }
+
+    /// The same plant with the end stops' contact `contact` over the segment it integrates.
+    pub fn with_contact(&self, contact: Contact) -> Self {
+        Self { beyond: self.beyond.map(|b| Beyond { contact, ..b }), ..*self }
     }
 
     /// Eqs 10-12 with partials for axis `k` (0 azimuth, 1 elevation) at (v, z).
@@ -172,17 +282,25 @@ fn axis_rhs(a: &Axis, u: f64, v: f64, i: f64, t_bal: f64, (z_dot, t_f): (f64, f6
 }
 
 impl<M: CarrierMotion> PlantOde<'_, M> {
-    /// f(t, x) with the carrier value already evaluated.
-    fn rhs_at(&self, x: &State, carrier: &CarrierState) -> State {
+    /// f(t, x) with the carrier's value and rate already evaluated.
+    fn rhs_at(&self, x: &State, carrier: &CarrierState, rate: &CarrierState) -> State {
         let p = self.params;
         let pose = self.pose(x);
         let jr = joint_rates(x, &pose, &carrier.w_b);
-        let (tb_az, tb_el) = p.unbalance.torque_values(&pose, &carrier.a_b);
-        let [a, e] = &self.axes;
+        let (mut tb_az, mut tb_el) = p.unbalance.torque_values(&pose, &carrier.a_b);
+        let [mut a, e] = self.axes;
+        if let Some(b) = &self.beyond {
+            let extra = b.torques(x, &pose, &jr, (&carrier.w_b, &rate.w_b));
+            tb_az += extra.torque[0];
+            tb_el += extra.torque[1];
+            if let Some(m) = &extra.inertia {
+                a.inv_j = m.inv;
+            }
+        }
         let f_az = a.friction.rate_and_torque(jr.v_az, x[Z_AZ]);
         let f_el = e.friction.rate_and_torque(jr.v_el, x[Z_EL]);
-        let az = axis_rhs(a, self.u.az, jr.v_az, x[I_AZ], tb_az, f_az);
-        let el = axis_rhs(e, self.u.el, jr.v_el, x[I_EL], tb_el, f_el);
+        let az = axis_rhs(&a, self.u.az, jr.v_az, x[I_AZ], tb_az, f_az);
+        let el = axis_rhs(&e, self.u.el, jr.v_el, x[I_EL], tb_el, f_el);
         State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]])
     }
 }
@@ -191,7 +309,8 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
     type Factor = PlantFactor;
 
     fn rhs(&self, t: f64, x: &State) -> State {
-        self.rhs_at(x, &self.motion.at(t).0)
+        let (carrier, rate) = self.motion.at(t);
+        self.rhs_at(x, &carrier, &rate)
     }
 
     /// f from the same evaluations as the Jacobian (the friction and unbalance values come
@@ -201,8 +320,17 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
         let (carrier, rate) = self.motion.at(t);
         let pose = self.pose(x);
         let jr = joint_rates(x, &pose, &carrier.w_b);
-        let tb = p.unbalance.torques_at(&pose, &carrier.a_b);
-        let [a, e] = &self.axes;
+        let mut tb = p.unbalance.torques_at(&pose, &carrier.a_b);
+        let [mut a, e] = self.axes;
+        let extra = self.beyond.as_ref().map(|b| b.torques(x, &pose, &jr, (&carrier.w_b, &rate.w_b)));
+        if let Some(extra) = &extra {
+            tb.az += extra.torque[0];
+            tb.el += extra.torque[1];
+            if let Some(m) = &extra.inertia {
+                a.inv_j = m.inv;
+            }
+        }
+        let (a, e) = (&a, &e);
         let f_az = self.friction(0, jr.v_az, x[Z_AZ]);
         let f_el = self.friction(1, jr.v_el, x[Z_EL]);
         let mut jac = SMatrix::<f64, N_STATES, N_STATES>::zeros();
@@ -241,7 +369,7 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
         let dv_el_dt = (jr.dv_el_dw * rate.w_b)[0];
         let dtb_az = (tb.d_a_az * rate.a_b)[0];
         let dtb_el = (tb.d_a_el * rate.a_b)[0];
-        let dfdt = State::from([
+        let mut dfdt = State::from([
             dv_az_dt,
             (dtb_az - fa.dtorque_dv * dv_az_dt) * a.inv_j,
             -a.k_e * a.inv_l * dv_az_dt,
@@ -254,7 +382,36 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
         let az = axis_rhs(a, self.u.az, jr.v_az, x[I_AZ], tb.az, (fa.z_dot, fa.torque));
         let el = axis_rhs(e, self.u.el, jr.v_el, x[I_EL], tb.el, (fe.z_dot, fe.torque));
         let f = State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]]);
+        if let Some(extra) = &extra {
+            extra.add_to(&f, (a.inv_j, e.inv_j), &mut jac, &mut dfdt, &rate.w_b);
+        }
         (f, jac, dfdt)
+    }
+}
+
+impl ExtraTorques {
+    /// Adds the partials of the extra torques to the Jacobian and df/dt of the rates at f,
+    /// with `inv_j` = (1/M(theta), 1/el_J): dOmega_az/dt = (...)/M(theta) also moves with
+    /// theta through M. The base's angular acceleration is held over the segment (the
+    /// carrier gives value and rate only), so df/dt sees w_B's rate alone.
+    fn add_to(
+        &self,
+        f: &State,
+        inv_j: (f64, f64),
+        jac: &mut SMatrix<f64, N_STATES, N_STATES>,
+        dfdt: &mut State,
+        dw_b: &Vector3<f64>,
+    ) {
+        let cols = [PSI, THETA, OMEGA_AZ, OMEGA_EL];
+        for (row, (k, inv)) in [(OMEGA_AZ, (0, inv_j.0)), (OMEGA_EL, (1, inv_j.1))] {
+            for (col, d) in cols.iter().zip(self.d_state[k]) {
+                jac[(row, *col)] += d * inv;
+            }
+            dfdt[row] += (self.d_w[k] * dw_b)[0] * inv;
+        }
+        if let Some(m) = &self.inertia {
+            jac[(OMEGA_AZ, THETA)] -= f[OMEGA_AZ] * m.d_theta * inv_j.0;
+        }
     }
 }
 
@@ -270,6 +427,9 @@ pub struct InputJacobian {
     pub dw_b: SMatrix<f64, N_STATES, 3>,
     /// Column u_bus: nonzero where a voltage is clipped to +-u_bus ([`Plant::jacobians`]).
     pub du_bus: State,
+    /// Columns: the base's angular acceleration dw_B/dt x, y, z (zero but with `rigid_body`,
+    /// where it reaches the azimuth's acceleration).
+    pub ddw_b: SMatrix<f64, N_STATES, 3>,
 }
 
 impl<M: CarrierMotion> PlantOde<'_, M> {
@@ -277,27 +437,30 @@ impl<M: CarrierMotion> PlantOde<'_, M> {
     /// `da_b * rate.a_b + dw_b * rate.w_b`.
     pub fn input_jacobian(&self, t: f64, x: &State) -> InputJacobian {
         let p = self.params;
-        let (carrier, _) = self.motion.at(t);
+        let (carrier, rate) = self.motion.at(t);
         let pose = Pose::new(x[PSI], x[THETA]);
         let jr = joint_rates(x, &pose, &carrier.w_b);
         let tb = p.unbalance.torques_at(&pose, &carrier.a_b);
         let f_az = p.az.friction.evaluate(jr.v_az, x[Z_AZ]);
         let f_el = p.el.friction.evaluate(jr.v_el, x[Z_EL]);
+        let extra = self.beyond.as_ref().map(|b| b.torques(x, &pose, &jr, (&carrier.w_b, &rate.w_b)));
+        // The azimuth's inertia: az_J, or M(theta) with the coupling.
+        let az_j = extra.as_ref().and_then(|e| e.inertia).map_or(p.az.j, |m| m.m);
+        let az = AxisParams { j: az_j, ..p.az };
         let mut du = SMatrix::<f64, N_STATES, 2>::zeros();
         du[(I_AZ, 0)] = 1.0 / p.az.l;
         du[(I_EL, 1)] = 1.0 / p.el.l;
         let mut da_b = SMatrix::<f64, N_STATES, 3>::zeros();
         let mut dw_b = SMatrix::<f64, N_STATES, 3>::zeros();
+        let mut ddw_b = SMatrix::<f64, N_STATES, 3>::zeros();
         for k in 0..3 {
-            da_b[(OMEGA_AZ, k)] = tb.d_a_az[k] / p.az.j;
+            da_b[(OMEGA_AZ, k)] = tb.d_a_az[k] / az.j;
             da_b[(OMEGA_EL, k)] = tb.d_a_el[k] / p.el.j;
         }
         // w_B enters through the joint rates: v_az = Omega_az - w_Bz, v_el = Omega_el + s w_x - c w_y.
         let dv_az = RowVector3::new(0.0, 0.0, -1.0);
-        let axes = [
-            (PSI, OMEGA_AZ, I_AZ, Z_AZ, &p.az, &f_az, dv_az),
-            (THETA, OMEGA_EL, I_EL, Z_EL, &p.el, &f_el, jr.dv_el_dw),
-        ];
+        let axes =
+            [(PSI, OMEGA_AZ, I_AZ, Z_AZ, &az, &f_az, dv_az), (THETA, OMEGA_EL, I_EL, Z_EL, &p.el, &f_el, jr.dv_el_dw)];
         for (angle, omega, current, z, a, f, dv) in axes {
             for k in 0..3 {
                 dw_b[(angle, k)] = dv[k];
@@ -306,11 +469,19 @@ impl<M: CarrierMotion> PlantOde<'_, M> {
                 dw_b[(z, k)] = f.dz_dot_dv * dv[k];
             }
         }
-        InputJacobian { du, da_b, dw_b, du_bus: State::zeros() }
+        if let Some(extra) = &extra {
+            for k in 0..3 {
+                dw_b[(OMEGA_AZ, k)] += extra.d_w[0][k] / az.j;
+                dw_b[(OMEGA_EL, k)] += extra.d_w[1][k] / p.el.j;
+                ddw_b[(OMEGA_AZ, k)] = extra.d_dw[k] / az.j;
+            }
+        }
+        InputJacobian { du, da_b, dw_b, du_bus: State::zeros(), ddw_b }
     }
 }
 
 /// The plant with voltages ramping from `t0`: u(t) = u + u_rate (t - t0).
+#[derive(Clone, Copy)]
 struct RampedVoltages<'a, M> {
     params: &'a PlantParams,
     u: Voltages,
@@ -325,6 +496,12 @@ impl<'a, M: CarrierMotion> RampedVoltages<'a, M> {
         let dt = t - self.t0;
         let u = Voltages { az: self.u.az + self.u_rate.az * dt, el: self.u.el + self.u_rate.el * dt };
         PlantOde { u, ..self.base }
+    }
+}
+
+impl<M: CarrierMotion> Segment for RampedVoltages<'_, M> {
+    fn in_contact(&self, contact: Contact) -> Self {
+        Self { base: self.base.with_contact(contact), ..*self }
     }
 }
 
@@ -384,6 +561,11 @@ pub struct Plant {
     last_u: Option<Voltages>,
     /// The power bus: its voltage clips the armature voltages; its energy counts.
     bus: Bus,
+    /// The end stops' contact (`at_stop`); always free without `el_stops`.
+    contact: Contact,
+    /// With `rigid_body`, the base rate at the end of the previous advance: a different one
+    /// at the start of the next is a step of a held w_B ([`Plant::base_rate_step`]).
+    w_b_last: Option<Vector3<f64>>,
 }
 
 impl Plant {
@@ -408,6 +590,8 @@ impl Plant {
             tolerance: tolerance(&params, DEFAULT_RTOL),
             last_u: None,
             bus: Bus::default(),
+            contact: params.stops.contact_at(i.theta),
+            w_b_last: params.rigid.enabled.then_some(carrier.w_b),
         }
     }
 
@@ -430,6 +614,55 @@ impl Plant {
         self.time = t;
         self.state = x;
         self.last_u = None;
+        self.w_b_last = None;
+    }
+
+    /// `at_stop`: which end stop the elevation is in contact with (always free without
+    /// `el_stops`).
+    pub fn contact(&self) -> Contact {
+        self.contact
+    }
+
+    /// Model Exchange's event indicators (theta - theta_min, theta_max - theta) [rad]; the
+    /// contact changes only where one crosses zero ([`Plant::update_contact`]).
+    pub fn event_indicators(&self) -> [f64; 2] {
+        self.params.stops.indicators(self.state[THETA])
+    }
+
+    /// Sets the contact from the current theta (Model Exchange: at an event, and when
+    /// initialization ends); returns whether it changed. Between events the derivatives
+    /// keep the contact they had, so they stay smooth while the importer searches a root.
+    pub fn update_contact(&mut self) -> bool {
+        let before = self.contact;
+        self.contact = self.params.stops.contact_at(self.state[THETA]);
+        self.contact != before
+    }
+
+    /// A step of the held base rate from `w_before` to `w_after` [rad/s] at the current
+    /// state, as an impulse: with `rigid_body` the joint axes' angular momenta are continuous
+    /// ([`crate::rigid_body::RigidBody::azimuth_rate_after_step`]: Omega_az moves, Omega_el
+    /// does not); without, Omega is continuous and nothing changes. Co-Simulation applies it
+    /// itself where an advance starts at a w_B other than the previous one ended at; a Model
+    /// Exchange importer's FMU calls it at the event where the input steps.
+    pub fn base_rate_step(&mut self, w_before: &Vector3<f64>, w_after: &Vector3<f64>) {
+        if !self.params.rigid.enabled {
+            return;
+        }
+        let x = &mut self.state;
+        let pose = Pose::new(x[PSI], x[THETA]);
+        let joints = Joints { pose: &pose, omega_az: x[OMEGA_AZ], omega_el: x[OMEGA_EL] };
+        x[OMEGA_AZ] = RigidBody::new(&self.params).azimuth_rate_after_step(joints, w_before, w_after);
+        self.last_u = None;
+    }
+
+    /// With `rigid_body`, the impulse of a w_B other than the previous advance ended at.
+    fn follow_base_rate<M: CarrierMotion>(&mut self, motion: &M) {
+        if let Some(before) = self.w_b_last {
+            let now = motion.at(self.time).0.w_b;
+            if now != before {
+                self.base_rate_step(&before, &now);
+            }
+        }
     }
 
     /// The bus voltage u_bus [V] (default [`power::DEFAULT_BUS_VOLTAGE`]): every armature
@@ -468,9 +701,19 @@ impl Plant {
     /// dx/dt at the current time and state, voltages `u` (clipped to +-`u_bus`) and carrier
     /// `carrier` held.
     pub fn derivatives(&self, u: Voltages, u_bus: f64, carrier: &CarrierState) -> State {
-        let motion = crate::carrier::Held(*carrier);
+        self.derivatives_in(u, u_bus, &crate::carrier::Held(*carrier))
+    }
+
+    /// As [`Plant::derivatives`] with the carrier following `motion`: its rate's w_B part,
+    /// the base's angular acceleration, reaches the azimuth with `rigid_body`.
+    pub fn derivatives_in<M: CarrierMotion>(&self, u: Voltages, u_bus: f64, motion: &M) -> State {
         let u = power::clip_voltages(u, u_bus);
-        PlantOde::new(&self.params, u, &motion).rhs(self.time, &self.state)
+        self.ode(u, motion).rhs(self.time, &self.state)
+    }
+
+    /// The right-hand side at voltages `u` (clipped) in the current contact.
+    fn ode<'a, M: CarrierMotion>(&'a self, u: Voltages, motion: &'a M) -> PlantOde<'a, M> {
+        PlantOde::new(&self.params, u, motion).with_contact(self.contact)
     }
 
     /// (df/dx, df/d inputs) at the current time and state, the commanded voltages `u`
@@ -481,8 +724,17 @@ impl Plant {
         u_bus: f64,
         carrier: &CarrierState,
     ) -> (SMatrix<f64, N_STATES, N_STATES>, InputJacobian) {
-        let motion = crate::carrier::Held(*carrier);
-        let ode = PlantOde::new(&self.params, power::clip_voltages(u, u_bus), &motion);
+        self.jacobians_in(u, u_bus, &crate::carrier::Held(*carrier))
+    }
+
+    /// As [`Plant::jacobians`] with the carrier following `motion` (see [`Plant::derivatives_in`]).
+    pub fn jacobians_in<M: CarrierMotion>(
+        &self,
+        u: Voltages,
+        u_bus: f64,
+        motion: &M,
+    ) -> (SMatrix<f64, N_STATES, N_STATES>, InputJacobian) {
+        let ode = self.ode(power::clip_voltages(u, u_bus), motion);
         let mut inputs = ode.input_jacobian(self.time, &self.state);
         for (k, u) in [u.az, u.el].into_iter().enumerate() {
             let (du, du_bus) = power::clip_slopes(u, u_bus);
@@ -597,9 +849,10 @@ impl Plant {
         if self.skip_sliver(t1) {
             return Ok(());
         }
+        self.follow_base_rate(motion);
         let params = self.params;
         let u = power::clip_voltages(u, self.bus.u_bus);
-        let mut ode = PlantOde::new(&params, u, motion);
+        let mut ode = PlantOde::new(&params, u, motion).with_contact(self.contact);
         let start = self.start(&mut ode, anchor);
         self.run(t1, &ode, u, Voltages::default(), &start, motion)
     }
@@ -631,6 +884,7 @@ impl Plant {
         if self.skip_sliver(t1) {
             return Ok(());
         }
+        self.follow_base_rate(motion);
         let t0 = self.time;
         for piece in power::clipped_ramps(t0, t1, u, u_rate, self.bus.u_bus) {
             self.ramp(piece.t1, piece.u, piece.rate, motion)?;
@@ -650,7 +904,7 @@ impl Plant {
             return Ok(());
         }
         let params = self.params;
-        let mut base = PlantOde::new(&params, u, motion);
+        let mut base = PlantOde::new(&params, u, motion).with_contact(self.contact);
         let start = self.start(&mut base, None);
         let ode = RampedVoltages { params: &params, u, u_rate, t0: self.time, base };
         self.run(t1, &ode, u, u_rate, &start, motion)
@@ -671,7 +925,7 @@ impl Plant {
     /// analytically ([`crate::armature`]), the voltages `u_start` + `u_rate` (t - t0);
     /// `u_start` differing from the previous end voltage is a jump; `now` is the pose of the
     /// current state. E_bus follows the interval the integrator completed.
-    fn run<S: OdeSystem<N_STATES>, M: CarrierMotion>(
+    fn run<S: Segment, M: CarrierMotion>(
         &mut self,
         t1: f64,
         ode: &S,
@@ -691,12 +945,18 @@ impl Plant {
         let transient = ArmatureTransient::new(&self.params, self.time, x, u_start, start.v, slopes, atol);
         let [s0] = transient.shift(self.time);
         let mut y = x - s0;
-        let shifted = Shifted { ode, transient };
-        let result = self.solver.integrate(&shifted, self.time, t1, &mut y, &self.tolerance, jump);
+        let result = if self.params.stops.enabled {
+            self.integrate_contacts(ode, transient, t1, &mut y, jump)
+        } else {
+            self.solver.integrate(&Shifted { ode, transient }, self.time, t1, &mut y, &self.tolerance, jump)
+        };
         self.time = match result {
             Ok(()) => t1,
             Err((t, _)) => t,
         };
+        if self.params.rigid.enabled {
+            self.w_b_last = Some(motion.at(self.time).0.w_b);
+        }
         let [s1] = transient.shift(self.time);
         self.state = y + s1;
         let v1 = joint_rates(
@@ -715,6 +975,42 @@ impl Plant {
         };
         self.bus.energy += interval.energy(&self.params);
         result
+    }
+}
+
+impl Plant {
+    /// Integrates `y` (shifted by `transient`) from the current time to `t1` in segments of
+    /// constant contact: each ends where the contact's indicator crosses zero, located by
+    /// [`Rosenbrock::integrate_until`], and the next begins in the contact that follows.
+    /// The current time follows the segments.
+    fn integrate_contacts<S: Segment>(
+        &mut self,
+        ode: &S,
+        transient: ArmatureTransient,
+        t1: f64,
+        y: &mut State,
+        mut jump: bool,
+    ) -> Result<(), (f64, SolverError)> {
+        let stops = self.params.stops;
+        let theta = |t: f64, y: &State| y[THETA] + transient.shift::<1>(t)[0][THETA];
+        // A state set beyond a limit (or back within it) starts in the contact it is in.
+        if stops.holds(self.contact, theta(self.time, y)) < 0.0 {
+            self.contact = stops.contact_at(theta(self.time, y));
+        }
+        loop {
+            let contact = self.contact;
+            let segment = ode.in_contact(contact);
+            let shifted = Shifted { ode: &segment, transient };
+            let holds = |t: f64, y: &State| stops.holds(contact, theta(t, y));
+            match self.solver.integrate_until(&shifted, self.time, t1, y, &self.tolerance, jump, holds)? {
+                None => return Ok(()),
+                Some(t_event) => {
+                    self.time = t_event;
+                    self.contact = stops.next(contact, theta(t_event, y));
+                    jump = false;
+                }
+            }
+        }
     }
 }
 
