@@ -1065,14 +1065,35 @@ mod tests {
         assert_eq!(plain, foreign);
     }
 
+    /// The per-axis plant, the two-body plant, and either in contact with a stop.
+    fn variants() -> [(PlantParams, Contact); 4] {
+        let mut rigid = unbalanced();
+        rigid.rigid.enabled = true;
+        let stops = |mut p: PlantParams| {
+            p.stops = EndStopParams { enabled: true, theta_min: -0.399, theta_max: -0.401, ..p.stops };
+            p
+        };
+        [
+            (unbalanced(), Contact::Free),
+            (rigid, Contact::Free),
+            (stops(rigid), Contact::Max),
+            (stops(unbalanced()), Contact::Min),
+        ]
+    }
+
     #[test]
     fn jacobian_matches_central_differences() {
-        let params = unbalanced();
+        for (params, contact) in variants() {
+            jacobian_matches_central_differences_for(params, contact);
+        }
+    }
+
+    fn jacobian_matches_central_differences_for(params: PlantParams, contact: Contact) {
         let motion = Linear {
             value: CarrierState { a_b: Vector3::new(1.0, -2.0, 11.0), w_b: Vector3::new(0.05, -0.03, 0.02) },
             rate: CarrierState { a_b: Vector3::new(3.0, 1.0, -40.0), w_b: Vector3::new(0.2, 0.1, -0.3) },
         };
-        let ode = PlantOde::new(&params, Voltages { az: 1.0, el: -2.0 }, &motion);
+        let ode = PlantOde::new(&params, Voltages { az: 1.0, el: -2.0 }, &motion).with_contact(contact);
         let x = State::from([0.3, 0.21, 0.05, 4e-5, -0.4, -0.15, -0.02, -6e-5]);
         let t = 0.7;
         let (_, jac, dfdt) = ode.linearize(t, &x);
@@ -1080,7 +1101,7 @@ mod tests {
         let mut vdd = params;
         vdd.el.friction.velocity_dependent_damping = true;
         for p in [&params, &vdd] {
-            let o = PlantOde::new(p, ode.u, &motion);
+            let o = PlantOde::new(p, ode.u, &motion).with_contact(contact);
             assert_eq!(o.linearize(t, &x).0, o.rhs(t, &x));
         }
         for k in 0..N_STATES {
@@ -1104,16 +1125,21 @@ mod tests {
 
     #[test]
     fn input_jacobian_matches_central_differences() {
-        let params = unbalanced();
+        for (params, contact) in variants() {
+            input_jacobian_matches_central_differences_for(params, contact);
+        }
+    }
+
+    fn input_jacobian_matches_central_differences_for(params: PlantParams, contact: Contact) {
         let carrier = CarrierState { a_b: Vector3::new(1.0, -2.0, 11.0), w_b: Vector3::new(0.05, -0.03, 0.02) };
         let u = Voltages { az: 1.0, el: -2.0 };
         let x = State::from([0.3, 0.21, 0.05, 4e-5, -0.4, -0.15, -0.02, -6e-5]);
         let f = |u: Voltages, c: CarrierState| {
             let m = Held(c);
-            PlantOde::new(&params, u, &m).rhs(0.0, &x)
+            PlantOde::new(&params, u, &m).with_contact(contact).rhs(0.0, &x)
         };
         let m = Held(carrier);
-        let jac = PlantOde::new(&params, u, &m).input_jacobian(0.0, &x);
+        let jac = PlantOde::new(&params, u, &m).with_contact(contact).input_jacobian(0.0, &x);
         let check = |name: &str, fd: State, an: State| {
             for r in 0..N_STATES {
                 let scale = fd[r].abs().max(an[r].abs()).max(1.0);
@@ -1144,12 +1170,22 @@ mod tests {
             cm.w_b[k] -= hw;
             check("dw_b", (f(u, cp) - f(u, cm)) / (2.0 * hw), jac.dw_b.column(k).into());
         }
+        // The base's angular acceleration (the carrier's rate at t = 0, where its value is `carrier`).
+        let with_rate = |dw: Vector3<f64>| {
+            let m = Linear { value: carrier, rate: CarrierState { a_b: Vector3::zeros(), w_b: dw } };
+            PlantOde::new(&params, u, &m).with_contact(contact).rhs(0.0, &x)
+        };
+        for k in 0..3 {
+            let mut e = Vector3::zeros();
+            e[k] = h;
+            check("ddw_b", (with_rate(e) - with_rate(-e)) / (2.0 * h), jac.ddw_b.column(k).into());
+        }
         // Consistent with df/dt of the Rosenbrock Jacobian.
         let motion = Linear {
             value: carrier,
             rate: CarrierState { a_b: Vector3::new(3.0, 1.0, -40.0), w_b: Vector3::new(0.2, 0.1, -0.3) },
         };
-        let ode = PlantOde::new(&params, u, &motion);
+        let ode = PlantOde::new(&params, u, &motion).with_contact(contact);
         let (_, _, dfdt) = ode.linearize(0.0, &x);
         let via_inputs = jac.da_b * motion.rate.a_b + jac.dw_b * motion.rate.w_b;
         assert!((dfdt - via_inputs).abs().max() < 1e-9 * dfdt.abs().max().max(1.0));

@@ -139,6 +139,7 @@ impl StageFactor<N_STATES> for PlantFactor {
 mod tests {
     use super::*;
     use crate::carrier::{CarrierState, Held};
+    use crate::end_stops::Contact;
     use crate::integrator::{DenseLu, OdeSystem};
     use crate::params::{PlantParams, UnbalanceParams};
     use crate::plant::PlantOde;
@@ -177,6 +178,9 @@ mod tests {
             };
             p.el.friction.velocity_dependent_damping = case % 2 == 0;
             p.az.friction.enabled = case % 5 != 0;
+            // The two-body coupling and a stop's contact stay within the pattern.
+            p.rigid.enabled = case % 3 != 1;
+            p.stops.enabled = case % 4 == 0;
             let carrier = CarrierState {
                 a_b: Vector3::new(n.next(), n.next(), 9.81 + n.next()) * 3.0,
                 w_b: Vector3::new(n.next(), n.next(), n.next()) * 0.5,
@@ -186,7 +190,8 @@ mod tests {
                 x[k] = n.next() * [3.0, 1.0, 2.0, 1e-4, 3.0, 1.0, 2.0, 1e-4][k];
             }
             let motion = Held(carrier);
-            let ode = PlantOde::new(&p, Voltages { az: n.next(), el: n.next() }, &motion);
+            let contact = if p.stops.enabled { Contact::Max } else { Contact::Free };
+            let ode = PlantOde::new(&p, Voltages { az: n.next(), el: n.next() }, &motion).with_contact(contact);
             out.push(ode.linearize(n.next(), &x).1);
         }
         out
