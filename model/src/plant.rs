@@ -287,21 +287,17 @@ impl<M: CarrierMotion> PlantOde<'_, M> {
         let p = self.params;
         let pose = self.pose(x);
         let jr = joint_rates(x, &pose, &carrier.w_b);
-        let (mut tb_az, mut tb_el) = p.unbalance.torque_values(&pose, &carrier.a_b);
-        let [mut a, e] = self.axes;
-        if let Some(b) = &self.beyond {
-            let extra = b.torques(x, &pose, &jr, (&carrier.w_b, &rate.w_b));
-            tb_az += extra.torque[0];
-            tb_el += extra.torque[1];
-            if let Some(m) = &extra.inertia {
-                a.inv_j = m.inv;
-            }
-        }
+        let (tb_az, tb_el) = p.unbalance.torque_values(&pose, &carrier.a_b);
+        let [a, e] = &self.axes;
         let f_az = a.friction.rate_and_torque(jr.v_az, x[Z_AZ]);
         let f_el = e.friction.rate_and_torque(jr.v_el, x[Z_EL]);
-        let az = axis_rhs(&a, self.u.az, jr.v_az, x[I_AZ], tb_az, f_az);
-        let el = axis_rhs(&e, self.u.el, jr.v_el, x[I_EL], tb_el, f_el);
-        State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]])
+        let az = axis_rhs(a, self.u.az, jr.v_az, x[I_AZ], tb_az, f_az);
+        let el = axis_rhs(e, self.u.el, jr.v_el, x[I_EL], tb_el, f_el);
+        let mut f = State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]]);
+        if let Some(b) = &self.beyond {
+            self.add_beyond(b, x, (&pose, &jr), (carrier, rate), &mut f, None);
+        }
+        f
     }
 }
 
@@ -320,17 +316,8 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
         let (carrier, rate) = self.motion.at(t);
         let pose = self.pose(x);
         let jr = joint_rates(x, &pose, &carrier.w_b);
-        let mut tb = p.unbalance.torques_at(&pose, &carrier.a_b);
-        let [mut a, e] = self.axes;
-        let extra = self.beyond.as_ref().map(|b| b.torques(x, &pose, &jr, (&carrier.w_b, &rate.w_b)));
-        if let Some(extra) = &extra {
-            tb.az += extra.torque[0];
-            tb.el += extra.torque[1];
-            if let Some(m) = &extra.inertia {
-                a.inv_j = m.inv;
-            }
-        }
-        let (a, e) = (&a, &e);
+        let tb = p.unbalance.torques_at(&pose, &carrier.a_b);
+        let [a, e] = &self.axes;
         let f_az = self.friction(0, jr.v_az, x[Z_AZ]);
         let f_el = self.friction(1, jr.v_el, x[Z_EL]);
         let mut jac = SMatrix::<f64, N_STATES, N_STATES>::zeros();
@@ -381,36 +368,53 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
         ]);
         let az = axis_rhs(a, self.u.az, jr.v_az, x[I_AZ], tb.az, (fa.z_dot, fa.torque));
         let el = axis_rhs(e, self.u.el, jr.v_el, x[I_EL], tb.el, (fe.z_dot, fe.torque));
-        let f = State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]]);
-        if let Some(extra) = &extra {
-            extra.add_to(&f, (a.inv_j, e.inv_j), &mut jac, &mut dfdt, &rate.w_b);
+        let mut f = State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]]);
+        if let Some(b) = &self.beyond {
+            self.add_beyond(b, x, (&pose, &jr), (&carrier, &rate), &mut f, Some((&mut jac, &mut dfdt)));
         }
         (f, jac, dfdt)
     }
 }
 
-impl ExtraTorques {
-    /// Adds the partials of the extra torques to the Jacobian and df/dt of the rates at f,
-    /// with `inv_j` = (1/M(theta), 1/el_J): dOmega_az/dt = (...)/M(theta) also moves with
-    /// theta through M. The base's angular acceleration is held over the segment (the
-    /// carrier gives value and rate only), so df/dt sees w_B's rate alone.
-    fn add_to(
+impl<M: CarrierMotion> PlantOde<'_, M> {
+    /// Turns the per-axis f (and, given, its Jacobian and df/dt) at `x` into the plant's with
+    /// the terms of `b`: the extra torques over the inertias, and with the coupling az_J
+    /// replaced by M(theta), i.e. the azimuth's rate row scaled by az_J / M, whose theta
+    /// partial gains -dOmega_az/dt M'(theta) / M. The base's angular acceleration is held
+    /// over a segment (the carrier gives value and rate only), so df/dt sees w_B's rate
+    /// alone. Out of line: the per-axis path keeps its code as it was.
+    #[inline(never)]
+    fn add_beyond(
         &self,
-        f: &State,
-        inv_j: (f64, f64),
-        jac: &mut SMatrix<f64, N_STATES, N_STATES>,
-        dfdt: &mut State,
-        dw_b: &Vector3<f64>,
+        b: &Beyond,
+        x: &State,
+        (pose, jr): (&Pose, &JointRates),
+        (carrier, rate): (&CarrierState, &CarrierState),
+        f: &mut State,
+        linear: Option<(&mut SMatrix<f64, N_STATES, N_STATES>, &mut State)>,
     ) {
+        let extra = b.torques(x, pose, jr, (&carrier.w_b, &rate.w_b));
+        let [a, e] = &self.axes;
+        let (inv_az, scale) = match &extra.inertia {
+            Some(m) => (m.inv, m.inv / a.inv_j),
+            None => (a.inv_j, 1.0),
+        };
+        f[OMEGA_AZ] = f[OMEGA_AZ] * scale + extra.torque[0] * inv_az;
+        f[OMEGA_EL] += extra.torque[1] * e.inv_j;
+        let Some((jac, dfdt)) = linear else { return };
+        if extra.inertia.is_some() {
+            jac.row_mut(OMEGA_AZ).scale_mut(scale);
+            dfdt[OMEGA_AZ] *= scale;
+        }
         let cols = [PSI, THETA, OMEGA_AZ, OMEGA_EL];
-        for (row, (k, inv)) in [(OMEGA_AZ, (0, inv_j.0)), (OMEGA_EL, (1, inv_j.1))] {
-            for (col, d) in cols.iter().zip(self.d_state[k]) {
+        for (row, k, inv) in [(OMEGA_AZ, 0, inv_az), (OMEGA_EL, 1, e.inv_j)] {
+            for (col, d) in cols.iter().zip(extra.d_state[k]) {
                 jac[(row, *col)] += d * inv;
             }
-            dfdt[row] += (self.d_w[k] * dw_b)[0] * inv;
+            dfdt[row] += (extra.d_w[k] * rate.w_b)[0] * inv;
         }
-        if let Some(m) = &self.inertia {
-            jac[(OMEGA_AZ, THETA)] -= f[OMEGA_AZ] * m.d_theta * inv_j.0;
+        if let Some(m) = &extra.inertia {
+            jac[(OMEGA_AZ, THETA)] -= f[OMEGA_AZ] * m.d_theta * inv_az;
         }
     }
 }

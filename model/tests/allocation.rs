@@ -23,3 +23,29 @@ fn advancing_the_closed_loop_allocates_nothing() {
         assert_eq!(allocations() - before, 0, "mode {mode:?} allocated");
     }
 }
+
+#[test]
+fn the_two_body_plant_with_its_end_stops_allocates_nothing() {
+    use gimbal_model::carrier::{CarrierState, Linear};
+    use gimbal_model::plant::Plant;
+    use gimbal_model::state::Voltages;
+    use nalgebra::Vector3;
+    let mut p = gimbal_model::params::PlantParams::default();
+    p.rigid.enabled = true;
+    p.stops.enabled = true;
+    p.initial.theta = 0.5;
+    p.initial.omega_el = 2.0;
+    let c = CarrierState { a_b: Vector3::new(0.0, 0.0, 9.81), w_b: Vector3::new(0.5, 0.35, 0.25) };
+    let mut plant = Plant::new(p, 0.0, &c);
+    let before = allocations();
+    for k in 1..=400 {
+        let t = k as f64 * 0.005;
+        // A base rate stepping each step (an impulse), through contact with theta_max.
+        let value = CarrierState { w_b: c.w_b * (1.0 + 0.01 * (k % 2) as f64), ..c };
+        let rate = CarrierState { a_b: Vector3::zeros(), w_b: Vector3::new(0.1, -0.1, 0.2) };
+        let motion = Linear { value, rate, t0: t - 0.005 };
+        plant.advance(t, Voltages { az: 5.0, el: 3.0 }, &motion).unwrap();
+    }
+    assert_eq!(plant.contact(), gimbal_model::end_stops::Contact::Max);
+    assert_eq!(allocations() - before, 0, "allocated");
+}
