@@ -20,7 +20,9 @@ const MAGIC: &[u8; 8] = b"GIMBALFS";
 /// Exchange continuous states).
 /// 7: the instance carries the times fmi2SetTime may not go before (Model Exchange).
 /// 8: the bus voltage u_bus, E_bus, the power outputs and the drives' parameters.
-const FORMAT_VERSION: u16 = 8;
+/// 9: the plant's parameters carry the two-body inertias and the end stops, its state the
+/// stops' contact and the base rate of the previous advance.
+const FORMAT_VERSION: u16 = 9;
 const CHECKSUM_LEN: usize = 8;
 const HEADER_LEN: usize = MAGIC.len() + 2 + 2;
 
@@ -167,9 +169,11 @@ mod tests {
             .unwrap_err()
             .contains("magic"));
         let mut bad = blob.clone();
-        bad[MAGIC.len()] = 9;
+        // A blob of the previous format (the release before this one's): refused, saying why.
+        let previous = FORMAT_VERSION - 1;
+        bad[MAGIC.len()..MAGIC.len() + 2].copy_from_slice(&previous.to_le_bytes());
         let err = decode::<f64>(GUID, &bad, NONE).unwrap_err();
-        assert!(err.contains("version 9"), "{err}");
+        assert!(err.contains(&format!("version {previous}")), "{err}");
         assert!(
             err.contains(&format!("reads version {FORMAT_VERSION}"))
                 && err.contains("take the state again with this FMU")

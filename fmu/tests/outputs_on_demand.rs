@@ -350,11 +350,14 @@ fn outputs_on_demand_are_invisible() {
             assert_eq!(statuses[ERROR as usize], 0, "{name}: {statuses:?}");
         }
     }
+    // Re-pinned for state format 9 (the plant's parameters and state grew: two-body inertias,
+    // end stops, contact): with the serialized states left out, the four traces hash as under
+    // format 8 (0xe288a94838b2c49a, 0xf53e8f496065642d, 0x04530f9865e845ea, 0x41a9fb47eab2a81d).
     let pinned: [u64; 4] = [
-        0xfdd45ed027f720c4,
-        0x6beac0c890ad84e9,
-        0x2e6b02569eabc341,
-        0xc3cdefc90c0c5aa6,
+        0xb3d8dfa9bf587b5b,
+        0x29080309606c1854,
+        0x88f8f6c6419f04b1,
+        0x23b970ba174dc00e,
     ];
     for ((name, (hash, _)), pinned) in traces.iter().zip(pinned) {
         assert_eq!(*hash, pinned, "{name}: {hash:#018x}");
