@@ -3,32 +3,7 @@
 use super::*;
 
 fn parse(xml: &str) -> Vec<(String, Vec<(String, String)>)> {
-    use quick_xml::events::Event;
-    use quick_xml::XmlVersion;
-    let mut reader = quick_xml::Reader::from_str(xml);
-    reader.config_mut().check_end_names = true;
-    let mut out = Vec::new();
-    loop {
-        match reader.read_event().expect("well-formed XML") {
-            Event::Start(e) | Event::Empty(e) => {
-                let attrs = e
-                    .attributes()
-                    .map(|a| {
-                        let a = a.unwrap();
-                        (
-                            a.key.into_inner().to_owned(),
-                            a.normalized_value(XmlVersion::Implicit1_0)
-                                .unwrap()
-                                .into_owned(),
-                        )
-                    })
-                    .collect();
-                out.push((e.name().into_inner().to_owned(), attrs));
-            }
-            Event::Eof => return out,
-            _ => {}
-        }
-    }
+    crate::xml::elements(xml).expect("well-formed XML")
 }
 
 fn attr<'a>(e: &'a (String, Vec<(String, String)>), name: &str) -> Option<&'a str> {
