@@ -244,35 +244,39 @@ impl Plan {
         format!("{rust}, linked by {link}")
     }
 
-    /// The cargo command that builds `standard`'s library for the platform into `target_dir`.
-    pub fn command(&self, root: &Path, target_dir: &Path, features: &[String]) -> Command {
-        let cargo = match &self.rust {
-            Rust::Installed { .. } => env::var_os("CARGO").unwrap_or_else(|| "cargo".into()),
-            Rust::Debian { .. } => DEBIAN_CARGO.into(),
-        };
+    /// The cargo command that builds `standard`'s library for the platform into `target_dir`,
+    /// with the user's `features`, linking `object` (an object file, see [`crate::auditable`])
+    /// and keeping the symbols `keep` names.
+    ///
+    /// Reproducible: every path of the build machine that rustc would write into the library
+    /// (panic locations name the source files) is remapped ([`remapped_prefixes`]), and
+    /// RUSTFLAGS from the environment, which would replace these flags, are not passed on.
+    pub fn command(&self, build: &Build, standard: Standard) -> Command {
+        let (cargo, _) = self.rust_tools();
         let mut command = match &self.link {
             Link::Zig { zigbuild, .. } => {
                 let mut c = Command::new(zigbuild);
                 // cargo-zigbuild runs $CARGO.
-                c.env("CARGO", &cargo).arg("zigbuild");
+                c.env("CARGO", &cargo);
                 c
             }
-            _ => {
-                let mut c = Command::new(&cargo);
-                c.arg("build");
-                c
-            }
+            _ => Command::new(&cargo),
         };
         let target = match &self.link {
             Link::Zig { glibc, .. } => format!("{}.{glibc}", self.platform.rust_target),
             _ => self.platform.rust_target.to_owned(),
         };
+        // `cargo rustc`: the link arguments below go to the library's own link only, so both
+        // standards (whose objects differ) share every other unit.
         command
-            .current_dir(root)
-            .env("CARGO_TARGET_DIR", target_dir)
+            .arg("rustc")
+            .current_dir(build.root)
+            .env("CARGO_TARGET_DIR", build.target_dir)
             .env_remove("RUSTC_WRAPPER")
             .env_remove("RUSTC_WORKSPACE_WRAPPER")
-            .args(["--release", "--locked", "--target", &target]);
+            .env_remove("RUSTFLAGS")
+            .args(["--release", "--locked", "--target", &target])
+            .args(["-p", standard.package(), "--lib"]);
         match &self.rust {
             Rust::Installed { rustc } => {
                 command.env("RUSTC", rustc);
@@ -287,6 +291,10 @@ impl Plan {
                     .arg("-Zbuild-std=std,panic_unwind");
             }
         }
+        let mut rustflags: Vec<String> = remapped_prefixes(build)
+            .into_iter()
+            .map(|(from, to)| format!("--remap-path-prefix={}={to}", from.display()))
+            .collect();
         let triple = self.platform.rust_target.to_uppercase().replace('-', "_");
         match &self.link {
             Link::CCompiler(cc) => {
@@ -296,24 +304,37 @@ impl Plan {
                 // rustc hands LLD the list of the cdylib's exports (-exported_symbols_list), so
                 // the library exports the C ABI's functions only. The install name is the same
                 // for both standards, so that their builds share one standard library
-                // (RUSTFLAGS are part of every unit's hash).
+                // (RUSTFLAGS are part of every unit's fingerprint).
+                rustflags.extend(
+                    [
+                        "-Clinker-flavor=ld64.lld",
+                        "-Clink-arg=-install_name",
+                        &format!("-Clink-arg={INSTALL_NAME}"),
+                        "-Clink-arg=-dead_strip_dylibs",
+                    ]
+                    .map(str::to_owned),
+                );
                 command
                     .env(format!("CARGO_TARGET_{triple}_LINKER"), &lld.path)
-                    .env(
-                        format!("CARGO_TARGET_{triple}_RUSTFLAGS"),
-                        format!(
-                            "-Clinker-flavor=ld64.lld -Clink-arg=-install_name \
-                             -Clink-arg={INSTALL_NAME} -Clink-arg=-dead_strip_dylibs"
-                        ),
-                    )
-                    .env("SDKROOT", sdk_root(target_dir));
+                    .env("SDKROOT", sdk_root(build.target_dir));
             }
             _ => {}
         }
+        // The 0x1f-separated form: paths may hold spaces. With --target, cargo gives these to
+        // the target's units only, not to build scripts.
+        command.env("CARGO_ENCODED_RUSTFLAGS", rustflags.join("\x1f"));
         if let Linker::MachO { minimum } = self.platform.linker {
             command.env("MACOSX_DEPLOYMENT_TARGET", minimum);
         }
-        command.args(features);
+        command.args(build.features).arg("--");
+        let mut object = OsString::from("-Clink-arg=");
+        object.push(build.object);
+        command.arg(object);
+        for arg in
+            crate::auditable::keep_arguments(self.platform, matches!(self.link, Link::Lld(_)))
+        {
+            command.arg(format!("-Clink-arg={arg}"));
+        }
         command
     }
 
@@ -372,25 +393,34 @@ impl Plan {
         }
     }
 
-    /// `cargo metadata` of the standard library's source this plan builds, resolved for the
-    /// target with all features; `None` when std is prebuilt and its source not installed.
-    pub fn std_metadata(&self) -> Option<Command> {
-        let (cargo, rustc, source) = match &self.rust {
-            Rust::Debian { .. } => (
-                OsString::from(DEBIAN_CARGO),
-                OsString::from(DEBIAN_RUSTC),
-                PathBuf::from(DEBIAN_RUST_SOURCE),
-            ),
+    /// The compiler and cargo of this plan's builds.
+    fn rust_tools(&self) -> (OsString, OsString) {
+        match &self.rust {
+            Rust::Debian { .. } => (DEBIAN_CARGO.into(), DEBIAN_RUSTC.into()),
             Rust::Installed { rustc } => (
                 env::var_os("CARGO").unwrap_or_else(|| "cargo".into()),
                 rustc.clone(),
-                sysroot(rustc)?.join("lib/rustlib/src/rust"),
             ),
-        };
-        let manifest = source.join("library/Cargo.toml");
-        if !manifest.is_file() {
-            return None;
         }
+    }
+
+    /// The source of the standard library this plan links (`library/Cargo.toml` under it),
+    /// `None` when std is prebuilt and its source not installed.
+    pub fn std_source(&self) -> Option<PathBuf> {
+        let source = match &self.rust {
+            Rust::Debian { .. } => PathBuf::from(DEBIAN_RUST_SOURCE),
+            Rust::Installed { rustc } => sysroot(rustc)?.join("lib/rustlib/src/rust"),
+        };
+        source
+            .join("library/Cargo.toml")
+            .is_file()
+            .then_some(source)
+    }
+
+    /// `cargo metadata` of the standard library's `source` ([`Plan::std_source`]), resolved for
+    /// the target with all features.
+    pub fn std_metadata(&self, source: &Path) -> Command {
+        let (cargo, rustc) = self.rust_tools();
         let mut command = Command::new(cargo);
         command
             .env("RUSTC", rustc)
@@ -399,8 +429,34 @@ impl Plan {
             .args(["--format-version", "1", "--locked", "--all-features"])
             .args(["--filter-platform", self.platform.rust_target])
             .arg("--manifest-path")
-            .arg(manifest);
-        Some(command)
+            .arg(source.join("library/Cargo.toml"));
+        command
+    }
+
+    /// `rustc --version` of the compiler whose standard library this plan links, e.g.
+    /// `rustc 1.96.0 (ac68faa20 2026-05-25)`.
+    pub fn rustc_version(&self) -> Result<String, String> {
+        let (_, rustc) = self.rust_tools();
+        let out = Command::new(&rustc)
+            .arg("--version")
+            .output()
+            .map_err(|e| format!("cannot run {}: {e}", rustc.to_string_lossy()))?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        // Debian's adds "(built from a source tarball)": the first three words name it.
+        let words: Vec<&str> = text.split_whitespace().collect();
+        match words.as_slice() {
+            [_, version, rest @ ..] if out.status.success() => {
+                let mut named = format!("rustc {version}");
+                if rest.len() >= 2 {
+                    named += &format!(" {} {}", rest[0], rest[1]);
+                }
+                Ok(named)
+            }
+            _ => Err(format!(
+                "{} --version printed no version",
+                rustc.to_string_lossy()
+            )),
+        }
     }
 
     /// What to tell a user whose build of this plan failed.
@@ -537,6 +593,51 @@ fn find_zig() -> Result<Zig, String> {
     Err(ZIG_MISSING.into())
 }
 
+/// Where and how [`Plan::command`] builds.
+pub struct Build<'a> {
+    /// The workspace.
+    pub root: &'a Path,
+    pub target_dir: &'a Path,
+    /// Cargo's home, whose registry holds the crates' sources ([`cargo_home`]).
+    pub cargo_home: &'a Path,
+    /// cargo's arguments for the user's `--features`.
+    pub features: &'a [String],
+    /// The object file to link into the library ([`crate::auditable::object_file`]).
+    pub object: &'a Path,
+}
+
+/// The prefixes of the paths of the build machine that rustc writes into a library (panic
+/// locations, `file!()`), and what each becomes: the workspace `/gimbal-fmu` (cargo names its
+/// members' files relative to it already), the target directory (generated sources)
+/// `/target`, cargo's home (the registry's and git's sources) `/cargo`, so that
+/// `/cargo/registry/src/<index>/<crate>-<version>/` still names each crate. rustc applies the
+/// last prefix that matches, so a target directory inside the workspace is remapped as the
+/// target directory.
+pub fn remapped_prefixes(build: &Build) -> Vec<(PathBuf, &'static str)> {
+    vec![
+        (build.root.to_path_buf(), "/gimbal-fmu"),
+        (build.target_dir.to_path_buf(), "/target"),
+        (build.cargo_home.to_path_buf(), "/cargo"),
+    ]
+}
+
+/// Cargo's home as cargo finds it: `$CARGO_HOME` (relative to the current directory), else
+/// `~/.cargo`.
+pub fn cargo_home() -> Result<PathBuf, String> {
+    if let Some(home) = env::var_os("CARGO_HOME").filter(|h| !h.is_empty()) {
+        let home = PathBuf::from(home);
+        return Ok(if home.is_absolute() {
+            home
+        } else {
+            env::current_dir().map_err(|e| e.to_string())?.join(home)
+        });
+    }
+    env::var_os("HOME")
+        .filter(|h| !h.is_empty())
+        .map(|h| PathBuf::from(h).join(".cargo"))
+        .ok_or_else(|| "neither CARGO_HOME nor HOME is set: set CARGO_HOME to cargo's home".into())
+}
+
 /// The target directory cargo uses for the workspace at `root` (`cargo metadata`), so that
 /// `CARGO_TARGET_DIR` and `build.target-dir` in a cargo config are honoured.
 pub fn target_dir(root: &Path) -> Result<PathBuf, String> {
@@ -637,6 +738,17 @@ mod tests {
             .and_then(|(_, v)| v)
     }
 
+    /// A build in `t` of the workspace `.`, cargo's home `/home/u/.cargo`.
+    fn build() -> Build<'static> {
+        Build {
+            root: Path::new("."),
+            target_dir: Path::new("t"),
+            cargo_home: Path::new("/home/u/.cargo"),
+            features: &[],
+            object: Path::new("t/deps.o"),
+        }
+    }
+
     fn args(command: &Command) -> Vec<String> {
         command
             .get_args()
@@ -648,9 +760,32 @@ mod tests {
     fn linux_links_against_the_glibc_baseline_whenever_zig_is_found() {
         let arm = named("aarch64-linux")[0];
         let p = plan(arm, &tools(true, true), None, false).unwrap();
-        let c = p.command(Path::new("."), Path::new("t"), &[]);
+        let c = p.command(&build(), Standard::Fmi2);
         let a = args(&c);
         assert_eq!(c.get_program(), "cargo-zigbuild");
+        assert_eq!(a[..1], ["rustc"]);
+        let dash = a.iter().position(|a| a == "--").unwrap();
+        assert_eq!(
+            a[dash + 1..],
+            [
+                "-Clink-arg=t/deps.o",
+                "-Clink-arg=-Wl,--undefined=AUDITABLE_VERSION_INFO",
+                "-Clink-arg=-Wl,--undefined=GIMBAL_FMI_IDS"
+            ]
+        );
+        assert!(a.contains(&"gimbal-fmi2".to_owned()), "{a:?}");
+        let flags = env(&c, "CARGO_ENCODED_RUSTFLAGS")
+            .unwrap()
+            .to_string_lossy();
+        let flags: Vec<&str> = flags.split('\x1f').collect();
+        assert_eq!(
+            flags,
+            [
+                "--remap-path-prefix=.=/gimbal-fmu",
+                "--remap-path-prefix=t=/target",
+                "--remap-path-prefix=/home/u/.cargo=/cargo"
+            ]
+        );
         assert!(
             a.contains(&"aarch64-unknown-linux-gnu.2.28".to_owned()),
             "{a:?}"
@@ -698,14 +833,19 @@ mod tests {
     fn macos_links_with_lld_against_the_stub_sdk() {
         let mac = named("aarch64-darwin")[0];
         let p = plan(mac, &tools(true, true), None, false).unwrap();
-        let c = p.command(Path::new("."), Path::new("t"), &[]);
+        let c = p.command(&build(), Standard::Fmi3);
         assert_eq!(c.get_program(), DEBIAN_CARGO);
+        let a = args(&c);
+        assert_eq!(
+            a[a.len() - 2..],
+            ["-Clink-arg=-u", "-Clink-arg=_GIMBAL_FMI_IDS"]
+        );
         assert_eq!(env(&c, "MACOSX_DEPLOYMENT_TARGET"), Some("11.0".as_ref()));
         assert_eq!(
             env(&c, "CARGO_TARGET_AARCH64_APPLE_DARWIN_LINKER"),
             Some("/l/rust-lld".as_ref())
         );
-        let flags = env(&c, "CARGO_TARGET_AARCH64_APPLE_DARWIN_RUSTFLAGS").unwrap();
+        let flags = env(&c, "CARGO_ENCODED_RUSTFLAGS").unwrap();
         let flags = flags.to_string_lossy();
         assert!(flags.contains("-Clinker-flavor=ld64.lld"), "{flags}");
         assert!(flags.contains(INSTALL_NAME), "{flags}");

@@ -18,9 +18,15 @@ pub fn usage() -> String {
     format!(
         "\
 Usage: cargo run --release -p build-fmu -- [OPTIONS]
+       cargo run --release -p build-fmu -- verify FILE.fmu...
 
 Builds the gimbal FMI library and packages one FMI 2.0 FMU per variant (<out>/<id>.fmu) and
-one FMI 3.0 FMU per variant (<out>/fmi3/<id>.fmu), with a binary for each platform.
+one FMI 3.0 FMU per variant (<out>/fmi3/<id>.fmu), with a binary for each platform, its
+bill of materials (documentation/sbom.cdx.json) and its licenses.
+
+`verify` checks FMUs without running them: the binaries' SHA-256 against the SBOM, their
+formats, CPUs, exports and embedded lists against the modelDescription and the SBOM. One line
+per check; the exit status is 1 when one fails.
 
 Options:
   --out DIR         where to write <modelIdentifier>.fmu (default: <cargo target dir>/fmu)
@@ -62,6 +68,34 @@ pub struct Args {
     pub glibc: Option<String>,
     /// `None`: both.
     pub standards: Option<Vec<Standard>>,
+}
+
+/// What build-fmu is asked to do.
+#[derive(Debug, PartialEq)]
+pub enum Command {
+    /// Build and package (the options of [`parse_args`]).
+    Build(Args),
+    /// `verify FILE.fmu...`: check FMUs (see [`crate::verify`]).
+    Verify(Vec<PathBuf>),
+}
+
+/// `Ok(None)`: `--help`.
+pub fn parse_command(args: impl IntoIterator<Item = OsString>) -> Result<Option<Command>, String> {
+    let mut args = args.into_iter().peekable();
+    if args.peek().is_some_and(|a| a == "verify") {
+        let files: Vec<PathBuf> = args.skip(1).map(PathBuf::from).collect();
+        if files.is_empty() {
+            return Err(format!(
+                "verify needs the FMU files to check\n\n{}",
+                usage()
+            ));
+        }
+        if files.iter().any(|f| f == "--help" || f == "-h") {
+            return Ok(None);
+        }
+        return Ok(Some(Command::Verify(files)));
+    }
+    Ok(parse_args(args)?.map(Command::Build))
 }
 
 /// `Ok(None)`: `--help`.
@@ -177,6 +211,26 @@ mod tests {
             let err = args(&["--glibc", bad]).unwrap_err();
             assert!(err.contains("is not a glibc version"), "{bad}: {err}");
         }
+    }
+
+    #[test]
+    fn verify_takes_the_fmus_after_it() {
+        let command = |list: &[&str]| parse_command(list.iter().map(OsString::from));
+        assert_eq!(
+            command(&["verify", "a.fmu", "b.fmu"]),
+            Ok(Some(Command::Verify(vec!["a.fmu".into(), "b.fmu".into()])))
+        );
+        assert!(command(&["verify"])
+            .unwrap_err()
+            .contains("needs the FMU files"));
+        assert_eq!(command(&["verify", "--help"]), Ok(None));
+        assert_eq!(
+            command(&["--out", "d"]),
+            Ok(Some(Command::Build(Args {
+                out: Some("d".into()),
+                ..Args::default()
+            })))
+        );
     }
 
     #[test]

@@ -10,20 +10,24 @@
 
 use std::env;
 use std::fs;
-use std::path::Path;
-use std::process::{Command, ExitCode};
+use std::path::{Path, PathBuf};
+use std::process::{self, ExitCode};
 use std::time::Instant;
 
+mod auditable;
 mod cargo;
 mod cli;
+mod deps;
 mod licenses;
 mod macho;
 mod package;
 mod platform;
+mod sbom;
 mod ssp;
 mod standard;
+mod verify;
 
-use cli::{Args, Selection};
+use cli::{Args, Command, Selection};
 use gimbal_fmu::variants::VARIANTS;
 use gimbal_fmu::VariantEntry;
 use package::Library;
@@ -84,7 +88,7 @@ fn plans(selection: &Selection, glibc: Option<&str>) -> Result<Vec<cargo::Plan>,
 }
 
 /// Runs a cargo build, saying what runs and, when it fails, what may be missing.
-fn run_build(mut command: Command, hint: &str) -> Result<(), String> {
+fn run_build(mut command: process::Command, hint: &str) -> Result<(), String> {
     let shown = format!(
         "{} {}",
         command.get_program().to_string_lossy(),
@@ -106,22 +110,40 @@ fn run_build(mut command: Command, hint: &str) -> Result<(), String> {
     ))
 }
 
-/// Every plan's library of `standard`, built with the user's `features` into `target_dir`.
+/// Every platform's library of `standard` (`linked` says what each links), serving `variants`.
 fn build_libraries(
-    root: &Path,
-    target_dir: &Path,
-    plans: &[cargo::Plan],
+    build: &cargo::Build,
+    linked: &[deps::Linked],
     standard: Standard,
-    features: &[String],
+    variants: &[&'static VariantEntry],
 ) -> Result<Vec<Library>, String> {
+    let ids: Vec<(&str, &str)> = variants
+        .iter()
+        .map(|e| (e.model_identifier, standard.identity(e)))
+        .collect();
     let mut libraries = Vec::new();
-    for plan in plans {
-        plan.prepare(target_dir)?;
-        let mut command = plan.command(root, target_dir, features);
-        command.args(["-p", standard.package()]);
+    for l in linked {
+        let plan = l.plan;
+        plan.prepare(build.target_dir)?;
+        let object = auditable::object_file(plan.platform, &l.crates, &ids)?;
+        // Named by its content: a new list changes the link arguments, so cargo links anew.
+        let object_path = build.target_dir.join("gimbal-fmu-audit").join(format!(
+            "{}-{}-{}.o",
+            plan.platform.tuple,
+            standard.lib_name(),
+            &sbom::sha256(&object)[..16]
+        ));
+        package::write_file(&object_path, &object)?;
+        let command = plan.command(
+            &cargo::Build {
+                object: &object_path,
+                ..*build
+            },
+            standard,
+        );
         let started = Instant::now();
         run_build(command, &plan.hint())?;
-        let bytes = package::read_library(&plan.library(target_dir, standard))?;
+        let bytes = package::read_library(&plan.library(build.target_dir, standard))?;
         let needs = match package::glibc_needed(&bytes) {
             Some((a, b)) => format!(", needs glibc {a}.{b} or newer"),
             None if plan.platform.os() == "linux" => ", names no versioned glibc symbol".into(),
@@ -160,10 +182,19 @@ fn run(args: Args) -> Result<(), String> {
     let out = args.out.unwrap_or_else(|| target_dir.join("fmu"));
     let standards = args.standards.unwrap_or_else(|| Standard::ALL.to_vec());
     let features = Standard::cargo_features(args.features.as_deref());
+    let cargo_home = cargo::cargo_home()?;
+    let build = cargo::Build {
+        root,
+        target_dir: &target_dir,
+        cargo_home: &cargo_home,
+        features: &features,
+        object: Path::new(""),
+    };
     for &standard in &standards {
-        let libraries = build_libraries(root, &target_dir, &plans, standard, &features)?;
+        let linked = deps::linked_by(root, standard, &plans)?;
+        let libraries = build_libraries(&build, &linked, standard, &variants)?;
         let binaries = package::binaries(standard, &libraries)?;
-        let licenses = licenses::documents(root, standard, &plans)?;
+        let licenses = licenses::documents(root, standard, &linked)?;
         let dir = standard.out_dir(&out);
         fs::create_dir_all(&dir).map_err(|e| {
             format!(
@@ -173,8 +204,9 @@ fn run(args: Args) -> Result<(), String> {
         })?;
         for entry in &variants {
             let path = dir.join(format!("{}.fmu", entry.model_identifier));
+            let sbom = sbom::document(entry, standard, &binaries, &linked);
             package::write_atomically(&path, |partial| {
-                package::write_fmu(partial, entry, standard, &binaries, &licenses)
+                package::write_fmu(partial, entry, standard, &binaries, &sbom, &licenses)
             })?;
             let size = fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
             let folders: Vec<&str> = binaries.iter().map(|b| b.folder).collect();
@@ -227,13 +259,40 @@ fn write_system(out: &Path, variants: &[&'static VariantEntry]) -> Result<(), St
     Ok(())
 }
 
+/// `verify FILE.fmu...`: one line per check on stdout; failure when one fails.
+fn verify(paths: &[PathBuf]) -> ExitCode {
+    let mut report = verify::Report::default();
+    for path in paths {
+        verify::verify(path, &mut report);
+    }
+    for line in &report.lines {
+        println!("{line}");
+    }
+    if report.failed {
+        let failed = report
+            .lines
+            .iter()
+            .filter(|l| l.starts_with("FAIL"))
+            .count();
+        eprintln!(
+            "build-fmu: verify: {failed} of {} checks failed (the lines with FAIL): those FMUs are \
+             not what they say they are; do not load them, ask their sender for a new copy",
+            report.lines.len()
+        );
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
 fn main() -> ExitCode {
-    match cli::parse_args(env::args_os().skip(1)) {
+    match cli::parse_command(env::args_os().skip(1)) {
         Ok(None) => {
             println!("{}", cli::usage());
             ExitCode::SUCCESS
         }
-        Ok(Some(args)) => match run(args) {
+        Ok(Some(Command::Verify(paths))) => verify(&paths),
+        Ok(Some(Command::Build(args))) => match run(args) {
             Ok(()) => ExitCode::SUCCESS,
             Err(message) => {
                 eprintln!("build-fmu: error: {message}");

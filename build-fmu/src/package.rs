@@ -28,6 +28,18 @@ pub struct Binary {
     pub folder: &'static str,
     pub extension: &'static str,
     pub bytes: Vec<u8>,
+    /// The platforms whose libraries it holds (darwin64: both macOS CPUs).
+    pub platforms: Vec<&'static Platform>,
+}
+
+impl Binary {
+    /// Its path in the FMU of `model_identifier`.
+    pub fn path(&self, model_identifier: &str) -> String {
+        format!(
+            "binaries/{}/{model_identifier}.{}",
+            self.folder, self.extension
+        )
+    }
 }
 
 /// The binaries of `standard`'s FMUs: one per folder. Platforms that share an FMI 2.0
@@ -37,12 +49,16 @@ pub fn binaries(standard: Standard, libraries: &[Library]) -> Result<Vec<Binary>
     for library in libraries {
         let folder = standard.folder(library.platform);
         match binaries.iter_mut().find(|(b, _)| b.folder == folder) {
-            Some((_, slices)) => slices.push(&library.bytes),
+            Some((b, slices)) => {
+                b.platforms.push(library.platform);
+                slices.push(&library.bytes);
+            }
             None => binaries.push((
                 Binary {
                     folder,
                     extension: library.platform.extension(),
                     bytes: Vec::new(),
+                    platforms: vec![library.platform],
                 },
                 vec![&library.bytes],
             )),
@@ -68,11 +84,13 @@ pub fn binaries(standard: Standard, libraries: &[Library]) -> Result<Vec<Binary>
         .collect()
 }
 
+/// The FMU of `entry` and `standard` with `binaries`, its `sbom` and its `licenses`.
 pub fn write_fmu(
     path: &Path,
     entry: &VariantEntry,
     standard: Standard,
     binaries: &[Binary],
+    sbom: &str,
     licenses: &[Document],
 ) -> io::Result<()> {
     let id = entry.model_identifier;
@@ -82,10 +100,10 @@ pub fn write_fmu(
     );
     let mut files: Vec<(String, &[u8])> = vec![("modelDescription.xml".into(), xml.as_bytes())];
     for binary in binaries {
-        let name = format!("binaries/{}/{id}.{}", binary.folder, binary.extension);
-        files.push((name, &binary.bytes));
+        files.push((binary.path(id), &binary.bytes));
     }
     files.push(("documentation/index.html".into(), html.as_bytes()));
+    files.push((crate::sbom::PATH.into(), sbom.as_bytes()));
     for (name, bytes) in licenses {
         files.push((format!("documentation/licenses/{name}"), bytes));
     }
@@ -150,6 +168,19 @@ pub fn write_atomically(
             final_path.display()
         )
     })
+}
+
+/// Write `bytes` to `path`, creating its folder, unless it holds them already (so cargo, which
+/// links `path`, sees it unchanged).
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    if fs::read(path).is_ok_and(|old| old == bytes) {
+        return Ok(());
+    }
+    let written = path
+        .parent()
+        .map_or(Ok(()), fs::create_dir_all)
+        .and_then(|()| fs::write(path, bytes));
+    written.map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 pub fn read_library(path: &Path) -> Result<Vec<u8>, String> {

@@ -98,11 +98,27 @@ impl Standard {
         }
     }
 
+    /// The GUID (FMI 2.0) or instantiationToken (FMI 3.0) of `entry`'s FMU.
+    pub fn identity(self, entry: &VariantEntry) -> &'static str {
+        match self {
+            Standard::Fmi2 => (entry.guid)(),
+            Standard::Fmi3 => (entry.instantiation_token)(),
+        }
+    }
+
+    /// The name of [`Standard::identity`]: the modelDescription's attribute.
+    pub fn identity_name(self) -> &'static str {
+        match self {
+            Standard::Fmi2 => "guid",
+            Standard::Fmi3 => "instantiationToken",
+        }
+    }
+
     /// The GUID (FMI 2.0) or instantiationToken (FMI 3.0), as the summary line shows it.
     pub fn token(self, entry: &VariantEntry) -> String {
         match self {
-            Standard::Fmi2 => format!("GUID {}", (entry.guid)()),
-            Standard::Fmi3 => format!("instantiationToken {}", (entry.instantiation_token)()),
+            Standard::Fmi2 => format!("GUID {}", self.identity(entry)),
+            Standard::Fmi3 => format!("instantiationToken {}", self.identity(entry)),
         }
     }
 }
