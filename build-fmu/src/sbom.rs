@@ -9,7 +9,9 @@
 //!   SHA-256 of Cargo.lock; the workspace's own (no purl: crates.io does not serve them);
 //! - the Rust standard library of each toolchain (`std`, version of its rustc), and the
 //!   crates.io crates it links where its source says (see [`crate::licenses`]);
-//! - `dependencies`: FMU -> binaries -> the library's package and std -> crates -> crates.
+//! - `dependencies`: FMU -> binaries; each binary -> every crate it links (its platforms'
+//!   builds, exactly) and std; each crate -> the crates it depends on, the union over the
+//!   platforms (cfg-dependent dependencies differ between targets).
 //!
 //! No timestamp: the same commit gives the same bytes. The serial number is derived from the
 //! rest of the document.
@@ -140,12 +142,10 @@ pub fn document(
             let p = l.plan.platform;
             properties.push(json!({ "name": "fmi:platform", "value": p.tuple }));
             properties.push(json!({ "name": "rust:target", "value": p.rust_target }));
-            depends.extend(
-                l.crates
-                    .roots
-                    .iter()
-                    .map(|&r| crate_ref(&l.crates.crates[r])),
-            );
+            // Every crate this platform links, not only the roots: the crates' own relations
+            // below are the union over the platforms (a crate that only one platform's build
+            // links, as cpufeatures' libc on aarch64, is named by that platform's binaries only).
+            depends.extend(l.crates.crates.iter().map(crate_ref));
             depends.push(std_ref(&l.rustc));
         }
         bom.add(

@@ -11,7 +11,8 @@
 //!   format and CPU(s) of that folder, for the platforms the SBOM gives it;
 //! - it exports the standard's functions only (`fmi2*` or `fmi3*`), the same in every binary;
 //! - its `.fmi-id` section names this FMU's GUID / token, and its `.dep-v0` dependency list
-//!   (cargo-auditable's) is the crates the SBOM says it links, at the same versions.
+//!   (cargo-auditable's) is the crates the SBOM says it links, at the same versions (the
+//!   slices of a universal file: each a part of them, together all of them).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{Cursor, Read};
@@ -195,6 +196,15 @@ fn libraries(bytes: &[u8]) -> Result<Vec<Library>, String> {
     }
 }
 
+/// The format of a platform's libraries: its object files' ([`auditable::format`]), linked
+/// (a Windows DLL is PE, its objects COFF).
+fn library_format(platform: &Platform) -> BinaryFormat {
+    match auditable::format(platform) {
+        BinaryFormat::Coff => BinaryFormat::Pe,
+        format => format,
+    }
+}
+
 /// The crates (name, version) a `.dep-v0` section lists.
 fn listed_crates(section: &[u8]) -> Result<BTreeSet<(String, String)>, String> {
     let mut json = Vec::new();
@@ -214,8 +224,8 @@ fn listed_crates(section: &[u8]) -> Result<BTreeSet<(String, String)>, String> {
         .collect())
 }
 
-/// The crates (name, version) the SBOM says `file` links: what its library package depends
-/// on, transitively, apart from the standard library (which `.dep-v0` does not list).
+/// The crates (name, version) the SBOM says `file` links: the crates it depends on, apart from
+/// the standard library (which `.dep-v0` does not list).
 fn sbom_crates(sbom: &Value, file: &str) -> BTreeSet<(String, String)> {
     let components: BTreeMap<&str, &Value> = sbom["components"]
         .as_array()
@@ -223,24 +233,15 @@ fn sbom_crates(sbom: &Value, file: &str) -> BTreeSet<(String, String)> {
         .flatten()
         .filter_map(|c| Some((c["bom-ref"].as_str()?, c)))
         .collect();
-    let depends: BTreeMap<&str, Vec<&str>> = sbom["dependencies"]
+    sbom["dependencies"]
         .as_array()
         .into_iter()
         .flatten()
-        .filter_map(|d| {
-            let on = d["dependsOn"].as_array()?.iter().filter_map(Value::as_str);
-            Some((d["ref"].as_str()?, on.collect()))
-        })
-        .collect();
-    let mut seen = BTreeSet::new();
-    let mut stack: Vec<&str> = depends.get(file).cloned().unwrap_or_default();
-    while let Some(r) = stack.pop() {
-        if r.starts_with(sbom::STD_REF_PREFIX) || !seen.insert(r) {
-            continue;
-        }
-        stack.extend(depends.get(r).into_iter().flatten());
-    }
-    seen.iter()
+        .filter(|d| d["ref"] == file)
+        .filter_map(|d| d["dependsOn"].as_array())
+        .flatten()
+        .filter_map(Value::as_str)
+        .filter(|r| !r.starts_with(sbom::STD_REF_PREFIX))
         .filter_map(|r| components.get(r))
         .map(|c| {
             let text = |k: &str| c[k].as_str().unwrap_or_default().to_owned();
@@ -477,11 +478,9 @@ fn check_binary(
         Standard::Fmi3 => "fmi3",
     };
     let want_crates = sbom_crates(sbom, &sbom::file_ref(path));
+    let mut all_listed = BTreeSet::new();
     for (platform, library) in platforms.iter().zip(&libraries) {
-        let (format, cpu) = (
-            auditable::format(platform),
-            auditable::architecture(platform)?,
-        );
+        let (format, cpu) = (library_format(platform), auditable::architecture(platform)?);
         if (library.format, library.architecture) != (format, cpu) {
             return Err(format!(
                 "{}: a {:?} {:?} library, not {format:?} {cpu:?}",
@@ -536,13 +535,22 @@ fn check_binary(
                 .as_deref()
                 .ok_or_else(|| format!("{}: no {DEP_SECTION} section", platform.tuple))?,
         )?;
-        if listed != want_crates {
+        if !listed.is_subset(&want_crates) {
             return Err(format!(
                 "{}: {}",
                 platform.tuple,
                 difference(&listed, &want_crates)
             ));
         }
+        all_listed.extend(listed);
+    }
+    // A universal file's slices may link different crates (cfg-dependent dependencies); the
+    // SBOM names the union, each slice a part of it.
+    if all_listed != want_crates {
+        return Err(format!(
+            "{folder}: {}",
+            difference(&all_listed, &want_crates)
+        ));
     }
     Ok(format!(
         "{} {prefix}* functions, {} crates in {DEP_SECTION}, {} named in {ID_SECTION}",
