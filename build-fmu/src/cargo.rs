@@ -299,6 +299,16 @@ impl Plan {
         match &self.link {
             Link::CCompiler(cc) => {
                 command.env(format!("CARGO_TARGET_{triple}_LINKER"), cc);
+                if self.platform.os() == "windows" {
+                    // GNU ld writes the link's time into the PE header, and keeps a COFF
+                    // symbol table whose import-library symbols name rustc's temporary
+                    // directory (another each build): neither belongs in the same bytes from
+                    // the same commit. The exports are the export table's, not symbols.
+                    rustflags.extend(
+                        ["-Clink-arg=-Wl,--no-insert-timestamp", "-Cstrip=symbols"]
+                            .map(str::to_owned),
+                    );
+                }
             }
             Link::Lld(lld) => {
                 // rustc hands LLD the list of the cdylib's exports (-exported_symbols_list), so

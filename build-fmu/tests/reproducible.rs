@@ -2,10 +2,12 @@
 //! two directories of different lengths, each built by its own build-fmu into its own
 //! CARGO_TARGET_DIR with its own cargo home (the second's registry is the first's under another
 //! path, so the crates' sources sit at other absolute paths), give byte-identical FMUs and SSP
-//! for x86_64-linux; and no binary names a directory of either build (workspace, target
-//! directory, cargo home).
+//! for x86_64-linux and x86_64-windows (whose GNU link would otherwise write its time and
+//! rustc's temporary directory into the DLL); and no binary names a directory of either build
+//! (workspace, target directory, cargo home).
 //!
-//! Long (two release builds of the library and of build-fmu): release only, as in tests/run.
+//! Long (two release builds of the libraries, the Windows standard library included, and of
+//! build-fmu): release only, as in tests/run.
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -119,7 +121,7 @@ fn the_same_commit_built_twice_elsewhere_gives_the_same_bytes() {
             .env("CARGO_HOME", home)
             .env("CARGO_NET_OFFLINE", "true")
             .args(["run", "--release", "--locked", "-p", "build-fmu", "--"])
-            .args(["--platforms", "x86_64-linux", "--out"])
+            .args(["--platforms", "x86_64-linux,x86_64-windows", "--out"])
             .arg(&out));
         let written = files(&out);
         assert!(written.len() >= 6, "build-fmu wrote only {written:?}");
