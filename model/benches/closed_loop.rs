@@ -4,8 +4,8 @@
 //! `cargo bench -p model` prints, per feedforward mode, adaptation (off, on) and output grid, the
 //! best wall time of several runs, the real-time factor and the integrator's steps per
 //! controller sample; then, in eq 20's mode at the 5 ms grid, what the two-body plant
-//! (`rigid_body`) and the end stops (`el_stops`, free of contact in this scenario) cost against
-//! the per-axis plant, as ratios of the best times measured in the same run.
+//! (`rigid_body`) and the end stops (`el_stops`: free of contact, and pressed into theta_max)
+//! cost against the per-axis plant, as ratios of the best times measured in the same run.
 
 use gimbal_model::adaptive::AdaptParams;
 use gimbal_model::carrier::CarrierMotion;
@@ -83,14 +83,18 @@ fn main() {
             );
         }
     }
-    let plants: [(&str, PlantChange); 4] = [
+    // The scenario turns the elevation at 0.2 rad/s: theta reaches the default theta_max, 0.6
+    // rad, at 3 s and is then driven into the stop. "free" widens the travel past the run's
+    // 20 rad, so the stops are checked and never touched; "pressed" keeps the defaults.
+    let plants: [(&str, PlantChange); 5] = [
         ("per-axis (eqs 8-9)", |_| {}),
         ("rigid_body", |p| p.rigid.enabled = true),
-        ("el_stops, no contact", |p| p.stops.enabled = true),
-        ("both", |p| {
+        ("el_stops, free", free_stops),
+        ("rigid_body + free", |p| {
             p.rigid.enabled = true;
-            p.stops.enabled = true;
+            free_stops(p);
         }),
+        ("el_stops, pressed", |p| p.stops.enabled = true),
     ];
     println!("\nthe plant, ff_mode 2 at the 5 ms grid (ratios to the per-axis plant, this run)");
     let mut per_axis = None;
@@ -98,7 +102,7 @@ fn main() {
         let best = best_of(|| run(FeedforwardMode::Proper, false, 0.005, change));
         let base = *per_axis.get_or_insert(best.0);
         println!(
-            "{:<22} {:>10.1} ms {:>10.0} x real time {:>8.3} x per-axis {:>8.2} steps/sample",
+            "{:<20} {:>10.1} ms {:>10.0} x real time {:>8.3} x per-axis {:>8.2} steps/sample",
             name,
             best.0 * 1e3,
             SIMULATED / best.0,
@@ -106,6 +110,12 @@ fn main() {
             best.1 as f64 / (SIMULATED / 0.005)
         );
     }
+}
+
+/// The end stops on, with a travel the scenario never leaves.
+fn free_stops(p: &mut PlantParams) {
+    p.stops.enabled = true;
+    p.stops.theta_max = 25.0;
 }
 
 /// The fastest of [`RUNS`] runs of `run`.
