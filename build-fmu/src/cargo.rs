@@ -298,8 +298,16 @@ impl Plan {
         let triple = self.platform.rust_target.to_uppercase().replace('-', "_");
         match &self.link {
             Link::CCompiler(cc) => {
-                command.env(format!("CARGO_TARGET_{triple}_LINKER"), cc);
-                if self.platform.os() == "windows" {
+                let linker_var = format!("CARGO_TARGET_{triple}_LINKER");
+                if self.platform.os() != "windows" {
+                    command.env(linker_var, cc);
+                } else {
+                    crate::mingw_link::link_through_build_fmu(
+                        &mut command,
+                        &linker_var,
+                        cc,
+                        build.target_dir,
+                    );
                     // GNU ld writes the link's time into the PE header, and keeps a COFF
                     // symbol table whose import-library symbols name rustc's temporary
                     // directory (another each build): neither belongs in the same bytes from

@@ -20,6 +20,7 @@ mod cli;
 mod deps;
 mod licenses;
 mod macho;
+mod mingw_link;
 mod package;
 mod platform;
 mod sbom;
@@ -286,6 +287,9 @@ fn verify(paths: &[PathBuf]) -> ExitCode {
 }
 
 fn main() -> ExitCode {
+    if let Some(status) = mingw_link::run_if_linker() {
+        return status;
+    }
     match cli::parse_command(env::args_os().skip(1)) {
         Ok(None) => {
             println!("{}", cli::usage());

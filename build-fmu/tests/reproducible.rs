@@ -3,8 +3,10 @@
 //! CARGO_TARGET_DIR with its own cargo home (the second's registry is the first's under another
 //! path, so the crates' sources sit at other absolute paths), give byte-identical FMUs and SSP
 //! for x86_64-linux and x86_64-windows (whose GNU link would otherwise write its time and
-//! rustc's temporary directory into the DLL); and no binary names a directory of either build
-//! (workspace, target directory, cargo home).
+//! rustc's temporary directory into the DLL, and order its import tables by where the target
+//! directory is: so one build sits under the temporary directory, `/tmp`, which sorts before
+//! `/usr`, the other under `/var/tmp`, which sorts after it); and no binary names a directory
+//! of either build (workspace, target directory, cargo home).
 //!
 //! Long (two release builds of the libraries, the Windows standard library included, and of
 //! build-fmu): release only, as in tests/run.
@@ -102,13 +104,26 @@ fn binaries_in(fmu: &Path) -> Vec<u8> {
     ignore = "long: cargo test -p build-fmu --release --test reproducible"
 )]
 fn the_same_commit_built_twice_elsewhere_gives_the_same_bytes() {
-    let scratch = std::env::temp_dir().join(format!("gimbal-reproducible-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&scratch);
+    let name = format!("gimbal-reproducible-{}", std::process::id());
+    let scratch = [
+        std::env::temp_dir().join(&name),
+        Path::new("/var/tmp").join(&name),
+    ];
+    let before_usr = |p: &Path| p.as_os_str() < "/usr";
+    assert!(
+        before_usr(&scratch[0]) && !before_usr(&scratch[1]),
+        "{} must sort before /usr (and /var/tmp after it) for this test to cover both sides: \
+         unset TMPDIR or point it at /tmp",
+        scratch[0].display()
+    );
+    for dir in &scratch {
+        let _ = fs::remove_dir_all(dir);
+    }
     let builds = [
-        (scratch.join("a"), cargo_home()),
+        (scratch[0].join("a"), cargo_home()),
         (
-            scratch.join("second-build-in-a-longer-path"),
-            second_cargo_home(&scratch.join("cargo-home-b")),
+            scratch[1].join("second-build-in-a-longer-path"),
+            second_cargo_home(&scratch[1].join("cargo-home-b")),
         ),
     ];
     let mut outputs = Vec::new();
@@ -156,5 +171,7 @@ fn the_same_commit_built_twice_elsewhere_gives_the_same_bytes() {
         a.len(),
         names(a)
     );
-    fs::remove_dir_all(&scratch).unwrap();
+    for dir in &scratch {
+        fs::remove_dir_all(dir).unwrap();
+    }
 }
