@@ -27,6 +27,8 @@ pub struct VariantEntry {
     pub model_exchange: fn() -> bool,
     /// The number of continuous states (`fmi3GetNumberOfContinuousStates`).
     pub continuous_state_count: fn() -> usize,
+    /// The number of event indicators (`fmi3GetNumberOfEventIndicators`).
+    pub event_indicator_count: fn() -> usize,
     /// The FMI 3.0 `instantiationToken`, derived from the FMI 3.0 model description.
     pub instantiation_token: fn() -> &'static str,
     pub model_description_fmi3: fn() -> String,
@@ -45,6 +47,7 @@ pub const fn entry<V: Variant>() -> VariantEntry {
         validate: crate::xml::validate::<V>,
         model_exchange: model_exchange::<V>,
         continuous_state_count: continuous_state_count::<V>,
+        event_indicator_count: event_indicator_count::<V>,
         instantiation_token: instantiation_token::<V>,
         model_description_fmi3: model_description_fmi3::<V>,
         instantiate: instantiate::<V>,
@@ -69,6 +72,10 @@ fn model_description_fmi3<V: Variant>() -> String {
 
 fn continuous_state_count<V: Variant>() -> usize {
     V::CONTINUOUS_STATES.len()
+}
+
+fn event_indicator_count<V: Variant>() -> usize {
+    V::EVENT_INDICATORS.len()
 }
 
 fn documentation_html<V: Variant>() -> String {

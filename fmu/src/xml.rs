@@ -129,7 +129,10 @@ fn write_model_description<V: Variant>(w: &mut Writer<Vec<u8>>, guid: &str) -> i
         ("generationTool", format!("gimbal-fmu {VERSION}")),
         ("version", VERSION.to_owned()),
         ("variableNamingConvention", "flat".to_owned()),
-        ("numberOfEventIndicators", "0".to_owned()),
+        (
+            "numberOfEventIndicators",
+            V::EVENT_INDICATORS.len().to_string(),
+        ),
     ];
     let root: Vec<_> = root
         .into_iter()

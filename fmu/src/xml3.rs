@@ -195,6 +195,14 @@ fn write<V: Variant>(w: &mut Writer<Vec<u8>>, token: &str) -> io::Result<()> {
                         element(w, "InitialUnknown", &attrs).write_empty()?;
                     }
                 }
+                for name in V::EVENT_INDICATORS {
+                    let vr = value_reference_of(vars, name);
+                    let mut attrs = vec![("valueReference", vr.to_string())];
+                    if let Some(knowns) = V::dependencies(name) {
+                        attrs.extend(dependency_attrs(vars, &knowns));
+                    }
+                    element(w, "EventIndicator", &attrs).write_empty()?;
+                }
                 Ok(())
             })?;
         Ok(())

@@ -15,11 +15,12 @@ fn attr<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
     tag[at..].split('"').next()
 }
 
-/// (unknown name, names of the inputs among its listed dependencies), and the inputs' names.
+/// (unknown name, names of the inputs among its listed dependencies) of the Real unknowns
+/// (at_stop, an Integer, starts from theta_0 alone), and the inputs' names.
 fn initial_unknowns(xml: &str) -> (Vec<(String, BTreeSet<String>)>, Vec<String>) {
-    let vars: Vec<(String, String)> = xml
-        .split("<ScalarVariable")
-        .skip(1)
+    let chunks: Vec<&str> = xml.split("<ScalarVariable").skip(1).collect();
+    let vars: Vec<(String, String)> = chunks
+        .iter()
         .map(|c| {
             let tag = &c[..c.find('>').unwrap()];
             let causality = attr(tag, "causality").unwrap_or("local");
@@ -46,8 +47,10 @@ fn initial_unknowns(xml: &str) -> (Vec<(String, BTreeSet<String>)>, Vec<String>)
                 .filter(|v| v.1 == "input")
                 .map(|v| v.0)
                 .collect();
-            (vars[index - 1].0.clone(), listed)
+            (index, vars[index - 1].0.clone(), listed)
         })
+        .filter(|(index, _, _)| chunks[index - 1].contains("<Real"))
+        .map(|(_, name, listed)| (name, listed))
         .collect();
     (unknowns, inputs)
 }
@@ -82,6 +85,11 @@ fn at_point(variant: usize, k: usize, table: &[Var]) -> Fmu {
         if has(table, n) {
             assert_eq!(f.set_real(&[vr_of(table, n)], &[x]), OK, "{n}");
         }
+    }
+    // The two-body plant at every other point: ModelStructure's dependencies are those of
+    // every value of the fixed parameters (the base's rates reach the azimuth's acceleration).
+    if k != 1 && has(table, "rigid_body") {
+        assert_eq!(f.set_boolean(&[vr_of(table, "rigid_body")], &[1]), OK);
     }
     // The third point in the aircraft frame, the mount off every axis and turned about
     // every axis, so that the aircraft's inputs are read (at the small scale).

@@ -57,7 +57,11 @@ fn every_integer_code_round_trips_and_changes_the_result() {
     let mut checked = 0;
     for (variant, table) in tables.iter().enumerate() {
         let id = VARIANTS[variant].model_identifier;
-        for v in table.iter().filter(|v| v.ty == Ty::Integer) {
+        // The Integer parameters (at_stop is an output).
+        for v in table
+            .iter()
+            .filter(|v| v.ty == Ty::Integer && v.causality == Causality::Parameter)
+        {
             let (min, max) = (v.min.unwrap() as i32, v.max.unwrap() as i32);
             assert!(max > min, "{id}: {} has a range of one value", v.name);
             let mut traces: Vec<(i32, Vec<u64>)> = Vec::new();

@@ -952,7 +952,7 @@ fn every_fmu_declaring_directional_derivatives_answers_them() {
             let outputs: Vec<&Var> = i
                 .table
                 .iter()
-                .filter(|v| v.causality == Causality::Output)
+                .filter(|v| v.causality == Causality::Output && v.ty == Ty::Real)
                 .collect();
             let inputs: Vec<&Var> = i
                 .table
@@ -1386,7 +1386,11 @@ fn the_sampled_outputs_depend_on_what_the_sample_reads_in_event_mode() {
         let sampled: Vec<&Var> = i
             .table
             .iter()
-            .filter(|v| v.causality == Causality::Output && v.variability == Variability::Discrete)
+            .filter(|v| {
+                v.causality == Causality::Output
+                    && v.variability == Variability::Discrete
+                    && v.ty == Ty::Real
+            })
             .collect();
         let inputs: Vec<&Var> = i
             .table
@@ -1467,15 +1471,19 @@ fn omsimulator_3_0(
     start: &dyn Fn(&Inst2or3),
     inputs: &dyn Fn(&Inst2or3, f64),
 ) -> OmsRun {
+    // The closed loop's two (the end stops', constant while el_stops is off), the
+    // controller's none.
+    let n = if has(&me.table, "stop_gap_min") { 2 } else { 0 };
     let event_indicators = |me: &Inst2or3| {
-        let mut z = [0.0; 1];
+        let mut z = [0.0; 2];
         let s = unsafe {
             match me.std {
-                Std::Fmi2 => fmi2GetEventIndicators(me.c, z.as_mut_ptr(), 0),
-                Std::Fmi3 => fmi3GetEventIndicators(me.c, z.as_mut_ptr(), 0),
+                Std::Fmi2 => fmi2GetEventIndicators(me.c, z.as_mut_ptr(), n),
+                Std::Fmi3 => fmi3GetEventIndicators(me.c, z.as_mut_ptr(), n),
             }
         };
-        assert_eq!(s, OK, "numberOfEventIndicators = 0");
+        assert_eq!(s, OK, "numberOfEventIndicators = {n}");
+        assert!(z[..n].iter().all(|&g| g == 1.0), "{z:?}");
     };
     // doEventIteration: update until newDiscreteStatesNeeded is false (at most its 100).
     let event_iteration = |me: &Inst2or3| -> Option<f64> {

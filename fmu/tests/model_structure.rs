@@ -26,6 +26,8 @@ struct Structure {
     vars: Vec<(String, u32, String)>,
     /// Model variable indices of the discrete outputs.
     discrete: BTreeSet<usize>,
+    /// Model variable indices of the Integer variables (at_stop).
+    integers: BTreeSet<usize>,
     /// Model variable index (1-based) of each state, in derivative order.
     states: Vec<usize>,
     /// unknown index -> its dependencies (indices), for Outputs and Derivatives.
@@ -36,10 +38,15 @@ fn parse(xml: &str) -> Structure {
     let mut vars = Vec::new();
     let mut states = Vec::new();
     let mut discrete = BTreeSet::new();
+    let mut integers = BTreeSet::new();
     for chunk in xml.split("<ScalarVariable").skip(1) {
         let tag = &chunk[..chunk.find('>').unwrap()];
         if attr(tag, "variability") == Some("discrete") {
             discrete.insert(vars.len() + 1);
+        }
+        let body = &chunk[..chunk.find("</ScalarVariable>").unwrap_or(chunk.len())];
+        if body.contains("<Integer") {
+            integers.insert(vars.len() + 1);
         }
         vars.push((
             attr(tag, "name").unwrap().to_owned(),
@@ -74,6 +81,7 @@ fn parse(xml: &str) -> Structure {
     Structure {
         vars,
         discrete,
+        integers,
         states,
         unknowns,
     }
@@ -131,6 +139,20 @@ fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
         ] {
             if let Some(vr) = vr(n) {
                 assert_eq!(fmi2SetReal(c, &vr, 1, &(x * scale)), OK, "{n}");
+            }
+        }
+        // The two-body plant at the even points (ModelStructure's dependencies are those of
+        // every value of the fixed parameters: the base's rates reach the azimuth's
+        // acceleration), and at the third the elevation pressed into its upper stop.
+        if k.is_multiple_of(2) {
+            if let Some(vr) = vr("rigid_body") {
+                assert_eq!(fmi2SetBoolean(c, &vr, 1, &1), OK, "rigid_body");
+            }
+        }
+        if k == 2 {
+            if let (Some(on), Some(max)) = (vr("el_stops"), vr("theta_max")) {
+                assert_eq!(fmi2SetBoolean(c, &on, 1, &1), OK, "el_stops");
+                assert_eq!(fmi2SetReal(c, &max, 1, &-0.1), OK, "theta_max");
             }
         }
         if k % 2 == 1 {
@@ -266,6 +288,10 @@ fn model_exchange_dependencies_are_the_nonzero_partial_derivatives_and_match_dif
                         }
                     ));
                 }
+                // at_stop, an Integer, moves at state events only.
+                if s.integers.contains(&u) {
+                    continue;
+                }
                 // Central differences on the variable itself (a fresh point per pair, in the
                 // frame that reads the known), for every pair: a listed one must match, an
                 // unlisted one must be zero.
@@ -314,8 +340,9 @@ fn model_exchange_refuses_states_that_give_non_finite_values() {
         let reals: Vec<u32> = s
             .vars
             .iter()
-            .filter(|v| v.2 == "output")
-            .map(|v| v.1)
+            .enumerate()
+            .filter(|(i, v)| v.2 == "output" && !s.integers.contains(&(i + 1)))
+            .map(|(_, v)| v.1)
             .collect();
         let mut refused = 0;
         for k in 0..n {

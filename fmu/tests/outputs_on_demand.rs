@@ -351,13 +351,15 @@ fn outputs_on_demand_are_invisible() {
         }
     }
     // Re-pinned for state format 9 (the plant's parameters and state grew: two-body inertias,
-    // end stops, contact): with the serialized states left out, the four traces hash as under
-    // format 8 (0xe288a94838b2c49a, 0xf53e8f496065642d, 0x04530f9865e845ea, 0x41a9fb47eab2a81d).
+    // end stops, contact), and again when the FMUs got those parameters, at_stop and the event
+    // indicators (a blob carries the GUID, which hashes the modelDescription): with the
+    // serialized states left out, the four traces still hash as under format 8
+    // (0xe288a94838b2c49a, 0xf53e8f496065642d, 0x04530f9865e845ea, 0x41a9fb47eab2a81d).
     let pinned: [u64; 4] = [
-        0xb3d8dfa9bf587b5b,
-        0x29080309606c1854,
-        0x88f8f6c6419f04b1,
-        0x23b970ba174dc00e,
+        0xb80979b2d46f4dca,
+        0x2ae0956392b9c183,
+        0xeb35e4435a459c84,
+        0xbca260ae95e53e43,
     ];
     for ((name, (hash, _)), pinned) in traces.iter().zip(pinned) {
         assert_eq!(*hash, pinned, "{name}: {hash:#018x}");

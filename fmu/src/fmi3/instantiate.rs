@@ -123,6 +123,7 @@ pub unsafe fn instantiate(
             current,
             kind,
             continuous_states: (entry.continuous_state_count)(),
+            event_indicators: (entry.event_indicator_count)(),
         };
         Box::into_raw(Box::new(instance)).cast::<c_void>()
     }))

@@ -48,6 +48,7 @@ pub struct Instance3 {
     current: Rc<Cell<&'static str>>,
     kind: Kind,
     continuous_states: usize,
+    event_indicators: usize,
 }
 
 /// The common boundary of every function that takes an instance: `name` is the FMI 3.0

@@ -220,7 +220,11 @@ fn count(instance: Fmi3Instance, name: &'static str, out: *mut usize, states: bo
             // SAFETY: FMI: `out` points to the importer's size_t.
             match unsafe { out.as_mut() } {
                 Some(out) => {
-                    *out = if states { inst.continuous_states } else { 0 };
+                    *out = if states {
+                        inst.continuous_states
+                    } else {
+                        inst.event_indicators
+                    };
                     Fmi2Status::OK
                 }
                 None => inst.null("the count"),

@@ -59,6 +59,10 @@ impl<V: Variant> ModelExchange for Instance<V> {
         let t = self.d.time;
         // Every update of the event recomputes it from its start on the inputs as set now, so
         // inputs changed after an earlier update of the same event count (a fixed point).
+        // The event that ends initialization starts at the first update.
+        if self.d.event_start.is_none() {
+            self.d.event_start = Some(Box::new(self.d.model.clone()));
+        }
         let mut model = match &self.d.event_start {
             Some(start) => {
                 let mut model = V::clone(start);
@@ -201,11 +205,16 @@ impl<V: Variant> ModelExchange for Instance<V> {
             return status;
         }
         if func == Func::GetEventIndicators {
-            return if out.is_empty() {
-                Fmi2Status::OK
-            } else {
-                self.fail(func, &format!("{} event indicators requested; this FMU has none (numberOfEventIndicators=0)", out.len()))
-            };
+            let want = V::EVENT_INDICATORS.len();
+            if out.len() != want {
+                return self.fail(
+                    func,
+                    &format!("ni = {} event indicators requested, but this FMU has {want} (numberOfEventIndicators)", out.len()),
+                );
+            }
+            self.settle();
+            self.d.model.event_indicators(out);
+            return Fmi2Status::OK;
         }
         if let Err(message) = self.check_length(out.len()) {
             return self.fail(func, &message);

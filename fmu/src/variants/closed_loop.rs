@@ -14,6 +14,7 @@ use crate::variant::{Causality, DefaultExperiment, StepError, TimeEvent, Variabl
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{measure, ClosedLoop, SampledController};
 use gimbal_model::controller::Measurements;
+use gimbal_model::end_stops::Contact;
 use gimbal_model::plant::Plant;
 use gimbal_model::sensors::{Lag, SensorParams, SensorStates};
 use gimbal_model::state::{column, index, N_KNOWNS};
@@ -335,6 +336,7 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalClosedLoop>>> = LazyLock::new(|| {
     v.extend(rows::aircraft_inputs!(L));
     v.push(rows::bus_input!(L));
     v.extend(rows::plant_outputs!(L));
+    v.extend(rows::end_stop_rows!(L));
     // The voltages are the controller's, inside; u_bus clips a held voltage it has fallen
     // below since the last sample.
     v.extend(rows::power_outputs!(L, ["u_bus"], ["u_bus"], ["u_bus"]));
@@ -350,6 +352,16 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalClosedLoop>>> = LazyLock::new(|| {
     v.extend(state_space::rows::<L>());
     v
 });
+
+impl rows::EndStops for GimbalClosedLoop {
+    fn contact(&self) -> Contact {
+        self.with_loop(|live, _| live.plant().contact())
+    }
+
+    fn stop_gaps(&self) -> [f64; 2] {
+        self.with_loop(|live, _| live.plant().event_indicators())
+    }
+}
 
 impl Variant for GimbalClosedLoop {
     const MODEL_IDENTIFIER: &'static str = "GimbalClosedLoop";
@@ -408,6 +420,8 @@ impl Variant for GimbalClosedLoop {
             n if n.ends_with("_hat") => CONTROLLER_OUTPUTS,
             "P_az" | "P_el" | "P_bus" | "i_bus" | "E_bus" => POWER_OUTPUTS,
             "los_az" | "los_el" | "omega_los_el" | "omega_los_xel" => LINE_OF_SIGHT,
+            // Read from the running plant itself, as the states.
+            "at_stop" => PLANT_STATES,
             _ => ALL_OUTPUTS,
         }
     }
@@ -606,7 +620,13 @@ impl Variant for GimbalClosedLoop {
     }
 
     fn dependencies(unknown: &str) -> Option<Vec<&'static str>> {
-        state_space::dependencies(&STRUCTURE, unknown)
+        rows::stop_dependencies(unknown).or_else(|| state_space::dependencies(&STRUCTURE, unknown))
+    }
+
+    const EVENT_INDICATORS: &'static [&'static str] = &rows::STOP_INDICATORS;
+
+    fn event_indicators(&self, z: &mut [f64]) {
+        z.copy_from_slice(&rows::EndStops::stop_gaps(self));
     }
 
     /// The next sample t_k = t_0 + k T_sample, from the sample counter.
@@ -621,6 +641,9 @@ impl Variant for GimbalClosedLoop {
     fn update_discrete_states(&mut self, t: f64) -> Result<(), String> {
         let carrier = self.base();
         let live = self.live.as_mut().ok_or("no loop before initialization")?;
+        // A state event: the end stops' contact from theta as it is now (before the sample,
+        // which does not read it).
+        live.plant_mut().update_contact();
         live.controller_mut().params = self.controller.params;
         live.set_bus_voltage(self.aircraft.u_bus)?;
         let m = Measurements {

@@ -5,6 +5,7 @@ use super::state_space::{self, Jacobians, Layout, StateSpace};
 use super::{discard, not_initialized, DEFAULT_EXPERIMENT};
 use crate::variant::{DefaultExperiment, StepError, Variable, Variant};
 use gimbal_model::carrier::{CarrierMotion, CarrierState, Held, Linear};
+use gimbal_model::end_stops::Contact;
 use gimbal_model::line_of_sight::{LineOfSight, Pointing};
 use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount, N_AIRCRAFT};
 use gimbal_model::params::PlantParams;
@@ -156,6 +157,10 @@ impl StateSpace for GimbalPlant {
         for a in [&mut p.az, &mut p.el] {
             a.friction.velocity_dependent_damping = k % 2 == 1;
         }
+        // The two-body coupling at two points (so ModelStructure has its dependencies: the
+        // base's rates reach the azimuth's acceleration), the stops at two, in contact at one.
+        p.rigid.enabled = k == 1 || k == 2;
+        p.stops.enabled = k >= 2;
         m.u = Voltages {
             az: 1.3 * s,
             el: -2.1 * s,
@@ -195,9 +200,21 @@ impl StateSpace for GimbalPlant {
             x[z] = 0.3 * s * a.friction.t_c / a.friction.sigma_0;
         }
         plant.set_state(0.0, x);
+        // theta = 0.38 s: beyond theta_max = 0.6 at k = 3.
+        plant.update_contact();
         plant.set_energy(5.0 * s);
         m.live = Some(plant);
         m
+    }
+}
+
+impl rows::EndStops for GimbalPlant {
+    fn contact(&self) -> Contact {
+        self.with_plant(Plant::contact)
+    }
+
+    fn stop_gaps(&self) -> [f64; 2] {
+        self.with_plant(Plant::event_indicators)
     }
 }
 
@@ -395,6 +412,7 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalPlant>>> = LazyLock::new(|| {
     v.extend(rows::aircraft_inputs!(P));
     v.push(rows::bus_input!(P));
     v.extend(rows::plant_outputs!(P));
+    v.extend(rows::end_stop_rows!(P));
     v.extend(rows::power_outputs!(
         P,
         ["u_az", "u_bus"],
@@ -572,7 +590,21 @@ impl Variant for GimbalPlant {
     }
 
     fn dependencies(unknown: &str) -> Option<Vec<&'static str>> {
-        state_space::dependencies(&STRUCTURE, unknown)
+        rows::stop_dependencies(unknown).or_else(|| state_space::dependencies(&STRUCTURE, unknown))
+    }
+
+    const EVENT_INDICATORS: &'static [&'static str] = &rows::STOP_INDICATORS;
+
+    fn event_indicators(&self, z: &mut [f64]) {
+        z.copy_from_slice(&rows::EndStops::stop_gaps(self));
+    }
+
+    /// A state event: the end stops' contact from theta as it is now.
+    fn update_discrete_states(&mut self, _t: f64) -> Result<(), String> {
+        if let Some(p) = &mut self.live {
+            p.update_contact();
+        }
+        Ok(())
     }
 
     /// The initial state comes from the parameters, except the bristle deflections z, which

@@ -17,6 +17,7 @@ use gimbal_model::adaptive::Estimates;
 use gimbal_model::carrier::CarrierState;
 use gimbal_model::closed_loop::References;
 use gimbal_model::controller::{Command, Controller, ControllerParams, FeedforwardMode};
+use gimbal_model::end_stops::Contact;
 use gimbal_model::line_of_sight::{LineOfSight, Pointing};
 use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount, N_AIRCRAFT};
 use gimbal_model::params::PlantParams;
@@ -207,6 +208,7 @@ pub fn variable<V>(
 /// row!(V; parameter "name", vr, fixed|tunable, "unit", [min, max], get |v| .., set |v, x| .., "description")
 /// row!(V; boolean "name", vr, fixed|tunable, .field.path, "description")
 /// row!(V; integer "name", vr, fixed|tunable, Enum, .field.path, "description")
+/// row!(V; integer output "name", vr, get |v| .., "description")
 /// row!(V; local "name", vr, "unit", get |v| .., "description")
 /// ```
 macro_rules! row {
@@ -258,6 +260,13 @@ macro_rules! row {
                     }
                 }),
             },
+        )
+    };
+    ($V:ty; integer output $name:expr, $vr:expr, get $get:expr, $desc:expr) => {
+        $crate::variants::rows::variable::<$V>(
+            $name, $vr, $crate::variant::Causality::Output, $crate::variant::Variability::Discrete,
+            "", None, Some(&[]), $desc,
+            $crate::variant::Accessor::Integer { get: $get, set: None },
         )
     };
     ($V:ty; local $name:expr, $vr:expr, $unit:expr, get $get:expr, $desc:expr) => {
@@ -443,6 +452,36 @@ macro_rules! drive_parameters {
 }
 pub(crate) use drive_parameters;
 
+/// What the end stops show, in every variant with the plant.
+pub trait EndStops {
+    /// The contact as the plant runs, or (before initialization) as it will start.
+    fn contact(&self) -> Contact;
+    /// Model Exchange's event indicators, [`gimbal_model::plant::Plant::event_indicators`].
+    fn stop_gaps(&self) -> [f64; 2];
+}
+
+/// at_stop and the two event indicators (Model Exchange's; FMI 3.0 names them in its
+/// ModelStructure), of a variant with [`EndStops`].
+macro_rules! end_stop_rows {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; integer output "at_stop", 112, get |v: &$V| $crate::variants::rows::EndStops::contact(v).at_stop(), "Elevation end stop in contact: -1 at theta_min, 0 free, 1 at theta_max (always 0 without el_stops); under Model Exchange it changes at the state events where stop_gap_min or stop_gap_max crosses zero"),
+            $crate::variants::rows::row!($V; local "stop_gap_min", 440, "rad", get |v: &$V| $crate::variants::rows::EndStops::stop_gaps(v)[0], "Event indicator theta - theta_min (1 without el_stops: no event)"),
+            $crate::variants::rows::row!($V; local "stop_gap_max", 441, "rad", get |v: &$V| $crate::variants::rows::EndStops::stop_gaps(v)[1], "Event indicator theta_max - theta (1 without el_stops: no event)"),
+        ]
+    };
+}
+pub(crate) use end_stop_rows;
+
+/// The event indicators' names (the variables of [`end_stop_rows`]), in order.
+pub const STOP_INDICATORS: [&str; 2] = ["stop_gap_min", "stop_gap_max"];
+
+/// Model Exchange's dependencies of [`end_stop_rows`]' variables: theta alone (at_stop is set
+/// from it at the state events).
+pub fn stop_dependencies(unknown: &str) -> Option<Vec<&'static str>> {
+    (unknown == "at_stop" || STOP_INDICATORS.contains(&unknown)).then(|| vec!["x_theta"])
+}
+
 /// omega_az_ref, omega_el_ref.
 macro_rules! reference_inputs {
     ($V:ty) => {
@@ -582,6 +621,16 @@ macro_rules! plant_parameters {
             $crate::variants::rows::row!($V; parameter "theta_0", 271, fixed, "rad", [-1e6, 1e6], .plant.params.initial.theta, "Initial elevation angle"),
             $crate::variants::rows::row!($V; parameter "omega_az_0", 272, fixed, "rad/s", [-1e3, 1e3], .plant.params.initial.omega_az, "Initial azimuth inertial rate (friction starts in steady sliding)"),
             $crate::variants::rows::row!($V; parameter "omega_el_0", 273, fixed, "rad/s", [-1e3, 1e3], .plant.params.initial.omega_el, "Initial elevation inertial rate (friction starts in steady sliding)"),
+            $crate::variants::rows::row!($V; boolean "rigid_body", 550, fixed, .plant.params.rigid.enabled, "The two-body gimbal: the azimuth frame and the elevation frame with the payload as rigid bodies about the gimbal centre, with the gyroscopic coupling and the base's angular acceleration (false: the paper's per-axis eqs 8-9, bit for bit)"),
+            $crate::variants::rows::row!($V; parameter "az_J_x", 551, fixed, "kg.m2", [1e-9, 1e6], .plant.params.rigid.az_j_x, "Azimuth frame's inertia about x_A (with rigid_body)"),
+            $crate::variants::rows::row!($V; parameter "az_J_y", 552, fixed, "kg.m2", [1e-9, 1e6], .plant.params.rigid.az_j_y, "Azimuth frame's inertia about y_A (with rigid_body); about z_A it is az_J - el_J_z"),
+            $crate::variants::rows::row!($V; parameter "el_J_x", 553, fixed, "kg.m2", [1e-9, 1e6], .plant.params.rigid.el_j_x, "Elevation frame's (with the payload) inertia about x_E (with rigid_body); about y_E it is el_J"),
+            $crate::variants::rows::row!($V; parameter "el_J_z", 554, fixed, "kg.m2", [1e-9, 1e6], .plant.params.rigid.el_j_z, "Elevation frame's (with the payload) inertia about z_E (with rigid_body); must be below az_J"),
+            $crate::variants::rows::row!($V; boolean "el_stops", 555, fixed, .plant.params.stops.enabled, "End stops of the elevation: beyond [theta_min, theta_max] the contact torque -k (theta - limit) - c dtheta/dt acts (false: theta unbounded)"),
+            $crate::variants::rows::row!($V; parameter "theta_min", 556, fixed, "rad", [-1e3, 1e3], .plant.params.stops.theta_min, "Elevation's lower end stop (with el_stops)"),
+            $crate::variants::rows::row!($V; parameter "theta_max", 557, fixed, "rad", [-1e3, 1e3], .plant.params.stops.theta_max, "Elevation's upper end stop (with el_stops)"),
+            $crate::variants::rows::row!($V; parameter "stop_stiffness", 558, fixed, "N.m/rad", [1e-9, 1e12], .plant.params.stops.stiffness, "End stop contact stiffness k (default el_J (120 rad/s)^2: arriving at 2 rad/s, the elevation stops within 10 mrad of the limit)"),
+            $crate::variants::rows::row!($V; parameter "stop_damping", 559, fixed, "N.m.s/rad", [0.0, 1e9], .plant.params.stops.damping, "End stop contact damping c (default 2 el_J 120 rad/s: critically damped)"),
             // See PlantPart::effective_rtol.
             $crate::variants::rows::row!($V; parameter "rtol", 290, fixed, "1", [$crate::variants::rows::RTOL_RANGE.0, $crate::variants::rows::RTOL_RANGE.1], get |v| v.plant.rtol.unwrap_or(gimbal_model::plant::DEFAULT_RTOL), set |v, x| v.plant.rtol = Some(x), "Relative tolerance of the plant integrator (ROS4). Set explicitly, it is used whatever tolerance fmi2SetupExperiment gives; never set, the experiment's tolerance is used (clamped to this range), or this start value without one"),
         ]);

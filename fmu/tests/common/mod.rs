@@ -267,6 +267,9 @@ impl Fmu {
     pub fn set_integer(&self, vr: &[u32], v: &[i32]) -> i32 {
         unsafe { fmi2SetInteger(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }
     }
+    pub fn set_boolean(&self, vr: &[u32], v: &[i32]) -> i32 {
+        unsafe { fmi2SetBoolean(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }
+    }
     pub fn setup(&self, stop: Option<f64>) -> i32 {
         unsafe {
             fmi2SetupExperiment(
