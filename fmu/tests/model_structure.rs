@@ -141,10 +141,11 @@ fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
                 assert_eq!(fmi2SetReal(c, &vr, 1, &(x * scale)), OK, "{n}");
             }
         }
-        // The two-body plant at the even points (ModelStructure's dependencies are those of
-        // every value of the fixed parameters: the base's rates reach the azimuth's
-        // acceleration), and at the third the elevation pressed into its upper stop.
-        if k.is_multiple_of(2) {
+        // The two-body plant at the first two points, in the base frame and in the aircraft's
+        // (ModelStructure's dependencies are those of every value of the fixed parameters: the
+        // base's rates, and in the aircraft frame its angular acceleration C ac_dw, reach the
+        // azimuth's acceleration), and at the third the elevation pressed into its upper stop.
+        if k < 2 {
             if let Some(vr) = vr("rigid_body") {
                 assert_eq!(fmi2SetBoolean(c, &vr, 1, &1), OK, "rigid_body");
             }

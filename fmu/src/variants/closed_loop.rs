@@ -281,7 +281,7 @@ impl GimbalClosedLoop {
     /// The plant's Model Exchange derivatives at the held voltages, E_bus's included.
     fn plant_derivatives(&self, live: &ClosedLoop) -> [f64; plant::N_ME] {
         let u = live.sampler().voltages();
-        plant::me_derivatives_of(live.plant(), u, self.aircraft.u_bus, &self.base())
+        plant::me_derivatives_of(live.plant(), u, &self.aircraft, &self.base())
     }
 
     /// The loop and its low-pass states as they run, or (before fmi2ExitInitializationMode)
@@ -377,6 +377,7 @@ impl Variant for GimbalClosedLoop {
     const DOCUMENTATION_HTML: &'static str = concat!(
         include_str!("doc/closed_loop.html"),
         include_str!("doc/aircraft.html"),
+        include_str!("doc/rigid_body.html"),
         include_str!("doc/power.html")
     );
 

@@ -90,6 +90,14 @@ const STATE_INFO: [(&str, &str, &str); N_ME] = [
 const INPUTS: [&str; N_INPUTS + N_AIRCRAFT + 1] =
     rows::join(&[&["u_az", "u_el"], &CARRIER_INPUTS, &["u_bus"]]);
 
+/// The position of input `name` in [`INPUTS`].
+fn input_index(name: &str) -> usize {
+    INPUTS
+        .iter()
+        .position(|i| *i == name)
+        .expect("a plant input")
+}
+
 /// The inputs after the voltages: the carrier's and the aircraft's, in Jacobian column order.
 pub(super) const CARRIER_INPUTS: [&str; N_INPUTS - 2 + N_AIRCRAFT] = rows::join(&[
     &["a_B_x", "a_B_y", "a_B_z", "w_B_x", "w_B_y", "w_B_z"],
@@ -249,7 +257,7 @@ impl GimbalPlant {
 
     /// Their derivatives: the plant's, then P_bus.
     fn me_derivatives(&self) -> [f64; N_ME] {
-        self.with_plant(|p| me_derivatives_of(p, self.u, self.aircraft.u_bus, &self.base()))
+        self.with_plant(|p| me_derivatives_of(p, self.u, &self.aircraft, &self.base()))
     }
 }
 
@@ -266,7 +274,7 @@ pub(super) fn jacobians_at(
     aircraft: &AircraftPart,
 ) -> Jacobians {
     let u_bus = aircraft.u_bus;
-    let (dfdx, inputs) = p.jacobians(u, u_bus, carrier);
+    let (dfdx, inputs) = p.jacobians_in(u, u_bus, &me_motion(p, aircraft, carrier));
     let mut f: Vec<Vec<f64>> = (0..N_STATES)
         .map(|r| {
             let mut row = vec![0.0; N_KNOWNS];
@@ -279,7 +287,16 @@ pub(super) fn jacobians_at(
                 row[column::A_B + k] = inputs.da_b[(r, k)];
                 row[column::W_B + k] = inputs.dw_b[(r, k)];
             }
-            widened(aircraft, row, inputs.du_bus[r])
+            let mut row = widened(aircraft, row, inputs.du_bus[r]);
+            // In the aircraft frame the base's angular acceleration is C ac_dw.
+            if aircraft.frame == CarrierFrame::Aircraft {
+                let ddw = inputs.ddw_b.row(r) * aircraft.mount.body_to_base();
+                let ac_dw = N_ME + input_index("ac_dw_x");
+                for k in 0..3 {
+                    row[ac_dw + k] += ddw[k];
+                }
+            }
+            row
         })
         .collect();
     let o = p.output_jacobian(carrier);
@@ -347,18 +364,35 @@ pub(super) fn me_states_of(p: &Plant) -> [f64; N_ME] {
     x
 }
 
-/// Their derivatives with the voltages `u` on the bus at `u_bus` and the base motion
-/// `carrier`: the plant's, then P_bus.
+/// Their derivatives with the voltages `u` on the aircraft's bus, the base motion `carrier`
+/// and the base's angular acceleration of [`AircraftPart::base_angular_acceleration`]: the
+/// plant's, then P_bus.
 pub(super) fn me_derivatives_of(
     p: &Plant,
     u: Voltages,
-    u_bus: f64,
+    aircraft: &AircraftPart,
     carrier: &CarrierState,
 ) -> [f64; N_ME] {
+    let u_bus = aircraft.u_bus;
     let mut dx = [0.0; N_ME];
-    dx[..N_STATES].copy_from_slice(p.derivatives(u, u_bus, carrier).as_slice());
+    let motion = me_motion(p, aircraft, carrier);
+    dx[..N_STATES].copy_from_slice(p.derivatives_in(u, u_bus, &motion).as_slice());
     dx[E_BUS] = p.power(u, u_bus).p_bus;
     dx
+}
+
+/// The base's motion as Model Exchange's derivatives see it at the plant's time: `carrier`,
+/// turning with [`AircraftPart::base_angular_acceleration`].
+fn me_motion(p: &Plant, aircraft: &AircraftPart, carrier: &CarrierState) -> Linear {
+    let rate = CarrierState {
+        a_b: Vector3::zeros(),
+        w_b: aircraft.base_angular_acceleration(),
+    };
+    Linear {
+        value: *carrier,
+        rate,
+        t0: p.time(),
+    }
 }
 
 /// Sets the Model Exchange states `x` (the plant's, then E_bus) of the plant `p`.
@@ -441,6 +475,7 @@ impl Variant for GimbalPlant {
     const DOCUMENTATION_HTML: &'static str = concat!(
         include_str!("doc/plant.html"),
         include_str!("doc/aircraft.html"),
+        include_str!("doc/rigid_body.html"),
         include_str!("doc/power.html")
     );
 

@@ -24,7 +24,7 @@ use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{Plant, PlantOutputs, DEFAULT_RTOL};
 use gimbal_model::power::{BusPower, DEFAULT_BUS_VOLTAGE};
 use gimbal_model::state::Voltages;
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// The plant's share of a variant's data.
@@ -129,6 +129,16 @@ impl AircraftPart {
         match self.frame {
             CarrierFrame::Base => Matrix3::identity(),
             CarrierFrame::Aircraft => self.mount.body_to_base(),
+        }
+    }
+
+    /// The base's angular acceleration dw_B/dt [rad/s2] that Model Exchange's derivatives
+    /// read (with `rigid_body`): in the aircraft frame the aircraft's, C ac_dw (the mount is
+    /// fixed in the airframe); in the base frame none is given, so zero.
+    pub fn base_angular_acceleration(&self) -> Vector3<f64> {
+        match self.frame {
+            CarrierFrame::Base => Vector3::zeros(),
+            CarrierFrame::Aircraft => self.mount.body_to_base() * self.motion.dw,
         }
     }
 
