@@ -72,7 +72,15 @@ def main(argv=None) -> dict:
                         "so a single hiccup of a shared machine would dominate it)")
     p.add_argument("--peer-repeats", type=int, default=3,
                    help="naive RK4 peer runs per step size, best taken (default 3)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a start value on top of the paper scenario's, to measure what a capability "
+                        "costs (e.g. --set rigid_body=1 --set el_stops=1); repeatable")
     args = p.parse_args(argv)
+    extra = {}
+    for item in args.set:
+        name, sep, value = item.partition("=")
+        c.check(bool(sep and name), f"--set {item!r}: want NAME=VALUE")
+        extra[name] = float(value)
     out = c.out_dir(args)
     T = args.seconds
 
@@ -82,14 +90,19 @@ def main(argv=None) -> dict:
     mach = c.machine()
     print(f"machine: {mach}")
     print(f"scenario: {T:g} s, chirp 0.1 -> 10 Hz over {T:g} s, communication step {H * 1e3:g} ms "
-          f"({round(T / H)} steps), ff_mode 1, outputs {', '.join(OUTPUTS)}")
+          f"({round(T / H)} steps), ff_mode 1, outputs {', '.join(OUTPUTS)}"
+          + (f"; set {extra}" if extra else ""))
 
     tmp = tempfile.mkdtemp(prefix="gimbal-bench-")
     try:
         unzip = extract(fmu, unzipdir=f"{tmp}/fmu")
         md = read_model_description(unzip)
         vars_ = {v.name: v for v in md.modelVariables}
-        params = dict(c.PAPER_PARAMS, ff_mode=1)
+        for name in extra:
+            c.check(name in vars_, f"--set {name}: GimbalClosedLoop has no variable {name!r}")
+        cast = {"Boolean": bool, "Integer": int, "Real": float}
+        params = dict(c.PAPER_PARAMS, ff_mode=1,
+                      **{k: cast[vars_[k].type](v) for k, v in extra.items()})
         n = round(T / H)
         t = np.arange(n + 1) * H
         signals = c.input_signals(md, t, a_B_z=c.chirp(t, T), omega_el_ref=c.OMEGA_EL_REF)

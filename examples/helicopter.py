@@ -24,7 +24,12 @@ T = m_E r_Ex a_z (eq 6 at theta = 0) and K the sampled PI.
 
     .venv/bin/python examples/helicopter.py [--out DIR] [--stop 6]
 
-Writes helicopter_los_rates.png and helicopter.{csv,txt}. Fails unless the 21.2 Hz rate error
+A last run flies the feedforward-on case with rigid_body = true (the two-body gimbal: the
+gyroscopic coupling and the base's angular acceleration, README): helicopter_rigid_body.png sets
+its LOS rates beside the per-axis model's, and the run fails unless the two stay within 20 % of
+each other in RMS (the loop holds either plant) while differing (the coupling acts).
+
+Writes helicopter_los_rates.png, helicopter_rigid_body.png and helicopter.{csv,txt}. Fails unless the 21.2 Hz rate error
 alone agrees with the linear loop within 5 % (in the hover, with friction sliding, 20 %), the
 feedforward lowers that line at least 5-fold, the RMS elevation LOS rate with it on is the
 balanced plant's within 2 %, and the improvement lies between the 4-per-rev share alone
@@ -67,6 +72,7 @@ LINE_TOLERANCE = 0.05  # the 4-per-rev line alone against the linear loop
 RESIDUAL_TOLERANCE = 0.02  # feedforward on against the plant without unbalance
 FULL_LINE_TOLERANCE = 0.2  # the same in the hover, where friction slides with the wander
 MIN_LINE_DROP = 5.0  # the 4-per-rev line, feedforward off over on
+RIGID_TOLERANCE = 0.2  # RMS LOS rates, two-body plant against per-axis, feedforward on
 
 
 def euler(t):
@@ -155,6 +161,7 @@ def main(argv=None) -> dict:
     flight = dict(hover(t, g), **rotor(t, g))
     runs = {"off": run(flight, ff_mode=0), "on": run(flight, ff_mode=FF_ON),
             "no unbalance": run(flight, ff_mode=0, r_E_x=0.0, r_E_z=0.0)}
+    runs["on, rigid body"] = run(flight, ff_mode=FF_ON, rigid_body=True)
     rows = []
     for label, (res, keep) in runs.items():
         rows.append([label, rms(res, keep, "omega_los_el"), rms(res, keep, "omega_los_xel"),
@@ -229,12 +236,36 @@ def main(argv=None) -> dict:
                  f"elevation {improvement:.1f}x lower; the bus power", fontsize=10)
     c.save(fig, out / "helicopter_los_rates.png")
 
+    # The two-body gimbal against the per-axis model, feedforward on.
+    rigid_rows = {}
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7.8), sharex=True, layout="constrained")
+    for k, (ax, (name, scale, ylabel, _)) in enumerate(zip(axes, PANELS[:2])):
+        (a, keep), (b, _) = runs["on"], runs["on, rigid body"]
+        diff = float(np.sqrt(np.mean((b[name][keep] - a[name][keep]) ** 2)))
+        rigid_rows[name] = {"per_axis": rms(a, keep, name), "rigid": rms(b, keep, name), "difference": diff}
+        for res, label, color in ((a, "rigid_body false (per axis, eqs 8-9)", "C1"),
+                                  (b, "rigid_body true (two bodies)", "C2")):
+            ax.plot(res["time"], res[name] * scale, lw=0.5, color=color,
+                    label=f"{label}: RMS {rms(res, keep, name):.2e} rad/s")
+        axes[2].plot(a["time"], (b[name] - a[name]) * 1e6, lw=0.5, color=f"C{3 + k}",
+                     label=f"{name}: RMS {diff:.2e} rad/s")
+        ax.set_ylabel(ylabel)
+        ax.legend(fontsize=7, loc="upper right")
+        print(f"  {name}: per axis RMS {rigid_rows[name]['per_axis']:.3e}, two bodies {rigid_rows[name]['rigid']:.3e}, "
+              f"difference RMS {diff:.3e} rad/s")
+    axes[2].set_ylabel("two bodies - per axis [µrad/s]")
+    axes[2].legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("time t [s]")
+    fig.suptitle(f"The same hover, feedforward on (ff_mode {FF_ON}): the per-axis plant and the two-body gimbal\n"
+                 "(gyroscopic coupling, the base's angular acceleration)", fontsize=10)
+    c.save(fig, out / "helicopter_rigid_body.png")
+
     summary = {"rms_off": by["off"][1], "rms_on": by["on"][1], "rms_no_unbalance": by["no unbalance"][1],
                "xel_off": by["off"][2], "xel_on": by["on"][2], "improvement": improvement,
                "line_off": by["off"][3], "line_on": by["on"][3], "vibration_hz": vib_hz,
                "line_measured": measured, "line_expected": expected, "line_torque": torque,
                "line_full_expected": line_full, "expected_improvement": expected_improvement,
-               "power": power}
+               "power": power, "rigid_body": rigid_rows}
     c.check(abs(measured / expected - 1) <= LINE_TOLERANCE,
             f"the {vib_hz:.1f} Hz rate error {measured:.3e} rad/s is not the linear loop's {expected:.3e} rad/s")
     c.check(abs(by["on"][1] / by["no unbalance"][1] - 1) <= RESIDUAL_TOLERANCE,
@@ -248,6 +279,10 @@ def main(argv=None) -> dict:
             f"loop's {line_full:.3e} rad/s")
     c.check(by["off"][3] / by["on"][3] >= MIN_LINE_DROP,
             f"the feedforward lowers the {vib_hz:.1f} Hz line only {by['off'][3] / by['on'][3]:.1f}x (need >= {MIN_LINE_DROP})")
+    for name, r in rigid_rows.items():
+        c.check(abs(r["rigid"] / r["per_axis"] - 1) <= RIGID_TOLERANCE and r["difference"] > 0,
+                f"{name}: the two-body plant's RMS {r['rigid']:.3e} rad/s against the per-axis "
+                f"{r['per_axis']:.3e} rad/s (difference {r['difference']:.3e})")
     for label, pw in power.items():
         c.check(abs(pw["energy"] - pw["trapezoid"]) <= 0.01 * abs(pw["energy"]),
                 f"ff {label}: E_bus grew {pw['energy']:.4f} J, the trapezoid of P_bus says {pw['trapezoid']:.4f} J")

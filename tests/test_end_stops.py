@@ -68,3 +68,20 @@ def test_without_el_stops_the_indicators_raise_no_event(plant_fmu):
     assert run["theta"][-1] > 1.0  # through theta_max = 0.6: no stop
     assert np.all(run["at_stop"] == 0)
     assert np.all(run["stop_gap_min"] == 1.0) and np.all(run["stop_gap_max"] == 1.0)
+
+
+def test_the_closed_loop_slewing_into_a_stop_is_the_same_in_both_interfaces(closed_loop_fmu):
+    """The rate loop commands 1.5 rad/s up from 0.3 rad into theta_max = 0.6 and presses on (the
+    voltage saturates at u_max): Co-Simulation against fmpy's CVODE, samples as time events and
+    the contact as state events in one run."""
+    def run(kind):
+        return simulate_fmu(str(closed_loop_fmu), fmi_type=kind, solver="CVode", stop_time=1.0,
+                            output_interval=5e-3, relative_tolerance=1e-10,
+                            start_values={"el_stops": True, "theta_0": 0.3, "omega_el_ref": 1.5},
+                            output=["theta", "at_stop", "u_el"])
+    cs, me = run("CoSimulation"), run("ModelExchange")
+    theta_me = np.interp(cs["time"], me["time"], me["theta"])
+    assert np.max(np.abs(cs["theta"] - theta_me)) < 1e-6
+    assert cs["at_stop"][-1] == me["at_stop"][-1] == 1
+    assert 0.6 < np.max(cs["theta"]) < 0.61
+    assert cs["u_el"][-1] == pytest.approx(26.0)  # pressing at u_max

@@ -232,7 +232,14 @@ def test_helicopter(tmp_path):
         assert pw["energy"] == pytest.approx(pw["trapezoid"], rel=0.01)
         assert pw["formula_error"] <= 1e-9 * max(1.0, pw["mean"])
         assert pw["mean"] > 0
-    pngs_ok(tmp_path, ["helicopter_los_rates.png"])
+    # The two-body gimbal in the same hover: the coupling terms are products of rates (the base's
+    # wander, tens of mrad/s, and the LOS's), so they shift the LOS rates by a few percent of
+    # them at most, yet they act.
+    for name, rb in r["rigid_body"].items():
+        report(f"helicopter, rigid_body on: {name} RMS {rb['rigid']:.3e} against {rb['per_axis']:.3e} rad/s "
+               f"per axis, difference RMS {rb['difference']:.3e} rad/s")
+        assert 0 < rb["difference"] < 0.05 * rb["per_axis"]
+    pngs_ok(tmp_path, ["helicopter_los_rates.png", "helicopter_rigid_body.png"])
 
 
 def test_helicopter_flight_is_consistent():

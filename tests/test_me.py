@@ -174,11 +174,15 @@ def test_directional_derivative_is_the_exact_jacobian(plant, model):
            f"max rel. diff {worst:.1e}")
 
 
-def test_model_exchange_lifecycle_and_no_event_indicators(plant, model):
-    assert plant.md.numberOfEventIndicators == 0
+def test_model_exchange_lifecycle_and_the_end_stops_indicators(plant, model):
+    # The end stops' two (tests/test_end_stops.py), constant 1 while el_stops is off.
+    assert plant.md.numberOfEventIndicators == 2
     model.setupExperiment(startTime=0.0)
     model.enterInitializationMode()
     model.exitInitializationMode()
+    z = (c_double * 2)()
+    model.getEventIndicators(z, 2)
+    assert z[:] == [1.0, 1.0]
     needed, terminate, _, _, next_defined, _ = model.newDiscreteStates()
     assert not needed and not terminate and not next_defined
     model.enterContinuousTimeMode()
@@ -197,11 +201,12 @@ def test_model_exchange_lifecycle_and_no_event_indicators(plant, model):
 
 @pytest.mark.parametrize("name", FMU_NAMES)
 def test_every_fmu_declares_and_instantiates_model_exchange(name, all_infos):
-    """Every FMU offers Model Exchange beside Co-Simulation: the plant with its 8 states and no
-    events, the sampled ones with their samples as time events (tests/test_me_sampled.py)."""
+    """Every FMU offers Model Exchange beside Co-Simulation: the plant with its 8 states and the
+    end stops' state events, the sampled ones with their samples as time events
+    (tests/test_me_sampled.py), the closed loop with both."""
     info = all_infos[name]
     assert info.md.modelExchange is not None and info.md.coSimulation is not None, name
-    assert info.md.numberOfEventIndicators == 0
+    assert info.md.numberOfEventIndicators == (0 if name == "GimbalController" else 2)
     sim = Sim(info, instantiate=False)
     try:
         raw = sim.fn["fmi2Instantiate"](b"x", FMI2_MODEL_EXCHANGE, info.guid.encode(),

@@ -135,10 +135,11 @@ def test_fmi3_closed_loop_model_exchange_equals_fmi2(closed_loop):
 
 
 def test_model_structure_declares_the_held_voltages_discrete(closed_loop, controller):
-    for info, states in ((closed_loop, 14), (controller, 0)):
+    # (FMU, states, event indicators: the end stops' two where the plant is inside).
+    for info, states, indicators in ((closed_loop, 14, 2), (controller, 0, 0)):
         md = info.md
         assert md.modelExchange is not None and md.coSimulation is not None, info.name
-        assert len(md.derivatives) == states and md.numberOfEventIndicators == 0, info.name
+        assert len(md.derivatives) == states and md.numberOfEventIndicators == indicators, info.name
         voltages = {v.name: v for v in md.modelVariables if v.name in VOLTAGES}
         assert all(v.variability == "discrete" for v in voltages.values())
         # What the sample reads in Event Mode (FMI 2.0: dependencies hold in Continuous-Time and
