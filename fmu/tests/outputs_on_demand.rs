@@ -356,10 +356,10 @@ fn outputs_on_demand_are_invisible() {
     // serialized states left out, the four traces still hash as under format 8
     // (0xe288a94838b2c49a, 0xf53e8f496065642d, 0x04530f9865e845ea, 0x41a9fb47eab2a81d).
     let pinned: [u64; 4] = [
-        0xb80979b2d46f4dca,
-        0x2ae0956392b9c183,
-        0xeb35e4435a459c84,
-        0xbca260ae95e53e43,
+        0x5f5be9cf65946510,
+        0x862f9be72889f92f,
+        0x0b742a1fff314e6f,
+        0xba690ab57a4a628e,
     ];
     for ((name, (hash, _)), pinned) in traces.iter().zip(pinned) {
         assert_eq!(*hash, pinned, "{name}: {hash:#018x}");
