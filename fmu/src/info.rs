@@ -28,6 +28,9 @@ pub struct Info<V: 'static> {
     groups_by_vr: Vec<Groups>,
     /// The Real outputs' names and getters, checked after fmi2SetContinuousStates.
     real_outputs: Vec<RealGetter<V>>,
+    /// The getters of `Variant::EVENT_INDICATORS`, in order (`crate::xml::validate` checks
+    /// that each names a continuous Real variable).
+    event_indicators: Vec<fn(&V) -> f64>,
     /// The GUID, a hash of modelDescription.xml. The XML itself is not kept: statics are not
     /// freed when an importer unloads the library, so every byte here is lost per load
     /// (tests/test_memory.py); `crate::xml` writes it again on demand.
@@ -77,6 +80,18 @@ impl<V: Variant> Info<V> {
                 _ => None,
             })
             .collect();
+        let event_indicators = V::EVENT_INDICATORS
+            .iter()
+            .filter_map(|name| {
+                variables
+                    .iter()
+                    .find(|v| v.name == *name)
+                    .and_then(|v| match v.access {
+                        Accessor::Real { get, .. } => Some(get),
+                        _ => None,
+                    })
+            })
+            .collect();
         let (guid, _) = crate::xml::model_description_and_guid::<V>();
         let (instantiation_token, _) = crate::xml3::model_description_and_token::<V>();
         Info {
@@ -84,6 +99,7 @@ impl<V: Variant> Info<V> {
             by_vr,
             groups_by_vr,
             real_outputs,
+            event_indicators,
             guid,
             instantiation_token,
         }
@@ -92,6 +108,11 @@ impl<V: Variant> Info<V> {
     /// Every Real output: its name and getter.
     pub fn outputs(&self) -> impl Iterator<Item = RealGetter<V>> + '_ {
         self.real_outputs.iter().copied()
+    }
+
+    /// The event indicators' getters, in `Variant::EVENT_INDICATORS` order.
+    pub fn event_indicators(&self) -> &[fn(&V) -> f64] {
+        &self.event_indicators
     }
 
     /// Every output group of `V` (0: none, the outputs are computed whole).

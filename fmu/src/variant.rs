@@ -245,14 +245,12 @@ pub trait Variant: Default + Clone + Serialize + DeserializeOwned + Send + 'stat
         Ok(())
     }
 
-    /// Model Exchange's event indicators: the names of the local Real variables whose values
-    /// they are (FMI 3.0's ModelStructure names them; FMI 2.0 counts them). A state event is
-    /// where one changes sign; the importer then enters Event Mode, where
-    /// [`Self::update_discrete_states`] acts on it.
+    /// Model Exchange's event indicators: the names of the continuous Real variables (local or
+    /// output) whose values they are, in order (FMI 3.0's ModelStructure names them, FMI 2.0
+    /// counts them; the layer reads them through the table). A state event is where one changes
+    /// sign; the importer then enters Event Mode, where [`Self::update_discrete_states`] acts
+    /// on it, and must leave every indicator nonzero.
     const EVENT_INDICATORS: &'static [&'static str] = &[];
-
-    /// The values of [`Self::EVENT_INDICATORS`] at the current time, state and inputs.
-    fn event_indicators(&self, _z: &mut [f64]) {}
 
     /// `fmi2SetTime` (Model Exchange).
     fn set_time(&mut self, _t: f64) {}

@@ -612,6 +612,19 @@ pub fn validate<V: Variant>() -> Result<(), Vec<String>> {
             }
         }
     }
+    for name in V::EVENT_INDICATORS {
+        let ok = vars.iter().any(|v| {
+            v.name == *name
+                && matches!(v.access, Accessor::Real { .. })
+                && v.variability == Va::Continuous
+                && matches!(v.causality, C::Local | C::Output)
+        });
+        if !ok {
+            errors.push(format!(
+                "event indicator '{name}' must be a continuous Real variable, local or output (FMI 3.0 section 2.4.8)"
+            ));
+        }
+    }
     let e = V::DEFAULT_EXPERIMENT;
     if !(e.start_time.is_finite()
         && e.stop_time > e.start_time

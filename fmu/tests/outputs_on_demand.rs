@@ -356,10 +356,10 @@ fn outputs_on_demand_are_invisible() {
     // serialized states left out, the four traces still hash as under format 8
     // (0xe288a94838b2c49a, 0xf53e8f496065642d, 0x04530f9865e845ea, 0x41a9fb47eab2a81d).
     let pinned: [u64; 4] = [
-        0x5f5be9cf65946510,
-        0x862f9be72889f92f,
-        0x0b742a1fff314e6f,
-        0xba690ab57a4a628e,
+        0x7cd053c8b94e1473,
+        0x74622f8ce8cf12c7,
+        0xcf6ecc4fe13961af,
+        0xd2681443583721fd,
     ];
     for ((name, (hash, _)), pinned) in traces.iter().zip(pinned) {
         assert_eq!(*hash, pinned, "{name}: {hash:#018x}");

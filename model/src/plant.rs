@@ -572,11 +572,6 @@ pub struct Plant {
     w_b_last: Option<Vector3<f64>>,
 }
 
-/// How near a limit [rad] an event of [`Plant::update_contact`] counts as the crossing of
-/// it: far above where an importer's root finder leaves theta (CVODE: ~1e-14 rad at 2 rad/s),
-/// far below a contact's depth (mrad); the contact torque it misplaces is k 1e-8 rad.
-pub const CONTACT_EVENT_BAND: f64 = 1e-8;
-
 impl Plant {
     /// The plant at time `t0` [s] in its initial state: angles and inertial rates from
     /// `params.initial`, zero currents, and each bristle state at its steady value for the
@@ -632,39 +627,26 @@ impl Plant {
         self.contact
     }
 
-    /// Model Exchange's event indicators (theta - theta_min, theta_max - theta) [rad]; the
+    /// Model Exchange's event indicators in the current contact
+    /// ([`EndStopParams::indicators`](crate::params::EndStopParams::indicators)) [rad]; the
     /// contact changes only where one crosses zero ([`Plant::update_contact`]). Without
     /// `el_stops` (1, 1): no contact, so no event.
     pub fn event_indicators(&self) -> [f64; 2] {
         if self.params.stops.enabled {
-            self.params.stops.indicators(self.state[THETA])
+            self.params.stops.indicators(self.contact, self.state[THETA])
         } else {
             [1.0; 2]
         }
     }
 
-    /// Sets the contact from the current theta (Model Exchange: at an event, and when
-    /// initialization ends); returns whether it changed. Between events the derivatives
-    /// keep the contact they had, so they stay smooth while the importer searches a root.
-    ///
-    /// An importer locates a crossing on either side of the limit, or on it (fmpy's CVODE
-    /// stops where theta_max - theta is 0.0): within [`CONTACT_EVENT_BAND`] of a limit the
-    /// event switches the contact there (free to pressed, pressed to free), so that the one
-    /// event a crossing raises is the one the contact changes at. Elsewhere the contact is
-    /// theta's.
+    /// Model Exchange, at an event (and where initialization ends): the contact that follows
+    /// the current one at the current theta
+    /// ([`EndStopParams::after_event`](crate::params::EndStopParams::after_event)); returns
+    /// whether it changed. Between events the derivatives keep the contact they had, so they
+    /// stay smooth while the importer locates a root.
     pub fn update_contact(&mut self) -> bool {
         let before = self.contact;
-        let s = &self.params.stops;
-        let theta = self.state[THETA];
-        let at = |limit: f64| (theta - limit).abs() <= CONTACT_EVENT_BAND;
-        self.contact = match before {
-            _ if !s.enabled => Contact::Free,
-            Contact::Free if at(s.theta_max) => Contact::Max,
-            Contact::Free if at(s.theta_min) => Contact::Min,
-            Contact::Max if at(s.theta_max) => Contact::Free,
-            Contact::Min if at(s.theta_min) => Contact::Free,
-            _ => s.contact_at(theta),
-        };
+        self.contact = self.params.stops.after_event(before, self.state[THETA]);
         self.contact != before
     }
 

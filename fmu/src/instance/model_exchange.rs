@@ -59,10 +59,6 @@ impl<V: Variant> ModelExchange for Instance<V> {
         let t = self.d.time;
         // Every update of the event recomputes it from its start on the inputs as set now, so
         // inputs changed after an earlier update of the same event count (a fixed point).
-        // The event that ends initialization starts at the first update.
-        if self.d.event_start.is_none() {
-            self.d.event_start = Some(Box::new(self.d.model.clone()));
-        }
         let mut model = match &self.d.event_start {
             Some(start) => {
                 let mut model = V::clone(start);
@@ -213,7 +209,9 @@ impl<V: Variant> ModelExchange for Instance<V> {
                 );
             }
             self.settle();
-            self.d.model.event_indicators(out);
+            for (z, get) in out.iter_mut().zip(self.info.event_indicators()) {
+                *z = get(&self.d.model);
+            }
             return Fmi2Status::OK;
         }
         if let Err(message) = self.check_length(out.len()) {

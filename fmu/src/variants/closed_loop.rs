@@ -626,10 +626,6 @@ impl Variant for GimbalClosedLoop {
 
     const EVENT_INDICATORS: &'static [&'static str] = &rows::STOP_INDICATORS;
 
-    fn event_indicators(&self, z: &mut [f64]) {
-        z.copy_from_slice(&rows::EndStops::stop_gaps(self));
-    }
-
     /// The next sample t_k = t_0 + k T_sample, from the sample counter.
     const TIME_EVENTS: bool = true;
 

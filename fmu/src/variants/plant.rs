@@ -630,10 +630,6 @@ impl Variant for GimbalPlant {
 
     const EVENT_INDICATORS: &'static [&'static str] = &rows::STOP_INDICATORS;
 
-    fn event_indicators(&self, z: &mut [f64]) {
-        z.copy_from_slice(&rows::EndStops::stop_gaps(self));
-    }
-
     /// A state event: the end stops' contact from theta as it is now.
     fn update_discrete_states(&mut self, _t: f64) -> Result<(), String> {
         if let Some(p) = &mut self.live {

@@ -475,9 +475,9 @@ pub trait EndStops {
 macro_rules! end_stop_rows {
     ($V:ty) => {
         [
-            $crate::variants::rows::row!($V; integer output "at_stop", 112, get |v: &$V| $crate::variants::rows::EndStops::contact(v).at_stop(), "Elevation end stop in contact: -1 at theta_min, 0 free, 1 at theta_max (always 0 without el_stops); under Model Exchange it changes at the state events where stop_gap_min or stop_gap_max crosses zero"),
-            $crate::variants::rows::row!($V; local "stop_gap_min", 440, "rad", get |v: &$V| $crate::variants::rows::EndStops::stop_gaps(v)[0], "Event indicator theta - theta_min (1 without el_stops: no event)"),
-            $crate::variants::rows::row!($V; local "stop_gap_max", 441, "rad", get |v: &$V| $crate::variants::rows::EndStops::stop_gaps(v)[1], "Event indicator theta_max - theta (1 without el_stops: no event)"),
+            $crate::variants::rows::row!($V; integer output "at_stop", 112, get |v: &$V| $crate::variants::rows::EndStops::contact(v).at_stop(), "Elevation end stop in contact: -1 at theta_min, 0 free, 1 at theta_max (always 0 without el_stops); under Model Exchange it changes at an event where stop_gap_min or stop_gap_max is zero or negative (the state event of its crossing)"),
+            $crate::variants::rows::row!($V; local "stop_gap_min", 440, "rad", get |v: &$V| $crate::variants::rows::EndStops::stop_gaps(v)[0], "Event indicator: theta - theta_min, pressed into theta_min theta_min + 1e-10 - theta; positive while the contact holds (1 without el_stops: no event)"),
+            $crate::variants::rows::row!($V; local "stop_gap_max", 441, "rad", get |v: &$V| $crate::variants::rows::EndStops::stop_gaps(v)[1], "Event indicator: theta_max - theta, pressed into theta_max theta - theta_max + 1e-10; positive while the contact holds (1 without el_stops: no event)"),
         ]
     };
 }
