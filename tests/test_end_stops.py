@@ -50,10 +50,13 @@ def test_a_slew_into_a_stop_is_the_same_in_co_simulation_and_model_exchange(
     for run in (cs, me):
         assert run["at_stop"][-1] == side
         assert set(np.unique(run["at_stop"])) <= {0, side}
-        # The indicator of the stop it rests in is negative, the other's positive.
+        # Both indicators are positive while the contact they watch holds: pressed, the stop's
+        # is the depth plus the 1e-10 rad hysteresis (the contact ends that far inside); the
+        # other stop's never comes near zero.
         gap = run["stop_gap_max"] if side == 1 else run["stop_gap_min"]
         other = run["stop_gap_min"] if side == 1 else run["stop_gap_max"]
-        assert gap[-1] < 0 < np.min(other)
+        assert gap[-1] == pytest.approx(abs(run["theta"][-1] - limit) + 1e-10, abs=1e-12)
+        assert np.min(other) > 2.0
 
 
 def test_without_el_stops_the_indicators_raise_no_event(plant_fmu):

@@ -55,6 +55,19 @@ pub fn run_if_linker() -> Option<ExitCode> {
     let target_dir = PathBuf::from(env::var_os(TARGET_DIR_VAR)?);
     let args: Vec<OsString> = env::args_os().skip(1).collect();
     let (dir, args) = relative_command(&args, &target_dir);
+    // rustc falls back to a response file only past the system's command-line limit; its
+    // paths are not rewritten, so say what that costs.
+    if dir.is_none()
+        && args
+            .iter()
+            .any(|a| a.to_str().is_some_and(|a| a.starts_with('@')))
+    {
+        eprintln!(
+            "build-fmu (linking for win64): warning: rustc passed a response file, whose paths \
+             are not made relative: this DLL's import tables may depend on the target \
+             directory's path (the bytes are still a working DLL)"
+        );
+    }
     let mut command = Command::new(&cc);
     command
         .args(&args)
