@@ -7,7 +7,7 @@
 //! the DLL's bytes would depend on whether the target directory's path sorts before `/usr`
 //! (`/home/…`, `/tmp/…`) or after it (`/var/tmp/…`, `/work/…`).
 //!
-//! build-fmu therefore names itself as the win64 linker ([`linker_env`]). Run by rustc, it
+//! build-fmu therefore names itself as the win64 linker ([`link_through_build_fmu`]). Run by rustc, it
 //! rewrites every argument that points into the target directory relative to the directory of
 //! the output (`-o`), runs the MinGW C compiler there, and the input order, hence the bytes, no
 //! longer depend on where the target directory is.
@@ -17,7 +17,7 @@ use std::ffi::OsString;
 use std::path::{Component, Path, PathBuf};
 use std::process::{Command, ExitCode};
 
-/// The C compiler the link runs (set for rustc by [`linker_env`]).
+/// The C compiler the link runs (set for rustc by [`link_through_build_fmu`]).
 const CC_VAR: &str = "GIMBAL_FMU_MINGW_CC";
 /// The target directory whose paths the link names relatively.
 const TARGET_DIR_VAR: &str = "GIMBAL_FMU_MINGW_TARGET_DIR";
