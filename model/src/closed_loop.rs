@@ -6,32 +6,55 @@ use crate::clock::SampleClock;
 use crate::controller::{Command, Controller, ControllerParams, Measurements};
 use crate::integrator::SolverError;
 use crate::kinematics::Anchor;
+use crate::line_of_sight::{cross_elevation_rate, Pointing};
 use crate::params::PlantParams;
 use crate::plant::Plant;
+use crate::pointing::{Aim, GyroPlacement};
 use crate::sensors::{LagFactors, Readings, SensorStates, SUBSTEPS};
 use crate::state::{index::*, State, Voltages};
 use serde::{Deserialize, Serialize};
 
-/// Rate references [rad/s].
+/// Rate references [rad/s] and the pointing command.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct References {
     pub omega_az: f64,
     pub omega_el: f64,
+    /// The pointing mode, its commands and the navigation solution (mode 0 by default).
+    pub aim: Aim,
 }
 
-/// The controller's measurements: the gyro rates and encoder angles, which are plant
-/// states, and the accelerometer, on the nominal bus.
+/// The line of sight's arguments at the plant state `x` on a base turning at `w_b`.
+fn pointing_of(x: &State, w_b: &nalgebra::Vector3<f64>) -> Pointing {
+    Pointing { psi: x[PSI], theta: x[THETA], omega_az: x[OMEGA_AZ], omega_el: x[OMEGA_EL], w_b: *w_b }
+}
+
+/// The controller's measurements: the gyro rates (the cross-elevation rate too) and encoder
+/// angles, which follow from the plant states, the accelerometer and the base's rate, on the
+/// nominal bus.
 pub fn measure(x: &State, carrier: &CarrierState, refs: &References) -> Measurements {
     Measurements {
         omega_az: x[OMEGA_AZ],
         omega_el: x[OMEGA_EL],
+        omega_los_xel: cross_elevation_rate(&pointing_of(x, &carrier.w_b)),
         psi: x[PSI],
         theta: x[THETA],
         a_b: carrier.a_b,
         omega_az_ref: refs.omega_az,
         omega_el_ref: refs.omega_el,
+        aim: refs.aim,
+        w_b: carrier.w_b,
         ..Default::default()
     }
+}
+
+/// The true rates the gyros of the two loops see at the plant state `x` on a base turning at
+/// `w_b` (what their low-passes integrate): (Omega_az or omega_los_xel, Omega_el).
+pub fn gyro_truths(x: &State, w_b: &nalgebra::Vector3<f64>, placement: GyroPlacement) -> [f64; 2] {
+    let az = match placement {
+        GyroPlacement::AzimuthFrame => x[OMEGA_AZ],
+        GyroPlacement::Payload => cross_elevation_rate(&pointing_of(x, w_b)),
+    };
+    [az, x[OMEGA_EL]]
 }
 
 /// The controller with its sample clock and last command: samples exactly at
@@ -80,9 +103,17 @@ impl SampledController {
         if p.is_ideal() {
             return *m;
         }
-        let truth = Readings { omega_az: m.omega_az, omega_el: m.omega_el, psi: m.psi, theta: m.theta, a_b: m.a_b };
+        let placement = self.controller.params.pointing.placement;
+        let truth = Readings {
+            omega_az: m.azimuth_gyro(placement),
+            omega_el: m.omega_el,
+            psi: m.psi,
+            theta: m.theta,
+            a_b: m.a_b,
+        };
         let r = p.read(self.clock.next, self.clock.period, &truth, self.lags.as_ref());
-        Measurements { omega_az: r.omega_az, omega_el: r.omega_el, psi: r.psi, theta: r.theta, a_b: r.a_b, ..*m }
+        Measurements { omega_el: r.omega_el, psi: r.psi, theta: r.theta, a_b: r.a_b, ..*m }
+            .with_azimuth_gyro(placement, r.omega_az)
     }
 
     /// Executes the next sample on the true measurements `m`, as its sensors read them.
@@ -210,7 +241,9 @@ impl ClosedLoop {
     /// The loop around `plant` at `t0`, after the sample at t0.
     fn start(plant: Plant, controller: ControllerParams, t0: f64, refs: &References, carrier: &CarrierState) -> Self {
         let m = Measurements { u_bus: plant.bus_voltage(), ..measure(plant.state(), carrier, refs) };
-        let lags = controller.sensors.has_bandwidth().then(|| SensorStates::settled(plant.state(), &carrier.a_b));
+        let lags = controller.sensors.has_bandwidth().then(|| {
+            SensorStates::settled(gyro_truths(plant.state(), &carrier.w_b, controller.pointing.placement), &carrier.a_b)
+        });
         // The low-passes start settled: the sample at t0 reads the same with or without them.
         let c = SampledController { lags, ..SampledController::new(controller, t0, &m) };
         Self { plant, controller: c, max_steps_per_advance: DEFAULT_MAX_STEPS_PER_ADVANCE, next_lag_point: 1 }
@@ -246,13 +279,15 @@ impl ClosedLoop {
                 if tj > t + tol {
                     break;
                 }
-                let x0 = *self.plant.state();
-                let a0 = motion.at(tj - h).0.a_b;
+                let placement = self.controller.controller.params.pointing.placement;
+                let c0 = motion.at(tj - h).0;
+                let g0 = gyro_truths(self.plant.state(), &c0.w_b, placement);
                 self.budget(first)?;
                 self.plant.advance_from(anchor, tj.min(t), u, motion)?;
-                let a1 = motion.at(tj.min(t)).0.a_b;
+                let c1 = motion.at(tj.min(t)).0;
+                let g1 = gyro_truths(self.plant.state(), &c1.w_b, placement);
                 if let Some(lags) = self.controller.lags.as_mut() {
-                    lags.update(&factors, (&x0, &a0), (self.plant.state(), &a1));
+                    lags.update(&factors, (g0, &c0.a_b), (g1, &c1.a_b));
                 }
                 self.next_lag_point += 1;
             }
@@ -368,7 +403,7 @@ mod tests {
 
     fn paper_loop() -> (ClosedLoop, References, VerticalVibration<Chirp>) {
         let motion = VerticalVibration { g: 9.81, signal: Chirp::paper(10.0) };
-        let refs = References { omega_az: 0.0, omega_el: 0.2 };
+        let refs = References { omega_az: 0.0, omega_el: 0.2, ..Default::default() };
         let cl = ClosedLoop::new(PlantParams::default(), ControllerParams::default(), 0.0, &refs, &motion.at(0.0).0);
         (cl, refs, motion)
     }

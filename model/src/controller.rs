@@ -22,6 +22,7 @@ use crate::adaptive::{
 use crate::design::{design_pi, PiGains};
 use crate::kinematics::{Anchor, Pose};
 use crate::params::PlantParams;
+use crate::pointing::{self, bounded_secant, Aim, GyroPlacement, PointingMemory, PointingOutputs, PointingParams};
 use crate::power::DEFAULT_BUS_VOLTAGE;
 use crate::sensors::SensorParams;
 use nalgebra::Vector3;
@@ -101,6 +102,8 @@ pub struct ControllerParams {
     /// The gyros, encoders and accelerometer the controller reads (default: ideal); applied
     /// by [`crate::closed_loop::SampledController`] at each sample.
     pub sensors: SensorParams,
+    /// The outer pointing loop and where the gyros sit ([`crate::pointing`]).
+    pub pointing: PointingParams,
 }
 
 /// Crossover frequency of the default rate-loop design [Hz].
@@ -131,6 +134,7 @@ impl Default for ControllerParams {
             el_model: DriveModel::of(&plant.el),
             az_model: DriveModel::of(&plant.az),
             sensors: SensorParams::default(),
+            pointing: PointingParams::default(),
         }
     }
 }
@@ -158,6 +162,9 @@ pub struct Measurements {
     /// Gyro (inertial) rates [rad/s].
     pub omega_az: f64,
     pub omega_el: f64,
+    /// The cross-elevation rate omega_los_xel [rad/s]: what the azimuth loop reads in place of
+    /// omega_az with the gyros on the payload ([`GyroPlacement::Payload`]).
+    pub omega_los_xel: f64,
     /// Encoder angles [rad].
     pub psi: f64,
     pub theta: f64,
@@ -168,6 +175,11 @@ pub struct Measurements {
     pub omega_el_ref: f64,
     /// The drives' bus voltage u_bus [V], finite and positive: no voltage exceeds it.
     pub u_bus: f64,
+    /// The pointing command, the navigation solution and the mount (modes 1-3).
+    pub aim: Aim,
+    /// The base's angular rate w_B [rad/s], base coordinates, as far as the controller knows it
+    /// (the outer loop adds it to its joint-rate commands).
+    pub w_b: Vector3<f64>,
 }
 
 impl Default for Measurements {
@@ -176,12 +188,33 @@ impl Default for Measurements {
         Self {
             omega_az: 0.0,
             omega_el: 0.0,
+            omega_los_xel: 0.0,
             psi: 0.0,
             theta: 0.0,
             a_b: Vector3::zeros(),
             omega_az_ref: 0.0,
             omega_el_ref: 0.0,
             u_bus: DEFAULT_BUS_VOLTAGE,
+            aim: Aim::default(),
+            w_b: Vector3::zeros(),
+        }
+    }
+}
+
+impl Measurements {
+    /// What the azimuth loop's gyro reads: Omega_az, or omega_los_xel on the payload.
+    pub fn azimuth_gyro(&self, placement: GyroPlacement) -> f64 {
+        match placement {
+            GyroPlacement::AzimuthFrame => self.omega_az,
+            GyroPlacement::Payload => self.omega_los_xel,
+        }
+    }
+
+    /// The same measurements with the azimuth loop's gyro reading `omega` [rad/s].
+    pub fn with_azimuth_gyro(self, placement: GyroPlacement, omega: f64) -> Self {
+        match placement {
+            GyroPlacement::AzimuthFrame => Self { omega_az: omega, ..self },
+            GyroPlacement::Payload => Self { omega_los_xel: omega, ..self },
         }
     }
 }
@@ -197,6 +230,8 @@ pub struct Command {
     pub u_ff_el: f64,
     pub u_fb_az: f64,
     pub u_fb_el: f64,
+    /// The pointing error and the target's range at this sample.
+    pub pointing: PointingOutputs,
 }
 
 /// Encoder and accelerometer samples, newest first, for the predictive mode.
@@ -262,6 +297,7 @@ struct Memory {
     pending: [f64; 2],
     samples: u64,
     adaptation: Adaptation,
+    pointing: PointingMemory,
 }
 
 /// What a sample computes from the parameters alone (filter factors, the estimator's path
@@ -344,12 +380,13 @@ impl PartialEq for Controller {
     }
 }
 
-/// One PI loop with saturation and conditional integration: (u, u_fb, new integral).
-fn pi_step(g: &PiGains, t: f64, u_max: f64, e: f64, integral: f64, u_ff: f64) -> (f64, f64, f64) {
-    let u_fb = g.k_p * e + integral;
+/// One PI loop with saturation and conditional integration, its feedback scaled by `scale`
+/// (1, or the payload-gyro azimuth loop's secant): (u, u_fb, new integral).
+fn pi_step(g: &PiGains, t: f64, u_max: f64, e: f64, integral: f64, u_ff: f64, scale: f64) -> (f64, f64, f64) {
+    let u_fb = scale * (g.k_p * e + integral);
     let raw = u_fb + u_ff;
     let u = raw.clamp(-u_max, u_max);
-    let winding_up = raw.abs() > u_max && e * raw.signum() * g.k_i.signum() > 0.0;
+    let winding_up = raw.abs() > u_max && e * raw.signum() * (scale * g.k_i).signum() > 0.0;
     let next = if winding_up { integral } else { integral + g.k_i * t * e };
     (u, u_fb, next)
 }
@@ -435,7 +472,19 @@ impl Controller {
             el_regressor += el_lead * p.ff_tau_e;
             az_regressor += az_lead * p.ff_az_tau_e;
         }
-        let error = [m.omega_az_ref - m.omega_az, m.omega_el_ref - m.omega_el];
+        // The rate references: the inputs (mode 0), else the outer pointing loop's.
+        let platform = m.aim.platform(&m.w_b);
+        let (refs, pointed) = pointing::references(
+            &p.pointing,
+            &m.aim,
+            &platform,
+            (m.psi, m.theta, &pose),
+            [m.omega_az_ref, m.omega_el_ref],
+            p.t_sample,
+            &mut mem.pointing,
+            first,
+        );
+        let error = [refs[0] - m.azimuth_gyro(p.pointing.placement), refs[1] - m.omega_el];
         let sample = Sample { error, psi: m.psi, theta: m.theta, pose, a_b: m.a_b, el_regressor, az_regressor };
         let given = Estimates { el_a: p.ff_el_a, el_b: p.ff_el_b, az: p.ff_az };
         let c = mem.adaptation.update(&p.adapt, &given, (&k.loops, &k.adaptation), &sample);
@@ -457,10 +506,14 @@ impl Controller {
 
         // The drives cannot exceed their supply: the bus limits the voltage as u_max does.
         let limit = p.u_max.min(m.u_bus);
-        let (u_az, u_fb_az, i_az) =
-            pi_step(&p.az, p.t_sample, limit, m.omega_az_ref - m.omega_az, mem.integral[0], u_ff_az);
-        let (u_el, u_fb_el, i_el) =
-            pi_step(&p.el, p.t_sample, limit, m.omega_el_ref - m.omega_el, mem.integral[1], u_ff_el);
+        // Gyros on the payload: the azimuth loop acts on the cross-elevation rate, which the
+        // azimuth drive moves by cos(theta).
+        let secant = match p.pointing.placement {
+            GyroPlacement::AzimuthFrame => 1.0,
+            GyroPlacement::Payload => bounded_secant(pose.cos_theta, p.pointing.secant_max),
+        };
+        let (u_az, u_fb_az, i_az) = pi_step(&p.az, p.t_sample, limit, error[0], mem.integral[0], u_ff_az, secant);
+        let (u_el, u_fb_el, i_el) = pi_step(&p.el, p.t_sample, limit, error[1], mem.integral[1], u_ff_el, 1.0);
         mem.integral = [i_az, i_el];
         let saturated = [(u_fb_az + u_ff_az).abs() > limit, (u_fb_el + u_ff_el).abs() > limit];
         mem.adaptation.record(&sample, [u_ff_az, u_ff_el], saturated, &k.adaptation);
@@ -469,7 +522,7 @@ impl Controller {
         let applied = if p.computation_delay { mem.pending.map(|u| u.clamp(-limit, limit)) } else { [u_az, u_el] };
         mem.pending = [u_az, u_el];
         mem.samples += 1;
-        Command { u_az: applied[0], u_el: applied[1], u_ff_az, u_ff_el, u_fb_az, u_fb_el }
+        Command { u_az: applied[0], u_el: applied[1], u_ff_az, u_ff_el, u_fb_az, u_fb_el, pointing: pointed }
     }
 }
 

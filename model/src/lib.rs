@@ -18,6 +18,7 @@
 //! kinematics      [params]                             frames and the unbalance torques (eqs 4-7)
 //! line_of_sight   []                                   where the line of sight points, its inertial rates
 //! mount           [carrier kinematics]                 the base's motion from the aircraft's: lever arm, orientation
+//! pointing        [kinematics mount params]            the outer loop: the boresight in N, the commanded direction, rate references
 //! friction        [params]                             LuGre friction (eqs 10-12)
 //! rigid_body      [kinematics params]                  the two-body gimbal's coupling terms (Newton-Euler)
 //! end_stops       [params]                             the elevation's end stops: contact modes and torque
@@ -25,11 +26,11 @@
 //! armature        [integrator params state]            the armature's exact transient over a step
 //! stage_matrix    [integrator state]                   the Rosenbrock stage matrix of the plant, factored
 //! plant           [armature carrier end_stops friction integrator kinematics params power rigid_body stage_matrix state]   the double gimbal (eqs 8-9)
-//! sensors         [state]                              gyros, accelerometers, encoders: bandwidth, noise, bias
+//! sensors         []                                   gyros, accelerometers, encoders: bandwidth, noise, bias
 //! design          [params]                             the PI gains and their design from the loop's response
 //! adaptive        [design kinematics params]           the feedforward coefficients' estimator
-//! controller      [adaptive design kinematics params power sensors]   the sampled PI + feedforward (eqs 17-21)
-//! closed_loop     [carrier clock controller integrator kinematics params plant sensors state]   plant and controller, sampled exactly
+//! controller      [adaptive design kinematics params pointing power sensors]   the sampled PI + feedforward (eqs 17-21)
+//! closed_loop     [carrier clock controller integrator kinematics line_of_sight params plant pointing sensors state]   plant and controller, sampled exactly
 //! scenario        [adaptive carrier closed_loop controller design integrator params plant sensors signals]   the paper's runs
 //! ```
 
@@ -52,6 +53,7 @@ pub mod line_of_sight;
 pub mod mount;
 pub mod params;
 pub mod plant;
+pub mod pointing;
 pub mod power;
 pub mod rigid_body;
 pub mod scenario;

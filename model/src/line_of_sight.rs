@@ -45,13 +45,11 @@ impl LineOfSight {
     /// The line of sight of `p`, its direction in the axes `c` maps into base coordinates.
     pub fn of(p: &Pointing, c: &Matrix3<f64>) -> Self {
         let l = direction(p, c);
-        let (sp, cp) = p.psi.sin_cos();
-        let (st, ct) = p.theta.sin_cos();
         Self {
             az: l.y.atan2(l.x),
             el: (-l.z).atan2(l.x.hypot(l.y)),
             omega_el: p.omega_el,
-            omega_xel: st * (cp * p.w_b.x + sp * p.w_b.y) + ct * p.omega_az,
+            omega_xel: cross_elevation_rate(p),
         }
     }
 
@@ -79,6 +77,14 @@ impl LineOfSight {
             [st * (-sp * p.w_b.x + cp * p.w_b.y), ct * w_a_x - st * p.omega_az, ct, 0.0, st * cp, st * sp, 0.0],
         ]
     }
+}
+
+/// The line of sight's inertial rate about z_E [rad/s]: sin(theta) (R_B^A w_B)_x + cos(theta) Omega_az
+/// (what a gyro on the payload about z_E reads).
+pub fn cross_elevation_rate(p: &Pointing) -> f64 {
+    let (sp, cp) = p.psi.sin_cos();
+    let (st, ct) = p.theta.sin_cos();
+    st * (cp * p.w_b.x + sp * p.w_b.y) + ct * p.omega_az
 }
 
 /// l = C^T (R_B^E)^T (1, 0, 0).

@@ -95,13 +95,16 @@ fn cross_matrix(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
+/// The aerospace Z-Y-X (yaw, pitch, roll) frame rotation R_x(roll) R_y(pitch) R_z(yaw), of the
+/// form of eqs (1)-(2) (R_z is eq 1's matrix, R_y eq 2's): the mount's C, the navigation's C_N.
+pub fn zyx(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
+    rot_x(roll) * crate::kinematics::rot_azimuth_to_elevation(pitch) * crate::kinematics::rot_base_to_azimuth(yaw)
+}
+
 impl Mount {
-    /// C = R_x(roll) R_y(pitch) R_z(yaw): body coordinates into base coordinates (R_z is eq 1's
-    /// matrix, R_y eq 2's).
+    /// C = R_x(roll) R_y(pitch) R_z(yaw) ([`zyx`]): body coordinates into base coordinates.
     pub fn body_to_base(&self) -> Matrix3<f64> {
-        rot_x(self.roll)
-            * crate::kinematics::rot_azimuth_to_elevation(self.pitch)
-            * crate::kinematics::rot_base_to_azimuth(self.yaw)
+        zyx(self.roll, self.pitch, self.yaw)
     }
 
     /// a_B = -(C f_P + f_mount) with f_P = f + dw x r + w x (w x r), and w_B = C w.

@@ -162,7 +162,7 @@ impl PaperScenario {
     }
 
     pub fn references(&self) -> References {
-        References { omega_az: self.omega_az_ref, omega_el: self.omega_el_ref }
+        References { omega_az: self.omega_az_ref, omega_el: self.omega_el_ref, ..Default::default() }
     }
 
     /// The paper's vertical vibration (whatever [`Self::direction`] says).

@@ -23,7 +23,6 @@
 //!   same run twice is bit-identical.
 //! - encoders read round(angle / q) q with q = 2 pi / 2^bits.
 
-use crate::state::{index::*, State};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -230,21 +229,22 @@ pub struct SensorStates {
 }
 
 impl SensorStates {
-    /// Settled at the true rates of `x` and the acceleration `a_b`.
-    pub fn settled(x: &State, a_b: &Vector3<f64>) -> Self {
+    /// Settled at the true rates `gyros` (az, el) and the acceleration `a_b`.
+    pub fn settled(gyros: [f64; 2], a_b: &Vector3<f64>) -> Self {
         Self {
-            gyro_az: Lag { y: x[OMEGA_AZ] },
-            gyro_el: Lag { y: x[OMEGA_EL] },
+            gyro_az: Lag { y: gyros[0] },
+            gyro_el: Lag { y: gyros[1] },
             acc: [Lag { y: a_b.x }, Lag { y: a_b.y }, Lag { y: a_b.z }],
         }
     }
 
     /// Advances the low-passes that are on by the grid interval of `f` ([`LagFactors::new`]),
-    /// the inputs ramping from the plant state `x0` and acceleration `a0` to `x1`, `a1`.
-    pub fn update(&mut self, f: &LagFactors, (x0, a0): (&State, &Vector3<f64>), (x1, a1): (&State, &Vector3<f64>)) {
+    /// the inputs ramping from the true gyro rates `g0` (az, el) and acceleration `a0` to `g1`,
+    /// `a1`.
+    pub fn update(&mut self, f: &LagFactors, (g0, a0): ([f64; 2], &Vector3<f64>), (g1, a1): ([f64; 2], &Vector3<f64>)) {
         if let Some(g) = &f.gyro {
-            self.gyro_az.update_by(x0[OMEGA_AZ], x1[OMEGA_AZ], f.h, g);
-            self.gyro_el.update_by(x0[OMEGA_EL], x1[OMEGA_EL], f.h, g);
+            self.gyro_az.update_by(g0[0], g1[0], f.h, g);
+            self.gyro_el.update_by(g0[1], g1[1], f.h, g);
         }
         if let Some(a) = &f.acc {
             for (i, lag) in self.acc.iter_mut().enumerate() {

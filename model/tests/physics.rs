@@ -54,7 +54,7 @@ fn identification_under_the_pi_loop_recovers_a_b_c() {
     let mut plant = PlantParams::default();
     plant.initial.omega_el = v;
     let ctrl = ControllerParams { ff_mode: FeedforwardMode::Off, ..Default::default() };
-    let refs = References { omega_az: 0.0, omega_el: v };
+    let refs = References { omega_az: 0.0, omega_el: v, ..Default::default() };
     let mut cl = ClosedLoop::new(plant, ctrl, 0.0, &refs, &rest().0);
     let (mut theta, mut u) = (Vec::new(), Vec::new());
     let turns = 2.0 * std::f64::consts::TAU / v;

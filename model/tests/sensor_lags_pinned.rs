@@ -16,7 +16,7 @@ fn a_run_through_both_low_passes_keeps_its_recorded_bits() {
     let motion = VerticalVibration { g: 9.81, signal: Chirp::paper(1.0) };
     let sensors = SensorParams { seed: 3, gyro_bandwidth: 200.0, ..SensorParams::typical() };
     let params = ControllerParams { sensors, ff_mode: FeedforwardMode::Reduced, ..Default::default() };
-    let refs = References { omega_az: 0.05, omega_el: 0.2 };
+    let refs = References { omega_az: 0.05, omega_el: 0.2, ..Default::default() };
     let mut cl = ClosedLoop::new(PlantParams::default(), params, 0.0, &refs, &motion.at(0.0).0);
     let mut h = FNV_OFFSET;
     let mut eat = |x: f64| {

@@ -134,7 +134,7 @@ fn the_low_pass_step_response_is_one_minus_exp_of_minus_t_over_tau() {
 }
 
 fn loop_with(sensors: SensorParams, carrier: &CarrierState) -> (ClosedLoop, References) {
-    let refs = References { omega_az: 0.0, omega_el: 0.2 };
+    let refs = References { omega_az: 0.0, omega_el: 0.2, ..Default::default() };
     let params = ControllerParams { sensors, ff_mode: FeedforwardMode::Reduced, ..Default::default() };
     (ClosedLoop::new(PlantParams::default(), params, 0.0, &refs, carrier), refs)
 }
