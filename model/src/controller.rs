@@ -482,7 +482,6 @@ impl Controller {
             [m.omega_az_ref, m.omega_el_ref],
             p.t_sample,
             &mut mem.pointing,
-            first,
         );
         let error = [refs[0] - m.azimuth_gyro(p.pointing.placement), refs[1] - m.omega_el];
         let sample = Sample { error, psi: m.psi, theta: m.theta, pose, a_b: m.a_b, el_regressor, az_regressor };

@@ -231,6 +231,8 @@ pub struct PointingMemory {
     fade: [f64; 2],
     /// The last sample's references (az, el) [rad/s].
     refs: [f64; 2],
+    /// Whether a sample ran.
+    started: bool,
 }
 
 /// Wraps an angle into [-pi, pi).
@@ -282,7 +284,7 @@ fn joint_goal(d: &Vector3<f64>, dd: &Vector3<f64>, psi: f64, lo: f64, hi: f64) -
 ///
 /// `pose` is at the measured angles `psi`, `theta`; `rate_refs` are omega_az_ref, omega_el_ref
 /// (mode 0's references, passed through unchanged while no fade is left); `t_sample` [s] is
-/// the sample period, for the fade; `first` marks the controller's first sample.
+/// the sample period, for the fade.
 pub fn references(
     p: &PointingParams,
     aim: &Aim,
@@ -291,8 +293,9 @@ pub fn references(
     rate_refs: [f64; 2],
     t_sample: f64,
     mem: &mut PointingMemory,
-    first: bool,
 ) -> ([f64; 2], PointingOutputs) {
+    let first = !mem.started;
+    mem.started = true;
     let b_base = boresight(pose);
     let to_n = platform.n_to_base.transpose();
     let line = aim.target.position - platform.centre;
@@ -399,7 +402,7 @@ mod tests {
         mem: &mut PointingMemory,
     ) -> ([f64; 2], PointingOutputs) {
         let (a, b, pose) = at(psi, theta);
-        references(p, aim, platform, (a, b, &pose), [0.0, 0.0], 0.005, mem, false)
+        references(p, aim, platform, (a, b, &pose), [0.0, 0.0], 0.005, mem)
     }
 
     #[test]
@@ -435,7 +438,7 @@ mod tests {
     #[test]
     fn body_mode_steers_the_joints_within_the_travel_and_the_rate_bound() {
         let p = PointingParams::default();
-        let mut mem = PointingMemory { mode: PointingMode::Body, ..Default::default() };
+        let mut mem = PointingMemory { mode: PointingMode::Body, started: true, ..Default::default() };
         let aim = Aim { mode: PointingMode::Body, psi_cmd: 0.1, theta_cmd: -0.05, ..Default::default() };
         let (refs, out) = run(&p, &aim, &still(), 0.0, 0.0, &mut mem);
         assert!((refs[0] - 0.8).abs() < 1e-15 && (refs[1] + 0.4).abs() < 1e-15, "{refs:?}");
@@ -469,7 +472,7 @@ mod tests {
             },
             ..Default::default()
         };
-        let mut mem = PointingMemory { mode: PointingMode::Target, ..Default::default() };
+        let mut mem = PointingMemory { mode: PointingMode::Target, started: true, ..Default::default() };
         let (refs, out) = run(&p, &aim, &still(), phi, 0.0, &mut mem);
         assert!(out.error < 1e-15 && (out.range - r).abs() < 1e-9, "{out:?}");
         assert!((refs[0] - w).abs() < 1e-14 && refs[1].abs() < 1e-14, "{refs:?}");
@@ -506,21 +509,21 @@ mod tests {
         let mut mem = PointingMemory::default();
         let (a, b, pose) = at(0.0, 0.0);
         let rate = Aim::default();
-        let r0 = references(&p, &rate, &still(), (a, b, &pose), [0.5, -0.3], 0.005, &mut mem, true).0;
+        let r0 = references(&p, &rate, &still(), (a, b, &pose), [0.5, -0.3], 0.005, &mut mem).0;
         assert_eq!(r0, [0.5, -0.3]);
         let body = Aim { mode: PointingMode::Body, ..Default::default() };
-        let r1 = references(&p, &body, &still(), (a, b, &pose), [0.5, -0.3], 0.005, &mut mem, false).0;
+        let r1 = references(&p, &body, &still(), (a, b, &pose), [0.5, -0.3], 0.005, &mut mem).0;
         assert_eq!(r1, [0.5, -0.3], "bumpless");
         let mut last = r1;
         for _ in 0..1200 {
-            last = references(&p, &body, &still(), (a, b, &pose), [0.5, -0.3], 0.005, &mut mem, false).0;
+            last = references(&p, &body, &still(), (a, b, &pose), [0.5, -0.3], 0.005, &mut mem).0;
         }
         assert_eq!(last, [0.0, 0.0], "faded out exactly");
         // Back to mode 0: continues from 0, ends on the given references exactly.
-        let r = references(&p, &rate, &still(), (a, b, &pose), [0.5, -0.3], 0.005, &mut mem, false).0;
+        let r = references(&p, &rate, &still(), (a, b, &pose), [0.5, -0.3], 0.005, &mut mem).0;
         assert_eq!(r, [0.0, 0.0]);
         for _ in 0..1200 {
-            last = references(&p, &rate, &still(), (a, b, &pose), [0.5, -0.3], 0.005, &mut mem, false).0;
+            last = references(&p, &rate, &still(), (a, b, &pose), [0.5, -0.3], 0.005, &mut mem).0;
         }
         assert_eq!(last, [0.5, -0.3]);
     }
@@ -551,7 +554,7 @@ mod tests {
         let g = joint_goal(&aft, &Vector3::zeros(), 0.0, lo, hi);
         assert!((g.psi.abs() - PI).abs() < 1e-14 && (g.theta + t).abs() < 1e-14, "{} {}", g.psi, g.theta);
         // A target passing 1e-9 m beside the nadir: the references stay bounded.
-        let mut mem = PointingMemory { mode: PointingMode::Target, ..Default::default() };
+        let mut mem = PointingMemory { mode: PointingMode::Target, started: true, ..Default::default() };
         let aim = Aim {
             mode: PointingMode::Target,
             target: Target { position: Vector3::new(0.0, 1e-9, 300.0), velocity: Vector3::new(50.0, 0.0, 0.0) },
@@ -566,7 +569,7 @@ mod tests {
         let p = PointingParams { placement: GyroPlacement::Payload, ..Default::default() };
         let w_b = Vector3::new(0.1, 0.0, 0.0);
         let pl = Aim::default().platform(&w_b);
-        let mut mem = PointingMemory { mode: PointingMode::Body, ..Default::default() };
+        let mut mem = PointingMemory { mode: PointingMode::Body, started: true, ..Default::default() };
         let aim = Aim { mode: PointingMode::Body, psi_cmd: 0.0, theta_cmd: -0.5, ..Default::default() };
         let (refs, _) = run(&p, &aim, &pl, 0.0, -0.5, &mut mem);
         // On target: the joints hold, so the line of sight turns with the base's roll, sin(theta) w_x.
