@@ -22,7 +22,9 @@ const MAGIC: &[u8; 8] = b"GIMBALFS";
 /// 8: the bus voltage u_bus, E_bus, the power outputs and the drives' parameters.
 /// 9: the plant's parameters carry the two-body inertias and the end stops, its state the
 /// stops' contact and the base rate of the previous advance.
-const FORMAT_VERSION: u16 = 9;
+/// 10: the controller's parameters carry the pointing loop's and the gyros' placement, its
+/// state the pointing loop's memory, its last command the pointing outputs.
+const FORMAT_VERSION: u16 = 10;
 const CHECKSUM_LEN: usize = 8;
 const HEADER_LEN: usize = MAGIC.len() + 2 + 2;
 

@@ -420,6 +420,7 @@ fn references(u: &Inputs) -> References {
     References {
         omega_az: u.omega_az_ref,
         omega_el: u.omega_el_ref,
+        ..Default::default()
     }
 }
 

@@ -12,7 +12,7 @@ use super::{
 };
 use crate::variant::{Causality, DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
-use gimbal_model::closed_loop::{measure, ClosedLoop, SampledController};
+use gimbal_model::closed_loop::{gyro_truths, measure, ClosedLoop, SampledController};
 use gimbal_model::controller::Measurements;
 use gimbal_model::end_stops::Contact;
 use gimbal_model::plant::Plant;
@@ -301,10 +301,17 @@ impl GimbalClosedLoop {
                         &self.base(),
                     )
                 });
-                let lags = SensorStates::settled(live.plant().state(), &self.base().a_b);
+                let lags = self.settled_lags(&live);
                 f(&live, &lags)
             }
         }
+    }
+
+    /// The low-passes settled on the loop's true gyro rates and a_B.
+    fn settled_lags(&self, live: &ClosedLoop) -> SensorStates {
+        let base = self.base();
+        let placement = self.controller.params.pointing.placement;
+        SensorStates::settled(gyro_truths(live.plant().state(), &base.w_b, placement), &base.a_b)
     }
 
     /// tau dy/dt = u - y for each low-pass that is on, 0 for the others.
@@ -390,7 +397,7 @@ impl Variant for GimbalClosedLoop {
         self.plant.params.validate()?;
         let mut live = self.start()?;
         live.plant_mut().set_rtol(self.plant.effective_rtol());
-        self.idle_lags = SensorStates::settled(live.plant().state(), &self.base().a_b);
+        self.idle_lags = self.settled_lags(&live);
         self.live = Some(live);
         self.refresh_outputs();
         Ok(())

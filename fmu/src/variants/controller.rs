@@ -62,6 +62,7 @@ impl GimbalController {
             omega_az_ref: self.controller.refs.omega_az,
             omega_el_ref: self.controller.refs.omega_el,
             u_bus: self.aircraft.u_bus,
+            ..Default::default()
         }
     }
 }
