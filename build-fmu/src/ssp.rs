@@ -12,9 +12,10 @@
 //!   values, the carrier at rest with gravity (`a_B_z` = 9.81 m/s2), and drives them by
 //!   component and name (`plant.a_B_z`). This is the system Ecos can run (it resolves no
 //!   connection that starts or ends at the system) and the one the OSP file describes.
-//! - `GimbalSystemAircraft.ssd` ([`Boundary::Aircraft`]): the aircraft's motion and the
-//!   mount's vibration are the system's own input connectors, each wired to every component
-//!   that reads it, the line of sight the system's outputs, and an extra parameter set puts
+//! - `GimbalSystemAircraft.ssd` ([`Boundary::Aircraft`]): the aircraft's motion, the mount's
+//!   vibration, the navigation solution, the target and the pointing command are the system's
+//!   own input connectors, each wired to every component that reads it, the line of sight and
+//!   the pointing error the system's outputs, and an extra parameter set puts
 //!   both components in aircraft mode (`carrier_frame` = 1).
 //!
 //! The parameter sets hold the start values of the variable tables, taken from the `fmu`
@@ -42,11 +43,21 @@ pub const PARAMETER_SET: &str = "default";
 pub const AIRCRAFT_PARAMETER_SET: &str = "aircraft";
 pub const AIRCRAFT_PARAMETERS: [(&str, &str, &str); 1] = [("carrier_frame", "Integer", "1")];
 /// The aircraft system's inputs, by prefix: the flight model's specific force, rates and
-/// angular acceleration at its reference point (`ac_f_*`, `ac_w_*`, `ac_dw_*`) and the
-/// structure's vibration at the mount (`mount_f_*`).
-pub const AIRCRAFT_INPUT_PREFIXES: [&str; 2] = ["ac_", "mount_f_"];
-/// The aircraft system's outputs, by prefix: the line of sight and its inertial rates.
-pub const LINE_OF_SIGHT_PREFIXES: [&str; 2] = ["los_", "omega_los_"];
+/// angular acceleration at its reference point (`ac_f_*`, `ac_w_*`, `ac_dw_*`), the
+/// structure's vibration at the mount (`mount_f_*`), the navigation solution (`nav_*`), the
+/// target (`target_*`) and the mission system's pointing command.
+pub const AIRCRAFT_INPUT_PREFIXES: [&str; 7] = [
+    "ac_",
+    "mount_f_",
+    "nav_",
+    "target_",
+    "pointing_mode",
+    "psi_cmd",
+    "theta_cmd",
+];
+/// The aircraft system's outputs, by prefix: the line of sight (in the body axes and in N) and
+/// its inertial rates, the pointing error and the target's range.
+pub const LINE_OF_SIGHT_PREFIXES: [&str; 4] = ["los_", "omega_los_", "point_error", "target_range"];
 /// The fixed step of the OSP configuration: the controller's sample period.
 pub const BASE_STEP_SIZE: f64 = 0.005;
 
@@ -825,15 +836,47 @@ mod tests {
         let boundary = aircraft_connectors(&c);
         let mut inputs: Vec<&str> = boundary.inputs.iter().map(|(n, _, _)| *n).collect();
         inputs.sort_unstable();
-        let mut want: Vec<String> = ["ac_f_", "ac_w_", "ac_dw_", "mount_f_"]
-            .iter()
-            .flat_map(|p| ["x", "y", "z"].map(|a| format!("{p}{a}")))
+        let xyz = |prefixes: &[&str]| -> Vec<String> {
+            prefixes
+                .iter()
+                .flat_map(|p| ["x", "y", "z"].map(|a| format!("{p}{a}")))
+                .collect()
+        };
+        let ned = |prefixes: &[&str]| -> Vec<String> {
+            prefixes
+                .iter()
+                .flat_map(|p| ["n", "e", "d"].map(|a| format!("{p}{a}")))
+                .collect()
+        };
+        // Read by both: the aircraft's motion and the navigation's attitude.
+        let both: Vec<String> = xyz(&["ac_f_", "ac_w_", "ac_dw_", "mount_f_"])
+            .into_iter()
+            .chain(["nav_roll", "nav_pitch", "nav_yaw"].map(String::from))
             .collect();
+        // Read by the controller alone: the navigation's position and velocity, the target,
+        // the pointing command.
+        let pointing: Vec<String> = ned(&["nav_pos_", "nav_vel_", "target_", "target_vel_"])
+            .into_iter()
+            .chain(["pointing_mode", "psi_cmd", "theta_cmd"].map(String::from))
+            .collect();
+        let mut want: Vec<String> = both.iter().chain(&pointing).cloned().collect();
         want.sort_unstable();
         assert_eq!(inputs, want);
         for (name, type_name, readers) in &boundary.inputs {
-            assert_eq!(*type_name, "Real");
-            assert_eq!(readers, &["plant", "controller"], "{name}");
+            let expected: &[&str] = if both.iter().any(|n| n == name) {
+                &["plant", "controller"]
+            } else {
+                &["controller"]
+            };
+            assert_eq!(
+                *type_name,
+                if *name == "pointing_mode" {
+                    "Integer"
+                } else {
+                    "Real"
+                }
+            );
+            assert_eq!(readers, expected, "{name}");
             for reader in readers {
                 let wire = format!(
                     r#"<ssd:Connection startConnector="{name}" endElement="{reader}" endConnector="{name}"/>"#
@@ -850,14 +893,21 @@ mod tests {
                 ("los_az", "plant"),
                 ("los_el", "plant"),
                 ("omega_los_el", "plant"),
-                ("omega_los_xel", "plant")
+                ("omega_los_xel", "plant"),
+                ("los_bearing", "plant"),
+                ("los_elevation", "plant"),
+                ("point_error", "controller"),
+                ("point_error_el", "controller"),
+                ("point_error_xel", "controller"),
+                ("target_range", "controller")
             ]
         );
         assert!(ssd.contains(
             r#"<ssd:Connection startElement="plant" startConnector="omega_los_el" endConnector="omega_los_el"/>"#
         ));
-        // The loop itself is wired as in the default system; the base's inputs stay open.
-        assert_eq!(ssd.matches("startElement=\"controller\"").count(), 2);
+        // The loop itself is wired as in the default system (the voltages, and the
+        // pointing outputs to the system); the base's inputs stay open.
+        assert_eq!(ssd.matches("startElement=\"controller\"").count(), 6);
         assert!(!ssd.contains(r#"<ssd:Connector name="a_B_z""#));
         for file in ["resources/plant.ssv", "resources/aircraft.ssv"] {
             assert!(ssd.contains(&format!(r#"source="{file}""#)), "{file}");

@@ -67,6 +67,8 @@ pub const UNITS: &[Unit] = &[
     // The power bus.
     si("W", 1, 2, -3, 0, 0),
     si("J", 1, 2, -2, 0, 0),
+    // The navigation's velocities.
+    si("m/s", 0, 1, -1, 0, 0),
 ];
 
 /// The unit called `name`, if the layer knows it.

@@ -85,7 +85,13 @@ fn present(table: &[Var], names: &[&str], values: &[f64]) -> (Vec<u32>, Vec<f64>
 
 /// The line of sight's direction, relative to the body axes in the aircraft frame and to the
 /// base axes in the base frame, so the two instances differ there by the mount's C.
-const DIRECTION: [&str; 2] = ["los_az", "los_el"];
+const DIRECTION: [&str; 5] = [
+    "los_az",
+    "los_el",
+    "los_bearing",
+    "los_elevation",
+    "target_range",
+];
 
 /// Every Real output of `table` but the line of sight's direction.
 fn outputs(table: &[Var]) -> Vec<u32> {

@@ -44,7 +44,7 @@ impl Run {
         assert_eq!(f.enter(), OK);
         let inputs = t
             .iter()
-            .filter(|v| v.causality == gimbal_fmu::variant::Causality::Input)
+            .filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Input)
             .map(|v| v.vr)
             .collect();
         let outputs = t

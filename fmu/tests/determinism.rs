@@ -50,7 +50,8 @@ fn paper_run(id: &str, seconds: f64) -> u64 {
     // feedforward's estimates, which equal the given coefficients here (checked in
     // fmu/tests/adaptive.rs), and the line of sight and the power bus, which came later
     // (their value references 530-533 and 540-547; checked against their formulas in
-    // fmu/tests/aircraft.rs and fmu/tests/power.rs).
+    // fmu/tests/aircraft.rs and fmu/tests/power.rs), and the pointing's (550-599, zero in
+    // pointing_mode 0 but the line of sight in N; checked in fmu/tests/pointing.rs).
     let outputs: Vec<u32> = t
         .iter()
         .filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Output)
@@ -58,6 +59,7 @@ fn paper_run(id: &str, seconds: f64) -> u64 {
             !v.name.ends_with("_hat")
                 && !(530..=533).contains(&v.vr)
                 && !(540..=547).contains(&v.vr)
+                && !(550..=599).contains(&v.vr)
         })
         .map(|v| v.vr)
         .collect();

@@ -86,6 +86,20 @@ fn at_point(variant: usize, k: usize, table: &[Var]) -> Fmu {
             assert_eq!(f.set_real(&[vr_of(table, n)], &[x]), OK, "{n}");
         }
     }
+    // The pointing loop (MODES): a target at the first point (in the base frame, the gyros on
+    // the payload, as at the third), rate references at the second and fourth, joint angles at the third (in the
+    // aircraft frame) and the fifth (in the base frame); a slow outer loop, so that no voltage
+    // saturates.
+    if has(table, "pointing_mode") {
+        assert_eq!(
+            f.set_integer(&[vr_of(table, "pointing_mode")], &[MODES[k]]),
+            OK
+        );
+        assert_eq!(f.set_real(&[vr_of(table, "point_K")], &[0.05]), OK);
+    }
+    if (k == 0 || k == 2) && has(table, "gyro_placement") {
+        assert_eq!(f.set_integer(&[vr_of(table, "gyro_placement")], &[1]), OK);
+    }
     // The two-body plant at every other point: ModelStructure's dependencies are those of
     // every value of the fixed parameters (the base's rates reach the azimuth's acceleration).
     if k != 1 && has(table, "rigid_body") {
@@ -112,7 +126,7 @@ fn at_point(variant: usize, k: usize, table: &[Var]) -> Fmu {
     let aircraft = |v: &Var| v.name.starts_with("ac_") || v.name.starts_with("mount_f_");
     let inputs: Vec<&Var> = table
         .iter()
-        .filter(|v| v.causality == gimbal_fmu::variant::Causality::Input)
+        .filter(|v| v.ty == Ty::Real && v.causality == gimbal_fmu::variant::Causality::Input)
         .collect();
     let numbered = inputs
         .iter()
@@ -133,8 +147,15 @@ fn at_point(variant: usize, k: usize, table: &[Var]) -> Fmu {
         };
         assert_eq!(f.set_real(&[v.vr], &[x]), OK, "{}", v.name);
     }
+    // The target far ahead: its line turns slowly, its direction near the boresight's.
+    if has(table, "target_n") {
+        assert_eq!(f.set_real(&[vr_of(table, "target_n")], &[1e3]), OK);
+    }
     f
 }
+
+/// pointing_mode at each point.
+const MODES: [i32; 5] = [2, 0, 1, 0, 1];
 
 fn read(f: &Fmu, vr: u32) -> f64 {
     let (s, y) = f.get_real(&[vr]);
@@ -154,11 +175,16 @@ fn initial_unknowns_depend_on_exactly_the_inputs_they_list() {
             let uvr = vr_of(table, unknown);
             for input in &inputs {
                 let ivr = vr_of(table, input);
-                let moved = (0..3).any(|k| {
+                let moved = (0..MODES.len()).any(|k| {
                     let f = at_point(variant, k, table);
                     let before = read(&f, uvr);
-                    let x = read(&f, ivr);
-                    assert_eq!(f.set_real(&[ivr], &[x + 1e-3 + 0.1 * x.abs()]), OK);
+                    if *input == "pointing_mode" {
+                        // The only Integer input: the next mode.
+                        assert_eq!(f.set_integer(&[ivr], &[(MODES[k] + 1) % 4]), OK);
+                    } else {
+                        let x = read(&f, ivr);
+                        assert_eq!(f.set_real(&[ivr], &[x + 1e-3 + 0.1 * x.abs()]), OK);
+                    }
                     // Beyond rounding: a quantity that is 0 in exact arithmetic (the steady
                     // bristles' dz/dt) may move by 1e-17 without depending on anything.
                     let after = read(&f, uvr);

@@ -20,7 +20,7 @@ fn trace(variant: usize, table: &[Var], set: impl Fn(&Fmu), steps: usize) -> Vec
     assert_eq!(f.enter(), OK);
     let inputs: Vec<&Var> = table
         .iter()
-        .filter(|v| v.causality == Causality::Input)
+        .filter(|v| v.causality == Causality::Input && v.ty == Ty::Real)
         .collect();
     let outputs: Vec<u32> = table
         .iter()

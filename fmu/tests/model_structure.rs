@@ -162,6 +162,11 @@ fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
                     assert_eq!(fmi2SetBoolean(c, &vr, 1, &1), OK, "{n}");
                 }
             }
+            // The gyros on the payload: the azimuth gyro's low-pass reads the cross-elevation
+            // rate (the angles and the base's rate).
+            if let Some(vr) = vr("gyro_placement") {
+                assert_eq!(fmi2SetInteger(c, &vr, 1, &1), OK, "gyro_placement");
+            }
             // In the aircraft frame, the mount off every axis: the aircraft inputs are read.
             if let Some(vr) = vr("carrier_frame") {
                 assert_eq!(fmi2SetInteger(c, &vr, 1, &1), OK, "carrier_frame");
@@ -174,7 +179,14 @@ fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
         }
         assert_eq!(fmi2EnterInitializationMode(c), OK);
         // Every Real input away from zero.
-        for (j, v) in s.vars.iter().filter(|v| v.2 == "input").enumerate() {
+        for (j, v) in s
+            .vars
+            .iter()
+            .enumerate()
+            .filter(|(i, v)| v.2 == "input" && !s.integers.contains(&(i + 1)))
+            .map(|(_, v)| v)
+            .enumerate()
+        {
             let x = scale * (0.2 + 0.13 * j as f64) * if j % 2 == 0 { 1.0 } else { -1.0 };
             let x = if v.0 == "u_bus" { 28.0 * scale } else { x };
             assert_eq!(fmi2SetReal(c, &v.1, 1, &x), OK, "{}", v.0);
@@ -257,7 +269,9 @@ fn model_exchange_dependencies_are_the_nonzero_partial_derivatives_and_match_dif
         let s = parse(&(VARIANTS[variant].model_description)());
         assert!(!s.states.is_empty() && !s.unknowns.is_empty(), "{id}");
         let knowns: Vec<usize> = (1..=s.vars.len())
-            .filter(|i| s.states.contains(i) || s.vars[i - 1].2 == "input")
+            .filter(|i| {
+                s.states.contains(i) || (s.vars[i - 1].2 == "input" && !s.integers.contains(i))
+            })
             .collect();
         let name = |i: usize| s.vars[i - 1].0.as_str();
         let points: Vec<Me> = (0..3).map(|k| me_at(variant, &s, k)).collect();

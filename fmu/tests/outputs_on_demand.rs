@@ -71,6 +71,9 @@ impl Traced {
         self.table
             .iter()
             .filter(|v| v.ty == Ty::Real && v.causality == causality)
+            // Not the pointing's (550-599): the traces pick among the same names as when they
+            // were pinned (the pointing's output groups: closed_loop.rs's own test).
+            .filter(|v| !(550..=599).contains(&v.vr))
             .map(|v| v.name)
             .collect()
     }

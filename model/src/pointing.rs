@@ -24,7 +24,7 @@
 //! A mode change is bumpless: the references continue from the last sample's and the
 //! difference fades with the time constant `fade`.
 
-use crate::kinematics::Pose;
+use crate::kinematics::{rot_azimuth_to_elevation, rot_base_to_azimuth, Pose};
 use crate::mount::zyx;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -193,6 +193,64 @@ pub fn boresight(pose: &Pose) -> Vector3<f64> {
 /// (positive up) of a direction `b` in N.
 pub fn bearing_elevation(b: &Vector3<f64>) -> (f64, f64) {
     (b.y.atan2(b.x), (-b.z).atan2(b.x.hypot(b.y)))
+}
+
+/// The line of sight in N for the gimbal at (`psi`, `theta`) with `c` the reference axes into
+/// base coordinates and the navigation's `attitude` (roll, pitch, yaw): the bearing and
+/// elevation ([`bearing_elevation`]) of b = C_N^T C^T (R_B^E)^T (1, 0, 0).
+pub fn line_of_sight_in_n(psi: f64, theta: f64, c: &Matrix3<f64>, attitude: &Vector3<f64>) -> (f64, f64) {
+    let to_n = (c * zyx(attitude.x, attitude.y, attitude.z)).transpose();
+    bearing_elevation(&(to_n * boresight(&Pose::new(psi, theta))))
+}
+
+/// The partial derivatives of [`line_of_sight_in_n`] (bearing, elevation) by psi, theta and the
+/// attitude's roll, pitch, yaw.
+pub fn line_of_sight_in_n_partials(psi: f64, theta: f64, c: &Matrix3<f64>, attitude: &Vector3<f64>) -> [[f64; 5]; 2] {
+    let pose = Pose::new(psi, theta);
+    let (sp, cp, st, ct) = (pose.sin_psi, pose.cos_psi, pose.sin_theta, pose.cos_theta);
+    let (rx, ry, rz) = (rot_x(attitude.x), rot_azimuth_to_elevation(attitude.y), rot_base_to_azimuth(attitude.z));
+    let (drx, dry, drz) = (d_rot_x(attitude.x), d_rot_y(attitude.y), d_rot_z(attitude.z));
+    let u = c.transpose() * boresight(&pose);
+    let to_n = (rx * ry * rz).transpose();
+    let b = to_n * u;
+    let db = [
+        to_n * c.transpose() * Vector3::new(-sp * ct, cp * ct, 0.0),
+        to_n * c.transpose() * Vector3::new(-cp * st, -sp * st, -ct),
+        (drx * ry * rz).transpose() * u,
+        (rx * dry * rz).transpose() * u,
+        (rx * ry * drz).transpose() * u,
+    ];
+    let h2 = b.x * b.x + b.y * b.y;
+    let h = h2.sqrt();
+    // d atan2(b_e, b_n) and d atan2(-b_d, h), with |b| = 1.
+    let d_bearing = |d: &Vector3<f64>| (b.x * d.y - b.y * d.x) / h2;
+    let d_elevation = |d: &Vector3<f64>| {
+        let dh = (b.x * d.x + b.y * d.y) / h;
+        -h * d.z + b.z * dh
+    };
+    [db.each_ref().map(d_bearing), db.each_ref().map(d_elevation)]
+}
+
+/// The frame rotation about x by `phi` (the form of eqs (1)-(2)) and the derivatives by their
+/// angle of R_x, R_y (eq 2's form) and R_z (eq 1's).
+fn rot_x(phi: f64) -> Matrix3<f64> {
+    let (s, c) = phi.sin_cos();
+    Matrix3::new(1.0, 0.0, 0.0, 0.0, c, s, 0.0, -s, c)
+}
+
+fn d_rot_x(phi: f64) -> Matrix3<f64> {
+    let (s, c) = phi.sin_cos();
+    Matrix3::new(0.0, 0.0, 0.0, 0.0, -s, c, 0.0, -c, -s)
+}
+
+fn d_rot_y(theta: f64) -> Matrix3<f64> {
+    let (s, c) = theta.sin_cos();
+    Matrix3::new(-s, 0.0, -c, 0.0, 0.0, 0.0, c, 0.0, -s)
+}
+
+fn d_rot_z(psi: f64) -> Matrix3<f64> {
+    let (s, c) = psi.sin_cos();
+    Matrix3::new(-s, c, 0.0, -c, -s, 0.0, 0.0, 0.0, 0.0)
 }
 
 /// The outputs of a sample.
@@ -421,6 +479,27 @@ mod tests {
         let pl = aim.platform(&Vector3::zeros());
         let (b, e) = bearing_elevation(&(pl.n_to_base.transpose() * boresight(&Pose::new(0.2, -0.4))));
         assert!((b - (PI / 2.0 + 0.5)).abs() < 1e-14 && (e + 0.4).abs() < 1e-14, "{b} {e}");
+    }
+
+    #[test]
+    fn the_line_of_sight_in_n_and_its_partials_against_central_differences() {
+        let c = zyx(0.2, -0.3, 0.4);
+        let args = [0.7, -0.4, 0.1, 0.25, -2.0];
+        let f = |a: [f64; 5]| {
+            let (b, e) = line_of_sight_in_n(a[0], a[1], &c, &Vector3::new(a[2], a[3], a[4]));
+            [b, e]
+        };
+        let j = line_of_sight_in_n_partials(args[0], args[1], &c, &Vector3::new(args[2], args[3], args[4]));
+        for k in 0..5 {
+            let h = 1e-6;
+            let (mut up, mut down) = (args, args);
+            up[k] += h;
+            down[k] -= h;
+            for (r, row) in j.iter().enumerate() {
+                let d = (f(up)[r] - f(down)[r]) / (2.0 * h);
+                assert!((d - row[k]).abs() < 1e-8, "row {r} column {k}: {d} vs {}", row[k]);
+            }
+        }
     }
 
     #[test]

@@ -12,10 +12,13 @@ use super::{
 };
 use crate::variant::{Causality, DefaultExperiment, StepError, TimeEvent, Variable, Variant};
 use gimbal_model::carrier::{CarrierState, Held};
-use gimbal_model::closed_loop::{gyro_truths, measure, ClosedLoop, SampledController};
+use gimbal_model::closed_loop::{gyro_truths, measure, ClosedLoop, References, SampledController};
+use gimbal_model::controller::ControllerParams;
 use gimbal_model::controller::Measurements;
 use gimbal_model::end_stops::Contact;
+use gimbal_model::line_of_sight::{LineOfSight, Pointing};
 use gimbal_model::plant::Plant;
+use gimbal_model::pointing::GyroPlacement;
 use gimbal_model::sensors::{Lag, SensorParams, SensorStates};
 use gimbal_model::state::{column, index, N_KNOWNS};
 use serde::{Deserialize, Serialize};
@@ -116,10 +119,18 @@ const STATE_INFO: [(&str, &str, &str); N_PLANT + N_LAGS] =
 /// The Jacobians' input columns: the plant's after its voltages (which are discrete here: the
 /// carrier's, the aircraft's, u_bus), then the references (read only at the samples: zero
 /// columns).
-const INPUTS: [&str; plant::CARRIER_INPUTS.len() + 3] = rows::join(&[
+const INPUTS: [&str; plant::CARRIER_INPUTS.len() + 4 + SAMPLED.len()] = rows::join(&[
     &plant::CARRIER_INPUTS,
     &["u_bus"],
+    &plant::NAV_ATTITUDE,
+    &SAMPLED,
+]);
+/// The inputs only the samples read: the rate references and the pointing command's reals
+/// but the navigation's attitude (which los_bearing and los_elevation read too).
+const SAMPLED: [&str; 16] = rows::join(&[
     &["omega_az_ref", "omega_el_ref"],
+    rows::POINTING_REALS.split_at(5).1,
+    &["psi_cmd", "theta_cmd"],
 ]);
 
 /// 1/tau = 2 pi f_c of a low-pass, 0 while it is off (its state then stays constant).
@@ -143,15 +154,15 @@ fn lags_of(x: &[f64]) -> SensorStates {
     }
 }
 
-/// A plant Jacobian row ([x, E_bus | u_az, u_el | carrier inputs, u_bus]) over the closed loop's
-/// columns ([x, E_bus | low-passes | carrier inputs, u_bus | references]): the voltages are not
+/// A plant Jacobian row ([x, E_bus | u_az, u_el | carrier inputs, u_bus, attitude]) over the closed loop's
+/// columns ([x, E_bus | low-passes | carrier inputs, u_bus, attitude | sampled]): the voltages are not
 /// knowns here.
 fn widen(row: &[f64]) -> Vec<f64> {
     let mut r = Vec::with_capacity(STATES.len() + INPUTS.len());
     r.extend_from_slice(&row[..N_PLANT]);
     r.extend([0.0; N_LAGS]);
     r.extend_from_slice(&row[N_PLANT + 2..]);
-    r.extend([0.0; 2]);
+    r.extend([0.0; SAMPLED.len()]);
     r
 }
 
@@ -195,9 +206,49 @@ impl StateSpace for GimbalClosedLoop {
             let mut f: Vec<Vec<f64>> = p.f.iter().map(|r| widen(r)).collect();
             let s = &self.controller.params.sensors;
             let (g, a) = (inverse_tau(s.gyro_bandwidth), inverse_tau(s.acc_bandwidth));
-            for (j, x) in [index::OMEGA_AZ, index::OMEGA_EL].into_iter().enumerate() {
-                let mut row = vec![0.0; STATES.len() + INPUTS.len()];
-                row[x] = g;
+            // The gyros' inputs: the inertial rates, or on the payload the azimuth loop's
+            // cross-elevation rate (LineOfSight's omega_xel row, w_B through the mount).
+            let x = live.plant().state();
+            let truths: [Vec<f64>; 2] = match self.controller.params.pointing.placement {
+                GyroPlacement::AzimuthFrame => [index::OMEGA_AZ, index::OMEGA_EL].map(|k| {
+                    let mut row = vec![0.0; N_KNOWNS];
+                    row[k] = 1.0;
+                    row
+                }),
+                GyroPlacement::Payload => {
+                    let pointing = Pointing {
+                        psi: x[index::PSI],
+                        theta: x[index::THETA],
+                        omega_az: x[index::OMEGA_AZ],
+                        omega_el: x[index::OMEGA_EL],
+                        w_b: carrier.w_b,
+                    };
+                    let xel =
+                        LineOfSight::partials(&pointing, &self.aircraft.reference_to_base())[3];
+                    let columns = [
+                        index::PSI,
+                        index::THETA,
+                        index::OMEGA_AZ,
+                        index::OMEGA_EL,
+                        column::W_B,
+                        column::W_B + 1,
+                        column::W_B + 2,
+                    ];
+                    let mut az = vec![0.0; N_KNOWNS];
+                    for (&c, &d) in columns.iter().zip(&xel) {
+                        az[c] = d;
+                    }
+                    let mut el = vec![0.0; N_KNOWNS];
+                    el[index::OMEGA_EL] = 1.0;
+                    [az, el]
+                }
+            };
+            for (j, truth) in truths.into_iter().enumerate() {
+                let mut row = widen(&plant::widened(
+                    &self.aircraft,
+                    truth.into_iter().map(|d| g * d).collect(),
+                    0.0,
+                ));
                 row[N_PLANT + j] = -g;
                 f.push(row);
             }
@@ -236,6 +287,11 @@ impl StateSpace for GimbalClosedLoop {
         // the bus at the plant's sagging points), so the power outputs see them.
         m.controller.refs.omega_az = 0.01 * s;
         m.controller.refs.omega_el = -0.02 * s;
+        // The gyros on the payload at every other point: the azimuth gyro's low-pass then reads
+        // the cross-elevation rate (the angles and the base's rate).
+        if k % 2 == 1 {
+            m.controller.params.pointing.placement = GyroPlacement::Payload;
+        }
         m.controller.params.sensors = SensorParams {
             gyro_bandwidth: 40.0 * s,
             acc_bandwidth: 60.0 * s,
@@ -265,14 +321,28 @@ impl GimbalClosedLoop {
         self.aircraft.base(&self.carrier)
     }
 
+    /// The controller's parameters, the pointing loop's travel the plant's end stops (one
+    /// theta_min, theta_max in the closed loop).
+    fn controller_params(&self) -> ControllerParams {
+        let mut p = self.controller.params;
+        p.pointing.theta_min = self.plant.params.stops.theta_min;
+        p.pointing.theta_max = self.plant.params.stops.theta_max;
+        p
+    }
+
+    /// The references with the pointing command placed in the aircraft.
+    fn references(&self) -> References {
+        self.controller.references(&self.aircraft)
+    }
+
     /// The loop at the start time on its bus, after its sample at t_0; a bus voltage that is
     /// not finite and positive is refused.
     fn start(&self) -> Result<ClosedLoop, String> {
         ClosedLoop::on_bus(
             self.plant.params,
-            self.controller.params,
+            self.controller_params(),
             self.start_time,
-            &self.controller.refs,
+            &self.references(),
             &self.base(),
             self.aircraft.u_bus,
         )
@@ -295,9 +365,9 @@ impl GimbalClosedLoop {
                 let live = self.start().unwrap_or_else(|_| {
                     ClosedLoop::new(
                         self.plant.params,
-                        self.controller.params,
+                        self.controller_params(),
                         self.start_time,
-                        &self.controller.refs,
+                        &self.references(),
                         &self.base(),
                     )
                 });
@@ -311,19 +381,27 @@ impl GimbalClosedLoop {
     fn settled_lags(&self, live: &ClosedLoop) -> SensorStates {
         let base = self.base();
         let placement = self.controller.params.pointing.placement;
-        SensorStates::settled(gyro_truths(live.plant().state(), &base.w_b, placement), &base.a_b)
+        SensorStates::settled(
+            gyro_truths(live.plant().state(), &base.w_b, placement),
+            &base.a_b,
+        )
     }
 
     /// tau dy/dt = u - y for each low-pass that is on, 0 for the others.
     fn lag_derivatives(&self, live: &ClosedLoop, lags: &SensorStates) -> [f64; N_LAGS] {
         let s = &self.controller.params.sensors;
         let (g, a) = (inverse_tau(s.gyro_bandwidth), inverse_tau(s.acc_bandwidth));
-        let x = live.plant().state();
-        let a_b = self.base().a_b;
+        let base = self.base();
+        let a_b = base.a_b;
+        let gyros = gyro_truths(
+            live.plant().state(),
+            &base.w_b,
+            self.controller.params.pointing.placement,
+        );
         let y = lag_vector(lags);
         [
-            g * (x[index::OMEGA_AZ] - y[0]),
-            g * (x[index::OMEGA_EL] - y[1]),
+            g * (gyros[0] - y[0]),
+            g * (gyros[1] - y[1]),
             a * (a_b.x - y[2]),
             a * (a_b.y - y[3]),
             a * (a_b.z - y[4]),
@@ -342,18 +420,23 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalClosedLoop>>> = LazyLock::new(|| {
     v.extend(rows::rotation_inputs!(L));
     v.extend(rows::aircraft_inputs!(L));
     v.push(rows::bus_input!(L));
+    v.extend(rows::nav_attitude_inputs!(L));
+    v.extend(rows::pointing_inputs!(L));
     v.extend(rows::plant_outputs!(L));
+    v.extend(rows::ned_outputs!(L));
     v.extend(rows::end_stop_rows!(L));
     // The voltages are the controller's, inside; u_bus clips a held voltage it has fallen
     // below since the last sample.
     v.extend(rows::power_outputs!(L, ["u_bus"], ["u_bus"], ["u_bus"]));
     v.extend(rows::controller_outputs!(L));
+    v.extend(rows::pointing_outputs!(L));
     v.extend(rows::plant_parameters!(L));
     v.extend(rows::drive_parameters!(L));
     v.extend(rows::controller_parameters!(L));
     v.extend(rows::sensor_parameters!(L));
     v.extend(rows::sensor_bandwidth_parameters!(L));
     v.extend(rows::mount_parameters!(L));
+    v.extend(rows::pointing_parameters!(L));
     // One g for the plant's gravity and the controller's accelerometer scaling.
     v.push(row!(L; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], get |v| v.plant.params.g, set |v, x| { v.plant.params.g = x; v.controller.params.g = x }, rows::G));
     v.extend(state_space::rows::<L>());
@@ -385,6 +468,7 @@ impl Variant for GimbalClosedLoop {
         include_str!("doc/closed_loop.html"),
         include_str!("doc/aircraft.html"),
         include_str!("doc/rigid_body.html"),
+        include_str!("doc/pointing.html"),
         include_str!("doc/power.html")
     );
 
@@ -427,7 +511,11 @@ impl Variant for GimbalClosedLoop {
             "u_az" | "u_el" | "u_ff_az" | "u_ff_el" | "u_fb_az" | "u_fb_el" => CONTROLLER_OUTPUTS,
             n if n.ends_with("_hat") => CONTROLLER_OUTPUTS,
             "P_az" | "P_el" | "P_bus" | "i_bus" | "E_bus" => POWER_OUTPUTS,
-            "los_az" | "los_el" | "omega_los_el" | "omega_los_xel" => LINE_OF_SIGHT,
+            "los_az" | "los_el" | "omega_los_el" | "omega_los_xel" | "los_bearing"
+            | "los_elevation" => LINE_OF_SIGHT,
+            "point_error" | "point_error_el" | "point_error_xel" | "target_range" => {
+                CONTROLLER_OUTPUTS
+            }
             // Read from the running plant itself, as the states.
             "at_stop" => PLANT_STATES,
             _ => ALL_OUTPUTS,
@@ -444,6 +532,7 @@ impl Variant for GimbalClosedLoop {
                 PLANT_OUTPUTS | LINE_OF_SIGHT
             }
             "u_bus" => PLANT_OUTPUTS | POWER_OUTPUTS,
+            n if plant::NAV_ATTITUDE.contains(&n) => PLANT_OUTPUTS | LINE_OF_SIGHT,
             n if VARIABLES
                 .iter()
                 .any(|v| v.name == n && v.causality == Causality::Input) =>
@@ -512,9 +601,9 @@ impl Variant for GimbalClosedLoop {
                 self.plant.outputs = plant.outputs(&carrier);
                 let m = Measurements {
                     u_bus: self.aircraft.u_bus,
-                    ..measure(plant.state(), &carrier, &self.controller.refs)
+                    ..measure(plant.state(), &carrier, &self.references())
                 };
-                let c = SampledController::new(self.controller.params, self.start_time, &m);
+                let c = SampledController::new(self.controller_params(), self.start_time, &m);
                 self.controller.show(c.command(), c.controller());
                 self.plant.show_power(&plant, c.voltages(), &self.aircraft);
                 self.plant.show_line_of_sight(&carrier, &self.aircraft);
@@ -528,13 +617,36 @@ impl Variant for GimbalClosedLoop {
     /// vibration level starts at zero, so the first sample never adapts).
     fn initial_dependencies(unknown: &str) -> Option<Vec<&'static str>> {
         use rows::{ACCELEROMETER_AZ as A_AZ, ACCELEROMETER_EL as A_EL};
+        // The pointing loop's references at t_0 (modes 1-3): the command, the navigation, the
+        // target and the base's rate (C ac_w in the aircraft frame; on the payload the
+        // azimuth gyro reads it too).
+        // The elevation's reference reads (R_B^A w_B)_y, the azimuth's also w_Bz.
+        let rates = ["w_B_x", "w_B_y", "ac_w_x", "ac_w_y", "ac_w_z"];
+        // Joint space: the azimuth's command is psi_cmd, the elevation's theta_cmd.
+        let pointing = [
+            &["pointing_mode"][..],
+            rows::POINTING_REALS.split_at(2).1,
+            &rates,
+        ]
+        .concat();
+        let fb_az = [&["omega_az_ref", "psi_cmd", "w_B_z"][..], &pointing].concat();
+        let fb_el = [&["omega_el_ref", "theta_cmd"][..], &pointing].concat();
+        let union = |parts: &[&[&'static str]]| {
+            let set: std::collections::BTreeSet<&'static str> =
+                parts.iter().flat_map(|p| p.iter().copied()).collect();
+            set.into_iter().collect::<Vec<_>>()
+        };
         Some(match unknown {
-            "u_fb_az" => vec!["omega_az_ref"],
-            "u_az" => [&A_AZ[..], &["omega_az_ref", "u_bus"]].concat(),
-            "u_fb_el" => vec!["omega_el_ref"],
+            "u_fb_az" => fb_az,
+            "u_az" => union(&[&A_AZ, &fb_az, &["u_bus"]]),
+            "u_fb_el" => fb_el,
             "u_ff_el" => A_EL.to_vec(),
-            "u_el" => [&A_EL[..], &["omega_el_ref", "u_bus"]].concat(),
+            "u_el" => union(&[&A_EL, &fb_el, &["u_bus"]]),
             "u_ff_az" => A_AZ.to_vec(),
+            "point_error" | "point_error_el" | "point_error_xel" => {
+                [&["pointing_mode"][..], &rows::POINTING_GEOMETRY].concat()
+            }
+            "target_range" => rows::TARGET_RANGE_READS.to_vec(),
             n if n.ends_with("_hat") => vec![],
             // The low-passes start settled: the gyros' on the initial rates (parameters), the
             // accelerometer's on a_B, so their derivatives start at 0.
@@ -543,6 +655,9 @@ impl Variant for GimbalClosedLoop {
                 let deps = Self::dependencies(&der)?;
                 deps.into_iter().filter(|d| INPUTS.contains(d)).collect()
             }
+            // On the payload the azimuth gyro's settles on the cross-elevation rate, which the
+            // base's rate reaches (sin(theta) (R_B^A w_B)_x).
+            "x_gyro_az" => vec!["w_B_x", "w_B_y", "ac_w_x", "ac_w_y", "ac_w_z"],
             n if LAGS.iter().any(|(x, der)| *x == n || *der == n) => vec![],
             // The plant's, where the voltages it would read are the sample's at t_0.
             _ => {
@@ -565,15 +680,15 @@ impl Variant for GimbalClosedLoop {
 
     /// The outputs are the layer's to compute (`OUTPUT_GROUPS`); an Error changes nothing.
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
+        let (params, refs) = (self.controller_params(), self.references());
         let live = self.live.as_mut().ok_or_else(not_initialized)?;
         live.set_bus_voltage(self.aircraft.u_bus)
             .map_err(StepError::Error)?;
-        live.controller_mut().params = self.controller.params;
+        live.controller_mut().params = params;
         // Bounded work: ClosedLoop::advance stops after DEFAULT_MAX_STEPS_PER_ADVANCE
         // integrator steps over all the samples of the step.
         let carrier = self.aircraft.base(&self.carrier);
-        live.advance(t + h, &self.controller.refs, &Held(carrier))
-            .map_err(discard)
+        live.advance(t + h, &refs, &Held(carrier)).map_err(discard)
     }
 
     const CONTINUOUS_STATES: &'static [(&'static str, &'static str)] = &STATES;
@@ -644,15 +759,16 @@ impl Variant for GimbalClosedLoop {
     /// with the references, a_B and the tunable parameters as set (what doStep does at each t_k).
     fn update_discrete_states(&mut self, t: f64) -> Result<(), String> {
         let carrier = self.base();
+        let (params, refs) = (self.controller_params(), self.references());
         let live = self.live.as_mut().ok_or("no loop before initialization")?;
         // A state event: the end stops' contact from theta as it is now (before the sample,
         // which does not read it).
         live.plant_mut().update_contact();
-        live.controller_mut().params = self.controller.params;
+        live.controller_mut().params = params;
         live.set_bus_voltage(self.aircraft.u_bus)?;
         let m = Measurements {
             u_bus: self.aircraft.u_bus,
-            ..measure(live.plant().state(), &carrier, &self.controller.refs)
+            ..measure(live.plant().state(), &carrier, &refs)
         };
         run_samples(live.sampler_mut(), t, &m)
     }

@@ -19,6 +19,8 @@ use std::sync::LazyLock;
 struct Sensors {
     omega_az: f64,
     omega_el: f64,
+    /// The payload's cross-elevation gyro (read in place of omega_az with gyro_placement 1).
+    omega_los_xel: f64,
     psi: f64,
     theta: f64,
 }
@@ -28,7 +30,7 @@ pub struct GimbalController {
     controller: ControllerPart,
     start_time: f64,
     sensors: Sensors,
-    /// Only a_B is an input of the controller; w_B stays zero.
+    /// a_B, and w_B (read by the pointing loop, modes 1-3).
     carrier: CarrierState,
     /// The accelerometer reads the base's motion as the plant sees it.
     aircraft: AircraftPart,
@@ -53,16 +55,19 @@ impl Default for GimbalController {
 impl GimbalController {
     fn measurements(&self) -> Measurements {
         let s = self.sensors;
+        let base = self.aircraft.base(&self.carrier);
         Measurements {
             omega_az: s.omega_az,
             omega_el: s.omega_el,
+            omega_los_xel: s.omega_los_xel,
             psi: s.psi,
             theta: s.theta,
-            a_b: self.aircraft.base(&self.carrier).a_b,
+            a_b: base.a_b,
             omega_az_ref: self.controller.refs.omega_az,
             omega_el_ref: self.controller.refs.omega_el,
             u_bus: self.aircraft.u_bus,
-            ..Default::default()
+            aim: self.controller.references(&self.aircraft).aim,
+            w_b: base.w_b,
         }
     }
 }
@@ -85,17 +90,26 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalController>>> = LazyLock::new(|| {
         row!(C; input "omega_el", 105, "rad/s", .sensors.omega_el, "Elevation gyro: inertial rate"),
         row!(C; input "psi", 100, "rad", .sensors.psi, "Azimuth encoder"),
         row!(C; input "theta", 101, "rad", .sensors.theta, "Elevation encoder"),
+        row!(C; input "omega_los_xel", 533, "rad/s", .sensors.omega_los_xel, "Cross-elevation gyro on the payload, read in place of omega_az with gyro_placement 1 (the plant's omega_los_xel)"),
     ];
     v.extend(rows::acceleration_inputs!(C));
+    v.extend(rows::rotation_inputs!(C));
     v.extend(rows::aircraft_inputs!(C));
     v.push(rows::bus_input!(C));
     v.extend(rows::reference_inputs!(C));
+    v.extend(rows::nav_attitude_inputs!(C));
+    v.extend(rows::pointing_inputs!(C));
     v.extend(rows::controller_outputs!(C));
+    v.extend(rows::pointing_outputs!(C));
     v.extend(rows::controller_parameters!(C));
     // Noise, bias and quantization only: its inputs arrive sampled, so no bandwidth.
     v.extend(rows::sensor_parameters!(C));
     v.push(row!(C; parameter "g", 280, fixed, "m/s2", [0.0, 100.0], .controller.params.g, rows::G));
     v.extend(rows::mount_parameters!(C));
+    v.extend(rows::pointing_parameters!(C));
+    // The travel the pointing loop keeps to (the plant's end stops).
+    v.push(row!(C; parameter "theta_min", 606, fixed, "rad", [-1e3, 1e3], .controller.params.pointing.theta_min, "Elevation's lower end stop: the pointing loop's command stays point_margin above it"));
+    v.push(row!(C; parameter "theta_max", 607, fixed, "rad", [-1e3, 1e3], .controller.params.pointing.theta_max, "Elevation's upper end stop: the pointing loop's command stays point_margin below it"));
     v
 });
 
@@ -113,6 +127,7 @@ impl Variant for GimbalController {
     const DOCUMENTATION_HTML: &'static str = concat!(
         include_str!("doc/controller.html"),
         include_str!("doc/aircraft.html"),
+        include_str!("doc/pointing.html"),
         include_str!("doc/power.html")
     );
 
@@ -147,13 +162,51 @@ impl Variant for GimbalController {
         let ff = [&["psi", "theta"][..], &rows::ACCELEROMETER_EL].concat();
         // Eq 7: the azimuth's torque plane is horizontal, a_B_z makes no azimuth torque.
         let ff_az = [&["psi", "theta"][..], &rows::ACCELEROMETER_AZ].concat();
+        // The pointing loop's references (modes 1-3): the encoders, the command, the
+        // navigation, the target and the base's rate (C ac_w in the aircraft frame).
+        // The elevation's reference reads (R_B^A w_B)_y, the azimuth's also w_Bz.
+        let rates = ["w_B_x", "w_B_y", "ac_w_x", "ac_w_y", "ac_w_z"];
+        // Joint space: the azimuth's command is psi_cmd, the elevation's theta_cmd.
+        let refs = [
+            &["pointing_mode", "psi", "theta"][..],
+            rows::POINTING_REALS.split_at(2).1,
+            &rates,
+        ]
+        .concat();
+        let fb_az = [
+            &[
+                "omega_az",
+                "omega_los_xel",
+                "omega_az_ref",
+                "psi_cmd",
+                "w_B_z",
+            ][..],
+            &refs,
+        ]
+        .concat();
+        let fb_el = [&["omega_el", "omega_el_ref", "theta_cmd"][..], &refs].concat();
+        let dedup = |v: Vec<&'static str>| {
+            let mut out: Vec<&'static str> = Vec::with_capacity(v.len());
+            for n in v {
+                if !out.contains(&n) {
+                    out.push(n);
+                }
+            }
+            out
+        };
         Some(match unknown {
-            "u_fb_az" => vec!["omega_az", "omega_az_ref"],
-            "u_az" => [&ff_az[..], &["omega_az", "omega_az_ref", "u_bus"]].concat(),
-            "u_fb_el" => vec!["omega_el", "omega_el_ref"],
+            "u_fb_az" => fb_az,
+            "u_az" => dedup([&ff_az[..], &fb_az, &["u_bus"]].concat()),
+            "u_fb_el" => fb_el,
             "u_ff_el" => ff,
-            "u_el" => [&ff[..], &["omega_el", "omega_el_ref", "u_bus"]].concat(),
+            "u_el" => dedup([&ff[..], &fb_el, &["u_bus"]].concat()),
             "u_ff_az" => ff_az,
+            "point_error" | "point_error_el" | "point_error_xel" => [
+                &["pointing_mode", "psi", "theta"][..],
+                &rows::POINTING_GEOMETRY,
+            ]
+            .concat(),
+            "target_range" => rows::TARGET_RANGE_READS.to_vec(),
             n if n.ends_with("_hat") => vec![],
             _ => return None,
         })

@@ -10,6 +10,7 @@ use gimbal_model::line_of_sight::{LineOfSight, Pointing};
 use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount, N_AIRCRAFT};
 use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{Plant, N_DERIVED};
+use gimbal_model::pointing::line_of_sight_in_n_partials;
 use gimbal_model::power::BusPower;
 use gimbal_model::state::{column, index, State, Voltages, N_INPUTS, N_KNOWNS, N_STATES};
 use nalgebra::Vector3;
@@ -29,6 +30,8 @@ pub struct GimbalPlant {
     aircraft: AircraftPart,
     /// The aircraft inputs' first time derivatives, as `carrier_rate`.
     aircraft_rate: AircraftMotion,
+    /// The navigation attitude's first time derivatives [rad/s] (roll, pitch, yaw).
+    nav_attitude_rate: Vector3<f64>,
     /// The running plant, from fmi2ExitInitializationMode on.
     live: Option<Plant>,
 }
@@ -40,6 +43,7 @@ impl Default for GimbalPlant {
             carrier: CarrierState::at_rest(plant.params.g),
             aircraft: AircraftPart::at_rest(plant.params.g),
             aircraft_rate: AircraftMotion::zero(),
+            nav_attitude_rate: Vector3::zeros(),
             plant,
             start_time: 0.0,
             u: Voltages::default(),
@@ -87,8 +91,16 @@ const STATE_INFO: [(&str, &str, &str); N_ME] = [
 /// The inputs in the column order of the Jacobians after the states: the plant's
 /// (`gimbal_model::state::column`), then the aircraft's in `gimbal_model::mount`'s order,
 /// then u_bus.
-const INPUTS: [&str; N_INPUTS + N_AIRCRAFT + 1] =
-    rows::join(&[&["u_az", "u_el"], &CARRIER_INPUTS, &["u_bus"]]);
+const INPUTS: [&str; N_INPUTS + N_AIRCRAFT + 4] = rows::join(&[
+    &["u_az", "u_el"],
+    &CARRIER_INPUTS,
+    &["u_bus"],
+    &NAV_ATTITUDE,
+]);
+
+/// The navigation's attitude, the last Jacobian columns (only los_bearing and los_elevation
+/// read them).
+pub(super) const NAV_ATTITUDE: [&str; 3] = ["nav_roll", "nav_pitch", "nav_yaw"];
 
 /// The position of input `name` in [`INPUTS`].
 fn input_index(name: &str) -> usize {
@@ -129,6 +141,9 @@ impl StateSpace for GimbalPlant {
             "P_el",
             "P_bus",
             "i_bus",
+            // Then the line of sight in N.
+            "los_bearing",
+            "los_elevation",
         ],
         state_outputs: &[
             ("psi", index::PSI),
@@ -344,15 +359,28 @@ pub(super) fn jacobians_at(
     // der(x_E_bus) = P_bus, the third of (P_az, P_el, P_bus, i_bus).
     f.push(power[2].clone());
     outputs.extend(power);
+    let c = aircraft.reference_to_base();
+    let ned =
+        line_of_sight_in_n_partials(x[index::PSI], x[index::THETA], &c, &aircraft.nav.attitude);
+    let nav = N_ME + input_index(NAV_ATTITUDE[0]);
+    outputs.extend(ned.iter().map(|d| {
+        let mut row = widened(aircraft, vec![0.0; N_KNOWNS], 0.0);
+        row[index::PSI] = d[0];
+        row[index::THETA] = d[1];
+        row[nav..nav + 3].copy_from_slice(&d[2..]);
+        row
+    }));
     Jacobians { f, outputs }
 }
 
 /// A Jacobian row over the plant's knowns in the Model Exchange layout: E_bus's column (zero)
-/// after the states, the aircraft's columns ([`through_mount`]), then u_bus's `d_u_bus`.
+/// after the states, the aircraft's columns ([`through_mount`]), then u_bus's `d_u_bus`, then
+/// the navigation's attitude (zero: only the line of sight in N reads it).
 pub(super) fn widened(aircraft: &AircraftPart, row: Vec<f64>, d_u_bus: f64) -> Vec<f64> {
     let mut row = through_mount(aircraft, row);
     row.insert(E_BUS, 0.0);
     row.push(d_u_bus);
+    row.extend([0.0; NAV_ATTITUDE.len()]);
     row
 }
 
@@ -445,7 +473,9 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalPlant>>> = LazyLock::new(|| {
     v.extend(rows::rotation_inputs!(P));
     v.extend(rows::aircraft_inputs!(P));
     v.push(rows::bus_input!(P));
+    v.extend(rows::nav_attitude_inputs!(P));
     v.extend(rows::plant_outputs!(P));
+    v.extend(rows::ned_outputs!(P));
     v.extend(rows::end_stop_rows!(P));
     v.extend(rows::power_outputs!(
         P,
@@ -476,6 +506,7 @@ impl Variant for GimbalPlant {
         include_str!("doc/plant.html"),
         include_str!("doc/aircraft.html"),
         include_str!("doc/rigid_body.html"),
+        include_str!("doc/pointing.html"),
         include_str!("doc/power.html")
     );
 
@@ -552,6 +583,10 @@ impl Variant for GimbalPlant {
             }
             result
         };
+        // The navigation's attitude continues as a ramp too (it reaches only the outputs).
+        if let Some(p) = &self.live {
+            self.aircraft.nav.attitude += self.nav_attitude_rate * (p.time() - t);
+        }
         self.refresh_outputs();
         result.map_err(discard)
     }
@@ -580,6 +615,9 @@ impl Variant for GimbalPlant {
             "mount_f_x" => &mut self.aircraft_rate.f_mount.x,
             "mount_f_y" => &mut self.aircraft_rate.f_mount.y,
             "mount_f_z" => &mut self.aircraft_rate.f_mount.z,
+            "nav_roll" => &mut self.nav_attitude_rate.x,
+            "nav_pitch" => &mut self.nav_attitude_rate.y,
+            "nav_yaw" => &mut self.nav_attitude_rate.z,
             _ => return Err(format!("'{name}' has no input derivative")),
         };
         *slot = value;

@@ -10,7 +10,9 @@
 //! 100-111, plant parameters 200-299, controller parameters 300-399 (the azimuth feedforward
 //! 312-316, the adaptation 320-329, the sensors 330-340), the aircraft boundary 500-549
 //! (`carrier_frame` and the mount 500-506, the aircraft's inputs 510-521, the line of sight
-//! 530-533, the power bus 540-547).
+//! 530-533, the power bus 540-547), the pointing 550-599 (the command and the navigation 550-567,
+//! the loop's parameters 570-575, its outputs 580-585), the two-body plant and the end stops
+//! 600-609.
 
 use crate::variant::{Accessor, Causality, Initial, Variability, Variable};
 use gimbal_model::adaptive::Estimates;
@@ -22,6 +24,7 @@ use gimbal_model::line_of_sight::{LineOfSight, Pointing};
 use gimbal_model::mount::{AircraftMotion, CarrierFrame, Mount, N_AIRCRAFT};
 use gimbal_model::params::PlantParams;
 use gimbal_model::plant::{Plant, PlantOutputs, DEFAULT_RTOL};
+use gimbal_model::pointing::{line_of_sight_in_n, Aim, GyroPlacement, Navigation, PointingMode};
 use gimbal_model::power::{BusPower, DEFAULT_BUS_VOLTAGE};
 use gimbal_model::state::Voltages;
 use nalgebra::{Matrix3, Vector3};
@@ -41,6 +44,9 @@ pub struct PlantPart {
     /// The power flows at the outputs' state, and E_bus.
     pub power: BusPower,
     pub energy: f64,
+    /// The line of sight's bearing and elevation in N at the outputs' state [rad].
+    pub los_bearing: f64,
+    pub los_elevation: f64,
 }
 
 impl PlantPart {
@@ -62,9 +68,17 @@ impl PlantPart {
         self.energy = plant.energy();
     }
 
-    /// Sets the line of sight from the outputs (after they are set).
+    /// Sets the line of sight from the outputs (after they are set), in the reference axes and
+    /// in N.
     pub fn show_line_of_sight(&mut self, carrier: &CarrierState, aircraft: &AircraftPart) {
-        self.los = LineOfSight::of(&self.pointing(carrier), &aircraft.reference_to_base());
+        let c = aircraft.reference_to_base();
+        self.los = LineOfSight::of(&self.pointing(carrier), &c);
+        (self.los_bearing, self.los_elevation) = line_of_sight_in_n(
+            self.outputs.psi,
+            self.outputs.theta,
+            &c,
+            &aircraft.nav.attitude,
+        );
     }
 
     /// The integrator tolerance, one documented source: the `rtol` parameter if the importer
@@ -92,6 +106,15 @@ pub struct ControllerPart {
 }
 
 impl ControllerPart {
+    /// The references with the pointing command placed in the aircraft: its navigation
+    /// solution, the axes it is given in and the gimbal centre's offset from its reference point.
+    pub fn references(&self, aircraft: &AircraftPart) -> References {
+        References {
+            aim: aircraft.aim(&self.refs.aim),
+            ..self.refs
+        }
+    }
+
     /// Shows `controller`'s last sample (or, before the first, its preview `command`) in the
     /// outputs.
     pub fn show(&mut self, command: &Command, controller: &Controller) {
@@ -109,6 +132,8 @@ pub struct AircraftPart {
     pub motion: AircraftMotion,
     /// The drives' supply u_bus [V] (the `u_bus` input).
     pub u_bus: f64,
+    /// The navigation solution (the `nav_*` inputs).
+    pub nav: Navigation,
 }
 
 impl AircraftPart {
@@ -120,6 +145,23 @@ impl AircraftPart {
             mount: Mount::default(),
             motion: AircraftMotion::at_rest(g),
             u_bus: DEFAULT_BUS_VOLTAGE,
+            nav: Navigation::default(),
+        }
+    }
+
+    /// `command` with the navigation solution, the reference axes' C and the gimbal centre's
+    /// offset from the navigation's reference point (the mount's in the aircraft frame; the
+    /// navigation gives the gimbal centre itself in the base frame).
+    pub fn aim(&self, command: &Aim) -> Aim {
+        let lever_arm = match self.frame {
+            CarrierFrame::Base => Vector3::zeros(),
+            CarrierFrame::Aircraft => self.mount.r,
+        };
+        Aim {
+            nav: self.nav,
+            reference_to_base: self.reference_to_base(),
+            lever_arm,
+            ..*command
         }
     }
 
@@ -180,6 +222,14 @@ impl IntegerEnum for CarrierFrame {
     const ALL: &'static [Self] = &CarrierFrame::ALL;
 }
 
+impl IntegerEnum for PointingMode {
+    const ALL: &'static [Self] = &PointingMode::ALL;
+}
+
+impl IntegerEnum for GyroPlacement {
+    const ALL: &'static [Self] = &GyroPlacement::ALL;
+}
+
 /// A row with the attributes the macro computes: outputs get initial calculated, a unit ""
 /// (Integer, Boolean) is none.
 #[allow(clippy::too_many_arguments)]
@@ -218,6 +268,7 @@ pub fn variable<V>(
 /// row!(V; parameter "name", vr, fixed|tunable, "unit", [min, max], get |v| .., set |v, x| .., "description")
 /// row!(V; boolean "name", vr, fixed|tunable, .field.path, "description")
 /// row!(V; integer "name", vr, fixed|tunable, Enum, .field.path, "description")
+/// row!(V; integer input "name", vr, Enum, .field.path, "description")
 /// row!(V; integer output "name", vr, get |v| .., "description")
 /// row!(V; local "name", vr, "unit", get |v| .., "description")
 /// ```
@@ -260,6 +311,21 @@ macro_rules! row {
     ($V:ty; integer $name:expr, $vr:expr, $var:ident, $E:ty, $(.$f:ident)+, $desc:expr) => {
         $crate::variants::rows::variable::<$V>(
             $name, $vr, $crate::variant::Causality::Parameter, $crate::variants::rows::row!(@variability $var),
+            "", Some(<$E as $crate::variants::rows::IntegerEnum>::range()), None, $desc,
+            $crate::variant::Accessor::Integer {
+                get: |v: &$V| $crate::variants::rows::IntegerEnum::code(v$(.$f)+),
+                // The layer has checked the range, which is exactly the decodable codes.
+                set: Some(|v: &mut $V, x| {
+                    if let Some(e) = <$E as $crate::variants::rows::IntegerEnum>::decode(x) {
+                        v$(.$f)+ = e;
+                    }
+                }),
+            },
+        )
+    };
+    ($V:ty; integer input $name:expr, $vr:expr, $E:ty, $(.$f:ident)+, $desc:expr) => {
+        $crate::variants::rows::variable::<$V>(
+            $name, $vr, $crate::variant::Causality::Input, $crate::variant::Variability::Discrete,
             "", Some(<$E as $crate::variants::rows::IntegerEnum>::range()), None, $desc,
             $crate::variant::Accessor::Integer {
                 get: |v: &$V| $crate::variants::rows::IntegerEnum::code(v$(.$f)+),
@@ -502,6 +568,142 @@ macro_rules! reference_inputs {
     };
 }
 pub(crate) use reference_inputs;
+
+/// Descriptions of the navigation and target inputs.
+pub const NAV_ATTITUDE: &str = "Navigation attitude relative to the local north-east-down frame N (flat earth), Z-Y-X: C_N = R_x(nav_roll) R_y(nav_pitch) R_z(nav_yaw) maps N into the body axes (carrier_frame = 1) or the base axes (0)";
+pub const NAV_POSITION: &str = "Navigation position in N of the aircraft's reference point (carrier_frame = 1) or of the gimbal centre (0)";
+pub const NAV_VELOCITY: &str = "Navigation velocity in N of the aircraft's reference point (carrier_frame = 1) or of the gimbal centre (0)";
+pub const TARGET_POSITION: &str = "Target position in N (pointing_mode 2)";
+pub const TARGET_VELOCITY: &str =
+    "Target velocity in N (pointing_mode 2: the line's rate is fed forward)";
+
+/// The navigation's attitude (every variant: the plant's and the closed loop's los_bearing,
+/// los_elevation, the controller's boresight in N).
+macro_rules! nav_attitude_inputs {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; input "nav_roll", 553, "rad", .aircraft.nav.attitude.x, $crate::variants::rows::NAV_ATTITUDE),
+            $crate::variants::rows::row!($V; input "nav_pitch", 554, "rad", .aircraft.nav.attitude.y, $crate::variants::rows::NAV_ATTITUDE),
+            $crate::variants::rows::row!($V; input "nav_yaw", 555, "rad", .aircraft.nav.attitude.z, $crate::variants::rows::NAV_ATTITUDE),
+        ]
+    };
+}
+pub(crate) use nav_attitude_inputs;
+
+/// The pointing command, the navigation's position and velocity and the target (the variants
+/// with the controller).
+macro_rules! pointing_inputs {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; integer input "pointing_mode", 550, gimbal_model::pointing::PointingMode, .controller.refs.aim.mode, "What the sight follows, read at each sample: 0 the rate references omega_az_ref, omega_el_ref; 1 the joint angles psi_cmd, theta_cmd; 2 the direction from the gimbal centre to the target; 3 the direction in N the boresight had when the mode began. A change is bumpless (the rate references continue and the difference fades in point_fade)"),
+            $crate::variants::rows::row!($V; input "psi_cmd", 551, "rad", .controller.refs.aim.psi_cmd, "Azimuth joint angle command (pointing_mode 1)"),
+            $crate::variants::rows::row!($V; input "theta_cmd", 552, "rad", .controller.refs.aim.theta_cmd, "Elevation joint angle command (pointing_mode 1), kept within [theta_min + point_margin, theta_max - point_margin]"),
+            $crate::variants::rows::row!($V; input "nav_pos_n", 556, "m", .aircraft.nav.position.x, $crate::variants::rows::NAV_POSITION),
+            $crate::variants::rows::row!($V; input "nav_pos_e", 557, "m", .aircraft.nav.position.y, $crate::variants::rows::NAV_POSITION),
+            $crate::variants::rows::row!($V; input "nav_pos_d", 558, "m", .aircraft.nav.position.z, $crate::variants::rows::NAV_POSITION),
+            $crate::variants::rows::row!($V; input "nav_vel_n", 559, "m/s", .aircraft.nav.velocity.x, $crate::variants::rows::NAV_VELOCITY),
+            $crate::variants::rows::row!($V; input "nav_vel_e", 560, "m/s", .aircraft.nav.velocity.y, $crate::variants::rows::NAV_VELOCITY),
+            $crate::variants::rows::row!($V; input "nav_vel_d", 561, "m/s", .aircraft.nav.velocity.z, $crate::variants::rows::NAV_VELOCITY),
+            $crate::variants::rows::row!($V; input "target_n", 562, "m", .controller.refs.aim.target.position.x, $crate::variants::rows::TARGET_POSITION),
+            $crate::variants::rows::row!($V; input "target_e", 563, "m", .controller.refs.aim.target.position.y, $crate::variants::rows::TARGET_POSITION),
+            $crate::variants::rows::row!($V; input "target_d", 564, "m", .controller.refs.aim.target.position.z, $crate::variants::rows::TARGET_POSITION),
+            $crate::variants::rows::row!($V; input "target_vel_n", 565, "m/s", .controller.refs.aim.target.velocity.x, $crate::variants::rows::TARGET_VELOCITY),
+            $crate::variants::rows::row!($V; input "target_vel_e", 566, "m/s", .controller.refs.aim.target.velocity.y, $crate::variants::rows::TARGET_VELOCITY),
+            $crate::variants::rows::row!($V; input "target_vel_d", 567, "m/s", .controller.refs.aim.target.velocity.z, $crate::variants::rows::TARGET_VELOCITY),
+        ]
+    };
+}
+pub(crate) use pointing_inputs;
+
+/// The real inputs of [`pointing_inputs!`] (pointing_mode is an Integer), and the navigation's
+/// attitude: what a sample reads of the pointing command.
+pub const POINTING_REALS: [&str; 17] = [
+    "psi_cmd",
+    "theta_cmd",
+    "nav_roll",
+    "nav_pitch",
+    "nav_yaw",
+    "nav_pos_n",
+    "nav_pos_e",
+    "nav_pos_d",
+    "nav_vel_n",
+    "nav_vel_e",
+    "nav_vel_d",
+    "target_n",
+    "target_e",
+    "target_d",
+    "target_vel_n",
+    "target_vel_e",
+    "target_vel_d",
+];
+
+/// What the pointing error reads besides the mode and the encoders: the attitude, the
+/// positions and the commanded angles (not the velocities, which only feed forward).
+pub const POINTING_GEOMETRY: [&str; 11] = [
+    "psi_cmd",
+    "theta_cmd",
+    "nav_roll",
+    "nav_pitch",
+    "nav_yaw",
+    "nav_pos_n",
+    "nav_pos_e",
+    "nav_pos_d",
+    "target_n",
+    "target_e",
+    "target_d",
+];
+
+/// What target_range reads: the gimbal centre p + C_N^T r and the target.
+pub const TARGET_RANGE_READS: [&str; 9] = [
+    "nav_roll",
+    "nav_pitch",
+    "nav_yaw",
+    "nav_pos_n",
+    "nav_pos_e",
+    "nav_pos_d",
+    "target_n",
+    "target_e",
+    "target_d",
+];
+
+/// The outer pointing loop's parameters (the variants with the controller).
+macro_rules! pointing_parameters {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; parameter "point_rate_max", 570, tunable, "rad/s", [1e-6, 1e3], .controller.params.pointing.rate_max, "Bound on each rate reference in pointing_mode 1-3 (near the keyhole theta = +-pi/2 the azimuth's needed rate grows as 1/cos(theta))"),
+            $crate::variants::rows::row!($V; parameter "point_K", 571, tunable, "1/s", [0.0, 1e3], .controller.params.pointing.gain, "Outer-loop gain K: joint-rate command K (angle error) plus the commanded direction's own joint rate (default 8/s, a tenth of the rate loops' crossover)"),
+            $crate::variants::rows::row!($V; parameter "point_margin", 572, tunable, "rad", [0.0, 10.0], .controller.params.pointing.margin, "The elevation command stays this far inside [theta_min, theta_max]"),
+            $crate::variants::rows::row!($V; parameter "point_fade", 573, tunable, "s", [0.0, 1e3], .controller.params.pointing.fade, "Time constant in which the rate references' jump at a pointing_mode change fades (bumpless transfer; 0: none)"),
+            $crate::variants::rows::row!($V; integer "gyro_placement", 574, fixed, gimbal_model::pointing::GyroPlacement, .controller.params.pointing.placement, "Where the gyros sit: 0 the azimuth gyro on the azimuth frame (omega_az); 1 both on the payload: the azimuth loop regulates omega_los_xel and its feedback voltage is scaled by 1/cos(theta), bounded by secant_max (with pointing_mode 0, omega_az_ref is then the cross-elevation rate's reference)"),
+            $crate::variants::rows::row!($V; parameter "secant_max", 575, fixed, "1", [1.0, 1e3], .controller.params.pointing.secant_max, "Bound on 1/|cos(theta)| of the payload-gyro azimuth loop (gyro_placement 1)"),
+        ]
+    };
+}
+pub(crate) use pointing_parameters;
+
+/// The pointing outputs of the last sample (the variants with the controller).
+macro_rules! pointing_outputs {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; output "point_error", 580, discrete, "rad", .controller.command.pointing.error, [], "Angle between the boresight and the commanded direction at the last sample (0 in pointing_mode 0)"),
+            $crate::variants::rows::row!($V; output "point_error_el", 581, discrete, "rad", .controller.command.pointing.error_el, [], "point_error's component about y_E: positive where the boresight must turn positively (up) about y_E"),
+            $crate::variants::rows::row!($V; output "point_error_xel", 582, discrete, "rad", .controller.command.pointing.error_xel, [], "point_error's component about z_E: positive where the boresight must turn positively (right) about z_E"),
+            $crate::variants::rows::row!($V; output "target_range", 583, discrete, "m", .controller.command.pointing.range, [], "Distance |p_target - p_O| from the gimbal centre to the target at the last sample"),
+        ]
+    };
+}
+pub(crate) use pointing_outputs;
+
+/// The line of sight in N (the variants with the plant).
+macro_rules! ned_outputs {
+    ($V:ty) => {
+        [
+            $crate::variants::rows::row!($V; output "los_bearing", 584, continuous, "rad", .plant.los_bearing, ["nav_roll", "nav_pitch", "nav_yaw"], "Bearing of the line of sight in N: atan2(b_e, b_n) with b = C_N^T C^T (R_B^E)^T (1, 0, 0)"),
+            $crate::variants::rows::row!($V; output "los_elevation", 585, continuous, "rad", .plant.los_elevation, ["nav_roll", "nav_pitch"], "Elevation of the line of sight in N (the yaw does not change it), positive up: atan2(-b_d, hypot(b_n, b_e))"),
+        ]
+    };
+}
+pub(crate) use ned_outputs;
 
 /// The plant's outputs (eqs 6-12 at the current state), with their direct input dependencies.
 macro_rules! plant_outputs {
