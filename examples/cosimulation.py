@@ -53,8 +53,10 @@ class Wired:
         c_in, c_out = c.names(self.md["controller"], "input"), c.names(self.md["controller"], "output")
         self.to_plant = [n for n in c_out if n in p_in]        # controller output -> plant input
         self.to_controller = [n for n in p_out if n in c_in]   # plant output -> controller input
-        self.external = {"plant": [n for n in p_in if n not in self.to_plant],
-                         "controller": [n for n in c_in if n not in self.to_controller]}
+        # The open Real inputs (pointing_mode, an Integer, keeps its start value: rate references).
+        real = {k: {n for n, v in self.vars[k].items() if v.type == "Real"} for k in self.vars}
+        self.external = {"plant": [n for n in p_in if n not in self.to_plant and n in real["plant"]],
+                         "controller": [n for n in c_in if n not in self.to_controller and n in real["controller"]]}
         c.check(self.to_plant and self.to_controller, "no connections by name between plant and controller")
 
     def vr(self, fmu: str, names):

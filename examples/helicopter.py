@@ -29,6 +29,13 @@ gyroscopic coupling and the base's angular acceleration, README): helicopter_rig
 its LOS rates beside the per-axis model's, and the run fails unless the two stay within 20 % of
 each other in RMS (the loop holds either plant) while differing (the coupling acts).
 
+Runs with the gyros on the payload (gyro_placement = 1: the azimuth loop regulates the
+cross-elevation rate, its voltage scaled by 1/cos(theta)) against the azimuth frame's: a gyro on
+the azimuth frame misses the sin(theta) (R_B^A w_B)_x that the roll puts on the line of sight,
+which grows with the look angle below the horizon. Looking 0.6 rad down the payload's gyros must
+lower omega_los_xel's RMS at least 2x, and so at the level look without the azimuth's friction;
+at the level look with friction the azimuth's stick-slip dominates (both about equal).
+
 Writes helicopter_los_rates.png, helicopter_rigid_body.png and helicopter.{csv,txt}. Fails unless the 21.2 Hz rate error
 alone agrees with the linear loop within 5 % (in the hover, with friction sliding, 20 %), the
 feedforward lowers that line at least 5-fold, the RMS elevation LOS rate with it on is the
@@ -48,6 +55,8 @@ import _common as c
 
 H = 0.0005  # s: the inputs' grid (the FMU holds them over each communication step)
 SETTLE = 1.0  # s: RMS from here on
+MIN_XEL_DROP = 2.0  # the payload's gyros against the azimuth frame's, on omega_los_xel (issue 29)
+DOWN = 0.6  # rad: the look angle below the horizon of the gyro comparison
 FF_ON = 3  # delay compensation: cancels the unbalance torque where the held voltage acts (README)
 # A turret hanging under the nose: base z_B up where the body z points down (mount_roll = pi).
 MOUNT = {"mount_x": 2.5, "mount_y": 0.0, "mount_z": 0.8, "mount_roll": np.pi, "mount_pitch": 0.0, "mount_yaw": 0.0}
@@ -162,6 +171,15 @@ def main(argv=None) -> dict:
     runs = {"off": run(flight, ff_mode=0), "on": run(flight, ff_mode=FF_ON),
             "no unbalance": run(flight, ff_mode=0, r_E_x=0.0, r_E_z=0.0)}
     runs["on, rigid body"] = run(flight, ff_mode=FF_ON, rigid_body=True)
+    # The gyros on the payload against the azimuth frame: at this look angle, without the
+    # azimuth's friction, and looking DOWN rad down (each pair feedforward on).
+    gyros = {}
+    for label, params in (("level", {}), ("level, no azimuth friction", {"az_friction": False}),
+                          (f"{DOWN} rad down", {"theta_0": -DOWN})):
+        pair = [run(flight, ff_mode=FF_ON, gyro_placement=p, **params) for p in (0, 1)]
+        gyros[label] = [rms(res, keep, "omega_los_xel") for res, keep in pair]
+        print(f"  omega_los_xel RMS, {label}: gyro on the azimuth frame {gyros[label][0]:.3e}, on the payload "
+              f"{gyros[label][1]:.3e} rad/s ({gyros[label][0] / gyros[label][1]:.1f}x)")
     rows = []
     for label, (res, keep) in runs.items():
         rows.append([label, rms(res, keep, "omega_los_el"), rms(res, keep, "omega_los_xel"),
@@ -265,7 +283,7 @@ def main(argv=None) -> dict:
                "line_off": by["off"][3], "line_on": by["on"][3], "vibration_hz": vib_hz,
                "line_measured": measured, "line_expected": expected, "line_torque": torque,
                "line_full_expected": line_full, "expected_improvement": expected_improvement,
-               "power": power, "rigid_body": rigid_rows}
+               "power": power, "rigid_body": rigid_rows, "gyros": gyros}
     c.check(abs(measured / expected - 1) <= LINE_TOLERANCE,
             f"the {vib_hz:.1f} Hz rate error {measured:.3e} rad/s is not the linear loop's {expected:.3e} rad/s")
     c.check(abs(by["on"][1] / by["no unbalance"][1] - 1) <= RESIDUAL_TOLERANCE,
@@ -279,6 +297,10 @@ def main(argv=None) -> dict:
             f"loop's {line_full:.3e} rad/s")
     c.check(by["off"][3] / by["on"][3] >= MIN_LINE_DROP,
             f"the feedforward lowers the {vib_hz:.1f} Hz line only {by['off'][3] / by['on'][3]:.1f}x (need >= {MIN_LINE_DROP})")
+    for label in ("level, no azimuth friction", f"{DOWN} rad down"):
+        a, b = gyros[label]
+        c.check(a >= MIN_XEL_DROP * b, f"{label}: the gyros on the payload lower omega_los_xel only {a / b:.2f}x "
+                                       f"(need >= {MIN_XEL_DROP})")
     for name, r in rigid_rows.items():
         c.check(abs(r["rigid"] / r["per_axis"] - 1) <= RIGID_TOLERANCE and r["difference"] > 0,
                 f"{name}: the two-body plant's RMS {r['rigid']:.3e} rad/s against the per-axis "

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -106,7 +107,7 @@ def test_cosimulation(tmp_path):
            f"(RMS {r['rms_closed_loop_5ms']:.2e} -> {r['rms_jacobi_5ms']:.2e}), GS 10 / 20 ms "
            f"{r['gs_10ms_max_diff']:.1e} / {r['gs_20ms_max_diff']:.1e}")
     assert r["connections_to_plant"] == ["u_az", "u_el"]
-    assert sorted(r["connections_to_controller"]) == ["omega_az", "omega_el", "psi", "theta"]
+    assert sorted(r["connections_to_controller"]) == ["omega_az", "omega_el", "omega_los_xel", "psi", "theta"]
     assert r["gs_5ms_max_diff"] <= 1e-9
     assert r["jacobi_5ms_max_diff"] > 1e-4 and r["rms_jacobi_5ms"] > 2 * r["rms_closed_loop_5ms"]
     assert r["jacobi_vs_computation_delay"] <= 1e-8
@@ -239,6 +240,10 @@ def test_helicopter(tmp_path):
         report(f"helicopter, rigid_body on: {name} RMS {rb['rigid']:.3e} against {rb['per_axis']:.3e} rad/s "
                f"per axis, difference RMS {rb['difference']:.3e} rad/s")
         assert 0 < rb["difference"] < 0.05 * rb["per_axis"]
+    for label, (azimuth_frame, payload) in r["gyros"].items():
+        report(f"helicopter, omega_los_xel RMS {label}: gyro on the azimuth frame {azimuth_frame:.3e}, "
+               f"on the payload {payload:.3e} rad/s ({azimuth_frame / payload:.1f}x)")
+    assert r["gyros"]["0.6 rad down"][0] >= 2 * r["gyros"]["0.6 rad down"][1]
     pngs_ok(tmp_path, ["helicopter_los_rates.png", "helicopter_rigid_body.png"])
 
 
@@ -267,3 +272,15 @@ def test_helicopter_flight_is_consistent():
     # The 4-per-rev at the mount: 4 blades x 5.3 Hz, 0.3 g vertical.
     v = heli.rotor(t, g)
     assert np.max(np.abs(v["mount_f_z"])) == pytest.approx(0.3 * g, rel=1e-3)
+
+
+def test_orbit(tmp_path):
+    r = example("orbit").main(["--out", str(tmp_path), "--stop", "8"])
+    report(f"orbit: point_error after the 3 s acquisition {r['rms']:.2e} rad RMS, {r['peak']:.2e} rad peak "
+           f"(from the flight's truth {r['true_rms']:.2e}, {r['true_peak']:.2e}); mean range {r['range']:.0f} m")
+    # The goal (checked inside too), and the two measurements of one error.
+    assert r["rms"] <= 1e-3 and r["peak"] <= 5e-3
+    assert abs(r["true_rms"] - r["rms"]) <= 0.1 * r["rms"] + 1e-7
+    # The slant range from 300 m up at 1500 m (the sight 2 m ahead, 1 m below the reference point).
+    assert r["range"] == pytest.approx(math.hypot(1500.0, 299.0), rel=2e-3)
+    pngs_ok(tmp_path, ["orbit.png"])

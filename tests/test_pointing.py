@@ -151,3 +151,17 @@ def test_model_exchange_follows_co_simulation_with_the_gyros_on_the_payload(stan
            f"Co-Simulation max |angle difference| {worst:.1e} rad")
     assert worst < 1e-5, worst
     assert abs(cs["psi"][-1] - 0.3) < 1e-3 and abs(cs["theta"][-1] + 0.2) < 1e-3
+
+
+def test_the_pointing_outputs_signs_and_range(controller, new_sim):
+    """The controller alone at its preview of t_0: a body command 0.02 rad above and 0.01 rad
+    right of the boresight gives point_error_el 0.02 (up) and point_error_xel 0.01 (right); a
+    target 1000 m ahead, target_range 1000 m."""
+    s = new_sim(controller)
+    s.init(params={}, inputs=dict(pointing_mode=1, psi_cmd=0.01, theta_cmd=0.02), stop=1.0)
+    error, el, xel = s.get("point_error", "point_error_el", "point_error_xel")
+    assert abs(el - 0.02) < 1e-5 and abs(xel - 0.01) < 1e-5, (el, xel)
+    assert abs(error - math.hypot(el, xel)) < 1e-6
+    s = new_sim(controller)
+    s.init(params={}, inputs=dict(pointing_mode=2, target_n=1000.0, target_e=5.0, nav_pos_e=5.0), stop=1.0)
+    assert s.get("target_range", "point_error") == [1000.0, 0.0]

@@ -52,7 +52,7 @@ N = round(STOP / H)
 TOL = 1e-9
 
 U = ["u_az", "u_el"]
-FEEDBACK = ["omega_az", "omega_el", "psi", "theta"]
+FEEDBACK = ["omega_az", "omega_el", "psi", "theta", "omega_los_xel"]
 PLANT_PARAMS = {"omega_el_0": PAPER_PARAMS["omega_el_0"]}
 CONTROLLER_PARAMS = {"el_K_p": PAPER_PARAMS["el_K_p"], "el_K_i": PAPER_PARAMS["el_K_i"]}
 OMEGA_EL_REF = 0.2
@@ -62,6 +62,14 @@ OPEN_CONTROLLER = ["a_B_x", "a_B_y", "a_B_z", "omega_az_ref", "omega_el_ref"]
 AIRCRAFT_SSD = "GimbalSystemAircraft.ssd"
 AIRCRAFT_IN = [f"{a}{x}" for a in ["ac_f_", "ac_w_", "ac_dw_", "mount_f_"] for x in "xyz"]
 LOS = ["los_az", "los_el", "omega_los_el", "omega_los_xel"]
+# The pointing's system connectors: the navigation's attitude (read by both components), the
+# rest of the navigation, the target and the command (the controller's), the line of sight in N
+# (the plant's) and the pointing error (the controller's).
+NAV_ATTITUDE = ["nav_roll", "nav_pitch", "nav_yaw"]
+POINTING_IN = ([f"{a}{x}" for a in ["nav_pos_", "nav_vel_", "target_", "target_vel_"] for x in "ned"]
+               + ["pointing_mode", "psi_cmd", "theta_cmd"])
+LOS_N = ["los_bearing", "los_elevation"]
+POINT_OUT = ["point_error", "point_error_el", "point_error_xel", "target_range"]
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
@@ -93,6 +101,9 @@ def _system_inputs(t):
     inputs["ac_f_z"] = np.full(n, -9.81)
     # The drives' bus, open in both FMUs, at its nominal voltage.
     inputs["u_bus"] = np.full(n, 28.0)
+    # The pointing's inputs at their start values (pointing_mode 0: the rate references).
+    inputs.update({k: np.zeros(n) for k in NAV_ATTITUDE + POINTING_IN if k != "pointing_mode"})
+    inputs["pointing_mode"] = np.zeros(n, dtype=int)
     return inputs
 
 
@@ -156,7 +167,8 @@ def assert_gravity_acts(master: str, plant, theta, t_bal_el):
 
 def closed_loop_run(closed_loop, new_sim, computation_delay=False):
     t = np.arange(N) * H
-    sys_in = _system_inputs(t)
+    # The Real inputs (Sim.run sets them by fmi2SetReal); pointing_mode keeps its start value.
+    sys_in = {k: v for k, v in _system_inputs(t).items() if k != "pointing_mode"}
     s = new_sim(closed_loop)
     s.init(params=dict(PAPER_PARAMS, computation_delay=computation_delay), inputs={k: v[0] for k, v in sys_in.items()}, stop=STOP)
     return s.run(0.0, H, N, sys_in, COMPARED)[1:]
@@ -246,13 +258,20 @@ def test_aircraft_variant_exposes_the_aircraft_boundary(ssp, tmp_path):
     from fmpy.ssp.ssd import read_ssd, read_ssv  # validates against the SSP 1.0 schema
     ssd = read_ssd(str(aircraft_ssp(ssp, tmp_path)))
     system = {(c.name, c.kind) for c in ssd.system.connectors}
-    assert system == {(n, "input") for n in AIRCRAFT_IN} | {(n, "output") for n in LOS}, system
+    both = AIRCRAFT_IN + NAV_ATTITUDE
+    assert system == ({(n, "input") for n in both + POINTING_IN}
+                      | {(n, "output") for n in LOS + LOS_N + POINT_OUT}), system
     conns = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
-    for n in AIRCRAFT_IN:
+    for n in both:
         assert {(None, n, "plant", n), (None, n, "controller", n)} <= conns, n
-    for n in LOS:
+    for n in POINTING_IN:
+        assert (None, n, "controller", n) in conns and (None, n, "plant", n) not in conns, n
+    for n in LOS + LOS_N:
         assert ("plant", n, None, n) in conns, n
-    assert len(conns) == len(U) + len(FEEDBACK) + 2 * len(AIRCRAFT_IN) + len(LOS), conns
+    for n in POINT_OUT:
+        assert ("controller", n, None, n) in conns, n
+    assert len(conns) == (len(U) + len(FEEDBACK) + 2 * len(both) + len(POINTING_IN) + len(LOS + LOS_N)
+                          + len(POINT_OUT)), conns
     for c in ssd.system.elements:
         bindings = [b.source for b in c.parameterBindings]
         assert bindings == [f"resources/{c.name}.ssv", "resources/aircraft.ssv"], bindings

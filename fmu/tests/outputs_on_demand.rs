@@ -354,15 +354,16 @@ fn outputs_on_demand_are_invisible() {
         }
     }
     // Re-pinned for state format 9 (the plant's parameters and state grew: two-body inertias,
-    // end stops, contact), and again when the FMUs got those parameters, at_stop and the event
-    // indicators (a blob carries the GUID, which hashes the modelDescription): with the
-    // serialized states left out, the four traces still hash as under format 8
+    // end stops, contact), when the FMUs got those parameters, at_stop and the event
+    // indicators (a blob carries the GUID, which hashes the modelDescription), and for format 10
+    // (the pointing's parameters, memory and outputs, its variables): with the serialized states
+    // left out, the four traces still hash as under format 8
     // (0xe288a94838b2c49a, 0xf53e8f496065642d, 0x04530f9865e845ea, 0x41a9fb47eab2a81d).
     let pinned: [u64; 4] = [
-        0x7cd053c8b94e1473,
-        0x74622f8ce8cf12c7,
-        0xcf6ecc4fe13961af,
-        0xd2681443583721fd,
+        0x2402c8fb7ba47d62,
+        0x31342a619932acf4,
+        0xb1c3569e86ee2ca5,
+        0x3c85a493c5d67ce3,
     ];
     for ((name, (hash, _)), pinned) in traces.iter().zip(pinned) {
         assert_eq!(*hash, pinned, "{name}: {hash:#018x}");

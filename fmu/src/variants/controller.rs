@@ -108,8 +108,8 @@ static VARIABLES: LazyLock<Vec<Variable<GimbalController>>> = LazyLock::new(|| {
     v.extend(rows::mount_parameters!(C));
     v.extend(rows::pointing_parameters!(C));
     // The travel the pointing loop keeps to (the plant's end stops).
-    v.push(row!(C; parameter "theta_min", 606, fixed, "rad", [-1e3, 1e3], .controller.params.pointing.theta_min, "Elevation's lower end stop: the pointing loop's command stays point_margin above it"));
-    v.push(row!(C; parameter "theta_max", 607, fixed, "rad", [-1e3, 1e3], .controller.params.pointing.theta_max, "Elevation's upper end stop: the pointing loop's command stays point_margin below it"));
+    v.push(row!(C; parameter "theta_min", 606, fixed, "rad", [-1e3, 1e3], .controller.params.pointing.theta_min, rows::THETA_MIN));
+    v.push(row!(C; parameter "theta_max", 607, fixed, "rad", [-1e3, 1e3], .controller.params.pointing.theta_max, rows::THETA_MAX));
     v
 });
 

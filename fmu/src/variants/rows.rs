@@ -361,6 +361,9 @@ pub const A_B: &str = "Base acceleration a_B in base coordinates (x forward, y s
 pub const W_B: &str = "Angular rate w_B of the base (carrier) in base coordinates";
 /// Description of `g`.
 pub const G: &str = "Gravity; the plant's and the accelerometer scaling of eq 21";
+/// Descriptions of theta_min, theta_max (the plant's stops, the controller's travel).
+pub const THETA_MIN: &str = "Elevation's lower end stop (with el_stops); the pointing loop's command stays point_margin above it";
+pub const THETA_MAX: &str = "Elevation's upper end stop (with el_stops); the pointing loop's command stays point_margin below it";
 /// The range of `rtol`, to which an experiment's tolerance is clamped too.
 pub const RTOL_RANGE: (f64, f64) = (1e-12, 1e-2);
 
@@ -839,8 +842,8 @@ macro_rules! plant_parameters {
             $crate::variants::rows::row!($V; parameter "el_J_x", 603, fixed, "kg.m2", [1e-9, 1e6], .plant.params.rigid.el_j_x, "Elevation frame's (with the payload) inertia about x_E (with rigid_body); about y_E it is el_J"),
             $crate::variants::rows::row!($V; parameter "el_J_z", 604, fixed, "kg.m2", [1e-9, 1e6], .plant.params.rigid.el_j_z, "Elevation frame's (with the payload) inertia about z_E (with rigid_body); must be below az_J"),
             $crate::variants::rows::row!($V; boolean "el_stops", 605, fixed, .plant.params.stops.enabled, "End stops of the elevation: beyond [theta_min, theta_max] the contact torque -k (theta - limit) - c dtheta/dt acts (false: theta unbounded)"),
-            $crate::variants::rows::row!($V; parameter "theta_min", 606, fixed, "rad", [-1e3, 1e3], .plant.params.stops.theta_min, "Elevation's lower end stop (with el_stops)"),
-            $crate::variants::rows::row!($V; parameter "theta_max", 607, fixed, "rad", [-1e3, 1e3], .plant.params.stops.theta_max, "Elevation's upper end stop (with el_stops)"),
+            $crate::variants::rows::row!($V; parameter "theta_min", 606, fixed, "rad", [-1e3, 1e3], .plant.params.stops.theta_min, $crate::variants::rows::THETA_MIN),
+            $crate::variants::rows::row!($V; parameter "theta_max", 607, fixed, "rad", [-1e3, 1e3], .plant.params.stops.theta_max, $crate::variants::rows::THETA_MAX),
             $crate::variants::rows::row!($V; parameter "stop_stiffness", 608, fixed, "N.m/rad", [1e-9, 1e12], .plant.params.stops.stiffness, "End stop contact stiffness k (default el_J (120 rad/s)^2: arriving at 2 rad/s, the elevation stops within 10 mrad of the limit)"),
             $crate::variants::rows::row!($V; parameter "stop_damping", 609, fixed, "N.m.s/rad", [0.0, 1e9], .plant.params.stops.damping, "End stop contact damping c (default 2 el_J 120 rad/s: critically damped)"),
             // See PlantPart::effective_rtol.
