@@ -572,17 +572,35 @@ mod tests {
         for u in ["u_az", "u_el"] {
             assert!(connections.contains(&("controller", u, "plant")), "{u}");
         }
-        for y in ["omega_az", "omega_el", "psi", "theta"] {
+        // The gyros and encoders, and the payload's cross-elevation gyro (gyro_placement 1).
+        for y in ["omega_az", "omega_el", "psi", "theta", "omega_los_xel"] {
             assert!(connections.contains(&("plant", y, "controller")), "{y}");
         }
-        assert_eq!(connections.len(), 2 + 4);
+        assert_eq!(connections.len(), 2 + 5);
         let mut want = vec![];
         for a in ["a_B_x", "a_B_y", "a_B_z"] {
             want.push(("plant", a));
             want.push(("controller", a));
         }
+        // The base's rate: the plant's, and the controller's pointing loop's.
         for w in ["w_B_x", "w_B_y", "w_B_z"] {
             want.push(("plant", w));
+            want.push(("controller", w));
+        }
+        // The navigation's attitude (both), the rest of the navigation, the target and the
+        // pointing command (the controller).
+        for n in ["nav_roll", "nav_pitch", "nav_yaw"] {
+            want.push(("plant", n));
+            want.push(("controller", n));
+        }
+        for p in ["nav_pos_", "nav_vel_", "target_", "target_vel_"] {
+            for axis in ["n", "e", "d"] {
+                let name: &'static str = Box::leak(format!("{p}{axis}").into_boxed_str());
+                want.push(("controller", name));
+            }
+        }
+        for n in ["pointing_mode", "psi_cmd", "theta_cmd"] {
+            want.push(("controller", n));
         }
         // The aircraft's motion (read in carrier_frame 1), an input of both.
         for axis in ["x", "y", "z"] {
@@ -782,7 +800,7 @@ mod tests {
             ),
             "{osp}"
         );
-        assert_eq!(osp.matches("<VariableConnection>").count(), 6);
+        assert_eq!(osp.matches("<VariableConnection>").count(), 7);
         assert!(osp.contains("<BaseStepSize>0.005</BaseStepSize>"));
     }
 

@@ -92,20 +92,6 @@ fn read(f: &Fmu, name: &str) -> f64 {
     y[0]
 }
 
-fn restore(f: &Fmu, blob: &[u8]) {
-    unsafe {
-        let mut s: State = std::ptr::null_mut();
-        assert_eq!(
-            fmi2DeSerializeFMUstate(f.c, blob.as_ptr().cast(), blob.len(), &mut s),
-            OK,
-            "{:?}",
-            f.errors()
-        );
-        assert_eq!(fmi2SetFMUstate(f.c, s), OK);
-        assert_eq!(fmi2FreeFMUstate(f.c, &mut s), OK);
-    }
-}
-
 const GIVEN: [(&str, f64); 6] = [
     ("ff_el_A", 2.5),
     ("ff_el_B", -0.7),
@@ -162,9 +148,9 @@ fn a_state_taken_mid_adaptation_resumes_bit_identically() {
             "the outputs do not move after the snapshot"
         );
         // Back in the same instance, and in a fresh one of the same variant.
-        restore(&f, &blob);
+        f.restore(&blob);
         let other = started(variant, false, &[]);
-        restore(&other, &blob);
+        other.restore(&blob);
         for g in [&f, &other] {
             for (i, k) in (200..260).enumerate() {
                 let y = step(g, k);

@@ -36,20 +36,6 @@ fn read(f: &Fmu, name: &str) -> f64 {
     y[0]
 }
 
-fn restore(f: &Fmu, blob: &[u8]) {
-    unsafe {
-        let mut s: State = std::ptr::null_mut();
-        assert_eq!(
-            fmi2DeSerializeFMUstate(f.c, blob.as_ptr().cast(), blob.len(), &mut s),
-            OK,
-            "{:?}",
-            f.errors()
-        );
-        assert_eq!(fmi2SetFMUstate(f.c, s), OK);
-        assert_eq!(fmi2FreeFMUstate(f.c, &mut s), OK);
-    }
-}
-
 const H: f64 = 0.005;
 
 /// The closed loop slewing in mode 0 at 0.2 rad/s in elevation, switched at 1 s to mode 1 with
@@ -127,7 +113,7 @@ fn the_held_line_is_part_of_the_fmu_state() {
             .collect()
     };
     let first = run(&f);
-    restore(&f, &blob);
+    f.restore(&blob);
     let again = run(&f);
     assert_eq!(first, again);
     let peak = first.iter().fold(0.0_f64, |m, e| m.max(*e));

@@ -16,7 +16,6 @@ use gimbal_model::closed_loop::{gyro_truths, measure, ClosedLoop, References, Sa
 use gimbal_model::controller::ControllerParams;
 use gimbal_model::controller::Measurements;
 use gimbal_model::end_stops::Contact;
-use gimbal_model::line_of_sight::{LineOfSight, Pointing};
 use gimbal_model::plant::Plant;
 use gimbal_model::pointing::GyroPlacement;
 use gimbal_model::sensors::{Lag, SensorParams, SensorStates};
@@ -216,31 +215,10 @@ impl StateSpace for GimbalClosedLoop {
                     row
                 }),
                 GyroPlacement::Payload => {
-                    let pointing = Pointing {
-                        psi: x[index::PSI],
-                        theta: x[index::THETA],
-                        omega_az: x[index::OMEGA_AZ],
-                        omega_el: x[index::OMEGA_EL],
-                        w_b: carrier.w_b,
-                    };
-                    let xel =
-                        LineOfSight::partials(&pointing, &self.aircraft.reference_to_base())[3];
-                    let columns = [
-                        index::PSI,
-                        index::THETA,
-                        index::OMEGA_AZ,
-                        index::OMEGA_EL,
-                        column::W_B,
-                        column::W_B + 1,
-                        column::W_B + 2,
-                    ];
-                    let mut az = vec![0.0; N_KNOWNS];
-                    for (&c, &d) in columns.iter().zip(&xel) {
-                        az[c] = d;
-                    }
+                    let [_, _, _, xel] = plant::line_of_sight_rows(x, &carrier, &self.aircraft);
                     let mut el = vec![0.0; N_KNOWNS];
                     el[index::OMEGA_EL] = 1.0;
-                    [az, el]
+                    [xel, el]
                 }
             };
             for (j, truth) in truths.into_iter().enumerate() {

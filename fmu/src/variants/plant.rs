@@ -319,31 +319,11 @@ pub(super) fn jacobians_at(
         .map(|r| widened(aircraft, (0..N_KNOWNS).map(|c| o[(r, c)]).collect(), 0.0))
         .collect();
     let x = p.state();
-    let pointing = Pointing {
-        psi: x[index::PSI],
-        theta: x[index::THETA],
-        omega_az: x[index::OMEGA_AZ],
-        omega_el: x[index::OMEGA_EL],
-        w_b: carrier.w_b,
-    };
-    let los = LineOfSight::partials(&pointing, &aircraft.reference_to_base());
-    // The columns of Pointing's arguments.
-    let columns = [
-        index::PSI,
-        index::THETA,
-        index::OMEGA_AZ,
-        index::OMEGA_EL,
-        column::W_B,
-        column::W_B + 1,
-        column::W_B + 2,
-    ];
-    outputs.extend(los.iter().map(|partials| {
-        let mut row = vec![0.0; N_KNOWNS];
-        for (&c, &d) in columns.iter().zip(partials) {
-            row[c] = d;
-        }
-        widened(aircraft, row, 0.0)
-    }));
+    outputs.extend(
+        line_of_sight_rows(x, carrier, aircraft)
+            .into_iter()
+            .map(|row| widened(aircraft, row, 0.0)),
+    );
     let i = [x[index::I_AZ], x[index::I_EL]];
     let power: Vec<Vec<f64>> = BusPower::partials(&p.params().drive, u_bus, u, i)
         .iter()
@@ -371,6 +351,40 @@ pub(super) fn jacobians_at(
         row
     }));
     Jacobians { f, outputs }
+}
+
+/// The partial derivatives of the line of sight (`LineOfSight::partials`: los_az, los_el,
+/// omega_los_el, omega_los_xel) at the plant state `x` under the base rate `carrier.w_b`, each
+/// a row over the plant's knowns before [`widened`].
+pub(super) fn line_of_sight_rows(
+    x: &State,
+    carrier: &CarrierState,
+    aircraft: &AircraftPart,
+) -> [Vec<f64>; 4] {
+    let pointing = Pointing {
+        psi: x[index::PSI],
+        theta: x[index::THETA],
+        omega_az: x[index::OMEGA_AZ],
+        omega_el: x[index::OMEGA_EL],
+        w_b: carrier.w_b,
+    };
+    // The columns of Pointing's arguments.
+    let columns = [
+        index::PSI,
+        index::THETA,
+        index::OMEGA_AZ,
+        index::OMEGA_EL,
+        column::W_B,
+        column::W_B + 1,
+        column::W_B + 2,
+    ];
+    LineOfSight::partials(&pointing, &aircraft.reference_to_base()).map(|partials| {
+        let mut row = vec![0.0; N_KNOWNS];
+        for (&c, &d) in columns.iter().zip(&partials) {
+            row[c] = d;
+        }
+        row
+    })
 }
 
 /// A Jacobian row over the plant's knowns in the Model Exchange layout: E_bus's column (zero)

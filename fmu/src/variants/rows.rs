@@ -641,10 +641,9 @@ pub const POINTING_REALS: [&str; 17] = [
 ];
 
 /// What the pointing error reads besides the mode and the encoders: the attitude, the
-/// positions and the commanded angles (not the velocities, which only feed forward).
+/// positions and the commanded angles (not the velocities, which only feed forward); the first
+/// nine are what target_range reads ([`TARGET_RANGE_READS`]).
 pub const POINTING_GEOMETRY: [&str; 11] = [
-    "psi_cmd",
-    "theta_cmd",
     "nav_roll",
     "nav_pitch",
     "nav_yaw",
@@ -654,20 +653,12 @@ pub const POINTING_GEOMETRY: [&str; 11] = [
     "target_n",
     "target_e",
     "target_d",
+    "psi_cmd",
+    "theta_cmd",
 ];
 
 /// What target_range reads: the gimbal centre p + C_N^T r and the target.
-pub const TARGET_RANGE_READS: [&str; 9] = [
-    "nav_roll",
-    "nav_pitch",
-    "nav_yaw",
-    "nav_pos_n",
-    "nav_pos_e",
-    "nav_pos_d",
-    "target_n",
-    "target_e",
-    "target_d",
-];
+pub const TARGET_RANGE_READS: &[&str] = POINTING_GEOMETRY.split_at(9).0;
 
 /// The outer pointing loop's parameters (the variants with the controller).
 macro_rules! pointing_parameters {

@@ -300,6 +300,20 @@ impl Fmu {
     pub fn snapshot(&self) -> Vec<u8> {
         snapshot(self.c)
     }
+    /// Restores a state serialized by [`Fmu::snapshot`].
+    pub fn restore(&self, blob: &[u8]) {
+        unsafe {
+            let mut s: State = std::ptr::null_mut();
+            assert_eq!(
+                fmi2DeSerializeFMUstate(self.c, blob.as_ptr().cast(), blob.len(), &mut s),
+                OK,
+                "{:?}",
+                self.errors()
+            );
+            assert_eq!(fmi2SetFMUstate(self.c, s), OK);
+            assert_eq!(fmi2FreeFMUstate(self.c, &mut s), OK);
+        }
+    }
     pub fn errors(&self) -> Vec<Record> {
         self.sink
             .since(0)
