@@ -82,17 +82,11 @@ PARAMS = dict(carrier_frame=1, mount_x=2.0, mount_z=1.0, ff_mode=1)
 SECONDS = 8.0
 
 
-@pytest.mark.parametrize("gyro_placement", [0, 1])
-def test_an_orbit_pointed_at_a_target_split_and_closed_loop_agree(gyro_placement, plant, controller,
-                                                                  closed_loop, new_sim):
-    n = round(SECONDS / H)
-    params = dict(PARAMS, gyro_placement=gyro_placement)
-    command = dict(pointing_mode=2, target_n=0.0, target_e=0.0, target_d=0.0)
-
-    def inputs(k):
-        nav, aircraft = _orbit(k * H)
-        return dict(nav, **aircraft, **command)
-
+def _split_and_closed_loop(plant, controller, closed_loop, new_sim, params, inputs, n):
+    """The closed-loop FMU, and plant FMU + controller FMU in a Gauss-Seidel master at h =
+    T_sample (controller first, reading the plant's gyros, encoders and omega_los_xel after the
+    plant has the step's base motion: omega_los_xel feeds w_B through), on the inputs
+    `inputs(k)` of step k: (max |difference|, the closed loop's outputs, their names)."""
     shared = [n_ for n_ in closed_loop.real_outputs if n_ in plant.real_outputs or n_ in controller.real_outputs]
 
     def own(info, values):
@@ -102,7 +96,7 @@ def test_an_orbit_pointed_at_a_target_split_and_closed_loop_agree(gyro_placement
         return {k: v for k, v in params.items() if k in info.vars and info.vars[k].causality == "parameter"}
 
     cl = new_sim(closed_loop)
-    cl.init(params=params, inputs=own(closed_loop, inputs(0)), stop=SECONDS)
+    cl.init(params=params, inputs=own(closed_loop, inputs(0)), stop=n * H)
     ref = np.empty((n, len(shared)))
     for k in range(n):
         cl.set(own(closed_loop, inputs(k)))
@@ -111,14 +105,16 @@ def test_an_orbit_pointed_at_a_target_split_and_closed_loop_agree(gyro_placement
 
     feedback = ["omega_az", "omega_el", "psi", "theta", "omega_los_xel"]
     p, c = new_sim(plant), new_sim(controller)
-    p.init(params=split(plant), inputs=own(plant, inputs(0)), stop=SECONDS)
+    p.init(params=split(plant), inputs=own(plant, inputs(0)), stop=n * H)
     c.init(params=split(controller), inputs=dict(own(controller, inputs(0)), **dict(zip(feedback, p.get(*feedback)))),
-           stop=SECONDS)
+           stop=n * H)
     got = np.empty((n, len(shared)))
     for k in range(n):
+        # The plant's inputs of the step first: omega_los_xel feeds w_B (ac_w) through.
+        p.set(own(plant, inputs(k)))
         c.set(dict(own(controller, inputs(k)), **dict(zip(feedback, p.get(*feedback)))))
         c.step(k * H, H)
-        p.set(dict(own(plant, inputs(k)), **dict(zip(["u_az", "u_el"], c.get("u_az", "u_el")))))
+        p.set(dict(zip(["u_az", "u_el"], c.get("u_az", "u_el"))))
         p.step(k * H, H)
         values = dict(zip(plant.real_outputs, p.get(*plant.real_outputs)))
         values.update(zip(controller.real_outputs, c.get(*controller.real_outputs)))
@@ -126,6 +122,22 @@ def test_an_orbit_pointed_at_a_target_split_and_closed_loop_agree(gyro_placement
     worst = float(np.max(np.abs(got - ref)))
     times = (np.arange(n) + 1) * H
     assert worst <= 1e-9, first_mismatch(got, ref, shared, times, 1e-9)
+    return worst, ref, shared
+
+
+@pytest.mark.parametrize("gyro_placement", [0, 1])
+def test_an_orbit_pointed_at_a_target_split_and_closed_loop_agree(gyro_placement, plant, controller,
+                                                                  closed_loop, new_sim):
+    n = round(SECONDS / H)
+    command = dict(pointing_mode=2, target_n=0.0, target_e=0.0, target_d=0.0)
+
+    def inputs(k):
+        nav, aircraft = _orbit(k * H)
+        return dict(nav, **aircraft, **command)
+
+    worst, ref, shared = _split_and_closed_loop(plant, controller, closed_loop, new_sim,
+                                                dict(PARAMS, gyro_placement=gyro_placement), inputs, n)
+    times = (np.arange(n) + 1) * H
     error = ref[:, shared.index("point_error")]
     after = error[times >= 3.0]
     rms, peak = float(np.sqrt(np.mean(after ** 2))), float(np.max(after))
@@ -133,6 +145,28 @@ def test_an_orbit_pointed_at_a_target_split_and_closed_loop_agree(gyro_placement
            f"{worst:.1e}; point_error after 3 s {rms:.2e} rad RMS, {peak:.2e} rad peak")
     assert rms <= 1e-3 and peak <= 5e-3, (rms, peak)
     assert float(np.max(error[:100])) > 0.1, "the acquisition must start away from the target"
+
+
+@pytest.mark.parametrize("gyro_placement", [0, 1])
+def test_hold_and_body_on_a_turning_base_split_and_closed_loop_agree(gyro_placement, plant, controller,
+                                                                     closed_loop, new_sim):
+    """carrier_frame 0, the base turning (w_B read by the plant and by the controller's pointing
+    loop) with its attitude wandering: rate mode, then body angles from 0.5 s, hold from 1.5 s."""
+    n = round(3.0 / H)
+
+    def inputs(k):
+        t = k * H
+        mode = 0 if t < 0.5 else (1 if t < 1.5 else 3)
+        return dict(pointing_mode=mode, psi_cmd=0.3, theta_cmd=-0.4, omega_el_ref=0.1,
+                    w_B_x=0.05 * math.sin(3 * t), w_B_y=-0.03, w_B_z=0.1 * math.cos(2 * t),
+                    nav_roll=0.05 * math.sin(1.3 * t), nav_pitch=-0.02 * t, nav_yaw=0.1 * t)
+
+    worst, ref, shared = _split_and_closed_loop(plant, controller, closed_loop, new_sim,
+                                                dict(gyro_placement=gyro_placement, theta_0=-0.2), inputs, n)
+    report(f"pointing, rate/body/hold on a turning base, gyro_placement {gyro_placement}: split vs closed loop "
+           f"{worst:.1e} over {len(shared)} outputs")
+    j = shared.index("point_error")
+    assert np.max(ref[:100, j]) == 0.0 and np.max(ref[100:300, j]) > 0.01, "modes 0 and 1 must show"
 
 
 @pytest.mark.parametrize("standard", ["2", "3"])

@@ -151,6 +151,10 @@ fn me_at(variant: usize, s: &Structure, k: usize) -> Me {
             }
         }
         if k == 2 {
+            // The gyros on the payload in the base frame too (w_B reaches their low-pass).
+            if let Some(vr) = vr("gyro_placement") {
+                assert_eq!(fmi2SetInteger(c, &vr, 1, &1), OK, "gyro_placement");
+            }
             if let (Some(on), Some(max)) = (vr("el_stops"), vr("theta_max")) {
                 assert_eq!(fmi2SetBoolean(c, &on, 1, &1), OK, "el_stops");
                 assert_eq!(fmi2SetReal(c, &max, 1, &-0.1), OK, "theta_max");

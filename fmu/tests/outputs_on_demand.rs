@@ -360,10 +360,10 @@ fn outputs_on_demand_are_invisible() {
     // left out, the four traces still hash as under format 8
     // (0xe288a94838b2c49a, 0xf53e8f496065642d, 0x04530f9865e845ea, 0x41a9fb47eab2a81d).
     let pinned: [u64; 4] = [
-        0x2402c8fb7ba47d62,
-        0x31342a619932acf4,
-        0xb1c3569e86ee2ca5,
-        0x3c85a493c5d67ce3,
+        0x9bebd7bc04f08324,
+        0x02316f4006084c74,
+        0xc0678fc9c9e2e959,
+        0xe9d0c1a634363dc5,
     ];
     for ((name, (hash, _)), pinned) in traces.iter().zip(pinned) {
         assert_eq!(*hash, pinned, "{name}: {hash:#018x}");

@@ -212,3 +212,30 @@ fn the_controller_alone_points_as_the_closed_loop_samples() {
     let range = read(&c, "target_range");
     assert!(range > 500.0 && read(&c, "point_error") > 0.1, "{range}");
 }
+
+/// An empty travel is refused at fmi2ExitInitializationMode, saying so, in both FMUs with the
+/// pointing loop (with el_stops off too: the travel is the pointing's); positions beyond the
+/// inputs' range are refused where they are set.
+#[test]
+fn an_empty_travel_and_out_of_range_positions_are_refused() {
+    for id in ["GimbalController", "GimbalClosedLoop"] {
+        let f = Fmu::new(id, "travel");
+        assert_eq!(f.setup(Some(1.0)), OK);
+        set(&f, "theta_min", 1.0);
+        set(&f, "theta_max", 0.5);
+        assert_eq!(f.enter(), OK);
+        assert_ne!(f.exit(), OK, "{id}");
+        let errors = f.errors();
+        assert!(
+            errors.iter().any(|r| r
+                .message
+                .contains("theta_min = 1 must be below theta_max = 0.5")),
+            "{id}: {errors:?}"
+        );
+        let f = Fmu::new(id, "range");
+        assert_eq!(f.setup(Some(1.0)), OK);
+        assert_eq!(f.enter(), OK);
+        assert_ne!(f.set_real(&[vr(&f, "target_n")], &[1e12]), OK, "{id}");
+        assert_ne!(f.set_real(&[vr(&f, "nav_vel_e")], &[-1e300]), OK, "{id}");
+    }
+}

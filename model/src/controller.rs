@@ -484,7 +484,23 @@ impl Controller {
             &mut mem.pointing,
         );
         let error = [refs[0] - m.azimuth_gyro(p.pointing.placement), refs[1] - m.omega_el];
-        let sample = Sample { error, psi: m.psi, theta: m.theta, pose, a_b: m.a_b, el_regressor, az_regressor };
+        // Gyros on the payload: the azimuth loop acts on the cross-elevation rate, which the
+        // azimuth drive moves by cos(theta).
+        let secant = match p.pointing.placement {
+            GyroPlacement::AzimuthFrame => 1.0,
+            GyroPlacement::Payload => bounded_secant(pose.cos_theta, p.pointing.secant_max),
+        };
+        // The estimator models the azimuth drive's rate: on the payload, the cross-elevation
+        // error scaled back by the secant (1 on the azimuth frame, the error unchanged).
+        let sample = Sample {
+            error: [error[0] * secant, error[1]],
+            psi: m.psi,
+            theta: m.theta,
+            pose,
+            a_b: m.a_b,
+            el_regressor,
+            az_regressor,
+        };
         let given = Estimates { el_a: p.ff_el_a, el_b: p.ff_el_b, az: p.ff_az };
         let c = mem.adaptation.update(&p.adapt, &given, (&k.loops, &k.adaptation), &sample);
 
@@ -505,12 +521,6 @@ impl Controller {
 
         // The drives cannot exceed their supply: the bus limits the voltage as u_max does.
         let limit = p.u_max.min(m.u_bus);
-        // Gyros on the payload: the azimuth loop acts on the cross-elevation rate, which the
-        // azimuth drive moves by cos(theta).
-        let secant = match p.pointing.placement {
-            GyroPlacement::AzimuthFrame => 1.0,
-            GyroPlacement::Payload => bounded_secant(pose.cos_theta, p.pointing.secant_max),
-        };
         let (u_az, u_fb_az, i_az) = pi_step(&p.az, p.t_sample, limit, error[0], mem.integral[0], u_ff_az, secant);
         let (u_el, u_fb_el, i_el) = pi_step(&p.el, p.t_sample, limit, error[1], mem.integral[1], u_ff_el, 1.0);
         mem.integral = [i_az, i_el];

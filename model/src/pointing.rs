@@ -84,6 +84,20 @@ pub struct PointingParams {
     pub secant_max: f64,
 }
 
+impl PointingParams {
+    /// theta_min < theta_max, both finite: the travel the loop keeps to.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.theta_min.is_finite() && self.theta_max.is_finite() && self.theta_min < self.theta_max {
+            Ok(())
+        } else {
+            Err(format!(
+                "theta_min = {} must be below theta_max = {}: they are the elevation's travel, which the pointing keeps to (with el_stops off too); set theta_min below theta_max",
+                self.theta_min, self.theta_max
+            ))
+        }
+    }
+}
+
 impl Default for PointingParams {
     /// K = 8/s (a settling to 1 mrad of a 0.3 rad step in about 0.8 s, a tenth of the rate
     /// loops' 10 Hz crossover), 2 rad/s, the default end stops' travel with 0.05 rad margin,
@@ -222,11 +236,16 @@ pub fn line_of_sight_in_n_partials(psi: f64, theta: f64, c: &Matrix3<f64>, attit
     ];
     let h2 = b.x * b.x + b.y * b.y;
     let h = h2.sqrt();
-    // d atan2(b_e, b_n) and d atan2(-b_d, h), with |b| = 1.
-    let d_bearing = |d: &Vector3<f64>| (b.x * d.y - b.y * d.x) / h2;
+    // d atan2(b_e, b_n) and d atan2(-b_d, h), with |b| = 1; straight up or down the bearing has
+    // no derivative (atan2(0, 0) is held at 0), so its row is 0 there.
+    let d_bearing = |d: &Vector3<f64>| if h2 > 0.0 { (b.x * d.y - b.y * d.x) / h2 } else { 0.0 };
     let d_elevation = |d: &Vector3<f64>| {
-        let dh = (b.x * d.x + b.y * d.y) / h;
-        -h * d.z + b.z * dh
+        if h > 0.0 {
+            let dh = (b.x * d.x + b.y * d.y) / h;
+            -h * d.z + b.z * dh
+        } else {
+            0.0
+        }
     };
     [db.each_ref().map(d_bearing), db.each_ref().map(d_elevation)]
 }
@@ -368,7 +387,10 @@ pub fn references(
         PointingMode::Rate => (rate_refs, None),
         _ => {
             let margin = p.margin.min(0.5 * (p.theta_max - p.theta_min)).max(0.0);
-            let (lo, hi) = (p.theta_min + margin, p.theta_max - margin);
+            // An empty travel is refused before the loop runs (PointingParams::validate); here it
+            // collapses onto theta_min rather than panic.
+            let lo = p.theta_min + margin;
+            let hi = (p.theta_max - margin).max(lo);
             let (goal, d) = match mode {
                 PointingMode::Body => {
                     let goal =
@@ -401,7 +423,9 @@ pub fn references(
                 GyroPlacement::AzimuthFrame => az,
                 GyroPlacement::Payload => pose.cos_theta * az + pose.sin_theta * w_a.x,
             };
-            let bound = |x: f64| x.clamp(-p.rate_max, p.rate_max);
+            // Finite and bounded: a reference that overflowed (inputs near f64's range) is 0,
+            // the line of sight held still.
+            let bound = |x: f64| if x.is_finite() { x.clamp(-p.rate_max, p.rate_max) } else { 0.0 };
             ([bound(az), bound(el)], Some(d))
         }
     };

@@ -248,7 +248,12 @@ impl StateSpace for GimbalClosedLoop {
     fn sample_reads() -> Vec<&'static str> {
         let measured = ["x_psi", "x_omega_az", "x_theta", "x_omega_el"];
         let lags = LAGS.iter().map(|(x, _)| *x);
-        measured.into_iter().chain(lags).chain(INPUTS).collect()
+        measured
+            .into_iter()
+            .chain(lags)
+            .chain(INPUTS)
+            .chain(["pointing_mode"])
+            .collect()
     }
 
     fn generic_point(k: usize) -> Self {
@@ -265,9 +270,10 @@ impl StateSpace for GimbalClosedLoop {
         // the bus at the plant's sagging points), so the power outputs see them.
         m.controller.refs.omega_az = 0.01 * s;
         m.controller.refs.omega_el = -0.02 * s;
-        // The gyros on the payload at every other point: the azimuth gyro's low-pass then reads
-        // the cross-elevation rate (the angles and the base's rate).
-        if k % 2 == 1 {
+        // The gyros on the payload in the aircraft frame (odd points) and in the base frame
+        // (the third): the azimuth gyro's low-pass then reads the cross-elevation rate (the
+        // angles and the base's rate, w_B or ac_w).
+        if k % 2 == 1 || k == 2 {
             m.controller.params.pointing.placement = GyroPlacement::Payload;
         }
         m.controller.params.sensors = SensorParams {
@@ -457,6 +463,7 @@ impl Variant for GimbalClosedLoop {
 
     fn exit_initialization(&mut self) -> Result<(), String> {
         self.plant.params.validate()?;
+        self.controller_params().pointing.validate()?;
         let mut live = self.start()?;
         live.plant_mut().set_rtol(self.plant.effective_rtol());
         self.idle_lags = self.settled_lags(&live);

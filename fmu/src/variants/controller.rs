@@ -140,6 +140,7 @@ impl Variant for GimbalController {
     /// controller-only FMU), so a master that sets the sensor inputs only before each doStep
     /// gets the same first sample as one that also sets them here.
     fn exit_initialization(&mut self) -> Result<(), String> {
+        self.controller.params.pointing.validate()?;
         let c = self.preview();
         self.controller.show(c.command(), c.controller());
         self.live = Some(c);

@@ -362,8 +362,8 @@ pub const W_B: &str = "Angular rate w_B of the base (carrier) in base coordinate
 /// Description of `g`.
 pub const G: &str = "Gravity; the plant's and the accelerometer scaling of eq 21";
 /// Descriptions of theta_min, theta_max (the plant's stops, the controller's travel).
-pub const THETA_MIN: &str = "Elevation's lower end stop (with el_stops); the pointing loop's command stays point_margin above it";
-pub const THETA_MAX: &str = "Elevation's upper end stop (with el_stops); the pointing loop's command stays point_margin below it";
+pub const THETA_MIN: &str = "Elevation's lower end of travel: the plant's stop (with el_stops), the pointing loop's command stays point_margin above it; below theta_max";
+pub const THETA_MAX: &str = "Elevation's upper end of travel: the plant's stop (with el_stops), the pointing loop's command stays point_margin below it; above theta_min";
 /// The range of `rtol`, to which an experiment's tolerance is clamped too.
 pub const RTOL_RANGE: (f64, f64) = (1e-12, 1e-2);
 
@@ -572,6 +572,14 @@ macro_rules! reference_inputs {
 }
 pub(crate) use reference_inputs;
 
+/// `row` with the range [`lo`, `hi`]: the pointing's inputs have no physical bound, but theirs
+/// keep its arithmetic (differences of positions, velocities over ranges) finite.
+pub fn bounded<V>(mut row: Variable<V>, lo: f64, hi: f64) -> Variable<V> {
+    row.min = Some(lo);
+    row.max = Some(hi);
+    row
+}
+
 /// Descriptions of the navigation and target inputs.
 pub const NAV_ATTITUDE: &str = "Navigation attitude relative to the local north-east-down frame N (flat earth), Z-Y-X: C_N = R_x(nav_roll) R_y(nav_pitch) R_z(nav_yaw) maps N into the body axes (carrier_frame = 1) or the base axes (0)";
 pub const NAV_POSITION: &str = "Navigation position in N of the aircraft's reference point (carrier_frame = 1) or of the gimbal centre (0)";
@@ -585,9 +593,9 @@ pub const TARGET_VELOCITY: &str =
 macro_rules! nav_attitude_inputs {
     ($V:ty) => {
         [
-            $crate::variants::rows::row!($V; input "nav_roll", 553, "rad", .aircraft.nav.attitude.x, $crate::variants::rows::NAV_ATTITUDE),
-            $crate::variants::rows::row!($V; input "nav_pitch", 554, "rad", .aircraft.nav.attitude.y, $crate::variants::rows::NAV_ATTITUDE),
-            $crate::variants::rows::row!($V; input "nav_yaw", 555, "rad", .aircraft.nav.attitude.z, $crate::variants::rows::NAV_ATTITUDE),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "nav_roll", 553, "rad", .aircraft.nav.attitude.x, $crate::variants::rows::NAV_ATTITUDE), -1e6, 1e6),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "nav_pitch", 554, "rad", .aircraft.nav.attitude.y, $crate::variants::rows::NAV_ATTITUDE), -1e6, 1e6),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "nav_yaw", 555, "rad", .aircraft.nav.attitude.z, $crate::variants::rows::NAV_ATTITUDE), -1e6, 1e6),
         ]
     };
 }
@@ -599,20 +607,20 @@ macro_rules! pointing_inputs {
     ($V:ty) => {
         [
             $crate::variants::rows::row!($V; integer input "pointing_mode", 550, gimbal_model::pointing::PointingMode, .controller.refs.aim.mode, "What the sight follows, read at each sample: 0 the rate references omega_az_ref, omega_el_ref; 1 the joint angles psi_cmd, theta_cmd; 2 the direction from the gimbal centre to the target; 3 the direction in N the boresight had when the mode began. A change is bumpless (the rate references continue and the difference fades in point_fade)"),
-            $crate::variants::rows::row!($V; input "psi_cmd", 551, "rad", .controller.refs.aim.psi_cmd, "Azimuth joint angle command (pointing_mode 1)"),
-            $crate::variants::rows::row!($V; input "theta_cmd", 552, "rad", .controller.refs.aim.theta_cmd, "Elevation joint angle command (pointing_mode 1), kept within [theta_min + point_margin, theta_max - point_margin]"),
-            $crate::variants::rows::row!($V; input "nav_pos_n", 556, "m", .aircraft.nav.position.x, $crate::variants::rows::NAV_POSITION),
-            $crate::variants::rows::row!($V; input "nav_pos_e", 557, "m", .aircraft.nav.position.y, $crate::variants::rows::NAV_POSITION),
-            $crate::variants::rows::row!($V; input "nav_pos_d", 558, "m", .aircraft.nav.position.z, $crate::variants::rows::NAV_POSITION),
-            $crate::variants::rows::row!($V; input "nav_vel_n", 559, "m/s", .aircraft.nav.velocity.x, $crate::variants::rows::NAV_VELOCITY),
-            $crate::variants::rows::row!($V; input "nav_vel_e", 560, "m/s", .aircraft.nav.velocity.y, $crate::variants::rows::NAV_VELOCITY),
-            $crate::variants::rows::row!($V; input "nav_vel_d", 561, "m/s", .aircraft.nav.velocity.z, $crate::variants::rows::NAV_VELOCITY),
-            $crate::variants::rows::row!($V; input "target_n", 562, "m", .controller.refs.aim.target.position.x, $crate::variants::rows::TARGET_POSITION),
-            $crate::variants::rows::row!($V; input "target_e", 563, "m", .controller.refs.aim.target.position.y, $crate::variants::rows::TARGET_POSITION),
-            $crate::variants::rows::row!($V; input "target_d", 564, "m", .controller.refs.aim.target.position.z, $crate::variants::rows::TARGET_POSITION),
-            $crate::variants::rows::row!($V; input "target_vel_n", 565, "m/s", .controller.refs.aim.target.velocity.x, $crate::variants::rows::TARGET_VELOCITY),
-            $crate::variants::rows::row!($V; input "target_vel_e", 566, "m/s", .controller.refs.aim.target.velocity.y, $crate::variants::rows::TARGET_VELOCITY),
-            $crate::variants::rows::row!($V; input "target_vel_d", 567, "m/s", .controller.refs.aim.target.velocity.z, $crate::variants::rows::TARGET_VELOCITY),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "psi_cmd", 551, "rad", .controller.refs.aim.psi_cmd, "Azimuth joint angle command (pointing_mode 1)"), -1e6, 1e6),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "theta_cmd", 552, "rad", .controller.refs.aim.theta_cmd, "Elevation joint angle command (pointing_mode 1), kept within [theta_min + point_margin, theta_max - point_margin]"), -1e3, 1e3),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "nav_pos_n", 556, "m", .aircraft.nav.position.x, $crate::variants::rows::NAV_POSITION), -1e9, 1e9),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "nav_pos_e", 557, "m", .aircraft.nav.position.y, $crate::variants::rows::NAV_POSITION), -1e9, 1e9),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "nav_pos_d", 558, "m", .aircraft.nav.position.z, $crate::variants::rows::NAV_POSITION), -1e9, 1e9),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "nav_vel_n", 559, "m/s", .aircraft.nav.velocity.x, $crate::variants::rows::NAV_VELOCITY), -1e5, 1e5),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "nav_vel_e", 560, "m/s", .aircraft.nav.velocity.y, $crate::variants::rows::NAV_VELOCITY), -1e5, 1e5),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "nav_vel_d", 561, "m/s", .aircraft.nav.velocity.z, $crate::variants::rows::NAV_VELOCITY), -1e5, 1e5),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "target_n", 562, "m", .controller.refs.aim.target.position.x, $crate::variants::rows::TARGET_POSITION), -1e9, 1e9),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "target_e", 563, "m", .controller.refs.aim.target.position.y, $crate::variants::rows::TARGET_POSITION), -1e9, 1e9),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "target_d", 564, "m", .controller.refs.aim.target.position.z, $crate::variants::rows::TARGET_POSITION), -1e9, 1e9),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "target_vel_n", 565, "m/s", .controller.refs.aim.target.velocity.x, $crate::variants::rows::TARGET_VELOCITY), -1e5, 1e5),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "target_vel_e", 566, "m/s", .controller.refs.aim.target.velocity.y, $crate::variants::rows::TARGET_VELOCITY), -1e5, 1e5),
+            $crate::variants::rows::bounded($crate::variants::rows::row!($V; input "target_vel_d", 567, "m/s", .controller.refs.aim.target.velocity.z, $crate::variants::rows::TARGET_VELOCITY), -1e5, 1e5),
         ]
     };
 }

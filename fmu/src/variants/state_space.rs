@@ -181,10 +181,14 @@ pub fn structure<V: StateSpace>(
             });
             if let Row::Discrete = row {
                 let reads = V::sample_reads();
-                let deps = (0..knowns)
-                    .map(|c| layout.column_name(c))
-                    .filter(|n| reads.contains(n))
-                    .collect();
+                // The Jacobian's columns a sample reads, then the inputs it reads that are no
+                // column (an Integer input: no directional derivative, still a dependency).
+                let columns = (0..knowns).map(|c| layout.column_name(c));
+                let others = reads.iter().copied().filter(|n| {
+                    layout.column(n).is_none()
+                        && variables.iter().any(|v| v.name == *n && v.causality == Causality::Input)
+                });
+                let deps = columns.filter(|n| reads.contains(n)).chain(others).collect();
                 return (u, deps);
             }
             let rows: Vec<Vec<f64>> = points.iter().map(|j| j.row(&row, knowns)).collect();
