@@ -402,17 +402,7 @@ fn a_serialized_state_carries_the_aircraft_frame_and_mount() {
         let blob = air.snapshot();
         let fresh = instance(id, false);
         drive(&fresh, 0, true);
-        unsafe {
-            let mut s: State = std::ptr::null_mut();
-            assert_eq!(
-                fmi2DeSerializeFMUstate(fresh.c, blob.as_ptr().cast(), blob.len(), &mut s),
-                OK,
-                "{id}: {:?}",
-                fresh.errors()
-            );
-            assert_eq!(fmi2SetFMUstate(fresh.c, s), OK);
-            assert_eq!(fmi2FreeFMUstate(fresh.c, &mut s), OK);
-        }
+        fresh.restore(&blob);
         let frame = vr_of(t, "carrier_frame");
         let mut back = 0;
         assert_eq!(unsafe { fmi2GetInteger(fresh.c, &frame, 1, &mut back) }, OK);

@@ -15,21 +15,11 @@ use gimbal_model::params::PlantParams;
 use gimbal_model::scenario::PaperScenario;
 use std::time::Instant;
 
+mod common;
+use common::machine;
+
 const SIMULATED: f64 = 100.0;
 const RUNS: usize = 5;
-
-fn machine() -> String {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
-    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    format!("{cpu}, {cores} cores available, one used")
-}
 
 /// What a case changes in the scenario's plant.
 type PlantChange = fn(&mut PlantParams);

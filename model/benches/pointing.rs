@@ -10,6 +10,9 @@ use gimbal_model::pointing::{Aim, PointingMode, Target};
 use nalgebra::Vector3;
 use std::time::Instant;
 
+mod common;
+use common::machine;
+
 const SAMPLES: usize = 2_000_000;
 const ROUNDS: usize = 5;
 
@@ -45,15 +48,7 @@ fn per_sample(mode: PointingMode) -> f64 {
 }
 
 fn main() {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
-    println!("pointing: controller samples, best of {ROUNDS} rounds of {SAMPLES} ({cpu})");
+    println!("pointing: controller samples, best of {ROUNDS} rounds of {SAMPLES} ({})", machine());
     let mut best = [f64::INFINITY; 4];
     for _ in 0..ROUNDS {
         for (b, mode) in best.iter_mut().zip(PointingMode::ALL) {

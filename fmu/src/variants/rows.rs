@@ -308,34 +308,30 @@ macro_rules! row {
             $crate::variant::Accessor::Boolean { get: |v: &$V| v$(.$f)+, set: Some(|v: &mut $V, x| v$(.$f)+ = x) },
         )
     };
-    ($V:ty; integer $name:expr, $vr:expr, $var:ident, $E:ty, $(.$f:ident)+, $desc:expr) => {
-        $crate::variants::rows::variable::<$V>(
-            $name, $vr, $crate::variant::Causality::Parameter, $crate::variants::rows::row!(@variability $var),
-            "", Some(<$E as $crate::variants::rows::IntegerEnum>::range()), None, $desc,
-            $crate::variant::Accessor::Integer {
-                get: |v: &$V| $crate::variants::rows::IntegerEnum::code(v$(.$f)+),
-                // The layer has checked the range, which is exactly the decodable codes.
-                set: Some(|v: &mut $V, x| {
-                    if let Some(e) = <$E as $crate::variants::rows::IntegerEnum>::decode(x) {
-                        v$(.$f)+ = e;
-                    }
-                }),
-            },
-        )
+    // The accessor of an Integer backed by the enum `$E` at the field path.
+    (@integer $V:ty, $E:ty, $(.$f:ident)+) => {
+        $crate::variant::Accessor::Integer {
+            get: |v: &$V| $crate::variants::rows::IntegerEnum::code(v$(.$f)+),
+            // The layer has checked the range, which is exactly the decodable codes.
+            set: Some(|v: &mut $V, x| {
+                if let Some(e) = <$E as $crate::variants::rows::IntegerEnum>::decode(x) {
+                    v$(.$f)+ = e;
+                }
+            }),
+        }
     };
     ($V:ty; integer input $name:expr, $vr:expr, $E:ty, $(.$f:ident)+, $desc:expr) => {
         $crate::variants::rows::variable::<$V>(
             $name, $vr, $crate::variant::Causality::Input, $crate::variant::Variability::Discrete,
             "", Some(<$E as $crate::variants::rows::IntegerEnum>::range()), None, $desc,
-            $crate::variant::Accessor::Integer {
-                get: |v: &$V| $crate::variants::rows::IntegerEnum::code(v$(.$f)+),
-                // The layer has checked the range, which is exactly the decodable codes.
-                set: Some(|v: &mut $V, x| {
-                    if let Some(e) = <$E as $crate::variants::rows::IntegerEnum>::decode(x) {
-                        v$(.$f)+ = e;
-                    }
-                }),
-            },
+            $crate::variants::rows::row!(@integer $V, $E, $(.$f)+),
+        )
+    };
+    ($V:ty; integer $name:expr, $vr:expr, $var:ident, $E:ty, $(.$f:ident)+, $desc:expr) => {
+        $crate::variants::rows::variable::<$V>(
+            $name, $vr, $crate::variant::Causality::Parameter, $crate::variants::rows::row!(@variability $var),
+            "", Some(<$E as $crate::variants::rows::IntegerEnum>::range()), None, $desc,
+            $crate::variants::rows::row!(@integer $V, $E, $(.$f)+),
         )
     };
     ($V:ty; integer output $name:expr, $vr:expr, get $get:expr, $desc:expr) => {
