@@ -312,9 +312,11 @@ pub struct PointingMemory {
     started: bool,
 }
 
-/// Wraps an angle into [-pi, pi).
+/// Wraps an angle into (-pi, pi], through atan2 (the FMUs' macOS binaries link libSystem's
+/// functions by a stub that names the ones they use; fmod is not one).
 fn wrap(x: f64) -> f64 {
-    (x + PI).rem_euclid(2.0 * PI) - PI
+    let (s, c) = x.sin_cos();
+    s.atan2(c)
 }
 
 /// The joint angles and joint rates the outer loop steers to.
