@@ -85,7 +85,7 @@ pub struct Mount {
 }
 
 /// The frame rotation about x by `phi`, of the form of eqs (1)-(2).
-fn rot_x(phi: f64) -> Matrix3<f64> {
+pub fn rot_x(phi: f64) -> Matrix3<f64> {
     let (s, c) = phi.sin_cos();
     Matrix3::new(1.0, 0.0, 0.0, 0.0, c, s, 0.0, -s, c)
 }

@@ -25,7 +25,7 @@
 //! difference fades with the time constant `fade`.
 
 use crate::kinematics::{rot_azimuth_to_elevation, rot_base_to_azimuth, Pose};
-use crate::mount::zyx;
+use crate::mount::{rot_x, zyx};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -250,13 +250,8 @@ pub fn line_of_sight_in_n_partials(psi: f64, theta: f64, c: &Matrix3<f64>, attit
     [db.each_ref().map(d_bearing), db.each_ref().map(d_elevation)]
 }
 
-/// The frame rotation about x by `phi` (the form of eqs (1)-(2)) and the derivatives by their
-/// angle of R_x, R_y (eq 2's form) and R_z (eq 1's).
-fn rot_x(phi: f64) -> Matrix3<f64> {
-    let (s, c) = phi.sin_cos();
-    Matrix3::new(1.0, 0.0, 0.0, 0.0, c, s, 0.0, -s, c)
-}
-
+/// The derivatives by their angle of the frame rotations R_x ([`rot_x`]), R_y (eq 2's form) and
+/// R_z (eq 1's).
 fn d_rot_x(phi: f64) -> Matrix3<f64> {
     let (s, c) = phi.sin_cos();
     Matrix3::new(0.0, 0.0, 0.0, 0.0, -s, c, 0.0, -c, -s)
