@@ -150,9 +150,28 @@ fn the_sensor_scenario_adds_noise_and_integrates_the_low_pass_grid() {
         diff > 1e-4,
         "the sensors change the feedback by {diff} V only"
     );
-    // The 400 Hz accelerometer low-pass puts 20 grid points into each sample period.
+    // The 400 Hz accelerometer low-pass is integrated on its grid of 20 points per sample from
+    // the carrier's motion alone, so the plant is not stopped at the grid points (it was: 20
+    // integrator steps per sample). With a_B held over each step it is the filter's exact
+    // solution y_(k+1) = a_k + (y_k - a_k) e^(-H/tau), from y_0 = a_0 (settled).
     let mut m = Mirror::new(scenario("sensors"));
-    assert!((0..10).all(|k| m.step(k).attempts >= 20));
+    let tau = 1.0 / (2.0 * std::f64::consts::PI * 400.0);
+    let mut exact = G + scenarios::chirp(0.0);
+    let mut attempts = 0;
+    for k in 0..200 {
+        attempts += m.step(k).attempts;
+        let a = G + scenarios::chirp(k as f64 * H);
+        exact = a + (exact - a) * (-H / tau).exp();
+        let lag = m.cl.sampler().lags().expect("the bandwidth is on").acc[2].y;
+        assert!(
+            (lag - exact).abs() < 1e-12 * exact.abs(),
+            "step {k}: the low-pass reads {lag}, its exact solution {exact}"
+        );
+    }
+    assert!(
+        attempts < 200 * 4,
+        "{attempts} integrator steps in 200 samples"
+    );
 }
 
 #[test]

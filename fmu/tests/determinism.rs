@@ -99,11 +99,18 @@ fn the_same_run_twice_is_bit_identical_and_its_hash_is_printed() {
         // The hashes of the paper's run before the adaptive feedforward: its
         // defaults must keep every result bit-identical. The plant's two were re-pinned when
         // its integrator became ROS4 (a different method, so different rounding and
-        // truncation error); the controller's never saw the integrator.
+        // truncation error); the controller's never saw the integrator. The plant's and the
+        // closed loop's were re-pinned when the armature transient began to carry the bristle's
+        // part of its mode (issue 31; 0xdcf03f8c08274098 and 0x51209b95106646a2 before): their
+        // azimuth creeps (u_az = 0.5 cos 3t sticks; omega_az_ref = 0.01 sin t), so the
+        // integrator's steps there changed, the rates within 1e-7 rad/s of an rtol 1e-12 run
+        // either way (model/tests/integrator.rs). The paper's own scenario, the azimuth idle and
+        // the elevation sliding, carries no bristle part and is unchanged to the bit
+        // (model/tests/paper.rs, adaptation_off.rs).
         let pinned = match id {
-            "GimbalPlant" => 0xdcf03f8c08274098,
+            "GimbalPlant" => 0xd40a1282a97eae4a,
             "GimbalController" => 0xfac37580be3dd29f,
-            _ => 0x51209b95106646a2,
+            _ => 0xc061f5b930143fa8,
         };
         assert_eq!(a, pinned, "{id}: the paper run's hash changed");
     }

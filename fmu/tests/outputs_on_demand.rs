@@ -359,9 +359,14 @@ fn outputs_on_demand_are_invisible() {
     // (the pointing's parameters, memory and outputs, its variables): with the serialized states
     // left out, the four traces still hash as under format 8
     // (0xe288a94838b2c49a, 0xf53e8f496065642d, 0x04530f9865e845ea, 0x41a9fb47eab2a81d).
+    // The two Co-Simulation traces re-pinned when the armature transient began to carry the
+    // bristle's part of its mode (issue 31): the plant's integration changed, within its
+    // tolerance, where an axis creeps; the FMI layer did not. Blob-free they now hash
+    // 0x6b1e6f4774b2fe6a and 0x9df19e6c797d3ea0; the Model Exchange traces (no transient
+    // there: the importer integrates) are unchanged.
     let pinned: [u64; 4] = [
-        0x9bebd7bc04f08324,
-        0x02316f4006084c74,
+        0x14373d0ab8728f3b,
+        0x14d8cfdc2bca0d8e,
         0xc0678fc9c9e2e959,
         0xe9d0c1a634363dc5,
     ];

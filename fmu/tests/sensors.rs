@@ -66,9 +66,11 @@ fn noisy_closed_loop_runs_are_bit_identical_twice_and_agree_at_1_and_5_ms_steps(
     assert_eq!(a, closed_loop_run(&PRESETS, 0.005), "the same run twice");
     let b = closed_loop_run(&PRESETS, 0.001);
     for (k, (x, y)) in a.iter().zip(&b).enumerate() {
-        // The plant stops at other instants: floating-point differences only.
+        // The plant's integration lands on other instants (the accelerometer's low-pass no
+        // longer stops it at its grid points): the integrator's tolerance apart, as with ideal
+        // sensors; the noise is the same sample by sample.
         assert!(
-            (x.0 - y.0).abs() < 1e-9 && (x.1 - y.1).abs() < 1e-9,
+            (x.0 - y.0).abs() < 1e-6 && (x.1 - y.1).abs() < 1e-6,
             "sample {k}: {x:?} vs {y:?}"
         );
     }

@@ -257,9 +257,12 @@ impl ClosedLoop {
         clock.time(j / n) + (j % n) as f64 * clock.period / SUBSTEPS as f64
     }
 
-    /// Advances the plant to `t`; with sensor bandwidth on, through every point of the
-    /// low-pass grid up to `t` (within the clock's tolerance), integrating the low-passes on
-    /// the plant's rates and the carrier's acceleration there.
+    /// Advances the plant to `t`; with sensor bandwidth on, integrates the low-passes through
+    /// every point of the low-pass grid up to `t` (within the clock's tolerance) on the plant's
+    /// rates and the carrier's acceleration there. Only a gyro low-pass needs the plant's
+    /// state at the grid points, so only then does the plant stop at each of them; the
+    /// accelerometer's input is the carrier's motion alone, and the plant then advances in one
+    /// integration (the same low-pass values; the plant's to its integrator's tolerance).
     /// `first` is the work count at the start of the advance, for the budget of each part.
     /// `anchor` is the pose of the plant's current state if the caller has it.
     fn advance_plant<M: CarrierMotion>(
@@ -271,21 +274,32 @@ impl ClosedLoop {
     ) -> Result<(), (f64, SolverError)> {
         let u = self.controller.voltages();
         if self.controller.lags.is_some() {
+            let sensors = &self.controller.controller.params.sensors;
+            let stops = sensors.gyro_bandwidth > 0.0;
             let h = self.controller.clock.period / SUBSTEPS as f64;
-            let factors = LagFactors::new(&self.controller.controller.params.sensors, h);
+            let factors = LagFactors::new(sensors, h);
             let tol = self.controller.clock.tolerance();
+            let placement = self.controller.controller.params.pointing.placement;
+            let truths = |plant: &Plant, w_b: &nalgebra::Vector3<f64>| {
+                if stops {
+                    gyro_truths(plant.state(), w_b, placement)
+                } else {
+                    [0.0; 2]
+                }
+            };
             loop {
                 let tj = self.lag_point(self.next_lag_point);
                 if tj > t + tol {
                     break;
                 }
-                let placement = self.controller.controller.params.pointing.placement;
                 let c0 = motion.at(tj - h).0;
-                let g0 = gyro_truths(self.plant.state(), &c0.w_b, placement);
-                self.budget(first)?;
-                self.plant.advance_from(anchor, tj.min(t), u, motion)?;
+                let g0 = truths(&self.plant, &c0.w_b);
+                if stops {
+                    self.budget(first)?;
+                    self.plant.advance_from(anchor, tj.min(t), u, motion)?;
+                }
                 let c1 = motion.at(tj.min(t)).0;
-                let g1 = gyro_truths(self.plant.state(), &c1.w_b, placement);
+                let g1 = truths(&self.plant, &c1.w_b);
                 if let Some(lags) = self.controller.lags.as_mut() {
                     lags.update(&factors, (g0, &c0.a_b), (g1, &c1.a_b));
                 }

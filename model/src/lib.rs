@@ -23,7 +23,7 @@
 //! rigid_body      [kinematics params]                  the two-body gimbal's coupling terms (Newton-Euler)
 //! end_stops       [params]                             the elevation's end stops: contact modes and torque
 //! power           [params state]                       the power bus: the drives' clip, P = u i, P_bus, E_bus exactly
-//! armature        [integrator params state]            the armature's exact transient over a step
+//! armature        [friction integrator params state]   the armature's exact transient over a step
 //! stage_matrix    [integrator state]                   the Rosenbrock stage matrix of the plant, factored
 //! plant           [armature carrier end_stops friction integrator kinematics params power rigid_body stage_matrix state]   the double gimbal (eqs 8-9)
 //! sensors         []                                   gyros, accelerometers, encoders: bandwidth, noise, bias

@@ -952,9 +952,9 @@ impl Plant {
         self.last_u = Some(u_end);
         let (t0, x0) = (self.time, self.state);
         let x = &self.state;
-        let atol = [self.tolerance.atol[I_AZ], self.tolerance.atol[I_EL]];
-        let slopes = start.friction.map(|f| f.dtorque_dv);
-        let transient = ArmatureTransient::new(&self.params, self.time, x, u_start, start.v, slopes, atol);
+        let a = &self.tolerance.atol;
+        let atol = [[a[I_AZ], a[Z_AZ]], [a[I_EL], a[Z_EL]]];
+        let transient = ArmatureTransient::new(&self.params, self.time, x, u_start, start.v, &start.friction, atol);
         let [s0] = transient.shift(self.time);
         let mut y = x - s0;
         let result = if self.params.stops.enabled {

@@ -180,3 +180,38 @@ fn the_armature_transient_costs_no_steps() {
         assert!(st.rejected * 10 < st.accepted, "{} rejected of {} accepted steps", st.rejected, st.accepted);
     }
 }
+
+/// With the sensor presets (FOG noise, the 400 Hz accelerometer, 19-bit encoders) the idle
+/// azimuth creeps in its bristles under the noisy gyro's feedback: 4.0 ROS4 steps per sample
+/// until the armature transient carried the bristle's part of its mode (gimbal_model::armature),
+/// and 20 before the accelerometer's low-pass stopped stopping the plant at its grid points.
+/// The step count is deterministic (a check of the work, not a timing); the rates stay within
+/// the tolerance of an rtol 1e-12 run with the same noise.
+#[test]
+fn the_sensor_presets_cost_under_two_steps_per_sample_at_the_default_accuracy() {
+    let s = PaperScenario { ff_mode: FeedforwardMode::Reduced, ..Default::default() };
+    let mut params = s.controller_params();
+    params.sensors = gimbal_model::sensors::SensorParams { seed: 11, ..gimbal_model::sensors::SensorParams::typical() };
+    let motion = s.motion();
+    let refs = s.references();
+    let t = params.t_sample;
+    let run = |rtol: f64| {
+        let mut cl = ClosedLoop::new(s.plant_params(), params, 0.0, &refs, &motion.at(0.0).0);
+        cl.plant_mut().set_rtol(rtol);
+        let rates: Vec<[f64; 2]> = (1..=400)
+            .map(|k| {
+                let t1 = k as f64 * t;
+                cl.advance(t1, &refs, &Held(motion.at(t1 - t).0)).unwrap();
+                [cl.plant().state()[OMEGA_AZ], cl.plant().state()[OMEGA_EL]]
+            })
+            .collect();
+        (rates, cl.plant().solver_stats())
+    };
+    let (default, stats) = run(gimbal_model::plant::DEFAULT_RTOL);
+    let (tight, _) = run(1e-12);
+    let per_sample = (stats.accepted + stats.rejected) as f64 / 400.0;
+    let err = max_diff(&default, &tight);
+    println!("sensor presets: {per_sample:.2} ROS4 steps per sample, rate error against rtol 1e-12 {err:.1e} rad/s");
+    assert!(per_sample < 2.0, "{per_sample} steps per sample");
+    assert!(err < 1e-7, "{err} rad/s");
+}

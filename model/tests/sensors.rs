@@ -183,16 +183,21 @@ fn a_noisy_run_is_bit_identical_twice_and_whatever_the_step() {
     let b = run(p, 0.005);
     assert_eq!(a, b, "the same run twice");
     let c = run(p, 0.001);
-    // The plant stops at other instants (floating-point differences only); the noise
-    // (sigma K_p = 5 mV on u_el) is the same, sample by sample.
+    // The plant's integration lands on other instants (the accelerometer's low-pass does not
+    // stop it: its input is the carrier's alone), so the two runs differ by the integrator's
+    // tolerance (rtol 1e-6), as ideal sensors do; the noise (sigma K_p = 5 mV on u_el) is the
+    // same, sample by sample.
     let (u, v) = (a.command(), c.command());
     for (p, q) in [(u.u_el, v.u_el), (u.u_az, v.u_az), (u.u_ff_el, v.u_ff_el)] {
-        assert!((p - q).abs() <= 1e-9 * (1.0 + p.abs()), "h = 1 ms vs 5 ms: {p} vs {q}");
+        assert!((p - q).abs() <= 1e-6 * (1.0 + p.abs()), "h = 1 ms vs 5 ms: {p} vs {q}");
     }
     let (x, y) = (a.plant().state(), c.plant().state());
     for i in 0..x.len() {
-        assert!((x[i] - y[i]).abs() <= 1e-9 * (1.0 + x[i].abs()), "state {i}: {} vs {}", x[i], y[i]);
+        assert!((x[i] - y[i]).abs() <= 1e-6 * (1.0 + x[i].abs()), "state {i}: {} vs {}", x[i], y[i]);
     }
+    // The accelerometer's low-pass depends on the carrier's motion and the grid alone: the same
+    // to the bit whatever the step.
+    assert_eq!(a.sampler().lags().map(|l| l.acc), c.sampler().lags().map(|l| l.acc));
     let other = run(SensorParams { seed: 6, ..p }, 0.005);
     assert_ne!(other.command(), a.command(), "another seed, other noise");
     // Off: as ideal as the default loop, to the bit.
