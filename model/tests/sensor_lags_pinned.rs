@@ -1,6 +1,10 @@
 //! The sensors' low-passes in the closed loop, pinned: the paper's run with the typical
 //! sensors and both bandwidths on hashes to the value recorded at commit 03f208c, before the
-//! low-passes' factors were taken once per sample interval instead of at every grid point.
+//! low-passes' factors were taken once per sample interval instead of at every grid point, and
+//! re-pinned (0xa3147e72d848c9ef before) when the armature transient began to carry the
+//! bristle's part of its mode (issue 31): the azimuth starts from rest, creeping, so its
+//! integration steps changed. With that change left out, the run still hashed as recorded
+//! after the accelerometer's low-pass stopped stopping the plant (the gyro's still does).
 
 use gimbal_model::carrier::CarrierMotion;
 use gimbal_model::closed_loop::{ClosedLoop, References};
@@ -39,5 +43,5 @@ fn a_run_through_both_low_passes_keeps_its_recorded_bits() {
         }
     }
     println!("sensor lags run: {h:016x}");
-    assert_eq!(h, 0xa314_7e72_d848_c9ef, "the run through the low-passes changed");
+    assert_eq!(h, 0x85c3_8234_5ce2_da2c, "the run through the low-passes changed");
 }
