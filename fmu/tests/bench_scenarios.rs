@@ -22,7 +22,7 @@ fn run(s: &Scenario, standard: Standard, steps: u64, names: &[&str]) -> Vec<Vec<
     (0..steps)
         .map(|k| {
             let t = k as f64 * H;
-            f.set_inputs(&(s.inputs)(t));
+            f.set_inputs(t, &(s.inputs)(t));
             check(f.do_step(t), "doStep");
             let mut y = vec![f64::NAN; vrs.len()];
             f.get_reals(&vrs, &mut y);
@@ -187,5 +187,63 @@ fn the_adaptation_scenario_moves_the_estimates_from_zero() {
     assert!(
         last[0] != 0.0 || last[1] != 0.0,
         "after 5 s the estimates still read {last:?}"
+    );
+}
+
+#[test]
+fn free_stops_change_nothing_and_the_two_body_plant_does() {
+    let names = ["theta", "omega_el", "omega_az", "u_el", "u_az"];
+    let paper = run(scenario("paper"), Standard::Fmi2, 400, &names);
+    // Free of contact the stops add nothing to eqs 8: the same run to the bit.
+    assert_eq!(
+        paper,
+        run(scenario("stops-free"), Standard::Fmi2, 400, &names)
+    );
+    // The two-body plant's coupling needs the azimuth or the base turning: here neither does,
+    // so the paper's run comes out the same through the two-body equations (the bench times
+    // their evaluation, not a different motion).
+    assert_eq!(
+        paper,
+        run(scenario("rigid-body"), Standard::Fmi2, 400, &names)
+    );
+}
+
+#[test]
+fn the_slew_presses_into_both_stops() {
+    let s = scenario("stops-slew");
+    let y = run(s, Standard::Fmi2, 2400, &["theta"]);
+    let theta = y.iter().map(|r| r[0]);
+    let (lo, hi) = theta.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    // Pressed by the saturated loop, the contact (k = 1e4 N.m/rad) yields by millirads.
+    assert!(
+        hi > 0.6 && hi < 0.62 && lo < -2.0 && lo > -2.02,
+        "theta within [{lo}, {hi}]"
+    );
+    // Pressed at each end of the 2 s half periods.
+    let pressed = y.iter().filter(|r| r[0] > 0.6 || r[0] < -2.0).count();
+    assert!(pressed > 300, "{pressed} of 2400 steps in contact");
+}
+
+#[test]
+fn the_flyover_turns_the_azimuth_through_the_keyhole() {
+    let s = scenario("keyhole");
+    // The pass is at 15 s: the target from ahead-below to behind-below.
+    let y = run(s, Standard::Fmi2, 4000, &["psi", "theta", "point_error"]);
+    assert!(y.iter().flatten().all(|x| x.is_finite()));
+    let psi_before = y[2000][0];
+    let psi_after = y[3999][0];
+    let turn = (psi_after - psi_before).abs();
+    assert!(
+        (turn - std::f64::consts::PI).abs() < 0.1,
+        "the azimuth turned {turn} rad"
+    );
+    // Acquired before the pass and again after it.
+    assert!(
+        y[2000][2] < 1e-3 && y[3999][2] < 1e-3,
+        "{:?} {:?}",
+        y[2000],
+        y[3999]
     );
 }

@@ -163,6 +163,22 @@ impl ArmatureTransient {
         }
     }
 
+    /// The elevation angle's shift at time `t` [s] alone, what the end stops' event reads
+    /// ([`Self::shift`]'s THETA entry; one axis, no state vector).
+    pub fn theta_shift(&self, t: f64) -> f64 {
+        self.el.at(t - self.t0)[0][0]
+    }
+
+    /// A bound on |[`Self::theta_shift`]| over [t0, `t1`]: |c w| (t1 - t0 + 1/|lambda|), as
+    /// (e - 1)/lambda lies in [0, 1/|lambda|) for s >= 0.
+    pub fn theta_shift_bound(&self, t1: f64) -> f64 {
+        let el = &self.el;
+        if el.c == 0.0 {
+            return 0.0;
+        }
+        (el.c * el.w).abs() * ((t1 - self.t0) + 1.0 / el.lambda.abs())
+    }
+
     /// (shift, d shift/dt, d2 shift/dt2) at time `t` [s], the first `K` of them (K <= 3).
     pub fn shift<const K: usize>(&self, t: f64) -> [State; K] {
         let s = t - self.t0;

@@ -412,6 +412,12 @@ impl Controller {
         }
     }
 
+    /// The rate loops' references (az, el) the last sample acted on [rad/s]: mode 0's inputs,
+    /// else the outer pointing loop's.
+    pub fn rate_references(&self) -> [f64; 2] {
+        self.memory.pointing.references()
+    }
+
     /// Whether the last sample updated the estimates of (az, el) (see [`crate::adaptive`]).
     pub fn adapting(&self) -> [bool; 2] {
         self.memory.adaptation.adapting()

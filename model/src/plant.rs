@@ -115,11 +115,17 @@ impl<M> Copy for PlantOde<'_, M> {}
 trait Segment: OdeSystem<N_STATES> + Sized {
     /// The same right-hand side with the contact `contact`.
     fn in_contact(&self, contact: Contact) -> Self;
+    /// The contact it integrates in.
+    fn contact(&self) -> Contact;
 }
 
 impl<M: CarrierMotion> Segment for PlantOde<'_, M> {
     fn in_contact(&self, contact: Contact) -> Self {
         self.with_contact(contact)
+    }
+
+    fn contact(&self) -> Contact {
+        self.beyond.map_or(Contact::Free, |b| b.contact)
     }
 }
 
@@ -161,6 +167,12 @@ impl Beyond {
             stops: p.stops,
             contact: Contact::Free,
         })
+    }
+
+    /// Whether it adds anything to eqs 8: the coupling, or a contact. The stops free of contact
+    /// add a zero torque, so a free segment integrates the per-axis right-hand side itself.
+    fn adds_terms(&self) -> bool {
+        self.rigid.is_some() || self.contact != Contact::Free
     }
 
     /// The extra torques at `x`, pose `pose`, joint rates `jr`, under the base rate `w_b` and
@@ -294,7 +306,7 @@ impl<M: CarrierMotion> PlantOde<'_, M> {
         let az = axis_rhs(a, self.u.az, jr.v_az, x[I_AZ], tb_az, f_az);
         let el = axis_rhs(e, self.u.el, jr.v_el, x[I_EL], tb_el, f_el);
         let mut f = State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]]);
-        if let Some(b) = &self.beyond {
+        if let Some(b) = self.beyond.as_ref().filter(|b| b.adds_terms()) {
             self.add_beyond(b, x, (&pose, &jr), (carrier, rate), &mut f, None);
         }
         f
@@ -369,7 +381,7 @@ impl<M: CarrierMotion> OdeSystem<N_STATES> for PlantOde<'_, M> {
         let az = axis_rhs(a, self.u.az, jr.v_az, x[I_AZ], tb.az, (fa.z_dot, fa.torque));
         let el = axis_rhs(e, self.u.el, jr.v_el, x[I_EL], tb.el, (fe.z_dot, fe.torque));
         let mut f = State::from([az[0], az[1], az[2], az[3], el[0], el[1], el[2], el[3]]);
-        if let Some(b) = &self.beyond {
+        if let Some(b) = self.beyond.as_ref().filter(|b| b.adds_terms()) {
             self.add_beyond(b, x, (&pose, &jr), (&carrier, &rate), &mut f, Some((&mut jac, &mut dfdt)));
         }
         (f, jac, dfdt)
@@ -506,6 +518,10 @@ impl<'a, M: CarrierMotion> RampedVoltages<'a, M> {
 impl<M: CarrierMotion> Segment for RampedVoltages<'_, M> {
     fn in_contact(&self, contact: Contact) -> Self {
         Self { base: self.base.with_contact(contact), ..*self }
+    }
+
+    fn contact(&self) -> Contact {
+        self.base.contact()
     }
 }
 
@@ -1004,16 +1020,33 @@ impl Plant {
         mut jump: bool,
     ) -> Result<(), (f64, SolverError)> {
         let stops = self.params.stops;
-        let theta = |t: f64, y: &State| y[THETA] + transient.shift::<1>(t)[0][THETA];
+        let theta = |t: f64, y: &State| y[THETA] + transient.theta_shift(t);
         // A state set beyond a limit (or back within it) starts in the contact it is in.
         if stops.holds(self.contact, theta(self.time, y)) < 0.0 {
             self.contact = stops.contact_at(theta(self.time, y));
         }
         loop {
             let contact = self.contact;
-            let segment = ode.in_contact(contact);
-            let shifted = Shifted { ode: &segment, transient };
-            let holds = |t: f64, y: &State| stops.holds(contact, theta(t, y));
+            // A segment in the contact `ode` was built in integrates it as it is (no copy).
+            let other;
+            let segment = if contact == ode.contact() {
+                ode
+            } else {
+                other = ode.in_contact(contact);
+                &other
+            };
+            let shifted = Shifted { ode: segment, transient };
+            // Where the unshifted angle is farther from the limit than the shift can reach, the
+            // event is positive without evaluating the shift: its lower bound is returned.
+            let bound = transient.theta_shift_bound(t1);
+            let holds = |t: f64, y: &State| {
+                let far = stops.holds(contact, y[THETA]) - bound;
+                if far > 0.0 {
+                    far
+                } else {
+                    stops.holds(contact, theta(t, y))
+                }
+            };
             match self.solver.integrate_until(&shifted, self.time, t1, y, &self.tolerance, jump, holds)? {
                 None => return Ok(()),
                 Some(t_event) => {

@@ -307,11 +307,11 @@ pub struct PointingMemory {
     started: bool,
 }
 
-/// Wraps an angle into (-pi, pi], through atan2 (the FMUs' macOS binaries link libSystem's
-/// functions by a stub that names the ones they use; fmod is not one).
-fn wrap(x: f64) -> f64 {
-    let (s, c) = x.sin_cos();
-    s.atan2(c)
+impl PointingMemory {
+    /// The rate loops' references (az, el) of the last sample [rad/s].
+    pub fn references(&self) -> [f64; 2] {
+        self.refs
+    }
 }
 
 /// The joint angles and joint rates the outer loop steers to.
@@ -324,14 +324,16 @@ struct JointGoal {
 
 /// The joint solution of the direction `d` (base coordinates, unit) moving at `dd` [1/s] inside
 /// the travel `[lo, hi]`: the one with theta within +-pi/2, or the second (psi + pi, +-pi -
-/// theta) where only that one reaches `d` closer, theta clamped to the travel. psi_d is unwrapped to within pi of `psi` (the azimuth turns the short way); the
-/// joint rates are dpsi = (d_x dd_y - d_y dd_x)/h^2 and dtheta = -dd_z/h with h = hypot(d_x,
-/// d_y), zero where theta is clamped; on the azimuth axis (h = 0) psi is kept.
-fn joint_goal(d: &Vector3<f64>, dd: &Vector3<f64>, psi: f64, lo: f64, hi: f64) -> JointGoal {
+/// theta) where only that one reaches `d` closer, theta clamped to the travel. psi_d is within
+/// pi of the measured `psi` (the azimuth turns the short way): psi plus the angle from psi's
+/// direction (cos psi, sin psi) = `cs_psi` to d's in the x-y plane, one atan2 of their cross
+/// and dot products (no wrap of a difference of angles). The joint rates are
+/// dpsi = (d_x dd_y - d_y dd_x)/h^2 and dtheta = -dd_z/h with h = hypot(d_x, d_y), zero where
+/// theta is clamped; on the azimuth axis (h = 0) psi is kept.
+fn joint_goal(d: &Vector3<f64>, dd: &Vector3<f64>, (psi, (c, s)): (f64, (f64, f64)), lo: f64, hi: f64) -> JointGoal {
     let h2 = d.x * d.x + d.y * d.y;
     let h = h2.sqrt();
     let on_axis = h < 1e-12;
-    let psi1 = if on_axis { psi } else { d.y.atan2(d.x) };
     let theta1 = (-d.z).atan2(h);
     let (dpsi, dtheta1) = if on_axis { (0.0, 0.0) } else { ((d.x * dd.y - d.y * dd.x) / h2, -dd.z / h) };
     // The second solution's theta, the representative nearest the travel's middle.
@@ -343,11 +345,13 @@ fn joint_goal(d: &Vector3<f64>, dd: &Vector3<f64>, psi: f64, lo: f64, hi: f64) -
     // The first solution (theta within +-pi/2) unless only the second reaches closer (by more
     // than 1 urad) inside the travel: one rule, no switching back and forth between the two.
     let miss = |t: f64| (t.clamp(lo, hi) - t).abs();
-    let best = if miss(theta2) < miss(theta1) - 1e-6 { (psi1 + PI, theta2, -dtheta1) } else { (psi1, theta1, dtheta1) };
-    let (p, t, dt) = best;
+    let second = miss(theta2) < miss(theta1) - 1e-6;
+    let (t, dt, sign) = if second { (theta2, -dtheta1, -1.0) } else { (theta1, dtheta1, 1.0) };
+    // The second solution's azimuth points the other way: (-d_x, -d_y).
+    let (x, y) = (sign * d.x, sign * d.y);
     let clamped = t.clamp(lo, hi);
     JointGoal {
-        psi: psi + wrap(p - psi),
+        psi: if on_axis { psi } else { psi + (c * y - s * x).atan2(c * x + s * y) },
         theta: clamped,
         dpsi: if on_axis { 0.0 } else { dpsi },
         dtheta: if clamped == t { dt } else { 0.0 },
@@ -371,14 +375,13 @@ pub fn references(
     let first = !mem.started;
     mem.started = true;
     let b_base = boresight(pose);
-    let to_n = platform.n_to_base.transpose();
+    let to_n = || platform.n_to_base.tr_mul(&b_base);
     let line = aim.target.position - platform.centre;
     let range = line.norm();
     let mode = aim.mode;
     if mode == PointingMode::Hold && (first || mem.mode != PointingMode::Hold) {
-        mem.held = to_n * b_base;
+        mem.held = to_n();
     }
-    let w_a = pose.rot_base_to_azimuth() * platform.w_b;
     // The commanded direction in base coordinates and its rate there, with the joint goal.
     let (refs, d) = match mode {
         PointingMode::Rate => (rate_refs, None),
@@ -398,19 +401,21 @@ pub fn references(
                     // Mode 2 without a distinct target keeps the boresight where it is.
                     let (d_n, omega_n) = match mode {
                         PointingMode::Target if range > 1e-9 => {
-                            let d_n = line / range;
+                            let per_range = 1.0 / range;
+                            let d_n = line * per_range;
                             let v = aim.target.velocity - platform.centre_velocity;
-                            (d_n, d_n.cross(&v) / range)
+                            (d_n, d_n.cross(&v) * per_range)
                         }
-                        PointingMode::Target => (to_n * b_base, Vector3::zeros()),
+                        PointingMode::Target => (to_n(), Vector3::zeros()),
                         _ => (mem.held, Vector3::zeros()),
                     };
                     let d = platform.n_to_base * d_n;
                     // Coordinates in the turning base: dd_B/dt = C C_N (omega_N x d_N) - w_B x d_B.
                     let dd = platform.n_to_base * omega_n.cross(&d_n) - platform.w_b.cross(&d);
-                    (joint_goal(&d, &dd, psi, lo, hi), d)
+                    (joint_goal(&d, &dd, (psi, (pose.cos_psi, pose.sin_psi)), lo, hi), d)
                 }
             };
+            let w_a = pose.rot_base_to_azimuth() * platform.w_b;
             let k = p.gain;
             let dpsi = goal.dpsi + k * (goal.psi - psi);
             let dtheta = goal.dtheta + k * (goal.theta - theta);
@@ -628,6 +633,21 @@ mod tests {
         assert_eq!(last, [0.5, -0.3]);
     }
 
+    /// The azimuth goal is the direction's bearing atan2(d_y, d_x) moved by whole turns to within
+    /// pi of the measured psi, for psi many turns away too.
+    #[test]
+    fn the_azimuth_goal_is_the_bearing_nearest_the_measured_azimuth() {
+        let (lo, hi) = (-1.5, 0.5);
+        for (i, psi) in [-20.3, -3.0, -0.2, 0.0, 0.7, 3.1, 3.2, 7.9, 41.0].into_iter().enumerate() {
+            let bearing = 0.9 * i as f64 - 3.0;
+            let d = Vector3::new(0.8 * bearing.cos(), 0.8 * bearing.sin(), 0.6);
+            let g = joint_goal(&d, &Vector3::zeros(), (psi, (psi.cos(), psi.sin())), lo, hi);
+            let turns = (g.psi - bearing) / (2.0 * PI);
+            assert!((turns - turns.round()).abs() < 1e-12, "psi {psi}: goal {} for bearing {bearing}", g.psi);
+            assert!((g.psi - psi).abs() <= PI + 1e-12, "psi {psi}: goal {}", g.psi);
+        }
+    }
+
     /// Through the keyhole: a direction on the azimuth axis, and next to it, keep every
     /// reference finite and bounded; of the two joint solutions the one inside the travel.
     #[test]
@@ -635,23 +655,23 @@ mod tests {
         let p = PointingParams::default();
         let (lo, hi) = (p.theta_min + p.margin, p.theta_max - p.margin);
         let down = Vector3::new(0.0, 0.0, 1.0);
-        let g = joint_goal(&down, &Vector3::new(1.0, 0.0, 0.0), 0.4, lo, hi);
+        let g = joint_goal(&down, &Vector3::new(1.0, 0.0, 0.0), (0.4, (0.4f64.cos(), 0.4f64.sin())), lo, hi);
         assert!(g.psi == 0.4 && (g.theta + PI / 2.0).abs() < 1e-15 && g.dpsi == 0.0, "{}", g.theta);
         // Aft and 80 degrees down, the gimbal looking forward and down: the first solution
         // (psi pi, theta -80 degrees), although the second (psi 0, theta -100) is inside too.
         let t = 80_f64.to_radians();
         let aft = Vector3::new(-t.cos(), 0.0, t.sin());
-        let g = joint_goal(&aft, &Vector3::zeros(), 0.0, lo, hi);
+        let g = joint_goal(&aft, &Vector3::zeros(), (0.0, (1.0, 0.0)), lo, hi);
         assert!((g.psi.abs() - PI).abs() < 1e-14 && (g.theta + t).abs() < 1e-14, "{} {}", g.psi, g.theta);
         // 45 degrees above and behind with a travel [0.9, 2.5] rad (over the top): only the
         // second reaches it.
         let up = Vector3::new(-(0.5_f64).sqrt(), 0.0, -(0.5_f64).sqrt());
-        let g = joint_goal(&up, &Vector3::zeros(), 0.0, 0.9, 2.5);
+        let g = joint_goal(&up, &Vector3::zeros(), (0.0, (1.0, 0.0)), 0.9, 2.5);
         assert!(g.psi.abs() < 1e-15 && (g.theta - 0.75 * PI).abs() < 1e-14, "{} {}", g.psi, g.theta);
         // 30 degrees down aft: only psi = pi reaches it.
         let t = 30_f64.to_radians();
         let aft = Vector3::new(-t.cos(), 0.0, t.sin());
-        let g = joint_goal(&aft, &Vector3::zeros(), 0.0, lo, hi);
+        let g = joint_goal(&aft, &Vector3::zeros(), (0.0, (1.0, 0.0)), lo, hi);
         assert!((g.psi.abs() - PI).abs() < 1e-14 && (g.theta + t).abs() < 1e-14, "{} {}", g.psi, g.theta);
         // A target passing 1e-9 m beside the nadir: the references stay bounded.
         let mut mem = PointingMemory { mode: PointingMode::Target, started: true, ..Default::default() };

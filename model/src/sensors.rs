@@ -13,6 +13,10 @@
 //!   constant, and exact). The grid is the sample clock's, so it does not depend on the
 //!   importer's step (a step ending inside a grid interval would take the whole interval's
 //!   input from the new step's motion; steps that are multiples of T / SUBSTEPS never do).
+//!   Only the gyros' input needs the plant's state at the grid points, so only a gyro
+//!   bandwidth stops the plant's integration there (SUBSTEPS integrator steps per sample at
+//!   least); the accelerometer's is the carrier's motion, integrated beside the plant at no
+//!   integrator step.
 //! - white noise, bias and quantization act at the sample t_k. White noise of one-sided
 //!   density N [unit/sqrt(Hz)] read by a sampler of period T, band-limited to the Nyquist
 //!   frequency 1/(2T), has the per-sample standard deviation sigma = N / sqrt(T). A gyro's

@@ -126,7 +126,7 @@ fn time_passes(standard: Standard, scenario: &Scenario, o: &Options) -> Vec<Vec<
             (0..o.steps)
                 .map(|k| {
                     let t = k as f64 * H;
-                    f.set_inputs(&(scenario.inputs)(t));
+                    f.set_inputs(t, &(scenario.inputs)(t));
                     let start = Instant::now();
                     let status = f.do_step(t);
                     let ns = start.elapsed().as_nanos() as u64;

@@ -18,6 +18,7 @@ use gimbal_model::controller::{ControllerParams, FeedforwardMode};
 use gimbal_model::integrator::Stats;
 use gimbal_model::params::PlantParams;
 use gimbal_model::plant::DEFAULT_RTOL;
+use gimbal_model::pointing::{Aim, PointingMode};
 
 /// The communication step, the controller's period (the paper's 200 Hz).
 pub const H: f64 = 5e-3;
@@ -32,16 +33,33 @@ pub struct Inputs {
     pub a_b: [f64; 3],
 }
 
+/// Where a flight puts the gimbal centre and the target (pointing_mode 2), in N.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Flight {
+    pub nav_pos: [f64; 3],
+    pub nav_vel: [f64; 3],
+    pub target: [f64; 3],
+}
+
+/// The flight at communication point t.
+pub type FlightPath = fn(f64) -> Flight;
+
 /// A closed-loop run: parameters set before initialization, inputs at each step's start.
 pub struct Scenario {
     pub name: &'static str,
     pub what: &'static str,
     /// Real parameters by FMI name (see [`Mirror::new`] for the names it knows).
     pub reals: &'static [(&'static str, f64)],
+    /// Boolean parameters besides ff_adapt: `rigid_body`, `el_stops`.
+    pub flags: &'static [&'static str],
     pub ff_mode: i32,
     pub ff_adapt: bool,
+    /// The pointing mode (0: the rate references).
+    pub pointing_mode: i32,
     /// The inputs at communication point t.
     pub inputs: fn(f64) -> Inputs,
+    /// The navigation and the target at t (pointing_mode 2), if the scenario flies.
+    pub flight: Option<FlightPath>,
 }
 
 /// The paper's vertical chirp (Sec. IV): 8 m/s2, 0.1 to 10 Hz over 10 s, repeated every 10 s
@@ -139,54 +157,160 @@ const ADAPTING: [(&str, f64); 5] = [
     ("ff_el_B", 0.0),
 ];
 
+/// The elevation ordered at +-1.5 rad/s, reversing every 2 s, into both end stops of the
+/// default travel [-2, 0.6] rad (2.6 rad: 1.7 s at that rate), pressing into each.
+fn slew_into_stops(t: f64) -> Inputs {
+    let r = if ((t / 2.0) as u64).is_multiple_of(2) {
+        1.5
+    } else {
+        -1.5
+    };
+    Inputs {
+        omega_az_ref: 0.0,
+        omega_el_ref: r,
+        a_b: [0.0, 0.0, G + chirp(t)],
+    }
+}
+
+/// The flyover's repetition [s]: 40 m/s from 600 m before the target to 600 m past it.
+pub const FLYOVER_PERIOD: f64 = 30.0;
+
+/// 300 m up at 40 m/s, passing 1 m beside the target: through the keyhole, where the line of
+/// sight turns the azimuth by pi in about a second; the pass repeats every 30 s.
+fn flyover(t: f64) -> Flight {
+    let s = t % FLYOVER_PERIOD;
+    Flight {
+        nav_pos: [40.0 * s - 600.0, 1.0, -300.0],
+        nav_vel: [40.0, 0.0, 0.0],
+        target: [0.0; 3],
+    }
+}
+
+/// The paper's elevation with the travel widened to its bound, 1000 rad: the 0.2 rad/s turn of
+/// a million steps (5000 s) ends just short of it.
+const FREE_STOPS: [(&str, f64); 4] = [PAPER[0], PAPER[1], PAPER[2], ("theta_max", 1.0e3)];
+
 pub const SCENARIOS: &[Scenario] = &[
     Scenario {
         name: "paper",
         what: "Sec. IV: elevation at 0.2 rad/s, vertical chirp, ff_mode 1",
         reals: &PAPER,
+        flags: &[],
         ff_mode: 1,
         ff_adapt: false,
+        pointing_mode: 0,
         inputs: paper,
+        flight: None,
     },
     Scenario {
         name: "stick-slip",
         what: "both rates 0.01 sin(pi t) rad/s through zero, carrier at rest",
         reals: &[],
+        flags: &[],
         ff_mode: 0,
         ff_adapt: false,
+        pointing_mode: 0,
         inputs: stick_slip,
+        flight: None,
     },
     Scenario {
         name: "saturation",
         what: "both axes ordered +-3 rad/s every 0.25 s, chirp: u at +-u_max",
         reals: &PAPER,
+        flags: &[],
         ff_mode: 1,
         ff_adapt: false,
+        pointing_mode: 0,
         inputs: saturation,
+        flight: None,
     },
     Scenario {
         name: "shock",
         what: "paper turn, a 50 g vertical half-sine (10 ms) every second",
         reals: &PAPER,
+        flags: &[],
         ff_mode: 1,
         ff_adapt: false,
+        pointing_mode: 0,
         inputs: shock,
+        flight: None,
     },
     Scenario {
         name: "sensors",
         what: "paper run with the sensor presets (noise, 400 Hz accelerometer)",
         reals: &NOISY,
+        flags: &[],
         ff_mode: 1,
         ff_adapt: false,
+        pointing_mode: 0,
         inputs: paper,
+        flight: None,
     },
     Scenario {
         name: "adaptation",
         what: "paper run, ff_adapt on from ff_el_A = ff_el_B = 0",
         reals: &ADAPTING,
+        flags: &[],
         ff_mode: 1,
         ff_adapt: true,
+        pointing_mode: 0,
         inputs: paper,
+        flight: None,
+    },
+    Scenario {
+        name: "rigid-body",
+        what: "paper run, the two-body plant (rigid_body)",
+        reals: &PAPER,
+        flags: &["rigid_body"],
+        ff_mode: 1,
+        ff_adapt: false,
+        pointing_mode: 0,
+        inputs: paper,
+        flight: None,
+    },
+    Scenario {
+        name: "sensors-rb",
+        what: "paper run, the sensor presets and the two-body plant: the Monte Carlo's runs",
+        reals: &NOISY,
+        flags: &["rigid_body"],
+        ff_mode: 1,
+        ff_adapt: false,
+        pointing_mode: 0,
+        inputs: paper,
+        flight: None,
+    },
+    Scenario {
+        name: "stops-free",
+        what: "paper run, el_stops on, the travel never reached",
+        reals: &FREE_STOPS,
+        flags: &["el_stops"],
+        ff_mode: 1,
+        ff_adapt: false,
+        pointing_mode: 0,
+        inputs: paper,
+        flight: None,
+    },
+    Scenario {
+        name: "stops-slew",
+        what: "el_stops on, the elevation slewed +-1.5 rad/s into both stops, chirp",
+        reals: &PAPER,
+        flags: &["el_stops"],
+        ff_mode: 1,
+        ff_adapt: false,
+        pointing_mode: 0,
+        inputs: slew_into_stops,
+        flight: None,
+    },
+    Scenario {
+        name: "keyhole",
+        what: "pointing_mode 2, flying 1 m beside the target at 300 m: the keyhole, chirp",
+        reals: &PAPER,
+        flags: &[],
+        ff_mode: 1,
+        ff_adapt: false,
+        pointing_mode: 2,
+        inputs: paper,
+        flight: Some(flyover),
     },
 ];
 
@@ -220,12 +344,29 @@ fn input_vrs() -> [u32; 5] {
     ["omega_az_ref", "omega_el_ref", "a_B_x", "a_B_y", "a_B_z"].map(vr)
 }
 
+/// A flight's value references, in the order of [`Flight`]'s fields.
+fn flight_vrs() -> [u32; 9] {
+    [
+        "nav_pos_n",
+        "nav_pos_e",
+        "nav_pos_d",
+        "nav_vel_n",
+        "nav_vel_e",
+        "nav_vel_d",
+        "target_n",
+        "target_e",
+        "target_d",
+    ]
+    .map(vr)
+}
+
 /// A GimbalClosedLoop Co-Simulation instance in one standard, in Step Mode after
 /// [`Instance::start`]. Every call's status is checked: the bench measures successful steps.
 pub struct Instance {
     c: Comp,
     standard: Standard,
     inputs: [u32; 5],
+    flight: Option<(FlightPath, [u32; 9])>,
 }
 
 impl Instance {
@@ -267,18 +408,27 @@ impl Instance {
             c,
             standard,
             inputs: input_vrs(),
+            flight: scenario.flight.map(|fl| (fl, flight_vrs())),
         };
         for &(name, x) in scenario.reals {
             f.set_reals(&[vr(name)], &[x]);
         }
         let (mode, adapt) = (vr("ff_mode"), vr("ff_adapt"));
+        let flags: Vec<u32> = scenario.flags.iter().map(|n| vr(n)).collect();
+        let (integers, int_values) = (
+            [mode, vr("pointing_mode")],
+            [scenario.ff_mode, scenario.pointing_mode],
+        );
         unsafe {
             match standard {
                 Standard::Fmi2 => {
                     check(
-                        fmi2SetInteger(c, &mode, 1, &scenario.ff_mode),
+                        fmi2SetInteger(c, integers.as_ptr(), 2, int_values.as_ptr()),
                         "fmi2SetInteger",
                     );
+                    for vr in &flags {
+                        check(fmi2SetBoolean(c, vr, 1, &1), "fmi2SetBoolean");
+                    }
                     check(
                         fmi2SetBoolean(c, &adapt, 1, &i32::from(scenario.ff_adapt)),
                         "fmi2SetBoolean",
@@ -294,9 +444,12 @@ impl Instance {
                 }
                 Standard::Fmi3 => {
                     check(
-                        fmi3SetInt32(c, &mode, 1, &scenario.ff_mode, 1),
+                        fmi3SetInt32(c, integers.as_ptr(), 2, int_values.as_ptr(), 2),
                         "fmi3SetInt32",
                     );
+                    for vr in &flags {
+                        check(fmi3SetBoolean(c, vr, 1, &1, 1), "fmi3SetBoolean");
+                    }
                     check(
                         fmi3SetBoolean(c, &adapt, 1, &u8::from(scenario.ff_adapt), 1),
                         "fmi3SetBoolean",
@@ -308,7 +461,7 @@ impl Instance {
                 }
             }
         }
-        f.set_inputs(&(scenario.inputs)(0.0));
+        f.set_inputs(0.0, &(scenario.inputs)(0.0));
         unsafe {
             match standard {
                 Standard::Fmi2 => {
@@ -354,9 +507,16 @@ impl Instance {
         }
     }
 
-    pub fn set_inputs(&self, u: &Inputs) {
+    /// The inputs at communication point `t`: `u`, and the flight's if the scenario flies.
+    pub fn set_inputs(&self, t: f64, u: &Inputs) {
         let [x, y, z] = u.a_b;
         self.set_reals(&self.inputs, &[u.omega_az_ref, u.omega_el_ref, x, y, z]);
+        if let Some((flight, vrs)) = &self.flight {
+            let fl = flight(t);
+            let [p, v, g] = [fl.nav_pos, fl.nav_vel, fl.target];
+            let values = [p[0], p[1], p[2], v[0], v[1], v[2], g[0], g[1], g[2]];
+            self.set_reals(vrs, &values);
+        }
     }
 
     /// One communication step from `t`; its status checked outside the caller's timing.
@@ -403,6 +563,8 @@ pub fn check(status: i32, function: &str) {
 pub struct Mirror {
     pub cl: ClosedLoop,
     inputs: fn(f64) -> Inputs,
+    pointing_mode: PointingMode,
+    flight: Option<FlightPath>,
 }
 
 /// The work of one doStep.
@@ -416,11 +578,27 @@ pub struct Work {
     pub samples: u32,
 }
 
-fn references(u: &Inputs) -> References {
+/// The references at `t`: the rate inputs `u`, the pointing mode and the flight's aim.
+fn references(
+    t: f64,
+    u: &Inputs,
+    mode: PointingMode,
+    flight: Option<fn(f64) -> Flight>,
+) -> References {
+    let mut aim = Aim {
+        mode,
+        ..Default::default()
+    };
+    if let Some(f) = flight {
+        let fl = f(t);
+        aim.nav.position = fl.nav_pos.into();
+        aim.nav.velocity = fl.nav_vel.into();
+        aim.target.position = fl.target.into();
+    }
     References {
         omega_az: u.omega_az_ref,
         omega_el: u.omega_el_ref,
-        ..Default::default()
+        aim,
     }
 }
 
@@ -448,17 +626,32 @@ impl Mirror {
                 "acc_noise_psd" => c.sensors.acc_noise_psd = x,
                 "acc_bandwidth" => c.sensors.acc_bandwidth = x,
                 "encoder_bits" => c.sensors.encoder_bits = x as u32,
+                "theta_max" => {
+                    plant.stops.theta_max = x;
+                    c.pointing.theta_max = x;
+                }
                 other => panic!("the mirror does not know the parameter {other}"),
             }
         }
+        for &flag in scenario.flags {
+            match flag {
+                "rigid_body" => plant.rigid.enabled = true,
+                "el_stops" => plant.stops.enabled = true,
+                other => panic!("the mirror does not know the flag {other}"),
+            }
+        }
+        let pointing_mode = PointingMode::ALL[scenario.pointing_mode as usize];
         c.ff_mode = FeedforwardMode::from_code(scenario.ff_mode).expect("a mode 0-3");
         c.adapt.enabled = scenario.ff_adapt;
         let u = (scenario.inputs)(0.0);
-        let mut cl = ClosedLoop::new(plant, c, 0.0, &references(&u), &carrier(&u));
+        let refs = references(0.0, &u, pointing_mode, scenario.flight);
+        let mut cl = ClosedLoop::new(plant, c, 0.0, &refs, &carrier(&u));
         cl.plant_mut().set_rtol(DEFAULT_RTOL);
         Self {
             cl,
             inputs: scenario.inputs,
+            pointing_mode,
+            flight: scenario.flight,
         }
     }
 
@@ -470,8 +663,9 @@ impl Mirror {
             self.cl.plant().solver_stats(),
             self.cl.controller().samples(),
         );
+        let refs = references(t, &u, self.pointing_mode, self.flight);
         self.cl
-            .advance(t + H, &references(&u), &Held(carrier(&u)))
+            .advance(t + H, &refs, &Held(carrier(&u)))
             .expect("the mirror steps");
         let after: Stats = self.cl.plant().solver_stats();
         let attempts = (after.accepted + after.rejected) - (before.accepted + before.rejected);
