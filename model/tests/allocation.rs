@@ -49,3 +49,28 @@ fn the_two_body_plant_with_its_end_stops_allocates_nothing() {
     assert_eq!(plant.contact(), gimbal_model::end_stops::Contact::Max);
     assert_eq!(allocations() - before, 0, "allocated");
 }
+
+/// Everything on at once: the sensor presets with both low-passes, the two-body plant, the
+/// end stops and the pointing loop on a target (issue 31's cases).
+#[test]
+fn the_closed_loop_with_sensors_pointing_and_the_two_body_plant_allocates_nothing() {
+    use gimbal_model::closed_loop::References;
+    use gimbal_model::pointing::{Aim, PointingMode, Target};
+    use gimbal_model::sensors::SensorParams;
+    let s = PaperScenario { ff_mode: FeedforwardMode::Reduced, ..Default::default() };
+    let motion = s.motion();
+    let mut plant = s.plant_params();
+    plant.rigid.enabled = true;
+    plant.stops.enabled = true;
+    let mut params = s.controller_params();
+    params.sensors = SensorParams { seed: 4, gyro_bandwidth: 200.0, ..SensorParams::typical() };
+    let target = Target { position: nalgebra::Vector3::new(400.0, 100.0, 300.0), ..Default::default() };
+    let refs = References { aim: Aim { mode: PointingMode::Target, target, ..Default::default() }, ..s.references() };
+    let mut cl = ClosedLoop::new(plant, params, 0.0, &refs, &motion.at(0.0).0);
+    let before = allocations();
+    for k in 1..=400 {
+        cl.advance(k as f64 * 0.005, &refs, &Held(motion.at(k as f64 * 0.005).0)).unwrap();
+    }
+    assert_eq!(allocations() - before, 0, "allocated");
+    assert!(cl.command().pointing.error.is_finite());
+}
