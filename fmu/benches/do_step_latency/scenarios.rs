@@ -190,127 +190,87 @@ fn flyover(t: f64) -> Flight {
 /// a million steps (5000 s) ends just short of it.
 const FREE_STOPS: [(&str, f64); 4] = [PAPER[0], PAPER[1], PAPER[2], ("theta_max", 1.0e3)];
 
+/// The paper's run (Sec. IV): what every other scenario changes.
+const PAPER_RUN: Scenario = Scenario {
+    name: "paper",
+    what: "Sec. IV: elevation at 0.2 rad/s, vertical chirp, ff_mode 1",
+    reals: &PAPER,
+    flags: &[],
+    ff_mode: 1,
+    ff_adapt: false,
+    pointing_mode: 0,
+    inputs: paper,
+    flight: None,
+};
+
 pub const SCENARIOS: &[Scenario] = &[
-    Scenario {
-        name: "paper",
-        what: "Sec. IV: elevation at 0.2 rad/s, vertical chirp, ff_mode 1",
-        reals: &PAPER,
-        flags: &[],
-        ff_mode: 1,
-        ff_adapt: false,
-        pointing_mode: 0,
-        inputs: paper,
-        flight: None,
-    },
+    PAPER_RUN,
     Scenario {
         name: "stick-slip",
         what: "both rates 0.01 sin(pi t) rad/s through zero, carrier at rest",
         reals: &[],
-        flags: &[],
         ff_mode: 0,
-        ff_adapt: false,
-        pointing_mode: 0,
         inputs: stick_slip,
-        flight: None,
+        ..PAPER_RUN
     },
     Scenario {
         name: "saturation",
         what: "both axes ordered +-3 rad/s every 0.25 s, chirp: u at +-u_max",
-        reals: &PAPER,
-        flags: &[],
-        ff_mode: 1,
-        ff_adapt: false,
-        pointing_mode: 0,
         inputs: saturation,
-        flight: None,
+        ..PAPER_RUN
     },
     Scenario {
         name: "shock",
         what: "paper turn, a 50 g vertical half-sine (10 ms) every second",
-        reals: &PAPER,
-        flags: &[],
-        ff_mode: 1,
-        ff_adapt: false,
-        pointing_mode: 0,
         inputs: shock,
-        flight: None,
+        ..PAPER_RUN
     },
     Scenario {
         name: "sensors",
         what: "paper run with the sensor presets (noise, 400 Hz accelerometer)",
         reals: &NOISY,
-        flags: &[],
-        ff_mode: 1,
-        ff_adapt: false,
-        pointing_mode: 0,
-        inputs: paper,
-        flight: None,
+        ..PAPER_RUN
     },
     Scenario {
         name: "adaptation",
         what: "paper run, ff_adapt on from ff_el_A = ff_el_B = 0",
         reals: &ADAPTING,
-        flags: &[],
-        ff_mode: 1,
         ff_adapt: true,
-        pointing_mode: 0,
-        inputs: paper,
-        flight: None,
+        ..PAPER_RUN
     },
     Scenario {
         name: "rigid-body",
         what: "paper run, the two-body plant (rigid_body)",
-        reals: &PAPER,
         flags: &["rigid_body"],
-        ff_mode: 1,
-        ff_adapt: false,
-        pointing_mode: 0,
-        inputs: paper,
-        flight: None,
+        ..PAPER_RUN
     },
     Scenario {
         name: "sensors-rb",
         what: "paper run, the sensor presets and the two-body plant: the Monte Carlo's runs",
         reals: &NOISY,
         flags: &["rigid_body"],
-        ff_mode: 1,
-        ff_adapt: false,
-        pointing_mode: 0,
-        inputs: paper,
-        flight: None,
+        ..PAPER_RUN
     },
     Scenario {
         name: "stops-free",
         what: "paper run, el_stops on, the travel never reached",
         reals: &FREE_STOPS,
         flags: &["el_stops"],
-        ff_mode: 1,
-        ff_adapt: false,
-        pointing_mode: 0,
-        inputs: paper,
-        flight: None,
+        ..PAPER_RUN
     },
     Scenario {
         name: "stops-slew",
         what: "el_stops on, the elevation slewed +-1.5 rad/s into both stops, chirp",
-        reals: &PAPER,
         flags: &["el_stops"],
-        ff_mode: 1,
-        ff_adapt: false,
-        pointing_mode: 0,
         inputs: slew_into_stops,
-        flight: None,
+        ..PAPER_RUN
     },
     Scenario {
         name: "keyhole",
         what: "pointing_mode 2, flying 1 m beside the target at 300 m: the keyhole, chirp",
-        reals: &PAPER,
-        flags: &[],
-        ff_mode: 1,
-        ff_adapt: false,
         pointing_mode: 2,
-        inputs: paper,
         flight: Some(flyover),
+        ..PAPER_RUN
     },
 ];
 
