@@ -70,7 +70,7 @@ fn noisy_closed_loop_runs_are_bit_identical_twice_and_agree_at_1_and_5_ms_steps(
         // longer stops it at its grid points): the integrator's tolerance apart, as with ideal
         // sensors; the noise is the same sample by sample.
         assert!(
-            (x.0 - y.0).abs() < 1e-6 && (x.1 - y.1).abs() < 1e-6,
+            (x.0 - y.0).abs() < 1e-7 && (x.1 - y.1).abs() < 1e-7,
             "sample {k}: {x:?} vs {y:?}"
         );
     }

@@ -29,8 +29,8 @@
 //! 5 ms step, one step per sample, 4.3 before. (Carrying the bare armature pole, c e^(-sR/L),
 //! left the friction's part of the mode to the integrator: 1.5 steps per sample.) With the
 //! sensor presets' gyro noise the idle azimuth creeps back and forth in its bristles, and the
-//! bristle's part of the mode took it from 4.0 to 1.7 ROS4 steps per sample, the stick-slip
-//! bench scenario from 3.3 to 2.2 (`cargo bench -p fmu --bench do_step_latency`).
+//! bristle's part of the mode took it from 4.0 to 1.6 ROS4 steps per sample, the stick-slip
+//! scenario from 3.3 to 2.2 (both scenarios of `cargo bench -p fmu --bench do_step_latency`).
 
 use crate::friction::FrictionEval;
 use crate::integrator::OdeSystem;
@@ -73,7 +73,7 @@ impl AxisTransient {
     /// acts back on the rate. Where z is stiff itself (sliding: |b| near |lambda|) the integrator
     /// resolves its part. At rest and creeping (|b| < [`SPRING`] |lambda|), where the bristle is
     /// a spring, it would otherwise resolve the fast term a c w e of dz/dt: with a noisy gyro
-    /// on the idle azimuth, 4 steps per 5 ms sample instead of 1.5. There, when the bristle's
+    /// on the idle azimuth, 4.0 ROS4 steps per 5 ms sample instead of 1.6. There, when the bristle's
     /// part c zeta, zeta = a w / (lambda - b), exceeds `negligible_z` [rad], the mode is that
     /// of the linearization in (Omega, i, z) and z is shifted by c zeta (e - 1): the quadratic
     /// above with the damping d + (dT_f/dz) a / (lambda - b) that the bristle adds at lambda,
@@ -87,24 +87,25 @@ impl AxisTransient {
             (lambda, p.k_t / (p.j * lambda + d), discriminant)
         };
         let usable = |x: f64| x.is_finite();
-        let (mut lambda, mut w, mut discriminant) = mode(f.dtorque_dv);
+        let real_fast = |(lambda, w, discriminant): (f64, f64, f64)| {
+            usable(lambda) && usable(w) && lambda < 0.0 && discriminant > 0.0
+        };
+        let (mut lambda, mut w, discriminant) = mode(f.dtorque_dv);
         let bristle = |lambda: f64, w: f64| f.dz_dot_dv * w / (lambda - f.dz_dot_dz);
         let mut zeta = 0.0;
         let spring = f.dz_dot_dz.abs() < SPRING * lambda.abs();
         if spring && usable(c * bristle(lambda, w)) && (c * bristle(lambda, w)).abs() > negligible_z {
+            let mut m = (lambda, w, discriminant);
             for _ in 0..BRISTLE_PASSES {
-                (lambda, w, discriminant) = mode(f.dtorque_dv + f.dtorque_dz * f.dz_dot_dv / (lambda - f.dz_dot_dz));
+                m = mode(f.dtorque_dv + f.dtorque_dz * f.dz_dot_dv / (m.0 - f.dz_dot_dz));
             }
-            zeta = bristle(lambda, w);
+            // Should the bristle's mode have no real fast eigenvalue, the (Omega, i) mode is
+            // carried alone and the integrator resolves the bristle's part.
+            if real_fast(m) && usable(bristle(m.0, m.1)) {
+                (lambda, w, zeta) = (m.0, m.1, bristle(m.0, m.1));
+            }
         }
-        if usable(c)
-            && usable(lambda)
-            && usable(w)
-            && usable(zeta)
-            && lambda < 0.0
-            && discriminant > 0.0
-            && c.abs() > negligible
-        {
+        if usable(c) && real_fast((lambda, w, discriminant)) && c.abs() > negligible {
             Self { c, lambda, w, zc: c * zeta }
         } else {
             Self::default()
@@ -219,7 +220,8 @@ impl<S: OdeSystem<N_STATES>> OdeSystem<N_STATES> for Shifted<'_, S> {
 }
 
 /// `jac` `v` summed column by column as the full product is, over the columns where `v` is
-/// not zero: the rates and currents of the axes with a transient (and, after t0, their angles).
+/// not zero: the rates and currents of the axes with a transient (and, after t0, their angles
+/// and, where carried, bristle states).
 fn times_nonzero(jac: &SMatrix<f64, N_STATES, N_STATES>, v: &State) -> State {
     let mut out = State::zeros();
     for (j, &vj) in v.iter().enumerate() {
@@ -380,6 +382,30 @@ mod tests {
         let jac = SMatrix::<f64, N_STATES, N_STATES>::from_fn(|i, j| ((i * 7 + j * 3) as f64 * 0.37).sin() * 1e3);
         let v = State::from([0.0, 1.7e-3, -2.5, 0.0, 3.1e-9, 0.0, 4.4e2, 0.0]);
         assert_eq!(times_nonzero(&jac, &v), jac * v);
+    }
+
+    /// The end stops' event skips the shift where the angle is farther from a limit than the
+    /// bound: it must hold over the whole integration, for either sign of the jump, sliding
+    /// and creeping.
+    #[test]
+    fn the_angle_shift_stays_within_its_bound() {
+        let p = PlantParams::default();
+        let sliding = State::from([0.0, 0.0, 0.0, 0.0, 0.3, 0.2, 0.1, 9e-5]);
+        let creeping = State::from([0.0, 0.0, 0.0, 0.0, 0.3, 1e-5, 0.1, 2e-6]);
+        for x in [sliding, creeping] {
+            for u_el in [-20.0, -0.3, 0.4, 25.0] {
+                let tr = transient(&p, &x, Voltages { az: 0.0, el: u_el });
+                let t1 = 0.3 + 0.005;
+                let bound = tr.theta_shift_bound(t1);
+                assert!(bound > 0.0);
+                for k in 0..=1000 {
+                    let t = 0.3 + 0.005 * k as f64 / 1000.0;
+                    let shift = tr.theta_shift(t);
+                    assert_eq!(shift, tr.shift::<1>(t)[0][THETA]);
+                    assert!(shift.abs() <= bound, "u_el {u_el}, t {t}: {shift} beyond {bound}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -273,38 +273,53 @@ impl ClosedLoop {
         anchor: Option<&Anchor>,
     ) -> Result<(), (f64, SolverError)> {
         let u = self.controller.voltages();
-        if self.controller.lags.is_some() {
-            let sensors = &self.controller.controller.params.sensors;
-            let stops = sensors.gyro_bandwidth > 0.0;
-            let h = self.controller.clock.period / SUBSTEPS as f64;
-            let factors = LagFactors::new(sensors, h);
-            let tol = self.controller.clock.tolerance();
-            let placement = self.controller.controller.params.pointing.placement;
-            let truths = |plant: &Plant, w_b: &nalgebra::Vector3<f64>| {
-                if stops {
-                    gyro_truths(plant.state(), w_b, placement)
-                } else {
-                    [0.0; 2]
-                }
-            };
-            loop {
-                let tj = self.lag_point(self.next_lag_point);
-                if tj > t + tol {
-                    break;
-                }
-                let c0 = motion.at(tj - h).0;
-                let g0 = truths(&self.plant, &c0.w_b);
-                if stops {
-                    self.budget(first)?;
-                    self.plant.advance_from(anchor, tj.min(t), u, motion)?;
-                }
-                let c1 = motion.at(tj.min(t)).0;
-                let g1 = truths(&self.plant, &c1.w_b);
-                if let Some(lags) = self.controller.lags.as_mut() {
-                    lags.update(&factors, (g0, &c0.a_b), (g1, &c1.a_b));
-                }
-                self.next_lag_point += 1;
+        if self.controller.lags.is_none() {
+            self.budget(first)?;
+            return self.plant.advance_from(anchor, t, u, motion);
+        }
+        let sensors = &self.controller.controller.params.sensors;
+        let gyro_lag = sensors.gyro_bandwidth > 0.0;
+        let h = self.controller.clock.period / SUBSTEPS as f64;
+        let factors = LagFactors::new(sensors, h);
+        let tol = self.controller.clock.tolerance();
+        let placement = self.controller.controller.params.pointing.placement;
+        let truths = |plant: &Plant, w_b: &nalgebra::Vector3<f64>| {
+            if gyro_lag {
+                gyro_truths(plant.state(), w_b, placement)
+            } else {
+                [0.0; 2]
             }
+        };
+        // Without a gyro low-pass the plant advances first, in one integration, and the
+        // accelerometer's low-pass follows to the time it reached: all of `t`, or where a solver
+        // error stopped it (so that the two stay together for a master that retries).
+        let (end, result) = if gyro_lag {
+            (t, Ok(()))
+        } else {
+            self.budget(first)?;
+            let result = self.plant.advance_from(anchor, t, u, motion);
+            (self.plant.time(), result)
+        };
+        loop {
+            let tj = self.lag_point(self.next_lag_point);
+            if tj > end + tol {
+                break;
+            }
+            let c0 = motion.at(tj - h).0;
+            let g0 = truths(&self.plant, &c0.w_b);
+            if gyro_lag {
+                self.budget(first)?;
+                self.plant.advance_from(anchor, tj.min(t), u, motion)?;
+            }
+            let c1 = motion.at(tj.min(end)).0;
+            let g1 = truths(&self.plant, &c1.w_b);
+            if let Some(lags) = self.controller.lags.as_mut() {
+                lags.update(&factors, (g0, &c0.a_b), (g1, &c1.a_b));
+            }
+            self.next_lag_point += 1;
+        }
+        if !gyro_lag {
+            return result;
         }
         self.budget(first)?;
         self.plant.advance_from(anchor, t, u, motion)

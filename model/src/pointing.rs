@@ -645,6 +645,15 @@ mod tests {
             let turns = (g.psi - bearing) / (2.0 * PI);
             assert!((turns - turns.round()).abs() < 1e-12, "psi {psi}: goal {} for bearing {bearing}", g.psi);
             assert!((g.psi - psi).abs() <= PI + 1e-12, "psi {psi}: goal {}", g.psi);
+            // 45 degrees up with a travel [0.9, 2.5] rad (over the top): only the second solution,
+            // theta 3 pi/4, reaches it, its azimuth the bearing plus pi.
+            let r = 0.5f64.sqrt();
+            let up = Vector3::new(r * bearing.cos(), r * bearing.sin(), -r);
+            let g = joint_goal(&up, &Vector3::zeros(), (psi, (psi.cos(), psi.sin())), 0.9, 2.5);
+            let turns = (g.psi - bearing - PI) / (2.0 * PI);
+            assert!((turns - turns.round()).abs() < 1e-12, "psi {psi}: second goal {} for bearing {bearing}", g.psi);
+            assert!((g.psi - psi).abs() <= PI + 1e-12, "psi {psi}: second goal {}", g.psi);
+            assert!((g.theta - 0.75 * PI).abs() < 1e-12, "{}", g.theta);
         }
     }
 

@@ -185,15 +185,15 @@ fn a_noisy_run_is_bit_identical_twice_and_whatever_the_step() {
     let c = run(p, 0.001);
     // The plant's integration lands on other instants (the accelerometer's low-pass does not
     // stop it: its input is the carrier's alone), so the two runs differ by the integrator's
-    // tolerance (rtol 1e-6), as ideal sensors do; the noise (sigma K_p = 5 mV on u_el) is the
-    // same, sample by sample.
+    // tolerance (rtol 1e-6), as ideal sensors do (u_az 6.8e-7 V apart, the states within 1e-7); the
+    // noise (sigma K_p = 5 mV on u_el) is the same, sample by sample.
     let (u, v) = (a.command(), c.command());
     for (p, q) in [(u.u_el, v.u_el), (u.u_az, v.u_az), (u.u_ff_el, v.u_ff_el)] {
         assert!((p - q).abs() <= 1e-6 * (1.0 + p.abs()), "h = 1 ms vs 5 ms: {p} vs {q}");
     }
     let (x, y) = (a.plant().state(), c.plant().state());
     for i in 0..x.len() {
-        assert!((x[i] - y[i]).abs() <= 1e-6 * (1.0 + x[i].abs()), "state {i}: {} vs {}", x[i], y[i]);
+        assert!((x[i] - y[i]).abs() <= 1e-7 * (1.0 + x[i].abs()), "state {i}: {} vs {}", x[i], y[i]);
     }
     // The accelerometer's low-pass depends on the carrier's motion and the grid alone: the same
     // to the bit whatever the step.
@@ -257,4 +257,28 @@ fn with_the_presets_every_mode_keeps_its_rejection_within_the_accelerometer_lag(
         assert!(ideal > ideal_floor, "mode {mode:?} ideal {ideal}");
         assert!(real < ideal && real > ideal - 2.0, "mode {mode:?}: {real:.2} dB vs ideal {ideal:.2} dB");
     }
+}
+
+/// A step the integrator's budget cuts short leaves the accelerometer's low-pass where the plant
+/// stopped: integrated through the grid points up to the time reached, not to the step's end.
+#[test]
+fn a_step_cut_short_leaves_the_low_pass_with_the_plant() {
+    let g = 9.81;
+    let rest = CarrierState::at_rest(g);
+    // A slow low-pass (tau = 40 ms), so that the time reached and the step's end differ in it.
+    let sensors = SensorParams { acc_bandwidth: 4.0, ..Default::default() };
+    let (mut cl, refs) = loop_with(sensors, &rest);
+    let mut up = rest;
+    up.a_b.z += 10.0;
+    cl.set_max_steps_per_advance(3);
+    // Ordered over 1 s, which takes far more than 3 integrator steps.
+    let (reached, _) = cl.advance(1.0, &refs, &Held(up)).unwrap_err();
+    assert!(reached > 0.0 && reached < 0.5 && cl.time() == reached, "{reached}");
+    let h = 0.005 / gimbal_model::sensors::SUBSTEPS as f64;
+    let points = ((reached + 1e-12) / h).floor();
+    let tau = 1.0 / (2.0 * PI * 4.0);
+    let exact = up.a_b.z - 10.0 * (-points * h / tau).exp();
+    let lag = cl.sampler().lags().expect("the bandwidth is on").acc[2].y;
+    assert!((lag - exact).abs() < 1e-9, "{points} grid points to {reached} s: {lag} vs {exact}");
+    assert!(exact < up.a_b.z - 1.0, "the low-pass is still rising at {reached} s");
 }
