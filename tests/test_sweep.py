@@ -565,5 +565,5 @@ def test_study_files_are_checked_against_the_fmu(md, tmp_path):
         s = st.load(f, md)
         runs = s.runs()
         sizes[f.stem] = (len(runs), len(s.simulations(runs)) - len(runs))
-    assert sizes == {"ab_error_grid": (1000, 1), "measured_vibration": (12, 4), "plant_tolerance_mc": (200, 200),
-                     "unbalance_vs_frequency": (147, 49)}
+    assert sizes == {"ab_error_grid": (1000, 1), "identification_mc": (100000, 1), "measured_vibration": (12, 4),
+                     "plant_tolerance_mc": (200, 200), "unbalance_vs_frequency": (147, 49)}
