@@ -2,8 +2,10 @@
 //! names claim, so that the bench keeps measuring what README says it measures: the voltage
 //! saturates, stick-slip reverses the rates, the shock reaches 50 g in the plant, the sensors
 //! add noise, the estimator moves; and the model crate's mirror, which counts the bench's
-//! integrator work, steps bit for bit as the FMU does in both standards. A few hundred steps
-//! each: quick in the debug profile. Nothing here is timed.
+//! integrator work, steps bit for bit as the FMU does in both standards. The pointing runs of
+//! `fmu/benches/pointing_cost.rs` keep their commands, and each one's replay in pointing_mode 0
+//! drives the same plant, so that the bench compares the same work. A few hundred steps each:
+//! quick in the debug profile. Nothing here is timed.
 
 #[path = "../benches/do_step_latency/scenarios.rs"]
 mod scenarios;
@@ -17,12 +19,23 @@ fn scenario(name: &str) -> &'static Scenario {
 
 /// `steps` steps of `s` through `standard`; after each, the outputs `names`.
 fn run(s: &Scenario, standard: Standard, steps: u64, names: &[&str]) -> Vec<Vec<f64>> {
-    let f = Instance::start(standard, s);
+    run_with(s, standard, steps, names, |k| (s.inputs)(k as f64 * H))
+}
+
+/// As [`run`], with the inputs `inputs(k)` at step k.
+fn run_with(
+    s: &Scenario,
+    standard: Standard,
+    steps: u64,
+    names: &[&str],
+    inputs: impl Fn(usize) -> Inputs,
+) -> Vec<Vec<f64>> {
+    let f = Instance::start_with(standard, s, &inputs(0));
     let vrs: Vec<u32> = names.iter().map(|n| vr(n)).collect();
     (0..steps)
         .map(|k| {
             let t = k as f64 * H;
-            f.set_inputs(t, &(s.inputs)(t));
+            f.set_inputs(t, &inputs(k as usize));
             check(f.do_step(t), "doStep");
             let mut y = vec![f64::NAN; vrs.len()];
             f.get_reals(&vrs, &mut y);
@@ -246,4 +259,73 @@ fn the_flyover_turns_the_azimuth_through_the_keyhole() {
         y[2000],
         y[3999]
     );
+}
+
+#[test]
+fn the_pointing_runs_replayed_in_mode_0_drive_the_same_plant_in_both_standards() {
+    let names = [
+        "psi", "theta", "omega_az", "omega_el", "i_az", "i_el", "u_az", "u_el",
+    ];
+    let steps = 300;
+    for s in POINTING_RUNS {
+        let refs = pointed_references(s, steps);
+        // The references are the pointing loop's, not the rate inputs passed through.
+        let passed = (s.inputs)(0.0);
+        assert!(
+            refs.iter()
+                .all(|r| *r != [passed.omega_az_ref, passed.omega_el_ref]),
+            "{}",
+            s.name
+        );
+        let twin = replay(s);
+        assert_eq!(twin.pointing_mode, 0);
+        for standard in [Standard::Fmi2, Standard::Fmi3] {
+            let pointed = run(s, standard, steps as u64, &names);
+            let replayed = run_with(&twin, standard, steps as u64, &names, |k| {
+                with_references((s.inputs)(k as f64 * H), refs[k])
+            });
+            assert_eq!(pointed, replayed, "{} {standard:?}", s.name);
+        }
+    }
+}
+
+#[test]
+fn the_pointing_runs_keep_their_commands() {
+    let run_of = |name: &str| {
+        let s = POINTING_RUNS.iter().find(|s| s.name == name).unwrap();
+        run(s, Standard::Fmi2, 1000, &["psi", "theta", "point_error"])
+    };
+    // Mode 1 turns the joints to (0, 0) from the paper's 0.2 rad/s and holds them there.
+    let body = run_of("body");
+    assert!(body[500..]
+        .iter()
+        .all(|y| y[0].abs() < 1e-3 && y[1].abs() < 1e-3 && y[2] < 1e-3));
+    // Mode 2 acquires the target 300 m beside the track within 2.5 s and keeps it. The
+    // steps' ends at 2.5 s and 5 s are 500 m and 400 m before it: the line of sight's bearing
+    // is atan2(-300, x), its elevation -atan(300 / hypot(x, 300)).
+    let tracking = run_of("tracking");
+    assert!(
+        tracking[499..].iter().all(|y| y[2] < 1e-3),
+        "{:?}",
+        tracking[499]
+    );
+    for (k, x) in [(499, 500.0f64), (999, 400.0)] {
+        let (psi, theta) = ((-300.0f64).atan2(x), -(300.0f64).atan2(x.hypot(300.0)));
+        assert!(
+            (tracking[k][0] - psi).abs() < 1e-3,
+            "{k}: {:?}",
+            tracking[k]
+        );
+        assert!(
+            (tracking[k][1] - theta).abs() < 1e-3,
+            "{k}: {:?}",
+            tracking[k]
+        );
+    }
+    // Mode 3 holds the boresight's entry direction in N, the base not turning: the joints
+    // come back to the initial (0, 0).
+    let hold = run_of("hold");
+    assert!(hold[500..]
+        .iter()
+        .all(|y| y[2] < 1e-3 && y[0].abs() < 1e-3 && y[1].abs() < 1e-3));
 }

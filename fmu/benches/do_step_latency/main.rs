@@ -14,6 +14,8 @@
 //! enforces is printed in steps and, at this machine's measured cost per integrator step, in
 //! time.
 
+#[path = "../common/machine.rs"]
+mod machine;
 mod scenarios;
 
 use std::time::Instant;
@@ -21,6 +23,7 @@ use std::time::Instant;
 use gimbal_fmu::variants::MAX_SAMPLES_PER_DO_STEP;
 use gimbal_model::closed_loop::DEFAULT_MAX_STEPS_PER_ADVANCE;
 use gimbal_model::integrator::Rosenbrock;
+use machine::{cpu, load};
 use scenarios::{check, Instance, Mirror, Scenario, Standard, Work, H, SCENARIOS};
 
 struct Options {
@@ -63,29 +66,6 @@ fn options() -> Options {
         "--steps and --passes must be positive"
     );
     o
-}
-
-/// The 1-, 5- and 15-minute load averages.
-fn load() -> String {
-    let text = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    text.split_whitespace()
-        .take(3)
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-fn cpu() -> String {
-    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
-    let model = info
-        .lines()
-        .find_map(|l| {
-            l.strip_prefix("model name")
-                .map(|r| r.trim_start_matches([' ', '\t', ':']))
-        })
-        .unwrap_or("unknown CPU")
-        .to_owned();
-    let cores = info.lines().filter(|l| l.starts_with("processor")).count();
-    format!("{model}, {cores} cores")
 }
 
 /// The value at quantile `q` of sorted `xs` (nearest rank).

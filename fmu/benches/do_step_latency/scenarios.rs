@@ -265,14 +265,84 @@ pub const SCENARIOS: &[Scenario] = &[
         inputs: slew_into_stops,
         ..PAPER_RUN
     },
+    KEYHOLE,
+];
+
+/// The flyover through the keyhole.
+const KEYHOLE: Scenario = Scenario {
+    name: "keyhole",
+    what: "pointing_mode 2, flying 1 m beside the target at 300 m: the keyhole, chirp",
+    pointing_mode: 2,
+    flight: Some(flyover),
+    ..PAPER_RUN
+};
+
+/// 300 m up at 40 m/s, passing 300 m beside the target: the line of sight's bearing turns by
+/// 2.2 rad over the pass, at most 0.13 rad/s (abeam); the pass repeats every 30 s.
+fn pass_by(t: f64) -> Flight {
+    Flight {
+        nav_pos: [flyover(t).nav_pos[0], 300.0, -300.0],
+        ..flyover(t)
+    }
+}
+
+/// The pointing loop in each mode on the paper's chirp, for `fmu/benches/pointing_cost.rs`:
+/// each run against its replay in mode 0 ([`replay`]).
+pub const POINTING_RUNS: &[Scenario] = &[
     Scenario {
-        name: "keyhole",
-        what: "pointing_mode 2, flying 1 m beside the target at 300 m: the keyhole, chirp",
+        name: "body",
+        what: "pointing_mode 1: the joint angles commanded to (0, 0), chirp",
+        pointing_mode: 1,
+        ..PAPER_RUN
+    },
+    Scenario {
+        name: "tracking",
+        what: "pointing_mode 2, passing 300 m beside the target at 300 m, chirp",
         pointing_mode: 2,
-        flight: Some(flyover),
+        flight: Some(pass_by),
+        ..PAPER_RUN
+    },
+    KEYHOLE,
+    Scenario {
+        name: "hold",
+        what: "pointing_mode 3 on the pass beside the target, chirp",
+        pointing_mode: 3,
+        flight: Some(pass_by),
         ..PAPER_RUN
     },
 ];
+
+/// The rate references (az, el) [rad/s] that the pointing loop of `scenario` computes at the
+/// start of each of `steps` communication steps (the sample at t_0 in initialization), as
+/// the mirror computes them.
+pub fn pointed_references(scenario: &Scenario, steps: usize) -> Vec<[f64; 2]> {
+    let mut m = Mirror::new(scenario);
+    (0..steps as u64)
+        .map(|k| {
+            m.step(k);
+            m.cl.controller().rate_references()
+        })
+        .collect()
+}
+
+/// `scenario` in pointing_mode 0, its flight's inputs still set: given the references of
+/// [`pointed_references`] as its rate inputs ([`with_references`]), it applies the same voltages
+/// to the same plant as `scenario`, so that only the pointing loop's own work differs.
+pub fn replay(scenario: &Scenario) -> Scenario {
+    Scenario {
+        pointing_mode: 0,
+        ..*scenario
+    }
+}
+
+/// The inputs `u` with the rate references `r` (az, el) [rad/s].
+pub fn with_references(u: Inputs, r: [f64; 2]) -> Inputs {
+    Inputs {
+        omega_az_ref: r[0],
+        omega_el_ref: r[1],
+        ..u
+    }
+}
 
 /// The FMI standard an [`Instance`] is driven through.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -332,6 +402,11 @@ pub struct Instance {
 impl Instance {
     /// Instantiated with `scenario`'s parameters, initialized with its inputs at t = 0.
     pub fn start(standard: Standard, scenario: &Scenario) -> Self {
+        Self::start_with(standard, scenario, &(scenario.inputs)(0.0))
+    }
+
+    /// As [`Instance::start`], with the inputs `first` at t_0 (the sample in initialization).
+    pub fn start_with(standard: Standard, scenario: &Scenario, first: &Inputs) -> Self {
         let entry = VARIANTS
             .iter()
             .find(|e| e.model_identifier == "GimbalClosedLoop")
@@ -421,7 +496,7 @@ impl Instance {
                 }
             }
         }
-        f.set_inputs(0.0, &(scenario.inputs)(0.0));
+        f.set_inputs(0.0, first);
         unsafe {
             match standard {
                 Standard::Fmi2 => {
