@@ -284,7 +284,7 @@ pub struct PointingOutputs {
 pub fn error(pose: &Pose, b: &Vector3<f64>, d: &Vector3<f64>) -> (f64, f64, f64) {
     let axis = b.cross(d);
     let s = axis.norm();
-    let angle = s.atan2(b.dot(d));
+    let angle = angle_of(b.dot(d), s);
     if s == 0.0 {
         return (angle, 0.0, 0.0);
     }
@@ -326,15 +326,29 @@ struct JointGoal {
 /// the travel `[lo, hi]`: the one with theta within +-pi/2, or the second (psi + pi, +-pi -
 /// theta) where only that one reaches `d` closer, theta clamped to the travel. psi_d is within
 /// pi of the measured `psi` (the azimuth turns the short way): psi plus the angle from psi's
-/// direction (cos psi, sin psi) = `cs_psi` to d's in the x-y plane, one atan2 of their cross
-/// and dot products (no wrap of a difference of angles). The joint rates are
-/// dpsi = (d_x dd_y - d_y dd_x)/h^2 and dtheta = -dd_z/h with h = hypot(d_x, d_y), zero where
-/// theta is clamped; on the azimuth axis (h = 0) psi is kept.
-fn joint_goal(d: &Vector3<f64>, dd: &Vector3<f64>, (psi, (c, s)): (f64, (f64, f64)), lo: f64, hi: f64) -> JointGoal {
+/// direction to d's in the x-y plane, one arc tangent of their cross and dot products (no wrap
+/// of a difference of angles). theta_1 = atan2(-d_z, h), with h = hypot(d_x, d_y), is the
+/// measured `theta` plus the small angle from it where there is one ([`small_angle`]) and
+/// |theta| < pi (no whole turn between the two then). `pose` holds the measured angles' sines
+/// and cosines. The joint rates are dpsi = (d_x dd_y - d_y dd_x)/h^2 and dtheta = -dd_z/h,
+/// zero where theta is clamped; on the azimuth axis (h = 0) psi is kept.
+fn joint_goal(
+    d: &Vector3<f64>,
+    dd: &Vector3<f64>,
+    pose: &Pose,
+    (psi, theta): (f64, f64),
+    lo: f64,
+    hi: f64,
+) -> JointGoal {
     let h2 = d.x * d.x + d.y * d.y;
     let h = h2.sqrt();
     let on_axis = h < 1e-12;
-    let theta1 = (-d.z).atan2(h);
+    // (h, -d_z) turned back by theta: the angle from theta to theta_1.
+    let (ct, st) = (pose.cos_theta, pose.sin_theta);
+    let theta1 = match small_angle(h * ct - d.z * st, -d.z * ct - h * st) {
+        Some(delta) if theta.abs() < PI => theta + delta,
+        _ => (-d.z).atan2(h),
+    };
     let (dpsi, dtheta1) = if on_axis { (0.0, 0.0) } else { ((d.x * dd.y - d.y * dd.x) / h2, -dd.z / h) };
     // The second solution's theta, the representative nearest the travel's middle.
     let mid = 0.5 * (lo + hi);
@@ -349,13 +363,32 @@ fn joint_goal(d: &Vector3<f64>, dd: &Vector3<f64>, (psi, (c, s)): (f64, (f64, f6
     let (t, dt, sign) = if second { (theta2, -dtheta1, -1.0) } else { (theta1, dtheta1, 1.0) };
     // The second solution's azimuth points the other way: (-d_x, -d_y).
     let (x, y) = (sign * d.x, sign * d.y);
+    let (c, s) = (pose.cos_psi, pose.sin_psi);
     let clamped = t.clamp(lo, hi);
     JointGoal {
-        psi: if on_axis { psi } else { psi + (c * y - s * x).atan2(c * x + s * y) },
+        psi: if on_axis { psi } else { psi + angle_of(c * x + s * y, c * y - s * x) },
         theta: clamped,
         dpsi: if on_axis { 0.0 } else { dpsi },
         dtheta: if clamped == t { dt } else { 0.0 },
     }
+}
+
+/// The angle atan2(`y`, `x`) [rad] of the vector (x, y), by [`small_angle`] where that applies.
+fn angle_of(x: f64, y: f64) -> f64 {
+    small_angle(x, y).unwrap_or_else(|| y.atan2(x))
+}
+
+/// The angle atan2(`y`, `x`) [rad] of the vector (x, y) where it is small, x > 0 and
+/// |y| < x/1024, as the loops hold the boresight on its command: the arc tangent's series
+/// q - q^3/3 + q^5/5 - q^7/7 in q = y/x leaves out less than q^9/9 < 2^-83 |q|, so the result
+/// is within an ulp or so of the library's atan2 (the rounding of q and of the sum), at a
+/// fraction of its cost. `None` elsewhere (also for NaN).
+fn small_angle(x: f64, y: f64) -> Option<f64> {
+    (x > 0.0 && y.abs() < x * (1.0 / 1024.0)).then(|| {
+        let q = y / x;
+        let q2 = q * q;
+        q - q * q2 * (1.0 / 3.0 - q2 * (1.0 / 5.0 - q2 * (1.0 / 7.0)))
+    })
 }
 
 /// The rate loops' references (az, el) [rad/s] at a sample and the pointing outputs.
@@ -412,7 +445,7 @@ pub fn references(
                     let d = platform.n_to_base * d_n;
                     // Coordinates in the turning base: dd_B/dt = C C_N (omega_N x d_N) - w_B x d_B.
                     let dd = platform.n_to_base * omega_n.cross(&d_n) - platform.w_b.cross(&d);
-                    (joint_goal(&d, &dd, (psi, (pose.cos_psi, pose.sin_psi)), lo, hi), d)
+                    (joint_goal(&d, &dd, pose, (psi, theta), lo, hi), d)
                 }
             };
             let w_a = pose.rot_base_to_azimuth() * platform.w_b;
@@ -641,7 +674,7 @@ mod tests {
         for (i, psi) in [-20.3, -3.0, -0.2, 0.0, 0.7, 3.1, 3.2, 7.9, 41.0].into_iter().enumerate() {
             let bearing = 0.9 * i as f64 - 3.0;
             let d = Vector3::new(0.8 * bearing.cos(), 0.8 * bearing.sin(), 0.6);
-            let g = joint_goal(&d, &Vector3::zeros(), (psi, (psi.cos(), psi.sin())), lo, hi);
+            let g = joint_goal(&d, &Vector3::zeros(), &Pose::new(psi, 0.3), (psi, 0.3), lo, hi);
             let turns = (g.psi - bearing) / (2.0 * PI);
             assert!((turns - turns.round()).abs() < 1e-12, "psi {psi}: goal {} for bearing {bearing}", g.psi);
             assert!((g.psi - psi).abs() <= PI + 1e-12, "psi {psi}: goal {}", g.psi);
@@ -649,11 +682,55 @@ mod tests {
             // theta 3 pi/4, reaches it, its azimuth the bearing plus pi.
             let r = 0.5f64.sqrt();
             let up = Vector3::new(r * bearing.cos(), r * bearing.sin(), -r);
-            let g = joint_goal(&up, &Vector3::zeros(), (psi, (psi.cos(), psi.sin())), 0.9, 2.5);
+            let g = joint_goal(&up, &Vector3::zeros(), &Pose::new(psi, 2.0), (psi, 2.0), 0.9, 2.5);
             let turns = (g.psi - bearing - PI) / (2.0 * PI);
             assert!((turns - turns.round()).abs() < 1e-12, "psi {psi}: second goal {} for bearing {bearing}", g.psi);
             assert!((g.psi - psi).abs() <= PI + 1e-12, "psi {psi}: second goal {}", g.psi);
             assert!((g.theta - 0.75 * PI).abs() < 1e-12, "{}", g.theta);
+        }
+    }
+
+    /// The small angle's series against the library's atan2, over the range it takes (x > 0,
+    /// |y| < x/1024) and the scales of x, to 2 ulps (the library's own rounding included);
+    /// outside that range, and for NaN, no small angle.
+    #[test]
+    fn the_small_angle_is_the_arc_tangent_within_two_ulps() {
+        let mut worst: f64 = 0.0;
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..200_000 {
+            let x = 10f64.powf(12.0 * uniform() - 6.0);
+            // |y/x| spread over 1e-12 .. 8e-4 in magnitude, either sign, and next to the bound.
+            let q = if uniform() < 0.1 { 0.999_999 / 1024.0 } else { 10f64.powf(-12.0 + 8.9 * uniform()) };
+            let y = if uniform() < 0.5 { -q * x } else { q * x };
+            let a = small_angle(x, y).expect("in range");
+            let exact = y.atan2(x);
+            worst = worst.max((a - exact).abs() / (exact.abs() * f64::EPSILON));
+        }
+        assert!(worst <= 2.0, "{worst} ulps");
+        assert_eq!(small_angle(1.0, 0.0), Some(0.0));
+        for (x, y) in [(1.0, 1.0 / 1024.0), (1.0, -0.01), (0.0, 0.0), (-1.0, 1e-9), (f64::NAN, 0.0), (1.0, f64::NAN)] {
+            assert_eq!(small_angle(x, y), None, "({x}, {y})");
+        }
+        assert_eq!(angle_of(-1.0, 1e-9), 1e-9f64.atan2(-1.0));
+    }
+
+    /// The elevation goal through the small angle from the measured theta is atan2(-d_z, h),
+    /// and stays it where the measured theta is a whole turn away (travel over 2 pi wide).
+    #[test]
+    fn the_elevation_goal_from_near_the_measured_angle_is_the_direction_s() {
+        let (lo, hi) = (-10.0, 10.0);
+        for theta1 in [-1.2f64, -0.3, 0.0, 0.4, 1.5] {
+            let d = Vector3::new(0.6 * theta1.cos(), 0.8 * theta1.cos(), -theta1.sin());
+            for theta in
+                [theta1 + 3e-4, theta1 - 1e-7, theta1, theta1 + 2.0 * PI + 1e-5, theta1 - 2.0 * PI, theta1 + 0.5]
+            {
+                let g = joint_goal(&d, &Vector3::zeros(), &Pose::new(0.9, theta), (0.9, theta), lo, hi);
+                assert!((g.theta - theta1).abs() < 4e-16, "theta {theta}: goal {} for {theta1}", g.theta);
+            }
         }
     }
 
@@ -664,23 +741,23 @@ mod tests {
         let p = PointingParams::default();
         let (lo, hi) = (p.theta_min + p.margin, p.theta_max - p.margin);
         let down = Vector3::new(0.0, 0.0, 1.0);
-        let g = joint_goal(&down, &Vector3::new(1.0, 0.0, 0.0), (0.4, (0.4f64.cos(), 0.4f64.sin())), lo, hi);
+        let g = joint_goal(&down, &Vector3::new(1.0, 0.0, 0.0), &Pose::new(0.4, 0.0), (0.4, 0.0), lo, hi);
         assert!(g.psi == 0.4 && (g.theta + PI / 2.0).abs() < 1e-15 && g.dpsi == 0.0, "{}", g.theta);
         // Aft and 80 degrees down, the gimbal looking forward and down: the first solution
         // (psi pi, theta -80 degrees), although the second (psi 0, theta -100) is inside too.
         let t = 80_f64.to_radians();
         let aft = Vector3::new(-t.cos(), 0.0, t.sin());
-        let g = joint_goal(&aft, &Vector3::zeros(), (0.0, (1.0, 0.0)), lo, hi);
+        let g = joint_goal(&aft, &Vector3::zeros(), &Pose::new(0.0, 0.0), (0.0, 0.0), lo, hi);
         assert!((g.psi.abs() - PI).abs() < 1e-14 && (g.theta + t).abs() < 1e-14, "{} {}", g.psi, g.theta);
         // 45 degrees above and behind with a travel [0.9, 2.5] rad (over the top): only the
         // second reaches it.
         let up = Vector3::new(-(0.5_f64).sqrt(), 0.0, -(0.5_f64).sqrt());
-        let g = joint_goal(&up, &Vector3::zeros(), (0.0, (1.0, 0.0)), 0.9, 2.5);
+        let g = joint_goal(&up, &Vector3::zeros(), &Pose::new(0.0, 0.0), (0.0, 0.0), 0.9, 2.5);
         assert!(g.psi.abs() < 1e-15 && (g.theta - 0.75 * PI).abs() < 1e-14, "{} {}", g.psi, g.theta);
         // 30 degrees down aft: only psi = pi reaches it.
         let t = 30_f64.to_radians();
         let aft = Vector3::new(-t.cos(), 0.0, t.sin());
-        let g = joint_goal(&aft, &Vector3::zeros(), (0.0, (1.0, 0.0)), lo, hi);
+        let g = joint_goal(&aft, &Vector3::zeros(), &Pose::new(0.0, 0.0), (0.0, 0.0), lo, hi);
         assert!((g.psi.abs() - PI).abs() < 1e-14 && (g.theta + t).abs() < 1e-14, "{} {}", g.psi, g.theta);
         // A target passing 1e-9 m beside the nadir: the references stay bounded.
         let mut mem = PointingMemory { mode: PointingMode::Target, started: true, ..Default::default() };
