@@ -295,6 +295,40 @@ def test_ctrl_c_keeps_the_finished_runs(closed_loop_fmu, tmp_path, monkeypatch):
     assert len(rows_of(s)) == 8
 
 
+def test_checkpoints_are_spaced_by_their_own_cost(closed_loop_fmu, tmp_path, monkeypatch):
+    """A rewrite of the results file costs in proportion to its rows, so the next waits for
+    --checkpoint seconds and for 20 times the last one's duration. On the study's own clock (here
+    a fake one that only the writes advance), with --checkpoint 0: instant rewrites follow every
+    batch, and one that takes 1 s holds off the next for 20 s."""
+    import time
+    import types
+
+    import gimbal_sweep.cli as cli
+    from gimbal_sweep import results
+    assert results.checkpoint_due(10.0, 0.1, 10.0)
+    assert not results.checkpoint_due(9.9, 0.1, 10.0)
+    assert not results.checkpoint_due(71.0, 3.6, 10.0) and results.checkpoint_due(72.0, 3.6, 10.0)
+    assert results.checkpoint_due(0.0, 0.0, 0.0)
+    write = results.write
+    for took, rewrites in ((0.0, 4), (1.0, 1)):
+        now, calls = [0.0], []
+        clock = types.SimpleNamespace(**{n: getattr(time, n) for n in dir(time) if not n.startswith("_")})
+        clock.monotonic = lambda now=now: now[0]
+        monkeypatch.setattr(cli, "time", clock)
+
+        def slow_write(path, rows, meta, took=took, now=now, calls=calls):
+            calls.append(meta["complete"])
+            now[0] += took
+            write(path, rows, meta)
+        monkeypatch.setattr(results, "write", slow_write)
+        study = write_study(tmp_path, HEAD + "[grid]\nff_mode = [1, 2, 3]\nel_K_p = [120.0, 140.0]\n",
+                            name=f"spaced{rewrites}")
+        # 8 simulations in 4 batches of 2; then the final write
+        sweep(closed_loop_fmu, study, tmp_path / f"out{rewrites}", "--workers", "1", "--threads",
+              "--batch", "2", "--checkpoint", "0", "--no-figures")
+        assert calls.count(False) == rewrites and calls[-1] is True, calls
+
+
 def test_runs_of_a_failed_task_are_lost_and_run_again(closed_loop_fmu, tmp_path, monkeypatch):
     """A task that fails as a whole (here the runner raises; in real life a worker dies) records
     its runs as "lost" with the reason, the study goes on, and the next start runs them again."""

@@ -48,7 +48,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--batch", type=int, default=None,
                    help=f"runs per Dask task (default: enough for 8 tasks per worker, at most {MAX_BATCH})")
     p.add_argument("--checkpoint", type=float, default=10.0,
-                   help="rewrite the results file at most this often while running [s] (default 10)")
+                   help="rewrite the results file at most this often while running [s] (default 10; "
+                        "and no sooner than 20 times the last rewrite took)")
     p.add_argument("--fresh", action="store_true", help="ignore an existing results file and run everything")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (there is none when stderr is no terminal)")
     p.add_argument("--no-figures", action="store_true", help="results file only")
@@ -136,14 +137,16 @@ def _run(args, study, fmu_bytes: bytes, todo: list, done: dict, write) -> dict:
         batch = args.batch or max(1, min(MAX_BATCH, math.ceil(len(todo) / (8 * n_workers))))
         specs = [(r.key, r.settings, r.scenario) for r in todo]
         batches = [specs[i:i + batch] for i in range(0, len(specs), batch)]
-        last = [time.monotonic()]
+        last = [time.monotonic(), 0.0]  # when the last checkpoint ended, and how long it took
 
         def on_rows(rows):
             for r in rows:
                 done[r["key"]] = {k: r.get(k) for k in results.RESULT_FIELDS}
-            if time.monotonic() - last[0] >= args.checkpoint:
+            if results.checkpoint_due(time.monotonic() - last[0], last[1], args.checkpoint):
+                start = time.monotonic()
                 write(complete=False)
-                last[0] = time.monotonic()
+                end = time.monotonic()
+                last[:] = [end, end - start]
 
         t1, cpu1 = time.perf_counter(), time.process_time()
         try:

@@ -15,8 +15,10 @@ polars, DuckDB or Spark read it as it is.
 
 A Parquet file is only valid once complete, so it cannot be appended to: the study rewrites the
 whole file (to a temporary name, then os.replace, atomically) every --checkpoint seconds and at the
-end, also when interrupted (Ctrl-C). A study killed outright loses at most the runs since the last
-checkpoint. Resume: the rows of an existing file whose key the study still has are taken as done,
+end, also when interrupted (Ctrl-C). A rewrite's cost grows with the rows (3.6 s of the client's
+CPU at 10^5 rows of this FMU's 173 columns), so checkpoints are also spaced by CHECKPOINT_SPACING
+times the last one's duration (checkpoint_due): at most a twentieth of the client's time, however
+large the study. A study killed outright loses at most the runs since the last checkpoint. Resume: the rows of an existing file whose key the study still has are taken as done,
 except "lost" ones, which run again (a "failed" run would fail again: the FMU refused it).
 """
 
@@ -33,6 +35,15 @@ from . import metrics as m
 RESULT_FIELDS = ("status", "message", *m.COLUMNS, "init_s", "loop_s", "metrics_s", "worker", "instantiations")
 META_KEY = b"gimbal_sweep"
 LOST = "lost"  # the task of the run failed (cluster.py): run again on resume
+CHECKPOINT_SPACING = 20.0  # the least wait after a checkpoint, in multiples of its duration
+
+
+def checkpoint_due(since_last: float, last_took: float, interval: float) -> bool:
+    """Whether to rewrite the results file `since_last` seconds after the last checkpoint ended,
+    which took `last_took` seconds: `interval` (--checkpoint) seconds after it at the earliest, and
+    no sooner than CHECKPOINT_SPACING times its duration, so that the client goes on gathering
+    results (on a 10^5-run study, every 72 s rather than every 10)."""
+    return since_last >= max(interval, CHECKPOINT_SPACING * last_took)
 
 
 def read(path: Path, fmu_sha256: str) -> dict[str, dict]:
