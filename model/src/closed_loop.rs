@@ -12,6 +12,7 @@ use crate::plant::Plant;
 use crate::pointing::{Aim, GyroPlacement};
 use crate::sensors::{LagFactors, Readings, SensorStates, SUBSTEPS};
 use crate::state::{index::*, State, Voltages};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// Rate references [rad/s] and the pointing command.
@@ -24,7 +25,7 @@ pub struct References {
 }
 
 /// The line of sight's arguments at the plant state `x` on a base turning at `w_b`.
-fn pointing_of(x: &State, w_b: &nalgebra::Vector3<f64>) -> Pointing {
+fn pointing_of(x: &State, w_b: &Vector3<f64>) -> Pointing {
     Pointing { psi: x[PSI], theta: x[THETA], omega_az: x[OMEGA_AZ], omega_el: x[OMEGA_EL], w_b: *w_b }
 }
 
@@ -49,7 +50,7 @@ pub fn measure(x: &State, carrier: &CarrierState, refs: &References) -> Measurem
 
 /// The true rates the gyros of the two loops see at the plant state `x` on a base turning at
 /// `w_b` (what their low-passes integrate): (Omega_az or omega_los_xel, Omega_el).
-pub fn gyro_truths(x: &State, w_b: &nalgebra::Vector3<f64>, placement: GyroPlacement) -> [f64; 2] {
+pub fn gyro_truths(x: &State, w_b: &Vector3<f64>, placement: GyroPlacement) -> [f64; 2] {
     let az = match placement {
         GyroPlacement::AzimuthFrame => x[OMEGA_AZ],
         GyroPlacement::Payload => cross_elevation_rate(&pointing_of(x, w_b)),
@@ -210,6 +211,14 @@ pub struct ClosedLoop {
     next_lag_point: u64,
 }
 
+/// The sensors' low-pass grid over an advance: its interval h = T / [`SUBSTEPS`] [s], the
+/// low-passes' factors over it and the sample clock's tolerance [s].
+struct LagGrid {
+    h: f64,
+    factors: LagFactors,
+    tol: f64,
+}
+
 impl ClosedLoop {
     /// The loop at `t0` [s] with the plant in its initial state, after the sample at t0
     /// (computed from the initial state, `refs` and `carrier`).
@@ -260,11 +269,12 @@ impl ClosedLoop {
     /// Advances the plant to `t`; with sensor bandwidth on, integrates the low-passes through
     /// every point of the low-pass grid up to `t` (within the clock's tolerance) on the plant's
     /// rates and the carrier's acceleration there. Only a gyro low-pass needs the plant's
-    /// state at the grid points, so only then does the plant stop at each of them; the
-    /// accelerometer's input is the carrier's motion alone, and the plant then advances in one
-    /// integration (the same low-pass values; the plant's to its integrator's tolerance).
-    /// `first` is the work count at the start of the advance, for the budget of each part.
-    /// `anchor` is the pose of the plant's current state if the caller has it.
+    /// state at the grid points, so only then does the plant stop at each of them
+    /// ([`Self::advance_stopping_on_grid`]); the accelerometer's input is the carrier's motion
+    /// alone, and the plant then advances in one integration (the same low-pass values; the
+    /// plant's to its integrator's tolerance). `first` is the work count at the start of the
+    /// advance, for the budget of each part. `anchor` is the pose of the plant's current state
+    /// if the caller has it.
     fn advance_plant<M: CarrierMotion>(
         &mut self,
         t: f64,
@@ -278,51 +288,63 @@ impl ClosedLoop {
             return self.plant.advance_from(anchor, t, u, motion);
         }
         let sensors = &self.controller.controller.params.sensors;
-        let gyro_lag = sensors.gyro_bandwidth > 0.0;
         let h = self.controller.clock.period / SUBSTEPS as f64;
-        let factors = LagFactors::new(sensors, h);
-        let tol = self.controller.clock.tolerance();
-        let placement = self.controller.controller.params.pointing.placement;
-        let truths = |plant: &Plant, w_b: &nalgebra::Vector3<f64>| {
-            if gyro_lag {
-                gyro_truths(plant.state(), w_b, placement)
-            } else {
-                [0.0; 2]
-            }
-        };
-        // Without a gyro low-pass the plant advances first, in one integration, and the
-        // accelerometer's low-pass follows to the time it reached: all of `t`, or where a solver
-        // error stopped it (so that the two stay together for a master that retries).
-        let (end, result) = if gyro_lag {
-            (t, Ok(()))
-        } else {
-            self.budget(first)?;
-            let result = self.plant.advance_from(anchor, t, u, motion);
-            (self.plant.time(), result)
-        };
-        loop {
-            let tj = self.lag_point(self.next_lag_point);
-            if tj > end + tol {
-                break;
-            }
-            let c0 = motion.at(tj - h).0;
-            let g0 = truths(&self.plant, &c0.w_b);
-            if gyro_lag {
-                self.budget(first)?;
-                self.plant.advance_from(anchor, tj.min(t), u, motion)?;
-            }
-            let c1 = motion.at(tj.min(end)).0;
-            let g1 = truths(&self.plant, &c1.w_b);
-            if let Some(lags) = self.controller.lags.as_mut() {
-                lags.update(&factors, (g0, &c0.a_b), (g1, &c1.a_b));
-            }
-            self.next_lag_point += 1;
+        let grid = LagGrid { h, factors: LagFactors::new(sensors, h), tol: self.controller.clock.tolerance() };
+        if sensors.gyro_bandwidth > 0.0 {
+            return self.advance_stopping_on_grid(&grid, (t, u), motion, first, anchor);
         }
-        if !gyro_lag {
-            return result;
+        // The plant first, then the accelerometer's low-pass to the time it reached: all of
+        // `t`, or where a solver error stopped it (so that the two stay together for a master
+        // that retries).
+        self.budget(first)?;
+        let result = self.plant.advance_from(anchor, t, u, motion);
+        let end = self.plant.time();
+        while let Some(tj) = self.next_lag_point_by(end, &grid) {
+            let (c0, c1) = (motion.at(tj - h).0, motion.at(tj.min(end)).0);
+            self.lag_step(&grid, ([0.0; 2], &c0.a_b), ([0.0; 2], &c1.a_b));
+        }
+        result
+    }
+
+    /// [`Self::advance_plant`] with a gyro low-pass, whose input is the plant's rate: the plant
+    /// stops at each grid point up to `t` for the low-passes' step, then advances to `t` under
+    /// the voltages `u`.
+    fn advance_stopping_on_grid<M: CarrierMotion>(
+        &mut self,
+        grid: &LagGrid,
+        (t, u): (f64, Voltages),
+        motion: &M,
+        first: u64,
+        anchor: Option<&Anchor>,
+    ) -> Result<(), (f64, SolverError)> {
+        let placement = self.controller.controller.params.pointing.placement;
+        while let Some(tj) = self.next_lag_point_by(t, grid) {
+            let c0 = motion.at(tj - grid.h).0;
+            let g0 = gyro_truths(self.plant.state(), &c0.w_b, placement);
+            self.budget(first)?;
+            self.plant.advance_from(anchor, tj.min(t), u, motion)?;
+            let c1 = motion.at(tj.min(t)).0;
+            let g1 = gyro_truths(self.plant.state(), &c1.w_b, placement);
+            self.lag_step(grid, (g0, &c0.a_b), (g1, &c1.a_b));
         }
         self.budget(first)?;
         self.plant.advance_from(anchor, t, u, motion)
+    }
+
+    /// The next point of the low-pass grid if it lies at or before `end` (within the clock's
+    /// tolerance).
+    fn next_lag_point_by(&self, end: f64, grid: &LagGrid) -> Option<f64> {
+        let tj = self.lag_point(self.next_lag_point);
+        (tj <= end + grid.tol).then_some(tj)
+    }
+
+    /// The low-passes over the next grid interval, from the inputs `from` (the gyros' true
+    /// rates (az, el), a_B) at its start to `to` at its end.
+    fn lag_step(&mut self, grid: &LagGrid, from: ([f64; 2], &Vector3<f64>), to: ([f64; 2], &Vector3<f64>)) {
+        if let Some(lags) = self.controller.lags.as_mut() {
+            lags.update(&grid.factors, from, to);
+        }
+        self.next_lag_point += 1;
     }
 
     /// Bounds the integrator work of one [`ClosedLoop::advance`] (default
