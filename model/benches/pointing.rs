@@ -3,7 +3,8 @@
 //! target moving, the base turning), best of 5 rounds interleaved, and prints each mode's time
 //! per sample and its ratio to mode 0 measured in the same run. The closed loop's doStep of the
 //! paper's scenario takes about 0.7-0.8 us with one sample in it (README, Performance), so the
-//! difference per sample is what pointing adds to a doStep.
+//! difference per sample is what pointing adds to a doStep. `fmu/benches/pointing_cost.rs`
+//! measures the same through the FMU's doStep.
 
 use gimbal_model::carrier::{CarrierState, Held};
 use gimbal_model::closed_loop::{ClosedLoop, References};
