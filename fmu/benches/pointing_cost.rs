@@ -15,12 +15,9 @@ mod machine;
 #[path = "do_step_latency/scenarios.rs"]
 mod scenarios;
 
-use std::time::Instant;
-
 use machine::{cpu, load};
 use scenarios::{
-    check, pointed_references, replay, vr, with_references, Instance, Scenario, Standard, H,
-    POINTING_RUNS,
+    pointed_references, replay, vr, with_references, Instance, Scenario, Standard, H, POINTING_RUNS,
 };
 
 /// Wall time [ns] of each doStep of `steps` steps of `s`, its rate inputs replaced by `refs`
@@ -36,17 +33,7 @@ fn timed(
         refs.map_or(u, |r| with_references(u, r[k]))
     };
     let f = Instance::start_with(standard, s, &inputs(0));
-    let times = (0..steps)
-        .map(|k| {
-            let t = k as f64 * H;
-            f.set_inputs(t, &inputs(k));
-            let start = Instant::now();
-            let status = f.do_step(t);
-            let ns = start.elapsed().as_nanos() as u64;
-            check(status, "doStep");
-            ns
-        })
-        .collect();
+    let times = f.timed_steps(steps, inputs);
     let states = ["psi", "theta", "omega_az", "omega_el", "i_az", "i_el"].map(vr);
     let mut x = [f64::NAN; 6];
     f.get_reals(&states, &mut x);
@@ -106,23 +93,23 @@ fn main() {
             let load = load();
             let (mut pointed, mut replayed) = (Vec::new(), Vec::new());
             for pass in 0..passes {
+                let pointed_run = || timed(standard, s, None, steps);
+                let replayed_run = || timed(standard, &twin, Some(&refs), steps);
                 // Alternating which runs first, so neither always meets a warmer machine.
-                let mut run = |which: bool| {
-                    let (times, x) = if which {
-                        timed(standard, s, None, steps)
-                    } else {
-                        timed(standard, &twin, Some(&refs), steps)
-                    };
-                    (if which { &mut pointed } else { &mut replayed }).push(times);
-                    x
+                let (p, r) = if pass % 2 == 0 {
+                    let p = pointed_run();
+                    (p, replayed_run())
+                } else {
+                    let r = replayed_run();
+                    (pointed_run(), r)
                 };
-                let first = pass % 2 == 0;
-                let (a, b) = (run(first), run(!first));
                 assert_eq!(
-                    a, b,
+                    p.1, r.1,
                     "{} {standard:?}: the replay drove the plant elsewhere",
                     s.name
                 );
+                pointed.push(p.0);
+                replayed.push(r.0);
             }
             let (pm, pmed) = mean_median(minima(&pointed));
             let (rm, rmed) = mean_median(minima(&replayed));

@@ -24,7 +24,7 @@ use gimbal_fmu::variants::MAX_SAMPLES_PER_DO_STEP;
 use gimbal_model::closed_loop::DEFAULT_MAX_STEPS_PER_ADVANCE;
 use gimbal_model::integrator::Rosenbrock;
 use machine::{cpu, load};
-use scenarios::{check, Instance, Mirror, Scenario, Standard, Work, H, SCENARIOS};
+use scenarios::{Instance, Mirror, Scenario, Standard, Work, H, SCENARIOS};
 
 struct Options {
     steps: usize,
@@ -102,18 +102,8 @@ fn timer_resolution() -> u64 {
 fn time_passes(standard: Standard, scenario: &Scenario, o: &Options) -> Vec<Vec<u64>> {
     (0..o.passes)
         .map(|_| {
-            let f = Instance::start(standard, scenario);
-            (0..o.steps)
-                .map(|k| {
-                    let t = k as f64 * H;
-                    f.set_inputs(t, &(scenario.inputs)(t));
-                    let start = Instant::now();
-                    let status = f.do_step(t);
-                    let ns = start.elapsed().as_nanos() as u64;
-                    check(status, "doStep");
-                    ns
-                })
-                .collect()
+            Instance::start(standard, scenario)
+                .timed_steps(o.steps, |k| (scenario.inputs)(k as f64 * H))
         })
         .collect()
 }

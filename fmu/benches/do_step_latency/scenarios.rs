@@ -10,6 +10,7 @@
 use std::f64::consts::PI;
 use std::ffi::CString;
 use std::ptr::null;
+use std::time::Instant;
 
 use gimbal_fmu::variants::VARIANTS;
 use gimbal_model::carrier::{CarrierState, Held};
@@ -280,9 +281,10 @@ const KEYHOLE: Scenario = Scenario {
 /// 300 m up at 40 m/s, passing 300 m beside the target: the line of sight's bearing turns by
 /// 2.2 rad over the pass, at most 0.13 rad/s (abeam); the pass repeats every 30 s.
 fn pass_by(t: f64) -> Flight {
+    let over = flyover(t);
     Flight {
-        nav_pos: [flyover(t).nav_pos[0], 300.0, -300.0],
-        ..flyover(t)
+        nav_pos: [over.nav_pos[0], 300.0, -300.0],
+        ..over
     }
 }
 
@@ -555,6 +557,22 @@ impl Instance {
     }
 
     /// One communication step from `t`; its status checked outside the caller's timing.
+    /// `steps` communication steps from t = 0, the inputs `inputs(k)` set before step k: the
+    /// wall time [ns] of each doStep call alone (the sets and the status check outside it).
+    pub fn timed_steps(&self, steps: usize, inputs: impl Fn(usize) -> Inputs) -> Vec<u64> {
+        (0..steps)
+            .map(|k| {
+                let t = k as f64 * H;
+                self.set_inputs(t, &inputs(k));
+                let start = Instant::now();
+                let status = self.do_step(t);
+                let ns = start.elapsed().as_nanos() as u64;
+                check(status, "doStep");
+                ns
+            })
+            .collect()
+    }
+
     pub fn do_step(&self, t: f64) -> i32 {
         unsafe {
             match self.standard {
